@@ -1,0 +1,34 @@
+# toolsub: the map of the project. `make` (or `make help`) lists the targets.
+# Targets that need the environment or the data depend on them, so any target works on a fresh
+# clone with nothing run before.
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.DEFAULT_GOAL := help
+.PHONY: help setup data test clean
+
+help: ## list the targets with what each does
+	@echo "toolsub targets:"
+	@grep -E '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | \
+		awk 'BEGIN {FS = ":.*## "}; {printf "  make %-10s %s\n", $$1, $$2}'
+
+setup: $(STAMP) ## install system packages (as root), create .venv, pip install -e .
+
+$(STAMP): pyproject.toml environment.txt scripts/install_system_packages.sh
+	scripts/install_system_packages.sh
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r environment.txt -e .
+	touch $@
+
+data: $(STAMP) ## fetch the released data into data/, verify checksums, convert the models
+	$(VENV)/bin/toolsub data
+
+test: data ## run the test suite (unit tests and checks on data/)
+	$(PY) -m pytest -q
+
+clean: ## remove the environment and build outputs (data/ and results/ stay)
+	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -1,0 +1,77 @@
+"""The ``toolsub`` command.
+
+    toolsub data [--source DIR_OR_URL] [--dest DIR]   fetch, verify and convert the released data
+
+Errors caused by input (a malformed file, missing data, an unknown action) print one line that
+says what is wrong and what to do, and exit with code 2; there is no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from toolsub.errors import ToolsubError
+
+EXIT_BAD_INPUT = 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "run"):
+        parser.print_help()
+        return EXIT_BAD_INPUT
+    try:
+        return args.run(args)
+    except ToolsubError as exc:
+        print(f"toolsub: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("toolsub: interrupted", file=sys.stderr)
+        return 130
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="toolsub", description="Tool substitution with shape "
+                                     "and material reasoning (dual neural networks).")
+    commands = parser.add_subparsers(title="commands", metavar="COMMAND")
+
+    data = commands.add_parser("data", help="fetch, verify and convert the released data",
+                               description="Fill the data folder from a source and verify every "
+                               "file's checksum; convert the released models to .npz.")
+    data.add_argument("--source", help="folder or archive URL of the release (default: "
+                      "$TOOLSUB_DATA_SOURCE, ../shared/toolsub-data, else the authors' repository)")
+    data.add_argument("--dest", type=Path, help="data folder (default: $TOOLSUB_DATA_DIR or data/)")
+    data.set_defaults(run=_run_data)
+    return parser
+
+
+def _run_data(args) -> int:
+    import os
+
+    from toolsub import datasets, fetch, published
+
+    if args.dest is not None:
+        # Everything downstream (datasets, conversion) reads the data folder from here.
+        os.environ["TOOLSUB_DATA_DIR"] = str(args.dest)
+    dest = datasets.data_root()
+    report = fetch.fetch(dest, args.source)
+    for path, problem in report.repaired:
+        print(f"repaired {dest / path}: {problem}")
+    if report.copied:
+        print(f"copied {len(report.copied)} files from {report.source}")
+    for path, why in report.failed:
+        print(f"FAILED {dest / path}: {why}", file=sys.stderr)
+    if not report.ok:
+        raise ToolsubError(f"{len(report.failed)} of {report.checked} files have no valid copy "
+                           f"in {report.source}; the files listed above are missing or corrupt")
+    converted = published.convert_all()
+    print(f"{dest}: all {report.checked} files valid ({len(report.copied)} copied, "
+          f"{len(report.repaired)} repaired); {len(converted)} released models converted")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

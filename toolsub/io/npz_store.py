@@ -1,0 +1,64 @@
+"""The project's own file format for arrays: one ``.npz`` with a JSON metadata entry, no pickle.
+
+>>> save_npz("model.npz", {"kernel_0": w, "bias_0": b}, {"modality": "shape"})
+>>> arrays, meta = load_npz("model.npz")
+
+Files are written atomically (a temporary file in the same folder, then a rename), so a reader
+never sees half a file, and read with ``allow_pickle=False``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+
+import numpy as np
+
+from toolsub.errors import DataFormatError
+
+_META_KEY = "__meta__"
+
+
+def save_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict) -> None:
+    """Write ``arrays`` and the JSON-serialisable ``meta`` to ``path`` atomically."""
+    path = os.fspath(path)
+    if _META_KEY in arrays:
+        raise ValueError(f"{_META_KEY!r} is reserved for the metadata")
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    payload = {k: np.asarray(v) for k, v in arrays.items()}
+    for key, value in payload.items():
+        if value.dtype.hasobject:
+            raise ValueError(f"array {key!r} has object dtype: it would need pickle")
+    payload[_META_KEY] = np.array(json.dumps(meta, sort_keys=True))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".", suffix=".npz.part")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **payload)
+        os.chmod(tmp, 0o644)  # mkstemp makes files private; these are ordinary data files
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def load_npz(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
+    """Read a file written by :func:`save_npz`: ``(arrays, meta)``."""
+    path = os.fspath(path)
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except FileNotFoundError:
+        raise DataFormatError(path, "no such file") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise DataFormatError(path, f"not a readable .npz file ({exc})") from None
+    if _META_KEY not in arrays:
+        raise DataFormatError(path, "no metadata entry: not written by toolsub")
+    try:
+        meta = json.loads(str(arrays.pop(_META_KEY)))
+    except ValueError as exc:
+        raise DataFormatError(path, f"corrupt metadata ({exc})") from None
+    return arrays, meta

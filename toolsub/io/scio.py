@@ -1,0 +1,197 @@
+"""Read SCiO spectrometer CSV exports.
+
+>>> scans = read_scio("data/material_synthetic_test.csv")
+>>> scans.spectra.shape, scans.wavelengths[[0, -1]]      # (58, 331), [740., 1070.]
+
+An export has 10 ``key, value`` metadata rows (``num_wavelengths``, ``wavelengths_start``, ...),
+a header row, a row of column types, then one row per reading. The object column is called
+``Object``, ``Object_name`` or ``Object Name`` depending on the export; a ground-truth export adds
+an ``Action`` column (``flip`` or a list such as ``[hit, scoop]``). Each reading carries three
+spectra of 331 bands: ``spectrum_*`` (the calibrated reflectance the paper uses, the default),
+``wr_raw_*`` and ``sample_raw_*``; ``kind`` picks one.
+
+Material and action names are stripped and lower-cased (the exports spell ``metal `` and
+``Plastic``); object names are kept as written.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from toolsub.errors import DataFormatError
+
+OBJECT_COLUMNS = ("Object", "Object_name", "Object Name")
+SPECTRUM_KINDS = ("spectrum", "wr_raw", "sample_raw")
+METADATA_ROWS = 10
+#: Bands of the SCiO (740-1070 nm at 1 nm): the length every spectrum must have by default.
+SCIO_BANDS = 331
+
+_BAND_COLUMN = re.compile(r"^(?P<kind>[a-z_]+?)_(?P<index>\d+) \+ (?P<offset>\d+(?:\.\d+)?)$")
+
+
+@dataclass(frozen=True)
+class ScioReadings:
+    """Readings of one export, row-aligned: ``spectra[i]`` is a scan of ``objects[i]``."""
+
+    objects: list[str]
+    materials: list[str]
+    spectra: np.ndarray            # (n, bands) float64
+    wavelengths: np.ndarray        # (bands,) float64, in nm
+    actions: list[tuple[str, ...]] | None = None  # per reading, when the export has an Action column
+    metadata: dict[str, str] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.objects)
+
+
+def read_scio(path: str | os.PathLike, *, kind: str = "spectrum",
+              expected_bands: int | None = SCIO_BANDS) -> ScioReadings:
+    """Read a SCiO CSV export; see the module docstring for the layout.
+
+    ``expected_bands`` is the spectrum length to insist on (``None`` accepts any length that
+    agrees with the file's own ``num_wavelengths``). Raises :class:`DataFormatError` naming the
+    file and line for anything malformed.
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
+    except OSError as exc:
+        raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(path, f"not UTF-8 text (byte {exc.start})") from None
+    return parse_scio(text, path, kind=kind, expected_bands=expected_bands)
+
+
+def parse_scio(text: str, path: str | None = None, *, kind: str = "spectrum",
+               expected_bands: int | None = SCIO_BANDS) -> ScioReadings:
+    """Like :func:`read_scio`, for the text of an export; ``path`` names it in errors."""
+    if kind not in SPECTRUM_KINDS:
+        raise ValueError(f"kind must be one of {SPECTRUM_KINDS}, not {kind!r}")
+    rows = list(csv.reader(io.StringIO(text)))
+    if len(rows) < METADATA_ROWS + 2:
+        raise DataFormatError(path, f"too short for a SCiO export: {len(rows)} rows, expected "
+                                    f"{METADATA_ROWS} metadata rows, a header and a type row")
+    metadata = _parse_metadata(rows[:METADATA_ROWS], path)
+    header = [c.strip() for c in rows[METADATA_ROWS]]
+    header_line = METADATA_ROWS + 1
+
+    object_col = next((header.index(c) for c in OBJECT_COLUMNS if c in header), None)
+    if object_col is None:
+        raise DataFormatError(path, f"no object column (one of {', '.join(OBJECT_COLUMNS)}) "
+                                    f"in the header", line=header_line)
+    if "Material" not in header:
+        raise DataFormatError(path, "no 'Material' column in the header", line=header_line)
+    material_col = header.index("Material")
+    action_col = header.index("Action") if "Action" in header else None
+    band_cols, wavelengths = _band_columns(header, kind, metadata, path, header_line)
+    if expected_bands is not None and len(band_cols) != expected_bands:
+        raise DataFormatError(path, f"the {kind} has {len(band_cols)} bands, expected "
+                                    f"{expected_bands}", line=header_line)
+
+    objects: list[str] = []
+    materials: list[str] = []
+    actions: list[tuple[str, ...]] = []
+    spectra: list[list[float]] = []
+    width = len(header)
+    for lineno, row in enumerate(rows[METADATA_ROWS + 2:], start=METADATA_ROWS + 3):
+        if not any(cell.strip() for cell in row):
+            continue  # spreadsheets pad exports with empty rows
+        if len(row) < width:
+            raise DataFormatError(path, f"the row has {len(row)} columns, the header {width}",
+                                  line=lineno)
+        name = row[object_col].strip()
+        if not name:
+            raise DataFormatError(path, "empty object name", line=lineno,
+                                  field=header[object_col])
+        objects.append(name)
+        materials.append(row[material_col].strip().lower())
+        if action_col is not None:
+            actions.append(parse_action_list(row[action_col], path, lineno))
+        values = []
+        for col in band_cols:
+            try:
+                value = float(row[col])
+            except ValueError:
+                raise DataFormatError(path, f"not a number: {row[col]!r}", line=lineno,
+                                      field=header[col]) from None
+            if not np.isfinite(value):
+                raise DataFormatError(path, f"non-finite value {row[col]!r}", line=lineno,
+                                      field=header[col])
+            values.append(value)
+        spectra.append(values)
+    if not objects:
+        raise DataFormatError(path, "the export holds no readings")
+    return ScioReadings(
+        objects=objects,
+        materials=materials,
+        spectra=np.asarray(spectra, dtype=np.float64),
+        wavelengths=wavelengths,
+        actions=actions if action_col is not None else None,
+        metadata=metadata,
+    )
+
+
+def parse_action_list(cell: str, path: str | None = None, line: int | None = None
+                      ) -> tuple[str, ...]:
+    """Parse an ``Action`` cell: ``flip`` or ``[rake, poke]`` -> ``("rake", "poke")``."""
+    text = cell.strip()
+    if text.startswith("[") != text.endswith("]"):
+        raise DataFormatError(path, f"unbalanced brackets in action list {cell!r}", line=line,
+                              field="Action")
+    names = tuple(a.strip().strip("'\"").lower() for a in text.strip("[]").split(","))
+    if not all(names):
+        raise DataFormatError(path, f"empty action in {cell!r}", line=line, field="Action")
+    return names
+
+
+def _parse_metadata(rows: list[list[str]], path: str | None) -> dict[str, str]:
+    metadata: dict[str, str] = {}
+    for lineno, row in enumerate(rows, start=1):
+        cells = [c.strip() for c in row]
+        if not cells or not cells[0]:
+            raise DataFormatError(path, "expected a 'key, value' metadata row", line=lineno)
+        if cells[0] in ("id",) or any(c in cells for c in OBJECT_COLUMNS):
+            raise DataFormatError(path, f"the header row comes after {lineno - 1} metadata rows, "
+                                        f"expected {METADATA_ROWS}", line=lineno)
+        metadata[cells[0]] = cells[1] if len(cells) > 1 else ""
+    return metadata
+
+
+def _band_columns(header: list[str], kind: str, metadata: dict[str, str], path: str | None,
+                  line: int) -> tuple[list[int], np.ndarray]:
+    """Column indexes of the ``kind`` bands, in band order, and their wavelengths in nm."""
+    found: dict[int, tuple[int, float]] = {}
+    for col, name in enumerate(header):
+        match = _BAND_COLUMN.match(name)
+        if match and match["kind"] == kind:
+            found[int(match["index"])] = (col, float(match["offset"]))
+    if not found:
+        raise DataFormatError(path, f"no '{kind}_<i> + <nm>' columns in the header", line=line)
+    if sorted(found) != list(range(len(found))):
+        missing = sorted(set(range(max(found) + 1)) - set(found))
+        raise DataFormatError(path, f"{kind} bands are not contiguous: missing {missing[:5]}",
+                              line=line)
+    declared = metadata.get("num_wavelengths")
+    if declared is not None and declared.isdigit() and int(declared) != len(found):
+        raise DataFormatError(path, f"num_wavelengths says {declared} but the header has "
+                                    f"{len(found)} {kind} columns", line=line)
+    resolution = _float_or(metadata.get("wavelengths_resolution"), 1.0)
+    indexes = sorted(found)
+    wavelengths = np.array([found[i][1] + i * resolution for i in indexes], dtype=np.float64)
+    return [found[i][0] for i in indexes], wavelengths
+
+
+def _float_or(text: str | None, default: float) -> float:
+    try:
+        return float(text) if text is not None else default
+    except ValueError:
+        return default
