@@ -1,6 +1,8 @@
 import subprocess
 import sys
 
+import pytest
+
 from toolsub.cli import main
 
 
@@ -26,3 +28,18 @@ def test_help_lists_commands():
     out = subprocess.run([sys.executable, "-m", "toolsub.cli", "--help"], capture_output=True,
                          text=True, check=True).stdout
     assert "data" in out
+
+
+@pytest.mark.data
+def test_data_end_to_end_into_another_folder(tmp_path, capsys):
+    from toolsub import datasets, fetch
+
+    source = fetch.default_source()
+    if "://" in source:
+        pytest.skip("no local copy of the release to fetch from")
+    assert main(["data", "--dest", str(tmp_path), "--source", source]) == 0
+    assert "649 copied" in capsys.readouterr().out
+    assert main(["data", "--dest", str(tmp_path), "--source", source]) == 0
+    assert "(0 copied, 0 repaired); 0 released models converted" in capsys.readouterr().out
+    assert len(list((tmp_path / "published").glob("*.npz"))) == 12
+    assert datasets.data_root() != tmp_path  # --dest did not leak into the process

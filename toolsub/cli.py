@@ -49,15 +49,18 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _run_data(args) -> int:
-    import os
+    from toolsub import datasets
 
-    from toolsub import datasets, fetch, published
+    if args.dest is None:
+        return _fetch_and_convert(datasets.data_root(), args.source)
+    with datasets.using_data_root(args.dest):
+        return _fetch_and_convert(args.dest, args.source)
 
-    if args.dest is not None:
-        # Everything downstream (datasets, conversion) reads the data folder from here.
-        os.environ["TOOLSUB_DATA_DIR"] = str(args.dest)
-    dest = datasets.data_root()
-    report = fetch.fetch(dest, args.source)
+
+def _fetch_and_convert(dest: Path, source: str | None) -> int:
+    from toolsub import fetch, published
+
+    report = fetch.fetch(dest, source)
     for path, problem in report.repaired:
         print(f"repaired {dest / path}: {problem}")
     if report.copied:

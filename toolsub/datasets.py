@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -37,8 +38,25 @@ def project_root() -> Path | None:
     return root if (root / "pyproject.toml").is_file() else None
 
 
+_root_override: Path | None = None
+
+
+@contextmanager
+def using_data_root(path: str | os.PathLike):
+    """Within the ``with`` block, read (and convert) data under ``path`` instead."""
+    global _root_override
+    previous, _root_override = _root_override, Path(path)
+    try:
+        yield _root_override
+    finally:
+        _root_override = previous
+
+
 def data_root() -> Path:
-    """Where the data lives: ``$TOOLSUB_DATA_DIR``, else ``<checkout>/data``, else ``./data``."""
+    """Where the data lives: ``$TOOLSUB_DATA_DIR``, else ``<checkout>/data``, else ``./data``
+    (or the folder of an enclosing :func:`using_data_root`)."""
+    if _root_override is not None:
+        return _root_override
     if os.environ.get("TOOLSUB_DATA_DIR"):
         return Path(os.environ["TOOLSUB_DATA_DIR"])
     root = project_root()
