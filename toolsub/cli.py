@@ -1,6 +1,8 @@
 """The ``toolsub`` command.
 
     toolsub data [--source DIR_OR_URL] [--dest DIR]   fetch, verify and convert the released data
+    toolsub esf FILE_OR_DIR... [--seed N] [--jobs N] -o OUT.csv
+                                                     ESF descriptors of PLY clouds, as a CSV
 
 Errors caused by input (a malformed file, missing data, an unknown action) print one line that
 says what is wrong and what to do, and exit with code 2; there is no traceback.
@@ -45,7 +47,38 @@ def _parser() -> argparse.ArgumentParser:
                       "$TOOLSUB_DATA_SOURCE, ../shared/toolsub-data, else the authors' repository)")
     data.add_argument("--dest", type=Path, help="data folder (default: $TOOLSUB_DATA_DIR or data/)")
     data.set_defaults(run=_run_data)
+
+    esf = commands.add_parser("esf", help="ESF descriptors of PLY clouds, in the authors' CSV "
+                              "layout", description="Compute PCL's ESF (640 floats) of each PLY "
+                              "file and write Object,Feature1..Feature640. A file that fails is "
+                              "reported and skipped; the exit code is then 2.")
+    esf.add_argument("inputs", nargs="+", type=Path, metavar="FILE_OR_DIR",
+                     help="PLY files, or folders whose *.ply files are taken (sorted)")
+    esf.add_argument("-o", "--output", type=Path, required=True, help="CSV file to write")
+    esf.add_argument("--seed", type=int, default=0, help="random seed of the point triples "
+                     "(default 0; the same seed gives the same descriptors)")
+    esf.add_argument("--jobs", type=int, default=-1, help="threads (default: all cores)")
+    esf.set_defaults(run=_run_esf)
     return parser
+
+
+def _run_esf(args) -> int:
+    from toolsub.features.extract import extract_files, ply_files
+
+    files = ply_files(args.inputs)
+    result = extract_files(files, seed=args.seed, n_jobs=args.jobs, output=args.output,
+                           progress=sys.stderr.isatty())
+    if result.objects:
+        print(f"wrote {args.output}: {len(result.objects)} descriptors")
+    else:
+        print(f"no descriptors computed: {args.output} not written", file=sys.stderr)
+    for path, problem in result.failed:
+        print(f"FAILED {path}: {problem}", file=sys.stderr)
+    if result.failed:
+        print(f"toolsub: error: {len(result.failed)} of {len(files)} files failed (listed above)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return 0
 
 
 def _run_data(args) -> int:

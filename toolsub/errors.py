@@ -41,3 +41,7 @@ class UnknownActionError(ToolsubError, ValueError):
 
 class MissingDataError(ToolsubError, FileNotFoundError):
     """A data file that should be under data/ is not there; the message says how to get it."""
+
+
+class CloudError(ToolsubError, ValueError):
+    """A point cloud that a feature cannot be computed from (empty, NaN, collinear, ...)."""

@@ -35,6 +35,7 @@ from pathlib import Path
 
 from toolsub.errors import DataFormatError, ToolsubError
 from toolsub.io.ply import parse_header
+from toolsub.progress import iterate, progress_bar
 
 UPSTREAM_REPOSITORY = ("NithinShrivatsav/Tool-Substitution-with-Shape-and-Material-"
                        "ReasoningUsing-Dual-Neural-Networks")
@@ -109,7 +110,7 @@ def fetch(dest: str | os.PathLike, source: str | os.PathLike | None = None, *,
     report = FetchReport(checked=len(entries))
 
     needed: list[tuple[ManifestEntry, str]] = []
-    for entry in _progress(entries, "verifying data/", show):
+    for entry in iterate(entries, show=show, unit="file", desc="verifying data/"):
         problem = _problem(dest / entry.local, entry, ledger)
         if problem is not None:
             needed.append((entry, problem))
@@ -119,7 +120,7 @@ def fetch(dest: str | os.PathLike, source: str | os.PathLike | None = None, *,
     source = os.fspath(source) if source is not None else default_source()
     report.source = source
     with _opened_source(source, show) as root:
-        for entry, problem in _progress(needed, "copying", show):
+        for entry, problem in iterate(needed, show=show, unit="file", desc="copying"):
             try:
                 data = (root / entry.path).read_bytes()
             except OSError:
@@ -199,7 +200,7 @@ def _download(url: str, target: Path, show: bool) -> None:
     try:
         with urllib.request.urlopen(url, timeout=60) as response, open(target, "wb") as out:
             total = int(response.headers.get("Content-Length") or 0) or None
-            bar = _bytes_bar(total, show)
+            bar = progress_bar(total, show=show, unit="B", desc="downloading")
             while chunk := response.read(1 << 20):
                 out.write(chunk)
                 bar.update(len(chunk))
@@ -247,26 +248,3 @@ def _write_ledger(dest: Path, ledger: dict[str, str]) -> None:
     if ledger or (dest / ORIGINALS_LEDGER).exists():
         text = "".join(f"{d}  {n}\n" for n, d in sorted(ledger.items()))
         _write_atomically(dest / ORIGINALS_LEDGER, text.encode())
-
-
-def _progress(items, label: str, show: bool):
-    if not show:
-        return items
-    from tqdm import tqdm
-    return tqdm(items, desc=label, unit="file", leave=False)
-
-
-class _NoBar:
-    def update(self, n: int) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-
-def _bytes_bar(total: int | None, show: bool):
-    if not show:
-        return _NoBar()
-    from tqdm import tqdm
-    return tqdm(total=total, unit="B", unit_scale=True, desc="downloading", leave=False)
-

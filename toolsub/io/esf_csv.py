@@ -129,8 +129,9 @@ def write_esf_csv(path: str | os.PathLike, objects: list[str], features: np.ndar
         writer.writerow(header)
         for i, name in enumerate(objects):
             label = [int(labels[i])] if labels is not None else []
-            # repr of a float32 round-trips exactly; that is all ESF values need.
-            writer.writerow([name, *label, *(repr(float(v)) for v in features[i])])
+            # str of a numpy scalar is the shortest text that reads back to the same value
+            # in the array's own precision (float32 ESF: '0.00178106').
+            writer.writerow([name, *label, *(str(v) for v in features[i])])
     os.replace(tmp, path)
 
 

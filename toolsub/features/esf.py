@@ -1,0 +1,148 @@
+"""ESF shape descriptors (PCL's Ensemble of Shape Functions): 640 floats per point cloud.
+
+>>> from toolsub.features.esf import esf, esf_many
+>>> descriptor = esf(points)                    # (640,) float32; the same for the same seed
+>>> table = esf_many(clouds, seed=0, n_jobs=2)  # (n, 640), one row per cloud, all cores
+
+The descriptor is PCL 1.13's ``ESFEstimation`` (10 histograms of 64 bins over 20000 random
+point triples in a 64^3 voxel grid), computed by the native module ``toolsub._esf``. Stock PCL
+seeds the C library's ``rand()`` from the wall clock inside every call, so its output changes
+from one second to the next and calls from several threads corrupt each other. Here the random
+triples come from a copy of glibc's generator owned by each call: ``esf(points, seed=s)`` is
+bit-identical to stock PCL after ``srand(s)``, in any process and thread. ``seed=None`` seeds
+from the clock, as stock PCL does.
+
+Bad clouds (empty, NaN, collinear, fewer than 3 distinct points, wrong shape) raise
+:class:`~toolsub.errors.CloudError` before any native code runs.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from toolsub.errors import CloudError
+
+ESF_LENGTH = 640
+# Below this ratio of the second to the first principal extent a cloud is taken to be a line.
+_COLLINEAR_RATIO = 1e-6
+_stock_lock = threading.Lock()
+
+
+def _native():
+    try:
+        from toolsub import _esf
+    except ImportError as exc:  # pragma: no cover - only on a broken install
+        raise ImportError("toolsub's native ESF module is not built: run `make setup` "
+                          f"(pip install -e .) with libpcl-dev installed ({exc})") from None
+    return _esf
+
+
+def esf(points: np.ndarray, seed: int | None = 0, *, name: str | None = None) -> np.ndarray:
+    """The ESF descriptor of an ``(N, 3)`` cloud, as ``(640,)`` float32 summing to 1.
+
+    ``seed`` (0 to 2**32 - 1) picks the random point triples; ``None`` uses the current time in
+    seconds, like stock PCL. ``name`` (e.g. the file) is used in error messages.
+    """
+    cloud = validate_cloud(points, name)
+    seed = _check_seed(seed)
+    out = np.empty(ESF_LENGTH, dtype=np.float32)
+    try:
+        _native().seeded_into(cloud, seed, out)
+    except ValueError as exc:  # the native DegenerateCloud
+        raise CloudError(f"{name or 'cloud'}: {exc}") from None
+    return out
+
+
+def stock_esf(points: np.ndarray) -> np.ndarray:
+    """Stock PCL's ESF (libpcl_features, seeded from the clock): for comparisons and benchmarks.
+
+    Calls are serialised, since stock PCL shares the C library's global random state. Unlike
+    :func:`esf` it can loop forever on a nearly degenerate cloud that passes validation.
+    """
+    cloud = validate_cloud(points)
+    out = np.empty(ESF_LENGTH, dtype=np.float32)
+    with _stock_lock:
+        _native().stock_into(cloud, out)
+    return out
+
+
+def esf_many(clouds: Iterable[np.ndarray], seed: int | None = 0, n_jobs: int = 1, *,
+             names: Sequence[str] | None = None,
+             on_done: Callable[[int], None] | None = None) -> np.ndarray:
+    """ESF of every cloud, ``(n, 640)`` float32, computed on ``n_jobs`` threads (-1: all cores).
+
+    Every cloud uses the same ``seed``, so a row does not depend on the order or the number of
+    jobs. ``on_done(i)`` is called as each cloud finishes (for progress bars).
+    """
+    clouds = list(clouds)
+    seed = _check_seed(seed)
+    labels = list(names) if names is not None else [f"cloud {i}" for i in range(len(clouds))]
+
+    def one(i: int) -> np.ndarray:
+        row = esf(clouds[i], seed, name=labels[i])
+        if on_done is not None:
+            on_done(i)
+        return row
+
+    jobs = resolve_jobs(n_jobs)
+    if jobs == 1 or len(clouds) < 2:
+        rows = [one(i) for i in range(len(clouds))]
+    else:
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            rows = list(pool.map(one, range(len(clouds))))
+    return np.stack(rows) if rows else np.empty((0, ESF_LENGTH), dtype=np.float32)
+
+
+def resolve_jobs(n_jobs: int) -> int:
+    """``n_jobs`` as a thread count: -1 (or 0) means every core."""
+    if n_jobs is None or n_jobs <= 0:
+        return os.cpu_count() or 1
+    return int(n_jobs)
+
+
+def validate_cloud(points, name: str | None = None) -> np.ndarray:
+    """``points`` as a C-contiguous ``(N, 3)`` float32 array fit for ESF, or a CloudError."""
+    label = name or "cloud"
+    array = np.asarray(points)
+    if array.dtype.kind not in "fiu":
+        raise CloudError(f"{label}: coordinates must be real numbers, not {array.dtype}")
+    if array.ndim != 2 or array.shape[1] != 3:
+        raise CloudError(f"{label}: expected an (N, 3) array of points, got shape {array.shape}")
+    if len(array) < 3:
+        raise CloudError(f"{label}: ESF needs at least 3 points, the cloud has {len(array)}")
+    with np.errstate(over="ignore", invalid="ignore"):
+        cloud = np.ascontiguousarray(array, dtype=np.float32)
+    finite = np.isfinite(cloud).all(axis=1)
+    if not finite.all():
+        first = int(np.flatnonzero(~finite)[0])
+        raise CloudError(f"{label}: {int((~finite).sum())} points have NaN or infinite "
+                         f"coordinates (the first is point {first})")
+    _check_spread(cloud, label)
+    return cloud
+
+
+def _check_spread(cloud: np.ndarray, label: str) -> None:
+    # ESF draws triangles; a cloud whose points all lie on one line (which includes clouds of one
+    # or two distinct points) has none, and stock PCL would loop forever looking for one.
+    centred = cloud.astype(np.float64) - cloud.mean(axis=0, dtype=np.float64)
+    extents = np.sqrt(np.clip(np.linalg.eigvalsh(centred.T @ centred), 0, None))[::-1]
+    if extents[0] == 0:
+        raise CloudError(f"{label}: all {len(cloud)} points coincide; ESF needs a surface")
+    if extents[1] <= _COLLINEAR_RATIO * extents[0]:
+        raise CloudError(f"{label}: the points lie on a line (fewer than 3 distinct points, or "
+                         f"collinear); ESF needs a surface")
+
+
+def _check_seed(seed: int | None) -> int:
+    if seed is None:
+        return int(time.time()) & 0xFFFFFFFF
+    if isinstance(seed, (bool, float)) or not isinstance(seed, (int, np.integer)) \
+            or not 0 <= int(seed) <= 0xFFFFFFFF:
+        raise ValueError(f"seed must be an integer in [0, 2**32 - 1] or None, not {seed!r}")
+    return int(seed)
