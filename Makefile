@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test clean
+.PHONY: help setup data test bench-esf clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -17,7 +17,7 @@ help: ## list the targets with what each does
 
 setup: $(STAMP) ## install system packages (as root), create .venv, pip install -e .
 
-$(STAMP): pyproject.toml environment.txt scripts/install_system_packages.sh
+$(STAMP): pyproject.toml environment.txt CMakeLists.txt $(wildcard src/esf/*) scripts/install_system_packages.sh
 	scripts/install_system_packages.sh
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
@@ -29,6 +29,10 @@ data: $(STAMP) ## fetch the released data into data/, verify checksums, convert 
 
 test: data ## run the test suite (unit tests and checks on data/)
 	$(PY) -m pytest -q
+
+bench-esf: data ## ESF speed against stock PCL, and fidelity to the authors' ESF tables
+	$(PY) benchmarks/esf_speed.py
+	$(PY) benchmarks/esf_fidelity.py
 
 clean: ## remove the environment and build outputs (data/ and results/ stay)
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -165,10 +165,10 @@ Cloud scaled_to_grid(const Cloud& cloud) {
   return local;
 }
 
-inline void voxel_of(const Eigen::Vector4f& p, int& x, int& y, int& z) {
-  x = voxel_index(p[0]);
-  y = voxel_index(p[1]);
-  z = voxel_index(p[2]);
+inline void voxel_of(const Eigen::Vector4f& p, int out[3]) {
+  out[0] = voxel_index(p[0]);
+  out[1] = voxel_index(p[1]);
+  out[2] = voxel_index(p[2]);
 }
 
 // PCL's computeESF on a cloud already scaled into the grid.
@@ -226,12 +226,16 @@ EsfHistogram compute(const Cloud& pc, const VoxelGrid& grid, GlibcRandom& random
     d2v.push_back(pcl::euclideanDistance(pc[index2], pc[index3]));
     int vxlcnt = 0, vxlcnt_sum = 0, p_cnt = 0;
     int pcnt[3];
-    const Eigen::Vector4f* ends[3][2] = {{&p1, &p2}, {&p1, &p3}, {&p2, &p3}};
+    int voxel[3][3];
+    voxel_of(p1, voxel[0]);
+    voxel_of(p2, voxel[1]);
+    voxel_of(p3, voxel[2]);
+    static constexpr int kSide[3][2] = {{0, 1}, {0, 2}, {1, 2}};  // 1->2, 1->3, 2->3, as PCL
     for (int side = 0; side < 3; ++side) {
-      int xs, ys, zs, xt, yt, zt;
-      voxel_of(*ends[side][0], xs, ys, zs);
-      voxel_of(*ends[side][1], xt, yt, zt);
-      wt_d2.push_back(line_class(grid, xs, ys, zs, xt, yt, zt, ratio, vxlcnt, pcnt[side]));
+      const int* from = voxel[kSide[side][0]];
+      const int* to = voxel[kSide[side][1]];
+      wt_d2.push_back(line_class(grid, from[0], from[1], from[2], to[0], to[1], to[2], ratio,
+                                 vxlcnt, pcnt[side]));
       if (wt_d2.back() == 2) h_mix_ratio[static_cast<int>(pcl_round_f(ratio * (kBins - 1)))]++;
       vxlcnt_sum += vxlcnt;
       p_cnt += pcnt[side];

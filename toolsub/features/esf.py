@@ -47,7 +47,8 @@ def esf(points: np.ndarray, seed: int | None = 0, *, name: str | None = None) ->
     """The ESF descriptor of an ``(N, 3)`` cloud, as ``(640,)`` float32 summing to 1.
 
     ``seed`` (0 to 2**32 - 1) picks the random point triples; ``None`` uses the current time in
-    seconds, like stock PCL. ``name`` (e.g. the file) is used in error messages.
+    seconds, like stock PCL. As in glibc, seeds 0 and 1 give the same sequence. ``name`` (e.g.
+    the file) is used in error messages.
     """
     cloud = validate_cloud(points, name)
     seed = _check_seed(seed)
