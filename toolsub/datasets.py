@@ -147,6 +147,58 @@ def everyday_materials() -> ScioReadings:
     return read_scio(data_file("material_data/scio_everyday_objects_expanded.csv"))
 
 
+class MaterialDataWarning(UserWarning):
+    """The paper's material training data (SMM50) is not here; something else is used."""
+
+
+SMM50_MISSING = (
+    "SMM50, the paper's material training set, is not in data/smm50/ (it is not part of the "
+    "authors' release and cannot be fetched here). Material scorers are trained on the "
+    "readings that are here instead (the everyday objects' foam and plastic and the 58 "
+    "experiment-2 readings), split by object; results are not comparable to the paper's. Put "
+    "SMM50's smm50_*.pkl or SCiO CSV files in data/smm50/ to train as the paper did.")
+
+
+@dataclass(frozen=True)
+class MaterialTrainingSet:
+    readings: ScioReadings
+    source: str     # "smm50" (the paper's recipe) or "released-readings" (the fallback)
+    note: str
+
+
+def smm50() -> ScioReadings | None:
+    """SMM50 from ``data/smm50/`` if the user put it there, else None."""
+    from toolsub.io.smm50 import read_smm50_folder
+
+    return read_smm50_folder(data_root() / "smm50")
+
+
+def material_training_set() -> MaterialTrainingSet:
+    """The readings to train material scorers on.
+
+    With SMM50 in ``data/smm50/``: the paper's recipe (SMM50 without fabric, plus the 14 foam
+    objects of the everyday-objects export, at most 50 readings per object). Without it: a
+    :class:`MaterialDataWarning` says so, and the readings released here are pooled (foam and
+    plastic of the everyday objects, the 58 experiment-2 readings) for an object-level split
+    that the caller makes (the experiments define it).
+    """
+    import warnings
+
+    from toolsub.io.smm50 import concatenate, paper_material_recipe, select_rows
+
+    everyday = everyday_materials()
+    found = smm50()
+    if found is not None:
+        return MaterialTrainingSet(paper_material_recipe(found, everyday), "smm50",
+                                   "SMM50 without fabric, plus the everyday objects' foam")
+    warnings.warn(SMM50_MISSING, MaterialDataWarning, stacklevel=2)
+    from toolsub.actions import MATERIALS
+
+    known = select_rows(everyday, [i for i, m in enumerate(everyday.materials) if m in MATERIALS])
+    return MaterialTrainingSet(concatenate([known, material_test()]),
+                               "released-readings", SMM50_MISSING)
+
+
 # --- real objects (experiment 3) ---------------------------------------------------------------
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@
 >>> model = published.load("shape", "cut")          # from data/published/shape_cut.npz
 >>> model.embed(esf_rows)                           # (n, 25) embeddings, numpy only
 >>> model.anchor                                    # mean embedding of the suitable examples
+>>> DualScorer.from_published("shape", "cut")       # the same network as a scorer
 
 ``make data`` calls :func:`convert_all`, which reads each released HDF5/pickle/npy triple with
 the restricted readers of :mod:`toolsub.io.legacy` and writes one ``.npz`` per model. Later
@@ -25,6 +26,7 @@ from toolsub.io.legacy import (DenseWeights, LegacyDualWeights, Standardiser,
                                read_anchor_embeddings, read_legacy_dual_weights,
                                read_legacy_scaler)
 from toolsub.io.npz_store import load_npz, save_npz
+from toolsub.models.dense import DenseStack
 
 #: The paper's distance between embeddings, per modality: L2 head (squared difference) for shape,
 #: L1 head (absolute difference) for material. The released layer is misleadingly named
@@ -49,12 +51,15 @@ class PublishedModel:
         """The anchor: the mean embedding of the suitable training examples."""
         return self.anchor_embeddings.mean(axis=0)
 
+    @property
+    def base(self) -> DenseStack:
+        """The base network (tanh after every layer) as arrays."""
+        return DenseStack(kernels=tuple(l.kernel for l in self.weights.base),
+                          biases=tuple(l.bias for l in self.weights.base), activation="tanh")
+
     def embed(self, x: np.ndarray) -> np.ndarray:
         """Standardise raw features ``x`` (n, d_in) and pass them through the base network."""
-        h = self.scaler.transform(x).astype(np.float32)
-        for layer in self.weights.base:
-            h = np.tanh(h @ layer.kernel + layer.bias)
-        return h
+        return self.base(self.scaler.transform(x))
 
 
 def read_released(modality: str, action: str) -> PublishedModel:

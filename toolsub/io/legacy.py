@@ -168,14 +168,31 @@ class RestrictedUnpickler(pickle._Unpickler):  # the pure-Python unpickler: its 
     dispatch[pickle.BUILD[0]] = load_build
 
 
+_UNPICKLE_ERRORS = (pickle.UnpicklingError, EOFError, ValueError, TypeError, KeyError, IndexError,
+                    AttributeError, UnicodeDecodeError, struct.error)
+
+
+def read_legacy_pickle(path: str | os.PathLike):
+    """Read a Python-2 era pickle that should hold only plain values and numpy arrays (lists,
+    tuples, dicts, strings, numbers), through :class:`RestrictedUnpickler`."""
+    path = os.fspath(path)
+    raw = _read_bytes(path)
+    try:
+        obj = RestrictedUnpickler(io.BytesIO(raw)).load()
+    except _UNPICKLE_ERRORS as exc:
+        raise DataFormatError(path, f"not a readable pickle of plain data ({exc})") from None
+    if isinstance(obj, (_ScalerState, _JoblibArray)):
+        raise DataFormatError(path, "holds a scikit-learn object, not plain data")
+    return obj
+
+
 def read_legacy_scaler(path: str | os.PathLike) -> Standardiser:
     """Read a released ``StandardScaler`` pickle (Python 2, joblib) into a :class:`Standardiser`."""
     path = os.fspath(path)
     raw = _read_bytes(path)
     try:
         obj = RestrictedUnpickler(io.BytesIO(raw)).load()
-    except (pickle.UnpicklingError, EOFError, ValueError, TypeError, KeyError, IndexError,
-            AttributeError, UnicodeDecodeError, struct.error) as exc:
+    except _UNPICKLE_ERRORS as exc:
         raise DataFormatError(path, f"not a readable scaler pickle ({exc})") from None
     if not isinstance(obj, _ScalerState):
         raise DataFormatError(path, f"the pickle holds a {type(obj).__name__}, not a "

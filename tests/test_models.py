@@ -1,0 +1,202 @@
+"""Scorers on small made-up problems that a correct implementation learns and a broken one
+cannot (labels that follow the data), plus their saving, loading and numpy scoring."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from toolsub.errors import DataFormatError
+from toolsub.models import (MATERIAL_MULTICLASS, SHAPE_DUAL, SHAPE_SIMPLE, DualScorer,
+                            NotFittedError, Schedule, load_scorer)
+from toolsub.models.pairs import draw_pairs
+from toolsub.models.simple import MulticlassScorer, SimpleScorer
+
+TOY_SCHEDULES = {"fast": Schedule(epochs=80, batch_size=50, learning_rate=1e-2,
+                                  validation_fraction=0.25, patience=15),
+                 "paper": Schedule(epochs=25, batch_size=50, learning_rate=1e-2)}
+TOY_DUAL = replace(SHAPE_DUAL, hidden=(16, 8), pairs_per_epoch=400, schedules=TOY_SCHEDULES,
+                   dropout=0.1)
+TOY_SIMPLE = replace(SHAPE_SIMPLE, hidden=(16, 8), schedules=TOY_SCHEDULES, dropout=0.1)
+TOY_MULTICLASS = replace(MATERIAL_MULTICLASS, hidden=(16, 8), schedules=TOY_SCHEDULES,
+                         dropout=0.1)
+
+
+def toy_tools(rng, centres, n_objects=60, per_object=2):
+    """Suitable tools sit around one centre, unsuitable ones around three others; each object
+    has a few noisy rows (like several scans of one tool)."""
+    d = centres.shape[1]
+    kinds = rng.integers(0, 4, n_objects)
+    kinds[:n_objects // 3] = 0
+    X, y, groups = [], [], []
+    for obj, kind in enumerate(kinds):
+        base = centres[kind] + rng.normal(scale=0.7, size=d)
+        for _ in range(per_object):
+            X.append(base + rng.normal(scale=0.3, size=d))
+            y.append(int(kind == 0))
+            groups.append(f"object_{obj}")
+    return np.array(X), np.array(y), np.array(groups)
+
+
+@pytest.fixture(scope="module")
+def toy():
+    rng = np.random.default_rng(42)
+    centres = rng.normal(scale=3.0, size=(4, 12))
+    X, y, groups = toy_tools(rng, centres)
+    X_test, y_test, _ = toy_tools(np.random.default_rng(7), centres, n_objects=40, per_object=1)
+    return X, y, groups, X_test, y_test
+
+
+@pytest.fixture(scope="module")
+def fitted_dual(toy):
+    X, y, groups, _, _ = toy
+    return DualScorer(TOY_DUAL, random_state=3).fit(X, y, groups=groups)
+
+
+# --- pairs ---------------------------------------------------------------------------------
+
+def test_paper_pairs_are_balanced_and_follow_the_paper():
+    labels = np.array([1, 1, 1, 0, 0, 1, 0, 1])
+    pairs, targets = draw_pairs(labels, 1000, np.random.default_rng(0))
+    assert targets.mean() == 0.5 and (pairs[:, 0] != pairs[:, 1]).all()
+    both = (labels[pairs[:, 0]] == 1) & (labels[pairs[:, 1]] == 1)
+    np.testing.assert_array_equal(targets == 1, both)
+    negatives = pairs[targets == 0]
+    assert ((labels[negatives[:, 0]] == 0) & (labels[negatives[:, 1]] == 0)).any()
+
+
+def test_same_label_pairs_count_two_unsuitable_tools_as_positive():
+    labels = np.array([1, 1, 1, 0, 0, 1, 0, 1])
+    pairs, targets = draw_pairs(labels, 1000, np.random.default_rng(0), "same-label")
+    same = labels[pairs[:, 0]] == labels[pairs[:, 1]]
+    np.testing.assert_array_equal(targets == 1, same)
+    assert ((labels[pairs[targets == 1, 0]] == 0)).any()
+
+
+def test_pairs_are_seeded_and_need_both_classes():
+    labels = np.array([1, 1, 0, 0, 1])
+    a = draw_pairs(labels, 100, np.random.default_rng(5))
+    b = draw_pairs(labels, 100, np.random.default_rng(5))
+    np.testing.assert_array_equal(a[0], b[0])
+    with pytest.raises(ValueError, match="at least 2 suitable"):
+        draw_pairs(np.array([1, 0, 0]), 10, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="pairing"):
+        draw_pairs(labels, 10, np.random.default_rng(0), "random")
+
+
+def test_object_split_keeps_objects_whole():
+    from toolsub.models.training import object_split
+
+    groups = np.repeat(np.arange(20), 3)
+    labels = np.repeat(np.arange(20) % 2, 3)
+    train, val = object_split(groups, 0.25, np.random.default_rng(0), labels=labels)
+    assert not set(groups[train]) & set(groups[val])
+    assert len(train) + len(val) == 60 and set(labels[val]) == {0, 1}
+
+
+# --- the dual network ----------------------------------------------------------------------
+
+def test_dual_scorer_learns_the_toy_problem(toy, fitted_dual):
+    _, _, _, X_test, y_test = toy
+    scores = fitted_dual.score(X_test)
+    assert scores.shape == (40,) and ((scores >= 0) & (scores <= 1)).all()
+    assert (fitted_dual.predict(X_test) == (y_test == 1)).mean() >= 0.9
+    assert fitted_dual.anchor_.shape == (8,)
+    assert fitted_dual.history_.best_epoch < len(fitted_dual.history_.train_loss)
+
+
+def test_dual_scorer_cannot_learn_shuffled_labels(toy):
+    X, y, groups, X_test, y_test = toy
+    shuffled = np.random.default_rng(0).permutation(y)
+    scorer = DualScorer(replace(TOY_DUAL, schedules={"paper": TOY_SCHEDULES["paper"]}),
+                        schedule="paper", random_state=3).fit(X, shuffled, groups=groups)
+    assert (scorer.predict(X_test) == (y_test == 1)).mean() < 0.85
+
+
+def test_same_seed_same_scores_other_seed_other_weights(toy, fitted_dual):
+    X, y, groups, X_test, _ = toy
+    again = DualScorer(TOY_DUAL, random_state=3).fit(X, y, groups=groups)
+    np.testing.assert_array_equal(again.score(X_test), fitted_dual.score(X_test))
+    other = DualScorer(TOY_DUAL, random_state=4).fit(X, y, groups=groups)
+    assert not np.array_equal(other.score(X_test), fitted_dual.score(X_test))
+
+
+def test_numpy_scores_equal_keras(toy, fitted_dual):
+    import keras
+
+    _, _, _, X_test, _ = toy
+    dual, base = fitted_dual.to_keras()
+    scaled = fitted_dual.scaler_.transform(X_test).astype(np.float32)
+    embedded = np.asarray(base(scaled, training=False))
+    np.testing.assert_allclose(embedded, fitted_dual.embed(X_test), atol=1e-5)
+    head = dual.get_layer("head_model")
+    anchor = np.repeat(fitted_dual.anchor_[None, :], len(X_test), axis=0)
+    keras_scores = np.asarray(head(keras.ops.square(anchor - embedded)))[:, 0]
+    np.testing.assert_allclose(keras_scores, fitted_dual.score(X_test), atol=1e-5)
+
+
+def test_keras_model_saves_to_keras_format(tmp_path, fitted_dual, toy):
+    import keras
+
+    dual, _ = fitted_dual.to_keras()
+    dual.save(tmp_path / "dual.keras")
+    again = keras.saving.load_model(tmp_path / "dual.keras")
+    x = fitted_dual.scaler_.transform(toy[3][:5]).astype(np.float32)
+    np.testing.assert_allclose(np.asarray(again([x, x[::-1]])), np.asarray(dual([x, x[::-1]])),
+                               atol=1e-6)
+
+
+def test_save_and_load_round_trip(tmp_path, fitted_dual, toy):
+    path = tmp_path / "cut.npz"
+    fitted_dual.save(path)
+    for loaded in (DualScorer.load(path), load_scorer(path)):
+        np.testing.assert_array_equal(loaded.score(toy[3]), fitted_dual.score(toy[3]))
+        assert loaded.config == fitted_dual.config
+    with pytest.raises(DataFormatError, match="holds a 'dual' scorer"):
+        SimpleScorer.load(path)
+    (tmp_path / "bad.npz").write_bytes(path.read_bytes()[:200])
+    with pytest.raises(DataFormatError, match="bad.npz"):
+        load_scorer(tmp_path / "bad.npz")
+
+
+def test_unfitted_and_bad_input(fitted_dual):
+    with pytest.raises(NotFittedError):
+        DualScorer(TOY_DUAL).score(np.zeros((2, 12)))
+    with pytest.raises(ValueError, match=r"expected \(n, 12\)"):
+        fitted_dual.score(np.zeros((2, 5)))
+    with pytest.raises(ValueError, match="NaN"):
+        fitted_dual.score(np.full((1, 12), np.nan))
+
+
+# --- baselines -----------------------------------------------------------------------------
+
+def test_simple_scorer_learns_and_round_trips(tmp_path, toy):
+    X, y, groups, X_test, y_test = toy
+    scorer = SimpleScorer(TOY_SIMPLE, random_state=1).fit(X, y, groups=groups)
+    assert (scorer.predict(X_test) == (y_test == 1)).mean() >= 0.9
+    scorer.save(tmp_path / "s.npz")
+    np.testing.assert_array_equal(load_scorer(tmp_path / "s.npz").score(X_test),
+                                  scorer.score(X_test))
+
+
+def test_multiclass_scorer_scores_the_mass_of_suitable_materials(tmp_path):
+    rng = np.random.default_rng(0)
+    materials = ["plastic", "paper", "wood", "metal", "foam"]
+    centres = rng.normal(scale=3.0, size=(5, 10))
+    labels = rng.integers(0, 5, 300)
+    X = centres[labels] + rng.normal(scale=0.5, size=(300, 10))
+    names = [materials[i] for i in labels]
+    clf = MulticlassScorer("hit", TOY_MULTICLASS, random_state=0).fit(X[:200], names[:200])
+    assert (np.array(clf.predict_material(X[200:])) == np.array(names[200:])).mean() >= 0.9
+    probs = clf.probabilities(X[200:])
+    np.testing.assert_allclose(probs.sum(axis=1), 1, atol=1e-9)
+    hit = [clf.classes_.index(m) for m in ("wood", "metal")]
+    np.testing.assert_allclose(clf.score(X[200:]), probs[:, hit].sum(axis=1))
+    truth = np.isin(np.array(names[200:]), ["wood", "metal"])
+    assert (clf.predict(X[200:]) == truth).mean() >= 0.9
+    clf.save(tmp_path / "m.npz")
+    again = load_scorer(tmp_path / "m.npz")
+    assert again.action == "hit"
+    np.testing.assert_array_equal(again.score(X[200:]), clf.score(X[200:]))
+    with pytest.raises(ValueError, match="not in the action table"):
+        MulticlassScorer("hit", TOY_MULTICLASS).fit(X[:10], ["glass"] * 10)

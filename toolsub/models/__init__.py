@@ -1,0 +1,14 @@
+"""Scorers: fitted for one action, they map inputs to a suitability in [0, 1].
+
+Importing this package does not import TensorFlow; fitting a learned scorer does.
+"""
+
+from toolsub.models.base import NotFittedError, Scorer, load_scorer
+from toolsub.models.config import (DUAL_CONFIGS, MATERIAL_DUAL, MATERIAL_MULTICLASS,
+                                   MATERIAL_SIMPLE, SHAPE_DUAL, SHAPE_SIMPLE, SIMPLE_CONFIGS,
+                                   DualConfig, Schedule, SimpleConfig)
+from toolsub.models.dual import DualScorer
+
+__all__ = ["DUAL_CONFIGS", "DualConfig", "DualScorer", "MATERIAL_DUAL", "MATERIAL_MULTICLASS",
+           "MATERIAL_SIMPLE", "NotFittedError", "SHAPE_DUAL", "SHAPE_SIMPLE", "SIMPLE_CONFIGS",
+           "Schedule", "Scorer", "SimpleConfig", "load_scorer"]

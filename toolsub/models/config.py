@@ -1,0 +1,103 @@
+"""Hyper-parameters of the learned scorers, one frozen config per model and modality.
+
+The defaults are the paper's; every per-action or per-modality difference is a value here,
+never a copy of code. Derive variants with ``dataclasses.replace``:
+
+>>> from dataclasses import replace
+>>> replace(SHAPE_DUAL, pairing="same-label")      # the released shape script's pairing
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """How long and how a network is trained.
+
+    ``validation_fraction`` > 0 holds out that share of the training *objects* (never pairs)
+    and stops when the validation loss has not improved for ``patience`` epochs, keeping the
+    best weights; 0 trains for exactly ``epochs`` epochs.
+    """
+
+    epochs: int
+    batch_size: int
+    learning_rate: float
+    validation_fraction: float = 0.0
+    patience: int = 0
+
+
+@dataclass(frozen=True)
+class DualConfig:
+    """A dual (Siamese) network: a shared base, a distance, a sigmoid head.
+
+    ``distance``: "squared" (the paper's L2 head, shape) or "absolute" (L1 head, material).
+    ``pairing``: "paper" (positive only when both examples suit the action) or "same-label"
+    (the released shape script: every pair of equal labels is positive).
+    ``pairs_per_epoch``: the size of the fixed, seeded, balanced pair set drawn from the
+    training split (4000 pairs = 40 batches of 100, as in the paper's schedule).
+    ``l2_head`` is the paper's lambda |w|^2 on the head weights (the paper gives no value);
+    ``l2_base`` optionally penalises the base layers too.
+    """
+
+    hidden: tuple[int, ...]
+    distance: str
+    schedules: dict[str, Schedule]
+    activation: str = "tanh"
+    dropout: float = 0.5
+    l2_head: float = 1e-3
+    l2_base: float = 0.0
+    pairing: str = "paper"
+    pairs_per_epoch: int = 4000
+
+
+@dataclass(frozen=True)
+class SimpleConfig:
+    """A plain feed-forward network trained on single examples (the Simple NN baseline), or,
+    with ``classes`` > 1, a softmax classifier (the multi-class material baseline)."""
+
+    hidden: tuple[int, ...]
+    activation: str
+    dropout: float
+    schedules: dict[str, Schedule]
+    classes: int = 1
+
+
+def _schedules(learning_rate: float, fast: Schedule) -> dict[str, Schedule]:
+    return {"paper": Schedule(epochs=4000, batch_size=100, learning_rate=learning_rate),
+            "fast": fast}
+
+
+#: The paper's shape network: 640 ESF features -> 100-100-25 tanh, squared-difference head.
+SHAPE_DUAL = DualConfig(
+    hidden=(100, 100, 25), distance="squared",
+    schedules=_schedules(1e-4, Schedule(epochs=300, batch_size=100, learning_rate=1e-3,
+                                        validation_fraction=0.2, patience=40)),
+)
+#: The paper's material network: 331 derivative bands -> 426-284-128 tanh, absolute head.
+MATERIAL_DUAL = DualConfig(
+    hidden=(426, 284, 128), distance="absolute",
+    schedules=_schedules(1e-3, Schedule(epochs=200, batch_size=100, learning_rate=1e-3,
+                                        validation_fraction=0.2, patience=30)),
+)
+#: Simple NN baselines (single examples, sigmoid output).
+SHAPE_SIMPLE = SimpleConfig(
+    hidden=(100, 100, 25), activation="tanh", dropout=0.5,
+    schedules=_schedules(1e-3, Schedule(epochs=300, batch_size=32, learning_rate=1e-3,
+                                        validation_fraction=0.2, patience=40)),
+)
+MATERIAL_SIMPLE = SimpleConfig(
+    hidden=(64, 64, 32, 32), activation="leaky_relu", dropout=0.5,
+    schedules=_schedules(1e-3, Schedule(epochs=300, batch_size=32, learning_rate=1e-3,
+                                        validation_fraction=0.2, patience=40)),
+)
+#: Multi-class material classifier after Erickson et al. (2019): softmax over five materials.
+MATERIAL_MULTICLASS = SimpleConfig(
+    hidden=(64, 64, 32, 32), activation="leaky_relu", dropout=0.25, classes=5,
+    schedules=_schedules(5e-4, Schedule(epochs=300, batch_size=32, learning_rate=5e-4,
+                                        validation_fraction=0.2, patience=40)),
+)
+
+DUAL_CONFIGS = {"shape": SHAPE_DUAL, "material": MATERIAL_DUAL}
+SIMPLE_CONFIGS = {"shape": SHAPE_SIMPLE, "material": MATERIAL_SIMPLE}

@@ -1,0 +1,194 @@
+"""The paper's dual (Siamese) network as a scorer, one per action and modality.
+
+>>> from toolsub.models import DualScorer, SHAPE_DUAL
+>>> scorer = DualScorer(SHAPE_DUAL, schedule="fast", random_state=0)
+>>> scorer.fit(train.features, train.labels, groups=train.objects)
+>>> scorer.score(test.features)        # sigmoid(w . d(anchor, f(x)) + b), numpy only
+
+Training pairs come from the training split only (see :mod:`toolsub.models.pairs`); after
+training, the anchor is the mean embedding of the suitable training examples and a new input is
+scored by the trained head on its distance to the anchor. ``schedule="paper"`` trains the paper's
+4000 epochs; ``"fast"`` (the default) stops early on a validation split by object.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from toolsub.models.base import (History, Scorer, check_training_data, config_from_dict, config_to_dict,
+                                 fit_standardiser, scaler_arrays, scaler_from_arrays)
+from toolsub.models.config import SHAPE_DUAL, DualConfig
+from toolsub.models.dense import DenseStack, sigmoid, stack_arrays, stack_from_arrays
+from toolsub.models.pairs import draw_pairs
+
+#: Validation pairs drawn from the held-out objects (fast schedule).
+VALIDATION_PAIRS = 1000
+
+
+class DualScorer(Scorer):
+    kind = "dual"
+
+    def __init__(self, config: DualConfig = SHAPE_DUAL, schedule: str = "fast",
+                 random_state: int = 0):
+        self.config = config
+        self.schedule = schedule
+        self.random_state = random_state
+
+    # --- fitting ---------------------------------------------------------------------------
+    def fit(self, X, y, groups=None) -> DualScorer:
+        """Train on features ``X`` (n, d) and suitability ``y`` (n,) of 0/1. ``groups`` names
+        the object of each row (default: every row its own object): validation splits never
+        cut an object in two."""
+        from toolsub.models import networks, training
+        import tensorflow as tf
+
+        X, y = check_training_data(X, y)
+        y = y.astype(int)
+        groups = np.arange(len(y)) if groups is None else np.asarray(groups)
+        config = self.config
+        schedule = config.schedules[self.schedule]
+        rng = np.random.default_rng(self.random_state)
+        seed = int(rng.integers(0, 2**31 - 1000))
+
+        if schedule.validation_fraction > 0:
+            train_rows, val_rows = training.object_split(groups, schedule.validation_fraction,
+                                                          rng, labels=y)
+        else:
+            train_rows, val_rows = np.arange(len(y)), np.array([], dtype=int)
+        self.scaler_ = fit_standardiser(X)
+        features = tf.constant(self.scaler_.transform(X).astype(np.float32))
+        pairs, targets = draw_pairs(y[train_rows], config.pairs_per_epoch, rng, config.pairing)
+        pairs = tf.constant(train_rows[pairs].astype(np.int32))
+        targets = tf.constant(targets)
+
+        base = networks.build_stack(X.shape[1], config.hidden, config.activation,
+                                    config.dropout, seed, "base", config.l2_base)
+        head = networks.build_head(config.hidden[-1], 1, "sigmoid", seed + 999, config.l2_head)
+        squared = config.distance == "squared"
+
+        embed_pairs = _pair_embedder(base, features, 2 * schedule.batch_size)
+
+        def pair_loss(pair_rows, pair_targets, training_flag):
+            n = tf.shape(pair_rows)[0]
+            h = embed_pairs(tf.concat([pair_rows[:, 0], pair_rows[:, 1]], axis=0), training_flag)
+            diff = h[:n] - h[n:]
+            probability = head(tf.square(diff) if squared else tf.abs(diff),
+                               training=training_flag)[:, 0]
+            return training.binary_cross_entropy(pair_targets, probability)
+
+        def batch_loss(indices, training_flag):
+            return pair_loss(tf.gather(pairs, indices), tf.gather(targets, indices),
+                             training_flag)
+
+        val_loss = None
+        if len(val_rows) and len(np.unique(y[val_rows])) == 2 and (y[val_rows] == 1).sum() >= 2:
+            val_pairs, val_targets = draw_pairs(y[val_rows], VALIDATION_PAIRS, rng,
+                                                config.pairing)
+            val_pairs = tf.constant(val_rows[val_pairs].astype(np.int32))
+            val_targets = tf.constant(val_targets)
+            val_loss = tf.function(lambda: pair_loss(val_pairs, val_targets, False))
+
+        self.history_ = training.train([base, head], batch_loss, int(pairs.shape[0]), schedule,
+                                       rng, val_loss)
+        self.base_ = _stack_of(base, config.activation)
+        kernel, bias = head.get_weights()
+        self.head_kernel_, self.head_bias_ = kernel[:, 0], bias
+        self.anchor_ = self.base_(self.scaler_.transform(X[y == 1])).mean(axis=0)
+        return self
+
+    @classmethod
+    def from_published(cls, modality: str, action: str) -> DualScorer:
+        """The authors' released network for ``modality`` and ``action`` as a fitted scorer
+        (from ``data/published``, converted by ``make data``)."""
+        from toolsub import published
+        from toolsub.models.config import DUAL_CONFIGS
+
+        model = published.load(modality, action)
+        scorer = cls(DUAL_CONFIGS[modality], schedule="paper", random_state=0)
+        scorer.scaler_ = model.scaler
+        scorer.base_ = model.base
+        scorer.head_kernel_ = model.weights.head.kernel[:, 0]
+        scorer.head_bias_ = model.weights.head.bias
+        scorer.anchor_ = model.anchor
+        scorer.history_ = History()
+        return scorer
+
+    # --- scoring ---------------------------------------------------------------------------
+    def embed(self, X) -> np.ndarray:
+        """The base network's embedding of raw features ``X``."""
+        X = self._check_input(X)
+        return self.base_(self.scaler_.transform(X))
+
+    def score(self, X) -> np.ndarray:
+        diff = self.anchor_ - self.embed(X)
+        d = np.square(diff) if self.config.distance == "squared" else np.abs(diff)
+        return sigmoid(d.astype(np.float64) @ self.head_kernel_ + self.head_bias_[0])
+
+    def to_keras(self):
+        """The fitted network as Keras models ``(dual, base)``, weights set (imports Keras)."""
+        from toolsub.models import networks
+
+        base = networks.build_stack(len(self.scaler_.mean), self.config.hidden,
+                                    self.config.activation, self.config.dropout, 0, "base")
+        head = networks.build_head(self.config.hidden[-1], 1, "sigmoid", 0)
+        base.set_weights([w for k, b in zip(self.base_.kernels, self.base_.biases)
+                          for w in (k, b)])
+        head.set_weights([self.head_kernel_[:, None], self.head_bias_])
+        return networks.build_dual(base, head, self.config.distance), base
+
+    # --- saving ----------------------------------------------------------------------------
+    def _arrays(self):
+        arrays = {**scaler_arrays(self.scaler_), **stack_arrays("base", self.base_),
+                  "head_kernel": self.head_kernel_, "head_bias": self.head_bias_,
+                  "anchor": self.anchor_}
+        meta = {"config": config_to_dict(self.config), "schedule": self.schedule,
+                "random_state": self.random_state,
+                "history": {"epochs": len(self.history_.train_loss),
+                            "best_epoch": self.history_.best_epoch,
+                            "seconds": round(self.history_.seconds, 3)}}
+        return arrays, meta
+
+    @classmethod
+    def _from_saved(cls, arrays, meta) -> DualScorer:
+        config = config_from_dict(meta["config"])
+        scorer = cls(config, meta["schedule"], meta["random_state"])
+        scorer.scaler_ = scaler_from_arrays(arrays)
+        scorer.base_ = stack_from_arrays("base", arrays, config.activation)
+        scorer.head_kernel_ = arrays["head_kernel"]
+        scorer.head_bias_ = arrays["head_bias"]
+        scorer.anchor_ = arrays["anchor"]
+        scorer.history_ = History(best_epoch=meta["history"]["best_epoch"],
+                                  seconds=meta["history"]["seconds"])
+        return scorer
+
+
+def _pair_embedder(base, features, rows_per_batch: int):
+    """``embed(rows, training)``: the base network applied to ``features[rows]``.
+
+    When the training set has fewer examples than a batch has rows (two per pair), the first
+    layer's product ``features @ W1`` is computed once per step for every example and its rows
+    gathered, instead of once per row: the same numbers (the layer is linear before its bias
+    and activation, and dropout still draws a mask per row), for less work.
+    """
+    import tensorflow as tf
+
+    dense = [layer for layer in base.layers if layer.__class__.__name__ == "Dense"]
+    if features.shape[0] >= rows_per_batch:
+        return lambda rows, training: base(tf.gather(features, rows), training=training)
+    first = dense[0]
+    rest = base.layers[base.layers.index(first) + 1:]
+
+    def embed(rows, training):
+        h = tf.gather(tf.matmul(features, first.kernel), rows) + first.bias
+        for layer in rest:
+            h = layer(h, training=training)
+        return h
+
+    return embed
+
+
+def _stack_of(model, activation: str) -> DenseStack:
+    """The Dense layers of a built stack, as arrays."""
+    dense = [layer for layer in model.layers if layer.__class__.__name__ == "Dense"]
+    return DenseStack(kernels=tuple(l.kernel.numpy() for l in dense),
+                      biases=tuple(l.bias.numpy() for l in dense), activation=activation)

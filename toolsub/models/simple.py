@@ -1,0 +1,192 @@
+"""The baselines trained on single examples: the Simple NN and the multi-class material classifier.
+
+>>> SimpleScorer(SHAPE_SIMPLE).fit(X, y).score(X_new)          # sigmoid output, one action
+>>> clf = MulticlassScorer("hit").fit(X, materials)           # softmax over five materials
+>>> clf.score(X_new)      # probability mass of the materials that suit "hit"
+>>> clf.predict(X_new)    # whether the most probable material suits "hit"
+
+Both share one network builder and the training loop of the dual networks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from toolsub.actions import ActionTable, default_table
+from toolsub.models.base import (History, Scorer, check_training_data, config_from_dict,
+                                 config_to_dict, fit_standardiser, scaler_arrays,
+                                 scaler_from_arrays)
+from toolsub.models.config import MATERIAL_MULTICLASS, SHAPE_SIMPLE, SimpleConfig
+from toolsub.models.dense import DenseStack, sigmoid, softmax, stack_arrays, stack_from_arrays
+
+
+class _FeedForward(Scorer):
+    """A stack of hidden layers and an output layer, trained with cross-entropy."""
+
+    def __init__(self, config: SimpleConfig, schedule: str = "fast", random_state: int = 0):
+        self.config = config
+        self.schedule = schedule
+        self.random_state = random_state
+
+    def _fit_network(self, X: np.ndarray, targets: np.ndarray, groups, stratify) -> None:
+        from toolsub.models import networks, training
+        import tensorflow as tf
+
+        config = self.config
+        schedule = config.schedules[self.schedule]
+        rng = np.random.default_rng(self.random_state)
+        seed = int(rng.integers(0, 2**31 - 1000))
+        groups = np.arange(len(X)) if groups is None else np.asarray(groups)
+        if schedule.validation_fraction > 0:
+            train_rows, val_rows = training.object_split(groups, schedule.validation_fraction,
+                                                          rng, labels=stratify)
+        else:
+            train_rows, val_rows = np.arange(len(X)), np.array([], dtype=int)
+        self.scaler_ = fit_standardiser(X)
+        features = tf.constant(self.scaler_.transform(X).astype(np.float32))
+        multiclass = config.classes > 1
+        labels = tf.constant(targets.astype(np.int32 if multiclass else np.float32))
+        body = networks.build_stack(X.shape[1], config.hidden, config.activation,
+                                    config.dropout, seed, "body")
+        out = networks.build_head(config.hidden[-1], config.classes,
+                                  "softmax" if multiclass else "sigmoid", seed + 999,
+                                  name="output")
+
+        def loss_of(rows, training_flag):
+            p = out(body(tf.gather(features, rows), training=training_flag),
+                    training=training_flag)
+            y = tf.gather(labels, rows)
+            return training.categorical_cross_entropy(y, p) if multiclass \
+                else training.binary_cross_entropy(y, p[:, 0])
+
+        train_t = tf.constant(train_rows.astype(np.int32))
+        val_loss = None
+        if len(val_rows):
+            val_t = tf.constant(val_rows.astype(np.int32))
+            val_loss = tf.function(lambda: loss_of(val_t, False))
+        self.history_ = training.train(
+            [body, out], lambda idx, flag: loss_of(tf.gather(train_t, idx), flag),
+            len(train_rows), schedule, rng, val_loss)
+        dense = [l for l in body.layers if l.__class__.__name__ == "Dense"]
+        self.body_ = DenseStack(kernels=tuple(l.kernel.numpy() for l in dense),
+                                biases=tuple(l.bias.numpy() for l in dense),
+                                activation=config.activation)
+        self.out_kernel_, self.out_bias_ = (np.asarray(w) for w in out.get_weights())
+
+    def _logits(self, X) -> np.ndarray:
+        X = self._check_input(X)
+        h = self.body_(self.scaler_.transform(X))
+        return h.astype(np.float64) @ self.out_kernel_ + self.out_bias_
+
+    def _arrays(self):
+        arrays = {**scaler_arrays(self.scaler_), **stack_arrays("body", self.body_),
+                  "out_kernel": self.out_kernel_, "out_bias": self.out_bias_}
+        meta = {"config": config_to_dict(self.config), "schedule": self.schedule,
+                "random_state": self.random_state,
+                "history": {"epochs": len(self.history_.train_loss),
+                            "best_epoch": self.history_.best_epoch,
+                            "seconds": round(self.history_.seconds, 3)},
+                **self._extra_meta()}
+        return arrays, meta
+
+    def _extra_meta(self) -> dict:
+        return {}
+
+    @classmethod
+    def _restore(cls, scorer, arrays, meta):
+        scorer.scaler_ = scaler_from_arrays(arrays)
+        scorer.body_ = stack_from_arrays("body", arrays, scorer.config.activation)
+        scorer.out_kernel_, scorer.out_bias_ = arrays["out_kernel"], arrays["out_bias"]
+        scorer.history_ = History(best_epoch=meta["history"]["best_epoch"],
+                                  seconds=meta["history"]["seconds"])
+        return scorer
+
+
+class SimpleScorer(_FeedForward):
+    """The Simple NN baseline: single examples, sigmoid output = suitability."""
+
+    kind = "simple"
+
+    def __init__(self, config: SimpleConfig = SHAPE_SIMPLE, schedule: str = "fast",
+                 random_state: int = 0):
+        super().__init__(config, schedule, random_state)
+
+    def fit(self, X, y, groups=None) -> SimpleScorer:
+        X, y = check_training_data(X, y)
+        y = y.astype(int)
+        self._fit_network(X, y, groups, stratify=y)
+        return self
+
+    def score(self, X) -> np.ndarray:
+        return sigmoid(self._logits(X)[:, 0])
+
+    @classmethod
+    def _from_saved(cls, arrays, meta):
+        scorer = cls(config_from_dict(meta["config"]), meta["schedule"], meta["random_state"])
+        return cls._restore(scorer, arrays, meta)
+
+
+class MulticlassScorer(_FeedForward):
+    """Material classification after Erickson et al. (2019), turned into an action score.
+
+    Fitted on material names; ``score`` is the predicted probability that the material suits
+    ``action`` (the mass of its suitable materials in ``table``), ``predict`` whether the most
+    probable material suits it.
+    """
+
+    kind = "multiclass"
+
+    def __init__(self, action: str, config: SimpleConfig = MATERIAL_MULTICLASS,
+                 schedule: str = "fast", random_state: int = 0,
+                 table: ActionTable | None = None):
+        super().__init__(config, schedule, random_state)
+        self.action = action
+        self.table = table
+
+    def _table(self) -> ActionTable:
+        return self.table if self.table is not None else default_table()
+
+    def fit(self, X, materials, groups=None) -> MulticlassScorer:
+        table = self._table()
+        self.action = table.check(self.action)
+        X, materials = check_training_data(X, materials)
+        self.classes_ = tuple(table.materials)
+        if self.config.classes != len(self.classes_):
+            raise ValueError(f"the config has {self.config.classes} classes, the table "
+                             f"{len(self.classes_)} materials")
+        unknown = sorted(set(materials) - set(self.classes_))
+        if unknown:
+            raise ValueError(f"materials not in the action table: {unknown}")
+        codes = np.array([self.classes_.index(m) for m in materials])
+        self.suits_ = np.array([m in table.suits[self.action] for m in self.classes_])
+        self._fit_network(X, codes, groups, stratify=codes)
+        return self
+
+    def probabilities(self, X) -> np.ndarray:
+        """(n, materials) softmax output, columns in ``classes_`` order."""
+        return softmax(self._logits(X))
+
+    def predict_material(self, X) -> list[str]:
+        return [self.classes_[i] for i in self.probabilities(X).argmax(axis=1)]
+
+    def score(self, X) -> np.ndarray:
+        return self.probabilities(X)[:, self.suits_].sum(axis=1)
+
+    def predict(self, X, threshold: float | None = None) -> np.ndarray:
+        """Whether the most probable material suits the action (``threshold``: use the score
+        instead)."""
+        if threshold is not None:
+            return self.score(X) >= threshold
+        return self.suits_[self.probabilities(X).argmax(axis=1)]
+
+    def _extra_meta(self) -> dict:
+        return {"action": self.action, "classes": list(self.classes_),
+                "suits": self.suits_.tolist()}
+
+    @classmethod
+    def _from_saved(cls, arrays, meta):
+        scorer = cls(meta["action"], config_from_dict(meta["config"]), meta["schedule"],
+                     meta["random_state"])
+        scorer.classes_ = tuple(meta["classes"])
+        scorer.suits_ = np.array(meta["suits"], dtype=bool)
+        return cls._restore(scorer, arrays, meta)
