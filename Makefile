@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test bench-esf clean
+.PHONY: help setup data test bench-esf bench-train clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -33,6 +33,9 @@ test: data ## run the test suite (unit tests and checks on data/)
 bench-esf: data ## ESF speed against stock PCL, and fidelity to the authors' ESF tables
 	$(PY) benchmarks/esf_speed.py
 	$(PY) benchmarks/esf_fidelity.py
+
+bench-train: data ## training time and accuracy of the shape networks, paper vs fast schedule
+	$(PY) benchmarks/train_schedules.py
 
 clean: ## remove the environment and build outputs (data/ and results/ stay)
 	rm -rf $(VENV) build *.egg-info .pytest_cache

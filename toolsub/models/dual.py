@@ -120,7 +120,8 @@ class DualScorer(Scorer):
         return self.base_(self.scaler_.transform(X))
 
     def score(self, X) -> np.ndarray:
-        diff = self.anchor_ - self.embed(X)
+        embedded = self.embed(X)
+        diff = self.anchor_ - embedded
         d = np.square(diff) if self.config.distance == "squared" else np.abs(diff)
         return sigmoid(d.astype(np.float64) @ self.head_kernel_ + self.head_bias_[0])
 
