@@ -172,15 +172,19 @@ _UNPICKLE_ERRORS = (pickle.UnpicklingError, EOFError, ValueError, TypeError, Key
                     AttributeError, UnicodeDecodeError, struct.error)
 
 
+def _unpickle(path: str, what: str):
+    raw = _read_bytes(path)
+    try:
+        return RestrictedUnpickler(io.BytesIO(raw)).load()
+    except _UNPICKLE_ERRORS as exc:
+        raise DataFormatError(path, f"not a readable {what} ({exc})") from None
+
+
 def read_legacy_pickle(path: str | os.PathLike):
     """Read a Python-2 era pickle that should hold only plain values and numpy arrays (lists,
     tuples, dicts, strings, numbers), through :class:`RestrictedUnpickler`."""
     path = os.fspath(path)
-    raw = _read_bytes(path)
-    try:
-        obj = RestrictedUnpickler(io.BytesIO(raw)).load()
-    except _UNPICKLE_ERRORS as exc:
-        raise DataFormatError(path, f"not a readable pickle of plain data ({exc})") from None
+    obj = _unpickle(path, "pickle of plain data")
     if isinstance(obj, (_ScalerState, _JoblibArray)):
         raise DataFormatError(path, "holds a scikit-learn object, not plain data")
     return obj
@@ -189,11 +193,7 @@ def read_legacy_pickle(path: str | os.PathLike):
 def read_legacy_scaler(path: str | os.PathLike) -> Standardiser:
     """Read a released ``StandardScaler`` pickle (Python 2, joblib) into a :class:`Standardiser`."""
     path = os.fspath(path)
-    raw = _read_bytes(path)
-    try:
-        obj = RestrictedUnpickler(io.BytesIO(raw)).load()
-    except _UNPICKLE_ERRORS as exc:
-        raise DataFormatError(path, f"not a readable scaler pickle ({exc})") from None
+    obj = _unpickle(path, "scaler pickle")
     if not isinstance(obj, _ScalerState):
         raise DataFormatError(path, f"the pickle holds a {type(obj).__name__}, not a "
                                     f"StandardScaler")

@@ -44,17 +44,11 @@ class DualScorer(Scorer):
 
         X, y = check_training_data(X, y)
         y = y.astype(int)
-        groups = np.arange(len(y)) if groups is None else np.asarray(groups)
         config = self.config
-        schedule = config.schedules[self.schedule]
-        rng = np.random.default_rng(self.random_state)
-        seed = int(rng.integers(0, 2**31 - 1000))
-
-        if schedule.validation_fraction > 0:
-            train_rows, val_rows = training.object_split(groups, schedule.validation_fraction,
-                                                          rng, labels=y)
-        else:
-            train_rows, val_rows = np.arange(len(y)), np.array([], dtype=int)
+        setup = training.prepare_fit(config.schedules[self.schedule], self.random_state, groups,
+                                     len(y), stratify=y)
+        schedule, rng, seed = setup.schedule, setup.rng, setup.seed
+        train_rows, val_rows = setup.train_rows, setup.val_rows
         self.scaler_ = fit_standardiser(X)
         features = tf.constant(self.scaler_.transform(X).astype(np.float32))
         pairs, targets = draw_pairs(y[train_rows], config.pairs_per_epoch, rng, config.pairing)

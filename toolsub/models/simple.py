@@ -33,15 +33,10 @@ class _FeedForward(Scorer):
         import tensorflow as tf
 
         config = self.config
-        schedule = config.schedules[self.schedule]
-        rng = np.random.default_rng(self.random_state)
-        seed = int(rng.integers(0, 2**31 - 1000))
-        groups = np.arange(len(X)) if groups is None else np.asarray(groups)
-        if schedule.validation_fraction > 0:
-            train_rows, val_rows = training.object_split(groups, schedule.validation_fraction,
-                                                          rng, labels=stratify)
-        else:
-            train_rows, val_rows = np.arange(len(X)), np.array([], dtype=int)
+        setup = training.prepare_fit(config.schedules[self.schedule], self.random_state, groups,
+                                     len(X), stratify=stratify)
+        schedule, rng, seed = setup.schedule, setup.rng, setup.seed
+        train_rows, val_rows = setup.train_rows, setup.val_rows
         self.scaler_ = fit_standardiser(X)
         features = tf.constant(self.scaler_.transform(X).astype(np.float32))
         multiclass = config.classes > 1

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable
+from dataclasses import dataclass
 import numpy as np
 
 from toolsub.models.base import History
@@ -102,6 +103,32 @@ def train(models: list[keras.Model], batch_loss: Callable, n_items: int, schedul
             model.set_weights(weights)
     history.seconds = time.perf_counter() - start
     return history
+
+
+@dataclass(frozen=True)
+class FitSetup:
+    """What every fit starts from: the schedule, the random streams, the split by object."""
+
+    schedule: Schedule
+    rng: np.random.Generator      # pairs, splits, batch order
+    seed: int                     # layer initialisation and dropout
+    train_rows: np.ndarray
+    val_rows: np.ndarray
+
+
+def prepare_fit(schedule: Schedule, random_state: int, groups, n_rows: int,
+                stratify: np.ndarray) -> FitSetup:
+    """Seed the run from ``random_state`` and split the rows by object (``groups``; default:
+    each row its own object) when the schedule validates."""
+    rng = np.random.default_rng(random_state)
+    seed = int(rng.integers(0, 2**31 - 1000))
+    groups = np.arange(n_rows) if groups is None else np.asarray(groups)
+    if schedule.validation_fraction > 0:
+        train_rows, val_rows = object_split(groups, schedule.validation_fraction, rng,
+                                            labels=stratify)
+    else:
+        train_rows, val_rows = np.arange(n_rows), np.array([], dtype=int)
+    return FitSetup(schedule, rng, seed, train_rows, val_rows)
 
 
 def binary_cross_entropy(y, p):
