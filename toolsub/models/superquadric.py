@@ -1,0 +1,57 @@
+"""The superquadric baseline's scorer: nearest neighbours in the space of two-part SQ models.
+
+>>> from toolsub.features.superquadrics import fit_tool
+>>> X = np.stack([fit_tool(points).features for points in clouds])
+>>> scorer = SuperquadricScorer().fit(X, y)
+>>> scorer.score(X_new)
+
+Why nearest neighbours: a few dozen to a few hundred tools per action, a 14-dimensional
+parameter vector, and classes that are unions of tool families (a spatula and a pan both flip)
+rule out one Gaussian per class, and leave too little data to train a network. A k-nearest
+neighbour vote on standardised vectors needs no training, follows any class shape, and its
+smoothed vote ``(suitable neighbours + 1/2) / (k + 1)`` is a probability-like score in (0, 1)
+that ranks candidates. Abelha et al. matched candidate SQ parameters to the canonical tools' ones;
+this is the same idea with the labelled training tools as the canonical set.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from toolsub.models.base import (Scorer, check_training_data, fit_standardiser, scaler_arrays,
+                                 scaler_from_arrays)
+
+
+class SuperquadricScorer(Scorer):
+    kind = "superquadric"
+
+    def __init__(self, k: int = 5, random_state: int = 0):
+        self.k = k
+        self.random_state = random_state  # unused: the vote is deterministic; kept for clones
+
+    def fit(self, X, y, groups=None) -> SuperquadricScorer:
+        X, y = check_training_data(X, y)
+        self.scaler_ = fit_standardiser(X)
+        self.examples_ = self.scaler_.transform(X)
+        self.labels_ = np.asarray(y).astype(int)
+        return self
+
+    def score(self, X) -> np.ndarray:
+        X = self.scaler_.transform(self._check_input(X))
+        k = min(self.k, len(self.labels_))
+        distances = ((X[:, None, :] - self.examples_[None, :, :]) ** 2).sum(axis=2)
+        nearest = np.argsort(distances, axis=1, kind="stable")[:, :k]
+        votes = self.labels_[nearest].sum(axis=1)
+        return (votes + 0.5) / (k + 1)
+
+    def _arrays(self):
+        return ({**scaler_arrays(self.scaler_), "examples": self.examples_,
+                 "labels": self.labels_}, {"k": self.k, "random_state": self.random_state})
+
+    @classmethod
+    def _from_saved(cls, arrays, meta):
+        scorer = cls(k=meta["k"], random_state=meta["random_state"])
+        scorer.scaler_ = scaler_from_arrays(arrays)
+        scorer.examples_ = arrays["examples"]
+        scorer.labels_ = arrays["labels"]
+        return scorer

@@ -1,0 +1,59 @@
+"""Pictures a reader can check at a glance. Matplotlib is imported only here.
+
+>>> from toolsub.plotting import draw_tool_fit
+>>> draw_tool_fit(points, fit_tool(points), "fit.png", title="hammer")
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+PART_COLOURS = ("tab:orange", "tab:blue")
+
+
+def draw_tool_fit(points: np.ndarray, tool, path: str | os.PathLike | None = None, *,
+                  title: str | None = None, ax=None, max_points: int = 3000, seed: int = 0):
+    """Draw a cloud (grey dots) with its fitted superquadric parts (coloured wireframes).
+
+    ``tool`` is a :class:`~toolsub.features.superquadrics.ToolFit` or a single
+    :class:`~toolsub.features.superquadrics.Superquadric`. Saves a PNG when ``path`` is given;
+    draws into ``ax`` (a 3-D axes) when given. Returns the figure.
+    """
+    import matplotlib
+
+    if ax is None and path is not None:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure = ax.figure if ax is not None else plt.figure(figsize=(4.5, 4.5))
+    ax = ax or figure.add_subplot(projection="3d")
+    points = np.asarray(points, dtype=np.float64)
+    if len(points) > max_points:
+        points = points[np.random.default_rng(seed).choice(len(points), max_points,
+                                                           replace=False)]
+    ax.scatter(*points.T, s=1, c="0.55", alpha=0.5, depthshade=False)
+    parts = getattr(tool, "parts", (tool,))
+    for part, colour in zip(parts, PART_COLOURS):
+        surface = part.surface(18)
+        ax.plot_wireframe(surface[..., 0], surface[..., 1], surface[..., 2], color=colour,
+                          linewidth=0.5, alpha=0.8)
+    _equal_axes(ax, points)
+    ax.set_axis_off()
+    label = title or ""
+    residual = getattr(tool, "residual", None)
+    if residual is not None:
+        label = f"{label}\nresidual {residual:.3f}".strip()
+    ax.set_title(label, fontsize=9)
+    if path is not None:
+        figure.savefig(path, dpi=120, bbox_inches="tight")
+        plt.close(figure)
+    return figure
+
+
+def _equal_axes(ax, points: np.ndarray) -> None:
+    centre = (points.max(axis=0) + points.min(axis=0)) / 2
+    radius = (points.max(axis=0) - points.min(axis=0)).max() / 2
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
+        setter(c - radius, c + radius)
