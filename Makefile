@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test bench-esf bench-train clean
+.PHONY: help setup data test bench-esf bench-train bench-sq clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -36,6 +36,9 @@ bench-esf: data ## ESF speed against stock PCL, and fidelity to the authors' ESF
 
 bench-train: data ## training time and accuracy of the shape networks, paper vs fast schedule
 	$(PY) benchmarks/train_schedules.py
+
+bench-sq: data ## superquadric fit time and quality over the released clouds
+	$(PY) benchmarks/superquadric_fits.py
 
 clean: ## remove the environment and build outputs (data/ and results/ stay)
 	rm -rf $(VENV) build *.egg-info .pytest_cache

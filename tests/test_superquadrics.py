@@ -128,3 +128,26 @@ def test_superquadric_scorer_votes_by_neighbours(tmp_path):
     assert scores[0] == pytest.approx(5.5 / 6) and scores[1] == pytest.approx(0.5 / 6)
     scorer.save(tmp_path / "sq.npz")
     np.testing.assert_array_equal(load_scorer(tmp_path / "sq.npz").score(X), scorer.score(X))
+
+
+def test_pictures_and_the_notebook_that_shows_them(tmp_path):
+    import ast
+    import json
+    from pathlib import Path
+
+    from toolsub.plotting import draw_tool_fit, superquadric_gallery
+
+    rng = np.random.default_rng(0)
+    handle = sample_sq((0.1, 0.1, 1.0), (0.2, 1.0), 800, rng)
+    head = sample_sq((0.5, 0.25, 0.3), (0.2, 0.2), 800, rng) + [0, 0, 1.3]
+    tool = np.vstack([handle, head])
+    draw_tool_fit(tool, fit_tool(tool), tmp_path / "one.png", title="hammer")
+    superquadric_gallery({"hit": [("a", tool), ("b", tool * 2)]}, tmp_path / "grid.png")
+    for name in ("one.png", "grid.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    notebook = json.loads((Path(__file__).parent.parent / "notebooks" /
+                           "superquadrics.ipynb").read_text())
+    code = [c for c in notebook["cells"] if c["cell_type"] == "code"]
+    assert any("superquadric_gallery" in "".join(c["source"]) for c in code)
+    for cell in code:
+        ast.parse("".join(cell["source"]))

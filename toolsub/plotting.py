@@ -57,3 +57,32 @@ def _equal_axes(ax, points: np.ndarray) -> None:
     radius = (points.max(axis=0) - points.min(axis=0)).max() / 2
     for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
         setter(c - radius, c + radius)
+
+
+def superquadric_gallery(examples: dict[str, list], path: str | os.PathLike | None = None, *,
+                         seed: int = 0):
+    """A grid of two-part SQ fits: one row per action, one column per tool.
+
+    ``examples`` maps an action to a list of ``(name, points)``. Returns the figure (and saves
+    a PNG at ``path``); the fits are computed here, with ``seed``.
+    """
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from toolsub.features.superquadrics import fit_tool
+
+    rows = len(examples)
+    columns = max(len(v) for v in examples.values())
+    figure = plt.figure(figsize=(2.6 * columns, 2.6 * rows))
+    for r, (action, tools) in enumerate(examples.items()):
+        for c, (name, points) in enumerate(tools):
+            ax = figure.add_subplot(rows, columns, r * columns + c + 1, projection="3d")
+            draw_tool_fit(points, fit_tool(points, seed=seed), ax=ax, title=f"{action}: {name}")
+    figure.tight_layout()
+    if path is not None:
+        figure.savefig(path, dpi=110, bbox_inches="tight")
+        plt.close(figure)
+    return figure

@@ -1,0 +1,53 @@
+"""Superquadric fitting speed and quality over the released clouds (one core).
+
+    python benchmarks/superquadric_fits.py          # or: make bench-sq
+
+Fits the two-part tool model (two SQs) to every training cloud under data/point_clouds and to
+the 30 real-object clouds, one after the other on one core, and prints the median and worst fit
+time per object and the median residual (RMS radial distance / the part's largest size), next
+to the paper's 342.27 s per object for Abelha et al.'s fitting. Writes the per-object numbers
+to results/benchmarks/superquadric_fits.csv.
+"""
+
+from __future__ import annotations
+
+import csv
+import statistics
+import time
+from pathlib import Path
+
+from toolsub import datasets
+from toolsub.features.superquadrics import fit_tool
+from toolsub.io.ply import read_points
+
+
+def main() -> None:
+    sets = {"training clouds": datasets.training_cloud_paths(),
+            "real-object clouds": datasets.real_objects().cloud_paths}
+    out = Path("results/benchmarks/superquadric_fits.csv")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for label, paths in sets.items():
+        for path in paths:
+            points = read_points(path)
+            start = time.perf_counter()
+            tool = fit_tool(points, seed=0)
+            rows.append({"set": label, "object": path.name, "points": len(points),
+                         "seconds": time.perf_counter() - start, "residual": tool.residual})
+    with open(out, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    print("| clouds | objects | median s/object | worst s/object (object) | median residual |")
+    print("|---|---:|---:|---|---:|")
+    for label in sets:
+        part = [r for r in rows if r["set"] == label]
+        worst = max(part, key=lambda r: r["seconds"])
+        print(f"| {label} | {len(part)} | {statistics.median(r['seconds'] for r in part):.3f} | "
+              f"{worst['seconds']:.2f} ({worst['object']}) | "
+              f"{statistics.median(r['residual'] for r in part):.3f} |")
+    print("\nAbelha et al. as reported in the paper: 342.27 s per object")
+
+
+if __name__ == "__main__":
+    main()
