@@ -6,7 +6,9 @@ Fits the two-part tool model (two SQs) to every training cloud under data/point_
 the 30 real-object clouds, one after the other on one core, and prints the median and worst fit
 time per object and the median residual (RMS radial distance / the part's largest size), next
 to the paper's 342.27 s per object for Abelha et al.'s fitting. Writes the per-object numbers
-to results/benchmarks/superquadric_fits.csv.
+to results/benchmarks/superquadric_fits.csv. Then, through the common scorer interface, the
+experiment-1 accuracy of the SQ scorer per action (trained on the authors' training table of
+that action, tested on the 30 test objects), next to the paper's 67 % for Abelha et al.
 """
 
 from __future__ import annotations
@@ -16,9 +18,13 @@ import statistics
 import time
 from pathlib import Path
 
+import numpy as np
+
 from toolsub import datasets
+from toolsub.actions import ACTIONS
 from toolsub.features.superquadrics import fit_tool
 from toolsub.io.ply import read_points
+from toolsub.models.superquadric import SuperquadricScorer
 
 
 def main() -> None:
@@ -27,6 +33,7 @@ def main() -> None:
     out = Path("results/benchmarks/superquadric_fits.csv")
     out.parent.mkdir(parents=True, exist_ok=True)
     rows = []
+    features = {}
     for label, paths in sets.items():
         for path in paths:
             points = read_points(path)
@@ -34,6 +41,7 @@ def main() -> None:
             tool = fit_tool(points, seed=0)
             rows.append({"set": label, "object": path.name, "points": len(points),
                          "seconds": time.perf_counter() - start, "residual": tool.residual})
+            features[path.name] = tool.features
     with open(out, "w", newline="") as fh:
         writer = csv.DictWriter(fh, list(rows[0]))
         writer.writeheader()
@@ -47,6 +55,18 @@ def main() -> None:
               f"{worst['seconds']:.2f} ({worst['object']}) | "
               f"{statistics.median(r['residual'] for r in part):.3f} |")
     print("\nAbelha et al. as reported in the paper: 342.27 s per object")
+
+    print("\n| action | SQ scorer accuracy, experiment 1 (30 test objects) |")
+    print("|---|---:|")
+    accuracies = []
+    for action in ACTIONS:
+        train, test = datasets.shape_train(action), datasets.shape_test(action)
+        scorer = SuperquadricScorer().fit(np.stack([features[n] for n in train.objects]),
+                                          train.labels)
+        predicted = scorer.predict(np.stack([features[n] for n in test.objects]))
+        accuracies.append(float(np.mean(predicted == (test.labels == 1))))
+        print(f"| {action} | {accuracies[-1]:.3f} |")
+    print(f"| mean | {np.mean(accuracies):.3f} (paper, Abelha et al.: 0.67) |")
 
 
 if __name__ == "__main__":
