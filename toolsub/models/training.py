@@ -14,32 +14,32 @@ dropout. The same seed gives the same weights.
 from __future__ import annotations
 
 import copy
+import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
+
 import numpy as np
 
 from toolsub.models.base import History
 from toolsub.models.config import Schedule
 from toolsub.models.networks import keras
+from toolsub.progress import progress_bar
 
 import tensorflow as tf  # noqa: E402  (after networks: it sets the Keras backend)
-import os as _os
-JIT = _os.environ.get("TOOLSUB_JIT", "0") == "1"
 
 
 def train(models: list[keras.Model], batch_loss: Callable, n_items: int, schedule: Schedule,
           rng: np.random.Generator, val_loss: Callable | None = None,
-          on_epoch: Callable[[int, float], None] | None = None) -> History:
+          progress: bool | None = None) -> History:
     """Minimise ``batch_loss(indices, training=True)`` over the variables of ``models``.
 
     ``batch_loss`` maps an int32 tensor of item indices (pairs or examples) to the mean loss of
     that batch, built from TensorFlow ops; ``n_items`` is how many items there are. Each epoch
     visits every item once in a fresh order. With ``val_loss`` (a no-argument callable returning
     the validation loss) and ``schedule.patience``, training stops early and keeps the best
-    weights.
+    weights. A progress bar shows on a terminal (``progress=None``) or when asked.
     """
-    import time
-
     start = time.perf_counter()
     variables = [v for m in models for v in m.trainable_variables]
     optimizer = keras.optimizers.Adam(learning_rate=schedule.learning_rate)
@@ -59,18 +59,19 @@ def train(models: list[keras.Model], batch_loss: Callable, n_items: int, schedul
         optimizer.apply(grads, variables)
         return loss * tf.cast(tf.shape(indices)[0], tf.float32)
 
-    # Full batches run inside one compiled loop (XLA fuses the small element-wise ops); a last,
-    # smaller batch, as Keras' fit would also make, runs as one more compiled step.
+    # Full batches run inside one compiled loop; a last, smaller batch, as Keras' fit would
+    # also make, runs as one more compiled step. (XLA, jit_compile=True, was measured slower
+    # here: 24 s against 15 s for 200 epochs of the shape network.)
     n_full, remainder = divmod(n_items, batch)
 
-    @tf.function(jit_compile=JIT)
+    @tf.function
     def run_full_batches(batches):
         total = tf.constant(0.0)
         for b in tf.range(n_full):
             total += step(batches[b])
         return total
 
-    run_last_batch = tf.function(step, jit_compile=JIT)
+    run_last_batch = tf.function(step)
 
     def run_epoch(order):
         total = run_full_batches(tf.constant(order[:n_full * batch].reshape(n_full, batch)))
@@ -78,6 +79,8 @@ def train(models: list[keras.Model], batch_loss: Callable, n_items: int, schedul
             total += run_last_batch(tf.constant(order[n_full * batch:]))
         return total / n_items
 
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = progress_bar(schedule.epochs, show=show, unit="epoch", desc="training")
     history = History()
     best = np.inf
     best_weights = None
@@ -96,8 +99,8 @@ def train(models: list[keras.Model], batch_loss: Callable, n_items: int, schedul
                     break
         else:
             history.best_epoch = epoch
-        if on_epoch is not None:
-            on_epoch(epoch, history.train_loss[-1])
+        bar.update(1)
+    bar.close()
     if best_weights is not None:
         for model, weights in zip(models, best_weights):
             model.set_weights(weights)
