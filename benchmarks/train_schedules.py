@@ -1,6 +1,6 @@
 """Training time and experiment-1 accuracy of the shape dual network: paper vs fast schedule.
 
-    python benchmarks/train_schedules.py                    # 6 actions x 5 seeds x 2 schedules
+    python benchmarks/train_schedules.py                    # 6 actions x 5 seeds x 3 schedules
     python benchmarks/train_schedules.py --seeds 0 --schedules fast
 
 Each run trains a DualScorer (SHAPE_DUAL) on the authors' training table of one action and
@@ -42,7 +42,7 @@ def main() -> None:
     from toolsub.actions import ACTIONS
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--schedules", nargs="+", default=["fast", "paper"])
+    parser.add_argument("--schedules", nargs="+", default=["fast", "scaled", "paper"])
     parser.add_argument("--actions", nargs="+", default=list(ACTIONS))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
@@ -74,35 +74,47 @@ def main() -> None:
 
 
 def summarise(path: Path) -> None:
+    """Per action: mean accuracy and seconds of each schedule over its seeds, and each other
+    schedule's difference to "paper"."""
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
-    by = {}
-    for r in rows:
-        by.setdefault((r["schedule"], r["action"]), []).append(r)
+    schedules = sorted({r["schedule"] for r in rows}, key=lambda s: (s != "paper", s))
     actions = sorted({r["action"] for r in rows})
-    print("\n| action | paper accuracy | fast accuracy | fast - paper | paper s/run | fast s/run "
-          "| seeds (paper, fast) |")
-    print("|---|---:|---:|---:|---:|---:|---|")
-    means = {"paper": [], "fast": []}
-    for action in actions:
-        cells = []
-        for schedule in ("paper", "fast"):
-            runs = by.get((schedule, action), [])
-            acc = statistics.mean(float(r["accuracy"]) for r in runs) if runs else None
-            sec = statistics.mean(float(r["seconds"]) for r in runs) if runs else None
-            cells.append((acc, sec, len(runs)))
-            if acc is not None:
-                means[schedule].append(acc)
-        (pa, ps, pn), (fa, fs, fn) = cells
-        fmt = lambda v, spec: format(v, spec) if v is not None else "-"  # noqa: E731
-        diff = f"{100 * (fa - pa):+.1f} pts" if pa is not None and fa is not None else "-"
-        print(f"| {action} | {fmt(pa, '.3f')} | {fmt(fa, '.3f')} | {diff} | {fmt(ps, '.0f')} | "
-              f"{fmt(fs, '.0f')} | {pn}, {fn} |")
-    if means["paper"] and means["fast"]:
-        print(f"| mean | {statistics.mean(means['paper']):.3f} | "
-              f"{statistics.mean(means['fast']):.3f} | "
-              f"{100 * (statistics.mean(means['fast']) - statistics.mean(means['paper'])):+.1f} "
-              f"pts | | | |")
+    cell = {}
+    for schedule in schedules:
+        for action in actions:
+            runs = [r for r in rows if r["schedule"] == schedule and r["action"] == action]
+            if runs:
+                cell[schedule, action] = (statistics.mean(float(r["accuracy"]) for r in runs),
+                                          statistics.mean(float(r["seconds"]) for r in runs),
+                                          len(runs))
+    others = [s for s in schedules if s != "paper"]
+    header = ["action"] + [f"{s} accuracy (seeds)" for s in schedules] + \
+        [f"{s} - paper" for s in others if "paper" in schedules] + [f"{s} s/run" for s in schedules]
+    print("\n| " + " | ".join(header) + " |")
+    print("|---" + "|---:" * (len(header) - 1) + "|")
+    for action in actions + ["mean"]:
+        values = []
+        for schedule in schedules:
+            if action == "mean":
+                accs = [cell[schedule, a][0] for a in actions if (schedule, a) in cell]
+                values.append(f"{statistics.mean(accs):.3f}" if accs else "-")
+            else:
+                got = cell.get((schedule, action))
+                values.append(f"{got[0]:.3f} ({got[2]})" if got else "-")
+        for schedule in others:
+            if "paper" not in schedules:
+                continue
+            pairs = [(cell[schedule, a][0], cell["paper", a][0]) for a in
+                     (actions if action == "mean" else [action])
+                     if (schedule, a) in cell and ("paper", a) in cell]
+            values.append(f"{100 * statistics.mean(o - p for o, p in pairs):+.1f} pts"
+                          if pairs else "-")
+        for schedule in schedules:
+            secs = [cell[schedule, a][1] for a in (actions if action == "mean" else [action])
+                    if (schedule, a) in cell]
+            values.append(f"{statistics.mean(secs):.0f}" if secs else "-")
+        print(f"| {action} | " + " | ".join(values) + " |")
 
 
 if __name__ == "__main__":

@@ -70,10 +70,13 @@ def _schedules(learning_rate: float, fast: Schedule) -> dict[str, Schedule]:
 
 
 #: The paper's shape network: 640 ESF features -> 100-100-25 tanh, squared-difference head.
+#: Besides "paper" and "fast" it offers "scaled": the paper's schedule with a ten times larger
+#: learning rate for a tenth of the epochs (no validation split).
 SHAPE_DUAL = DualConfig(
     hidden=(100, 100, 25), distance="squared",
-    schedules=_schedules(1e-4, Schedule(epochs=300, batch_size=100, learning_rate=1e-3,
-                                        validation_fraction=0.2, patience=40)),
+    schedules={**_schedules(1e-4, Schedule(epochs=300, batch_size=100, learning_rate=1e-3,
+                                           validation_fraction=0.2, patience=40)),
+               "scaled": Schedule(epochs=400, batch_size=100, learning_rate=1e-3)},
 )
 #: The paper's material network: 331 derivative bands -> 426-284-128 tanh, absolute head.
 MATERIAL_DUAL = DualConfig(
