@@ -119,7 +119,7 @@ def fetch(dest: str | os.PathLike, source: str | os.PathLike | None = None, *,
 
     source = os.fspath(source) if source is not None else default_source()
     report.source = source
-    with _opened_source(source, show) as root:
+    with _OpenedSource(source, show) as root:
         for entry, problem in iterate(needed, show=show, unit="file", desc="copying"):
             try:
                 data = (root / entry.path).read_bytes()
@@ -167,7 +167,7 @@ def _original_problem(data: bytes, entry: ManifestEntry) -> str | None:
     return None
 
 
-class _opened_source:
+class _OpenedSource:
     """A context giving the root folder of a source: the folder itself, or an extracted archive."""
 
     def __init__(self, source: str, show: bool):

@@ -11,9 +11,10 @@ import os
 
 os.environ.setdefault("KERAS_BACKEND", "tensorflow")
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")  # TensorFlow's start-up chatter
-# These networks are small: one thread per operation is fastest (measured: 4000 epochs of the
-# shape network take 140 s with one thread, 200 s with two), and leaves the other cores for
-# training other actions in parallel. Set TF_NUM_INTRAOP_THREADS before importing to override.
+# These networks are small: one thread per operation is fastest (measured here: 200 epochs of
+# the shape network on the cut table, start-up included, took 10.9 s with one thread and 15.7 s
+# with two), and it leaves the other cores for training other actions in parallel. Set
+# TF_NUM_INTRAOP_THREADS before importing to override.
 os.environ.setdefault("TF_NUM_INTRAOP_THREADS", "1")
 os.environ.setdefault("TF_NUM_INTEROP_THREADS", "1")
 
