@@ -57,7 +57,8 @@ def main() -> None:
         elapsed = time.perf_counter() - start
         assert not result.failed, result.failed
         base = base or elapsed
-        print(f"| {jobs} job{'s' if jobs > 1 else ''} | {elapsed:.2f} | {len(files) / elapsed:.0f} | "
+        label = f"{jobs} job{'s' if jobs > 1 else ''}"
+        print(f"| {label} | {elapsed:.2f} | {len(files) / elapsed:.0f} | "
               f"{base / elapsed:.2f}x |")
 
 

@@ -24,7 +24,8 @@ def write_ply(path: Path, points: np.ndarray, *, fmt: str = "binary_little_endia
     n = len(points) if announce is None else announce
     order = {"binary_little_endian": "<", "binary_big_endian": ">", "ascii": None}[fmt]
     lines = ["ply", f"format {fmt} 1.0", "comment made by the tests", f"element vertex {n}"]
-    fields = [("x", dtype), ("y", dtype), ("z", dtype)] + [(k, v.dtype.str[1:]) for k, v in extra.items()]
+    fields = [("x", dtype), ("y", dtype), ("z", dtype)] + \
+        [(k, v.dtype.str[1:]) for k, v in extra.items()]
     lines += [f"property {PLY_CODES[code]} {name}" for name, code in fields]
     if camera:
         lines += ["element camera 1"] + [f"property float c{i}" for i in range(3)]

@@ -59,7 +59,7 @@ def test_seed_none_behaves_like_stock(cloud):
 def test_same_bits_in_another_process(cloud, tmp_path):
     np.save(tmp_path / "c.npy", cloud)
     code = ("import sys, numpy as np; from toolsub.features.esf import esf; "
-            f"np.save(sys.argv[2], esf(np.load(sys.argv[1]), seed=11))")
+            "np.save(sys.argv[2], esf(np.load(sys.argv[1]), seed=11))")
     subprocess.run([sys.executable, "-c", code, str(tmp_path / "c.npy"),
                     str(tmp_path / "d.npy")], check=True)
     np.testing.assert_array_equal(np.load(tmp_path / "d.npy"), esf(cloud, seed=11))

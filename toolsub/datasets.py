@@ -126,8 +126,8 @@ def cloud_path(name: str) -> Path:
 def training_cloud_paths(action: str | None = None) -> list[Path]:
     """Clouds under ``point_clouds/<ACTION>/`` (all actions when None), sorted by name."""
     folders = [check_action(action)] if action is not None else list(_cloud_folders())
-    return sorted((p for a in folders for p in data_file(f"point_clouds/{a.upper()}").glob("*.ply")),
-                  key=lambda p: (p.parent.name, p.name))
+    files = (p for a in folders for p in data_file(f"point_clouds/{a.upper()}").glob("*.ply"))
+    return sorted(files, key=lambda p: (p.parent.name, p.name))
 
 
 def _cloud_folders() -> list[str]:
@@ -223,7 +223,8 @@ class RealObjects:
 
 def real_objects() -> RealObjects:
     """The 30 real objects with their ground truth, spectra, ESF rows and cloud paths."""
-    truth = read_scio(data_file("real_world_point_clouds/ICRA_2020_materials_test_ground_truth.csv"))
+    truth = read_scio(
+        data_file("real_world_point_clouds/ICRA_2020_materials_test_ground_truth.csv"))
     shapes = read_esf_csv(data_file("shape_real_world_test.csv"))
     by_name = {Path(n).stem: i for i, n in enumerate(shapes.objects)}
     missing = [n for n in truth.objects if n not in by_name]

@@ -54,8 +54,9 @@ class PublishedModel:
     @property
     def base(self) -> DenseStack:
         """The base network (tanh after every layer) as arrays."""
-        return DenseStack(kernels=tuple(l.kernel for l in self.weights.base),
-                          biases=tuple(l.bias for l in self.weights.base), activation="tanh")
+        return DenseStack(kernels=tuple(layer.kernel for layer in self.weights.base),
+                          biases=tuple(layer.bias for layer in self.weights.base),
+                          activation="tanh")
 
     def embed(self, x: np.ndarray) -> np.ndarray:
         """Standardise raw features ``x`` (n, d_in) and pass them through the base network."""

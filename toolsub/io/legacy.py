@@ -107,7 +107,8 @@ def _safe_latin1_encode(text, encoding="latin1"):
     return text.encode("latin1")
 
 
-class RestrictedUnpickler(pickle._Unpickler):  # the pure-Python unpickler: its opcodes can be hooked
+# The pure-Python unpickler, because its opcodes can be hooked (the C one's cannot).
+class RestrictedUnpickler(pickle._Unpickler):
     """An unpickler for the released scaler files that builds only what it knows is harmless.
 
     Allowed globals: the ``StandardScaler`` class (replaced by a state holder), joblib's array

@@ -43,7 +43,8 @@ class ScioReadings:
     materials: list[str]
     spectra: np.ndarray            # (n, bands) float64
     wavelengths: np.ndarray        # (bands,) float64, in nm
-    actions: list[tuple[str, ...]] | None = None  # per reading, when the export has an Action column
+    # Per reading, when the export has an Action column.
+    actions: list[tuple[str, ...]] | None = None
     metadata: dict[str, str] = field(default_factory=dict)
 
     def __len__(self) -> int:

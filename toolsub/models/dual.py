@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolsub.models.base import (History, Scorer, check_training_data, config_from_dict, config_to_dict,
-                                 fit_standardiser, scaler_arrays, scaler_from_arrays)
+from toolsub.models.base import (History, Scorer, check_training_data, config_from_dict,
+                                 config_to_dict, fit_standardiser, scaler_arrays,
+                                 scaler_from_arrays)
 from toolsub.models.config import SHAPE_DUAL, DualConfig
-from toolsub.models.dense import DenseStack, sigmoid, stack_arrays, stack_from_arrays
+from toolsub.models.dense import sigmoid, stack_arrays, stack_from_arrays
 from toolsub.models.pairs import draw_pairs
 
 #: Validation pairs drawn from the held-out objects (fast schedule).
@@ -84,7 +85,7 @@ class DualScorer(Scorer):
 
         self.history_ = training.train([base, head], batch_loss, int(pairs.shape[0]), schedule,
                                        rng, val_loss)
-        self.base_ = _stack_of(base, config.activation)
+        self.base_ = networks.to_dense_stack(base, config.activation)
         kernel, bias = head.get_weights()
         self.head_kernel_, self.head_bias_ = kernel[:, 0], bias
         self.anchor_ = self.base_(self.scaler_.transform(X[y == 1])).mean(axis=0)
@@ -167,10 +168,11 @@ def _pair_embedder(base, features, rows_per_batch: int):
     """
     import tensorflow as tf
 
-    dense = [layer for layer in base.layers if layer.__class__.__name__ == "Dense"]
+    from toolsub.models.networks import dense_layers
+
     if features.shape[0] >= rows_per_batch:
         return lambda rows, training: base(tf.gather(features, rows), training=training)
-    first = dense[0]
+    first = dense_layers(base)[0]
     rest = base.layers[base.layers.index(first) + 1:]
 
     def embed(rows, training):
@@ -180,10 +182,3 @@ def _pair_embedder(base, features, rows_per_batch: int):
         return h
 
     return embed
-
-
-def _stack_of(model, activation: str) -> DenseStack:
-    """The Dense layers of a built stack, as arrays."""
-    dense = [layer for layer in model.layers if layer.__class__.__name__ == "Dense"]
-    return DenseStack(kernels=tuple(l.kernel.numpy() for l in dense),
-                      biases=tuple(l.bias.numpy() for l in dense), activation=activation)

@@ -21,7 +21,7 @@ os.environ.setdefault("TF_NUM_INTEROP_THREADS", "1")
 import keras  # noqa: E402
 from keras import layers  # noqa: E402
 
-from toolsub.models.dense import LEAKY_SLOPE  # noqa: E402
+from toolsub.models.dense import LEAKY_SLOPE, DenseStack  # noqa: E402
 
 
 @keras.saving.register_keras_serializable(package="toolsub")
@@ -80,3 +80,14 @@ def build_dual(base: keras.Model, head: keras.Model, distance: str) -> keras.Mod
     b = keras.Input((dim,), name="b")
     d = PairDistance(distance, name="distance")(base(a), base(b))
     return keras.Model([a, b], head(d), name="dual")
+
+
+def dense_layers(model: keras.Model) -> list:
+    return [layer for layer in model.layers if isinstance(layer, layers.Dense)]
+
+
+def to_dense_stack(model: keras.Model, activation: str) -> DenseStack:
+    """The Dense layers of a built stack as numpy arrays (for scoring without TensorFlow)."""
+    dense = dense_layers(model)
+    return DenseStack(kernels=tuple(layer.kernel.numpy() for layer in dense),
+                      biases=tuple(layer.bias.numpy() for layer in dense), activation=activation)

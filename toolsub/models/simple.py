@@ -17,7 +17,7 @@ from toolsub.models.base import (History, Scorer, check_training_data, config_fr
                                  config_to_dict, fit_standardiser, scaler_arrays,
                                  scaler_from_arrays)
 from toolsub.models.config import MATERIAL_MULTICLASS, SHAPE_SIMPLE, SimpleConfig
-from toolsub.models.dense import DenseStack, sigmoid, softmax, stack_arrays, stack_from_arrays
+from toolsub.models.dense import sigmoid, softmax, stack_arrays, stack_from_arrays
 
 
 class _FeedForward(Scorer):
@@ -62,10 +62,7 @@ class _FeedForward(Scorer):
         self.history_ = training.train(
             [body, out], lambda idx, flag: loss_of(tf.gather(train_t, idx), flag),
             len(train_rows), schedule, rng, val_loss)
-        dense = [l for l in body.layers if l.__class__.__name__ == "Dense"]
-        self.body_ = DenseStack(kernels=tuple(l.kernel.numpy() for l in dense),
-                                biases=tuple(l.bias.numpy() for l in dense),
-                                activation=config.activation)
+        self.body_ = networks.to_dense_stack(body, config.activation)
         self.out_kernel_, self.out_bias_ = (np.asarray(w) for w in out.get_weights())
 
     def _logits(self, X) -> np.ndarray:
