@@ -16,8 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolsub.models.base import (History, Scorer, check_training_data, config_from_dict,
-                                 config_to_dict, fit_standardiser, scaler_arrays,
-                                 scaler_from_arrays)
+                                 config_to_dict, scaler_arrays, scaler_from_arrays)
 from toolsub.models.config import SHAPE_DUAL, DualConfig
 from toolsub.models.dense import sigmoid, stack_arrays, stack_from_arrays
 from toolsub.models.pairs import draw_pairs
@@ -46,12 +45,11 @@ class DualScorer(Scorer):
         X, y = check_training_data(X, y)
         y = y.astype(int)
         config = self.config
-        setup = training.prepare_fit(config.schedules[self.schedule], self.random_state, groups,
-                                     len(y), stratify=y)
+        setup = training.prepare_fit(X, config.schedules[self.schedule], self.random_state,
+                                     groups, stratify=y)
         schedule, rng, seed = setup.schedule, setup.rng, setup.seed
-        train_rows, val_rows = setup.train_rows, setup.val_rows
-        self.scaler_ = fit_standardiser(X)
-        features = tf.constant(self.scaler_.transform(X).astype(np.float32))
+        train_rows, val_rows, features = setup.train_rows, setup.val_rows, setup.features
+        self.scaler_ = setup.scaler
         pairs, targets = draw_pairs(y[train_rows], config.pairs_per_epoch, rng, config.pairing)
         pairs = tf.constant(train_rows[pairs].astype(np.int32))
         targets = tf.constant(targets)

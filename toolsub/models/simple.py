@@ -14,8 +14,7 @@ import numpy as np
 
 from toolsub.actions import ActionTable, default_table
 from toolsub.models.base import (History, Scorer, check_training_data, config_from_dict,
-                                 config_to_dict, fit_standardiser, scaler_arrays,
-                                 scaler_from_arrays)
+                                 config_to_dict, scaler_arrays, scaler_from_arrays)
 from toolsub.models.config import MATERIAL_MULTICLASS, SHAPE_SIMPLE, SimpleConfig
 from toolsub.models.dense import sigmoid, softmax, stack_arrays, stack_from_arrays
 
@@ -33,12 +32,11 @@ class _FeedForward(Scorer):
         import tensorflow as tf
 
         config = self.config
-        setup = training.prepare_fit(config.schedules[self.schedule], self.random_state, groups,
-                                     len(X), stratify=stratify)
+        setup = training.prepare_fit(X, config.schedules[self.schedule], self.random_state,
+                                     groups, stratify=stratify)
         schedule, rng, seed = setup.schedule, setup.rng, setup.seed
-        train_rows, val_rows = setup.train_rows, setup.val_rows
-        self.scaler_ = fit_standardiser(X)
-        features = tf.constant(self.scaler_.transform(X).astype(np.float32))
+        train_rows, val_rows, features = setup.train_rows, setup.val_rows, setup.features
+        self.scaler_ = setup.scaler
         multiclass = config.classes > 1
         labels = tf.constant(targets.astype(np.int32 if multiclass else np.float32))
         body = networks.build_stack(X.shape[1], config.hidden, config.activation,

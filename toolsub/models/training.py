@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toolsub.models.base import History
+from toolsub.io.legacy import Standardiser
+from toolsub.models.base import History, fit_standardiser
 from toolsub.models.config import Schedule
 from toolsub.models.networks import keras
 from toolsub.progress import progress_bar
@@ -110,28 +111,34 @@ def train(models: list[keras.Model], batch_loss: Callable, n_items: int, schedul
 
 @dataclass(frozen=True)
 class FitSetup:
-    """What every fit starts from: the schedule, the random streams, the split by object."""
+    """What every fit starts from: the schedule, the random streams, the split by object, the
+    scaler and the standardised features as a tensor."""
 
     schedule: Schedule
     rng: np.random.Generator      # pairs, splits, batch order
     seed: int                     # layer initialisation and dropout
     train_rows: np.ndarray
     val_rows: np.ndarray
+    scaler: Standardiser
+    features: tf.Tensor
 
 
-def prepare_fit(schedule: Schedule, random_state: int, groups, n_rows: int,
+def prepare_fit(X: np.ndarray, schedule: Schedule, random_state: int, groups,
                 stratify: np.ndarray) -> FitSetup:
-    """Seed the run from ``random_state`` and split the rows by object (``groups``; default:
-    each row its own object) when the schedule validates."""
+    """Seed the run from ``random_state``, split the rows by object (``groups``; default: each
+    row its own object) when the schedule validates, and standardise ``X``."""
     rng = np.random.default_rng(random_state)
     seed = int(rng.integers(0, 2**31 - 1000))
+    n_rows = len(X)
     groups = np.arange(n_rows) if groups is None else np.asarray(groups)
     if schedule.validation_fraction > 0:
         train_rows, val_rows = object_split(groups, schedule.validation_fraction, rng,
                                             labels=stratify)
     else:
         train_rows, val_rows = np.arange(n_rows), np.array([], dtype=int)
-    return FitSetup(schedule, rng, seed, train_rows, val_rows)
+    scaler = fit_standardiser(X)
+    features = tf.constant(scaler.transform(X).astype(np.float32))
+    return FitSetup(schedule, rng, seed, train_rows, val_rows, scaler, features)
 
 
 def binary_cross_entropy(y, p):
