@@ -33,12 +33,12 @@ def draw_tool_fit(points: np.ndarray, tool, path: str | os.PathLike | None = Non
     if len(points) > max_points:
         points = points[np.random.default_rng(seed).choice(len(points), max_points,
                                                            replace=False)]
-    ax.scatter(*points.T, s=1, c="0.55", alpha=0.5, depthshade=False)
+    ax.scatter(*points.T, s=0.5, c="0.6", alpha=0.2, depthshade=False)
     parts = getattr(tool, "parts", (tool,))
     for part, colour in zip(parts, PART_COLOURS):
         surface = part.surface(18)
         ax.plot_wireframe(surface[..., 0], surface[..., 1], surface[..., 2], color=colour,
-                          linewidth=0.5, alpha=0.8)
+                          linewidth=0.8, alpha=0.9)
     _equal_axes(ax, points)
     ax.set_axis_off()
     label = title or ""

@@ -122,8 +122,13 @@ def _residuals(theta, unit):
 
 
 def _bounds(extents):
+    # Along the main (z) axis the cloud shows the whole length even in a partial view, so the
+    # size may not run far past it: without this bound a pinched (e1 near 2) SQ can grow a long
+    # spike beyond a thin handle at little radial cost. Across it, a partial view may show only
+    # part of the width, so those sizes get more room.
+    room = np.array([4.0, 4.0, 1.3])
     low = np.concatenate([np.full(3, 1e-3), [EXPONENT_BOUNDS[0]] * 2, np.full(6, -np.inf)])
-    high = np.concatenate([np.maximum(4 * extents, 1e-2), [EXPONENT_BOUNDS[1]] * 2,
+    high = np.concatenate([np.maximum(room * extents, 1e-2), [EXPONENT_BOUNDS[1]] * 2,
                            np.full(6, np.inf)])
     return low, high
 
