@@ -49,3 +49,13 @@ def test_published_scorer_saves_and_loads(tmp_path):
     scorer.save(tmp_path / "poke.npz")
     x = np.random.default_rng(0).normal(scale=1e-3, size=(4, 331))
     np.testing.assert_array_equal(load_scorer(tmp_path / "poke.npz").score(x), scorer.score(x))
+
+
+def test_released_weights_in_the_keras3_architecture_reproduce_the_anchors():
+    scorer = DualScorer.from_published("shape", "scoop")
+    _, base = scorer.to_keras()
+    examples = datasets.shape_anchor_examples("scoop").features
+    scaled = scorer.scaler_.transform(examples).astype(np.float32)
+    released = published.read_released("shape", "scoop")
+    np.testing.assert_allclose(np.asarray(base(scaled, training=False)),
+                               released.anchor_embeddings, atol=1e-5)
