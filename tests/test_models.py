@@ -152,6 +152,7 @@ def test_save_and_load_round_trip(tmp_path, fitted_dual, toy):
     for loaded in (DualScorer.load(path), load_scorer(path)):
         np.testing.assert_array_equal(loaded.score(toy[3]), fitted_dual.score(toy[3]))
         assert loaded.config == fitted_dual.config
+        assert loaded.history_ == fitted_dual.history_  # losses per epoch survive too
     with pytest.raises(DataFormatError, match="holds a 'dual' scorer"):
         SimpleScorer.load(path)
     (tmp_path / "bad.npz").write_bytes(path.read_bytes()[:200])

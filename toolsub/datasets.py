@@ -101,9 +101,14 @@ def shape_anchor_examples(action: str, *, suitable: bool = True, clean: bool = F
     return _without_test_objects(table) if clean else table
 
 
-@lru_cache(maxsize=1)
 def test_object_names() -> frozenset[str]:
     """File names (``flip_30.ply``, ...) of the 30 experiment-1 test objects."""
+    return _test_object_names(data_root())
+
+
+@lru_cache(maxsize=4)
+def _test_object_names(root: Path) -> frozenset[str]:
+    # Cached per data folder: the clean-protocol filters ask for it on every call.
     return frozenset(read_esf_csv(data_file("shape_synthetic_test.csv")).objects)
 
 

@@ -37,6 +37,21 @@ class History:
     best_epoch: int = 0
     seconds: float = 0.0
 
+    def to_meta(self) -> dict:
+        return {"train_loss": self.train_loss, "val_loss": self.val_loss,
+                "best_epoch": self.best_epoch, "seconds": self.seconds}
+
+    @classmethod
+    def from_meta(cls, meta: dict) -> History:
+        return cls(train_loss=list(meta["train_loss"]), val_loss=list(meta["val_loss"]),
+                   best_epoch=int(meta["best_epoch"]), seconds=float(meta["seconds"]))
+
+
+def network_meta(scorer) -> dict:
+    """What a saved network scorer records besides its arrays."""
+    return {"config": config_to_dict(scorer.config), "schedule": scorer.schedule,
+            "random_state": scorer.random_state, "history": scorer.history_.to_meta()}
+
 
 class NotFittedError(ToolsubError, RuntimeError):
     """A scorer used before ``fit`` (or ``load``)."""

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolsub.models.base import (History, Scorer, check_training_data, config_from_dict,
-                                 config_to_dict, scaler_arrays, scaler_from_arrays)
+                                 network_meta, scaler_arrays, scaler_from_arrays)
 from toolsub.models.config import SHAPE_DUAL, DualConfig
 from toolsub.models.dense import sigmoid, stack_arrays, stack_from_arrays
 from toolsub.models.pairs import draw_pairs
@@ -135,12 +135,7 @@ class DualScorer(Scorer):
         arrays = {**scaler_arrays(self.scaler_), **stack_arrays("base", self.base_),
                   "head_kernel": self.head_kernel_, "head_bias": self.head_bias_,
                   "anchor": self.anchor_}
-        meta = {"config": config_to_dict(self.config), "schedule": self.schedule,
-                "random_state": self.random_state,
-                "history": {"epochs": len(self.history_.train_loss),
-                            "best_epoch": self.history_.best_epoch,
-                            "seconds": round(self.history_.seconds, 3)}}
-        return arrays, meta
+        return arrays, network_meta(self)
 
     @classmethod
     def _from_saved(cls, arrays, meta) -> DualScorer:
@@ -151,8 +146,7 @@ class DualScorer(Scorer):
         scorer.head_kernel_ = arrays["head_kernel"]
         scorer.head_bias_ = arrays["head_bias"]
         scorer.anchor_ = arrays["anchor"]
-        scorer.history_ = History(best_epoch=meta["history"]["best_epoch"],
-                                  seconds=meta["history"]["seconds"])
+        scorer.history_ = History.from_meta(meta["history"])
         return scorer
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from toolsub.actions import ActionTable, default_table
 from toolsub.models.base import (History, Scorer, check_training_data, config_from_dict,
-                                 config_to_dict, scaler_arrays, scaler_from_arrays)
+                                 network_meta, scaler_arrays, scaler_from_arrays)
 from toolsub.models.config import MATERIAL_MULTICLASS, SHAPE_SIMPLE, SimpleConfig
 from toolsub.models.dense import sigmoid, softmax, stack_arrays, stack_from_arrays
 
@@ -71,13 +71,7 @@ class _FeedForward(Scorer):
     def _arrays(self):
         arrays = {**scaler_arrays(self.scaler_), **stack_arrays("body", self.body_),
                   "out_kernel": self.out_kernel_, "out_bias": self.out_bias_}
-        meta = {"config": config_to_dict(self.config), "schedule": self.schedule,
-                "random_state": self.random_state,
-                "history": {"epochs": len(self.history_.train_loss),
-                            "best_epoch": self.history_.best_epoch,
-                            "seconds": round(self.history_.seconds, 3)},
-                **self._extra_meta()}
-        return arrays, meta
+        return arrays, {**network_meta(self), **self._extra_meta()}
 
     def _extra_meta(self) -> dict:
         return {}
@@ -87,8 +81,7 @@ class _FeedForward(Scorer):
         scorer.scaler_ = scaler_from_arrays(arrays)
         scorer.body_ = stack_from_arrays("body", arrays, scorer.config.activation)
         scorer.out_kernel_, scorer.out_bias_ = arrays["out_kernel"], arrays["out_bias"]
-        scorer.history_ = History(best_epoch=meta["history"]["best_epoch"],
-                                  seconds=meta["history"]["seconds"])
+        scorer.history_ = History.from_meta(meta["history"])
         return scorer
 
 
