@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from toolsub import datasets, fetch, published
+from toolsub.features.steps import Features
 from toolsub.actions import ACTIONS
 from toolsub.errors import MissingDataError, UnknownActionError
 from toolsub.io.ply import read_points
@@ -90,28 +91,30 @@ def test_every_cloud_is_readable_with_the_manifest_point_count():
 
 @pytest.mark.parametrize("action", ACTIONS)
 def test_released_shape_anchors_are_reproduced_from_weights_and_scalers(action):
-    examples = datasets.shape_anchor_examples(action).features
+    examples = Features("esf", datasets.shape_anchor_examples(action).features)
     for model in (published.read_released("shape", action), published.load("shape", action)):
-        np.testing.assert_allclose(model.embed(examples), model.anchor_embeddings, atol=1e-5,
+        np.testing.assert_allclose(model.embed(examples), model.anchor_embeddings_, atol=1e-5,
                                    rtol=0)
-        assert model.distance == "squared"
+        assert model.config.distance == "squared"
 
 
 @pytest.mark.parametrize("action", ACTIONS)
 def test_converted_material_models_equal_the_released_files(action):
     released = published.read_released("material", action)
     converted = published.load("material", action)
-    assert converted.distance == "absolute"
-    np.testing.assert_array_equal(converted.anchor_embeddings, released.anchor_embeddings)
-    np.testing.assert_array_equal(converted.scaler.scale, released.scaler.scale)
-    for a, b in zip(converted.weights.base + (converted.weights.head,),
-                    released.weights.base + (released.weights.head,)):
-        np.testing.assert_array_equal(a.kernel, b.kernel)
-        np.testing.assert_array_equal(a.bias, b.bias)
+    assert converted.config.distance == "absolute"
+    assert converted.feature_kind_ == "spectrum-derivative"
+    np.testing.assert_array_equal(converted.anchor_embeddings_, released.anchor_embeddings_)
+    np.testing.assert_array_equal(converted.scaler_.scale, released.scaler_.scale)
+    for a, b in zip(converted.base_.kernels + converted.base_.biases,
+                    released.base_.kernels + released.base_.biases):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(converted.head_kernel_, released.head_kernel_)
+    np.testing.assert_array_equal(converted.head_bias_, released.head_bias_)
 
 
 def test_zero_variance_features_keep_unit_scale():
-    scaler = published.load("shape", "cut").scaler
+    scaler = published.load("shape", "cut").scaler_
     assert (scaler.scale == 1).sum() == 25  # FINDINGS: use scale_, not sqrt(var_)
 
 

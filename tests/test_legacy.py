@@ -6,6 +6,7 @@ import pytest
 
 from factories import joblib_scaler_bytes, write_keras2_weights
 from toolsub.errors import DataFormatError
+from toolsub.models.scaler import Standardiser
 from toolsub.io.legacy import (RestrictedUnpickler, read_anchor_embeddings,
                                read_legacy_dual_weights, read_legacy_scaler)
 
@@ -28,7 +29,8 @@ def test_reads_a_joblib_scaler_pickle(tmp_path, rng):
     np.testing.assert_array_equal(scaler.scale, state["scale_"])
     assert scaler.n_samples_seen == 42
     x = rng.normal(size=(3, 6))
-    np.testing.assert_allclose(scaler.transform(x), (x - state["mean_"]) / state["scale_"])
+    np.testing.assert_allclose(Standardiser.from_legacy(scaler).transform(x),
+                               (x - state["mean_"]) / state["scale_"])
 
 
 class Boom:

@@ -187,17 +187,22 @@ def test_multiclass_scorer_scores_the_mass_of_suitable_materials(tmp_path):
     labels = rng.integers(0, 5, 300)
     X = centres[labels] + rng.normal(scale=0.5, size=(300, 10))
     names = [materials[i] for i in labels]
-    clf = MulticlassScorer("hit", TOY_MULTICLASS, random_state=0).fit(X[:200], names[:200])
+    suits = np.isin(names, ["wood", "metal"]).astype(int)
+    clf = MulticlassScorer("hit", TOY_MULTICLASS, random_state=0).fit(
+        X[:200], suits[:200], materials=names[:200])
     assert (np.array(clf.predict_material(X[200:])) == np.array(names[200:])).mean() >= 0.9
     probs = clf.probabilities(X[200:])
     np.testing.assert_allclose(probs.sum(axis=1), 1, atol=1e-9)
-    hit = [clf.classes_.index(m) for m in ("wood", "metal")]
+    hit = [clf.materials_.index(m) for m in ("wood", "metal")]
     np.testing.assert_allclose(clf.score(X[200:]), probs[:, hit].sum(axis=1))
     truth = np.isin(np.array(names[200:]), ["wood", "metal"])
     assert (clf.predict(X[200:]) == truth).mean() >= 0.9
     clf.save(tmp_path / "m.npz")
     again = load_scorer(tmp_path / "m.npz")
-    assert again.action == "hit"
+    assert again.action == again.action_ == "hit"
     np.testing.assert_array_equal(again.score(X[200:]), clf.score(X[200:]))
     with pytest.raises(ValueError, match="not in the action table"):
-        MulticlassScorer("hit", TOY_MULTICLASS).fit(X[:10], ["glass"] * 10)
+        MulticlassScorer("hit", TOY_MULTICLASS).fit(X[:10], None, materials=["glass"] * 10)
+    with pytest.raises(ValueError, match="y disagrees"):
+        MulticlassScorer("hit", TOY_MULTICLASS).fit(X[:10], 1 - suits[:10],
+                                                    materials=names[:10])

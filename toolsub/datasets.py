@@ -189,7 +189,7 @@ def material_training_set() -> MaterialTrainingSet:
     """
     import warnings
 
-    from toolsub.io.smm50 import concatenate, paper_material_recipe, select_rows
+    from toolsub.io.smm50 import paper_material_recipe
 
     everyday = everyday_materials()
     found = smm50()
@@ -199,8 +199,8 @@ def material_training_set() -> MaterialTrainingSet:
     warnings.warn(SMM50_MISSING, MaterialDataWarning, stacklevel=2)
     from toolsub.actions import MATERIALS
 
-    known = select_rows(everyday, [i for i, m in enumerate(everyday.materials) if m in MATERIALS])
-    return MaterialTrainingSet(concatenate([known, material_test()]),
+    known = everyday.select([i for i, m in enumerate(everyday.materials) if m in MATERIALS])
+    return MaterialTrainingSet(ScioReadings.concatenate([known, material_test()]),
                                "released-readings", SMM50_MISSING)
 
 
@@ -273,9 +273,14 @@ def released_model_files(modality: str, action: str) -> ReleasedModelFiles:
     return ReleasedModelFiles(*(data_file(row[k]) for k in ("weights", "scaler", "anchors")))
 
 
+def published_dir() -> Path:
+    """The model set of the released networks that ``make data`` writes (pickle-free)."""
+    return data_root() / "published"
+
+
 def published_model_path(modality: str, action: str) -> Path:
-    """Where ``make data`` puts the converted (pickle-free) copy of a released model."""
-    return data_root() / "published" / f"{_check_modality(modality)}_{check_action(action)}.npz"
+    """The file of one released network inside :func:`published_dir`."""
+    return published_dir() / f"{_check_modality(modality)}_{check_action(action)}.npz"
 
 
 def _check_modality(modality: str) -> str:

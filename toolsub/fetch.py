@@ -34,6 +34,7 @@ from importlib import resources
 from pathlib import Path
 
 from toolsub.errors import DataFormatError, ToolsubError
+from toolsub.io.files import sha256_file, write_atomically
 from toolsub.io.ply import parse_header
 from toolsub.progress import iterate, progress_bar
 
@@ -133,7 +134,7 @@ def fetch(dest: str | os.PathLike, source: str | os.PathLike | None = None, *,
                     report.failed.append((entry.local, f"the source's copy is {why}"))
                     continue
                 ledger[entry.local] = digest
-            _write_atomically(dest / entry.local, data)
+            write_atomically(dest / entry.local, data)
             if problem == "missing":
                 report.copied.append(entry.local)
             else:
@@ -146,7 +147,7 @@ def _problem(path: Path, entry: ManifestEntry, ledger: dict[str, str]) -> str | 
     """None when ``path`` is a valid copy of ``entry``, else what is wrong with it."""
     if not path.is_file():
         return "missing"
-    digest = _sha256_file(path)
+    digest = sha256_file(path)
     if digest == entry.sha256 or (entry.original_points and ledger.get(entry.local) == digest):
         return None
     return "checksum mismatch (corrupt or edited)"
@@ -210,28 +211,6 @@ def _download(url: str, target: Path, show: bool) -> None:
                            f"copy of the released data") from None
 
 
-def _write_atomically(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _sha256_file(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while chunk := fh.read(1 << 20):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
 def _read_ledger(dest: Path) -> dict[str, str]:
     path = dest / ORIGINALS_LEDGER
     if not path.is_file():
@@ -247,4 +226,4 @@ def _read_ledger(dest: Path) -> dict[str, str]:
 def _write_ledger(dest: Path, ledger: dict[str, str]) -> None:
     if ledger or (dest / ORIGINALS_LEDGER).exists():
         text = "".join(f"{d}  {n}\n" for n, d in sorted(ledger.items()))
-        _write_atomically(dest / ORIGINALS_LEDGER, text.encode())
+        write_atomically(dest / ORIGINALS_LEDGER, text.encode())

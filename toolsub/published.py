@@ -1,146 +1,151 @@
-"""The authors' released dual networks as plain arrays, converted once into the project's format.
+"""The authors' released networks, as scorers and as a model set.
 
 >>> from toolsub import published
->>> model = published.load("shape", "cut")          # from data/published/shape_cut.npz
->>> model.embed(esf_rows)                           # (n, 25) embeddings, numpy only
->>> model.anchor                                    # mean embedding of the suitable examples
->>> DualScorer.from_published("shape", "cut")       # the same network as a scorer
+>>> scorer = published.load("shape", "cut")       # a fitted DualScorer, numpy only
+>>> scorer.anchor_embeddings_                     # the released anchor examples' embeddings
+>>> models = published.model_set()                # ModelSet: a ToolModel per action
 
 ``make data`` calls :func:`convert_all`, which reads each released HDF5/pickle/npy triple with
-the restricted readers of :mod:`toolsub.io.legacy` and writes one ``.npz`` per model. Later
-loads never touch a pickle, h5py or TensorFlow.
+the restricted readers of :mod:`toolsub.io.legacy` and writes the twelve networks as one model
+set in ``data/published/`` (``manifest.json`` and ``<modality>_<action>.npz``). Later loads
+never touch a pickle, h5py or TensorFlow.
+
+A released network *is* a :class:`~toolsub.models.DualScorer` (config of the paper, scaler,
+base layers, head, anchor): there is no second representation. Its feature steps are the ones
+its inputs were made with: one ESF draw per cloud (the authors ran stock PCL once per cloud),
+and the authors' forward-difference derivative on the SCiO grid (740-1070 nm).
 """
 
 from __future__ import annotations
 
-import hashlib
-from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
-
-import numpy as np
 
 from toolsub import datasets
 from toolsub.actions import ACTIONS
-from toolsub.errors import MissingDataError
-from toolsub.io.legacy import (DenseWeights, LegacyDualWeights, Standardiser,
-                               read_anchor_embeddings, read_legacy_dual_weights,
-                               read_legacy_scaler)
-from toolsub.io.npz_store import load_npz, save_npz
-from toolsub.models.dense import DenseStack
+from toolsub.errors import DataFormatError, MissingDataError
+from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, EsfStep
+from toolsub.io.files import sha256_file
+from toolsub.io.legacy import read_anchor_embeddings, read_legacy_dual_weights, read_legacy_scaler
 
-#: The paper's distance between embeddings, per modality: L2 head (squared difference) for shape,
-#: L1 head (absolute difference) for material. The released layer is misleadingly named
-#: "L1_Distance" in both.
-HEAD_DISTANCE = {"shape": "squared", "material": "absolute"}
-FORMAT_VERSION = 1
+#: The feature kind each modality's released network takes.
+FEATURE_KINDS = {"shape": EsfStep.kind, "material": DerivativeStep.kind}
 
 
-@dataclass(frozen=True)
-class PublishedModel:
-    """A released dual network: scaler, base layers (tanh), head, and the anchor examples."""
-
-    modality: str
-    action: str
-    scaler: Standardiser
-    weights: LegacyDualWeights
-    anchor_embeddings: np.ndarray   # (n, d): embeddings of the suitable training examples
-    distance: str                   # "squared" or "absolute"
-
-    @property
-    def anchor(self) -> np.ndarray:
-        """The anchor: the mean embedding of the suitable training examples."""
-        return self.anchor_embeddings.mean(axis=0)
-
-    @property
-    def base(self) -> DenseStack:
-        """The base network (tanh after every layer) as arrays."""
-        return DenseStack(kernels=tuple(layer.kernel for layer in self.weights.base),
-                          biases=tuple(layer.bias for layer in self.weights.base),
-                          activation="tanh")
-
-    def embed(self, x: np.ndarray) -> np.ndarray:
-        """Standardise raw features ``x`` (n, d_in) and pass them through the base network."""
-        return self.base(self.scaler.transform(x))
+def released_steps() -> dict:
+    """The feature steps the released networks' inputs were computed with."""
+    return {"shape": EsfStep(seed=0, draws=1), "material": DerivativeStep(SCIO_WAVELENGTHS)}
 
 
-def read_released(modality: str, action: str) -> PublishedModel:
-    """Read a released model straight from the authors' files (restricted readers)."""
+def read_released(modality: str, action: str):
+    """A released network read straight from the authors' files (restricted readers), as a
+    fitted :class:`~toolsub.models.DualScorer`."""
+    from toolsub.models.base import History
+    from toolsub.models.config import DUAL_CONFIGS
+    from toolsub.models.dense import DenseStack
+    from toolsub.models.dual import DualScorer, _check_network_shapes
+    from toolsub.models.scaler import Standardiser
+
     files = datasets.released_model_files(modality, action)
-    return PublishedModel(
-        modality=modality, action=action,
-        scaler=read_legacy_scaler(files.scaler),
-        weights=read_legacy_dual_weights(files.weights),
-        anchor_embeddings=read_anchor_embeddings(files.anchors),
-        distance=HEAD_DISTANCE[modality],
-    )
+    weights = read_legacy_dual_weights(files.weights)
+    config = DUAL_CONFIGS[modality]
+    scorer = DualScorer(config, schedule="paper", random_state=0,
+                        feature_kind=FEATURE_KINDS[modality])
+    scorer.feature_kind_ = scorer.feature_kind
+    scorer.scaler_ = Standardiser.from_legacy(read_legacy_scaler(files.scaler))
+    scorer.base_ = DenseStack(kernels=tuple(layer.kernel for layer in weights.base),
+                              biases=tuple(layer.bias for layer in weights.base),
+                              activation=config.activation)
+    scorer.head_kernel_ = weights.head.kernel[:, 0]
+    scorer.head_bias_ = weights.head.bias
+    scorer.anchor_embeddings_ = read_anchor_embeddings(files.anchors)
+    scorer.anchor_ = scorer.anchor_embeddings_.mean(axis=0)
+    scorer.history_ = History()
+    if tuple(k.shape[1] for k in scorer.base_.kernels) != config.hidden:
+        raise DataFormatError(files.weights, f"layer widths differ from the paper's "
+                                             f"{config.hidden}")
+    try:
+        _check_network_shapes(scorer)
+    except ValueError as exc:
+        raise DataFormatError(files.weights, str(exc)) from None
+    return scorer
 
 
-def save(model: PublishedModel, path: str | Path, sources: dict[str, str] | None = None) -> None:
-    """Write ``model`` as one pickle-free ``.npz`` (``sources``: file -> sha256, for the record)."""
-    arrays = {"scaler_mean": model.scaler.mean, "scaler_scale": model.scaler.scale,
-              "anchor_embeddings": model.anchor_embeddings,
-              "head_kernel": model.weights.head.kernel, "head_bias": model.weights.head.bias}
-    for i, layer in enumerate(model.weights.base):
-        arrays[f"base_kernel_{i}"] = layer.kernel
-        arrays[f"base_bias_{i}"] = layer.bias
-    meta = {"format": "toolsub.published", "version": FORMAT_VERSION, "modality": model.modality,
-            "action": model.action, "distance": model.distance,
-            "base_layers": len(model.weights.base), "base_activation": "tanh",
-            "sources": sources or {}}
-    save_npz(path, arrays, meta)
+def released_sources(modality: str, action: str) -> dict[str, str]:
+    """The released files of one network with their SHA-256 (its training-data record)."""
+    files = datasets.released_model_files(modality, action)
+    return {str(p.relative_to(datasets.data_root())): sha256_file(p)
+            for p in (files.weights, files.scaler, files.anchors)}
 
 
-def load_file(path: str | Path) -> PublishedModel:
-    """Read a model written by :func:`save`."""
-    arrays, meta = load_npz(path)
-    n = int(meta["base_layers"])
-    base = tuple(DenseWeights(arrays[f"base_kernel_{i}"], arrays[f"base_bias_{i}"])
-                 for i in range(n))
-    return PublishedModel(
-        modality=meta["modality"], action=meta["action"],
-        scaler=Standardiser(mean=arrays["scaler_mean"], scale=arrays["scaler_scale"]),
-        weights=LegacyDualWeights(base=base, head=DenseWeights(arrays["head_kernel"],
-                                                                arrays["head_bias"])),
-        anchor_embeddings=arrays["anchor_embeddings"],
-        distance=meta["distance"],
-    )
+def build_model_set():
+    """The twelve released networks as a model set, read from the authors' files."""
+    from toolsub.toolmodel import ModalityModel, ModelSet, ToolModel
 
-
-def load(modality: str, action: str) -> PublishedModel:
-    """The converted released model for ``modality`` and ``action`` (run ``make data`` first)."""
-    path = datasets.published_model_path(modality, action)
-    if not path.exists():
-        raise MissingDataError(f"{path} is missing: run `make data` to fetch and convert the "
-                               f"released models")
-    return load_file(path)
+    steps = released_steps()
+    models = []
+    for action in ACTIONS:
+        parts = {modality: ModalityModel(read_released(modality, action), steps[modality],
+                                         {"source": "the authors' release",
+                                          "files": released_sources(modality, action)})
+                 for modality in datasets.MODALITIES}
+        models.append(ToolModel(action, **parts))
+    return ModelSet(models, name="published")
 
 
 def convert_all(force: bool = False) -> list[Path]:
-    """Convert every released model to ``data/published/*.npz``; returns the files written.
-
-    A conversion is skipped when its output exists and records the same source checksums, so
-    running it again is free.
-    """
-    written = []
-    for modality in datasets.MODALITIES:
-        for action in ACTIONS:
-            files = datasets.released_model_files(modality, action)
-            sources = {str(p.relative_to(datasets.data_root())): _sha256(p)
-                       for p in (files.weights, files.scaler, files.anchors)}
-            out = datasets.published_model_path(modality, action)
-            if not force and out.exists() and _recorded_sources(out) == sources:
-                continue
-            save(read_released(modality, action), out, sources)
-            written.append(out)
-    return written
+    """Write the released networks as the model set ``data/published/``; returns the files
+    written. Skipped when the set there loads, verifies and records the same source files
+    (so running it again is free); anything else there is rebuilt."""
+    folder = datasets.published_dir()
+    if not force and _up_to_date(folder):
+        return []
+    build_model_set().save(folder)
+    return sorted(folder.glob("*.npz"))
 
 
-def _recorded_sources(path: Path) -> dict | None:
+def _up_to_date(folder: Path) -> bool:
+    from toolsub.toolmodel import ModelSet
+
     try:
-        return load_npz(path)[1].get("sources")
-    except ValueError:  # a corrupt conversion is simply redone
-        return None
+        models = ModelSet.load(folder)
+    except (DataFormatError, MissingDataError):
+        return False
+    for action in ACTIONS:
+        for modality in datasets.MODALITIES:
+            if action not in models:
+                return False
+            part = getattr(models[action], modality)
+            if part is None or part.training_data.get("files") != \
+                    released_sources(modality, action):
+                return False
+    return True
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+@lru_cache(maxsize=4)
+def _cached_model_set(folder: Path, stamp: tuple):
+    from toolsub.toolmodel import ModelSet
+
+    return ModelSet.load(folder)
+
+
+def model_set():
+    """The converted released networks (run ``make data`` first), loaded once per process
+    while the files stay unchanged."""
+    folder = datasets.published_dir()
+    manifest = folder / "manifest.json"
+    if not manifest.is_file():
+        raise MissingDataError(f"{manifest} is missing: run `make data` to fetch and convert "
+                               f"the released models")
+    stat = manifest.stat()
+    return _cached_model_set(folder, (stat.st_mtime_ns, stat.st_size))
+
+
+def load(modality: str, action: str):
+    """The released ``modality`` network of ``action`` as a fitted DualScorer."""
+    datasets.published_model_path(modality, action)  # checks both names
+    part = getattr(model_set()[action], modality)
+    if part is None:  # pragma: no cover - convert_all always writes both
+        raise MissingDataError(f"no released {modality} model for {action}: run `make data`")
+    return part.scorer
+

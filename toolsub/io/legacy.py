@@ -30,19 +30,14 @@ from toolsub.errors import DataFormatError
 
 
 @dataclass(frozen=True)
-class Standardiser:
-    """``(x - mean) / scale``, as a fitted scikit-learn ``StandardScaler`` applies it."""
+class LegacyScaler:
+    """What a released ``StandardScaler`` pickle holds (``mean_``, ``scale_``, ``var_``,
+    ``n_samples_seen_``); scorers use it as a :class:`toolsub.models.scaler.Standardiser`."""
 
     mean: np.ndarray    # (d,) float64
     scale: np.ndarray   # (d,) float64; 1 where the feature had zero variance
     var: np.ndarray | None = None
     n_samples_seen: int | None = None
-
-    def transform(self, x: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=np.float64)
-        if x.shape[-1] != self.mean.shape[0]:
-            raise ValueError(f"expected {self.mean.shape[0]} features, got {x.shape[-1]}")
-        return (x - self.mean) / self.scale
 
 
 @dataclass(frozen=True)
@@ -191,8 +186,8 @@ def read_legacy_pickle(path: str | os.PathLike):
     return obj
 
 
-def read_legacy_scaler(path: str | os.PathLike) -> Standardiser:
-    """Read a released ``StandardScaler`` pickle (Python 2, joblib) into a :class:`Standardiser`."""
+def read_legacy_scaler(path: str | os.PathLike) -> LegacyScaler:
+    """Read a released ``StandardScaler`` pickle (Python 2, joblib) into a :class:`LegacyScaler`."""
     path = os.fspath(path)
     obj = _unpickle(path, "scaler pickle")
     if not isinstance(obj, _ScalerState):
@@ -210,7 +205,7 @@ def read_legacy_scaler(path: str | os.PathLike) -> Standardiser:
         raise DataFormatError(path, "mean_/scale_ hold non-finite or non-positive values")
     var = state.get("var_")
     seen = state.get("n_samples_seen_")
-    return Standardiser(
+    return LegacyScaler(
         mean=mean, scale=scale,
         var=np.asarray(var, dtype=np.float64) if var is not None else None,
         n_samples_seen=int(seen) if np.ndim(seen) == 0 and seen is not None else None,

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 
 import numpy as np
 
 from toolsub.errors import DataFormatError
+from toolsub.io.files import atomic_writer
 
 _META_KEY = "__meta__"
 
@@ -26,23 +26,13 @@ def save_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict)
     path = os.fspath(path)
     if _META_KEY in arrays:
         raise ValueError(f"{_META_KEY!r} is reserved for the metadata")
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
     payload = {k: np.asarray(v) for k, v in arrays.items()}
     for key, value in payload.items():
         if value.dtype.hasobject:
             raise ValueError(f"array {key!r} has object dtype: it would need pickle")
     payload[_META_KEY] = np.array(json.dumps(meta, sort_keys=True))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".", suffix=".npz.part")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **payload)
-        os.chmod(tmp, 0o644)  # mkstemp makes files private; these are ordinary data files
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_writer(path) as fh:
+        np.savez(fh, **payload)
 
 
 def load_npz(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:

@@ -50,6 +50,28 @@ class ScioReadings:
     def __len__(self) -> int:
         return len(self.objects)
 
+    def select(self, rows) -> ScioReadings:
+        """The readings at ``rows`` (indices, in that order)."""
+        rows = [int(i) for i in rows]
+        return ScioReadings(objects=[self.objects[i] for i in rows],
+                            materials=[self.materials[i] for i in rows],
+                            spectra=self.spectra[rows], wavelengths=self.wavelengths,
+                            actions=None if self.actions is None
+                            else [self.actions[i] for i in rows])
+
+    @staticmethod
+    def concatenate(parts: list[ScioReadings]) -> ScioReadings:
+        """Readings of several sets in one; they must share their wavelengths."""
+        first = parts[0]
+        for part in parts[1:]:
+            if part.wavelengths.shape != first.wavelengths.shape or \
+                    not np.allclose(part.wavelengths, first.wavelengths):
+                raise ValueError("cannot concatenate readings with different wavelengths")
+        return ScioReadings(objects=[o for p in parts for o in p.objects],
+                            materials=[m for p in parts for m in p.materials],
+                            spectra=np.vstack([p.spectra for p in parts]),
+                            wavelengths=first.wavelengths)
+
 
 def read_scio(path: str | os.PathLike, *, kind: str = "spectrum",
               expected_bands: int | None = SCIO_BANDS) -> ScioReadings:

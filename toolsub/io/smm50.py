@@ -61,7 +61,7 @@ def read_smm50_folder(folder: str | os.PathLike) -> ScioReadings | None:
         return None
     parts = [read_smm50_pickle(p) for p in sorted(folder.glob("*.pkl"))]
     parts += [read_scio(p) for p in sorted(folder.glob("*.csv"))]
-    return concatenate(parts) if parts else None
+    return ScioReadings.concatenate(parts) if parts else None
 
 
 def paper_material_recipe(smm50: ScioReadings, everyday: ScioReadings,
@@ -71,35 +71,14 @@ def paper_material_recipe(smm50: ScioReadings, everyday: ScioReadings,
     (the first ones, in file order)."""
     keep_smm = [i for i, m in enumerate(smm50.materials) if m != "fabric"]
     keep_foam = [i for i, m in enumerate(everyday.materials) if m == "foam"]
-    combined = concatenate([select_rows(smm50, keep_smm), select_rows(everyday, keep_foam)])
+    combined = ScioReadings.concatenate([smm50.select(keep_smm), everyday.select(keep_foam)])
     counts: dict[str, int] = {}
     rows = []
     for i, name in enumerate(combined.objects):
         counts[name] = counts.get(name, 0) + 1
         if counts[name] <= max_per_object:
             rows.append(i)
-    return select_rows(combined, rows)
-
-
-def concatenate(parts: list[ScioReadings]) -> ScioReadings:
-    """Readings of several sets in one; they must share their wavelengths."""
-    first = parts[0]
-    for part in parts[1:]:
-        if not np.allclose(part.wavelengths, first.wavelengths):
-            raise ValueError("cannot concatenate readings with different wavelengths")
-    return ScioReadings(objects=[o for p in parts for o in p.objects],
-                        materials=[m for p in parts for m in p.materials],
-                        spectra=np.vstack([p.spectra for p in parts]),
-                        wavelengths=first.wavelengths)
-
-
-def select_rows(readings: ScioReadings, rows: list[int]) -> ScioReadings:
-    """The readings at ``rows``, in that order."""
-    return ScioReadings(objects=[readings.objects[i] for i in rows],
-                        materials=[readings.materials[i] for i in rows],
-                        spectra=readings.spectra[rows], wavelengths=readings.wavelengths,
-                        actions=None if readings.actions is None
-                        else [readings.actions[i] for i in rows])
+    return combined.select(rows)
 
 
 def _text(value) -> str:

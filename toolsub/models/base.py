@@ -1,12 +1,18 @@
-"""What every scorer shares: the interface, input checks, the scaler, saving and loading.
+"""What every scorer shares: the estimator contract, input checks, saving and loading.
 
 A *scorer* is fitted for one action on labelled examples and maps inputs to a suitability in
-[0, 1]. Like a scikit-learn estimator, ``__init__`` only stores parameters, ``fit`` returns the
-scorer and sets attributes ending in ``_``, and randomness enters through ``random_state``::
+[0, 1]. Scorers are scikit-learn estimators: ``__init__`` only stores parameters (so
+``get_params``/``set_params`` and ``sklearn.base.clone`` work), ``fit(X, y)`` returns the scorer
+and sets attributes ending in ``_``, ``y`` is always the 0/1 suitability for the action, and
+randomness enters through ``random_state``::
 
     scorer = DualScorer(SHAPE_DUAL, random_state=0).fit(X, y, groups=objects)
     scorer.score(X_new)          # (n,) in [0, 1], numpy only
-    scorer.save("cut.npz"); DualScorer.load("cut.npz")   # or load_scorer(path)
+    scorer.save("cut.npz"); load_scorer("cut.npz")
+
+``X`` is a matrix, or a :class:`~toolsub.features.steps.Features` that names what it holds. A
+scorer fitted on (or built for) one feature kind, such as the released material networks for
+``"spectrum-derivative"``, refuses other kinds and bare arrays (``feature_kind_``).
 
 Saved scorers are single ``.npz`` files (arrays plus JSON metadata, no pickle).
 """
@@ -18,12 +24,13 @@ import os
 from typing import ClassVar
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
 from toolsub import __version__
 from toolsub.errors import DataFormatError, ToolsubError
-from toolsub.io.legacy import Standardiser
+from toolsub.features.steps import unwrap
 from toolsub.io.npz_store import load_npz, save_npz
-from toolsub.models.config import DualConfig, Schedule, SimpleConfig
+from toolsub.models.config import config_from_dict, config_to_dict
 
 _REGISTRY: dict[str, type[Scorer]] = {}
 
@@ -47,67 +54,130 @@ class History:
                    best_epoch=int(meta["best_epoch"]), seconds=float(meta["seconds"]))
 
 
-def network_meta(scorer) -> dict:
-    """What a saved network scorer records besides its arrays."""
-    return {"config": config_to_dict(scorer.config), "schedule": scorer.schedule,
-            "random_state": scorer.random_state, "history": scorer.history_.to_meta()}
-
-
 class NotFittedError(ToolsubError, RuntimeError):
     """A scorer used before ``fit`` (or ``load``)."""
 
 
-class Scorer:
+class Scorer(BaseEstimator):
     """Base class: subclasses set ``kind`` and implement ``fit``, ``score``, ``_arrays`` and
-    ``_from_saved``."""
+    ``_restore`` (which sets the fitted attributes from saved arrays and metadata)."""
 
     kind: ClassVar[str] = ""
+    # scikit-learn's model selection treats scorers as binary classifiers of suitability.
+    _estimator_type: ClassVar[str] = "classifier"
+    classes_ = np.array([0, 1])
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
         if cls.kind:
             _REGISTRY[cls.kind] = cls
 
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.estimator_type = "classifier"
+        return tags
+
+    def score(self, X, y=None, sample_weight=None):
+        """Suitability of each input, ``(n,)`` in [0, 1]. With ``y`` (as scikit-learn's model
+        selection calls it): the mean accuracy of :meth:`predict` against ``y``."""
+        scores = self.suitability(X)
+        if y is None:
+            return scores
+        correct = (scores >= 0.5).astype(int) == np.asarray(y).astype(int)
+        return float(np.average(correct, weights=sample_weight))
+
+    def suitability(self, X) -> np.ndarray:
+        """``(n,)`` scores in [0, 1]; subclasses implement it."""
+        raise NotImplementedError
+
     def predict(self, X, threshold: float = 0.5) -> np.ndarray:
-        """True where the score reaches ``threshold``."""
-        return self.score(X) >= threshold
+        """1 where the score reaches ``threshold``, else 0."""
+        return (self.suitability(X) >= threshold).astype(int)
+
+    def predict_proba(self, X) -> np.ndarray:
+        """``(n, 2)``: the probabilities of unsuitable and suitable (scikit-learn's layout)."""
+        s = self.suitability(X)
+        return np.stack([1 - s, s], axis=1)
+
+    def decision_function(self, X) -> np.ndarray:
+        return self.suitability(X)
+
+    # --- inputs ---------------------------------------------------------------------------
+    def _training_data(self, X, y) -> tuple[np.ndarray, np.ndarray]:
+        """``X`` as a matrix (recording its feature kind) and ``y`` as 0/1 labels."""
+        matrix, kind = unwrap(X, getattr(self, "feature_kind", None))
+        self.feature_kind_ = kind if kind is not None else getattr(self, "feature_kind", None)
+        matrix = np.asarray(matrix, dtype=np.float64)
+        y = np.asarray(y)
+        if matrix.ndim != 2 or len(matrix) != len(y) or len(matrix) == 0:
+            raise ValueError(f"X must be (n, d) and y (n,), got {matrix.shape} and {y.shape}")
+        if not np.isfinite(matrix).all():
+            raise ValueError("training features hold NaN or infinite values")
+        if y.dtype.kind not in "biuf" or not np.isin(y, (0, 1)).all():
+            raise ValueError("y must be the 0/1 suitability of each example for the action")
+        return matrix, y.astype(int)
+
+    def _check_input(self, X) -> np.ndarray:
+        self._check_fitted()
+        matrix, _ = unwrap(X, getattr(self, "feature_kind_", None))
+        X = np.asarray(matrix, dtype=np.float64)
+        if X.ndim == 1:
+            X = X[None, :]
+        width = self.scaler_.mean.shape[0]
+        if X.ndim != 2 or X.shape[1] != width:
+            raise ValueError(f"expected (n, {width}) features, got {X.shape}")
+        if not np.isfinite(X).all():
+            raise ValueError("features hold NaN or infinite values")
+        return X
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "scaler_"):
+            raise NotFittedError(f"this {type(self).__name__} is not fitted: call fit() first")
 
     # --- saving ---------------------------------------------------------------------------
-    def save(self, path: str | os.PathLike) -> None:
-        """Write the fitted scorer to one ``.npz`` file (atomically; no pickle)."""
+    def save(self, path: str | os.PathLike, meta: dict | None = None) -> None:
+        """Write the fitted scorer to one ``.npz`` file (atomically; no pickle). ``meta``
+        adds JSON-ready facts (the action, the training data) to its metadata."""
         self._check_fitted()
-        arrays, meta = self._arrays()
-        save_npz(path, arrays, {"format": "toolsub.scorer", "kind": self.kind,
-                                "toolsub": __version__, **meta})
+        arrays, own = self._arrays()
+        save_npz(path, {**self.scaler_.to_arrays(), **arrays},
+                 {**(meta or {}), "format": "toolsub.scorer", "kind": self.kind,
+                  "toolsub": __version__, "params": self._params_meta(),
+                  "feature_kind": getattr(self, "feature_kind_", None), **own})
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Scorer:
         arrays, meta = load_npz(path)
+        return cls.from_saved(arrays, meta, path)
+
+    @classmethod
+    def from_saved(cls, arrays: dict, meta: dict, path) -> Scorer:
+        """A scorer from the arrays and metadata of a saved file (``path`` names it in
+        errors)."""
+        from toolsub.models.scaler import Standardiser
+
         if meta.get("format") != "toolsub.scorer" or meta.get("kind") not in _REGISTRY:
             raise DataFormatError(path, f"not a toolsub scorer file (kind {meta.get('kind')!r})")
         target = _REGISTRY[meta["kind"]]
         if cls is not Scorer and not issubclass(target, cls):
             raise DataFormatError(path, f"holds a {meta['kind']!r} scorer, not {cls.kind!r}")
         try:
-            return target._from_saved(arrays, meta)
+            scorer = target(**target._params_from_meta(meta["params"]))
+            scorer.scaler_ = Standardiser.from_arrays(arrays)
+            scorer.feature_kind_ = meta.get("feature_kind")
+            scorer._restore(arrays, meta)
         except (KeyError, TypeError, ValueError) as exc:
             raise DataFormatError(path, f"incomplete scorer file ({exc})") from None
+        return scorer
 
-    def _check_fitted(self) -> None:
-        if not hasattr(self, "scaler_"):
-            raise NotFittedError(f"this {type(self).__name__} is not fitted: call fit() first")
+    def _params_meta(self) -> dict:
+        return {k: config_to_dict(v) if dataclasses.is_dataclass(v) else v
+                for k, v in self.get_params(deep=False).items() if k != "table"}
 
-    def _check_input(self, X) -> np.ndarray:
-        self._check_fitted()
-        X = np.asarray(X, dtype=np.float64)
-        if X.ndim == 1:
-            X = X[None, :]
-        if X.ndim != 2 or X.shape[1] != self.scaler_.mean.shape[0]:
-            raise ValueError(f"expected (n, {self.scaler_.mean.shape[0]}) features, got "
-                             f"{X.shape}")
-        if not np.isfinite(X).all():
-            raise ValueError("features hold NaN or infinite values")
-        return X
+    @classmethod
+    def _params_from_meta(cls, params: dict) -> dict:
+        return {k: config_from_dict(v) if isinstance(v, dict) and "class" in v else v
+                for k, v in params.items()}
 
 
 def load_scorer(path: str | os.PathLike) -> Scorer:
@@ -115,40 +185,6 @@ def load_scorer(path: str | os.PathLike) -> Scorer:
     return Scorer.load(path)
 
 
-def fit_standardiser(X: np.ndarray) -> Standardiser:
-    """Mean and standard deviation per feature, as scikit-learn's StandardScaler (a feature
-    with zero variance keeps scale 1)."""
-    mean = X.mean(axis=0)
-    var = X.var(axis=0)
-    scale = np.sqrt(var)
-    scale[scale == 0] = 1.0
-    return Standardiser(mean=mean, scale=scale, var=var, n_samples_seen=len(X))
-
-
-def check_training_data(X, y) -> tuple[np.ndarray, np.ndarray]:
-    X = np.asarray(X, dtype=np.float64)
-    y = np.asarray(y)
-    if X.ndim != 2 or len(X) != len(y) or len(X) == 0:
-        raise ValueError(f"X must be (n, d) and y (n,), got {X.shape} and {y.shape}")
-    if not np.isfinite(X).all():
-        raise ValueError("training features hold NaN or infinite values")
-    return X, y
-
-
-def config_to_dict(config) -> dict:
-    return dataclasses.asdict(config)
-
-
-def config_from_dict(data: dict):
-    schedules = {k: Schedule(**v) for k, v in data["schedules"].items()}
-    fields = {**data, "schedules": schedules, "hidden": tuple(data["hidden"])}
-    cls = DualConfig if "distance" in data else SimpleConfig
-    return cls(**fields)
-
-
-def scaler_arrays(scaler: Standardiser) -> dict[str, np.ndarray]:
-    return {"scaler_mean": scaler.mean, "scaler_scale": scaler.scale}
-
-
-def scaler_from_arrays(arrays: dict[str, np.ndarray]) -> Standardiser:
-    return Standardiser(mean=arrays["scaler_mean"], scale=arrays["scaler_scale"])
+def network_meta(scorer) -> dict:
+    """What a saved network scorer records besides its parameters: its training history."""
+    return {"history": scorer.history_.to_meta()}

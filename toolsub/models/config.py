@@ -9,7 +9,11 @@ never a copy of code. Derive variants with ``dataclasses.replace``:
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+
+from toolsub.errors import ToolsubError
 
 
 @dataclass(frozen=True)
@@ -28,6 +32,59 @@ class Schedule:
     patience: int = 0
 
 
+class UnknownScheduleError(ToolsubError, KeyError):
+    """A schedule name that the config does not define."""
+
+    def __str__(self) -> str:  # KeyError would quote the whole message
+        return str(self.args[0])
+
+
+class Schedules(Mapping):
+    """Named schedules: an immutable, hashable mapping (so configs are hashable for real).
+
+    >>> SHAPE_DUAL.schedules["fast"]
+    >>> SHAPE_DUAL.schedules["slow"]      # UnknownScheduleError listing "paper", "fast", ...
+    """
+
+    __slots__ = ("_items",)
+
+    def __init__(self, items: Mapping[str, Schedule] | None = None, **named: Schedule):
+        merged = {**dict(items or {}), **named}
+        for name, schedule in merged.items():
+            if not isinstance(schedule, Schedule):
+                raise TypeError(f"schedule {name!r} is a {type(schedule).__name__}, "
+                                f"not a Schedule")
+        object.__setattr__(self, "_items", tuple(merged.items()))
+
+    def __setattr__(self, name, value):
+        raise AttributeError("Schedules are immutable: build a new one")
+
+    def __getitem__(self, name: str) -> Schedule:
+        for key, schedule in self._items:
+            if key == name:
+                return schedule
+        raise UnknownScheduleError(f"unknown schedule {name!r}: the known schedules are "
+                                   f"{', '.join(repr(k) for k, _ in self._items)}")
+
+    def __iter__(self) -> Iterator[str]:
+        return (key for key, _ in self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __hash__(self) -> int:
+        return hash(self._items)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Mapping) and dict(self) == dict(other)
+
+    def __repr__(self) -> str:
+        return f"Schedules({dict(self._items)!r})"
+
+    def __reduce__(self):  # copy.deepcopy (sklearn.clone) rebuilds it from its items
+        return (Schedules, (dict(self._items),))
+
+
 @dataclass(frozen=True)
 class DualConfig:
     """A dual (Siamese) network: a shared base, a distance, a sigmoid head.
@@ -43,13 +100,16 @@ class DualConfig:
 
     hidden: tuple[int, ...]
     distance: str
-    schedules: dict[str, Schedule]
+    schedules: Schedules
     activation: str = "tanh"
     dropout: float = 0.5
     l2_head: float = 1e-3
     l2_base: float = 0.0
     pairing: str = "paper"
     pairs_per_epoch: int = 4000
+
+    def __post_init__(self):
+        _freeze(self)
 
 
 @dataclass(frozen=True)
@@ -60,13 +120,44 @@ class SimpleConfig:
     hidden: tuple[int, ...]
     activation: str
     dropout: float
-    schedules: dict[str, Schedule]
+    schedules: Schedules
     classes: int = 1
 
+    def __post_init__(self):
+        _freeze(self)
 
-def _schedules(learning_rate: float, fast: Schedule) -> dict[str, Schedule]:
-    return {"paper": Schedule(epochs=4000, batch_size=100, learning_rate=learning_rate),
-            "fast": fast}
+
+def _freeze(config) -> None:
+    # Accept lists and dicts from callers (and from JSON), store tuples and Schedules.
+    object.__setattr__(config, "hidden", tuple(int(h) for h in config.hidden))
+    if not isinstance(config.schedules, Schedules):
+        object.__setattr__(config, "schedules", Schedules(config.schedules))
+
+
+CONFIG_CLASSES = {cls.__name__: cls for cls in (DualConfig, SimpleConfig)}
+
+
+def config_to_dict(config) -> dict:
+    """A config as JSON-ready data that records its class (read back by
+    :func:`config_from_dict`)."""
+    fields = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
+    fields["hidden"] = list(config.hidden)
+    fields["schedules"] = {k: dataclasses.asdict(v) for k, v in config.schedules.items()}
+    return {"class": type(config).__name__, **fields}
+
+
+def config_from_dict(data: dict):
+    data = dict(data)
+    name = data.pop("class", None)
+    if name not in CONFIG_CLASSES:
+        raise ValueError(f"unknown config class {name!r}")
+    data["schedules"] = Schedules({k: Schedule(**v) for k, v in data["schedules"].items()})
+    return CONFIG_CLASSES[name](**data)
+
+
+def _schedules(learning_rate: float, fast: Schedule, **more: Schedule) -> Schedules:
+    return Schedules(paper=Schedule(epochs=4000, batch_size=100, learning_rate=learning_rate),
+                     fast=fast, **more)
 
 
 #: The paper's shape network: 640 ESF features -> 100-100-25 tanh, squared-difference head.
@@ -74,9 +165,9 @@ def _schedules(learning_rate: float, fast: Schedule) -> dict[str, Schedule]:
 #: learning rate for a tenth of the epochs (no validation split).
 SHAPE_DUAL = DualConfig(
     hidden=(100, 100, 25), distance="squared",
-    schedules={**_schedules(1e-4, Schedule(epochs=300, batch_size=100, learning_rate=1e-3,
-                                           validation_fraction=0.2, patience=40)),
-               "scaled": Schedule(epochs=400, batch_size=100, learning_rate=1e-3)},
+    schedules=_schedules(1e-4, Schedule(epochs=300, batch_size=100, learning_rate=1e-3,
+                                        validation_fraction=0.2, patience=40),
+                         scaled=Schedule(epochs=400, batch_size=100, learning_rate=1e-3)),
 )
 #: The paper's material network: 331 derivative bands -> 426-284-128 tanh, absolute head.
 MATERIAL_DUAL = DualConfig(

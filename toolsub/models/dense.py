@@ -1,7 +1,7 @@
 """Fitted networks as plain arrays, evaluated with numpy: scoring never needs TensorFlow.
 
 A fitted scorer keeps its layers as :class:`DenseStack` (kernels, biases, activation) and its
-input scaler as a :class:`~toolsub.io.legacy.Standardiser`; both save to and load from the
+input scaler as a :class:`~toolsub.models.scaler.Standardiser`; both save to and load from the
 project's ``.npz`` format (:mod:`toolsub.io.npz_store`) through :func:`stack_arrays` and
 :func:`stack_from_arrays`.
 """

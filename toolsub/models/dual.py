@@ -15,8 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolsub.models.base import (History, Scorer, check_training_data, config_from_dict,
-                                 network_meta, scaler_arrays, scaler_from_arrays)
+from toolsub.models.base import History, Scorer, network_meta
 from toolsub.models.config import SHAPE_DUAL, DualConfig
 from toolsub.models.dense import sigmoid, stack_arrays, stack_from_arrays
 from toolsub.models.pairs import draw_pairs
@@ -29,10 +28,11 @@ class DualScorer(Scorer):
     kind = "dual"
 
     def __init__(self, config: DualConfig = SHAPE_DUAL, schedule: str = "fast",
-                 random_state: int = 0):
+                 random_state: int = 0, feature_kind: str | None = None):
         self.config = config
         self.schedule = schedule
         self.random_state = random_state
+        self.feature_kind = feature_kind
 
     # --- fitting ---------------------------------------------------------------------------
     def fit(self, X, y, groups=None) -> DualScorer:
@@ -42,8 +42,7 @@ class DualScorer(Scorer):
         from toolsub.models import networks, training
         import tensorflow as tf
 
-        X, y = check_training_data(X, y)
-        y = y.astype(int)
+        X, y = self._training_data(X, y)
         config = self.config
         setup = training.prepare_fit(X, config.schedules[self.schedule], self.random_state,
                                      groups, stratify=y)
@@ -86,25 +85,19 @@ class DualScorer(Scorer):
         self.base_ = networks.to_dense_stack(base, config.activation)
         kernel, bias = head.get_weights()
         self.head_kernel_, self.head_bias_ = kernel[:, 0], bias
-        self.anchor_ = self.base_(self.scaler_.transform(X[y == 1])).mean(axis=0)
+        self.anchor_embeddings_ = self.base_(self.scaler_.transform(X[y == 1]))
+        self.anchor_ = self.anchor_embeddings_.mean(axis=0)
         return self
 
     @classmethod
     def from_published(cls, modality: str, action: str) -> DualScorer:
         """The authors' released network for ``modality`` and ``action`` as a fitted scorer
-        (from ``data/published``, converted by ``make data``)."""
+        (from ``data/published``, converted by ``make data``). It takes ``"esf"`` or
+        ``"spectrum-derivative"`` :class:`~toolsub.features.steps.Features`; the tool models
+        (:class:`toolsub.toolmodel.ToolModel`) compute them from points and spectra."""
         from toolsub import published
-        from toolsub.models.config import DUAL_CONFIGS
 
-        model = published.load(modality, action)
-        scorer = cls(DUAL_CONFIGS[modality], schedule="paper", random_state=0)
-        scorer.scaler_ = model.scaler
-        scorer.base_ = model.base
-        scorer.head_kernel_ = model.weights.head.kernel[:, 0]
-        scorer.head_bias_ = model.weights.head.bias
-        scorer.anchor_ = model.anchor
-        scorer.history_ = History()
-        return scorer
+        return published.load(modality, action)
 
     # --- scoring ---------------------------------------------------------------------------
     def embed(self, X) -> np.ndarray:
@@ -112,7 +105,7 @@ class DualScorer(Scorer):
         X = self._check_input(X)
         return self.base_(self.scaler_.transform(X))
 
-    def score(self, X) -> np.ndarray:
+    def suitability(self, X) -> np.ndarray:
         embedded = self.embed(X)
         diff = self.anchor_ - embedded
         d = np.square(diff) if self.config.distance == "squared" else np.abs(diff)
@@ -132,22 +125,39 @@ class DualScorer(Scorer):
 
     # --- saving ----------------------------------------------------------------------------
     def _arrays(self):
-        arrays = {**scaler_arrays(self.scaler_), **stack_arrays("base", self.base_),
-                  "head_kernel": self.head_kernel_, "head_bias": self.head_bias_,
-                  "anchor": self.anchor_}
+        arrays = {**stack_arrays("base", self.base_), "head_kernel": self.head_kernel_,
+                  "head_bias": self.head_bias_, "anchor": self.anchor_}
+        if getattr(self, "anchor_embeddings_", None) is not None:
+            arrays["anchor_embeddings"] = self.anchor_embeddings_
         return arrays, network_meta(self)
 
-    @classmethod
-    def _from_saved(cls, arrays, meta) -> DualScorer:
-        config = config_from_dict(meta["config"])
-        scorer = cls(config, meta["schedule"], meta["random_state"])
-        scorer.scaler_ = scaler_from_arrays(arrays)
-        scorer.base_ = stack_from_arrays("base", arrays, config.activation)
-        scorer.head_kernel_ = arrays["head_kernel"]
-        scorer.head_bias_ = arrays["head_bias"]
-        scorer.anchor_ = arrays["anchor"]
-        scorer.history_ = History.from_meta(meta["history"])
-        return scorer
+    def _restore(self, arrays, meta) -> None:
+        self.base_ = stack_from_arrays("base", arrays, self.config.activation)
+        self.head_kernel_ = arrays["head_kernel"]
+        self.head_bias_ = arrays["head_bias"]
+        self.anchor_ = arrays["anchor"]
+        self.anchor_embeddings_ = arrays.get("anchor_embeddings")
+        self.history_ = History.from_meta(meta["history"])
+        _check_network_shapes(self)
+
+
+def _check_network_shapes(scorer: DualScorer) -> None:
+    """A restored network whose arrays do not chain is refused (ValueError), never scored."""
+    width = scorer.scaler_.mean.shape[0]
+    for kernel, bias in zip(scorer.base_.kernels, scorer.base_.biases):
+        if kernel.ndim != 2 or kernel.shape[0] != width or bias.shape != (kernel.shape[1],):
+            raise ValueError(f"base layer {kernel.shape} / {bias.shape} does not take {width} "
+                             f"inputs")
+        width = kernel.shape[1]
+    if scorer.head_kernel_.shape != (width,) or scorer.anchor_.shape != (width,) or \
+            scorer.head_bias_.shape != (1,):
+        raise ValueError("the head or the anchor does not match the embedding width")
+    for array in (*scorer.base_.kernels, *scorer.base_.biases, scorer.head_kernel_,
+                  scorer.head_bias_, scorer.anchor_, scorer.scaler_.mean, scorer.scaler_.scale):
+        if not np.isfinite(array).all():
+            raise ValueError("the network holds NaN or infinite values")
+    if not (scorer.scaler_.scale > 0).all():
+        raise ValueError("the scaler has a zero or negative scale")
 
 
 def _pair_embedder(base, features, rows_per_batch: int):

@@ -1,7 +1,7 @@
 """The baselines trained on single examples: the Simple NN and the multi-class material classifier.
 
 >>> SimpleScorer(SHAPE_SIMPLE).fit(X, y).score(X_new)          # sigmoid output, one action
->>> clf = MulticlassScorer("hit").fit(X, materials)           # softmax over five materials
+>>> clf = MulticlassScorer("hit").fit(X, y, materials=materials)   # softmax over materials
 >>> clf.score(X_new)      # probability mass of the materials that suit "hit"
 >>> clf.predict(X_new)    # whether the most probable material suits "hit"
 
@@ -13,8 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolsub.actions import ActionTable, default_table
-from toolsub.models.base import (History, Scorer, check_training_data, config_from_dict,
-                                 network_meta, scaler_arrays, scaler_from_arrays)
+from toolsub.models.base import History, Scorer, network_meta
 from toolsub.models.config import MATERIAL_MULTICLASS, SHAPE_SIMPLE, SimpleConfig
 from toolsub.models.dense import sigmoid, softmax, stack_arrays, stack_from_arrays
 
@@ -22,10 +21,12 @@ from toolsub.models.dense import sigmoid, softmax, stack_arrays, stack_from_arra
 class _FeedForward(Scorer):
     """A stack of hidden layers and an output layer, trained with cross-entropy."""
 
-    def __init__(self, config: SimpleConfig, schedule: str = "fast", random_state: int = 0):
+    def __init__(self, config: SimpleConfig, schedule: str = "fast", random_state: int = 0,
+                 feature_kind: str | None = None):
         self.config = config
         self.schedule = schedule
         self.random_state = random_state
+        self.feature_kind = feature_kind
 
     def _fit_network(self, X: np.ndarray, targets: np.ndarray, groups, stratify) -> None:
         from toolsub.models import networks, training
@@ -69,20 +70,17 @@ class _FeedForward(Scorer):
         return h.astype(np.float64) @ self.out_kernel_ + self.out_bias_
 
     def _arrays(self):
-        arrays = {**scaler_arrays(self.scaler_), **stack_arrays("body", self.body_),
-                  "out_kernel": self.out_kernel_, "out_bias": self.out_bias_}
+        arrays = {**stack_arrays("body", self.body_), "out_kernel": self.out_kernel_,
+                  "out_bias": self.out_bias_}
         return arrays, {**network_meta(self), **self._extra_meta()}
 
     def _extra_meta(self) -> dict:
         return {}
 
-    @classmethod
-    def _restore(cls, scorer, arrays, meta):
-        scorer.scaler_ = scaler_from_arrays(arrays)
-        scorer.body_ = stack_from_arrays("body", arrays, scorer.config.activation)
-        scorer.out_kernel_, scorer.out_bias_ = arrays["out_kernel"], arrays["out_bias"]
-        scorer.history_ = History.from_meta(meta["history"])
-        return scorer
+    def _restore(self, arrays, meta) -> None:
+        self.body_ = stack_from_arrays("body", arrays, self.config.activation)
+        self.out_kernel_, self.out_bias_ = arrays["out_kernel"], arrays["out_bias"]
+        self.history_ = History.from_meta(meta["history"])
 
 
 class SimpleScorer(_FeedForward):
@@ -91,85 +89,86 @@ class SimpleScorer(_FeedForward):
     kind = "simple"
 
     def __init__(self, config: SimpleConfig = SHAPE_SIMPLE, schedule: str = "fast",
-                 random_state: int = 0):
-        super().__init__(config, schedule, random_state)
+                 random_state: int = 0, feature_kind: str | None = None):
+        super().__init__(config, schedule, random_state, feature_kind)
 
     def fit(self, X, y, groups=None) -> SimpleScorer:
-        X, y = check_training_data(X, y)
-        y = y.astype(int)
+        X, y = self._training_data(X, y)
         self._fit_network(X, y, groups, stratify=y)
         return self
 
-    def score(self, X) -> np.ndarray:
+    def suitability(self, X) -> np.ndarray:
         return sigmoid(self._logits(X)[:, 0])
-
-    @classmethod
-    def _from_saved(cls, arrays, meta):
-        scorer = cls(config_from_dict(meta["config"]), meta["schedule"], meta["random_state"])
-        return cls._restore(scorer, arrays, meta)
 
 
 class MulticlassScorer(_FeedForward):
     """Material classification after Erickson et al. (2019), turned into an action score.
 
-    Fitted on material names; ``score`` is the predicted probability that the material suits
-    ``action`` (the mass of its suitable materials in ``table``), ``predict`` whether the most
-    probable material suits it.
+    Trained on material names, passed as ``fit(X, y, materials=...)``; ``y`` (the 0/1
+    suitability for ``action``, as for every scorer) may be None and, when given, must agree
+    with ``materials`` and ``table``. ``score`` is the predicted probability that the material
+    suits ``action`` (the mass of its suitable materials), ``predict`` whether the most probable
+    material suits it.
     """
 
     kind = "multiclass"
 
     def __init__(self, action: str, config: SimpleConfig = MATERIAL_MULTICLASS,
                  schedule: str = "fast", random_state: int = 0,
-                 table: ActionTable | None = None):
-        super().__init__(config, schedule, random_state)
+                 table: ActionTable | None = None, feature_kind: str | None = None):
+        super().__init__(config, schedule, random_state, feature_kind)
         self.action = action
         self.table = table
 
     def _table(self) -> ActionTable:
         return self.table if self.table is not None else default_table()
 
-    def fit(self, X, materials, groups=None) -> MulticlassScorer:
+    def fit(self, X, y=None, groups=None, *, materials) -> MulticlassScorer:
         table = self._table()
-        self.action = table.check(self.action)
-        X, materials = check_training_data(X, materials)
-        self.classes_ = tuple(table.materials)
-        if self.config.classes != len(self.classes_):
+        self.action_ = table.check(self.action)
+        materials = np.asarray(materials, dtype=str)
+        suits = np.isin(materials, list(table.suits[self.action_])).astype(int)
+        if y is not None and not np.array_equal(np.asarray(y).astype(int), suits):
+            raise ValueError(f"y disagrees with the suitability of the materials for "
+                             f"{self.action_!r} in the action table")
+        X, _ = self._training_data(X, suits)
+        if len(materials) != len(X):
+            raise ValueError(f"{len(materials)} materials for {len(X)} rows")
+        self.materials_ = tuple(table.materials)
+        if self.config.classes != len(self.materials_):
             raise ValueError(f"the config has {self.config.classes} classes, the table "
-                             f"{len(self.classes_)} materials")
-        unknown = sorted(set(materials) - set(self.classes_))
+                             f"{len(self.materials_)} materials")
+        unknown = sorted(set(materials) - set(self.materials_))
         if unknown:
             raise ValueError(f"materials not in the action table: {unknown}")
-        codes = np.array([self.classes_.index(m) for m in materials])
-        self.suits_ = np.array([m in table.suits[self.action] for m in self.classes_])
+        codes = np.array([self.materials_.index(m) for m in materials])
+        self.suits_ = np.array([m in table.suits[self.action_] for m in self.materials_])
         self._fit_network(X, codes, groups, stratify=codes)
         return self
 
     def probabilities(self, X) -> np.ndarray:
-        """(n, materials) softmax output, columns in ``classes_`` order."""
+        """(n, materials) softmax output, columns in ``materials_`` order."""
         return softmax(self._logits(X))
 
     def predict_material(self, X) -> list[str]:
-        return [self.classes_[i] for i in self.probabilities(X).argmax(axis=1)]
+        return [self.materials_[i] for i in self.probabilities(X).argmax(axis=1)]
 
-    def score(self, X) -> np.ndarray:
+    def suitability(self, X) -> np.ndarray:
         return self.probabilities(X)[:, self.suits_].sum(axis=1)
 
     def predict(self, X, threshold: float | None = None) -> np.ndarray:
         """Whether the most probable material suits the action (``threshold``: use the score
         instead)."""
         if threshold is not None:
-            return self.score(X) >= threshold
-        return self.suits_[self.probabilities(X).argmax(axis=1)]
+            return (self.suitability(X) >= threshold).astype(int)
+        return self.suits_[self.probabilities(X).argmax(axis=1)].astype(int)
 
     def _extra_meta(self) -> dict:
-        return {"action": self.action, "classes": list(self.classes_),
+        return {"action_": self.action_, "materials": list(self.materials_),
                 "suits": self.suits_.tolist()}
 
-    @classmethod
-    def _from_saved(cls, arrays, meta):
-        scorer = cls(meta["action"], config_from_dict(meta["config"]), meta["schedule"],
-                     meta["random_state"])
-        scorer.classes_ = tuple(meta["classes"])
-        scorer.suits_ = np.array(meta["suits"], dtype=bool)
-        return cls._restore(scorer, arrays, meta)
+    def _restore(self, arrays, meta) -> None:
+        super()._restore(arrays, meta)
+        self.action_ = meta["action_"]
+        self.materials_ = tuple(meta["materials"])
+        self.suits_ = np.array(meta["suits"], dtype=bool)

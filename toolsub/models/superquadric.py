@@ -18,40 +18,36 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolsub.models.base import (Scorer, check_training_data, fit_standardiser, scaler_arrays,
-                                 scaler_from_arrays)
+from toolsub.models.base import Scorer
+from toolsub.models.scaler import fit_standardiser
 
 
 class SuperquadricScorer(Scorer):
     kind = "superquadric"
 
-    def __init__(self, k: int = 5, random_state: int = 0):
+    def __init__(self, k: int = 5, random_state: int = 0, feature_kind: str | None = None):
         self.k = k
         self.random_state = random_state  # unused: the vote is deterministic; kept for clones
+        self.feature_kind = feature_kind
 
     def fit(self, X, y, groups=None) -> SuperquadricScorer:
-        X, y = check_training_data(X, y)
+        X, y = self._training_data(X, y)
         self.scaler_ = fit_standardiser(X)
         self.examples_ = self.scaler_.transform(X)
         self.labels_ = np.asarray(y).astype(int)
         return self
 
-    def score(self, X) -> np.ndarray:
+    def suitability(self, X) -> np.ndarray:
         X = self.scaler_.transform(self._check_input(X))
-        k = min(self.k, len(self.labels_))
+        k = max(1, min(int(self.k), len(self.labels_)))
         distances = ((X[:, None, :] - self.examples_[None, :, :]) ** 2).sum(axis=2)
         nearest = np.argsort(distances, axis=1, kind="stable")[:, :k]
         votes = self.labels_[nearest].sum(axis=1)
         return (votes + 0.5) / (k + 1)
 
     def _arrays(self):
-        return ({**scaler_arrays(self.scaler_), "examples": self.examples_,
-                 "labels": self.labels_}, {"k": self.k, "random_state": self.random_state})
+        return {"examples": self.examples_, "labels": self.labels_}, {}
 
-    @classmethod
-    def _from_saved(cls, arrays, meta):
-        scorer = cls(k=meta["k"], random_state=meta["random_state"])
-        scorer.scaler_ = scaler_from_arrays(arrays)
-        scorer.examples_ = arrays["examples"]
-        scorer.labels_ = arrays["labels"]
-        return scorer
+    def _restore(self, arrays, meta) -> None:
+        self.examples_ = arrays["examples"]
+        self.labels_ = arrays["labels"]

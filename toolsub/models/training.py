@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toolsub.io.legacy import Standardiser
-from toolsub.models.base import History, fit_standardiser
+from toolsub.models.base import History
+from toolsub.models.scaler import Standardiser, fit_standardiser
 from toolsub.models.config import Schedule
 from toolsub.models.networks import keras
 from toolsub.progress import progress_bar

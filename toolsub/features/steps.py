@@ -1,0 +1,166 @@
+"""Feature steps: what turns a candidate's raw data into the matrix a scorer was trained on.
+
+>>> step = EsfStep(seed=0, draws=1)
+>>> shape = step(clouds)                      # Features("esf", (n, 640))
+>>> step = DerivativeStep(SCIO_WAVELENGTHS)
+>>> material = step(spectra, wavelengths)     # Features("spectrum-derivative", (n, 331))
+
+A :class:`Features` is a matrix that says what it holds. Scorers built for one kind refuse
+another, and refuse bare arrays altogether, so raw spectra can never reach a network that
+expects their derivative by accident (they would saturate it and score 1.0 without a word).
+A step is a small frozen value: it saves into a model's manifest as JSON (:meth:`to_meta`) and
+comes back with :func:`step_from_meta`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from toolsub.errors import ToolsubError
+
+ESF_KIND = "esf"
+DERIVATIVE_KIND = "spectrum-derivative"
+#: The SCiO's grid: 331 bands, 740-1070 nm, 1 nm apart (what the released networks expect).
+SCIO_WAVELENGTHS = np.arange(740.0, 1071.0)
+# ESF draws of one descriptor use seeds this far apart: glibc's srand(0) and srand(1) give the
+# same sequence, and no two seeds seed, seed + 7919 k can be exactly {0, 1}.
+_DRAW_STRIDE = 7919
+
+
+class FeatureKindError(ToolsubError, ValueError):
+    """Features of one kind given where another is expected (or a bare array where a kind is)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Features:
+    """A ``(n, d)`` feature matrix and the name of what it holds (``"esf"``, ...).
+
+    Wrap a precomputed matrix yourself only when you know what it is:
+    ``Features("esf", table.features)``.
+    """
+
+    kind: str
+    values: np.ndarray
+
+    def __post_init__(self):
+        values = np.asarray(self.values, dtype=np.float64)
+        if values.ndim == 1:
+            values = values[None, :]
+        if values.ndim != 2:
+            raise ValueError(f"features must be a (n, d) matrix, got shape {values.shape}")
+        object.__setattr__(self, "values", values)
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+    def rows(self, index) -> Features:
+        return Features(self.kind, self.values[index])
+
+
+def unwrap(X, expected_kind: str | None) -> tuple[np.ndarray, str | None]:
+    """``(matrix, kind)`` of a scorer's input; refuses a wrong kind, and a bare array when a
+    kind is expected."""
+    if isinstance(X, Features):
+        if expected_kind is not None and X.kind != expected_kind:
+            raise FeatureKindError(f"this scorer takes {expected_kind!r} features, not "
+                                   f"{X.kind!r}")
+        return X.values, X.kind
+    if expected_kind is not None:
+        raise FeatureKindError(
+            f"this scorer takes {expected_kind!r} features: score candidates through a "
+            f"ToolModel (raw points or spectra), or wrap a matrix you know holds them as "
+            f"Features({expected_kind!r}, X)")
+    return X, None
+
+
+@dataclass(frozen=True)
+class EsfStep:
+    """ESF of point clouds, averaged over ``draws`` seeded draws (1 = a single ESF, as the
+    paper). Draw ``k`` uses seed ``seed + 7919 k``."""
+
+    seed: int = 0
+    draws: int = 1
+    kind = ESF_KIND
+
+    def __post_init__(self):
+        if int(self.draws) < 1:
+            raise ValueError(f"draws must be at least 1, not {self.draws}")
+
+    def draw_seeds(self) -> list[int]:
+        return [(self.seed + _DRAW_STRIDE * k) & 0xFFFFFFFF for k in range(self.draws)]
+
+    def __call__(self, clouds: Sequence[np.ndarray], names: Sequence[str] | None = None,
+                 n_jobs: int = 1) -> Features:
+        from toolsub.features.esf import esf_many
+
+        clouds = list(clouds)
+        total = sum(esf_many(clouds, seed, n_jobs, names=names).astype(np.float64)
+                    for seed in self.draw_seeds())
+        return Features(ESF_KIND, total / self.draws if clouds else np.empty((0, 640)))
+
+    def to_meta(self) -> dict:
+        return {"kind": ESF_KIND, "seed": int(self.seed), "draws": int(self.draws)}
+
+
+@dataclass(frozen=True, eq=False)
+class DerivativeStep:
+    """The first derivative of spectra (:func:`~toolsub.features.spectra.first_derivative`),
+    accepted only on the wavelength grid the model was trained on."""
+
+    wavelengths: np.ndarray
+    scheme: str = "forward"
+    kind = DERIVATIVE_KIND
+    #: Wavelengths may differ from the trained grid by this much (nm): rounding in exports.
+    tolerance_nm = 1e-3
+
+    def __post_init__(self):
+        object.__setattr__(self, "wavelengths", np.asarray(self.wavelengths, dtype=np.float64))
+
+    def check_grid(self, wavelengths, source: str = "the spectra") -> None:
+        w = np.asarray(wavelengths, dtype=np.float64).ravel()
+        if w.shape != self.wavelengths.shape:
+            raise FeatureKindError(
+                f"{source} have {len(w)} bands; the material model was trained on "
+                f"{len(self.wavelengths)} ({self._grid()})")
+        worst = float(np.max(np.abs(w - self.wavelengths))) if len(w) else 0.0
+        if worst > self.tolerance_nm:
+            raise FeatureKindError(
+                f"{source} are on another wavelength grid ({w[0]:g}-{w[-1]:g} nm) than the "
+                f"material model ({self._grid()}); off by up to {worst:g} nm")
+
+    def __call__(self, spectra: np.ndarray, wavelengths: np.ndarray,
+                 source: str = "the spectra") -> Features:
+        from toolsub.features.spectra import first_derivative
+
+        self.check_grid(wavelengths, source)
+        return Features(DERIVATIVE_KIND,
+                        first_derivative(spectra, self.wavelengths, scheme=self.scheme))
+
+    def _grid(self) -> str:
+        w = self.wavelengths
+        return f"{len(w)} bands, {w[0]:g}-{w[-1]:g} nm" if len(w) else "no bands"
+
+    def to_meta(self) -> dict:
+        return {"kind": DERIVATIVE_KIND, "scheme": self.scheme,
+                "wavelengths": [float(v) for v in self.wavelengths]}
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, DerivativeStep) and self.scheme == other.scheme and \
+            np.array_equal(self.wavelengths, other.wavelengths)
+
+    def __hash__(self) -> int:
+        return hash((self.scheme, self.wavelengths.tobytes()))
+
+
+def step_from_meta(meta: dict):
+    """The step a manifest entry describes (the inverse of ``to_meta``)."""
+    kind = meta.get("kind")
+    if kind == ESF_KIND:
+        return EsfStep(seed=int(meta["seed"]), draws=int(meta["draws"]))
+    if kind == DERIVATIVE_KIND:
+        return DerivativeStep(np.asarray(meta["wavelengths"], dtype=np.float64),
+                              scheme=str(meta["scheme"]))
+    raise ValueError(f"unknown feature step {kind!r}")
