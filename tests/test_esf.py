@@ -39,21 +39,21 @@ def test_same_seed_same_bits_different_seed_close(cloud):
 def test_equals_stock_pcl_after_srand_of_the_same_second(cloud):
     # Stock PCL seeds rand() with time(nullptr) inside compute: a call that starts and ends in
     # the same second used that second as its seed.
-    for _ in range(5):
+    # A call takes ~10 ms, so one of 50 tries starts and ends in the same second for sure.
+    for _ in range(50):
         before = int(time.time())
         stock = stock_esf(cloud)
         if int(time.time()) == before:
             break
     else:
-        pytest.skip("the clock ticked during every stock call")
+        pytest.fail("the clock ticked during 50 stock calls in a row")
     np.testing.assert_array_equal(esf(cloud, seed=before), stock)
 
 
-def test_seed_none_behaves_like_stock(cloud):
-    before = int(time.time())
-    d = esf(cloud, seed=None)
-    if int(time.time()) == before:
-        np.testing.assert_array_equal(d, esf(cloud, seed=before))
+def test_seed_none_seeds_from_the_clock_in_seconds(cloud, monkeypatch):
+    # A fixed clock makes the check deterministic: seed=None must use int(time.time()).
+    monkeypatch.setattr(time, "time", lambda: 1_700_000_123.75)
+    np.testing.assert_array_equal(esf(cloud, seed=None), esf(cloud, seed=1_700_000_123))
 
 
 def test_same_bits_in_another_process(cloud, tmp_path):

@@ -1,6 +1,7 @@
 """Superquadric fitting on synthetic shapes with known answers."""
 
 import time
+import zlib
 
 import numpy as np
 import pytest
@@ -42,7 +43,7 @@ SHAPES = {
 @pytest.mark.parametrize("scale", [0.01, 1.0, 5000.0])
 def test_full_views_are_recovered(name, scale):
     sizes, exponents = SHAPES[name]
-    rng = np.random.default_rng(abs(hash(name)) % 1000)
+    rng = np.random.default_rng(zlib.crc32(name.encode()) % 1000)  # the same in every run
     points, rotation, shift = posed(sample_sq(sizes, exponents, 3000, rng), rng, scale)
     fit = fit_superquadric(points, seed=0)
     np.testing.assert_allclose(np.sort(fit.sizes) / scale, np.sort(sizes), rtol=0.05)
@@ -142,7 +143,8 @@ def test_pictures_and_the_notebook_that_shows_them(tmp_path):
     head = sample_sq((0.5, 0.25, 0.3), (0.2, 0.2), 800, rng) + [0, 0, 1.3]
     tool = np.vstack([handle, head])
     draw_tool_fit(tool, fit_tool(tool), tmp_path / "one.png", title="hammer")
-    superquadric_gallery({"hit": [("a", tool), ("b", tool * 2)]}, tmp_path / "grid.png")
+    superquadric_gallery({"hit": [("a", tool, fit_tool(tool)), ("b", tool * 2, fit_tool(tool * 2))]},
+                         tmp_path / "grid.png")
     for name in ("one.png", "grid.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     notebook = json.loads((Path(__file__).parent.parent / "notebooks" /

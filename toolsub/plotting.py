@@ -2,6 +2,10 @@
 
 >>> from toolsub.plotting import draw_tool_fit
 >>> draw_tool_fit(points, fit_tool(points), "fit.png", title="hammer")
+
+The helpers draw what they are given (they fit nothing) and never change matplotlib's global
+backend: without an ``ax`` they build a stand-alone ``Figure``, which saves to a file on any
+machine and shows inline in a notebook.
 """
 
 from __future__ import annotations
@@ -21,13 +25,7 @@ def draw_tool_fit(points: np.ndarray, tool, path: str | os.PathLike | None = Non
     :class:`~toolsub.features.superquadrics.Superquadric`. Saves a PNG when ``path`` is given;
     draws into ``ax`` (a 3-D axes) when given. Returns the figure.
     """
-    import matplotlib
-
-    if ax is None and path is not None:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure = ax.figure if ax is not None else plt.figure(figsize=(4.5, 4.5))
+    figure = ax.figure if ax is not None else new_figure((4.5, 4.5))
     ax = ax or figure.add_subplot(projection="3d")
     points = np.asarray(points, dtype=np.float64)
     if len(points) > max_points:
@@ -48,8 +46,15 @@ def draw_tool_fit(points: np.ndarray, tool, path: str | os.PathLike | None = Non
     ax.set_title(label, fontsize=9)
     if path is not None:
         figure.savefig(path, dpi=120, bbox_inches="tight")
-        plt.close(figure)
     return figure
+
+
+def new_figure(size: tuple[float, float]):
+    """A matplotlib Figure not registered with pyplot (no global state, any backend)."""
+    from matplotlib.figure import Figure
+    import mpl_toolkits.mplot3d  # noqa: F401  (registers the "3d" projection)
+
+    return Figure(figsize=size)
 
 
 def _equal_axes(ax, points: np.ndarray) -> None:
@@ -59,30 +64,22 @@ def _equal_axes(ax, points: np.ndarray) -> None:
         setter(c - radius, c + radius)
 
 
-def superquadric_gallery(examples: dict[str, list], path: str | os.PathLike | None = None, *,
-                         seed: int = 0):
+def superquadric_gallery(examples: dict[str, list], path: str | os.PathLike | None = None):
     """A grid of two-part SQ fits: one row per action, one column per tool.
 
-    ``examples`` maps an action to a list of ``(name, points)``. Returns the figure (and saves
-    a PNG at ``path``); the fits are computed here, with ``seed``.
+    ``examples`` maps an action to a list of ``(name, points, fit)`` where ``fit`` is the
+    :class:`~toolsub.features.superquadrics.ToolFit` of ``points`` (fit them first with
+    :func:`~toolsub.features.superquadrics.fit_tool`). Returns the figure (and saves a PNG at
+    ``path``).
     """
-    import matplotlib
-
-    if path is not None:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from toolsub.features.superquadrics import fit_tool
-
     rows = len(examples)
     columns = max(len(v) for v in examples.values())
-    figure = plt.figure(figsize=(2.6 * columns, 2.6 * rows))
+    figure = new_figure((2.6 * columns, 2.6 * rows))
     for r, (action, tools) in enumerate(examples.items()):
-        for c, (name, points) in enumerate(tools):
+        for c, (name, points, fit) in enumerate(tools):
             ax = figure.add_subplot(rows, columns, r * columns + c + 1, projection="3d")
-            draw_tool_fit(points, fit_tool(points, seed=seed), ax=ax, title=f"{action}: {name}")
+            draw_tool_fit(points, fit, ax=ax, title=f"{action}: {name}")
     figure.tight_layout()
     if path is not None:
         figure.savefig(path, dpi=110, bbox_inches="tight")
-        plt.close(figure)
     return figure
