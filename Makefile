@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test bench-esf bench-train bench-sq clean
+.PHONY: help setup data test bench-esf bench-train bench-sq bench-toolmodel clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -39,6 +39,9 @@ bench-train: data ## training time and accuracy of the shape networks, paper vs 
 
 bench-sq: data ## superquadric fit time and quality over the released clouds
 	$(PY) benchmarks/superquadric_fits.py
+
+bench-toolmodel: data ## scoring speed of the released tool models (features given, clouds, cold start)
+	$(PY) benchmarks/tool_model_speed.py
 
 clean: ## remove the environment and build outputs (data/ and results/ stay)
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from readme_block import Report
 from toolsub import datasets
 from toolsub.features.esf import esf, stock_esf
 from toolsub.features.extract import extract_files
@@ -36,20 +37,24 @@ def median_ms(fn, points) -> float:
 def main() -> None:
     from toolsub.io.ply import read_points
 
+    report = Report("esf-speed")
+
     source = read_points(datasets.cloud_path("cut_64.ply"))
     rng = np.random.default_rng(0)
-    print(f"machine: {os.cpu_count()} cores\n")
-    print("| points | toolsub esf (ms) | stock PCL (ms) | speed-up |")
-    print("|---:|---:|---:|---:|")
+    report.line(f"Machine: {os.cpu_count()} cores, one thread per call, median of 15 calls.")
+    report.line()
+    report.line("| points | toolsub esf (ms) | stock PCL (ms) | speed-up |")
+    report.line("|---:|---:|---:|---:|")
     for n in SIZES:
         points = source[rng.choice(len(source), n, replace=False)]
         ours = median_ms(lambda p: esf(p, seed=1), points)
         stock = median_ms(stock_esf, points)
-        print(f"| {n:,} | {ours:.1f} | {stock:.1f} | {stock / ours:.2f}x |")
+        report.line(f"| {n:,} | {ours:.1f} | {stock:.1f} | {stock / ours:.2f}x |")
 
     files = datasets.training_cloud_paths()
-    print(f"\n| batch: {len(files)} clouds in data/point_clouds | seconds | clouds/s | vs 1 job |")
-    print("|---|---:|---:|---:|")
+    report.line()
+    report.line(f"| batch: {len(files)} clouds in data/point_clouds | seconds | clouds/s | vs 1 job |")
+    report.line("|---|---:|---:|---:|")
     base = None
     for jobs in (1, 2):
         start = time.perf_counter()
@@ -58,8 +63,9 @@ def main() -> None:
         assert not result.failed, result.failed
         base = base or elapsed
         label = f"{jobs} job{'s' if jobs > 1 else ''}"
-        print(f"| {label} | {elapsed:.2f} | {len(files) / elapsed:.0f} | "
+        report.line(f"| {label} | {elapsed:.2f} | {len(files) / elapsed:.0f} | "
               f"{base / elapsed:.2f}x |")
+    report.write()
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from readme_block import Report
 from toolsub import datasets
 from toolsub.actions import ACTIONS
 from toolsub.features.superquadrics import fit_tool
@@ -46,18 +47,21 @@ def main() -> None:
         writer = csv.DictWriter(fh, list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    print("| clouds | objects | median s/object | worst s/object (object) | median residual |")
-    print("|---|---:|---:|---|---:|")
+    report = Report("superquadrics")
+    report.line("| clouds | objects | median s/object | worst s/object (object) | median residual |")
+    report.line("|---|---:|---:|---|---:|")
     for label in sets:
         part = [r for r in rows if r["set"] == label]
         worst = max(part, key=lambda r: r["seconds"])
-        print(f"| {label} | {len(part)} | {statistics.median(r['seconds'] for r in part):.3f} | "
+        report.line(f"| {label} | {len(part)} | {statistics.median(r['seconds'] for r in part):.3f} | "
               f"{worst['seconds']:.2f} ({worst['object']}) | "
               f"{statistics.median(r['residual'] for r in part):.3f} |")
-    print("\nAbelha et al. as reported in the paper: 342.27 s per object")
+    report.line()
+    report.line("Abelha et al. as reported in the paper: 342.27 s per object")
 
-    print("\n| action | SQ scorer accuracy, experiment 1 (30 test objects) |")
-    print("|---|---:|")
+    report.line()
+    report.line("| action | SQ scorer accuracy, experiment 1 (30 test objects) |")
+    report.line("|---|---:|")
     accuracies = []
     for action in ACTIONS:
         train, test = datasets.shape_train(action), datasets.shape_test(action)
@@ -65,8 +69,9 @@ def main() -> None:
                                           train.labels)
         predicted = scorer.predict(np.stack([features[n] for n in test.objects]))
         accuracies.append(float(np.mean(predicted == (test.labels == 1))))
-        print(f"| {action} | {accuracies[-1]:.3f} |")
-    print(f"| mean | {np.mean(accuracies):.3f} (paper, Abelha et al.: 0.67) |")
+        report.line(f"| {action} | {accuracies[-1]:.3f} |")
+    report.line(f"| mean | {np.mean(accuracies):.3f} (paper, Abelha et al.: 0.67) |")
+    report.write()
 
 
 if __name__ == "__main__":

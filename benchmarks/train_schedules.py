@@ -20,6 +20,8 @@ import statistics
 import time
 from pathlib import Path
 
+from readme_block import Report
+
 FIELDS = ["schedule", "action", "seed", "accuracy", "seconds", "epochs"]
 
 
@@ -88,11 +90,15 @@ def summarise(path: Path) -> None:
                 cell[schedule, action] = (statistics.mean(float(r["accuracy"]) for r in runs),
                                           statistics.mean(float(r["seconds"]) for r in runs),
                                           len(runs))
+    report = Report("train-schedules")
+    report.line("Shape dual network, authors' training tables, accuracy at 0.5 on the 30 "
+                "experiment-1 test objects; seconds per run on this machine, two runs at a time.")
+    report.line()
     others = [s for s in schedules if s != "paper"]
     header = ["action"] + [f"{s} accuracy (seeds)" for s in schedules] + \
         [f"{s} - paper" for s in others if "paper" in schedules] + [f"{s} s/run" for s in schedules]
-    print("\n| " + " | ".join(header) + " |")
-    print("|---" + "|---:" * (len(header) - 1) + "|")
+    report.line("| " + " | ".join(header) + " |")
+    report.line("|---" + "|---:" * (len(header) - 1) + "|")
     for action in actions + ["mean"]:
         values = []
         for schedule in schedules:
@@ -114,7 +120,11 @@ def summarise(path: Path) -> None:
             secs = [cell[schedule, a][1] for a in (actions if action == "mean" else [action])
                     if (schedule, a) in cell]
             values.append(f"{statistics.mean(secs):.0f}" if secs else "-")
-        print(f"| {action} | " + " | ".join(values) + " |")
+        report.line(f"| {action} | " + " | ".join(values) + " |")
+    complete = all(cell.get((s, a), (0, 0, 0))[2] >= 5 for s in ("paper", "fast", "scaled")
+                   for a in actions) and len(actions) == 6
+    if complete:  # only the full grid (3 schedules x 6 actions x 5 seeds) goes into the README
+        report.write()
 
 
 if __name__ == "__main__":
