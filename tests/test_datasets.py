@@ -1,4 +1,4 @@
-"""Checks of the released data under data/ against facts established in FINDINGS.md."""
+"""Checks of the released data under data/ against facts established about them (docs/authors-data.md)."""
 
 import collections
 
@@ -115,7 +115,7 @@ def test_converted_material_models_equal_the_released_files(action):
 
 def test_zero_variance_features_keep_unit_scale():
     scaler = published.load("shape", "cut").scaler_
-    assert (scaler.scale == 1).sum() == 25  # FINDINGS: use scale_, not sqrt(var_)
+    assert (scaler.scale == 1).sum() == 25  # use scale_, not sqrt(var_) (docs/authors-data.md)
 
 
 def test_missing_data_says_to_run_make_data(tmp_path, monkeypatch):
