@@ -15,6 +15,7 @@ import collections
 
 import numpy as np
 
+from readme_block import Report
 from toolsub import datasets
 from toolsub.actions import ACTIONS
 from toolsub.features.esf import esf, esf_many
@@ -38,19 +39,22 @@ def main() -> None:
     l1 = np.abs(ours - authors).sum(axis=1)
     noise = np.array([np.abs(esf(c, seed=1) - esf(c, seed=2)).sum() for c in clouds])
 
-    print("| set | objects | corr >= 0.98 | own row best | median L1 | worst L1 (object) |")
-    print("|---|---:|---:|---:|---:|---|")
+    report = Report("esf-fidelity")
+    report.line("| set | objects | corr >= 0.98 | own row best | median L1 | worst L1 (object) |")
+    report.line("|---|---:|---:|---:|---:|---|")
     for label, part in (("experiment-1 test clouds", slice(0, 30)),
                         ("real-object clouds", slice(30, 60))):
         idx = np.arange(60)[part]
         good = int((np.diag(corr)[idx] >= 0.98).sum())
         best = int((corr[idx].argmax(axis=1) == idx).sum())
         worst = idx[l1[idx].argmax()]
-        print(f"| {label} | {len(idx)} | {good} | {best} | {np.median(l1[idx]):.3f} | "
+        report.line(f"| {label} | {len(idx)} | {good} | {best} | {np.median(l1[idx]):.3f} | "
               f"{l1[worst]:.3f} ({names[worst]}) |")
-    print(f"\nseed noise floor (L1 between seeds 1 and 2, same cloud): median "
+    report.line()
+    report.line(f"Seed noise floor (L1 between seeds 1 and 2, same cloud): median "
           f"{np.median(noise):.3f}, worst {noise.max():.3f}")
-    print("\ncorrelation < 0.98: " + ", ".join(
+    report.line()
+    report.line("Correlation < 0.98: " + ", ".join(
         f"{names[i]} ({corr[i, i]:.3f}, A3 at 90 deg {a3_right_angle_share(authors[i]):.0%})"
         for i in range(60) if corr[i, i] < 0.98))
 
@@ -71,12 +75,15 @@ def main() -> None:
         if np.abs(row - rows[path.name]).sum() > 0.2:
             far[action] += 1
             spiked[action] += a3_right_angle_share(rows[path.name]) > 0.3
-    print(f"\ntraining clouds recomputed: {sum(total.values())}; rows with L1 > 0.2 from the "
+    report.line()
+    report.line(f"Training clouds recomputed: {sum(total.values())}; rows with L1 > 0.2 from the "
           f"authors': {sum(far.values())}")
-    print("\n| action | clouds | L1 > 0.2 | of which A3 spike at 90 deg |")
-    print("|---|---:|---:|---:|")
+    report.line()
+    report.line("| action | clouds | L1 > 0.2 | of which A3 spike at 90 deg |")
+    report.line("|---|---:|---:|---:|")
     for action in ACTIONS:
-        print(f"| {action} | {total[action]} | {far[action]} | {spiked[action]} |")
+        report.line(f"| {action} | {total[action]} | {far[action]} | {spiked[action]} |")
+    report.write()
 
 
 if __name__ == "__main__":
