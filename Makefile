@@ -8,7 +8,8 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test bench-esf bench-train bench-sq bench-toolmodel clean
+.PHONY: help setup data test exp1 exp2 exp3 figures report bench-esf bench-train bench-sq \
+	bench-toolmodel clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -29,6 +30,23 @@ data: $(STAMP) ## fetch the released data into data/, verify checksums, convert 
 
 test: data ## run the test suite (unit tests and checks on data/)
 	$(PY) -m pytest -q
+
+# Experiments: settings from the environment (SEEDS=5, SCHEDULE=fast|paper, QUICK=1, JOBS=2,
+# BACKEND=loky|dask, SCHEDULER=host:port, RESULTS=results). Cells are cached: reruns are cheap.
+exp1: data ## experiment 1, shape matching -> results/exp1/
+	$(PY) -m experiments.exp1
+
+exp2: data ## experiment 2, material matching -> results/exp2/
+	$(PY) -m experiments.exp2
+
+exp3: data exp1 exp2 ## experiment 3, combined reasoning on the real objects -> results/exp3/
+	$(PY) -m experiments.exp3
+
+figures: $(STAMP) ## execute the notebooks on results/ -> results/figures/*.png
+	$(PY) -m experiments.figures --docs
+
+report: $(STAMP) ## write the README results section and docs/reproduction.md from results/
+	$(PY) -m experiments.report
 
 bench-esf: data ## ESF speed against stock PCL, and fidelity to the authors' ESF tables
 	$(PY) benchmarks/esf_speed.py

@@ -18,7 +18,11 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")  # TensorFlow's start-up chat
 os.environ.setdefault("TF_NUM_INTRAOP_THREADS", "1")
 os.environ.setdefault("TF_NUM_INTEROP_THREADS", "1")
 
-import keras  # noqa: E402
+from toolsub.models._quiet import filtered_native_stderr  # noqa: E402
+
+with filtered_native_stderr():
+    import keras  # noqa: E402
+    import tensorflow  # noqa: E402,F401  (its native INFO lines are printed at import)
 from keras import layers  # noqa: E402
 
 from toolsub.models.dense import LEAKY_SLOPE, DenseStack  # noqa: E402

@@ -1,0 +1,121 @@
+"""Experiment 1: shape matching on the 30 unseen test objects (``make exp1``).
+
+    python -m experiments.exp1            # settings from the environment (see below)
+    SEEDS=3 JOBS=2 SCHEDULE=paper python -m experiments.exp1
+    QUICK=1 python -m experiments.exp1    # one seed, a few epochs: every code path, fast
+
+Writes ``results/exp1/``: ``scores.csv`` (protocol, method, seed, action, item, label, score),
+``summary.csv`` (accuracy per protocol x method x action, mean and SD over seeds),
+``timing.csv`` (seconds per object), ``anova.csv``, ``posthoc.csv``, ``tukey.csv``,
+``superquadric_features.csv``, ``models/`` (the fitted networks, for experiment 3) and
+``run.json``. Cells are cached in ``results/exp1/cells/``: a second run computes nothing.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from toolsub import datasets
+from toolsub.actions import ACTIONS
+from toolsub.experiments import shape
+from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
+from toolsub.experiments.runner import (Cell, Settings, Stopwatch, run_grid, run_record,
+                                        write_frame, write_json)
+from toolsub.experiments.summary import accuracy_statistics, accuracy_summary, timing_summary
+from toolsub.models import SHAPE_DUAL, SHAPE_SIMPLE
+from toolsub.models.config import config_to_dict
+
+#: Networks trained per seed; the other methods are deterministic and run once.
+NETWORKS = {"dual": SHAPE_DUAL, "simple": SHAPE_SIMPLE}
+SQ_CHUNK = 25
+
+
+def sq_cells(settings: Settings, data: str) -> list[Cell]:
+    """SQ fits of every cloud the baseline needs, in chunks."""
+    names = set(datasets.shape_test_objects().objects)
+    for action in ACTIONS:
+        for protocol in shape.PROTOCOLS:
+            objects = datasets.shape_train(action, clean=protocol == "clean").objects
+            for seed in settings.seeds:
+                names.update(objects[i] for i in shape.sq_training_rows(objects, seed,
+                                                                         settings.quick))
+    names = sorted(names)
+    return [Cell("exp1", "sq-features", {"names": names[i:i + SQ_CHUNK], "data": data,
+                                         "chunk": i // SQ_CHUNK})
+            for i in range(0, len(names), SQ_CHUNK)]
+
+
+def grid(settings: Settings, data: str, out, sq_table) -> list[Cell]:
+    configs = {m: network_config(c, settings) for m, c in NETWORKS.items()}
+    sq_digest = digest(sq_table.read_bytes())
+    cells = []
+    for protocol in shape.PROTOCOLS:
+        for action in ACTIONS:
+            train = datasets.shape_train(action, clean=protocol == "clean")
+            base = {"protocol": protocol, "action": action, "data": data,
+                    "data_sha": digest(train.features, train.labels)}
+            for seed in settings.seeds:
+                for method, (config, schedule) in configs.items():
+                    model = out / "models" / f"{method}-{protocol}-{action}-seed{seed}.npz"
+                    cells.append(Cell("exp1", method, {
+                        **base, "seed": seed, "config": config_to_dict(config),
+                        "schedule": schedule, "model": str(model), "outputs": [str(model)]}))
+                cells.append(Cell("exp1", "superquadric", {
+                    **base, "seed": seed, "quick": settings.quick, "sq_table": str(sq_table),
+                    "sq_sha": sq_digest}))
+            cells.append(Cell("exp1", "published", {**base, "seed": 0}))
+    return cells
+
+
+def esf_seconds_per_object() -> float:
+    """toolsub's ESF of the 30 test clouds, one thread: the shape networks' feature time."""
+    from toolsub.features.esf import esf
+    from toolsub.io.ply import read_points
+
+    clouds = [read_points(datasets.cloud_path(n)) for n in datasets.shape_test_objects().objects]
+    start = time.perf_counter()
+    for cloud in clouds:
+        esf(cloud, seed=0)
+    return (time.perf_counter() - start) / len(clouds)
+
+
+def main() -> None:
+    settings = Settings.from_env()
+    out = settings.results / "exp1"
+    data = str(datasets.data_root().resolve())
+    watch = Stopwatch()
+    with watch("superquadric fits"):
+        fits = run_grid(sq_cells(settings, data), shape.work, out / "cells", settings,
+                        stage="superquadric fits")
+        sq_table = out / "superquadric_features.csv"
+        write_frame(fits.sort_values("name"), sq_table)
+    with watch("training and scoring"):
+        frame = run_grid(grid(settings, data, out, sq_table), shape.work, out / "cells",
+                         settings, stage="experiment 1")
+    with watch("tables and statistics"):
+        scores = frame[SCORE_COLUMNS].sort_values(["protocol", "method", "action", "seed",
+                                                   "item"])
+        write_frame(scores, out / "scores.csv")
+        summary = accuracy_summary(scores)
+        write_frame(summary, out / "summary.csv")
+        test_objects = set(datasets.shape_test_objects().objects)
+        sq_test = fits[fits["name"].isin(test_objects)]["seconds"].mean()
+        esf_time = esf_seconds_per_object()
+        timing = timing_summary(frame, {"dual": esf_time, "simple": esf_time,
+                                        "published": esf_time, "superquadric": sq_test})
+        write_frame(timing, out / "timing.csv")
+        for name, table in accuracy_statistics(scores).items():
+            write_frame(table, out / f"{name}.csv")
+    configs = {m: config_to_dict(network_config(c, settings)[0]) for m, c in NETWORKS.items()}
+    write_json(run_record(settings, configs, watch.seconds,
+                          {"experiment": 1, "data": data, "protocols": list(shape.PROTOCOLS),
+                           "methods": list(shape.METHODS)}), out / "run.json")
+    means = summary[summary["action"] == "mean"]
+    print(means.to_string(index=False))
+    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
+
+
+if __name__ == "__main__":
+    main()

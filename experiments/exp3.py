@@ -1,0 +1,217 @@
+"""Experiment 3: combined shape and material reasoning on the 30 real objects (``make exp3``).
+
+    python -m experiments.exp3                 # needs results/exp1 and results/exp2
+    python -m experiments.exp3 --write-sets    # (re)write the committed Table I sets
+    DRAWS=50 python -m experiments.exp3        # more extra draws for the spread (default 20)
+
+Writes ``results/exp3/``: ``scores.csv`` (per object: protocol = shape features, method =
+score source, seed, action, item, label, and the shape, material and combined scores),
+``set_metrics.csv`` (rank, hit@1, hit@5 per set and condition, every draw), ``sets.csv``,
+``summary.csv`` (Table I: draw 0, and the spread over the extra draws, the paper beside it),
+``anova.csv``, ``posthoc.csv``, ``tukey.csv``, ``objects.csv`` (material and correct actions of
+each object), ``thumbnails.npz`` and ``run.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from toolsub import datasets, published, stats
+from toolsub.actions import ACTIONS
+from toolsub.errors import MissingDataError, ToolsubError
+from toolsub.experiments import combined
+from toolsub.experiments.runner import Settings, Stopwatch, run_record, write_frame, write_json
+from toolsub.features.esf import esf_many
+from toolsub.features.spectra import first_derivative
+from toolsub.features.steps import Features
+from toolsub.io.files import write_atomically
+from toolsub.io.ply import read_points
+from toolsub.models import load_scorer
+
+THUMBNAIL_POINTS = 600
+
+
+def shape_variants(real) -> dict[str, Features]:
+    """The real objects' shape features: the authors' ESF rows and toolsub's ESF (seed 0)."""
+    clouds = [read_points(p) for p in real.cloud_paths]
+    return {"authors-esf": Features("esf", real.esf),
+            "toolsub-esf": Features("esf", esf_many(clouds, seed=0, n_jobs=-1))}
+
+
+def sources(settings: Settings) -> dict[tuple[str, int], dict[str, tuple]]:
+    """Per (method, seed), per action, the (shape scorer, material scorer) pair."""
+    out = {("published", 0): {a: (published.load("shape", a), published.load("material", a))
+                              for a in ACTIONS}}
+    models1 = settings.results / "exp1" / "models"
+    models2 = settings.results / "exp2" / "models"
+    if not models1.is_dir() or not models2.is_dir():
+        raise MissingDataError(f"{models1} or {models2} is missing: run `make exp1 exp2` "
+                               f"first")
+    for seed in settings.seeds:
+        paths = {a: (models1 / f"dual-clean-{a}-seed{seed}.npz",
+                     models2 / f"dual-{a}-seed{seed}.npz") for a in ACTIONS}
+        if all(s.is_file() and m.is_file() for s, m in paths.values()):
+            out["retrained", seed] = {a: (load_scorer(s), load_scorer(m))
+                                      for a, (s, m) in paths.items()}
+    if len(out) == 1:
+        raise MissingDataError(f"no seed has both a clean-protocol shape network in {models1} "
+                               f"and a material network in {models2}: run `make exp1 exp2`")
+    return out
+
+
+def object_scores(real, variants, score_sources) -> pd.DataFrame:
+    material_input = Features("spectrum-derivative",
+                              first_derivative(real.spectra, real.wavelengths))
+    frames = []
+    for (method, seed), per_action in score_sources.items():
+        for action, (shape_scorer, material_scorer) in per_action.items():
+            material = material_scorer.score(material_input)
+            labels = [int(action in acts) for acts in real.actions]
+            for protocol, features in variants.items():
+                shape = shape_scorer.score(features)
+                frames.append(pd.DataFrame({
+                    "protocol": protocol, "method": method, "seed": seed, "action": action,
+                    "item": real.names, "label": labels, "shape": shape, "material": material,
+                    "score": shape * material}))
+    return pd.concat(frames, ignore_index=True)
+
+
+def table_one(metrics: pd.DataFrame) -> pd.DataFrame:
+    """Per protocol x method x condition: draw 0 (mean over its 36 sets and the seeds) and
+    the spread of that mean over the extra draws, with the paper's number beside it."""
+    per_draw = metrics.groupby(["protocol", "method", "condition", "draw"], as_index=False)[
+        ["rank", "hit@1", "hit@5"]].mean()
+    rows = []
+    for (protocol, method, condition), part in per_draw.groupby(
+            ["protocol", "method", "condition"]):
+        first = part[part["draw"] == 0].iloc[0]
+        extra = part[part["draw"] > 0]
+        row = {"protocol": protocol, "method": method, "condition": condition,
+               "draws": int(len(extra))}
+        for metric in ("rank", "hit@1", "hit@5"):
+            row[metric] = float(first[metric])
+            row[f"{metric}_draws_mean"] = float(extra[metric].mean()) if len(extra) else np.nan
+            row[f"{metric}_draws_sd"] = float(extra[metric].std(ddof=1)) \
+                if len(extra) > 1 else np.nan
+            row[f"paper_{metric}"] = combined.PAPER.get(condition, {}).get(metric, np.nan)
+        rows.append(row)
+    order = {c: i for i, c in enumerate(combined.CONDITIONS)}
+    table = pd.DataFrame(rows)
+    return table.sort_values(["protocol", "method"], kind="stable").sort_values(
+        ["protocol", "method", "condition"], key=lambda c: c.map(order) if c.name ==
+        "condition" else c, kind="stable").reset_index(drop=True)
+
+
+def statistics(metrics: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    """Draw 0, for each protocol x method: the four conditions compared over the 36 sets."""
+    first = metrics[metrics["draw"] == 0].copy()
+    first["subject"] = first["action"] + ":" + first["set"].astype(str)
+    out = {"anova": [], "posthoc": [], "tukey": []}
+    for (protocol, method), part in first.groupby(["protocol", "method"]):
+        for metric in ("rank", "hit@1", "hit@5"):
+            labels = {"protocol": protocol, "method": method, "metric": metric}
+            out["anova"].append(stats.rm_anova(part, metric, "subject", "condition")
+                                .assign(**labels))
+            out["posthoc"].append(stats.paired_posthoc(part, metric, "subject", "condition")
+                                  .assign(**labels))
+            sets = part.groupby(["subject", "condition"], as_index=False)[metric].mean()
+            out["tukey"].append(stats.tukey_hsd(sets, metric, "condition").assign(**labels))
+    return {k: pd.concat(v, ignore_index=True) for k, v in out.items()}
+
+
+def thumbnails(real, path: Path) -> None:
+    """A few hundred points of each real cloud (seeded), for the ranking figure."""
+    import io
+
+    rng = np.random.default_rng(0)
+    arrays = {}
+    for name, cloud_path in zip(real.names, real.cloud_paths):
+        points = read_points(cloud_path)
+        keep = rng.choice(len(points), min(THUMBNAIL_POINTS, len(points)), replace=False)
+        arrays[name] = points[np.sort(keep)].astype(np.float32)
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    write_atomically(path, buffer.getvalue())
+
+
+def table_sets(real) -> tuple[pd.DataFrame, str]:
+    """Draw 0: the committed file when it fits these objects, else drawn afresh (a user's own
+    data set), and which one was used."""
+    fresh = combined.sets_frame(combined.draw(real.names, real.actions, 0), 0)
+    try:
+        committed = combined.committed_sets()
+    except FileNotFoundError:
+        return fresh, "drawn (no committed sets)"
+    names = set(real.names)
+    if set(committed["object"]) <= names:
+        return committed, "committed file toolsub/resources/exp3_sets.csv"
+    return fresh, "drawn (the committed sets name objects this data set lacks)"
+
+
+def write_sets() -> None:
+    real = datasets.real_objects()
+    frame = combined.sets_frame(combined.draw(real.names, real.actions, 0), 0)
+    target = Path(__file__).resolve().parent.parent / "toolsub" / "resources" / \
+        combined.SETS_FILE
+    header = ("# Experiment 3, draw 0 (the project's Table I): 6 sets of 10 real objects per "
+              "action, one correct each.\n# Written by `python -m experiments.exp3 "
+              "--write-sets` from toolsub.experiments.combined.draw(..., 0); do not edit.\n")
+    write_atomically(target, (header + frame.to_csv(index=False)).encode())
+    print(f"wrote {target}: {frame.groupby(['action', 'set']).ngroups} sets")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--write-sets", action="store_true",
+                        help="write the committed draw-0 sets and stop")
+    args = parser.parse_args()
+    if args.write_sets:
+        return write_sets()
+    settings = Settings.from_env()
+    try:
+        draws = int(os.environ.get("DRAWS", "2" if settings.quick else "20"))
+    except ValueError:
+        raise ToolsubError("DRAWS must be a whole number") from None
+    out = settings.results / "exp3"
+    watch = Stopwatch()
+    real = datasets.real_objects()
+    with watch("features and scores"):
+        variants = shape_variants(real)
+        scores = object_scores(real, variants, sources(settings))
+        write_frame(scores, out / "scores.csv")
+    with watch("sets and metrics"):
+        first, sets_source = table_sets(real)
+        frames = [first] + [combined.sets_frame(combined.draw(real.names, real.actions, d), d)
+                            for d in range(1, draws + 1)]
+        write_frame(pd.concat(frames, ignore_index=True), out / "sets.csv")
+        metrics = pd.concat([combined.evaluate_sets(combined.sets_from_frame(f),
+                                                    int(f["draw"].iloc[0]), scores)
+                             for f in frames], ignore_index=True)
+        write_frame(metrics, out / "set_metrics.csv")
+        summary = table_one(metrics)
+        write_frame(summary, out / "summary.csv")
+    with watch("statistics and thumbnails"):
+        for name, table in statistics(metrics).items():
+            write_frame(table, out / f"{name}.csv")
+        thumbnails(real, out / "thumbnails.npz")
+        write_frame(pd.DataFrame({"item": real.names, "material": real.materials,
+                                  "actions": [" ".join(a) for a in real.actions]}),
+                    out / "objects.csv")
+    write_json(run_record(settings, {}, watch.seconds, {
+        "experiment": 3, "draws": draws, "sets": sets_source, "sets_seed": combined.SETS_SEED,
+        "sources": sorted({f"{m} seed {s}" for m, s in
+                           scores[["method", "seed"]].drop_duplicates().itertuples(
+                               index=False)})}), out / "run.json")
+    shown = summary[(summary["protocol"] == "authors-esf")]
+    print(shown[["method", "condition", "rank", "hit@1", "hit@5", "hit@1_draws_mean",
+                 "paper_hit@1"]].to_string(index=False))
+    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
+
+
+if __name__ == "__main__":
+    main()

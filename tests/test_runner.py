@@ -1,0 +1,91 @@
+"""The experiment grid runner: caching, resuming, parallel backends, settings."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from toolsub.errors import ToolsubError
+from toolsub.experiments.runner import Cell, Settings, run_grid, run_record, write_frame
+
+CALLS = []
+
+
+def square(cell) -> pd.DataFrame:
+    """A toy cell: one row; records that it ran (in this process)."""
+    CALLS.append(cell.params["x"])
+    if cell.params.get("fail"):
+        raise RuntimeError("boom")
+    return pd.DataFrame({"x": [cell.params["x"]], "y": [cell.params["x"] ** 2]})
+
+
+def cells(n, **extra):
+    return [Cell("toy", "square", {"x": i, **extra}) for i in range(n)]
+
+
+def test_cells_are_cached_and_a_rerun_computes_nothing(tmp_path):
+    settings = Settings(jobs=1)
+    CALLS.clear()
+    first = run_grid(cells(4), square, tmp_path, settings)
+    assert list(first["y"]) == [0, 1, 4, 9] and CALLS == [0, 1, 2, 3]
+    CALLS.clear()
+    again = run_grid(cells(4), square, tmp_path, settings)
+    assert CALLS == [] and again.equals(first)
+    # Another parameter is another cell.
+    run_grid(cells(2, variant="b"), square, tmp_path, settings)
+    assert CALLS == [0, 1]
+
+
+def test_an_interrupted_run_resumes(tmp_path):
+    settings = Settings(jobs=1)
+    grid = cells(3) + [Cell("toy", "square", {"x": 9, "fail": True})]
+    with pytest.raises(RuntimeError):
+        run_grid(grid, square, tmp_path, settings)
+    CALLS.clear()
+    run_grid(cells(3), square, tmp_path, settings)
+    assert CALLS == []
+
+
+def test_a_cell_whose_outputs_vanished_runs_again(tmp_path):
+    model = tmp_path / "model.bin"
+    model.write_text("x")
+    grid = [Cell("toy", "square", {"x": 2, "outputs": [str(model)]})]
+    run_grid(grid, square, tmp_path / "cache", Settings(jobs=1))
+    CALLS.clear()
+    model.unlink()
+    run_grid(grid, square, tmp_path / "cache", Settings(jobs=1))
+    assert CALLS == [2]
+
+
+def test_joblib_workers_give_the_same_results_in_order(tmp_path):
+    out = run_grid(cells(6), square, tmp_path, Settings(jobs=2))
+    assert list(out["x"]) == list(range(6))
+
+
+def test_dask_local_cluster_of_two_workers(tmp_path):
+    pytest.importorskip("dask.distributed")
+    out = run_grid(cells(4), square, tmp_path, Settings(jobs=2, backend="dask"))
+    assert list(out["y"]) == [0, 1, 4, 9]
+    assert len(list((tmp_path / "square").glob("*.csv"))) == 4
+
+
+def test_settings_from_the_environment():
+    s = Settings.from_env({"SEEDS": "3", "JOBS": "4", "SCHEDULE": "paper"})
+    assert s.seeds == (0, 1, 2) and s.jobs == 4 and s.schedule == "paper"
+    assert Settings.from_env({"SEEDS": "2,7"}).seeds == (2, 7)
+    assert Settings.from_env({"QUICK": "1"}).seeds == (0,)
+    assert Settings.from_env({}).seeds == (0, 1, 2, 3, 4)
+    with pytest.raises(ToolsubError, match="SEEDS"):
+        Settings.from_env({"SEEDS": "many"})
+    with pytest.raises(ToolsubError, match="BACKEND"):
+        Settings.from_env({"BACKEND": "spark"})
+
+
+def test_results_files_are_byte_stable(tmp_path):
+    frame = pd.DataFrame({"a": [0.1 + 0.2, 1 / 3], "b": ["x", "y"]})
+    write_frame(frame, tmp_path / "one.csv")
+    write_frame(frame.copy(), tmp_path / "two.csv")
+    assert (tmp_path / "one.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
+    record = run_record(Settings(), {"m": {"k": 1}}, {"fit": 1.234})
+    assert record["seconds"] == {"fit": 1.23} and "numpy" in record["versions"]
+    json.dumps(record)

@@ -1,0 +1,84 @@
+"""Experiment 3 (combined reasoning on the 30 real objects): sets, score sources, metrics.
+
+For each action, a *draw* is 6 sets of 10 real objects, each with exactly one correct
+substitute (the 6 correct objects distinct) and 9 objects that are not correct for the action.
+Draw 0 is the project's Table I and is kept as a data file (``toolsub/resources/exp3_sets.csv``,
+written by ``python -m experiments.exp3 --write-sets``); further draws give the spread.
+
+Each object gets a shape score and a material score per action from a *source*: the authors'
+released networks, or the networks retrained by experiments 1 (clean protocol) and 2. Shape is
+computed from the authors' ESF rows of the real clouds (``authors-esf``) and from toolsub's own
+ESF of the clouds (``toolsub-esf``). A set is then ranked under four conditions: combined
+(shape x material), shape only, material only, and random (seeded uniform scores).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+
+import numpy as np
+import pandas as pd
+
+from toolsub.actions import ACTIONS
+from toolsub.metrics import SubstitutionSet, draw_sets, set_metrics
+
+CONDITIONS = ("combined", "shape", "material", "random")
+SETS_SEED = 2020
+SETS_FILE = "exp3_sets.csv"
+#: The paper's Table I (text of Sec. V-C): rank is "about 3" for the combined condition only.
+PAPER = {"combined": {"hit@1": 0.53, "hit@5": 0.86, "rank": 3.0},
+         "shape": {"hit@1": 0.28, "hit@5": 0.67},
+         "material": {"hit@1": 0.22, "hit@5": 0.58}}
+
+
+def draw(names, actions_of, index: int) -> list[SubstitutionSet]:
+    """Draw ``index``: 6 sets per action from one generator seeded by (SETS_SEED, index)."""
+    rng = np.random.default_rng([SETS_SEED, index])
+    return [s for action in ACTIONS for s in draw_sets(names, actions_of, action, rng)]
+
+
+def sets_frame(sets: list[SubstitutionSet], index: int) -> pd.DataFrame:
+    return pd.DataFrame([{"draw": index, "action": s.action, "set": s.index, "position": i,
+                          "object": name, "correct": int(name == s.correct)}
+                         for s in sets for i, name in enumerate(s.members)])
+
+
+def sets_from_frame(frame: pd.DataFrame) -> list[SubstitutionSet]:
+    out = []
+    for (action, index), part in frame.groupby(["action", "set"], sort=False):
+        part = part.sort_values("position")
+        correct = part.loc[part["correct"] == 1, "object"]
+        if len(correct) != 1:
+            raise ValueError(f"set {action}/{index} has {len(correct)} correct objects")
+        out.append(SubstitutionSet(action, int(index), str(correct.iloc[0]),
+                                   tuple(part["object"].astype(str))))
+    order = {a: i for i, a in enumerate(ACTIONS)}
+    return sorted(out, key=lambda s: (order.get(s.action, 99), s.index))
+
+
+def committed_sets() -> pd.DataFrame:
+    """The project's Table I sets (draw 0), as committed."""
+    with resources.files("toolsub.resources").joinpath(SETS_FILE).open() as fh:
+        return pd.read_csv(fh, comment="#")
+
+
+def evaluate_sets(sets: list[SubstitutionSet], index: int, object_scores: pd.DataFrame,
+                  ) -> pd.DataFrame:
+    """Metrics of every set under every condition, for each (protocol, method, seed) of
+    ``object_scores`` (columns protocol, method, seed, action, item, shape, material)."""
+    rows = []
+    keyed = object_scores.set_index(["protocol", "method", "seed", "action", "item"])
+    for (protocol, method, seed), _ in object_scores.groupby(["protocol", "method", "seed"]):
+        for s in sets:
+            block = keyed.loc[[(protocol, method, seed, s.action, m) for m in s.members]]
+            shape, mat = block["shape"].to_numpy(float), block["material"].to_numpy(float)
+            rng = np.random.default_rng([SETS_SEED, index, ACTIONS.index(s.action), s.index,
+                                         int(seed)])
+            by_condition = {"combined": shape * mat, "shape": shape, "material": mat,
+                            "random": rng.uniform(size=len(s.members))}
+            for condition in CONDITIONS:
+                rows.append({"draw": index, "protocol": protocol, "method": method,
+                             "seed": int(seed), "action": s.action, "set": s.index,
+                             "correct": s.correct, "condition": condition,
+                             **set_metrics(by_condition[condition], s.correct_position)})
+    return pd.DataFrame(rows)

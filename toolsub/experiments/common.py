@@ -1,0 +1,56 @@
+"""What the experiments share: schedules for a run, data fingerprints, tidy score rows."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+
+from toolsub.models.config import Schedule, Schedules
+
+#: QUICK=1: a few epochs, to run every code path in minutes (results are not meaningful).
+QUICK_SCHEDULE = Schedule(epochs=12, batch_size=100, learning_rate=1e-3)
+SCORE_COLUMNS = ["protocol", "method", "seed", "action", "item", "label", "score"]
+
+
+def network_config(config, settings) -> tuple[object, str]:
+    """``(config, schedule name)`` for a run: the asked schedule, or the quick one."""
+    if settings.quick:
+        return replace(config, schedules=Schedules(quick=QUICK_SCHEDULE)), "quick"
+    config.schedules[settings.schedule]  # an unknown name fails here, listing the known ones
+    return config, settings.schedule
+
+
+def release_tensorflow() -> None:
+    """Free the graphs and models of a finished fit (a worker runs many): without this a
+    worker's memory grows with every cell until joblib restarts it, and TensorFlow's import
+    (seconds) is paid again."""
+    import gc
+    import sys
+
+    if "keras" in sys.modules:
+        sys.modules["keras"].backend.clear_session()
+    gc.collect()
+
+
+def digest(*arrays) -> str:
+    """A short SHA-256 of arrays or strings (for cache keys: the data a cell trains on)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes() if isinstance(a, np.ndarray)
+                 else str(a).encode())
+    return h.hexdigest()[:16]
+
+
+def score_rows(protocol: str, method: str, seed: int, action: str, items, labels, scores,
+               **extra) -> pd.DataFrame:
+    frame = pd.DataFrame({"protocol": protocol, "method": method, "seed": int(seed),
+                          "action": action, "item": list(items),
+                          "label": np.asarray(labels).astype(int),
+                          "score": np.asarray(scores, dtype=float)})
+    for key, value in extra.items():
+        frame[key] = value
+    return frame

@@ -1,0 +1,161 @@
+"""Experiment 2 (material matching on the 58 unseen readings): the cell functions.
+
+Methods: ``dual`` (retrained dual network per action), ``simple`` (Simple NN per action),
+``multiclass`` (Erickson et al.'s classifier: one network for all actions, scored through the
+action table) and ``published`` (the authors' released networks).
+
+Protocols. With SMM50 in ``data/smm50/``, ``paper``: train on the paper's recipe, test on the
+58 readings. Without it (as here), ``pooled-kfold``: the readings that are here (the everyday
+objects' foam and plastic scans and the 58 readings) are pooled and split *by object* into K
+folds, stratified by material; each of the 58 readings is scored by the model of the fold that
+held its object out. No model is ever tested on an object it was trained on, and the 30
+real-object readings of experiment 3 are never trained on.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from toolsub import datasets
+from toolsub.actions import ACTIONS, default_table
+from toolsub.experiments.common import release_tensorflow, score_rows
+from toolsub.features.spectra import first_derivative
+from toolsub.features.steps import Features
+
+METHODS = ("dual", "simple", "multiclass", "published")
+
+
+def protocol_name() -> str:
+    """``paper`` when SMM50 is present, else ``pooled-kfold``."""
+    return "paper" if datasets.smm50() is not None else "pooled-kfold"
+
+
+def training_pool():
+    """The readings training draws from: SMM50's recipe, or the readings here pooled."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", datasets.MaterialDataWarning)
+        return datasets.material_training_set()
+
+
+def object_folds(objects, materials, k: int, seed: int) -> dict[str, int]:
+    """Fold of each object: within each material, the objects are shuffled (seeded) and dealt
+    round-robin, so each fold holds every material where there are enough objects."""
+    first_material = {}
+    for obj, mat in zip(objects, materials):
+        first_material.setdefault(obj, mat)
+    rng = np.random.default_rng(seed)
+    folds, offset = {}, 0
+    for material in sorted(set(first_material.values())):
+        members = sorted(o for o, m in first_material.items() if m == material)
+        for i, obj in enumerate(rng.permutation(members)):
+            folds[str(obj)] = (i + offset) % k
+        offset += len(members)  # so that small materials do not all start in fold 0
+    return folds
+
+
+def split(p: dict):
+    """``(train, test)`` readings of a cell: test = the 58 readings held out by its fold."""
+    pool = training_pool().readings
+    test = datasets.material_test()
+    if p["protocol"] == "paper":
+        return pool, test
+    folds = object_folds(pool.objects, pool.materials, p["folds"], p["seed"])
+    train = pool.select([i for i, o in enumerate(pool.objects) if folds[o] != p["fold"]])
+    held = test.select([i for i, o in enumerate(test.objects) if folds[o] == p["fold"]])
+    return train, held
+
+
+def work(cell) -> pd.DataFrame:
+    """Run one experiment-2 cell."""
+    p = cell.params
+    with datasets.using_data_root(p["data"]):
+        if cell.method == "published":
+            return _published(p)
+        train, test = split(p)
+        x_train = Features("spectrum-derivative",
+                           first_derivative(train.spectra, train.wavelengths))
+        x_test = Features("spectrum-derivative", first_derivative(test.spectra, test.wavelengths))
+        table = default_table()
+        start = time.perf_counter()
+        if cell.method == "multiclass":
+            return _multiclass(p, train, test, x_train, x_test, table, start)
+        action = p["action"]
+        y_train = np.isin(train.materials, list(table.suits[action])).astype(int)
+        y_test = np.isin(test.materials, list(table.suits[action])).astype(int)
+        scorer = _network(cell.method, p)
+        scorer.fit(x_train, y_train, groups=train.objects)
+        fit_seconds = time.perf_counter() - start
+        release_tensorflow()
+        if p.get("model"):
+            Path(p["model"]).parent.mkdir(parents=True, exist_ok=True)
+            scorer.save(p["model"], meta={"action": action, "protocol": p["protocol"],
+                                          "fold": p.get("fold")})
+        start = time.perf_counter()
+        scores = scorer.score(x_test)
+        per_object = (time.perf_counter() - start) / max(1, len(test))
+    return score_rows(p["protocol"], cell.method, p["seed"], action, _items(test), y_test,
+                      scores, material=test.materials, fold=p.get("fold", -1),
+                      fit_seconds=fit_seconds, score_seconds_per_object=per_object)
+
+
+def _items(readings) -> list[str]:
+    # The 58 experiment-2 readings are one per object: the object names the items.
+    return list(readings.objects)
+
+
+def _network(method: str, p: dict):
+    from toolsub.models import DualScorer, SimpleScorer
+    from toolsub.models.config import config_from_dict
+
+    cls = DualScorer if method == "dual" else SimpleScorer
+    return cls(config_from_dict(p["config"]), schedule=p["schedule"], random_state=p["seed"])
+
+
+def _multiclass(p, train, test, x_train, x_test, table, start) -> pd.DataFrame:
+    from toolsub.models.config import config_from_dict
+    from toolsub.models.simple import MulticlassScorer
+
+    frames = []
+    classifier = MulticlassScorer(ACTIONS[0], config_from_dict(p["config"]),
+                                  schedule=p["schedule"], random_state=p["seed"])
+    classifier.fit(x_train, None, groups=train.objects, materials=train.materials)
+    fit_seconds = time.perf_counter() - start
+    release_tensorflow()
+    probabilities = classifier.probabilities(x_test)
+    predicted = np.array(classifier.materials_)[probabilities.argmax(axis=1)]
+    for action in ACTIONS:
+        suits = np.array([m in table.suits[action] for m in classifier.materials_])
+        # The classifier's decision is its most probable material; the score, the mass of
+        # the suitable materials, ranks candidates (and agrees with the decision at 0.5 when
+        # one material dominates).
+        scores = probabilities[:, suits].sum(axis=1)
+        labels = np.isin(test.materials, list(table.suits[action])).astype(int)
+        frames.append(score_rows(p["protocol"], "multiclass", p["seed"], action, _items(test),
+                                 labels, scores, material=test.materials,
+                                 fold=p.get("fold", -1), fit_seconds=fit_seconds,
+                                 score_seconds_per_object=0.0,
+                                 predicted_material=predicted,
+                                 decision=np.isin(predicted, list(table.suits[action]))
+                                 .astype(int)))
+    return pd.concat(frames, ignore_index=True)
+
+
+def _published(p) -> pd.DataFrame:
+    from toolsub import published
+
+    test = datasets.material_test()
+    x = Features("spectrum-derivative", first_derivative(test.spectra, test.wavelengths))
+    table = default_table()
+    scorer = published.load("material", p["action"])
+    start = time.perf_counter()
+    scores = scorer.score(x)
+    per_object = (time.perf_counter() - start) / len(test)
+    labels = np.isin(test.materials, list(table.suits[p["action"]])).astype(int)
+    return score_rows("released", "published", 0, p["action"], _items(test), labels, scores,
+                      material=test.materials, fold=-1, fit_seconds=0.0,
+                      score_seconds_per_object=per_object)

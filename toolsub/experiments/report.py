@@ -1,0 +1,211 @@
+"""The README's results section and the reproduction page, written from ``results/`` alone.
+
+>>> sections = build(Path("results"))
+>>> sections.readme            # markdown for the README block "results"
+>>> sections.reproduction      # docs/reproduction.md
+
+Every number here is read from the experiments' CSV and JSON files; the paper's numbers are
+the ones its text gives (its tables and figures are images).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from toolsub.experiments.combined import PAPER as PAPER_EXP3
+
+PAPER_EXP1 = {"dual": 0.81, "superquadric": 0.67, "simple": 0.49}
+PAPER_EXP2 = {"dual": 0.85, "multiclass": 0.798}
+PAPER_TIME = {"dual": 1.967, "simple": 1.911, "superquadric": 342.27}
+NAMES = {"dual": "Dual NN, retrained", "published": "Dual NN, released weights",
+         "simple": "Simple NN", "superquadric": "Superquadrics (Abelha et al.)",
+         "multiclass": "Multi-class classifier (Erickson et al.)"}
+KEY_FIGURES = ("fig5_shape_accuracy_clean.png", "fig7_material_accuracy.png",
+               "fig8_material_shares_published.png", "fig10_rankings.png")
+
+
+@dataclass(frozen=True)
+class Report:
+    readme: str
+    reproduction: str
+
+
+def _pct(value) -> str:
+    return "-" if pd.isna(value) else f"{100 * value:.1f} %"
+
+
+def _run(results: Path, n: int) -> dict:
+    return json.loads((results / f"exp{n}" / "run.json").read_text())
+
+
+def exp1_table(results: Path) -> str:
+    summary = pd.read_csv(results / "exp1" / "summary.csv")
+    timing = pd.read_csv(results / "exp1" / "timing.csv").set_index("method")
+    means = summary[summary["action"] == "mean"]
+    lines = ["| method | protocol | mean accuracy (SD over seeds) | seeds | paper | "
+             "s per object (paper) |", "|---|---|---:|---:|---:|---:|"]
+    for method in ("dual", "published", "simple", "superquadric"):
+        for protocol in ("paper", "clean"):
+            row = means[(means["method"] == method) & (means["protocol"] == protocol)]
+            if row.empty:
+                continue
+            r = row.iloc[0]
+            seconds = timing.loc[method, "total_s_per_object"] if method in timing.index \
+                else float("nan")
+            paper_time = PAPER_TIME.get(method if method != "published" else "dual")
+            lines.append(f"| {NAMES[method]} | {protocol} | {_pct(r['accuracy'])} "
+                         f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | "
+                         f"{_pct(PAPER_EXP1.get('dual' if method == 'published' else method))} | "
+                         f"{seconds:.3f} "
+                         f"({paper_time if paper_time else '-'}) |")
+    per_action = summary[(summary["protocol"] == "clean") & (summary["action"] != "mean")]
+    wide = per_action.pivot(index="method", columns="action", values="accuracy")
+    lines += ["", "Per action, clean protocol (mean over seeds):", "",
+              "| method | " + " | ".join(wide.columns) + " |",
+              "|---|" + "---:|" * len(wide.columns)]
+    for method, row in wide.iterrows():
+        lines.append(f"| {NAMES.get(method, method)} | " +
+                     " | ".join(f"{v:.3f}" for v in row) + " |")
+    return "\n".join(lines)
+
+
+def exp2_table(results: Path) -> str:
+    summary = pd.read_csv(results / "exp2" / "summary.csv")
+    run = _run(results, 2)
+    means = summary[summary["action"] == "mean"]
+    lines = ["| method | protocol | mean accuracy (SD over seeds) | seeds | paper |",
+             "|---|---|---:|---:|---:|"]
+    for method in ("published", "dual", "simple", "multiclass"):
+        for _, r in means[means["method"] == method].iterrows():
+            lines.append(f"| {NAMES[method]} | {r['protocol']} | {_pct(r['accuracy'])} "
+                         f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | "
+                         f"{_pct(PAPER_EXP2.get(method if method != 'published' else 'dual'))}"
+                         f" |")
+    scores = pd.read_csv(results / "exp2" / "scores.csv")
+    released = scores[scores["method"] == "published"]
+    correct = int((((released["score"] >= 0.5).astype(int)) == released["label"]).sum())
+    lines += ["", f"Released networks: {correct} of {len(released)} (action, reading) cells "
+              f"correct. Retrained protocol: `{run['protocol']}`, {run['folds']} folds by object, "
+              f"seeds {run['material_seeds']}."]
+    return "\n".join(lines)
+
+
+def exp3_table(results: Path) -> str:
+    summary = pd.read_csv(results / "exp3" / "summary.csv")
+    run = _run(results, 3)
+    lines = ["| shape features | source | condition | avg rank | Hit@1 | Hit@5 | "
+             f"Hit@1 over {run['draws']} draws | Hit@5 over draws | paper Hit@1 / Hit@5 |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|"]
+    for _, r in summary.iterrows():
+        paper = PAPER_EXP3.get(r["condition"], {})
+        paper_text = f"{_pct(paper['hit@1'])} / {_pct(paper['hit@5'])}" if paper else "-"
+        lines.append(
+            f"| {r['protocol']} | {r['method']} | {r['condition']} | {r['rank']:.2f} | "
+            f"{_pct(r['hit@1'])} | {_pct(r['hit@5'])} | {_pct(r['hit@1_draws_mean'])} "
+            f"± {100 * r['hit@1_draws_sd']:.1f} | {_pct(r['hit@5_draws_mean'])} "
+            f"± {100 * r['hit@5_draws_sd']:.1f} | {paper_text} |")
+    posthoc = pd.read_csv(results / "exp3" / "posthoc.csv")
+    strong = posthoc[(posthoc["p_holm"] < 0.01) & (posthoc["protocol"] == "authors-esf") &
+                     (posthoc["method"] == "published")]
+    pairs = sorted({f"{r.a} vs {r.b} ({r.metric})" for r in strong.itertuples()})
+    lines += ["", "Differences significant at p < 0.01 (paired t-tests over the 36 sets of "
+              "draw 0, Holm-corrected; released networks, authors' ESF): " +
+              (", ".join(pairs) if pairs else "none") + "."]
+    return "\n".join(lines)
+
+
+def build(results: Path, figures_link: str = "docs/figures") -> Report:
+    results = Path(results)
+    runs = {n: _run(results, n) for n in (1, 2, 3)}
+    seconds = {n: sum(r["seconds"].values()) for n, r in runs.items()}
+    settings = runs[1]["settings"]
+    head = (f"Generated by `make report` from `results/` (commit {runs[1].get('commit')}, "
+            f"schedule `{settings['schedule']}`, seeds {settings['seeds']}"
+            f"{', QUICK' if settings['quick'] else ''}; run times: experiment 1 "
+            f"{seconds[1]:.0f} s, experiment 2 {seconds[2]:.0f} s, experiment 3 "
+            f"{seconds[3]:.0f} s on {settings['jobs']} workers).")
+    figures = [f for f in KEY_FIGURES]
+    readme = "\n".join([
+        head, "", "### Experiment 1: shape matching, 30 unseen test objects", "",
+        exp1_table(results), "", "### Experiment 2: material matching, 58 unseen readings", "",
+        exp2_table(results), "", "### Experiment 3: combined reasoning, 30 real objects", "",
+        exp3_table(results), "",
+        " ".join(f"![{f}]({figures_link}/{f})" for f in figures)])
+    reproduction = reproduction_page(results, runs, head)
+    return Report(readme=readme, reproduction=reproduction)
+
+
+def reproduction_page(results: Path, runs: dict, head: str) -> str:
+    s1 = pd.read_csv(results / "exp1" / "summary.csv")
+    s2 = pd.read_csv(results / "exp2" / "summary.csv")
+    s3 = pd.read_csv(results / "exp3" / "summary.csv")
+
+    def mean(frame, method, protocol=None):
+        part = frame[(frame["method"] == method) & (frame["action"] == "mean")]
+        if protocol:
+            part = part[part["protocol"] == protocol]
+        return float(part["accuracy"].iloc[0]) if len(part) else float("nan")
+
+    def exp3(method, condition, metric):
+        part = s3[(s3["protocol"] == "authors-esf") & (s3["method"] == method) &
+                  (s3["condition"] == condition)]
+        return float(part[metric].iloc[0]) if len(part) else float("nan")
+
+    # (what, the paper's value, ours, how ours was measured)
+    rows = [
+        ("Exp. 1, Dual NN, mean accuracy", 0.81, mean(s1, "published", "paper"),
+         "released weights, authors' ESF rows"),
+        ("Exp. 1, Dual NN, mean accuracy", 0.81, mean(s1, "dual", "paper"),
+         "retrained here, released tables (paper protocol)"),
+        ("Exp. 1, Dual NN, mean accuracy", 0.81, mean(s1, "dual", "clean"),
+         "retrained here, without the leaked test objects"),
+        ("Exp. 1, superquadrics", 0.67, mean(s1, "superquadric", "paper"),
+         "toolsub's SQ fits and nearest-neighbour vote, not the authors' code"),
+        ("Exp. 1, Simple NN", 0.49, mean(s1, "simple", "paper"), "the paper's architecture"),
+        ("Exp. 2, Dual NN, mean accuracy", 0.85, mean(s2, "published"),
+         "released weights, the authors' forward-difference derivative"),
+        ("Exp. 2, Dual NN, mean accuracy", 0.85, mean(s2, "dual"),
+         f"retrained on the readings here ({runs[2]['protocol']}); SMM50 is not here"),
+        ("Exp. 2, multi-class classifier", 0.798, mean(s2, "multiclass"),
+         f"retrained on the readings here ({runs[2]['protocol']}); SMM50 is not here"),
+        ("Exp. 3, combined Hit@1", 0.53, exp3("published", "combined", "hit@1"),
+         "released networks, draw 0 of sets drawn at random as the text describes"),
+        ("Exp. 3, combined Hit@5", 0.86, exp3("published", "combined", "hit@5"), "as above"),
+        ("Exp. 3, shape only Hit@1", 0.28, exp3("published", "shape", "hit@1"), "as above"),
+        ("Exp. 3, shape only Hit@5", 0.67, exp3("published", "shape", "hit@5"), "as above"),
+        ("Exp. 3, material only Hit@1", 0.22, exp3("published", "material", "hit@1"),
+         "as above"),
+        ("Exp. 3, material only Hit@5", 0.58, exp3("published", "material", "hit@5"),
+         "as above"),
+    ]
+
+    def verdict(paper, ours):
+        if pd.isna(ours):
+            return "not run"
+        gap = 100 * (ours - paper)
+        return "yes (within 3 points)" if abs(gap) <= 3 else f"no ({gap:+.1f} points)"
+
+    rank = exp3("published", "combined", "rank")
+    lines = ["# Reproduction: each number of the paper, and what toolsub measures", "", head,
+             "", "| the paper's number | paper | toolsub | how toolsub measured it | "
+             "reproduced? |", "|---|---:|---:|---|---|"]
+    lines += [f"| {what} | {_pct(paper)} | {_pct(ours)} | {how} | {verdict(paper, ours)} |"
+              for what, paper, ours, how in rows]
+    lines += [f"| Exp. 3, combined average rank | about 3 | {rank:.2f} | as above | "
+              f"{'yes' if abs(rank - 3) <= 0.5 else 'no'} |"]
+    lines += ["", "Why experiment 3 cannot be matched: the paper's 36 sets were not published; "
+              "toolsub draws them at random as the text describes (one correct and nine "
+              "incorrect objects, six distinct correct objects per action) and reports the "
+              "spread over further draws. The sets are never tuned toward the paper's numbers.",
+              "", "Why retrained networks differ: the released shape weights reach their "
+              "accuracy on the same cells, so the gap to retrained networks lies in training "
+              "(an open issue); the material networks were trained on SMM50, which is not in "
+              "the authors' release."]
+    lines += ["", "The experiments' protocols are described in `toolsub/experiments/` and in "
+              "the README; what toolsub found in the authors' data is in "
+              "[authors-data.md](authors-data.md)."]
+    return "\n".join(lines) + "\n"
