@@ -13,12 +13,14 @@ Writes ``results/exp1/``: ``scores.csv`` (protocol, method, seed, action, item, 
 
 from __future__ import annotations
 
+import os
 import time
 
-import numpy as np
+import pandas as pd
 
 from toolsub import datasets
 from toolsub.actions import ACTIONS
+from toolsub.errors import ToolsubError
 from toolsub.experiments import shape
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.runner import (Cell, Settings, Stopwatch, run_grid, run_record,
@@ -47,9 +49,20 @@ def sq_cells(settings: Settings, data: str) -> list[Cell]:
             for i in range(0, len(names), SQ_CHUNK)]
 
 
+def chosen_methods() -> tuple[str, ...]:
+    """``METHODS=dual,simple`` runs only those (default: all four)."""
+    names = tuple(m.strip() for m in os.environ.get("METHODS", "").split(",") if m.strip())
+    unknown = sorted(set(names) - set(shape.METHODS))
+    if unknown:
+        raise ToolsubError(f"METHODS: unknown {unknown}; the methods are "
+                           f"{', '.join(shape.METHODS)}")
+    return names or shape.METHODS
+
+
 def grid(settings: Settings, data: str, out, sq_table) -> list[Cell]:
-    configs = {m: network_config(c, settings) for m, c in NETWORKS.items()}
-    sq_digest = digest(sq_table.read_bytes())
+    methods = chosen_methods()
+    configs = {m: network_config(c, settings) for m, c in NETWORKS.items() if m in methods}
+    sq_digest = digest(sq_table.read_bytes()) if sq_table.is_file() else None
     cells = []
     for protocol in shape.PROTOCOLS:
         for action in ACTIONS:
@@ -62,10 +75,12 @@ def grid(settings: Settings, data: str, out, sq_table) -> list[Cell]:
                     cells.append(Cell("exp1", method, {
                         **base, "seed": seed, "config": config_to_dict(config),
                         "schedule": schedule, "model": str(model), "outputs": [str(model)]}))
-                cells.append(Cell("exp1", "superquadric", {
-                    **base, "seed": seed, "quick": settings.quick, "sq_table": str(sq_table),
-                    "sq_sha": sq_digest}))
-            cells.append(Cell("exp1", "published", {**base, "seed": 0}))
+                if "superquadric" in methods:
+                    cells.append(Cell("exp1", "superquadric", {
+                        **base, "seed": seed, "quick": settings.quick,
+                        "sq_table": str(sq_table), "sq_sha": sq_digest}))
+            if "published" in methods:
+                cells.append(Cell("exp1", "published", {**base, "seed": 0}))
     return cells
 
 
@@ -86,11 +101,13 @@ def main() -> None:
     out = settings.results / "exp1"
     data = str(datasets.data_root().resolve())
     watch = Stopwatch()
-    with watch("superquadric fits"):
-        fits = run_grid(sq_cells(settings, data), shape.work, out / "cells", settings,
-                        stage="superquadric fits")
-        sq_table = out / "superquadric_features.csv"
-        write_frame(fits.sort_values("name"), sq_table)
+    sq_table = out / "superquadric_features.csv"
+    fits = pd.DataFrame({"name": [], "seconds": []})
+    if "superquadric" in chosen_methods():
+        with watch("superquadric fits"):
+            fits = run_grid(sq_cells(settings, data), shape.work, out / "cells", settings,
+                            stage="superquadric fits")
+            write_frame(fits.sort_values("name"), sq_table)
     with watch("training and scoring"):
         frame = run_grid(grid(settings, data, out, sq_table), shape.work, out / "cells",
                          settings, stage="experiment 1")
@@ -111,7 +128,7 @@ def main() -> None:
     configs = {m: config_to_dict(network_config(c, settings)[0]) for m, c in NETWORKS.items()}
     write_json(run_record(settings, configs, watch.seconds,
                           {"experiment": 1, "data": data, "protocols": list(shape.PROTOCOLS),
-                           "methods": list(shape.METHODS)}), out / "run.json")
+                           "methods": list(chosen_methods())}), out / "run.json")
     means = summary[summary["action"] == "mean"]
     print(means.to_string(index=False))
     print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")

@@ -187,3 +187,47 @@ def write_keras2_weights(path: Path, layers: list[tuple[np.ndarray, np.ndarray]]
         sub["kernel:0"], sub["bias:0"] = head
         final.attrs["weight_names"] = [b"Final_Layer_2/kernel:0", b"Final_Layer_2/bias:0"]
     return path
+
+
+# --- a made-up data set in data/'s layout ------------------------------------------------------
+
+def write_shape_dataset(root: Path, rng: np.random.Generator, per_class: int = 8,
+                        tests: int = 6) -> Path:
+    """The shape part of data/'s layout, made up: for every action, long thin boxes suit it and
+    cubes do not; clouds under point_clouds/<ACTION>/, ESF tables under shape_data/<action>/
+    (computed from the clouds), and shape_synthetic_test.csv listing the test objects."""
+    from toolsub.actions import ACTIONS
+    from toolsub.features.esf import esf
+
+    def cloud(long: bool) -> np.ndarray:
+        size = np.array([4.0, 0.5, 0.4]) if long else np.array([1.0, 1.0, 1.0])
+        size = size * rng.uniform(0.8, 1.2, 3)
+        return (rng.uniform(-0.5, 0.5, (400, 3)) * size).astype(np.float32)
+
+    test_rows = []
+    for action in ACTIONS:
+        folder = root / "point_clouds" / action.upper()
+        names, labels, rows = [], [], []
+        for i in range(2 * per_class + tests):
+            label = int(i % 2 == 0)
+            name = f"{action}_{'t' if i >= 2 * per_class else ''}{i}.ply"
+            points = cloud(bool(label))
+            write_ply(folder / name, points, fmt="ascii")
+            names.append(name)
+            labels.append(label)
+            rows.append(esf(points, seed=0))
+        train, test = slice(0, 2 * per_class), slice(2 * per_class, None)
+        tables = root / "shape_data" / action
+        tables.mkdir(parents=True, exist_ok=True)
+        (tables / f"esf_{action}_train.csv").write_text(
+            esf_text(names[train], np.array(rows[train]), labels[train]))
+        test_rows.append((names[test], np.array(rows[test]), labels[test]))
+    # Every action is tested on the same objects (as in the paper): all the test clouds.
+    objects = [n for names, _, _ in test_rows for n in names]
+    features = np.vstack([f for _, f, _ in test_rows])
+    long = [label for _, _, labels in test_rows for label in labels]
+    for action in ACTIONS:
+        (root / "shape_data" / action / f"esf_{action}_test.csv").write_text(
+            esf_text(objects, features, long))
+    (root / "shape_synthetic_test.csv").write_text(esf_text(objects, features))
+    return root
