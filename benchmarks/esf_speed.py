@@ -53,7 +53,8 @@ def main() -> None:
 
     files = datasets.training_cloud_paths()
     report.line()
-    report.line(f"| batch: {len(files)} clouds in data/point_clouds | seconds | clouds/s | vs 1 job |")
+    report.line(f"| batch: {len(files)} clouds in data/point_clouds | seconds | clouds/s "
+                "| vs 1 job |")
     report.line("|---|---:|---:|---:|")
     base = None
     for jobs in (1, 2):

@@ -48,12 +48,14 @@ def main() -> None:
         writer.writeheader()
         writer.writerows(rows)
     report = Report("superquadrics")
-    report.line("| clouds | objects | median s/object | worst s/object (object) | median residual |")
+    report.line("| clouds | objects | median s/object | worst s/object (object) "
+                "| median residual |")
     report.line("|---|---:|---:|---|---:|")
     for label in sets:
         part = [r for r in rows if r["set"] == label]
         worst = max(part, key=lambda r: r["seconds"])
-        report.line(f"| {label} | {len(part)} | {statistics.median(r['seconds'] for r in part):.3f} | "
+        median = statistics.median(r['seconds'] for r in part)
+        report.line(f"| {label} | {len(part)} | {median:.3f} | "
               f"{worst['seconds']:.2f} ({worst['object']}) | "
               f"{statistics.median(r['residual'] for r in part):.3f} |")
     report.line()

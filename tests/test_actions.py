@@ -7,7 +7,7 @@ from toolsub.errors import DataFormatError, UnknownActionError
 def test_paper_table():
     assert actions.ACTIONS == ("cut", "flip", "hit", "poke", "rake", "scoop")
     assert actions.suitable_materials("hit") == {"wood", "metal"}
-    assert actions.suitable_materials("rake") == {"wood", "metal"}  # as evaluated (docs/authors-data.md)
+    assert actions.suitable_materials("rake") == {"wood", "metal"}  # see docs/authors-data.md
     assert actions.suitable_materials(" Poke ") == {"plastic", "metal"}
     assert all("paper" not in actions.suitable_materials(a) for a in actions.ACTIONS)
 

@@ -1,4 +1,5 @@
-"""Checks of the released data under data/ against facts established about them (docs/authors-data.md)."""
+"""Checks of the released data under data/ against facts established about them
+(docs/authors-data.md)."""
 
 import collections
 

@@ -143,8 +143,8 @@ def test_pictures_and_the_notebook_that_shows_them(tmp_path):
     head = sample_sq((0.5, 0.25, 0.3), (0.2, 0.2), 800, rng) + [0, 0, 1.3]
     tool = np.vstack([handle, head])
     draw_tool_fit(tool, fit_tool(tool), tmp_path / "one.png", title="hammer")
-    superquadric_gallery({"hit": [("a", tool, fit_tool(tool)), ("b", tool * 2, fit_tool(tool * 2))]},
-                         tmp_path / "grid.png")
+    examples = {"hit": [("a", tool, fit_tool(tool)), ("b", tool * 2, fit_tool(tool * 2))]}
+    superquadric_gallery(examples, tmp_path / "grid.png")
     for name in ("one.png", "grid.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     notebook = json.loads((Path(__file__).parent.parent / "notebooks" /

@@ -24,6 +24,7 @@ import platform
 import subprocess
 import sys
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -157,7 +158,11 @@ def _execute(cells, indices, work, settings: Settings):
             client.close()
         return
     # One thread per worker: the networks are small, and the other cores run other cells.
-    with parallel_config(backend="loky", n_jobs=settings.jobs, inner_max_num_threads=1):
+    # loky restarts a worker whose memory has grown by a few hundred MB (TensorFlow's
+    # allocator does, over dozens of fits) and warns that it did; the cell is not lost.
+    with parallel_config(backend="loky", n_jobs=settings.jobs, inner_max_num_threads=1), \
+            warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="A worker stopped while some jobs")
         yield from Parallel(return_as="generator_unordered")(tasks)
 
 
