@@ -7,7 +7,8 @@
 Writes ``results/exp1/``: ``scores.csv`` (protocol, method, seed, action, item, label, score),
 ``summary.csv`` (accuracy per protocol x method x action, mean and SD over seeds),
 ``timing.csv`` (seconds per object), ``anova.csv``, ``posthoc.csv``, ``tukey.csv``,
-``superquadric_features.csv``, ``models/`` (the fitted networks, for experiment 3) and
+``significant.csv`` (post-hoc differences at p < 0.01), ``superquadric_features.csv``,
+``models/`` (the fitted networks, for experiment 3) and
 ``run.json``. Cells are cached in ``results/exp1/cells/``: a second run computes nothing.
 """
 
@@ -25,7 +26,8 @@ from toolsub.experiments import shape
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.runner import (Cell, Settings, Stopwatch, run_grid, run_record,
                                         write_frame, write_json)
-from toolsub.experiments.summary import accuracy_statistics, accuracy_summary, timing_summary
+from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary,
+                                         timing_summary, write_statistics)
 from toolsub.models import SHAPE_DUAL, SHAPE_SIMPLE
 from toolsub.models.config import config_to_dict
 
@@ -123,11 +125,11 @@ def main() -> None:
         timing = timing_summary(frame, {"dual": esf_time, "simple": esf_time,
                                         "published": esf_time, "superquadric": sq_test})
         write_frame(timing, out / "timing.csv")
-        for name, table in accuracy_statistics(scores).items():
-            write_frame(table, out / f"{name}.csv")
+        write_statistics(accuracy_statistics(scores), out)
     configs = {m: config_to_dict(network_config(c, settings)[0]) for m, c in NETWORKS.items()}
     write_json(run_record(settings, configs, watch.seconds,
-                          {"experiment": 1, "data": data, "protocols": list(shape.PROTOCOLS),
+                          {"experiment": 1, "cells": frame.attrs.get("cells"), "data": data,
+                           "protocols": list(shape.PROTOCOLS),
                            "methods": list(chosen_methods())}), out / "run.json")
     means = summary[summary["action"] == "mean"]
     print(means.to_string(index=False))

@@ -7,7 +7,7 @@
 Writes ``results/exp2/``: ``scores.csv`` (protocol, method, seed, action, item, label, score,
 material), ``summary.csv``, ``shares.csv`` (per method and action, the share of each material
 predicted suitable: the paper's Fig. 8), ``anova.csv``, ``posthoc.csv``, ``tukey.csv``,
-``models/`` (the fold-0 dual networks, for experiment 3) and ``run.json``.
+``significant.csv``, ``models/`` (the fold-0 dual networks, for experiment 3) and ``run.json``.
 
 The retrained material networks train for ``MATERIAL_SEEDS`` seeds (default 2; each is K fits
 per action of a 426-284-128 network, about half a minute each here) on ``FOLDS`` folds by object
@@ -27,7 +27,8 @@ from toolsub.experiments import material
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.runner import (Cell, Settings, Stopwatch, run_grid, run_record,
                                         write_frame, write_json)
-from toolsub.experiments.summary import accuracy_statistics, accuracy_summary
+from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary,
+                                         write_statistics)
 from toolsub.models import MATERIAL_DUAL, MATERIAL_MULTICLASS, MATERIAL_SIMPLE
 from toolsub.models.config import config_to_dict
 
@@ -100,8 +101,7 @@ def main() -> None:
         # All methods on one footing: the released networks' protocol is folded in so that
         # the statistics compare every method on the same 58 readings.
         comparable = scores.assign(protocol="all")
-        for name, table in accuracy_statistics(comparable).items():
-            write_frame(table, out / f"{name}.csv")
+        write_statistics(accuracy_statistics(comparable), out)
         decisions = frame[frame["method"] == "multiclass"]
         if len(decisions):
             write_frame(decisions[["seed", "fold", "action", "item", "material",
@@ -111,7 +111,8 @@ def main() -> None:
     configs = {m: config_to_dict(network_config(c, settings)[0])
                for m, c in {**NETWORKS, "multiclass": MATERIAL_MULTICLASS}.items()}
     write_json(run_record(settings, configs, watch.seconds, {
-        "experiment": 2, "data": data, "protocol": material.protocol_name(),
+        "experiment": 2, "cells": frame.attrs.get("cells"), "data": data,
+        "protocol": material.protocol_name(),
         "material_seeds": list(seeds), "folds": folds,
         "training_note": material.training_pool().note}), out / "run.json")
     print(summary[summary["action"] == "mean"].to_string(index=False))

@@ -8,8 +8,8 @@ Writes ``results/exp3/``: ``scores.csv`` (per object: protocol = shape features,
 score source, seed, action, item, label, and the shape, material and combined scores),
 ``set_metrics.csv`` (rank, hit@1, hit@5 per set and condition, every draw), ``sets.csv``,
 ``summary.csv`` (Table I: draw 0, and the spread over the extra draws, the paper beside it),
-``anova.csv``, ``posthoc.csv``, ``tukey.csv``, ``objects.csv`` (material and correct actions of
-each object), ``thumbnails.npz`` and ``run.json``.
+``anova.csv``, ``posthoc.csv``, ``tukey.csv``, ``significant.csv``, ``objects.csv`` (material
+and correct actions of each object), ``thumbnails.npz`` and ``run.json``.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from toolsub.actions import ACTIONS
 from toolsub.errors import MissingDataError, ToolsubError
 from toolsub.experiments import combined
 from toolsub.experiments.runner import Settings, Stopwatch, run_record, write_frame, write_json
+from toolsub.experiments.summary import write_statistics
 from toolsub.features.esf import esf_many
 from toolsub.features.spectra import first_derivative
 from toolsub.features.steps import Features
@@ -196,8 +197,7 @@ def main() -> None:
         summary = table_one(metrics)
         write_frame(summary, out / "summary.csv")
     with watch("statistics and thumbnails"):
-        for name, table in statistics(metrics).items():
-            write_frame(table, out / f"{name}.csv")
+        write_statistics(statistics(metrics), out)
         thumbnails(real, out / "thumbnails.npz")
         write_frame(pd.DataFrame({"item": real.names, "material": real.materials,
                                   "actions": [" ".join(a) for a in real.actions]}),

@@ -207,6 +207,7 @@ def write_shape_dataset(root: Path, rng: np.random.Generator, per_class: int = 8
     test_rows = []
     for action in ACTIONS:
         folder = root / "point_clouds" / action.upper()
+        folder.mkdir(parents=True, exist_ok=True)
         names, labels, rows = [], [], []
         for i in range(2 * per_class + tests):
             label = int(i % 2 == 0)

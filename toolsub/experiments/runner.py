@@ -22,7 +22,6 @@ import json
 import os
 import platform
 import subprocess
-import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -131,8 +130,11 @@ def run_grid(cells: Sequence[Cell], work: Callable[[Cell], pd.DataFrame], cache:
         results[i] = frame
         print(f"  [{done}/{len(todo)}] {cells[i].label}  {time.perf_counter() - start:.0f} s",
               flush=True)
-    return pd.concat([results[i] for i in range(len(cells))], ignore_index=True) \
+    frame = pd.concat([results[i] for i in range(len(cells))], ignore_index=True) \
         if cells else pd.DataFrame()
+    # How much of the result this run computed (run.json reports it beside the seconds).
+    frame.attrs["cells"] = {"total": len(cells), "computed": len(todo)}
+    return frame
 
 
 def _call(work, cell, index):
@@ -184,16 +186,21 @@ def _dask_client(settings: Settings):
 def run_record(settings: Settings, configs: dict, stages: dict[str, float],
                extra: dict | None = None) -> dict:
     """The content of ``run.json``: settings, resolved configs, commit, versions, timings."""
-    import numpy
-    import sklearn
+    from importlib import metadata
 
     from toolsub import __version__
 
-    versions = {"toolsub": __version__, "python": platform.python_version(),
-                "numpy": numpy.__version__, "pandas": pd.__version__,
-                "scikit-learn": sklearn.__version__}
-    if "tensorflow" in sys.modules:
-        versions["tensorflow"] = sys.modules["tensorflow"].__version__
+    versions = {"toolsub": __version__, "python": platform.python_version()}
+    # Read from the installed packages' metadata: the workers import TensorFlow, the driver not.
+    for name, dist in (("numpy", "numpy"), ("pandas", "pandas"), ("scipy", "scipy"),
+                       ("scikit-learn", "scikit-learn"), ("statsmodels", "statsmodels"),
+                       ("joblib", "joblib"), ("keras", "keras"),
+                       ("tensorflow", "tensorflow-cpu"), ("tensorflow", "tensorflow")):
+        if name not in versions:
+            try:
+                versions[name] = metadata.version(dist)
+            except metadata.PackageNotFoundError:
+                pass
     return {"settings": settings.to_meta(), "configs": configs, "commit": _commit(),
             "versions": versions, "seconds": {k: round(v, 2) for k, v in stages.items()},
             **(extra or {})}
