@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
 .PHONY: help setup data test exp1 exp2 exp3 figures report bench-esf bench-train bench-sq \
-	bench-toolmodel clean
+	bench-toolmodel bench-rank clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -60,6 +60,9 @@ bench-sq: data ## superquadric fit time and quality over the released clouds
 
 bench-toolmodel: data ## scoring speed of the released tool models (features given, clouds, cold start)
 	$(PY) benchmarks/tool_model_speed.py
+
+bench-rank: data ## time the whole toolsub rank command (10 and 100 candidates, cold)
+	$(PY) benchmarks/rank_speed.py
 
 clean: ## remove the environment and build outputs (data/ and results/ stay)
 	rm -rf $(VENV) build *.egg-info .pytest_cache

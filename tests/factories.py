@@ -55,6 +55,7 @@ def write_ply(path: Path, points: np.ndarray, *, fmt: str = "binary_little_endia
                 data += np.array(face, dtype=order + "i4").tobytes()
     if truncate:
         data = data[:-truncate]
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(data)
     return path
 

@@ -3,6 +3,12 @@
     toolsub data [--source DIR_OR_URL] [--dest DIR]   fetch, verify and convert the released data
     toolsub esf FILE_OR_DIR... [--seed N] [--jobs N] -o OUT.csv
                                                      ESF descriptors of PLY clouds, as a CSV
+    toolsub rank --action A CLOUD_OR_DIR... [--spectra SCANS.csv] [--models published|DIR]
+                 [--top K] [--format table|json|html] [-o OUT]
+                                                     rank candidate objects for an action
+    toolsub train --action A --suitable DIR... --unsuitable DIR... [--spectra SCANS.csv
+                  --materials m1,m2] [--schedule fast|paper] -o MODELS
+                                                     add an action's tool model to a model set
 
 Errors caused by input (a malformed file, missing data, an unknown action) print one line that
 says what is wrong and what to do, and exit with code 2; there is no traceback.
@@ -29,6 +35,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.run(args)
     except ToolsubError as exc:
         print(f"toolsub: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except UnicodeDecodeError as exc:  # a text file that is not text, read by a reader
+        print(f"toolsub: error: a file is not UTF-8 text ({exc.reason})", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("toolsub: interrupted", file=sys.stderr)
@@ -59,7 +68,103 @@ def _parser() -> argparse.ArgumentParser:
                      "(default 0; the same seed gives the same descriptors)")
     esf.add_argument("--jobs", type=int, default=-1, help="threads (default: all cores)")
     esf.set_defaults(run=_run_esf)
+
+    rank = commands.add_parser(
+        "rank", help="rank candidate objects for an action",
+        description="Score each candidate's shape (its PLY cloud) and material (its reading "
+        "in a SCiO export, matched by the cloud file's stem) for ACTION and print the "
+        "ranking. A cloud that cannot be read is reported and the others ranked (exit code "
+        "2); a candidate without a reading is ranked on shape alone.")
+    rank.add_argument("inputs", nargs="+", type=Path, metavar="CLOUD_OR_DIR",
+                      help="PLY files, or folders whose *.ply files are taken")
+    rank.add_argument("--action", required=True, help="the action to substitute a tool for")
+    rank.add_argument("--spectra", type=Path, help="SCiO CSV export, one reading per candidate")
+    rank.add_argument("--models", default="published", help="'published' (the authors' "
+                      "networks, from make data) or a model-set folder from toolsub train")
+    rank.add_argument("--top", type=int, help="show only the best K candidates")
+    rank.add_argument("--format", choices=("table", "json", "html"), default="table")
+    rank.add_argument("-o", "--output", type=Path, help="write here instead of the terminal")
+    rank.add_argument("--jobs", type=int, default=1, help="ESF threads (default 1)")
+    rank.set_defaults(run=_run_rank)
+
+    train = commands.add_parser(
+        "train", help="train an action's tool model from folders of clouds",
+        description="Fit the shape dual network of ACTION on the clouds of the --suitable and "
+        "--unsuitable folders (ESF cached on disk) and, with --spectra, the material network "
+        "on the export's readings; add the action to the model set MODELS.")
+    train.add_argument("--action", required=True, help="name of the action (new or known)")
+    train.add_argument("--suitable", nargs="+", type=Path, required=True, metavar="DIR",
+                       help="clouds (folders or files) of tools that suit the action")
+    train.add_argument("--unsuitable", nargs="+", type=Path, required=True, metavar="DIR",
+                       help="clouds of tools that do not")
+    train.add_argument("--spectra", type=Path, help="SCiO export with a Material column")
+    train.add_argument("--materials", help="comma-separated materials that suit the action "
+                       "(default: its row of the action table)")
+    train.add_argument("--schedule", default="fast", help="fast (default) or paper")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("-o", "--output", type=Path, required=True, metavar="MODELS",
+                       help="model-set folder (created, or extended)")
+    train.set_defaults(run=_run_train)
     return parser
+
+
+def _load_models(spec: str):
+    from toolsub.toolmodel import ModelSet
+
+    return ModelSet.published() if spec == "published" else ModelSet.load(spec)
+
+
+def _run_rank(args) -> int:
+    from toolsub.substitution import load_candidates, rank
+
+    models = _load_models(args.models)
+    loaded = load_candidates(args.inputs, args.spectra)
+    ranking = rank(models, args.action, loaded, top=args.top, n_jobs=args.jobs,
+                   models_name=args.models)
+    text = {"table": ranking.to_table, "json": ranking.to_json,
+            "html": ranking.to_html}[args.format]()
+    if args.output is not None:
+        _write_output(args.output, text)
+        print(f"wrote {args.output}: {len(ranking.rows())} candidates for {ranking.action}",
+              file=sys.stderr)
+    else:
+        print(text.rstrip("\n"))
+    for source, note in ranking.notes:
+        print(f"toolsub: note: {source}: {note}", file=sys.stderr)
+    for source, problem in ranking.problems:
+        print(f"toolsub: {source}: {problem}", file=sys.stderr)
+    if ranking.problems:
+        print(f"toolsub: {len(ranking.problems)} of "
+              f"{len(ranking.problems) + len(loaded.candidates)} candidates could not be read "
+              f"(listed above); the others are ranked", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return 0
+
+
+def _run_train(args) -> int:
+    from toolsub.train import train_action
+
+    materials = args.materials.split(",") if args.materials else None
+    model = train_action(args.action, args.suitable, args.unsuitable, args.output,
+                         spectra=args.spectra, materials=materials, schedule=args.schedule,
+                         seed=args.seed, progress=sys.stderr.isatty())
+    parts = " and ".join(m for m in ("shape", "material") if getattr(model, m) is not None)
+    print(f"trained {model.action!r} ({parts}); model set {args.output} now has "
+          f"{', '.join(_load_models(str(args.output)).actions)}")
+    return 0
+
+
+def _write_output(path: Path, text: str) -> None:
+    from toolsub.io.files import write_atomically
+
+    if path.is_dir():
+        raise ToolsubError(f"{path}: is a folder; give a file name")
+    if not path.parent.is_dir():
+        raise ToolsubError(f"{path}: the folder {path.parent} does not exist")
+    try:
+        write_atomically(path, text.encode("utf-8"))
+    except OSError as exc:
+        raise ToolsubError(f"{path}: cannot write ({exc.strerror or exc})") from None
 
 
 def _run_esf(args) -> int:

@@ -1,8 +1,9 @@
 """What every scorer shares: the estimator contract, input checks, saving and loading.
 
 A *scorer* is fitted for one action on labelled examples and maps inputs to a suitability in
-[0, 1]. Scorers are scikit-learn estimators: ``__init__`` only stores parameters (so
-``get_params``/``set_params`` and ``sklearn.base.clone`` work), ``fit(X, y)`` returns the scorer
+[0, 1]. Scorers follow scikit-learn's estimator contract (without importing it):
+``__init__`` only stores parameters (so ``get_params``/``set_params``, ``sklearn.base.clone``
+and model selection work), ``fit(X, y)`` returns the scorer
 and sets attributes ending in ``_``, ``y`` is always the 0/1 suitability for the action, and
 randomness enters through ``random_state``::
 
@@ -20,11 +21,11 @@ Saved scorers are single ``.npz`` files (arrays plus JSON metadata, no pickle).
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import os
 from typing import ClassVar
 
 import numpy as np
-from sklearn.base import BaseEstimator
 
 from toolsub import __version__
 from toolsub.errors import DataFormatError, ToolsubError
@@ -58,9 +59,60 @@ class NotFittedError(ToolsubError, RuntimeError):
     """A scorer used before ``fit`` (or ``load``)."""
 
 
-class Scorer(BaseEstimator):
-    """Base class: subclasses set ``kind`` and implement ``fit``, ``score``, ``_arrays`` and
-    ``_restore`` (which sets the fitted attributes from saved arrays and metadata)."""
+class Estimator:
+    """scikit-learn's estimator contract without importing scikit-learn (about a second, which
+    every ``toolsub rank`` would pay): parameters are the arguments of ``__init__``, stored
+    unchanged; ``get_params``/``set_params`` as in ``sklearn.base.BaseEstimator``, so that
+    ``sklearn.base.clone``, grid searches and cross-validation work on scorers."""
+
+    @classmethod
+    def _get_param_names(cls) -> list[str]:
+        signature = inspect.signature(cls.__init__)
+        return sorted(p.name for p in signature.parameters.values()
+                      if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD))
+
+    def get_params(self, deep: bool = True) -> dict:
+        params = {}
+        for name in self._get_param_names():
+            value = getattr(self, name)
+            if deep and hasattr(value, "get_params") and not isinstance(value, type):
+                params.update({f"{name}__{k}": v for k, v in value.get_params().items()})
+            params[name] = value
+        return params
+
+    def set_params(self, **params):
+        valid = self._get_param_names()
+        nested: dict[str, dict] = {}
+        for key, value in params.items():
+            name, _, sub = key.partition("__")
+            if name not in valid:
+                raise ValueError(f"invalid parameter {name!r} for {type(self).__name__}; "
+                                 f"valid parameters are {valid}")
+            if sub:
+                nested.setdefault(name, {})[sub] = value
+            else:
+                setattr(self, name, value)
+        for name, sub_params in nested.items():
+            getattr(self, name).set_params(**sub_params)
+        return self
+
+    def __sklearn_tags__(self):
+        # Only scikit-learn calls this, so importing it here costs nothing elsewhere.
+        from sklearn.utils import ClassifierTags, InputTags, Tags, TargetTags
+
+        return Tags(estimator_type="classifier", target_tags=TargetTags(required=True),
+                    transformer_tags=None, regressor_tags=None,
+                    classifier_tags=ClassifierTags(), input_tags=InputTags())
+
+    def __repr__(self) -> str:
+        shown = ", ".join(f"{k}={v!r}" for k, v in self.get_params(deep=False).items()
+                          if not dataclasses.is_dataclass(v))
+        return f"{type(self).__name__}({shown})"
+
+
+class Scorer(Estimator):
+    """Base class: subclasses set ``kind`` and implement ``fit``, ``suitability``, ``_arrays``
+    and ``_restore`` (which sets the fitted attributes from saved arrays and metadata)."""
 
     kind: ClassVar[str] = ""
     # scikit-learn's model selection treats scorers as binary classifiers of suitability.
@@ -71,11 +123,6 @@ class Scorer(BaseEstimator):
         super().__init_subclass__(**kwargs)
         if cls.kind:
             _REGISTRY[cls.kind] = cls
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.estimator_type = "classifier"
-        return tags
 
     def score(self, X, y=None, sample_weight=None):
         """Suitability of each input, ``(n,)`` in [0, 1]. With ``y`` (as scikit-learn's model

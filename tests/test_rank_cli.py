@@ -1,0 +1,200 @@
+"""toolsub rank and toolsub train as a user runs them: a new action trained from clouds on
+disk, rankings in every format, the errors users make, the HTML page in a real browser, and
+the README's walkthrough."""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from factories import scio_text, write_ply
+from toolsub.cli import main
+from toolsub.features.steps import SCIO_WAVELENGTHS
+
+ROOT = Path(__file__).resolve().parent.parent
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def box(rng, size, n=500):
+    return (rng.uniform(-0.5, 0.5, (n, 3)) * np.array(size)).astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    """Folders of long sticks (suit "stir") and cubes (do not), candidate clouds, and a SCiO
+    export of the candidates (sticks are metal, cubes foam) and of training readings."""
+    root = tmp_path_factory.mktemp("world")
+    rng = np.random.default_rng(0)
+    for i in range(6):
+        write_ply(root / "good" / f"stick_{i}.ply", box(rng, (4, 0.4, 0.4)))
+        write_ply(root / "bad" / f"cube_{i}.ply", box(rng, (1, 1, 1)))
+    names = ["long_a", "long_b", "cube_a", "cube_b"]
+    for name in names:
+        write_ply(root / "candidates" / f"{name}.ply",
+                  box(rng, (4, 0.5, 0.4) if name.startswith("long") else (1, 1.1, 1)))
+    ramp = (SCIO_WAVELENGTHS - 740) / 330
+
+    def reading(metal):
+        return 0.4 + (0.3 if metal else -0.2) * ramp + rng.normal(0, 1e-3, 331)
+
+    materials = ["metal", "metal", "foam", "foam"]
+    (root / "scans.csv").write_text(scio_text(names, materials, np.array(
+        [reading(m == "metal") for m in materials])))
+    train_materials = ["metal"] * 6 + ["foam"] * 6
+    (root / "train_scans.csv").write_text(scio_text(
+        [f"r{i}" for i in range(12)], train_materials,
+        np.array([reading(m == "metal") for m in train_materials])))
+    models = root / "models"
+    assert main(["train", "--action", "stir", "--suitable", str(root / "good"),
+                 "--unsuitable", str(root / "bad"), "--spectra", str(root / "train_scans.csv"),
+                 "--materials", "metal", "-o", str(models)]) == 0
+    return root
+
+
+def rank_args(world, *extra):
+    return ["rank", "--action", "stir", "--models", str(world / "models"),
+            str(world / "candidates"), "--spectra", str(world / "scans.csv"), *extra]
+
+
+def test_train_adds_the_action_and_rank_puts_sticks_first(world, capsys):
+    manifest = json.loads((world / "models" / "manifest.json").read_text())
+    assert {(e["action"], e["modality"]) for e in manifest["models"]} == \
+        {("stir", "shape"), ("stir", "material")}
+    assert main(rank_args(world)) == 0
+    table = capsys.readouterr().out
+    order = re.findall(r"^\s+\d+\s+(\S+)", table, re.M)
+    assert set(order[:2]) == {"long_a", "long_b"} and set(order[2:]) == {"cube_a", "cube_b"}
+    assert "shape x material" in table
+
+
+def test_json_is_the_documented_schema(world, tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert main(rank_args(world, "--format", "json", "-o", str(out), "--top", "3")) == 0
+    data = json.loads(out.read_text())
+    assert data["schema"] == "toolsub.ranking" and data["version"] == 1
+    assert data["action"] == "stir" and len(data["candidates"]) == 3
+    first = data["candidates"][0]
+    assert set(first) == {"rank", "name", "combined", "shape", "material", "basis"}
+    assert first["rank"] == 1 and first["name"].startswith("long")
+    assert first["combined"] == pytest.approx(first["shape"] * first["material"], rel=1e-4)
+    assert data["provenance"]["shape"]["features"] == {"kind": "esf", "seed": 0, "draws": 1}
+    assert data["provenance"]["material"]["training_data"]["materials"] == ["metal"]
+
+
+def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_path):
+    cache = Path(os.environ.get("TOOLSUB_CACHE", Path.home() / ".cache" / "toolsub")) / "esf"
+    before = len(list(cache.glob("*.npy")))
+    assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",
+                 str(world / "good"), "-o", str(world / "models")]) == 0
+    assert len(list(cache.glob("*.npy"))) == before   # the same clouds: nothing recomputed
+    manifest = json.loads((world / "models" / "manifest.json").read_text())
+    assert {e["action"] for e in manifest["models"]} == {"stir", "roll"}
+
+
+def test_candidates_without_readings_and_bad_clouds(world, tmp_path, capsys):
+    folder = tmp_path / "cands"
+    shutil.copytree(world / "candidates", folder)
+    write_ply(folder / "extra.ply", box(np.random.default_rng(5), (4, 0.4, 0.4)))
+    (folder / "broken.ply").write_text("ply\nformat ascii 1.0\nelement vertex 3\nend_header\n")
+    code = main(["rank", "--action", "stir", "--models", str(world / "models"), str(folder),
+                 "--spectra", str(world / "scans.csv")])
+    captured = capsys.readouterr()
+    assert code == 2
+    assert "extra" in captured.out and "shape only" in captured.out
+    assert "broken" not in captured.out
+    assert f"toolsub: {folder / 'broken.ply'}:" in captured.err
+    assert "1 of 6 candidates could not be read" in captured.err
+    assert "no reading for 'extra'" in captured.err and "Traceback" not in captured.err
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--action", "dig"], "no model for action 'dig'; it has"),
+    (["--top", "9"], "--top 9: there are 4 candidates"),
+    (["-o", "/nonexistent/folder/out.txt"], "does not exist"),
+])
+def test_user_errors_are_one_line_and_exit_2(world, capsys, args, message):
+    base = rank_args(world)
+    if args[0] == "--action":
+        base[2] = args[1]
+        args = []
+    assert main(base + args) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_spectra_of_another_length_and_duplicate_names(world, tmp_path, capsys):
+    short = tmp_path / "short.csv"
+    short.write_text(scio_text(["long_a"], ["metal"], np.full((1, 300), 0.5)))
+    assert main(rank_args(world)[:-1] + [str(short)]) == 2
+    assert "300" in capsys.readouterr().err
+    twins = tmp_path / "twins"
+    (twins / "a").mkdir(parents=True)
+    (twins / "b").mkdir()
+    for sub in ("a", "b"):
+        shutil.copy(world / "candidates" / "long_a.ply", twins / sub / "long_a.ply")
+    assert main(["rank", "--action", "stir", "--models", str(world / "models"),
+                 str(twins / "a"), str(twins / "b")]) == 2
+    assert "also" in capsys.readouterr().err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["rank", "--action", "stir", "--models", str(world / "models"), str(empty)]) == 2
+    assert "no .ply files" in capsys.readouterr().err
+
+
+def test_an_output_that_fails_leaves_nothing_behind(world, tmp_path):
+    target = tmp_path / "out.html"
+    target.mkdir()
+    assert main(rank_args(world, "--format", "html", "-o", str(target))) == 2
+    assert list(tmp_path.iterdir()) == [target] and not list(target.iterdir())
+
+
+@pytest.mark.skipif(CHROMIUM is None and not os.environ.get("CI"),
+                    reason="Debian's chromium is not installed here (make setup installs it)")
+def test_html_report_in_headless_chromium(world, tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    page_file = tmp_path / "report.html"
+    assert main(rank_args(world, "--format", "html", "-o", str(page_file))) == 0
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--no-first-run"])
+        page = browser.new_page(viewport={"width": 1000, "height": 800})
+        requests = []
+        page.on("request", lambda r: requests.append(r.url))
+        page.goto(page_file.as_uri())
+        rows = page.locator("tr.candidate")
+        names = [rows.nth(i).get_attribute("data-name") for i in range(rows.count())]
+        widths = page.evaluate("Array.from(document.querySelectorAll('td.thumb img'))"
+                               ".map(i => i.complete ? i.naturalWidth : 0)")
+        page.screenshot(path=str(tmp_path / "report.png"), full_page=True)
+        browser.close()
+    assert names[:2] and set(names[:2]) == {"long_a", "long_b"} and len(names) == 4
+    assert len(widths) == 4 and min(widths) > 0                  # every thumbnail decoded
+    assert all(u.startswith(("file:", "data:")) for u in requests)  # no network
+    assert (tmp_path / "report.png").stat().st_size > 10_000
+
+
+@pytest.mark.data
+def test_the_readme_walkthrough_runs(tmp_path):
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- walkthrough -->\s*```sh\n(.*?)```", text, re.S).group(1)
+    (tmp_path / "data").symlink_to(ROOT / "data")
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}"
+           f"{os.environ['PATH']}"}
+    out = subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "ladle" in json.loads((tmp_path / "my-models" / "manifest.json").read_text()
+                                 )["models"][0]["action"]
+    ranked = re.findall(r"^\s+\d+\s+(\S+)", out.stdout, re.M)
+    assert len(ranked) == 5
+    assert (tmp_path / "ladle.html").read_text().count('class="candidate"') == 30
+    scoop = json.loads((tmp_path / "scoop.json").read_text())
+    assert len(scoop["candidates"]) == 30 and scoop["notes"] == []

@@ -1,0 +1,261 @@
+"""Rank candidate objects for an action: the library behind ``toolsub rank``.
+
+>>> from toolsub.substitution import load_candidates, rank
+>>> from toolsub.toolmodel import ModelSet
+>>> models = ModelSet.published()                      # load once ...
+>>> found = load_candidates(["my_objects/"], spectra="scans.csv")
+>>> ranking = rank(models, "scoop", found)             # ... rank many candidate sets
+>>> print(ranking.to_table()); ranking.to_json(); ranking.to_html()
+
+Candidates are PLY clouds (files, or the ``*.ply`` of folders); their name is the file's stem.
+A SCiO export gives each its reading, matched by the object name. A cloud that cannot be read
+is a *problem*: it is reported (``ranking.problems``) and the others are ranked. A name found in
+only one input, or readings without a material model, are *notes* (``ranking.notes``): those
+candidates are ranked on shape alone. What makes a ranking meaningless (no candidates,
+duplicate names, spectra of the wrong length or on another wavelength grid) raises
+:class:`~toolsub.errors.ToolsubError`.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from toolsub import __version__
+from toolsub.errors import ToolsubError
+from toolsub.toolmodel import Candidate, CandidateScores, ModelSet
+
+#: Version of the JSON that ``toolsub rank --format json`` writes (see the README's schema).
+JSON_SCHEMA_VERSION = 1
+
+
+@dataclass
+class LoadedCandidates:
+    """Candidates read from disk, the clouds for pictures, and what went wrong on the way."""
+
+    candidates: list[Candidate]
+    clouds: dict[str, np.ndarray] = field(default_factory=dict)
+    problems: list[tuple[str, str]] = field(default_factory=list)   # (file, what failed)
+    notes: list[tuple[str, str]] = field(default_factory=list)      # (file, what it means)
+    spectra_file: str | None = None
+
+
+def cloud_files(inputs: Sequence[str | os.PathLike]) -> list[Path]:
+    """Files and the sorted ``*.ply`` of folders, in the order given."""
+    files: list[Path] = []
+    for item in map(Path, inputs):
+        if item.is_dir():
+            found = sorted(item.glob("*.ply"))
+            if not found:
+                raise ToolsubError(f"{item}: no .ply files in this folder")
+            files.extend(found)
+        elif item.exists():
+            files.append(item)
+        else:
+            raise ToolsubError(f"{item}: no such file or folder")
+    return files
+
+
+def load_candidates(inputs: Sequence[str | os.PathLike], spectra: str | os.PathLike | None = None
+                    ) -> LoadedCandidates:
+    """Read the clouds (and the SCiO export) into candidates named by file stem."""
+    from toolsub.io.ply import read_points
+    from toolsub.io.scio import read_scio
+
+    files = cloud_files(inputs)
+    seen: dict[str, Path] = {}
+    for path in files:
+        if path.stem in seen:
+            raise ToolsubError(f"{path}: the candidate name {path.stem!r} is also "
+                               f"{seen[path.stem]}; rename one (names are file stems)")
+        seen[path.stem] = path
+    loaded = LoadedCandidates([], spectra_file=None if spectra is None else os.fspath(spectra))
+    readings: dict[str, np.ndarray] = {}
+    wavelengths = None
+    if spectra is not None:
+        scans = read_scio(spectra)
+        wavelengths = scans.wavelengths
+        for name, spectrum in zip(scans.objects, scans.spectra):
+            if name in readings:
+                raise ToolsubError(f"{spectra}: object {name!r} has more than one reading; "
+                                   f"keep one per candidate")
+            readings[name] = spectrum
+        unmatched = sorted(set(readings) - set(seen))
+        if unmatched:
+            shown = ", ".join(unmatched[:5]) + (f" and {len(unmatched) - 5} more"
+                                                 if len(unmatched) > 5 else "")
+            loaded.notes.append((os.fspath(spectra), f"{len(unmatched)} readings match no "
+                                                     f"candidate cloud ({shown}): ignored"))
+    for name, path in seen.items():
+        try:
+            points = read_points(path)
+        except ValueError as exc:  # DataFormatError: the file's name and the problem
+            loaded.problems.append((str(path), str(exc).removeprefix(f"{path}: ")))
+            continue
+        spectrum = readings.get(name)
+        if spectra is not None and spectrum is None:
+            loaded.notes.append((str(path), f"no reading for {name!r} in {spectra}: ranked "
+                                            f"on shape alone"))
+        loaded.candidates.append(Candidate(name, points=points, spectrum=spectrum,
+                                           wavelengths=None if spectrum is None
+                                           else wavelengths))
+        loaded.clouds[name] = points
+    return loaded
+
+
+@dataclass
+class Ranking:
+    """Candidates in ranking order, with the models that scored them and what went wrong."""
+
+    action: str
+    scores: CandidateScores
+    models: str
+    provenance: dict
+    problems: list[tuple[str, str]]
+    notes: list[tuple[str, str]]
+    top: int | None = None
+    clouds: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def rows(self) -> list[dict]:
+        order = self.scores.ranking()[: self.top]
+        s = self.scores
+
+        def value(x):  # six significant digits: tiny scores still order the ranking
+            return None if np.isnan(x) else float(f"{float(x):.6g}")
+
+        return [{"rank": r, "name": s.names[i], "combined": value(s.combined[i]),
+                 "shape": value(s.shape[i]), "material": value(s.material[i]),
+                 "basis": s.basis[i]} for r, i in enumerate(order, start=1)]
+
+    def to_table(self) -> str:
+        cell = format_score
+
+        rows = self.rows()
+        width = max([len(r["name"]) for r in rows] + [6])
+        lines = [f"action: {self.action}   models: {self.models}",
+                 f"{'rank':>4}  {'object':<{width}}  {'combined':>8}  {'shape':>8}  "
+                 f"{'material':>8}  basis"]
+        for r in rows:
+            lines.append(f"{r['rank']:>4}  {r['name']:<{width}}  {cell(r['combined']):>8}  "
+                         f"{cell(r['shape']):>8}  {cell(r['material']):>8}  {r['basis']}")
+        return "\n".join(lines)
+
+    def to_json(self) -> str:
+        return json.dumps({
+            "schema": "toolsub.ranking", "version": JSON_SCHEMA_VERSION,
+            "toolsub": __version__, "action": self.action, "models": self.models,
+            "provenance": self.provenance, "candidates": self.rows(),
+            "problems": [{"source": s, "problem": p} for s, p in self.problems],
+            "notes": [{"source": s, "note": n} for s, n in self.notes]},
+            indent=1, sort_keys=False) + "\n"
+
+    def to_html(self) -> str:
+        """One self-contained page (pictures inline, no network): each candidate's cloud
+        beside its scores, the action, the models and their provenance."""
+        rows = []
+        for r in self.rows():
+            picture = _thumbnail(self.clouds.get(r["name"]))
+            image = (f'<img alt="{html.escape(r["name"])}" src="data:image/png;base64,'
+                     f'{picture}">') if picture else "<span>(no cloud)</span>"
+
+            def cell(x):
+                return "&ndash;" if x is None else format_score(x)
+
+            rows.append(
+                f'<tr class="candidate" data-name="{html.escape(r["name"])}">'
+                f'<td class="rank">{r["rank"]}</td><td class="thumb">{image}</td>'
+                f'<td class="name">{html.escape(r["name"])}</td>'
+                f'<td>{cell(r["combined"])}</td><td>{cell(r["shape"])}</td>'
+                f'<td>{cell(r["material"])}</td><td>{html.escape(r["basis"])}</td></tr>')
+        problems = "".join(f"<li><code>{html.escape(s)}</code>: {html.escape(p)}</li>"
+                           for s, p in self.problems + self.notes)
+        provenance = html.escape(json.dumps(self.provenance, indent=1))
+        return _PAGE.format(action=html.escape(self.action), models=html.escape(self.models),
+                            version=__version__, rows="\n".join(rows),
+                            problems=f"<h2>Problems and notes</h2><ul>{problems}</ul>"
+                            if problems else "", provenance=provenance)
+
+
+def format_score(x: float | None) -> str:
+    """Three decimals, or two significant digits below 0.001 (scores saturate near 0 and 1,
+    and the order among tiny scores is still the ranking's)."""
+    if x is None:
+        return "-"
+    return f"{x:.3f}" if x == 0 or x >= 0.001 else f"{x:.1e}"
+
+
+def rank(models: ModelSet, action: str, loaded: LoadedCandidates, top: int | None = None,
+         n_jobs: int = 1, models_name: str = "") -> Ranking:
+    """Score ``loaded`` candidates with ``models[action]`` and rank them."""
+    model = models[action]
+    if not loaded.candidates:
+        raise ToolsubError("no candidates to rank" + (
+            f" ({len(loaded.problems)} inputs had problems)" if loaded.problems else ""))
+    if top is not None and not 1 <= top <= len(loaded.candidates):
+        raise ToolsubError(f"--top {top}: there are {len(loaded.candidates)} candidates; give "
+                           f"a number from 1 to {len(loaded.candidates)}")
+    notes = list(loaded.notes)
+    if model.material is None and any(c.has_material for c in loaded.candidates):
+        notes.append((models_name or models.name, f"no material model for {model.action!r}: "
+                                                  f"ranked on shape alone"))
+    scores = model.score(loaded.candidates, n_jobs=n_jobs)
+    provenance = {m: {"scorer": part.scorer.kind, "features": part.step.to_meta(),
+                      "training_data": part.training_data}
+                  for m in ("shape", "material") if (part := getattr(model, m)) is not None}
+    for part in provenance.values():  # the wavelength list is long and says little here
+        part["features"].pop("wavelengths", None)
+    return Ranking(model.action, scores, models_name or models.name, provenance,
+                   list(loaded.problems), notes, top, loaded.clouds)
+
+
+def _thumbnail(points: np.ndarray | None, size: float = 1.4) -> str | None:
+    """A small PNG (base64) of a cloud seen from above and the side."""
+    if points is None or len(points) == 0:
+        return None
+    from toolsub.plotting import new_figure
+
+    rng = np.random.default_rng(0)
+    if len(points) > 1500:
+        points = points[rng.choice(len(points), 1500, replace=False)]
+    figure = new_figure((size, size))
+    ax = figure.add_subplot(projection="3d")
+    ax.scatter(*np.asarray(points, dtype=float).T, s=0.6, c=points[:, 2], cmap="viridis",
+               depthshade=False)
+    ax.set_axis_off()
+    figure.subplots_adjust(0, 0, 1, 1)
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=80)
+    return base64.b64encode(buffer.getvalue()).decode()
+
+
+_PAGE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<title>toolsub: candidates for {action}</title>
+<style>
+body {{ font-family: sans-serif; margin: 2em; color: #222; }}
+table {{ border-collapse: collapse; }}
+td, th {{ border-bottom: 1px solid #ddd; padding: 4px 10px; text-align: right; }}
+td.name, th.name {{ text-align: left; font-weight: bold; }}
+td.thumb img {{ width: 112px; height: 112px; }}
+pre {{ background: #f6f6f6; padding: 1em; font-size: 11px; }}
+</style></head><body>
+<h1>Substitutes for <em>{action}</em></h1>
+<p>Models: <code>{models}</code>, toolsub {version}. Combined = shape &times; material;
+a candidate without a spectrometer reading is ranked on shape alone.</p>
+<table id="ranking"><thead><tr><th>rank</th><th>cloud</th><th class="name">object</th>
+<th>combined</th><th>shape</th><th>material</th><th>basis</th></tr></thead>
+<tbody>
+{rows}
+</tbody></table>
+{problems}
+<h2>Provenance of the models</h2><pre>{provenance}</pre>
+</body></html>
+"""
