@@ -90,7 +90,7 @@ def main() -> None:
                 f"{1000 * features:.2f} ms | 10 ms |")
     report.line(f"| score {CANDIDATES} clouds of {POINTS:,} points + spectra, ESF included | "
                 f"{1000 * with_esf:.0f} ms | 500 ms |")
-    report.line("| load the 12 released networks, first call in a process (sklearn import "
+    report.line("| load the 12 released networks, first call in a process (imports "
                 f"included) | "
                 f"{1000 * load:.0f} ms | |")
     report.line(f"| new process: import, load, score {CANDIDATES} candidates | "

@@ -2,8 +2,12 @@
 without it they are skipped locally and fail in CI, where their absence would be a bug."""
 
 import os
+import tempfile
 
 import pytest
+
+# ESF caches written by `toolsub train` during the tests stay out of the user's home.
+os.environ.setdefault("TOOLSUB_CACHE", tempfile.mkdtemp(prefix="toolsub-test-cache-"))
 
 from toolsub import datasets
 
