@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from toolsub.errors import ToolsubError
@@ -32,7 +33,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return EXIT_BAD_INPUT
     try:
-        return args.run(args)
+        # numpy's floating-point warnings are not the user's concern: the commands check
+        # their inputs and say what is wrong in their own words.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return args.run(args)
     except ToolsubError as exc:
         print(f"toolsub: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -155,12 +160,9 @@ def _run_train(args) -> int:
 
 
 def _write_output(path: Path, text: str) -> None:
-    from toolsub.io.files import write_atomically
+    from toolsub.io.files import check_output, write_atomically
 
-    if path.is_dir():
-        raise ToolsubError(f"{path}: is a folder; give a file name")
-    if not path.parent.is_dir():
-        raise ToolsubError(f"{path}: the folder {path.parent} does not exist")
+    check_output(path)
     try:
         write_atomically(path, text.encode("utf-8"))
     except OSError as exc:
@@ -169,19 +171,21 @@ def _write_output(path: Path, text: str) -> None:
 
 def _run_esf(args) -> int:
     from toolsub.features.extract import extract_files, ply_files
+    from toolsub.io.files import check_output
 
+    output = check_output(args.output)
     files = ply_files(args.inputs)
-    result = extract_files(files, seed=args.seed, n_jobs=args.jobs, output=args.output,
+    result = extract_files(files, seed=args.seed, n_jobs=args.jobs, output=output,
                            progress=sys.stderr.isatty())
-    if result.objects:
-        print(f"wrote {args.output}: {len(result.objects)} descriptors")
-    else:
-        print(f"no descriptors computed: {args.output} not written", file=sys.stderr)
     for path, problem in result.failed:
-        print(f"FAILED {path}: {problem}", file=sys.stderr)
+        print(f"toolsub: {path}: {problem}", file=sys.stderr)
+    if result.objects:
+        print(f"wrote {output}: {len(result.objects)} descriptors")
     if result.failed:
-        print(f"toolsub: error: {len(result.failed)} of {len(files)} files failed (listed above)",
-              file=sys.stderr)
+        kept = f"{output} holds the other {len(result.objects)}" if result.objects \
+            else f"{output} not written"
+        print(f"toolsub: {len(result.failed)} of {len(files)} files failed (listed above); "
+              f"{kept}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return 0
 

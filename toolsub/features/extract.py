@@ -61,8 +61,10 @@ def extract_files(files: list[Path], *, seed: int = 0, n_jobs: int = -1,
     def one(i: int) -> None:
         try:
             rows[i] = esf(read_points(files[i]), seed, name=str(files[i]))
-        except ValueError as exc:  # DataFormatError from the reader, CloudError from ESF
+        except (ToolsubError, ValueError) as exc:  # the reader's and ESF's own errors
             problems[i] = str(exc).removeprefix(f"{files[i]}: ")
+        except MemoryError:
+            problems[i] = "too large to read into memory"
         with lock:
             bar.update(1)
 

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolsub.errors import DataFormatError
+from toolsub.io.files import write_atomically
+from toolsub.io.text import csv_rows, read_bytes
 
 ESF_LENGTH = 640
 # A UTF-7 shifted run: '+', base64 letters, '-' (or '+-', the escape of '+' itself).
@@ -48,18 +50,13 @@ def read_esf_csv(path: str | os.PathLike, *, encoding: str = "auto",
     :class:`DataFormatError` naming the file, line and column of anything malformed.
     """
     path = os.fspath(path)
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read()
-    except OSError as exc:
-        raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
-    return parse_esf_csv(_decode(raw, encoding, path), path, n_features=n_features)
+    return parse_esf_csv(_decode(read_bytes(path), encoding, path), path, n_features=n_features)
 
 
 def parse_esf_csv(text: str, path: str | None = None, *,
                   n_features: int | None = ESF_LENGTH) -> EsfTable:
     """Like :func:`read_esf_csv`, for already decoded text; ``path`` names it in errors."""
-    rows = list(csv.reader(io.StringIO(text)))
+    rows = csv_rows(text, path)
     if not rows:
         raise DataFormatError(path, "the file is empty")
     header = [c.strip() for c in rows[0]]
@@ -123,16 +120,15 @@ def write_esf_csv(path: str | os.PathLike, objects: list[str], features: np.ndar
     path = os.fspath(path)
     header = ["Object"] + (["Label"] if labels is not None else []) + \
         [f"Feature{i}" for i in range(1, features.shape[1] + 1)]
-    tmp = f"{path}.part"
-    with open(tmp, "w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(header)
-        for i, name in enumerate(objects):
-            label = [int(labels[i])] if labels is not None else []
-            # str of a numpy scalar is the shortest text that reads back to the same value
-            # in the array's own precision (float32 ESF: '0.00178106').
-            writer.writerow([name, *label, *(str(v) for v in features[i])])
-    os.replace(tmp, path)
+    buffer = io.StringIO(newline="")
+    writer = csv.writer(buffer)
+    writer.writerow(header)
+    for i, name in enumerate(objects):
+        label = [int(labels[i])] if labels is not None else []
+        # str of a numpy scalar is the shortest text that reads back to the same value
+        # in the array's own precision (float32 ESF: '0.00178106').
+        writer.writerow([name, *label, *(str(v) for v in features[i])])
+    write_atomically(path, buffer.getvalue().encode("utf-8"))
 
 
 def _decode(raw: bytes, encoding: str, path: str) -> str:

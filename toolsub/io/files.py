@@ -33,6 +33,25 @@ def atomic_writer(path: str | os.PathLike):
         raise
 
 
+def check_output(path: str | os.PathLike) -> Path:
+    """``path`` as a file that can be written (its folder exists, it is not a folder), or a
+    ToolsubError saying why not: checked before any work whose result would go there."""
+    from toolsub.errors import ToolsubError
+
+    text = os.fspath(path)
+    if not text.strip():
+        raise ToolsubError("the output file name is empty")
+    path = Path(text)
+    if path.is_dir():
+        raise ToolsubError(f"{path}: is a folder; give a file name")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise ToolsubError(f"{path}: the folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ToolsubError(f"{path}: the folder {parent} is not writable")
+    return path
+
+
 def write_atomically(path: str | os.PathLike, data: bytes) -> None:
     with atomic_writer(path) as fh:
         fh.write(data)

@@ -72,11 +72,35 @@ class _JoblibArray:
         self.state = state
 
 
+#: No array in a legacy pickle may announce more than this (the scalers hold a few KB).
+MAX_ARRAY_BYTES = 1 << 28
+
+
+def _checked_nbytes(shape, dtype) -> int:
+    """Bytes an array of ``shape`` would take, refused beyond MAX_ARRAY_BYTES before any
+    allocation."""
+    try:
+        dims = [int(d) for d in (shape if isinstance(shape, (tuple, list)) else (shape,))]
+    except (TypeError, ValueError):
+        raise pickle.UnpicklingError("malformed array shape") from None
+    if any(d < 0 for d in dims):
+        raise pickle.UnpicklingError("negative array dimension")
+    nbytes = dtype.itemsize
+    for d in dims:
+        nbytes *= d
+        if nbytes > MAX_ARRAY_BYTES:
+            raise pickle.UnpicklingError(f"an array of more than {MAX_ARRAY_BYTES} bytes is "
+                                         f"refused")
+    return nbytes
+
+
 def _safe_reconstruct(subtype, shape, dtype_code):
     # numpy.core.multiarray._reconstruct, limited to plain ndarrays of non-object dtype.
     if subtype is not np.ndarray:
         raise pickle.UnpicklingError("only plain numpy arrays may be unpickled")
-    return np.ndarray.__new__(np.ndarray, shape, _safe_dtype(dtype_code))
+    dtype = _safe_dtype(dtype_code)
+    _checked_nbytes(shape, dtype)
+    return np.ndarray.__new__(np.ndarray, shape, dtype)
 
 
 def _safe_dtype(code, align=False, copy=True):
@@ -138,11 +162,29 @@ class RestrictedUnpickler(pickle._Unpickler):
             raise pickle.UnpicklingError(f"refused to load global {module}.{name}") from None
 
     def load_build(self):
+        target, state = self.stack[-2], self.stack[-1]
+        if isinstance(target, np.ndarray):
+            self._check_array_state(state)
         super().load_build()
         obj = self.stack[-1]
         if isinstance(obj, _JoblibArray):
             # joblib writes the array's bytes right after the BUILD opcode of its wrapper.
             self.stack[-1] = self._read_wrapped_array(obj.state)
+
+    @staticmethod
+    def _check_array_state(state) -> None:
+        # ndarray.__setstate__((version, shape, dtype, fortran, data)): the data must be
+        # exactly what the shape announces, checked before numpy allocates anything.
+        if not isinstance(state, tuple) or len(state) not in (4, 5):
+            raise pickle.UnpicklingError("malformed array state")
+        shape, dtype, data = state[-4], state[-3], state[-1]
+        if not isinstance(dtype, np.dtype) or dtype.hasobject:
+            raise pickle.UnpicklingError("array state without a plain dtype")
+        nbytes = _checked_nbytes(shape, dtype)
+        if isinstance(data, str):
+            data = data.encode("latin1")
+        if not isinstance(data, (bytes, bytearray)) or len(data) != nbytes:
+            raise pickle.UnpicklingError("array data do not match the announced shape")
 
     def _read_wrapped_array(self, state) -> np.ndarray:
         if not isinstance(state, dict) or "dtype" not in state or "shape" not in state:
@@ -165,7 +207,8 @@ class RestrictedUnpickler(pickle._Unpickler):
 
 
 _UNPICKLE_ERRORS = (pickle.UnpicklingError, EOFError, ValueError, TypeError, KeyError, IndexError,
-                    AttributeError, UnicodeDecodeError, struct.error)
+                    AttributeError, UnicodeDecodeError, struct.error, MemoryError,
+                    OverflowError, RecursionError)
 
 
 def _unpickle(path: str, what: str):

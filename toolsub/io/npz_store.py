@@ -35,15 +35,30 @@ def save_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict)
         np.savez(fh, **payload)
 
 
-def load_npz(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
-    """Read a file written by :func:`save_npz`: ``(arrays, meta)``."""
+#: A toolsub .npz (a scorer, a converted model) holds a few MB; a member announcing more than
+#: this once decompressed is refused before it is inflated.
+MAX_MEMBER_BYTES = 256 << 20
+
+
+def load_npz(path: str | os.PathLike, max_member_bytes: int = MAX_MEMBER_BYTES
+             ) -> tuple[dict[str, np.ndarray], dict]:
+    """Read a file written by :func:`save_npz`: ``(arrays, meta)``. Never unpickles; refuses
+    members that would inflate beyond ``max_member_bytes``."""
     path = os.fspath(path)
     try:
+        with zipfile.ZipFile(path) as archive:
+            for info in archive.infolist():
+                if info.file_size > max_member_bytes:
+                    raise DataFormatError(path, f"member {info.filename!r} would take "
+                                                f"{info.file_size:,} bytes once inflated: refused")
         with np.load(path, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
     except FileNotFoundError:
         raise DataFormatError(path, "no such file") from None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+    except IsADirectoryError:
+        raise DataFormatError(path, "is a folder, not a .npz file") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, MemoryError,
+            NotImplementedError, RuntimeError) as exc:
         raise DataFormatError(path, f"not a readable .npz file ({exc})") from None
     if _META_KEY not in arrays:
         raise DataFormatError(path, "no metadata entry: not written by toolsub")
@@ -51,4 +66,6 @@ def load_npz(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
         meta = json.loads(str(arrays.pop(_META_KEY)))
     except ValueError as exc:
         raise DataFormatError(path, f"corrupt metadata ({exc})") from None
+    if not isinstance(meta, dict):
+        raise DataFormatError(path, "corrupt metadata (not a JSON object)")
     return arrays, meta

@@ -11,7 +11,10 @@ finite cloud raises :class:`~toolsub.errors.DataFormatError` naming the file and
 
 from __future__ import annotations
 
+import io
+import mmap
 import os
+import stat
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,18 +63,38 @@ def read_points(path: str | os.PathLike) -> np.ndarray:
 
     Raises :class:`DataFormatError` for a file that is not PLY, a truncated file, a header
     announcing more vertices than the body holds, an empty cloud, or NaN/inf coordinates.
+    Only the header (at most 1 MiB) is read before the file is known to be a PLY; the body is
+    mapped, not read whole, and elements after the vertices are checked for length only.
     """
     path = os.fspath(path)
     try:
+        # Looked at before opening: opening a FIFO would block, a device never ends.
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            if os.path.isdir(path):
+                raise DataFormatError(path, "is a folder, not a PLY file")
+            raise DataFormatError(path, "not a regular file (a device, pipe or socket)")
         with open(path, "rb") as fh:
-            data = fh.read()
+            info = os.fstat(fh.fileno())
+            if info.st_size == 0:
+                raise DataFormatError(path, "not a PLY file (the file is empty)", line=1)
+            parse_header(fh.read(min(info.st_size, _MAX_HEADER_BYTES)), path)
+            data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+            try:
+                return parse_points(data, path)
+            finally:
+                try:
+                    data.close()
+                except BufferError:  # an error's traceback still holds a view: the map is
+                    pass             # then closed when that goes
+    except IsADirectoryError:
+        raise DataFormatError(path, "is a folder, not a PLY file") from None
     except OSError as exc:
         raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
-    return parse_points(data, path)
 
 
-def parse_points(data: bytes, path: str | None = None) -> np.ndarray:
-    """Like :func:`read_points`, for the bytes of a PLY file; ``path`` names it in errors."""
+def parse_points(data, path: str | None = None) -> np.ndarray:
+    """Like :func:`read_points`, for the bytes of a PLY file (``bytes`` or a memory map);
+    ``path`` names it in errors."""
     header = parse_header(data, path)
     vertex = next((e for e in header.elements if e.name == "vertex"), None)
     if vertex is None:
@@ -101,24 +124,36 @@ def parse_points(data: bytes, path: str | None = None) -> np.ndarray:
     return np.ascontiguousarray(points)
 
 
-def parse_header(data: bytes, path: str | None = None) -> PlyHeader:
-    """Parse the header of a PLY file given as bytes."""
-    if not data.startswith(b"ply"):
+def parse_header(data, path: str | None = None) -> PlyHeader:
+    """Parse the header of a PLY file given as bytes (only its first MiB is looked at)."""
+    if not data[:3] == b"ply":
         raise DataFormatError(path, "not a PLY file (it does not start with 'ply')", line=1)
-    end = data.find(b"end_header", 0, _MAX_HEADER_BYTES)
-    if end < 0:
-        raise DataFormatError(path, "no 'end_header' line in the first MiB: truncated or not PLY")
-    newline = data.find(b"\n", end)
-    if newline < 0:
-        raise DataFormatError(path, "the file ends right after 'end_header': there is no data")
+    # The header ends at the first line that *is* end_header (a comment may contain the word).
+    limit = min(len(data), _MAX_HEADER_BYTES)
+    start, lines = 0, []
+    while True:
+        newline = data.find(b"\n", start, limit)
+        if newline < 0:
+            rest = bytes(data[start:limit])
+            if rest.strip() == b"end_header":
+                raise DataFormatError(path, "the file ends right after 'end_header': there "
+                                            "is no data")
+            raise DataFormatError(path, "no 'end_header' line in the first MiB: truncated or "
+                                        "not PLY")
+        line = bytes(data[start:newline])
+        start = newline + 1
+        if line.strip() == b"end_header":
+            break
+        lines.append(line)
     try:
-        text = data[:end].decode("ascii")
+        text = b"\n".join(lines).decode("ascii")
     except UnicodeDecodeError:
         raise DataFormatError(path, "the header contains non-ASCII bytes") from None
+    body_offset = start
 
     fmt: str | None = None
     elements: list[tuple[str, int, list[PlyProperty]]] = []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
+    for lineno, raw in enumerate(text.split("\n"), start=1):
         words = raw.split()
         if not words or words[0] in ("comment", "obj_info"):
             continue
@@ -142,19 +177,31 @@ def parse_header(data: bytes, path: str | None = None) -> PlyHeader:
             if count < 0:
                 raise DataFormatError(path, f"element {words[1]!r} has an invalid count "
                                             f"{words[2]!r}", line=lineno)
+            if any(name == words[1] for name, _, _ in elements):
+                raise DataFormatError(path, f"element {words[1]!r} is declared twice",
+                                      line=lineno)
             elements.append((words[1], count, []))
         elif keyword == "property":
             if not elements:
                 raise DataFormatError(path, "a property comes before any element", line=lineno)
-            elements[-1][2].append(_parse_property(words, path, lineno))
+            prop = _parse_property(words, path, lineno)
+            if any(p.name == prop.name for p in elements[-1][2]):
+                raise DataFormatError(path, f"property {prop.name!r} of element "
+                                            f"{elements[-1][0]!r} is declared twice",
+                                      line=lineno)
+            elements[-1][2].append(prop)
         else:
             raise DataFormatError(path, f"unexpected header line {raw.strip()!r}", line=lineno)
     if fmt is None:
         raise DataFormatError(path, "the header has no 'format' line")
+    for name, count, props in elements:
+        if count and not props:
+            raise DataFormatError(path, f"element {name!r} has {count} records but no "
+                                        f"properties")
     return PlyHeader(
         format=fmt,
         elements=tuple(PlyElement(n, c, tuple(p)) for n, c, p in elements),
-        body_offset=newline + 1,
+        body_offset=body_offset,
     )
 
 
@@ -171,45 +218,60 @@ def _parse_property(words: list[str], path: str | None, lineno: int) -> PlyPrope
 
 # --- binary bodies -----------------------------------------------------------------------------
 
-def _read_binary_body(data: bytes, header: PlyHeader, path: str | None) -> dict[str, np.ndarray]:
+def _read_binary_body(data, header: PlyHeader, path: str | None) -> dict[str, np.ndarray]:
     order = _FORMATS[header.format]
     offset = header.body_offset
+    seen_vertex = False
     vertex_columns: dict[str, np.ndarray] = {}
     for element in header.elements:
         if element.has_lists:
-            offset = _skip_binary_list_element(data, offset, element, order, path)
-        else:
-            dtype = np.dtype([(p.name, order + p.dtype) for p in element.properties])
-            size = dtype.itemsize * element.count
-            if offset + size > len(data):
-                present = (len(data) - offset) // max(dtype.itemsize, 1)
-                raise DataFormatError(
-                    path, f"truncated: the header announces {element.count} {element.name} "
-                          f"records but the file holds only {max(present, 0)}")
-            table = np.frombuffer(data, dtype=dtype, count=element.count, offset=offset)
-            offset += size
+            # After the vertices only the length matters (faces are never used): a quick check
+            # when every list has the same length, no record-by-record walk.
+            offset = _skip_binary_list_element(data, offset, element, order, path,
+                                               walk=not seen_vertex)
+            if offset is None:
+                break
+            continue
+        dtype = np.dtype([(p.name, order + p.dtype) for p in element.properties])
+        size = dtype.itemsize * element.count
+        if offset + size > len(data):
+            present = (len(data) - offset) // max(dtype.itemsize, 1)
+            raise DataFormatError(
+                path, f"truncated: the header announces {element.count} {element.name} "
+                      f"records but the file holds only {max(present, 0)}")
         if element.name == "vertex":
-            vertex_columns = {a: np.asarray(table[a], dtype=np.float64) for a in "xyz"}
+            table = np.frombuffer(data, dtype=dtype, count=element.count, offset=offset)
+            vertex_columns = {a: np.array(table[a], dtype=np.float64) for a in "xyz"}
+            seen_vertex = True
+        offset += size
     return vertex_columns
 
 
-def _skip_binary_list_element(data: bytes, offset: int, element: PlyElement, order: str,
-                              path: str | None) -> int:
+def _skip_binary_list_element(data, offset: int, element: PlyElement, order: str,
+                              path: str | None, walk: bool = True) -> int | None:
     """Check an element with list properties (usually faces) is complete; return its end.
 
     The common case (one list property of constant length, e.g. all triangles) is read in one
-    strided view; anything else falls back to a record-by-record walk.
+    strided view; anything else is walked record by record, or, with ``walk=False``, left
+    unchecked (None: the end is unknown).
     """
     props = element.properties
     if element.count == 0:
         return offset
+    # Every record takes at least its fixed-size part: a count the file cannot hold is
+    # refused before anything is allocated or walked.
+    least = sum(np.dtype(p.count_dtype or p.dtype).itemsize for p in props)
+    if offset + least * element.count > len(data):
+        raise DataFormatError(path, f"truncated: the header announces {element.count} "
+                                    f"{element.name} records, more than the file can hold")
     if len(props) == 1:
         prop = props[0]
         count_dtype = np.dtype(order + prop.count_dtype)
         item_dtype = np.dtype(order + prop.dtype)
-        if offset + count_dtype.itemsize > len(data):
-            raise DataFormatError(path, f"truncated inside the {element.name!r} element")
         first = int(np.frombuffer(data, count_dtype, 1, offset)[0])
+        if first < 0 or offset + count_dtype.itemsize + first * item_dtype.itemsize > len(data):
+            raise DataFormatError(path, f"truncated inside the {element.name!r} element (a "
+                                        f"list of {first} items)")
         record = np.dtype([("n", count_dtype), ("items", item_dtype, (first,))]) if first > 0 \
             else np.dtype([("n", count_dtype)])
         size = record.itemsize * element.count
@@ -217,6 +279,11 @@ def _skip_binary_list_element(data: bytes, offset: int, element: PlyElement, ord
             table = np.frombuffer(data, record, element.count, offset)
             if (table["n"] == first).all():
                 return offset + size
+        elif not walk:
+            raise DataFormatError(path, f"truncated: the header announces {element.count} "
+                                        f"{element.name} records but the file holds fewer")
+    if not walk:
+        return None
     # General walk: one record at a time.
     for index in range(element.count):
         for prop in props:
@@ -242,16 +309,54 @@ def _skip_binary_list_element(data: bytes, offset: int, element: PlyElement, ord
 
 # --- ASCII bodies ------------------------------------------------------------------------------
 
-def _read_ascii_body(data: bytes, header: PlyHeader, path: str | None) -> dict[str, np.ndarray]:
+def _read_ascii_body(data, header: PlyHeader, path: str | None) -> dict[str, np.ndarray]:
+    """The vertex columns of an ASCII body, parsed by numpy's C reader.
+
+    Records are lines; the vertex block is found by counting the records of the elements
+    before it. Blank lines (which carry no record) and malformed rows send the block to
+    :func:`_read_ascii_lines`, slower but exact in its messages.
+    """
+    before = 0
+    vertex = None
+    for element in header.elements:
+        if element.name == "vertex":
+            vertex = element
+            break
+        before += element.count
+    body = np.frombuffer(data, np.uint8, offset=header.body_offset)
+    ends = np.flatnonzero(body == 10)
+    if len(body) and body[-1] != 10:
+        ends = np.append(ends, len(body))   # a last line without a newline
+    needed = before + vertex.count
+    if len(ends) < needed:
+        return _read_ascii_lines(data, header, path)
+    starts = np.concatenate([[0], ends[:needed - 1] + 1])
+    short = np.flatnonzero(ends[:needed] - starts <= 4)
+    if any(not bytes(body[starts[i]:ends[i]]).strip() for i in short):
+        return _read_ascii_lines(data, header, path)   # blank lines: count records exactly
+    first, last = (starts[before], ends[needed - 1]) if vertex.count else (0, 0)
+    block = bytes(body[first:last])
+    width = len(vertex.properties)
     try:
-        body = data[header.body_offset:].decode("ascii")
+        table = np.loadtxt(io.BytesIO(block), dtype=np.float64, ndmin=2, comments=None)
+    except ValueError:
+        return _read_ascii_lines(data, header, path)
+    if table.shape != (vertex.count, width):
+        return _read_ascii_lines(data, header, path)
+    names = [p.name for p in vertex.properties]
+    return {a: table[:, names.index(a)] for a in "xyz"}
+
+
+def _read_ascii_lines(data, header: PlyHeader, path: str | None) -> dict[str, np.ndarray]:
+    """Line by line: the slow path, for blank lines and for exact error messages."""
+    try:
+        body = bytes(data[header.body_offset:]).decode("ascii")
     except UnicodeDecodeError:
         raise DataFormatError(path, "the ASCII body contains non-ASCII bytes") from None
     lines = body.splitlines()
     # Line numbers in errors count from the top of the file, header included.
-    first_body_line = data[:header.body_offset].count(b"\n") + 1
+    first_body_line = bytes(data[:header.body_offset]).count(b"\n") + 1
     cursor = 0
-    vertex_columns: dict[str, np.ndarray] = {}
     for element in header.elements:
         rows: list[list[str]] = []
         row_lines: list[int] = []   # file line number of each record, for error messages
@@ -281,8 +386,8 @@ def _read_ascii_body(data: bytes, header: PlyHeader, path: str | None) -> dict[s
                                         f"{' '.join(rows[bad])!r}",
                                   line=row_lines[bad]) from None
         names = [p.name for p in element.properties]
-        vertex_columns = {a: table[:, names.index(a)] for a in "xyz"}
-    return vertex_columns
+        return {a: table[:, names.index(a)] for a in "xyz"}
+    raise DataFormatError(path, "the header declares no 'vertex' element")
 
 
 def _all_numbers(words: list[str]) -> bool:

@@ -16,8 +16,6 @@ Material and action names are stripped and lower-cased (the exports spell ``meta
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 import re
 from dataclasses import dataclass, field
@@ -25,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from toolsub.errors import DataFormatError
+from toolsub.io.text import csv_rows, read_bytes
 
 OBJECT_COLUMNS = ("Object", "Object_name", "Object Name")
 SPECTRUM_KINDS = ("spectrum", "wr_raw", "sample_raw")
@@ -82,11 +81,7 @@ def read_scio(path: str | os.PathLike, *, kind: str = "spectrum",
     file and line for anything malformed.
     """
     path = os.fspath(path)
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read()
-    except OSError as exc:
-        raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
+    raw = read_bytes(path)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -99,7 +94,7 @@ def parse_scio(text: str, path: str | None = None, *, kind: str = "spectrum",
     """Like :func:`read_scio`, for the text of an export; ``path`` names it in errors."""
     if kind not in SPECTRUM_KINDS:
         raise ValueError(f"kind must be one of {SPECTRUM_KINDS}, not {kind!r}")
-    rows = list(csv.reader(io.StringIO(text)))
+    rows = csv_rows(text, path)
     if len(rows) < METADATA_ROWS + 2:
         raise DataFormatError(path, f"too short for a SCiO export: {len(rows)} rows, expected "
                                     f"{METADATA_ROWS} metadata rows, a header and a type row")
@@ -128,15 +123,19 @@ def parse_scio(text: str, path: str | None = None, *, kind: str = "spectrum",
     for lineno, row in enumerate(rows[METADATA_ROWS + 2:], start=METADATA_ROWS + 3):
         if not any(cell.strip() for cell in row):
             continue  # spreadsheets pad exports with empty rows
-        if len(row) < width:
+        if len(row) < width or any(cell.strip() for cell in row[width:]):
+            # A longer row is two readings merged (a lost line break), never padding.
             raise DataFormatError(path, f"the row has {len(row)} columns, the header {width}",
                                   line=lineno)
         name = row[object_col].strip()
         if not name:
             raise DataFormatError(path, "empty object name", line=lineno,
                                   field=header[object_col])
+        material = row[material_col].strip().lower()
+        if not material:
+            raise DataFormatError(path, "empty material", line=lineno, field="Material")
         objects.append(name)
-        materials.append(row[material_col].strip().lower())
+        materials.append(material)
         if action_col is not None:
             actions.append(parse_action_list(row[action_col], path, lineno))
         values = []

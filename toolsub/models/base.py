@@ -213,8 +213,9 @@ class Scorer(Estimator):
             scorer.scaler_ = Standardiser.from_arrays(arrays)
             scorer.feature_kind_ = meta.get("feature_kind")
             scorer._restore(arrays, meta)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise DataFormatError(path, f"incomplete scorer file ({exc})") from None
+            _check_saved_arrays(arrays)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+            raise DataFormatError(path, f"incomplete or corrupt scorer file ({exc})") from None
         return scorer
 
     def _params_meta(self) -> dict:
@@ -225,6 +226,19 @@ class Scorer(Estimator):
     def _params_from_meta(cls, params: dict) -> dict:
         return {k: config_from_dict(v) if isinstance(v, dict) and "class" in v else v
                 for k, v in params.items()}
+
+
+def _check_saved_arrays(arrays: dict) -> None:
+    """Numbers a scorer cannot score with are refused at load time, not met as NaN scores."""
+    for name, array in arrays.items():
+        if array.dtype.kind not in "biuf":
+            raise ValueError(f"array {name!r} is not numeric ({array.dtype})")
+        if array.dtype.kind == "f" and not np.isfinite(array).all():
+            raise ValueError(f"array {name!r} holds NaN or infinite values")
+    scale = arrays["scaler_scale"]
+    if scale.ndim != 1 or not (scale > 0).all() or \
+            arrays["scaler_mean"].shape != scale.shape:
+        raise ValueError("the scaler's scale must be positive, one per feature")
 
 
 def load_scorer(path: str | os.PathLike) -> Scorer:

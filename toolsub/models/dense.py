@@ -73,3 +73,15 @@ def stack_from_arrays(prefix: str, arrays: dict[str, np.ndarray], activation: st
     return DenseStack(kernels=tuple(arrays[f"{prefix}_kernel_{i}"] for i in range(count)),
                       biases=tuple(arrays[f"{prefix}_bias_{i}"] for i in range(count)),
                       activation=activation)
+
+
+def check_chain(stack: DenseStack, width: int) -> int:
+    """The output width of ``stack`` applied to ``width`` inputs; ValueError when its arrays
+    do not chain (a restored file that would fail or mislead when scoring)."""
+    if not stack.kernels:
+        raise ValueError("the network has no layers")
+    for kernel, bias in zip(stack.kernels, stack.biases):
+        if kernel.ndim != 2 or kernel.shape[0] != width or bias.shape != (kernel.shape[1],):
+            raise ValueError(f"layer {kernel.shape} / {bias.shape} does not take {width} inputs")
+        width = kernel.shape[1]
+    return width

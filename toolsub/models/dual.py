@@ -17,7 +17,7 @@ import numpy as np
 
 from toolsub.models.base import History, Scorer, network_meta
 from toolsub.models.config import SHAPE_DUAL, DualConfig
-from toolsub.models.dense import sigmoid, stack_arrays, stack_from_arrays
+from toolsub.models.dense import check_chain, sigmoid, stack_arrays, stack_from_arrays
 from toolsub.models.pairs import draw_pairs
 
 #: Validation pairs drawn from the held-out objects (fast schedule).
@@ -143,12 +143,7 @@ class DualScorer(Scorer):
 
 def _check_network_shapes(scorer: DualScorer) -> None:
     """A restored network whose arrays do not chain is refused (ValueError), never scored."""
-    width = scorer.scaler_.mean.shape[0]
-    for kernel, bias in zip(scorer.base_.kernels, scorer.base_.biases):
-        if kernel.ndim != 2 or kernel.shape[0] != width or bias.shape != (kernel.shape[1],):
-            raise ValueError(f"base layer {kernel.shape} / {bias.shape} does not take {width} "
-                             f"inputs")
-        width = kernel.shape[1]
+    width = check_chain(scorer.base_, scorer.scaler_.mean.shape[0])
     if scorer.head_kernel_.shape != (width,) or scorer.anchor_.shape != (width,) or \
             scorer.head_bias_.shape != (1,):
         raise ValueError("the head or the anchor does not match the embedding width")

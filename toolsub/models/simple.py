@@ -15,7 +15,8 @@ import numpy as np
 from toolsub.actions import ActionTable, default_table
 from toolsub.models.base import History, Scorer, network_meta
 from toolsub.models.config import MATERIAL_MULTICLASS, SHAPE_SIMPLE, SimpleConfig
-from toolsub.models.dense import sigmoid, softmax, stack_arrays, stack_from_arrays
+from toolsub.models.dense import (check_chain, sigmoid, softmax, stack_arrays,
+                                  stack_from_arrays)
 
 
 class _FeedForward(Scorer):
@@ -81,6 +82,10 @@ class _FeedForward(Scorer):
         self.body_ = stack_from_arrays("body", arrays, self.config.activation)
         self.out_kernel_, self.out_bias_ = arrays["out_kernel"], arrays["out_bias"]
         self.history_ = History.from_meta(meta["history"])
+        width = check_chain(self.body_, self.scaler_.mean.shape[0])
+        if self.out_kernel_.shape != (width, self.config.classes) or \
+                self.out_bias_.shape != (self.config.classes,):
+            raise ValueError("the output layer does not match the network")
 
 
 class SimpleScorer(_FeedForward):

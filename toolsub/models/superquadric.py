@@ -51,3 +51,6 @@ class SuperquadricScorer(Scorer):
     def _restore(self, arrays, meta) -> None:
         self.examples_ = arrays["examples"]
         self.labels_ = arrays["labels"]
+        if self.examples_.ndim != 2 or self.examples_.shape[1] != len(self.scaler_.mean) or \
+                self.labels_.shape != (len(self.examples_),) or len(self.labels_) == 0:
+            raise ValueError("the stored examples do not match the scaler or the labels")
