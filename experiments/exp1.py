@@ -25,7 +25,9 @@ from toolsub.errors import ToolsubError
 from toolsub.experiments import shape
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.runner import (Cell, Settings, Stopwatch, run_grid, run_record,
-                                        write_frame, write_json)
+                                        with_model, write_frame, write_json,
+                                        write_model_index)
+from toolsub.io.files import sha256_file
 from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary,
                                          timing_summary, write_statistics)
 from toolsub.models import SHAPE_DUAL, SHAPE_SIMPLE
@@ -46,9 +48,13 @@ def sq_cells(settings: Settings, data: str) -> list[Cell]:
                 names.update(objects[i] for i in shape.sq_training_rows(objects, seed,
                                                                          settings.quick))
     names = sorted(names)
-    return [Cell("exp1", "sq-features", {"names": names[i:i + SQ_CHUNK], "data": data,
-                                         "chunk": i // SQ_CHUNK})
-            for i in range(0, len(names), SQ_CHUNK)]
+    # Each cloud's content is part of the key: a cloud replaced (the reduced copy by the
+    # full-size original, say) is fitted again.
+    return [Cell("exp1", "sq-features", {
+        "names": names[i:i + SQ_CHUNK], "data": data, "chunk": i // SQ_CHUNK,
+        "clouds_sha": digest(*(sha256_file(datasets.cloud_path(n))
+                               for n in names[i:i + SQ_CHUNK]))})
+        for i in range(0, len(names), SQ_CHUNK)]
 
 
 def chosen_methods() -> tuple[str, ...]:
@@ -65,24 +71,33 @@ def grid(settings: Settings, data: str, out, sq_table) -> list[Cell]:
     methods = chosen_methods()
     configs = {m: network_config(c, settings) for m, c in NETWORKS.items() if m in methods}
     sq_digest = digest(sq_table.read_bytes()) if sq_table.is_file() else None
+    released = datasets.data_root() / "published" / "manifest.json"
+    released_sha = sha256_file(released) if released.is_file() else None
     cells = []
     for protocol in shape.PROTOCOLS:
         for action in ACTIONS:
             train = datasets.shape_train(action, clean=protocol == "clean")
+            test = datasets.shape_test(action)
+            anchors = datasets.shape_anchor_examples(action, clean=protocol == "clean") \
+                if "published" in methods else None
             base = {"protocol": protocol, "action": action, "data": data,
-                    "data_sha": digest(train.features, train.labels)}
+                    "data_sha": digest(train.features, train.labels, *train.objects),
+                    "test_sha": digest(test.features, test.labels, *test.objects)}
             for seed in settings.seeds:
                 for method, (config, schedule) in configs.items():
-                    model = out / "models" / f"{method}-{protocol}-{action}-seed{seed}.npz"
-                    cells.append(Cell("exp1", method, {
-                        **base, "seed": seed, "config": config_to_dict(config),
-                        "schedule": schedule, "model": str(model), "outputs": [str(model)]}))
+                    cell = Cell("exp1", method, {**base, "seed": seed,
+                                                 "config": config_to_dict(config),
+                                                 "schedule": schedule})
+                    cells.append(with_model(cell, out / "models",
+                                            f"{method}-{protocol}-{action}-seed{seed}"))
                 if "superquadric" in methods:
                     cells.append(Cell("exp1", "superquadric", {
                         **base, "seed": seed, "quick": settings.quick,
                         "sq_table": str(sq_table), "sq_sha": sq_digest}))
             if "published" in methods:
-                cells.append(Cell("exp1", "published", {**base, "seed": 0}))
+                cells.append(Cell("exp1", "published", {
+                    **base, "seed": 0, "released_sha": released_sha,
+                    "anchors_sha": digest(anchors.features, *anchors.objects)}))
     return cells
 
 
@@ -111,8 +126,9 @@ def main() -> None:
                             stage="superquadric fits")
             write_frame(fits.sort_values("name"), sq_table)
     with watch("training and scoring"):
-        frame = run_grid(grid(settings, data, out, sq_table), shape.work, out / "cells",
-                         settings, stage="experiment 1")
+        cells = grid(settings, data, out, sq_table)
+        frame = run_grid(cells, shape.work, out / "cells", settings, stage="experiment 1")
+        write_model_index(cells, out / "models")
     with watch("tables and statistics"):
         scores = frame[SCORE_COLUMNS].sort_values(["protocol", "method", "action", "seed",
                                                    "item"])

@@ -21,13 +21,15 @@ import os
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS
+from toolsub.actions import ACTIONS, default_table
 from toolsub.errors import ToolsubError
 from toolsub.experiments import material
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.runner import (Cell, Settings, Stopwatch, run_grid, run_record,
-                                        write_frame, write_json)
-from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary,
+                                        with_model, write_frame, write_json,
+                                        write_model_index)
+from toolsub.io.files import sha256_file
+from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary, correctness,
                                          write_statistics)
 from toolsub.models import MATERIAL_DUAL, MATERIAL_MULTICLASS, MATERIAL_SIMPLE
 from toolsub.models.config import config_to_dict
@@ -52,33 +54,42 @@ def grid(settings: Settings, data: str, out) -> list[Cell]:
     protocol = material.protocol_name()
     seeds, n_folds = material_settings(settings)
     pool = material.training_pool().readings
-    base = {"protocol": protocol, "data": data, "data_sha": digest(pool.spectra, *pool.objects),
-            "folds": n_folds}
+    test = datasets.material_test()
+    table = default_table()
+    released = datasets.data_root() / "published" / "manifest.json"
+    base = {"protocol": protocol, "data": data, "folds": n_folds,
+            "data_sha": digest(pool.spectra, *pool.objects, *pool.materials),
+            "test_sha": digest(test.spectra, *test.objects, *test.materials),
+            "table": {a: sorted(table.suits[a]) for a in table.actions}}
     folds = range(n_folds) if protocol == "pooled-kfold" else [-1]
     configs = {m: network_config(c, settings) for m, c in NETWORKS.items()}
-    multiclass, schedule = network_config(MATERIAL_MULTICLASS, settings)
+    multiclass, multiclass_schedule = network_config(MATERIAL_MULTICLASS, settings)
     cells = []
     for seed in seeds:
         for fold in folds:
             for action in ACTIONS:
                 for method, (config, schedule) in configs.items():
-                    params = {**base, "seed": seed, "fold": fold, "action": action,
-                              "config": config_to_dict(config), "schedule": schedule}
+                    cell = Cell("exp2", method, {**base, "seed": seed, "fold": fold,
+                                                 "action": action,
+                                                 "config": config_to_dict(config),
+                                                 "schedule": schedule})
                     if method == "dual" and fold in (0, -1):  # kept for experiment 3
-                        model = out / "models" / f"dual-{action}-seed{seed}.npz"
-                        params.update(model=str(model), outputs=[str(model)])
-                    cells.append(Cell("exp2", method, params))
+                        cell = with_model(cell, out / "models", f"dual-{action}-seed{seed}")
+                    cells.append(cell)
             cells.append(Cell("exp2", "multiclass", {
                 **base, "seed": seed, "fold": fold, "config": config_to_dict(multiclass),
-                "schedule": schedule}))
-    cells += [Cell("exp2", "published", {**base, "action": a, "seed": 0}) for a in ACTIONS]
+                "schedule": multiclass_schedule}))
+    released_sha = sha256_file(released) if released.is_file() else None
+    cells += [Cell("exp2", "published", {**base, "action": a, "seed": 0,
+                                         "released_sha": released_sha}) for a in ACTIONS]
     return cells
 
 
 def material_shares(scores: pd.DataFrame) -> pd.DataFrame:
-    """Per method and action, the share of each material's readings predicted suitable
-    (score >= 0.5), over seeds."""
-    graded = scores.assign(predicted=(scores["score"] >= 0.5).astype(float))
+    """Per method and action, the share of each material's readings predicted suitable (the
+    method's decision: score >= 0.5, or the multi-class classifier's material), over seeds."""
+    graded = correctness(scores).assign(
+        predicted=lambda f: (f["correct"] == f["label"]).astype(float))
     return graded.groupby(["method", "action", "material"], as_index=False).agg(
         share=("predicted", "mean"), readings=("item", "nunique"))
 
@@ -89,10 +100,12 @@ def main() -> None:
     data = str(datasets.data_root().resolve())
     watch = Stopwatch()
     with watch("training and scoring"):
-        frame = run_grid(grid(settings, data, out), material.work, out / "cells", settings,
-                         stage="experiment 2")
+        cells = grid(settings, data, out)
+        frame = run_grid(cells, material.work, out / "cells", settings, stage="experiment 2")
+        write_model_index(cells, out / "models")
     with watch("tables and statistics"):
-        columns = SCORE_COLUMNS + ["material", "fold"]
+        columns = SCORE_COLUMNS + ["material", "fold"] + \
+            (["decision"] if "decision" in frame.columns else [])
         scores = frame[columns].sort_values(["protocol", "method", "action", "seed", "item"])
         write_frame(scores, out / "scores.csv")
         summary = accuracy_summary(scores)

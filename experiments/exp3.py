@@ -25,7 +25,8 @@ from toolsub import datasets, published, stats
 from toolsub.actions import ACTIONS
 from toolsub.errors import MissingDataError, ToolsubError
 from toolsub.experiments import combined
-from toolsub.experiments.runner import Settings, Stopwatch, run_record, write_frame, write_json
+from toolsub.experiments.runner import (Settings, Stopwatch, read_model_index, run_record,
+                                        write_frame, write_json)
 from toolsub.experiments.summary import write_statistics
 from toolsub.features.esf import esf_many
 from toolsub.features.spectra import first_derivative
@@ -50,13 +51,14 @@ def sources(settings: Settings) -> dict[tuple[str, int], dict[str, tuple]]:
                               for a in ACTIONS}}
     models1 = settings.results / "exp1" / "models"
     models2 = settings.results / "exp2" / "models"
-    if not models1.is_dir() or not models2.is_dir():
-        raise MissingDataError(f"{models1} or {models2} is missing: run `make exp1 exp2` "
-                               f"first")
+    index1, index2 = read_model_index(models1), read_model_index(models2)
+    if not index1 or not index2:
+        raise MissingDataError(f"{models1}/index.json or {models2}/index.json is missing: run "
+                               f"`make exp1 exp2` first")
     for seed in settings.seeds:
-        paths = {a: (models1 / f"dual-clean-{a}-seed{seed}.npz",
-                     models2 / f"dual-{a}-seed{seed}.npz") for a in ACTIONS}
-        if all(s.is_file() and m.is_file() for s, m in paths.values()):
+        paths = {a: (index1.get(f"dual-clean-{a}-seed{seed}"),
+                     index2.get(f"dual-{a}-seed{seed}")) for a in ACTIONS}
+        if all(s and m and s.is_file() and m.is_file() for s, m in paths.values()):
             out["retrained", seed] = {a: (load_scorer(s), load_scorer(m))
                                       for a, (s, m) in paths.items()}
     if len(out) == 1:

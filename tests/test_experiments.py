@@ -71,15 +71,24 @@ def test_material_protocol_never_tests_on_a_trained_object(quick_results):
     from toolsub.experiments import material
 
     pool = material.training_pool().readings
-    folds = material.object_folds(pool.objects, pool.materials, 2, 0)
+    groups = material.reading_groups(pool)
+    group_of = dict(zip(pool.objects, groups))
+    folds = material.object_folds(groups, pool.materials, 2, 0)
     test = datasets.material_test()
     real = set(datasets.real_objects().names)
     assert not real & set(pool.objects)         # the 30 real objects are never trained on
+    assert group_of["wood_comb"] == group_of["circle_wood"] == group_of["wood_spread_tooth"]
     scores = pd.read_csv(results_path(quick_results) / "exp2" / "scores.csv")
     dual = scores[scores["method"] == "dual"]
     assert sorted(dual["item"].unique()) == sorted(set(test.objects))
     for row in dual.itertuples():
-        assert folds[row.item] == row.fold     # scored by the fold that held its object out
+        assert folds[group_of[row.item]] == row.fold   # held out with its group
+    # No held-out reading has a byte-identical copy in its fold's training set.
+    for fold in (0, 1):
+        train, held = material.split({"protocol": "pooled-kfold", "folds": 2, "seed": 0,
+                                      "fold": fold})
+        seen = {s.tobytes() for s in train.spectra}
+        assert not any(s.tobytes() in seen for s in held.spectra)
 
 
 def results_path(quick):

@@ -105,11 +105,11 @@ def test_model_set_round_trip_and_manifest(model, tmp_path):
 
 def test_model_set_refuses_changed_or_missing_files(model, tmp_path):
     folder = ModelSet([model]).save(tmp_path / "set")
-    target = folder / "shape_stir.npz"
+    (target,) = folder.glob("shape_stir-*.npz")
     data = bytearray(target.read_bytes())
     data[len(data) // 2] ^= 0xFF
     target.write_bytes(bytes(data))
-    with pytest.raises(DataFormatError, match="shape_stir.npz: checksum differs"):
+    with pytest.raises(DataFormatError, match=r"shape_stir-\w+\.npz: checksum differs"):
         ModelSet.load(folder)
     target.unlink()
     with pytest.raises(DataFormatError, match="missing"):
@@ -136,3 +136,27 @@ def test_esf_draws_average_seeded_descriptors():
     with pytest.raises(ValueError):
         EsfStep(draws=0)
     assert isinstance(step([cloud]), Features)
+
+
+def test_replacing_a_model_never_touches_the_files_the_old_manifest_names(model, tmp_path):
+    folder = ModelSet([model]).save(tmp_path / "set")
+    before = {p.name: p.read_bytes() for p in folder.glob("*.npz")}
+    other = SuperquadricScorer(k=1).fit(model.shape.scorer.examples_,
+                                        model.shape.scorer.labels_)
+    other.feature_kind_ = "esf"
+    ModelSet([ToolModel("stir", ModalityModel(other, model.shape.step), model.material)]
+             ).save(folder)
+    after = {p.name for p in folder.glob("*.npz")}
+    assert len(after) == 2 and after != set(before)     # the old shape file is gone ...
+    assert ModelSet.load(folder)["stir"].shape.scorer.k == 1    # ... after the new manifest
+
+
+def test_scores_with_no_basis_rank_last(model):
+    shape_only = ToolModel("stir", material=model.material)
+    scores = shape_only.score([Candidate("a", points=np.zeros((5, 3))),
+                               Candidate("b", spectrum=spectrum(0.4, 0.2),
+                                         wavelengths=SCIO_WAVELENGTHS),
+                               Candidate("c", spectrum=spectrum(0.4, -0.2),
+                                         wavelengths=SCIO_WAVELENGTHS)])
+    assert [scores.names[i] for i in scores.ranking()] == ["b", "c", "a"]
+    assert scores.basis[0] == "none"

@@ -269,7 +269,7 @@ def _released_table() -> dict[tuple[str, str], dict[str, str]]:
 
 def released_model_files(modality: str, action: str) -> ReleasedModelFiles:
     """The released files of the ``modality`` ("shape" or "material") model for ``action``."""
-    row = _released_table()[(_check_modality(modality), check_action(action))]
+    row = _released_table()[(check_modality(modality), check_action(action))]
     return ReleasedModelFiles(*(data_file(row[k]) for k in ("weights", "scaler", "anchors")))
 
 
@@ -278,12 +278,7 @@ def published_dir() -> Path:
     return data_root() / "published"
 
 
-def published_model_path(modality: str, action: str) -> Path:
-    """The file of one released network inside :func:`published_dir`."""
-    return published_dir() / f"{_check_modality(modality)}_{check_action(action)}.npz"
-
-
-def _check_modality(modality: str) -> str:
+def check_modality(modality: str) -> str:
     if modality not in MODALITIES:
         raise ValueError(f"modality must be one of {MODALITIES}, not {modality!r}")
     return modality

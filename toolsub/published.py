@@ -138,12 +138,13 @@ def model_set():
         raise MissingDataError(f"{manifest} is missing: run `make data` to fetch and convert "
                                f"the released models")
     stat = manifest.stat()
-    return _cached_model_set(folder, (stat.st_mtime_ns, stat.st_size))
+    # A copy of the cached set: a caller's add() must not change everybody else's.
+    return _cached_model_set(folder, (stat.st_mtime_ns, stat.st_size)).copy()
 
 
 def load(modality: str, action: str):
     """The released ``modality`` network of ``action`` as a fitted DualScorer."""
-    datasets.published_model_path(modality, action)  # checks both names
+    datasets.check_modality(modality)
     part = getattr(model_set()[action], modality)
     if part is None:  # pragma: no cover - convert_all always writes both
         raise MissingDataError(f"no released {modality} model for {action}: run `make data`")

@@ -67,6 +67,7 @@ def cloud_files(inputs: Sequence[str | os.PathLike]) -> list[Path]:
 def load_candidates(inputs: Sequence[str | os.PathLike], spectra: str | os.PathLike | None = None
                     ) -> LoadedCandidates:
     """Read the clouds (and the SCiO export) into candidates named by file stem."""
+    from toolsub.features.esf import validate_cloud
     from toolsub.io.ply import read_points
     from toolsub.io.scio import read_scio
 
@@ -96,8 +97,8 @@ def load_candidates(inputs: Sequence[str | os.PathLike], spectra: str | os.PathL
                                                      f"candidate cloud ({shown}): ignored"))
     for name, path in seen.items():
         try:
-            points = read_points(path)
-        except ValueError as exc:  # DataFormatError: the file's name and the problem
+            points = validate_cloud(read_points(path), str(path))
+        except ValueError as exc:  # the reader's DataFormatError, ESF's CloudError
             loaded.problems.append((str(path), str(exc).removeprefix(f"{path}: ")))
             continue
         spectrum = readings.get(name)
@@ -203,15 +204,19 @@ def rank(models: ModelSet, action: str, loaded: LoadedCandidates, top: int | Non
         raise ToolsubError(f"--top {top}: there are {len(loaded.candidates)} candidates; give "
                            f"a number from 1 to {len(loaded.candidates)}")
     notes = list(loaded.notes)
+    name = models_name or models.name
     if model.material is None and any(c.has_material for c in loaded.candidates):
-        notes.append((models_name or models.name, f"no material model for {model.action!r}: "
-                                                  f"ranked on shape alone"))
+        notes.append((name, f"no material model for {model.action!r}: readings are not used"))
     scores = model.score(loaded.candidates, n_jobs=n_jobs)
+    unscored = [n for n, b in zip(scores.names, scores.basis) if b == "none"]
+    if unscored:
+        notes.append((name, f"{len(unscored)} candidates have no score (no shape model for "
+                            f"{model.action!r} and no reading): ranked last"))
     provenance = {m: {"scorer": part.scorer.kind, "features": part.step.to_meta(),
                       "training_data": part.training_data}
                   for m in ("shape", "material") if (part := getattr(model, m)) is not None}
     for part in provenance.values():  # the wavelength list is long and says little here
-        part["features"].pop("wavelengths", None)
+        part["features"] = {k: v for k, v in part["features"].items() if k != "wavelengths"}
     return Ranking(model.action, scores, models_name or models.name, provenance,
                    list(loaded.problems), notes, top, loaded.clouds)
 

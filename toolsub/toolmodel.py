@@ -95,8 +95,12 @@ class CandidateScores:
     basis: list[str]
 
     def ranking(self) -> list[int]:
-        """Candidate indices, best combined score first (ties: input order)."""
-        return sorted(range(len(self.names)), key=lambda i: (-self.combined[i], i))
+        """Candidate indices, best combined score first (ties: input order; candidates with
+        no score at all last)."""
+        return sorted(range(len(self.names)),
+                      key=lambda i: (bool(np.isnan(self.combined[i])),
+                                     0.0 if np.isnan(self.combined[i]) else -self.combined[i],
+                                     i))
 
     def to_frame(self):
         """A pandas DataFrame, one row per candidate in ranking order, with its rank."""
@@ -124,6 +128,11 @@ class ModalityModel:
         if kind is not None and kind != self.step.kind:
             raise ToolsubError(f"a scorer of {kind!r} features cannot use a {self.step.kind!r} "
                                f"step")
+        scaler = getattr(self.scorer, "scaler_", None)
+        width = 640 if self.step.kind == ESF_KIND else len(getattr(self.step, "wavelengths", []))
+        if scaler is not None and len(scaler.mean) != width:
+            raise ToolsubError(f"the scorer takes {len(scaler.mean)} features, its "
+                               f"{self.step.kind!r} step makes {width}")
 
 
 class ToolModel:
@@ -253,34 +262,51 @@ class ModelSet:
     def __repr__(self) -> str:
         return f"ModelSet({self.name!r}, actions={list(self._models)})"
 
+    def copy(self) -> ModelSet:
+        """A new set holding the same (immutable once fitted) tool models."""
+        return ModelSet(self._models.values(), name=self.name)
+
     def add(self, model: ToolModel) -> None:
         """Add ``model`` (replacing the model set's model of the same action)."""
         self._models[model.action.strip().lower()] = model
 
     # --- files ---------------------------------------------------------------------------
     def save(self, folder: str | os.PathLike) -> Path:
-        """Write the set to ``folder``: the model files first, then the manifest (atomically),
-        so that a reader sees the old set or the new one, never half of one."""
+        """Write the set to ``folder`` so that a reader sees the old set or the new one, never
+        half of one: each model file is named by its content (``shape_cut-<sha>.npz``, so no
+        file the old manifest names is overwritten), the manifest is replaced atomically last,
+        and only then are files that no manifest entry names removed."""
         folder = Path(folder)
         if folder.exists() and not folder.is_dir():
             raise ToolsubError(f"{folder}: exists and is not a folder")
-        folder.mkdir(parents=True, exist_ok=True)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ToolsubError(f"{folder}: cannot create the folder "
+                               f"({exc.strerror or exc})") from None
         entries = []
         for action, model in self._models.items():
             for modality in MODALITIES:
                 part = getattr(model, modality)
                 if part is None:
                     continue
-                file = f"{modality}_{action}.npz"
                 facts = {"action": action, "modality": modality,
                          "features": part.step.to_meta(), "training_data": part.training_data}
-                part.scorer.save(folder / file, meta=facts)
+                staging = folder / f".{modality}_{action}.npz.staging"
+                part.scorer.save(staging, meta=facts)
+                digest = sha256_file(staging)
+                file = f"{modality}_{action}-{digest[:12]}.npz"
+                os.replace(staging, folder / file)
                 entries.append({**facts, "file": file, "scorer": part.scorer.kind,
-                                "sha256": sha256_file(folder / file), "toolsub": __version__})
+                                "sha256": digest, "toolsub": __version__})
         manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION, "name": self.name,
                     "toolsub": __version__, "models": entries}
         write_atomically(folder / MANIFEST,
                          (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+        named = {e["file"] for e in entries}
+        for stale in folder.glob("*.npz"):
+            if stale.name not in named and stale.name.startswith(MODALITIES):
+                stale.unlink()
         return folder
 
     @classmethod
@@ -306,10 +332,20 @@ class ModelSet:
             scorer = Scorer.from_saved(arrays, meta, path)
             try:
                 step = step_from_meta(entry["features"])
-                part = ModalityModel(scorer, step, dict(entry.get("training_data") or {}))
+                if step.kind != STEP_KINDS[entry["modality"]]:
+                    raise ValueError(f"a {entry['modality']} model needs a "
+                                     f"{STEP_KINDS[entry['modality']]!r} step, not {step.kind!r}")
+                training = entry.get("training_data") or {}
+                if not isinstance(training, dict):
+                    raise ValueError("training_data is not an object")
+                part = ModalityModel(scorer, step, dict(training))
             except (KeyError, TypeError, ValueError, ToolsubError) as exc:
-                raise DataFormatError(path, f"unusable feature step ({exc})") from None
-            parts.setdefault(entry["action"], {})[entry["modality"]] = part
+                raise DataFormatError(path, f"unusable model entry ({exc})") from None
+            found = parts.setdefault(entry["action"], {})
+            if entry["modality"] in found:
+                raise DataFormatError(folder / MANIFEST, f"two {entry['modality']} models for "
+                                                         f"{entry['action']!r}")
+            found[entry["modality"]] = part
         return cls((ToolModel(action, **found) for action, found in parts.items()),
                    name=str(manifest.get("name") or folder.name))
 
@@ -344,7 +380,11 @@ def read_manifest(folder: Path) -> dict:
             isinstance(e, dict) and all(k in e for k in needed) for e in models):
         raise DataFormatError(path, f"every model entry needs {', '.join(needed)}")
     for entry in models:
-        if entry["modality"] not in MODALITIES or Path(entry["file"]).name != entry["file"]:
+        if not all(isinstance(entry[k], str) for k in ("action", "modality", "file", "sha256")):
+            raise DataFormatError(path, "an entry's action, modality, file and sha256 must be "
+                                        "text")
+        if entry["modality"] not in MODALITIES or Path(entry["file"]).name != entry["file"] \
+                or not entry["file"].endswith(".npz"):
             raise DataFormatError(path, f"bad entry for {entry['file']!r}")
     return manifest
 

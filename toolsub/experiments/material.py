@@ -8,8 +8,9 @@ Protocols. With SMM50 in ``data/smm50/``, ``paper``: train on the paper's recipe
 58 readings. Without it (as here), ``pooled-kfold``: the readings that are here (the everyday
 objects' foam and plastic scans and the 58 readings) are pooled and split *by object* into K
 folds, stratified by material; each of the 58 readings is scored by the model of the fold that
-held its object out. No model is ever tested on an object it was trained on, and the 30
-real-object readings of experiment 3 are never trained on.
+held its object out (objects that share a byte-identical reading count as one object). No
+model is ever tested on an object it was trained on, and the 30 real-object readings of
+experiment 3 are never trained on.
 """
 
 from __future__ import annotations
@@ -42,9 +43,36 @@ def training_pool():
         return datasets.material_training_set()
 
 
+def reading_groups(readings) -> list[str]:
+    """The unit a split must keep whole, per reading: its object, except that objects sharing
+    a byte-identical spectrum are one unit. The 58 test readings hold such copies under
+    different names (circle_wood, wood_comb and wood_spread_tooth; disc and
+    plastic_green_square): splitting them would test on a reading that was trained on.
+    Near-copies are not merged: a derivative correlation of 0.998 also joins a foam and a
+    plastic object here, so no threshold tells copies from look-alikes."""
+    parent = {o: o for o in readings.objects}
+
+    def root(o):
+        while parent[o] != o:
+            parent[o] = parent[parent[o]]
+            o = parent[o]
+        return o
+
+    first_with: dict[bytes, str] = {}
+    for obj, spectrum in zip(readings.objects, readings.spectra):
+        key = np.ascontiguousarray(spectrum).tobytes()
+        if key in first_with:
+            a, b = root(first_with[key]), root(obj)
+            parent[max(a, b)] = min(a, b)
+        else:
+            first_with[key] = obj
+    return [root(o) for o in readings.objects]
+
+
 def object_folds(objects, materials, k: int, seed: int) -> dict[str, int]:
-    """Fold of each object: within each material, the objects are shuffled (seeded) and dealt
-    round-robin, so each fold holds every material where there are enough objects."""
+    """Fold of each object (or group of objects, see :func:`reading_groups`): within each
+    material, they are shuffled (seeded) and dealt round-robin, so each fold holds every
+    material where there are enough of them."""
     first_material = {}
     for obj, mat in zip(objects, materials):
         first_material.setdefault(obj, mat)
@@ -64,9 +92,12 @@ def split(p: dict):
     test = datasets.material_test()
     if p["protocol"] == "paper":
         return pool, test
-    folds = object_folds(pool.objects, pool.materials, p["folds"], p["seed"])
-    train = pool.select([i for i, o in enumerate(pool.objects) if folds[o] != p["fold"]])
-    held = test.select([i for i, o in enumerate(test.objects) if folds[o] == p["fold"]])
+    groups = reading_groups(pool)
+    group_of = dict(zip(pool.objects, groups))
+    folds = object_folds(groups, pool.materials, p["folds"], p["seed"])
+    train = pool.select([i for i, g in enumerate(groups) if folds[g] != p["fold"]])
+    held = test.select([i for i, o in enumerate(test.objects)
+                        if folds[group_of[o]] == p["fold"]])
     return train, held
 
 

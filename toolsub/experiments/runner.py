@@ -105,6 +105,35 @@ class Cell:
         return cache / self.method / f"{self.key}.csv"
 
 
+def with_model(cell: Cell, folder: Path, stem: str) -> Cell:
+    """``cell`` that also saves its fitted model as ``folder/<stem>-<key>.npz``: the key of the
+    cell's own parameters names the file, so a model trained under other settings is never
+    taken for this one."""
+    path = Path(folder) / f"{stem}-{cell.key}.npz"
+    return Cell(cell.experiment, cell.method,
+                {**cell.params, "model": str(path), "model_stem": stem, "outputs": [str(path)]})
+
+
+def write_model_index(cells: Sequence[Cell], folder: Path) -> dict[str, str]:
+    """``folder/index.json``: for each model stem of this run, the file that holds it (what
+    experiment 3 reads)."""
+    index = {c.params["model_stem"]: Path(c.params["model"]).name
+             for c in cells if "model_stem" in c.params}
+    write_json(index, Path(folder) / "index.json")
+    return index
+
+
+def read_model_index(folder: Path) -> dict[str, Path]:
+    path = Path(folder) / "index.json"
+    try:
+        index = json.loads(path.read_text())
+    except FileNotFoundError:
+        return {}
+    except (OSError, ValueError) as exc:
+        raise ToolsubError(f"{path}: unreadable model index ({exc})") from None
+    return {stem: Path(folder) / name for stem, name in index.items()}
+
+
 def run_grid(cells: Sequence[Cell], work: Callable[[Cell], pd.DataFrame], cache: Path,
              settings: Settings, stage: str = "cells") -> pd.DataFrame:
     """Results of every cell, concatenated in the order of ``cells`` (cached ones read back,

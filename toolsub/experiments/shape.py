@@ -40,7 +40,8 @@ def work(cell) -> pd.DataFrame:
             scorer.fit(Features("esf", train.features), train.labels, groups=train.objects)
             fit_seconds = time.perf_counter() - start
             Path(p["model"]).parent.mkdir(parents=True, exist_ok=True)
-            scorer.save(p["model"], meta={"action": p["action"], "protocol": p["protocol"]})
+            scorer.save(p["model"], meta={"action": p["action"], "protocol": p["protocol"],
+                                          "cell": p.get("model_stem")})
             release_tensorflow()
             x_test = Features("esf", test.features)
         elif cell.method == "superquadric":

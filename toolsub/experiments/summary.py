@@ -13,9 +13,14 @@ from toolsub import stats
 
 
 def correctness(scores: pd.DataFrame, threshold: float = 0.5) -> pd.DataFrame:
-    """``scores`` with a 0/1 ``correct`` column (prediction at ``threshold`` equals label)."""
+    """``scores`` with a 0/1 ``correct`` column: the prediction equals the label. The
+    prediction is a row's ``decision`` where it has one (the multi-class classifier decides by
+    its most probable material, as the paper scored it), else ``score >= threshold``."""
     out = scores.copy()
-    out["correct"] = ((out["score"] >= threshold).astype(int) == out["label"]).astype(float)
+    predicted = (out["score"] >= threshold).astype(float)
+    if "decision" in out.columns:
+        predicted = out["decision"].where(out["decision"].notna(), predicted)
+    out["correct"] = (predicted.astype(int) == out["label"]).astype(float)
     return out
 
 

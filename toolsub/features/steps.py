@@ -86,8 +86,13 @@ class EsfStep:
     kind = ESF_KIND
 
     def __post_init__(self):
-        if int(self.draws) < 1:
-            raise ValueError(f"draws must be at least 1, not {self.draws}")
+        for name, value in (("seed", self.seed), ("draws", self.draws)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise ValueError(f"{name} must be a whole number, not {value!r}")
+        if not 0 <= self.seed <= 0xFFFFFFFF:
+            raise ValueError(f"seed must be in [0, 2**32 - 1], not {self.seed}")
+        if not 1 <= self.draws <= 1000:
+            raise ValueError(f"draws must be from 1 to 1000, not {self.draws}")
 
     def draw_seeds(self) -> list[int]:
         return [(self.seed + _DRAW_STRIDE * k) & 0xFFFFFFFF for k in range(self.draws)]
@@ -117,7 +122,12 @@ class DerivativeStep:
     tolerance_nm = 1e-3
 
     def __post_init__(self):
-        object.__setattr__(self, "wavelengths", np.asarray(self.wavelengths, dtype=np.float64))
+        w = np.asarray(self.wavelengths, dtype=np.float64)
+        if w.ndim != 1 or len(w) < 2 or not np.isfinite(w).all() or not (np.diff(w) > 0).all():
+            raise ValueError("wavelengths must be a list of at least two increasing numbers")
+        if self.scheme not in ("forward", "central"):
+            raise ValueError(f"scheme must be 'forward' or 'central', not {self.scheme!r}")
+        object.__setattr__(self, "wavelengths", w)
 
     def check_grid(self, wavelengths, source: str = "the spectra") -> None:
         w = np.asarray(wavelengths, dtype=np.float64).ravel()
@@ -157,10 +167,15 @@ class DerivativeStep:
 
 def step_from_meta(meta: dict):
     """The step a manifest entry describes (the inverse of ``to_meta``)."""
+    if not isinstance(meta, dict):
+        raise ValueError(f"a feature step is described by an object, not {type(meta).__name__}")
     kind = meta.get("kind")
     if kind == ESF_KIND:
-        return EsfStep(seed=int(meta["seed"]), draws=int(meta["draws"]))
+        return EsfStep(seed=meta.get("seed"), draws=meta.get("draws"))
     if kind == DERIVATIVE_KIND:
-        return DerivativeStep(np.asarray(meta["wavelengths"], dtype=np.float64),
-                              scheme=str(meta["scheme"]))
+        try:
+            wavelengths = np.asarray(meta["wavelengths"], dtype=np.float64)
+        except (KeyError, TypeError, ValueError):
+            raise ValueError("the derivative step has no usable wavelength list") from None
+        return DerivativeStep(wavelengths, scheme=meta.get("scheme"))
     raise ValueError(f"unknown feature step {kind!r}")

@@ -127,10 +127,9 @@ class Scorer(Estimator):
     def score(self, X, y=None, sample_weight=None):
         """Suitability of each input, ``(n,)`` in [0, 1]. With ``y`` (as scikit-learn's model
         selection calls it): the mean accuracy of :meth:`predict` against ``y``."""
-        scores = self.suitability(X)
         if y is None:
-            return scores
-        correct = (scores >= 0.5).astype(int) == np.asarray(y).astype(int)
+            return self.suitability(X)
+        correct = np.asarray(self.predict(X)).astype(int) == np.asarray(y).astype(int)
         return float(np.average(correct, weights=sample_weight))
 
     def suitability(self, X) -> np.ndarray:

@@ -73,7 +73,8 @@ class Schedules(Mapping):
         return len(self._items)
 
     def __hash__(self) -> int:
-        return hash(self._items)
+        # Equal mappings hash alike whatever their order (a config read back from JSON).
+        return hash(frozenset(self._items))
 
     def __eq__(self, other) -> bool:
         return isinstance(other, Mapping) and dict(self) == dict(other)
@@ -110,6 +111,10 @@ class DualConfig:
 
     def __post_init__(self):
         _freeze(self)
+        if self.distance not in ("squared", "absolute"):
+            raise ValueError(f"distance must be 'squared' or 'absolute', not {self.distance!r}")
+        if self.pairing not in ("paper", "same-label"):
+            raise ValueError(f"pairing must be 'paper' or 'same-label', not {self.pairing!r}")
 
 
 @dataclass(frozen=True)
@@ -127,9 +132,16 @@ class SimpleConfig:
         _freeze(self)
 
 
+ACTIVATIONS = ("tanh", "leaky_relu", "sigmoid", "linear")
+
+
 def _freeze(config) -> None:
     # Accept lists and dicts from callers (and from JSON), store tuples and Schedules.
     object.__setattr__(config, "hidden", tuple(int(h) for h in config.hidden))
+    if not config.hidden or min(config.hidden) < 1:
+        raise ValueError(f"hidden layer widths must be positive, not {config.hidden}")
+    if config.activation not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {ACTIVATIONS}, not {config.activation!r}")
     if not isinstance(config.schedules, Schedules):
         object.__setattr__(config, "schedules", Schedules(config.schedules))
 
