@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
 .PHONY: help setup data test exp1 exp2 exp3 figures report bench-esf bench-train bench-sq \
-	bench-toolmodel bench-rank clean
+	bench-toolmodel bench-rank fuzz clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -63,6 +63,9 @@ bench-toolmodel: data ## scoring speed of the released tool models (features giv
 
 bench-rank: data ## time the whole toolsub rank command (10 and 100 candidates, cold)
 	$(PY) benchmarks/rank_speed.py
+
+fuzz: $(STAMP) ## ten minutes of the fuzz harness on every reader and command (found cases -> tests/fuzz_corpus)
+	$(PY) tests/fuzz.py --seconds $${FUZZ_SECONDS:-600}
 
 clean: ## remove the environment and build outputs (data/ and results/ stay)
 	rm -rf $(VENV) build *.egg-info .pytest_cache

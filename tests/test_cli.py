@@ -19,7 +19,7 @@ def test_data_reports_each_failed_file(tmp_path, capsys):
                  str(tmp_path / "empty-release")])
     captured = capsys.readouterr()
     assert code == 2
-    assert "FAILED" in captured.err and "shape_data/cut/esf_cut_train.csv" in captured.err
+    assert "toolsub: " in captured.err and "shape_data/cut/esf_cut_train.csv" in captured.err
     assert "649 of 649 files have no valid copy" in captured.err
     assert not any(p.is_file() for p in (tmp_path / "d").rglob("*"))
 

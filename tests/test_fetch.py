@@ -142,3 +142,39 @@ def test_project_manifest_covers_the_release():
     assert sum(e.original_points is not None for e in entries) == 519
     assert all(len(e.sha256) == 64 for e in entries)
     assert {e.local.split("/")[0] for e in entries} >= {"point_clouds", "models", "shape_data"}
+
+
+def test_a_header_only_original_is_not_accepted(tmp_path, release):
+    src, manifest = release
+    header = (tmp_path / "original.ply").read_bytes().split(b"end_header\n")[0]
+    (src / "data" / "point_clouds" / "CUT" / "cut_1.ply").write_bytes(header + b"end_header\n")
+    report = fetch.fetch(tmp_path / "data", src, manifest=manifest)
+    assert "truncated" in dict(report.failed)["point_clouds/CUT/cut_1.ply"]
+
+
+def test_a_folder_where_a_file_belongs_is_reported(tmp_path, release, capsys):
+    from toolsub.cli import main
+
+    src, manifest = release
+    dest = tmp_path / "data"
+    (dest / "LICENSE").mkdir(parents=True)
+    report = fetch.fetch(dest, src, manifest=manifest)
+    assert "a folder stands where this file belongs" in dict(report.failed)["LICENSE"]
+    (tmp_path / "plain-file").write_text("x")
+    assert main(["data", "--dest", str(tmp_path / "plain-file"), "--source", str(src)]) == 2
+    err = capsys.readouterr().err
+    assert "is a file, not a folder" in err and "Traceback" not in err
+
+
+def test_a_few_restored_files_are_named(tmp_path, release, capsys, monkeypatch):
+    from toolsub import cli
+
+    src, manifest = release
+    dest = tmp_path / "data"
+    monkeypatch.setattr(fetch, "read_manifest", lambda path=None: manifest)
+    monkeypatch.setattr("toolsub.published.convert_all", lambda force=False: [])
+    assert cli.main(["data", "--dest", str(dest), "--source", str(src)]) == 0
+    (dest / "LICENSE").unlink()
+    capsys.readouterr()
+    assert cli.main(["data", "--dest", str(dest), "--source", str(src)]) == 0
+    assert f"fetched {dest / 'LICENSE'} (it was missing)" in capsys.readouterr().out

@@ -193,6 +193,8 @@ def _run_esf(args) -> int:
 def _run_data(args) -> int:
     from toolsub import datasets
 
+    if args.dest is not None and args.dest.exists() and not args.dest.is_dir():
+        raise ToolsubError(f"--dest {args.dest}: is a file, not a folder")
     if args.dest is None:
         return _fetch_and_convert(datasets.data_root(), args.source)
     with datasets.using_data_root(args.dest):
@@ -205,10 +207,13 @@ def _fetch_and_convert(dest: Path, source: str | None) -> int:
     report = fetch.fetch(dest, source)
     for path, problem in report.repaired:
         print(f"repaired {dest / path}: {problem}")
-    if report.copied:
+    if 0 < len(report.copied) <= 20:  # a few: name them (restored after a deletion, say)
+        for path in report.copied:
+            print(f"fetched {dest / path} (it was missing)")
+    elif report.copied:
         print(f"copied {len(report.copied)} files from {report.source}")
     for path, why in report.failed:
-        print(f"FAILED {dest / path}: {why}", file=sys.stderr)
+        print(f"toolsub: {dest / path}: {why}", file=sys.stderr)
     if not report.ok:
         raise ToolsubError(f"{len(report.failed)} of {report.checked} files have no valid copy "
                            f"in {report.source}; the files listed above are missing or corrupt")

@@ -35,7 +35,7 @@ from pathlib import Path
 
 from toolsub.errors import DataFormatError, ToolsubError
 from toolsub.io.files import sha256_file, write_atomically
-from toolsub.io.ply import parse_header
+from toolsub.io.ply import parse_header, parse_points
 from toolsub.progress import iterate, progress_bar
 
 UPSTREAM_REPOSITORY = ("NithinShrivatsav/Tool-Substitution-with-Shape-and-Material-"
@@ -122,6 +122,10 @@ def fetch(dest: str | os.PathLike, source: str | os.PathLike | None = None, *,
     report.source = source
     with _OpenedSource(source, show) as root:
         for entry, problem in iterate(needed, show=show, unit="file", desc="copying"):
+            if (dest / entry.local).is_dir():
+                report.failed.append((entry.local, "a folder stands where this file belongs: "
+                                                   "move it away and run again"))
+                continue
             try:
                 data = (root / entry.path).read_bytes()
             except OSError:
@@ -159,12 +163,13 @@ def _original_problem(data: bytes, entry: ManifestEntry) -> str | None:
         return "different from the released file (checksum mismatch)"
     try:
         header = parse_header(data, entry.path)
+        counts = {e.name: e.count for e in header.elements}
+        if counts.get("vertex") != entry.original_points:
+            return (f"neither the reduced cloud nor the original: {counts.get('vertex')} "
+                    f"points, the original has {entry.original_points}")
+        parse_points(data, entry.path)  # the points themselves, not just a header saying so
     except DataFormatError as exc:
         return f"not a readable PLY ({exc.problem})"
-    counts = {e.name: e.count for e in header.elements}
-    if counts.get("vertex") != entry.original_points:
-        return (f"neither the reduced cloud nor the original: {counts.get('vertex')} points, "
-                f"the original has {entry.original_points}")
     return None
 
 

@@ -110,6 +110,20 @@ def _safe_dtype(code, align=False, copy=True):
     return dtype
 
 
+def _dtype_with_state(dtype: np.dtype, state) -> np.dtype:
+    """``dtype`` with the byte order a pickled dtype state names; any other field of the state
+    must be what a plain (unstructured) dtype has."""
+    if not isinstance(state, tuple) or len(state) < 6 or state[1] not in ("<", ">", "|", "="):
+        raise pickle.UnpicklingError("malformed dtype state")
+    subarray, names, fields = (state[2], state[3], state[4]) if len(state) >= 8 else \
+        (state[2], None, None)
+    if subarray is not None or names is not None or fields is not None or dtype.names:
+        raise pickle.UnpicklingError("structured or sub-array dtypes are refused")
+    if state[1] in ("<", ">") and dtype.itemsize > 1:
+        return dtype.newbyteorder(state[1])
+    return dtype
+
+
 def _safe_scalar(dtype, data=None):
     dtype = _safe_dtype(dtype)
     if isinstance(data, str):  # a Python-2 str, decoded as latin-1 by the unpickler
@@ -163,6 +177,17 @@ class RestrictedUnpickler(pickle._Unpickler):
 
     def load_build(self):
         target, state = self.stack[-2], self.stack[-1]
+        # BUILD may only set the state of what the allowed globals make; anything else (a
+        # list, a string) would have arbitrary attributes poked into it.
+        if not isinstance(target, (np.ndarray, np.dtype, _ScalerState, _JoblibArray)):
+            raise pickle.UnpicklingError(f"refused to set the state of a "
+                                         f"{type(target).__name__}")
+        if isinstance(target, np.dtype):
+            # numpy's own dtype.__setstate__ trusts its input (a hostile state can crash the
+            # interpreter): read the byte order from the state and set nothing else.
+            self.stack.pop()
+            self.stack[-1] = _dtype_with_state(target, state)
+            return
         if isinstance(target, np.ndarray):
             self._check_array_state(state)
         super().load_build()
@@ -177,7 +202,10 @@ class RestrictedUnpickler(pickle._Unpickler):
         # exactly what the shape announces, checked before numpy allocates anything.
         if not isinstance(state, tuple) or len(state) not in (4, 5):
             raise pickle.UnpicklingError("malformed array state")
-        shape, dtype, data = state[-4], state[-3], state[-1]
+        shape, dtype, fortran, data = state[-4], state[-3], state[-2], state[-1]
+        if not isinstance(shape, tuple) or not isinstance(fortran, bool) or \
+                (len(state) == 5 and not isinstance(state[0], int)):
+            raise pickle.UnpicklingError("malformed array state")
         if not isinstance(dtype, np.dtype) or dtype.hasobject:
             raise pickle.UnpicklingError("array state without a plain dtype")
         nbytes = _checked_nbytes(shape, dtype)
@@ -208,7 +236,7 @@ class RestrictedUnpickler(pickle._Unpickler):
 
 _UNPICKLE_ERRORS = (pickle.UnpicklingError, EOFError, ValueError, TypeError, KeyError, IndexError,
                     AttributeError, UnicodeDecodeError, struct.error, MemoryError,
-                    OverflowError, RecursionError)
+                    OverflowError, RecursionError, SystemError)
 
 
 def _unpickle(path: str, what: str):

@@ -241,7 +241,8 @@ def _read_binary_body(data, header: PlyHeader, path: str | None) -> dict[str, np
                       f"records but the file holds only {max(present, 0)}")
         if element.name == "vertex":
             table = np.frombuffer(data, dtype=dtype, count=element.count, offset=offset)
-            vertex_columns = {a: np.array(table[a], dtype=np.float64) for a in "xyz"}
+            with np.errstate(all="ignore"):  # odd values are judged below, not warned about
+                vertex_columns = {a: np.array(table[a], dtype=np.float64) for a in "xyz"}
             seen_vertex = True
         offset += size
     return vertex_columns

@@ -199,8 +199,11 @@ def _band_columns(header: list[str], kind: str, metadata: dict[str, str], path: 
     if not found:
         raise DataFormatError(path, f"no '{kind}_<i> + <nm>' columns in the header", line=line)
     if sorted(found) != list(range(len(found))):
-        missing = sorted(set(range(max(found) + 1)) - set(found))
-        raise DataFormatError(path, f"{kind} bands are not contiguous: missing {missing[:5]}",
+        # The first missing index, found without building a range as large as the largest
+        # index a header may claim.
+        indexes = sorted(found)
+        gap = next((i for i, k in enumerate(indexes) if k != i), len(indexes))
+        raise DataFormatError(path, f"{kind} bands are not contiguous: band {gap} is missing",
                               line=line)
     declared = metadata.get("num_wavelengths")
     if declared is not None and declared.isdigit() and int(declared) != len(found):

@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+import re
 import stat
 
 from toolsub.errors import DataFormatError
@@ -50,6 +51,10 @@ def csv_rows(text: str, path: str | None) -> list[list[str]]:
     """Rows of CSV ``text``; a malformed file raises DataFormatError with the line."""
     if "\r" in text and "\n" not in text:
         text = text.replace("\r", "\n")     # classic Mac line endings
+    stray = re.search(r"\r(?!\n)", text)
+    if stray:  # a bare CR among LF lines would silently split a row in two
+        raise DataFormatError(path, "a stray carriage return inside a row",
+                              line=text.count("\n", 0, stray.start()) + 1)
     reader = csv.reader(io.StringIO(text, newline=""))
     rows = []
     try:
