@@ -255,10 +255,20 @@ def run(seconds: float, seed: int, max_seconds: float, save: bool) -> dict:
                     failures.append({"target": name, "problem": problem.splitlines()[-1],
                                      "file": str(record(name, data, problem)) if save else
                                      None})
-        peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        peak_mb = peak_memory_kb() / 1024
         return {"inputs": counts, "failures": failures, "peak_rss_mb": round(peak_mb, 1)}
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def peak_memory_kb() -> int:
+    """This process's peak resident memory (VmHWM: unlike ru_maxrss, not inherited from the
+    process that started it)."""
+    try:
+        status = Path("/proc/self/status").read_text()
+        return int(re.search(r"VmHWM:\s+(\d+)", status).group(1))
+    except (OSError, AttributeError):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 
 
 def main() -> int:

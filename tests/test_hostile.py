@@ -108,8 +108,9 @@ def test_devices_pipes_and_folders_are_refused_at_once(tmp_path, special):
 
 def run_measured(code: str) -> tuple[str, int]:
     """Run ``code`` in a new process; its stdout and its peak memory (KB)."""
-    wrapped = code + "\nimport resource\nprint('PEAK', resource.getrusage(" \
-                     "resource.RUSAGE_SELF).ru_maxrss)\n"
+    # VmHWM is this process's own peak (ru_maxrss would carry the parent's over exec).
+    wrapped = code + "\nimport re\nprint('PEAK', re.search(r'VmHWM:\\s+(\\d+)', " \
+                     "open('/proc/self/status').read()).group(1))\n"
     out = subprocess.run([sys.executable, "-c", wrapped], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]

@@ -50,18 +50,9 @@ class LoadedCandidates:
 
 def cloud_files(inputs: Sequence[str | os.PathLike]) -> list[Path]:
     """Files and the sorted ``*.ply`` of folders, in the order given."""
-    files: list[Path] = []
-    for item in map(Path, inputs):
-        if item.is_dir():
-            found = sorted(item.glob("*.ply"))
-            if not found:
-                raise ToolsubError(f"{item}: no .ply files in this folder")
-            files.extend(found)
-        elif item.exists():
-            files.append(item)
-        else:
-            raise ToolsubError(f"{item}: no such file or folder")
-    return files
+    from toolsub.features.extract import ply_files
+
+    return ply_files(inputs)
 
 
 def load_candidates(inputs: Sequence[str | os.PathLike], spectra: str | os.PathLike | None = None
