@@ -189,18 +189,20 @@ def reproduction_page(results: Path, runs: dict, head: str) -> str:
          "as above"),
     ]
 
-    def verdict(paper, ours):
+    def verdict(paper, ours, how):
         if pd.isna(ours):
             return "not run"
         gap = 100 * (ours - paper)
+        if "SMM50 is not here" in how:  # another training set: a comparison, not a replication
+            return f"not comparable (other training data), {gap:+.1f} points"
         return "yes (within 3 points)" if abs(gap) <= 3 else f"no ({gap:+.1f} points)"
 
     rank = exp3("published", "combined", "rank")
     lines = ["# Reproduction: each number of the paper, and what toolsub measures", "", head,
              "", "| the paper's number | paper | toolsub | how toolsub measured it | "
              "reproduced? |", "|---|---:|---:|---|---|"]
-    lines += [f"| {what} | {_pct(paper)} | {_pct(ours)} | {how} | {verdict(paper, ours)} |"
-              for what, paper, ours, how in rows]
+    lines += [f"| {what} | {_pct(paper)} | {_pct(ours)} | {how} | "
+              f"{verdict(paper, ours, how)} |" for what, paper, ours, how in rows]
     lines += [f"| Exp. 3, combined average rank | about 3 | {rank:.2f} | as above | "
               f"{'yes' if abs(rank - 3) <= 0.5 else 'no'} |"]
     lines += ["", "Why experiment 3 cannot be matched: the paper's 36 sets were not published; "
