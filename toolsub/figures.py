@@ -76,14 +76,14 @@ def hardest_and_easiest(scores: pd.DataFrame, protocol: str | None = None,
     ref = means[means["method"] == reference].set_index("action")["mean"]
     chosen = [ref.idxmin(), ref.idxmax()]
     methods = [m for m in METHOD_COLOURS if m in set(means["method"])]
-    figure = new_figure((6.5, 3.4))
+    figure = new_figure((7.5, 3.6))
     for i, action in enumerate(chosen):
         ax = figure.add_subplot(1, 2, i + 1)
         part = means[means["action"] == action].set_index("method").reindex(methods)
         ax.bar(range(len(methods)), part["mean"], yerr=part["std"].fillna(0),
                color=[METHOD_COLOURS[m] for m in methods], alpha=0.8, capsize=3)
-        ax.set_xticks(range(len(methods)), [METHOD_NAMES[m].split(" (")[0] for m in methods],
-                      rotation=30, ha="right", fontsize=8)
+        ax.set_xticks(range(len(methods)),
+                      [METHOD_NAMES[m].replace(" (", "\n(") for m in methods], fontsize=7)
         ax.set_ylim(0, 1.02)
         ax.set_title(f"{'hardest' if i == 0 else 'easiest'}: {action}", fontsize=10)
     figure.axes[0].set_ylabel("accuracy")

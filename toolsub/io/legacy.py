@@ -59,6 +59,8 @@ class LegacyDualWeights:
 class _ScalerState:
     """Stands in for ``StandardScaler``: it only records the state the pickle sets."""
 
+    state = None  # a pickle that never sets it leaves a scaler without state: refused below
+
     def __setstate__(self, state):
         if not isinstance(state, dict):
             raise pickle.UnpicklingError("scaler state is not a dict")
@@ -67,6 +69,8 @@ class _ScalerState:
 
 class _JoblibArray:
     """Stands in for joblib's ``NumpyArrayWrapper``: the array's raw bytes follow in the stream."""
+
+    state = None
 
     def __setstate__(self, state):
         self.state = state
@@ -104,7 +108,15 @@ def _safe_reconstruct(subtype, shape, dtype_code):
 
 
 def _safe_dtype(code, align=False, copy=True):
-    dtype = np.dtype(code, align, copy) if not isinstance(code, np.dtype) else code
+    if isinstance(code, np.dtype):
+        dtype = code
+    else:
+        # Plain type codes only ('f8', '<i4'): no field lists, no sub-arrays, flags as bools.
+        if not isinstance(code, (str, bytes)) or not isinstance(align, (bool, int)) or \
+                not isinstance(copy, (bool, int)):
+            raise pickle.UnpicklingError("malformed dtype")
+        dtype = np.dtype(code.decode("latin1") if isinstance(code, bytes) else code,
+                         bool(align), bool(copy))
     if dtype.hasobject:
         raise pickle.UnpicklingError("object arrays are refused")
     return dtype
@@ -265,22 +277,28 @@ def read_legacy_scaler(path: str | os.PathLike) -> LegacyScaler:
         raise DataFormatError(path, f"the pickle holds a {type(obj).__name__}, not a "
                                     f"StandardScaler")
     state = obj.state
+    if not isinstance(state, dict):
+        raise DataFormatError(path, "the StandardScaler in the pickle has no state")
     try:
         mean = np.asarray(state["mean_"], dtype=np.float64)
         scale = np.asarray(state["scale_"], dtype=np.float64)
     except KeyError as exc:
         raise DataFormatError(path, f"the scaler has no {exc.args[0]!r}") from None
+    except (TypeError, ValueError):
+        raise DataFormatError(path, "the scaler's mean_ or scale_ is not an array of "
+                                    "numbers") from None
     if mean.ndim != 1 or mean.shape != scale.shape:
         raise DataFormatError(path, f"mean_ {mean.shape} and scale_ {scale.shape} disagree")
     if not (np.isfinite(mean).all() and np.isfinite(scale).all() and (scale > 0).all()):
         raise DataFormatError(path, "mean_/scale_ hold non-finite or non-positive values")
-    var = state.get("var_")
-    seen = state.get("n_samples_seen_")
-    return LegacyScaler(
-        mean=mean, scale=scale,
-        var=np.asarray(var, dtype=np.float64) if var is not None else None,
-        n_samples_seen=int(seen) if np.ndim(seen) == 0 and seen is not None else None,
-    )
+    try:
+        var = state.get("var_")
+        var = np.asarray(var, dtype=np.float64) if var is not None else None
+        seen = state.get("n_samples_seen_")
+        seen = int(seen) if seen is not None and np.ndim(seen) == 0 else None
+    except (TypeError, ValueError, OverflowError):
+        var, seen = None, None  # informative only: scoring uses mean_ and scale_
+    return LegacyScaler(mean=mean, scale=scale, var=var, n_samples_seen=seen)
 
 
 # --- Keras-2 weight files ----------------------------------------------------------------------
