@@ -25,11 +25,13 @@ METHOD_NAMES = {"dual": "Dual NN (retrained)", "published": "Dual NN (released)"
 
 
 def per_seed_accuracy(scores: pd.DataFrame, protocol: str | None = None) -> pd.DataFrame:
-    """Accuracy of each method x action x seed (threshold 0.5)."""
+    """Accuracy of each method x action x seed, graded as the summaries grade it (score at
+    0.5, or a row's own decision: the multi-class classifier's most probable material)."""
+    from toolsub.experiments.summary import correctness
+
     frame = scores if protocol is None else scores[scores["protocol"] == protocol]
-    correct = ((frame["score"] >= 0.5).astype(int) == frame["label"]).astype(float)
-    return frame.assign(correct=correct).groupby(["method", "action", "seed"],
-                                                 as_index=False)["correct"].mean()
+    return correctness(frame).groupby(["method", "action", "seed"],
+                                      as_index=False)["correct"].mean()
 
 
 def accuracy_by_action(scores: pd.DataFrame, protocol: str | None = None, title: str = ""):
@@ -59,7 +61,7 @@ def accuracy_by_action(scores: pd.DataFrame, protocol: str | None = None, title:
         ax.plot([], [], "s", color=METHOD_COLOURS[method], label=METHOD_NAMES[method])
     ax.set_xticks(np.arange(len(actions)), actions)
     ax.set_ylim(0, 1.02)
-    ax.set_ylabel("accuracy (threshold 0.5)")
+    ax.set_ylabel("accuracy")
     ax.axvline(len(actions) - 1.5, color="0.7", lw=0.8)
     ax.legend(fontsize=8, ncol=min(4, len(methods)), loc="lower left")
     ax.set_title(title or (f"protocol: {protocol}" if protocol else ""), fontsize=10)
