@@ -103,11 +103,11 @@ def table_one(metrics: pd.DataFrame) -> pd.DataFrame:
                 if len(extra) > 1 else np.nan
             row[f"paper_{metric}"] = combined.PAPER.get(condition, {}).get(metric, np.nan)
         rows.append(row)
-    order = {c: i for i, c in enumerate(combined.CONDITIONS)}
     table = pd.DataFrame(rows)
-    return table.sort_values(["protocol", "method"], kind="stable").sort_values(
-        ["protocol", "method", "condition"], key=lambda c: c.map(order) if c.name ==
-        "condition" else c, kind="stable").reset_index(drop=True)
+    table["condition"] = pd.Categorical(table["condition"], categories=combined.CONDITIONS)
+    table = table.sort_values(["protocol", "method", "condition"]).reset_index(drop=True)
+    table["condition"] = table["condition"].astype(str)
+    return table
 
 
 def statistics(metrics: pd.DataFrame) -> dict[str, pd.DataFrame]:

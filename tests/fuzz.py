@@ -224,8 +224,18 @@ def record(name: str, data: bytes, problem: str) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{hashlib.sha256(data).hexdigest()[:16]}.bin"
     path.write_bytes(data)
-    (path.with_suffix(".txt")).write_text(problem)
+    (path.with_suffix(".txt")).write_text(relative_paths(problem))
     return path
+
+
+def relative_paths(text: str) -> str:
+    """``text`` with this checkout's and the interpreter's folders cut from its file paths,
+    so that a recorded traceback names files relative to the repository."""
+    for folder, label in ((HERE.parent, ""), (Path(sys.prefix), "<python>/"),
+                          (Path(sys.base_prefix), "<python>/"),
+                          (Path(tempfile.gettempdir()), "<tmp>/")):
+        text = text.replace(f"{folder}/", label)
+    return text
 
 
 def run(seconds: float, seed: int, max_seconds: float, save: bool) -> dict:

@@ -1,7 +1,6 @@
 """Every hostile input the hostile-input issue lists, as a regression test: one clear error
 naming the file, no other exception, nothing written half-way, memory and time bounded."""
 
-import io
 import os
 import pickle
 import subprocess
@@ -291,4 +290,3 @@ def test_an_npz_member_that_inflates_to_gigabytes_is_refused_unread(tmp_path):
 
 def test_errors_are_toolsub_errors():
     assert issubclass(DataFormatError, ToolsubError) and issubclass(DataFormatError, ValueError)
-    io.BytesIO()  # keep the import used where pickling helpers are not

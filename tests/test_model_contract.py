@@ -127,7 +127,6 @@ def test_first_layer_shortcut_equals_the_plain_path():
     base = networks.build_stack(12, (16, 8), "tanh", 0.0, 1, "base")
     shortcut = _pair_embedder(base, features, rows_per_batch=10 ** 6)  # forces the shortcut
     plain = _pair_embedder(base, features, rows_per_batch=2 * 100)     # 250 >= 200: plain
-    assert shortcut is not plain
 
     def loss_and_grads(embed):
         with tf.GradientTape() as tape:

@@ -31,6 +31,7 @@ import numpy as np
 
 from toolsub import __version__
 from toolsub.errors import ToolsubError
+from toolsub.features.extract import ply_files as cloud_files
 from toolsub.toolmodel import Candidate, CandidateScores, ModelSet
 
 #: Version of the JSON that ``toolsub rank --format json`` writes (see the README's schema).
@@ -46,13 +47,6 @@ class LoadedCandidates:
     problems: list[tuple[str, str]] = field(default_factory=list)   # (file, what failed)
     notes: list[tuple[str, str]] = field(default_factory=list)      # (file, what it means)
     spectra_file: str | None = None
-
-
-def cloud_files(inputs: Sequence[str | os.PathLike]) -> list[Path]:
-    """Files and the sorted ``*.ply`` of folders, in the order given."""
-    from toolsub.features.extract import ply_files
-
-    return ply_files(inputs)
 
 
 def load_candidates(inputs: Sequence[str | os.PathLike], spectra: str | os.PathLike | None = None

@@ -30,7 +30,7 @@ import numpy as np
 from toolsub import __version__
 from toolsub.errors import DataFormatError, ToolsubError, UnknownActionError
 from toolsub.features.steps import (DERIVATIVE_KIND, ESF_KIND, DerivativeStep, EsfStep,
-                                    step_from_meta)
+                                    Features, step_from_meta)
 from toolsub.io.files import sha256_file, write_atomically
 from toolsub.io.npz_store import load_npz
 
@@ -177,8 +177,6 @@ class ToolModel:
                                combined, basis)
 
     def _shape_features(self, candidates: list[Candidate], n_jobs: int):
-        from toolsub.features.steps import Features
-
         step = self.shape.step
         out = np.empty((len(candidates), 640))
         raw = [i for i, c in enumerate(candidates) if c.points is not None]
@@ -191,8 +189,6 @@ class ToolModel:
         return Features(ESF_KIND, out)
 
     def _material_features(self, candidates: list[Candidate]):
-        from toolsub.features.steps import Features
-
         step = self.material.step
         bands = len(step.wavelengths)
         out = np.empty((len(candidates), bands))
