@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test exp1 exp2 exp3 figures report bench-esf bench-train bench-sq \
+.PHONY: help setup data test exp1 exp2 exp3 exp1-ablation figures report bench-esf bench-train bench-sq \
 	bench-toolmodel bench-rank fuzz clean
 
 help: ## list the targets with what each does
@@ -38,6 +38,9 @@ exp1: data ## experiment 1, shape matching -> results/exp1/
 
 exp2: data ## experiment 2, material matching -> results/exp2/
 	$(PY) -m experiments.exp2
+
+exp1-ablation: data ## which training factor moves a retrained shape network -> results/exp1_ablation/
+	$(PY) -m experiments.exp1_ablation
 
 exp3: data exp1 exp2 ## experiment 3, combined reasoning on the real objects -> results/exp3/
 	$(PY) -m experiments.exp3

@@ -48,7 +48,7 @@ def work(cell) -> pd.DataFrame:
             scorer, x_test = _superquadric(train, test, p)
             fit_seconds = time.perf_counter() - start
         elif cell.method == "published":
-            scorer = _published(p["action"], p["protocol"])
+            scorer = published_scorer(p["action"], p["protocol"])
             fit_seconds = 0.0
             x_test = Features("esf", test.features)
         else:
@@ -69,7 +69,7 @@ def _network(method: str, p: dict):
     return cls(config_from_dict(p["config"]), schedule=p["schedule"], random_state=p["seed"])
 
 
-def _published(action: str, protocol: str):
+def published_scorer(action: str, protocol: str):
     """The released network; under the clean protocol its anchor is recomputed without the
     test objects that the released anchor files hold."""
     from toolsub import published

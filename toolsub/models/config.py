@@ -93,8 +93,9 @@ class DualConfig:
     ``distance``: "squared" (the paper's L2 head, shape) or "absolute" (L1 head, material).
     ``pairing``: "paper" (positive only when both examples suit the action) or "same-label"
     (the released shape script: every pair of equal labels is positive).
-    ``pairs_per_epoch``: the size of the fixed, seeded, balanced pair set drawn from the
-    training split (4000 pairs = 40 batches of 100, as in the paper's schedule).
+    ``pairs_per_epoch``: the size of the seeded, balanced pair set drawn from the training
+    split (4000 pairs = 40 batches of 100, as in the paper's schedule); drawn once (the
+    released scripts) or, with ``redraw_pairs``, anew before every epoch.
     ``l2_head`` is the paper's lambda |w|^2 on the head weights (the paper gives no value);
     ``l2_base`` optionally penalises the base layers too.
     """
@@ -108,9 +109,12 @@ class DualConfig:
     l2_base: float = 0.0
     pairing: str = "paper"
     pairs_per_epoch: int = 4000
+    redraw_pairs: bool = False
 
     def __post_init__(self):
         _freeze(self)
+        if self.pairs_per_epoch < 2:
+            raise ValueError(f"pairs_per_epoch must be at least 2, not {self.pairs_per_epoch}")
         if self.distance not in ("squared", "absolute"):
             raise ValueError(f"distance must be 'squared' or 'absolute', not {self.distance!r}")
         if self.pairing not in ("paper", "same-label"):

@@ -59,6 +59,16 @@ class DenseStack:
             h = activate(h @ kernel + bias, self.activation).astype(np.float32)
         return h
 
+    def with_dropout(self, x: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
+        """One pass with dropout left on after every layer, as in training (inverted dropout:
+        kept units are scaled by ``1 / (1 - rate)``); for Monte-Carlo dropout at scoring."""
+        h = np.asarray(x, dtype=np.float32)
+        for kernel, bias in zip(self.kernels, self.biases):
+            h = activate(h @ kernel + bias, self.activation).astype(np.float32)
+            if rate:
+                h = h * (rng.random(h.shape) >= rate) / np.float32(1.0 - rate)
+        return h.astype(np.float32)
+
 
 def stack_arrays(prefix: str, stack: DenseStack) -> dict[str, np.ndarray]:
     arrays = {}

@@ -49,9 +49,22 @@ class DualScorer(Scorer):
         schedule, rng, seed = setup.schedule, setup.rng, setup.seed
         train_rows, val_rows, features = setup.train_rows, setup.val_rows, setup.features
         self.scaler_ = setup.scaler
-        pairs, targets = draw_pairs(y[train_rows], config.pairs_per_epoch, rng, config.pairing)
-        pairs = tf.constant(train_rows[pairs].astype(np.int32))
-        targets = tf.constant(targets)
+        def training_pairs():
+            drawn, drawn_targets = draw_pairs(y[train_rows], config.pairs_per_epoch, rng,
+                                              config.pairing)
+            return train_rows[drawn].astype(np.int32), drawn_targets
+
+        first_pairs, first_targets = training_pairs()
+        # Variables, so that a redraw (config.redraw_pairs) changes what the compiled epoch
+        # reads without tracing it again.
+        pairs = tf.Variable(first_pairs, trainable=False)
+        targets = tf.Variable(first_targets, trainable=False)
+
+        def redraw(epoch: int) -> None:
+            if epoch > 0:
+                new_pairs, new_targets = training_pairs()
+                pairs.assign(new_pairs)
+                targets.assign(new_targets)
 
         base = networks.build_stack(X.shape[1], config.hidden, config.activation,
                                     config.dropout, seed, "base", config.l2_base)
@@ -81,7 +94,8 @@ class DualScorer(Scorer):
             val_loss = tf.function(lambda: pair_loss(val_pairs, val_targets, False))
 
         self.history_ = training.train([base, head], batch_loss, int(pairs.shape[0]), schedule,
-                                       rng, val_loss)
+                                       rng, val_loss,
+                                       before_epoch=redraw if config.redraw_pairs else None)
         self.base_ = networks.to_dense_stack(base, config.activation)
         kernel, bias = head.get_weights()
         self.head_kernel_, self.head_bias_ = kernel[:, 0], bias
@@ -106,7 +120,20 @@ class DualScorer(Scorer):
         return self.base_(self.scaler_.transform(X))
 
     def suitability(self, X) -> np.ndarray:
-        embedded = self.embed(X)
+        return self._head(self.embed(X))
+
+    def suitability_with_dropout(self, X, passes: int = 30, seed: int = 0) -> np.ndarray:
+        """Monte-Carlo dropout: the mean suitability over ``passes`` passes of ``X`` through
+        the base with its training dropout left on (the anchor stays the deterministic mean
+        embedding). The released scripts score without dropout; this is the alternative the
+        training-fidelity ablation measures."""
+        X = self._check_input(X)
+        scaled = self.scaler_.transform(X)
+        rng = np.random.default_rng(seed)
+        return np.mean([self._head(self.base_.with_dropout(scaled, self.config.dropout, rng))
+                        for _ in range(passes)], axis=0)
+
+    def _head(self, embedded: np.ndarray) -> np.ndarray:
         diff = self.anchor_ - embedded
         d = np.square(diff) if self.config.distance == "squared" else np.abs(diff)
         return sigmoid(d.astype(np.float64) @ self.head_kernel_ + self.head_bias_[0])

@@ -32,7 +32,8 @@ import tensorflow as tf  # noqa: E402  (after networks: it sets the Keras backen
 
 def train(models: list[keras.Model], batch_loss: Callable, n_items: int, schedule: Schedule,
           rng: np.random.Generator, val_loss: Callable | None = None,
-          progress: bool | None = None) -> History:
+          progress: bool | None = None, before_epoch: Callable[[int], None] | None = None
+          ) -> History:
     """Minimise ``batch_loss(indices, training=True)`` over the variables of ``models``.
 
     ``batch_loss`` maps an int32 tensor of item indices (pairs or examples) to the mean loss of
@@ -40,6 +41,7 @@ def train(models: list[keras.Model], batch_loss: Callable, n_items: int, schedul
     visits every item once in a fresh order. With ``val_loss`` (a no-argument callable returning
     the validation loss) and ``schedule.patience``, training stops early and keeps the best
     weights. A progress bar shows on a terminal (``progress=None``) or when asked.
+    ``before_epoch(epoch)`` runs before each epoch (a dual network redraws its pairs there).
     """
     start = time.perf_counter()
     variables = [v for m in models for v in m.trainable_variables]
@@ -87,6 +89,8 @@ def train(models: list[keras.Model], batch_loss: Callable, n_items: int, schedul
     best_weights = None
     waited = 0
     for epoch in range(schedule.epochs):
+        if before_epoch is not None:
+            before_epoch(epoch)
         history.train_loss.append(float(run_epoch(rng.permutation(n_items).astype(np.int32))))
         if val_loss is not None and schedule.patience:
             current = float(val_loss())

@@ -1,0 +1,91 @@
+"""The training-fidelity ablation of experiment 1 (``make exp1-ablation``).
+
+    python -m experiments.exp1_ablation                      # 10 seeds, every variant
+    SEEDS=20 VARIANTS=pairing=same-label,redraw python -m experiments.exp1_ablation
+    QUICK=1 python -m experiments.exp1_ablation              # a few epochs: code paths only
+
+Each variant changes one factor of the baseline dual shape network (see
+:mod:`toolsub.experiments.ablation`); every variant trains ``SEEDS`` seeds (default 10) per
+action, except the paper schedule, whose 4000 epochs cost about 4.5 minutes per fit here and
+run the seeds its variant names. Writes ``results/exp1_ablation/``: ``scores.csv``
+(``method`` = variant), ``variants.csv`` (mean, SD, min, max over seeds of the six-action
+accuracy, difference from the baseline and its paired p, per-action means, gap to the released
+networks), ``best_of_n.csv`` (the expected accuracy when each action keeps its best of N seeds on
+the test set), ``summary.csv`` (per variant and action) and ``run.json``. Cells are cached in
+``results/exp1_ablation/cells/``.
+"""
+
+from __future__ import annotations
+
+import os
+
+from toolsub import datasets
+from toolsub.errors import ToolsubError
+from toolsub.experiments import ablation
+from toolsub.experiments.common import SCORE_COLUMNS
+from toolsub.experiments.runner import (Settings, Stopwatch, run_grid, run_record, write_frame,
+                                        write_json)
+from toolsub.experiments.summary import accuracy_summary
+
+#: Seeds per variant unless SEEDS says otherwise (the issue's "at least 10").
+DEFAULT_SEEDS = 10
+BEST_OF = (1, 2, 3, 5, 10)
+
+
+def chosen_variants(variants) -> tuple:
+    names = [n.strip() for n in os.environ.get("VARIANTS", "").split(",") if n.strip()]
+    try:
+        return ablation.select(variants, names)
+    except ValueError as exc:
+        raise ToolsubError(f"VARIANTS: {exc}") from None
+
+
+def released_accuracy() -> float:
+    """The released shape networks' mean accuracy on the released tables (numpy only)."""
+    from toolsub.experiments import shape
+
+    scores = []
+    for action in ablation.ACTIONS:
+        test = datasets.shape_test(action)
+        scorer = shape.published_scorer(action, "paper")
+        predicted = scorer.score(ablation.Features("esf", test.features)) >= 0.5
+        scores.append(float((predicted == test.labels.astype(bool)).mean()))
+    return sum(scores) / len(scores)
+
+
+def main() -> None:
+    environ = dict(os.environ)
+    quick = environ.get("QUICK", "") not in ("", "0")
+    if not environ.get("SEEDS") and not quick:
+        environ["SEEDS"] = str(DEFAULT_SEEDS)
+    settings = Settings.from_env(environ)
+    out = settings.results / "exp1_ablation"
+    data = str(datasets.data_root().resolve())
+    watch = Stopwatch()
+    variants = chosen_variants(ablation.SHAPE_VARIANTS)
+    with watch("shape networks"):
+        cells = ablation.training_cells(variants, settings.seeds, data, settings.quick)
+        frame = run_grid(cells, ablation.work, out / "cells", settings,
+                         stage="experiment 1 ablation")
+    with watch("tables"):
+        scores = frame[SCORE_COLUMNS + ["fit_seconds", "epochs"]].sort_values(
+            ["method", "action", "seed", "item"])
+        write_frame(scores, out / "scores.csv")
+        released = released_accuracy()
+        table = ablation.variant_table(scores, variants, released)
+        write_frame(table, out / "variants.csv")
+        best = ablation.best_of_n(scores, ablation.BASELINE.name, BEST_OF)
+        write_frame(best, out / "best_of_n.csv")
+        write_frame(accuracy_summary(scores), out / "summary.csv")
+    write_json(run_record(settings, {}, watch.seconds, {
+        "experiment": "exp1-ablation", "cells": frame.attrs.get("cells"), "data": data,
+        "variants": [v.name for v in variants], "released_accuracy": released}),
+        out / "run.json")
+    print(table[["variant", "seeds", "accuracy", "sd", "difference", "p_paired"]]
+          .to_string(index=False))
+    print(best.to_string(index=False))
+    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
+
+
+if __name__ == "__main__":
+    main()
