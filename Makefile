@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
 .PHONY: help setup data test exp1 exp2 exp3 exp1-ablation figures report bench-esf bench-train bench-sq \
-	bench-toolmodel bench-rank fuzz clean
+	bench-toolmodel bench-rank bench-stability fuzz clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -60,6 +60,9 @@ bench-train: data ## training time and accuracy of the shape networks, paper vs 
 
 bench-sq: data ## superquadric fit time and quality over the released clouds
 	$(PY) benchmarks/superquadric_fits.py
+
+bench-stability: data ## how released shape scores move with the ESF seed, for K averaged draws
+	$(PY) benchmarks/esf_stability.py
 
 bench-toolmodel: data ## scoring speed of the released tool models (features given, clouds, cold start)
 	$(PY) benchmarks/tool_model_speed.py

@@ -8,7 +8,8 @@ Writes ``results/exp1/``: ``scores.csv`` (protocol, method, seed, action, item, 
 ``summary.csv`` (accuracy per protocol x method x action, mean and SD over seeds),
 ``timing.csv`` (seconds per object), ``anova.csv``, ``posthoc.csv``, ``tukey.csv``,
 ``significant.csv`` (post-hoc differences at p < 0.01), ``superquadric_features.csv``,
-``models/`` (the fitted networks, for experiment 3) and
+``features/`` (toolsub's stable ESF of the clouds and their simulated views, for the robust
+methods), ``models/`` (the fitted networks, for experiment 3) and
 ``run.json``. Cells are cached in ``results/exp1/cells/``: a second run computes nothing.
 """
 
@@ -22,7 +23,7 @@ import pandas as pd
 from toolsub import datasets
 from toolsub.actions import ACTIONS
 from toolsub.errors import ToolsubError
-from toolsub.experiments import shape
+from toolsub.experiments import robust, shape
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.runner import (Cell, Settings, Stopwatch, run_grid, run_record,
                                         with_model, write_frame, write_json,
@@ -34,7 +35,9 @@ from toolsub.models import SHAPE_DUAL, SHAPE_SIMPLE
 from toolsub.models.config import config_to_dict
 
 #: Networks trained per seed; the other methods are deterministic and run once.
-NETWORKS = {"dual": SHAPE_DUAL, "simple": SHAPE_SIMPLE}
+NETWORKS = {"dual": SHAPE_DUAL, "simple": SHAPE_SIMPLE,
+            **{m: {"dual": SHAPE_DUAL, "simple": SHAPE_SIMPLE}[robust.base_method(m)]
+               for m in robust.METHODS}}
 SQ_CHUNK = 25
 
 
@@ -58,7 +61,7 @@ def sq_cells(settings: Settings, data: str) -> list[Cell]:
 
 
 def chosen_methods() -> tuple[str, ...]:
-    """``METHODS=dual,simple`` runs only those (default: all four)."""
+    """``METHODS=dual,simple`` runs only those (default: all)."""
     names = tuple(m.strip() for m in os.environ.get("METHODS", "").split(",") if m.strip())
     unknown = sorted(set(names) - set(shape.METHODS))
     if unknown:
@@ -67,7 +70,15 @@ def chosen_methods() -> tuple[str, ...]:
     return names or shape.METHODS
 
 
-def grid(settings: Settings, data: str, out, sq_table) -> list[Cell]:
+def view_cells(settings: Settings, data: str, out) -> list[Cell]:
+    """Stable-ESF cells of every training and test cloud, with their simulated views."""
+    names = set(datasets.shape_test_objects().objects)
+    for action in ACTIONS:
+        names.update(datasets.shape_train(action).objects)
+    return robust.feature_cells(names, data, out / "features", settings.quick)
+
+
+def grid(settings: Settings, data: str, out, sq_table, feature_files=()) -> list[Cell]:
     methods = chosen_methods()
     configs = {m: network_config(c, settings) for m, c in NETWORKS.items() if m in methods}
     sq_digest = digest(sq_table.read_bytes()) if sq_table.is_file() else None
@@ -85,9 +96,11 @@ def grid(settings: Settings, data: str, out, sq_table) -> list[Cell]:
                     "test_sha": digest(test.features, test.labels, *test.objects)}
             for seed in settings.seeds:
                 for method, (config, schedule) in configs.items():
+                    extra = {"features": list(feature_files)} if method in robust.METHODS \
+                        else {}
                     cell = Cell("exp1", method, {**base, "seed": seed,
                                                  "config": config_to_dict(config),
-                                                 "schedule": schedule})
+                                                 "schedule": schedule, **extra})
                     cells.append(with_model(cell, out / "models",
                                             f"{method}-{protocol}-{action}-seed{seed}"))
                 if "superquadric" in methods:
@@ -125,8 +138,14 @@ def main() -> None:
             fits = run_grid(sq_cells(settings, data), shape.work, out / "cells", settings,
                             stage="superquadric fits")
             write_frame(fits.sort_values("name"), sq_table)
+    feature_files = []
+    if set(robust.METHODS) & set(chosen_methods()):
+        with watch("stable ESF and views"):
+            cells = view_cells(settings, data, out)
+            run_grid(cells, shape.work, out / "cells", settings, stage="stable ESF and views")
+            feature_files = [c.params["file"] for c in cells]
     with watch("training and scoring"):
-        cells = grid(settings, data, out, sq_table)
+        cells = grid(settings, data, out, sq_table, feature_files)
         frame = run_grid(cells, shape.work, out / "cells", settings, stage="experiment 1")
         write_model_index(cells, out / "models")
     with watch("tables and statistics"):
@@ -139,7 +158,9 @@ def main() -> None:
         sq_test = fits[fits["name"].isin(test_objects)]["seconds"].mean()
         esf_time = esf_seconds_per_object()
         timing = timing_summary(frame, {"dual": esf_time, "simple": esf_time,
-                                        "published": esf_time, "superquadric": sq_test})
+                                        "published": esf_time, "superquadric": sq_test,
+                                        **{m: esf_time * robust.STABLE_DRAWS
+                                           for m in robust.METHODS}})
         write_frame(timing, out / "timing.csv")
         write_statistics(accuracy_statistics(scores), out)
     configs = {m: config_to_dict(network_config(c, settings)[0]) for m, c in NETWORKS.items()}

@@ -6,8 +6,8 @@
 
 Each variant changes one factor of the baseline dual shape network (see
 :mod:`toolsub.experiments.ablation`); every variant trains ``SEEDS`` seeds (default 10) per
-action, except the paper schedule, whose 4000 epochs cost about 4.5 minutes per fit here and
-run the seeds its variant names. Writes ``results/exp1_ablation/``: ``scores.csv``
+action. The paper's schedule runs only when named (``VARIANTS=schedule=paper``): its 4000
+epochs cost 4-5 minutes per fit here. Writes ``results/exp1_ablation/``: ``scores.csv``
 (``method`` = variant), ``variants.csv`` (mean, SD, min, max over seeds of the six-action
 accuracy, difference from the baseline and its paired p, per-action means, gap to the released
 networks), ``best_of_n.csv`` (the expected accuracy when each action keeps its best of N seeds on

@@ -7,7 +7,10 @@
 Writes ``results/exp3/``: ``scores.csv`` (per object: protocol = shape features, method =
 score source, seed, action, item, label, and the shape, material and combined scores),
 ``set_metrics.csv`` (rank, hit@1, hit@5 per set and condition, every draw), ``sets.csv``,
-``summary.csv`` (Table I: draw 0, and the spread over the extra draws, the paper beside it),
+``summary.csv`` (Table I: draw 0, and the spread over the extra draws, the paper beside it;
+``protocol`` names the shape features: ``authors-esf``, ``toolsub-esf`` or
+``toolsub-esf-stable``; ``method`` the score source: ``published``, ``retrained``, or a robust
+shape method of experiment 1 beside the released material networks),
 ``anova.csv``, ``posthoc.csv``, ``tukey.csv``, ``significant.csv``, ``objects.csv`` (material
 and correct actions of each object), ``thumbnails.npz`` and ``run.json``.
 """
@@ -24,7 +27,7 @@ import pandas as pd
 from toolsub import datasets, published, stats
 from toolsub.actions import ACTIONS
 from toolsub.errors import MissingDataError, ToolsubError
-from toolsub.experiments import combined
+from toolsub.experiments import combined, robust
 from toolsub.experiments.runner import (Settings, Stopwatch, read_model_index, run_record,
                                         write_frame, write_json)
 from toolsub.experiments.summary import write_statistics
@@ -38,11 +41,14 @@ from toolsub.models import load_scorer
 THUMBNAIL_POINTS = 600
 
 
-def shape_variants(real) -> dict[str, Features]:
-    """The real objects' shape features: the authors' ESF rows and toolsub's ESF (seed 0)."""
+def shape_variants(real, quick: bool = False) -> dict[str, Features]:
+    """The real objects' shape features: the authors' ESF rows, toolsub's ESF (seed 0), and
+    toolsub's stable ESF (the mean of several seeded draws, as the robust methods use)."""
     clouds = [read_points(p) for p in real.cloud_paths]
+    stable = robust.QUICK_STEP if quick else robust.STABLE_STEP
     return {"authors-esf": Features("esf", real.esf),
-            "toolsub-esf": Features("esf", esf_many(clouds, seed=0, n_jobs=-1))}
+            "toolsub-esf": Features("esf", esf_many(clouds, seed=0, n_jobs=-1)),
+            "toolsub-esf-stable": stable(clouds, n_jobs=-1)}
 
 
 def sources(settings: Settings) -> dict[tuple[str, int], dict[str, tuple]]:
@@ -61,6 +67,13 @@ def sources(settings: Settings) -> dict[tuple[str, int], dict[str, tuple]]:
         if all(s and m and s.is_file() and m.is_file() for s, m in paths.values()):
             out["retrained", seed] = {a: (load_scorer(s), load_scorer(m))
                                       for a, (s, m) in paths.items()}
+        # The robust shape methods beside the released material networks, so that what
+        # changes against the released row is the shape scorer alone.
+        for method in robust.METHODS:
+            shapes = {a: index1.get(f"{method}-clean-{a}-seed{seed}") for a in ACTIONS}
+            if all(s and s.is_file() for s in shapes.values()):
+                out[method, seed] = {a: (load_scorer(s), out["published", 0][a][1])
+                                     for a, s in shapes.items()}
     if len(out) == 1:
         raise MissingDataError(f"no seed has both a clean-protocol shape network in {models1} "
                                f"and a material network in {models2}: run `make exp1 exp2`")
@@ -184,7 +197,7 @@ def main() -> None:
     watch = Stopwatch()
     real = datasets.real_objects()
     with watch("features and scores"):
-        variants = shape_variants(real)
+        variants = shape_variants(real, settings.quick)
         scores = object_scores(real, variants, sources(settings))
         write_frame(scores, out / "scores.csv")
     with watch("sets and metrics"):

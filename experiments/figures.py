@@ -12,7 +12,7 @@ from pathlib import Path
 
 from toolsub.experiments.report import KEY_FIGURES
 from toolsub.experiments.runner import Settings
-from toolsub.notebooks import run_notebooks
+from toolsub.notebooks import ready_notebooks, run_notebooks
 
 DOCS_FIGURES = Path(__file__).resolve().parent.parent / "docs" / "figures"
 
@@ -24,7 +24,10 @@ def main() -> None:
     args = parser.parse_args()
     settings = Settings.from_env()
     figures = settings.results / "figures"
-    written = run_notebooks(settings.results, figures)
+    names, missing = ready_notebooks(settings.results)
+    for name, why in missing.items():
+        print(f"skipped {name}.ipynb: it {why}")
+    written = run_notebooks(settings.results, figures, names)
     print(f"{len(written)} figures in {figures}")
     if args.docs:
         DOCS_FIGURES.mkdir(parents=True, exist_ok=True)

@@ -32,6 +32,9 @@ def run_driver(name: str, results: Path, **env) -> str:
 def quick_results(tmp_path_factory):
     results = tmp_path_factory.mktemp("results")
     logs = {name: run_driver(name, results) for name in ("exp1", "exp2", "exp3")}
+    # Two variants beside the baseline: one that trains (redraw), one that rescores its fit.
+    logs["exp1_ablation"] = run_driver("exp1_ablation", results, VARIANTS="redraw,mc-dropout",
+                                       SEEDS="2")
     return results, logs
 
 
@@ -48,7 +51,8 @@ def test_quick_runs_write_every_file(quick_results):
     scores = pd.read_csv(results / "exp1" / "scores.csv")
     for column in ("protocol", "method", "seed", "action", "item", "label", "score"):
         assert column in scores.columns
-    assert set(scores["method"]) == {"dual", "simple", "superquadric", "published"}
+    assert set(scores["method"]) == {"dual", "simple", "superquadric", "published",
+                                     "dual+stable", "dual+views", "simple+views"}
     assert set(scores["protocol"]) == {"paper", "clean"}
     assert len(scores[(scores["method"] == "dual") & (scores["protocol"] == "paper")]) == 180
     run = json.loads((results / "exp1" / "run.json").read_text())
@@ -139,12 +143,57 @@ def test_notebooks_execute_on_the_results_and_the_report_builds(quick_results, t
     assert {"fig5_shape_accuracy_clean.png", "fig6_hardest_easiest_paper.png",
             "fig7_material_accuracy.png", "fig8_material_shares_published.png",
             "fig10_rankings.png"} <= names
-    assert len(FIGURE_NOTEBOOKS) == 6
+    assert {"robust_exp3.png", "robust_exp1_clean.png", "robust_views_scoop_51.png",
+            "ablation_effects.png", "ablation_best_of_n.png"} <= names
+    assert len(FIGURE_NOTEBOOKS) == 8
     for path in written:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    (results / "figures").mkdir(exist_ok=True)
+    for path in written:
+        (results / "figures" / path.name).write_bytes(path.read_bytes())
     report = build(results)
     assert "296 of 348" in report.readme and "QUICK" in report.readme
+    assert "Dual NN, stable ESF + simulated views (toolsub)" in report.readme
+    assert "### Training fidelity: the experiment-1 ablation" in report.readme
+    assert "| pair redraw | new pairs every epoch | 2 |" in report.readme
+    assert "![robust_exp3.png](docs/figures/robust_exp3.png)" in report.readme
     assert "| Exp. 2, Dual NN, mean accuracy | 85.0 % | 85.1 % |" in report.reproduction
+
+
+@pytest.mark.data
+def test_quick_ablation_writes_its_tables(quick_results):
+    results, _ = quick_results
+    folder = results / "exp1_ablation"
+    table = pd.read_csv(folder / "variants.csv")
+    assert list(table["variant"]) == ["baseline", "redraw", "mc-dropout"]
+    assert (table["seeds"] == 2).all() and table["accuracy"].between(0, 1).all()
+    scores = pd.read_csv(folder / "scores.csv")
+    assert len(scores) == 3 * 2 * 6 * 30              # variants x seeds x actions x objects
+    # Rescoring with dropout shares the baseline's fit: the same seconds, other scores.
+    base = scores[scores["method"] == "baseline"].reset_index(drop=True)
+    mc = scores[scores["method"] == "mc-dropout"].reset_index(drop=True)
+    np.testing.assert_array_equal(base["fit_seconds"], mc["fit_seconds"])
+    assert not np.allclose(base["score"], mc["score"])
+    best = pd.read_csv(folder / "best_of_n.csv")
+    assert list(best["n"]) == [1, 2] and best["accuracy"].is_monotonic_increasing
+    run = json.loads((folder / "run.json").read_text())
+    assert abs(run["released_accuracy"] - 0.7944) < 1e-3
+
+
+@pytest.mark.data
+def test_experiment3_scores_the_robust_methods_on_stable_features(quick_results):
+    results, _ = quick_results
+    summary = pd.read_csv(results / "exp3" / "summary.csv")
+    pairs = set(zip(summary["protocol"], summary["method"]))
+    for method in ("dual+stable", "dual+views", "simple+views"):
+        assert ("toolsub-esf-stable", method) in pairs
+    scores = pd.read_csv(results / "exp3" / "scores.csv")
+    # Beside the released material networks: a robust source's material scores are theirs.
+    released = scores[scores["method"] == "published"].set_index(
+        ["protocol", "action", "item"])["material"]
+    views = scores[scores["method"] == "dual+views"].set_index(
+        ["protocol", "action", "item"])["material"]
+    np.testing.assert_allclose(views.to_numpy(), released.reindex(views.index).to_numpy())
 
 
 def test_the_same_seed_gives_the_same_cell(tmp_path):
@@ -173,10 +222,10 @@ def test_experiment1_runs_on_a_made_up_data_set(tmp_path):
     """TOOLSUB_DATA_DIR points the experiments at another data set laid out like data/."""
     data = write_shape_dataset(tmp_path / "mine", np.random.default_rng(1))
     results = tmp_path / "results"
-    run_driver("exp1", results, TOOLSUB_DATA_DIR=str(data), METHODS="dual,superquadric",
-               JOBS="1")
+    run_driver("exp1", results, TOOLSUB_DATA_DIR=str(data),
+               METHODS="dual,superquadric,dual+views", JOBS="1")
     scores = pd.read_csv(results / "exp1" / "scores.csv")
-    assert set(scores["method"]) == {"dual", "superquadric"}
+    assert set(scores["method"]) == {"dual", "superquadric", "dual+views"}
     assert set(scores["item"]) == set(pd.read_csv(data / "shape_synthetic_test.csv")["Object"])
     summary = pd.read_csv(results / "exp1" / "summary.csv")
     sq = summary[(summary["method"] == "superquadric") & (summary["action"] == "mean")]

@@ -206,3 +206,32 @@ def test_multiclass_scorer_scores_the_mass_of_suitable_materials(tmp_path):
     with pytest.raises(ValueError, match="y disagrees"):
         MulticlassScorer("hit", TOY_MULTICLASS).fit(X[:10], 1 - suits[:10],
                                                     materials=names[:10])
+
+
+# --- options the training-fidelity ablation measures -----------------------------------------
+
+def test_redrawn_pairs_train_another_network_from_the_same_seed(toy, fitted_dual):
+    X, y, groups, X_test, y_test = toy
+    redrawn = DualScorer(replace(TOY_DUAL, redraw_pairs=True), random_state=3).fit(
+        X, y, groups=groups)
+    again = DualScorer(replace(TOY_DUAL, redraw_pairs=True), random_state=3).fit(
+        X, y, groups=groups)
+    np.testing.assert_array_equal(redrawn.score(X_test), again.score(X_test))
+    assert not np.allclose(redrawn.score(X_test), fitted_dual.score(X_test))
+    assert ((redrawn.score(X_test) >= 0.5) == y_test).mean() > 0.8     # it still learns
+    with pytest.raises(ValueError, match="pairs_per_epoch"):
+        replace(TOY_DUAL, pairs_per_epoch=1)
+
+
+def test_monte_carlo_dropout_averages_stochastic_passes(toy, fitted_dual):
+    _, _, _, X_test, _ = toy
+    plain = fitted_dual.score(X_test)
+    mc = fitted_dual.suitability_with_dropout(X_test, passes=40, seed=1)
+    np.testing.assert_array_equal(mc, fitted_dual.suitability_with_dropout(X_test, 40, 1))
+    assert ((mc >= 0) & (mc <= 1)).all() and not np.allclose(mc, plain)
+    assert np.corrcoef(mc, plain)[0, 1] > 0.9
+    # With the dropout rate at zero the passes are the plain network.
+    stack = fitted_dual.base_
+    scaled = fitted_dual.scaler_.transform(np.asarray(X_test))
+    np.testing.assert_array_equal(stack.with_dropout(scaled, 0.0, np.random.default_rng(0)),
+                                  stack(scaled))

@@ -18,10 +18,15 @@ import pandas as pd
 from toolsub.plotting import new_figure
 
 METHOD_COLOURS = {"dual": "tab:blue", "published": "tab:purple", "simple": "tab:orange",
-                  "superquadric": "tab:green", "multiclass": "tab:red"}
+                  "superquadric": "tab:green", "multiclass": "tab:red",
+                  "dual+stable": "tab:cyan", "dual+views": "navy", "simple+views": "tab:brown"}
 METHOD_NAMES = {"dual": "Dual NN (retrained)", "published": "Dual NN (released)",
                 "simple": "Simple NN", "superquadric": "Superquadrics",
-                "multiclass": "Multi-class (Erickson et al.)"}
+                "multiclass": "Multi-class (Erickson et al.)",
+                "dual+stable": "Dual NN, stable ESF", "dual+views": "Dual NN, stable ESF + views",
+                "simple+views": "Simple NN, stable ESF + views"}
+#: The methods of the paper's own figures (the others are toolsub's additions).
+PAPER_METHODS = ("dual", "published", "simple", "superquadric", "multiclass")
 
 
 def per_seed_accuracy(scores: pd.DataFrame, protocol: str | None = None) -> pd.DataFrame:
@@ -34,15 +39,16 @@ def per_seed_accuracy(scores: pd.DataFrame, protocol: str | None = None) -> pd.D
                                       as_index=False)["correct"].mean()
 
 
-def accuracy_by_action(scores: pd.DataFrame, protocol: str | None = None, title: str = ""):
-    """Box plots of accuracy per action, one box per method (spread over seeds), with the
-    mean over actions at the right."""
+def accuracy_by_action(scores: pd.DataFrame, protocol: str | None = None, title: str = "",
+                       methods=PAPER_METHODS):
+    """Box plots of accuracy per action, one box per method of ``methods`` (spread over
+    seeds), with the mean over actions at the right."""
     acc = per_seed_accuracy(scores, protocol)
     mean = acc.groupby(["method", "seed"], as_index=False)["correct"].mean().assign(
         action="mean")
     acc = pd.concat([acc, mean], ignore_index=True)
     actions = [a for a in sorted(acc["action"].unique()) if a != "mean"] + ["mean"]
-    methods = [m for m in METHOD_COLOURS if m in set(acc["method"])]
+    methods = [m for m in methods if m in set(acc["method"])]
     figure = new_figure((1.3 * len(actions) + 2, 3.8))
     ax = figure.add_subplot()
     width = 0.8 / len(methods)
@@ -77,7 +83,7 @@ def hardest_and_easiest(scores: pd.DataFrame, protocol: str | None = None,
     means = acc.groupby(["method", "action"])["correct"].agg(["mean", "std"]).reset_index()
     ref = means[means["method"] == reference].set_index("action")["mean"]
     chosen = [ref.idxmin(), ref.idxmax()]
-    methods = [m for m in METHOD_COLOURS if m in set(means["method"])]
+    methods = [m for m in PAPER_METHODS if m in set(means["method"])]
     figure = new_figure((7.5, 3.6))
     for i, action in enumerate(chosen):
         ax = figure.add_subplot(1, 2, i + 1)
@@ -160,5 +166,72 @@ def rankings(scores: pd.DataFrame, sets: pd.DataFrame, thumbnails, materials: di
             ax.set_title(f"{action} #{c + 1}: {mark}{row['item']}\n"
                          f"{materials.get(row['item'], '?')}, score {row['score']:.2f}",
                          fontsize=7, color="green" if mark else "black")
+    figure.tight_layout()
+    return figure
+
+
+def ablation_effects(table: pd.DataFrame, released: float | None = None):
+    """The ablation at a glance: each variant's mean accuracy over seeds (dot) with its SD
+    over seeds (bar), the baseline (dashed) and the released networks (purple line).
+    ``table`` is ``results/exp1_ablation/variants.csv``."""
+    figure = new_figure((6.5, 0.36 * len(table) + 1.2))
+    ax = figure.add_subplot()
+    y = np.arange(len(table))[::-1]
+    ax.errorbar(table["accuracy"], y, xerr=table["sd"].fillna(0), fmt="o", color="tab:blue",
+                ecolor="0.5", capsize=3)
+    labels = [f"{f}: {lv}  (n={n})" if f != "baseline" else f"baseline (n={n})"
+              for f, lv, n in zip(table["factor"], table["level"], table["seeds"])]
+    ax.set_yticks(y, labels, fontsize=8)
+    base = table.loc[table["variant"] == "baseline", "accuracy"]
+    if len(base):
+        ax.axvline(float(base.iloc[0]), color="tab:blue", ls="--", lw=0.8)
+    if released is not None:
+        ax.axvline(released, color="tab:purple", lw=1.2, label=f"released {released:.3f}")
+        ax.legend(fontsize=8, loc="lower right")
+    ax.set_xlabel("experiment-1 accuracy, mean of the six actions (± SD over seeds)")
+    figure.tight_layout()
+    return figure
+
+
+def best_of_n_curve(best: pd.DataFrame, released: float | None = None):
+    """The expected accuracy when each action keeps the best of N seeds on the test set
+    (``results/exp1_ablation/best_of_n.csv``), against the released networks."""
+    figure = new_figure((4.5, 3.2))
+    ax = figure.add_subplot()
+    ax.plot(best["n"], best["accuracy"], "o-", color="tab:blue", label="retrained, best of N")
+    if released is not None:
+        ax.axhline(released, color="tab:purple", label=f"released {released:.3f}")
+    ax.set_xlabel("seeds tried per action (N), best kept by test accuracy")
+    ax.set_ylabel("expected mean accuracy")
+    ax.set_xticks(best["n"])
+    ax.legend(fontsize=8)
+    figure.tight_layout()
+    return figure
+
+
+def hit_rates(summary: pd.DataFrame, rows, conditions=("combined", "shape")):
+    """Experiment 3 side by side: Hit@1 and Hit@5 (draw 0, bars; the mean over the extra
+    draws, black ticks) for each ``(protocol, method)`` of ``rows``, per condition.
+    ``summary`` is ``results/exp3/summary.csv``."""
+    figure = new_figure((3.6 * len(conditions) + 1, 3.6))
+    width = 0.8 / len(rows)
+    for k, condition in enumerate(conditions):
+        ax = figure.add_subplot(1, len(conditions), k + 1)
+        for j, (protocol, method) in enumerate(rows):
+            part = summary[(summary["protocol"] == protocol) & (summary["method"] == method) &
+                           (summary["condition"] == condition)]
+            if not len(part):
+                continue
+            x = np.arange(2) + (j - (len(rows) - 1) / 2) * width
+            values = [part["hit@1"].iloc[0], part["hit@5"].iloc[0]]
+            means = [part["hit@1_draws_mean"].iloc[0], part["hit@5_draws_mean"].iloc[0]]
+            ax.bar(x, values, width * 0.9, color=METHOD_COLOURS.get(method, "0.5"),
+                   alpha=0.35 + 0.65 * (protocol == "toolsub-esf-stable"),
+                   label=f"{METHOD_NAMES.get(method, method)} [{protocol}]")
+            ax.scatter(x, means, marker="_", s=120, color="black", zorder=3)
+        ax.set_xticks([0, 1], ["Hit@1", "Hit@5"])
+        ax.set_ylim(0, 1.02)
+        ax.set_title(condition, fontsize=10)
+    figure.axes[0].legend(fontsize=6.5, loc="upper left")
     figure.tight_layout()
     return figure

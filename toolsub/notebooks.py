@@ -16,7 +16,33 @@ from pathlib import Path
 from toolsub.errors import ToolsubError
 
 FIGURE_NOTEBOOKS = ("fig5_shape_accuracy", "fig6_hardest_easiest", "fig7_material_accuracy",
-                    "fig8_material_shares", "table1_combined", "fig10_rankings")
+                    "fig8_material_shares", "table1_combined", "fig10_rankings",
+                    "robust_shape", "exp1_ablation")
+#: What each notebook reads under the results folder, and the target that writes it.
+NOTEBOOK_INPUTS = {
+    "fig5_shape_accuracy": (("exp1/scores.csv",), "make exp1"),
+    "fig6_hardest_easiest": (("exp1/scores.csv",), "make exp1"),
+    "fig7_material_accuracy": (("exp2/scores.csv",), "make exp2"),
+    "fig8_material_shares": (("exp2/shares.csv",), "make exp2"),
+    "table1_combined": (("exp3/summary.csv",), "make exp3"),
+    "fig10_rankings": (("exp3/scores.csv", "exp3/thumbnails.npz"), "make exp3"),
+    "robust_shape": (("exp1/scores.csv", "exp3/summary.csv"), "make exp1 exp3"),
+    "exp1_ablation": (("exp1_ablation/variants.csv",), "make exp1-ablation"),
+}
+
+
+def ready_notebooks(results: Path, names=FIGURE_NOTEBOOKS) -> tuple[list[str], dict[str, str]]:
+    """``(runnable, missing)``: the notebooks whose inputs are in ``results``, and for the
+    others what to run first."""
+    runnable, missing = [], {}
+    for name in names:
+        files, target = NOTEBOOK_INPUTS.get(name, ((), ""))
+        absent = [f for f in files if not (Path(results) / f).is_file()]
+        if absent:
+            missing[name] = f"needs {', '.join(absent)}: run `{target}`"
+        else:
+            runnable.append(name)
+    return runnable, missing
 
 
 def notebook_folder() -> Path:

@@ -83,3 +83,50 @@ def superquadric_gallery(examples: dict[str, list], path: str | os.PathLike | No
     if path is not None:
         figure.savefig(path, dpi=110, bbox_inches="tight")
     return figure
+
+
+def draw_views(points: np.ndarray, views, path: str | os.PathLike | None = None, *,
+               title: str | None = None, max_points: int = 2500, seed: int = 0):
+    """A complete cloud (left) beside its simulated views, each drawn from its own camera.
+
+    ``views`` are :class:`~toolsub.features.views.View` objects (make them with
+    :func:`~toolsub.features.views.simulate_views`). In the first panel the cameras are red
+    dots (in their directions, nearer than they stand); each view panel looks along its
+    camera's ray, so it shows what that camera saw.
+    Returns the figure (and saves a PNG at ``path``).
+    """
+    points = np.asarray(points, dtype=np.float64)
+    rng = np.random.default_rng(seed)
+
+    def thin(p):
+        return p[rng.choice(len(p), max_points, replace=False)] if len(p) > max_points else p
+
+    columns = 1 + len(views)
+    figure = new_figure((2.4 * columns, 2.6))
+    ax = figure.add_subplot(1, columns, 1, projection="3d")
+    shown = thin(points)
+    ax.scatter(*shown.T, s=0.4, c="0.45", depthshade=False)
+    # The cameras stand 3 diagonals away; their directions are marked just outside the cloud.
+    centre = (points.max(axis=0) + points.min(axis=0)) / 2
+    reach = 0.6 * np.linalg.norm(points.max(axis=0) - points.min(axis=0))
+    rays = np.array([v.camera - centre for v in views])
+    marks = centre + reach * rays / np.linalg.norm(rays, axis=1, keepdims=True)
+    ax.scatter(*marks.T, s=12, c="tab:red", depthshade=False)
+    _equal_axes(ax, np.vstack([points, marks]))
+    ax.set_axis_off()
+    ax.set_title(f"{title or 'complete'}\n{len(points)} points", fontsize=8)
+    for i, view in enumerate(views, start=2):
+        ax = figure.add_subplot(1, columns, i, projection="3d")
+        seen = thin(view.points)
+        ax.scatter(*seen.T, s=0.4, c="tab:blue", depthshade=False)
+        direction = view.camera - points.mean(axis=0)
+        # Look from the camera: azimuth and elevation of its direction from the centre.
+        ax.view_init(elev=float(np.degrees(np.arcsin(direction[2] / np.linalg.norm(
+            direction)))), azim=float(np.degrees(np.arctan2(direction[1], direction[0]))))
+        _equal_axes(ax, points)
+        ax.set_axis_off()
+        ax.set_title(f"view {i - 2}\n{len(view.points)} points", fontsize=8)
+    figure.tight_layout()
+    if path is not None:
+        figure.savefig(path, dpi=110, bbox_inches="tight")
+    return figure

@@ -81,16 +81,21 @@ SHAPE_VARIANTS = (
             protocol="clean"),
     Variant("same-label+redraw", "combined", "same-label pairing, new pairs every epoch",
             config={"pairing": "same-label", "redraw_pairs": True}),
-    # Last, so that the cheap rows are done first: 4000 epochs take 4-5 minutes per fit here.
-    Variant("schedule=paper", "schedule", "paper (1e-4, 4000 epochs)", schedule="paper",
-            seeds=2),
+)
+#: Run only when named (``VARIANTS=schedule=paper``): the paper's 4000 epochs take 4-5 minutes
+#: per fit here, 4.5 CPU-hours for 10 seeds of the six actions. ``make bench-train`` compares
+#: the paper and fast schedules over 5 seeds.
+OPTIONAL_VARIANTS = (
+    Variant("schedule=paper", "schedule", "paper (1e-4, 4000 epochs)", schedule="paper"),
 )
 
 
-def select(variants, names) -> tuple[Variant, ...]:
-    """The variants named (the baseline always included); a ValueError lists the known."""
+def select(variants, names, optional=OPTIONAL_VARIANTS) -> tuple[Variant, ...]:
+    """The variants named (the baseline always included), or all of ``variants`` when none
+    is; ``optional`` ones run only when named. A ValueError lists the known names."""
     if not names:
         return tuple(variants)
+    variants = (*variants, *optional)
     known = {v.name: v for v in variants}
     unknown = sorted(set(names) - set(known))
     if unknown:

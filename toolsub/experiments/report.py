@@ -23,9 +23,22 @@ PAPER_EXP2 = {"dual": 0.85, "multiclass": 0.798}
 PAPER_TIME = {"dual": 1.967, "simple": 1.911, "superquadric": 342.27}
 NAMES = {"dual": "Dual NN, retrained", "published": "Dual NN, released weights",
          "simple": "Simple NN", "superquadric": "Superquadrics (Abelha et al.)",
-         "multiclass": "Multi-class classifier (Erickson et al.)"}
+         "multiclass": "Multi-class classifier (Erickson et al.)",
+         "dual+stable": "Dual NN, stable ESF (toolsub)",
+         "dual+views": "Dual NN, stable ESF + simulated views (toolsub)",
+         "simple+views": "Simple NN, stable ESF + simulated views (toolsub)",
+         "retrained": "Dual NN, retrained (shape and material)"}
 KEY_FIGURES = ("fig5_shape_accuracy_clean.png", "fig7_material_accuracy.png",
-               "fig8_material_shares_published.png", "fig10_rankings.png")
+               "fig8_material_shares_published.png", "fig10_rankings.png", "robust_exp3.png",
+               "ablation_effects.png")
+EXP1_METHODS = ("dual", "published", "simple", "superquadric", "dual+stable", "dual+views",
+                "simple+views")
+#: Experiment 3 rows of the README (every row is in results/exp3/summary.csv): the paper's
+#: sources on the authors' ESF rows, and the shape scorers on toolsub's stable ESF.
+EXP3_ROWS = (("authors-esf", "published"), ("authors-esf", "retrained"),
+             ("toolsub-esf", "published"), ("toolsub-esf-stable", "published"),
+             ("toolsub-esf-stable", "dual+stable"), ("toolsub-esf-stable", "dual+views"),
+             ("toolsub-esf-stable", "simple+views"))
 
 
 @dataclass(frozen=True)
@@ -48,7 +61,7 @@ def exp1_table(results: Path) -> str:
     means = summary[summary["action"] == "mean"]
     lines = ["| method | protocol | mean accuracy (SD over seeds) | seeds | paper | "
              "s per object (paper) |", "|---|---|---:|---:|---:|---:|"]
-    for method in ("dual", "published", "simple", "superquadric"):
+    for method in EXP1_METHODS:
         for protocol in ("paper", "clean"):
             row = means[(means["method"] == method) & (means["protocol"] == protocol)]
             if row.empty:
@@ -100,11 +113,17 @@ def exp3_table(results: Path) -> str:
     lines = ["| shape features | source | condition | avg rank | Hit@1 | Hit@5 | "
              f"Hit@1 over {run['draws']} draws | Hit@5 over draws | paper Hit@1 / Hit@5 |",
              "|---|---|---|---:|---:|---:|---:|---:|---:|"]
-    for _, r in summary.iterrows():
+    shown = pd.Series(list(zip(summary["protocol"], summary["method"]))).isin(EXP3_ROWS)
+    random_rows = summary["condition"] == "random"
+    # One random row (it does not depend on the source), after the sources' rows.
+    chosen = summary[shown.to_numpy() & ~random_rows]
+    chosen = pd.concat([chosen, summary[random_rows].head(1)])
+    for _, r in chosen.iterrows():
         paper = PAPER_EXP3.get(r["condition"], {})
         paper_text = f"{_pct(paper['hit@1'])} / {_pct(paper['hit@5'])}" if paper else "-"
         lines.append(
-            f"| {r['protocol']} | {r['method']} | {r['condition']} | {r['rank']:.2f} | "
+            f"| {r['protocol']} | {NAMES.get(r['method'], r['method'])} | {r['condition']} | "
+            f"{r['rank']:.2f} | "
             f"{_pct(r['hit@1'])} | {_pct(r['hit@5'])} | {_pct(r['hit@1_draws_mean'])} "
             f"± {100 * r['hit@1_draws_sd']:.1f} | {_pct(r['hit@5_draws_mean'])} "
             f"± {100 * r['hit@5_draws_sd']:.1f} | {paper_text} |")
@@ -114,7 +133,39 @@ def exp3_table(results: Path) -> str:
     pairs = sorted({f"{r.a} vs {r.b} ({r.metric})" for r in strong.itertuples()})
     lines += ["", "Differences significant at p < 0.01 (paired t-tests over the 36 sets of "
               "draw 0, Holm-corrected; released networks, authors' ESF): " +
-              (", ".join(pairs) if pairs else "none") + "."]
+              (", ".join(pairs) if pairs else "none") + ". Every other source and feature "
+              "variant is in `results/exp3/summary.csv`."]
+    return "\n".join(lines)
+
+
+def ablation_table(results: Path) -> str | None:
+    """The experiment-1 ablation (``make exp1-ablation``), or None when it was not run."""
+    folder = results / "exp1_ablation"
+    if not (folder / "variants.csv").is_file():
+        return None
+    table = pd.read_csv(folder / "variants.csv")
+    best = pd.read_csv(folder / "best_of_n.csv")
+    run = json.loads((folder / "run.json").read_text())
+    released = run["released_accuracy"]
+    lines = ["| factor | level | seeds | mean accuracy | SD over seeds | min - max | "
+             "vs baseline | paired p | gap to released |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for _, r in table.iterrows():
+        diff = "-" if pd.isna(r.get("difference")) else f"{100 * r['difference']:+.1f} pts"
+        p = "-" if pd.isna(r.get("p_paired")) else f"{r['p_paired']:.3f}"
+        lines.append(f"| {r['factor']} | {r['level']} | {int(r['seeds'])} | "
+                     f"{_pct(r['accuracy'])} | {100 * r['sd']:.1f} | "
+                     f"{_pct(r['min'])} - {_pct(r['max'])} | {diff} | {p} | "
+                     f"{100 * r['gap_to_released']:.1f} pts |")
+    seconds = sum(run["seconds"].values())
+    cells = run.get("cells") or {}
+    lines += ["", "Selection on the test set: expected mean accuracy when each action keeps "
+              "the best of N baseline seeds by its test accuracy: " +
+              ", ".join(f"N = {int(r['n'])}: {_pct(r['accuracy'])}" for _, r in best.iterrows())
+              + f"; the released networks: {_pct(released)}.", "",
+              f"Generated by `make report` from `results/exp1_ablation/` (commit "
+              f"{run.get('commit')}, {cells.get('total', '?')} fits, last run "
+              f"{seconds:.0f} s with {cells.get('computed', '?')} computed)."]
     return "\n".join(lines)
 
 
@@ -134,13 +185,17 @@ def build(results: Path, figures_link: str = "docs/figures") -> Report:
             f"{', QUICK' if settings['quick'] else ''}; last run: experiment 1 {timing(1)}, "
             f"experiment 2 {timing(2)}, experiment 3 {timing(3)}, {settings['jobs']} workers "
             f"on this project's 2-core machine).")
-    figures = [f for f in KEY_FIGURES]
+    figures = [f for f in KEY_FIGURES if (results / "figures" / f).is_file()]
     readme = "\n".join([
         head, "", "### Experiment 1: shape matching, 30 unseen test objects", "",
         exp1_table(results), "", "### Experiment 2: material matching, 58 unseen readings", "",
         exp2_table(results), "", "### Experiment 3: combined reasoning, 30 real objects", "",
-        exp3_table(results), "",
-        " ".join(f"![{f}]({figures_link}/{f})" for f in figures)])
+        exp3_table(results), ""])
+    ablation = ablation_table(results)
+    if ablation:
+        readme += "\n".join(["", "### Training fidelity: the experiment-1 ablation", "",
+                              ablation, ""])
+    readme += "\n" + " ".join(f"![{f}]({figures_link}/{f})" for f in figures)
     reproduction = reproduction_page(results, runs, head)
     return Report(readme=readme, reproduction=reproduction)
 

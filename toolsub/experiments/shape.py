@@ -1,10 +1,12 @@
 """Experiment 1 (shape matching on the 30 unseen test objects): the cell functions.
 
 Methods: ``dual`` (retrained dual network), ``simple`` (Simple NN), ``superquadric``
-(Abelha et al.'s SQ models with a nearest-neighbour vote) and ``published`` (the authors'
-released networks). Protocols: ``paper`` (the released training tables as they are) and
+(Abelha et al.'s SQ models with a nearest-neighbour vote), ``published`` (the authors'
+released networks), and beyond the paper ``dual+stable``, ``dual+views`` and ``simple+views``
+(:mod:`toolsub.experiments.robust`: toolsub's averaged ESF of the clouds, and simulated views). Protocols: ``paper`` (the released training tables as they are) and
 ``clean`` (no experiment-1 test object in training or anchors). Every method sees the authors'
-ESF rows, as the paper's networks did; the SQ baseline fits the clouds themselves.
+ESF rows, as the paper's networks did, except the robust methods, which describe the clouds
+themselves; the SQ baseline fits the clouds themselves.
 """
 
 from __future__ import annotations
@@ -17,11 +19,14 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datasets
+from toolsub.experiments import robust
 from toolsub.experiments.common import release_tensorflow, score_rows
 from toolsub.features.steps import Features
 
 PROTOCOLS = ("paper", "clean")
-METHODS = ("dual", "simple", "superquadric", "published")
+METHODS = ("dual", "simple", "superquadric", "published", *robust.METHODS)
+#: Methods that train a network per seed.
+NETWORK_METHODS = ("dual", "simple", *robust.METHODS)
 #: QUICK=1: the SQ baseline is trained on this many (seeded) training objects per action.
 QUICK_SQ_OBJECTS = 24
 
@@ -32,18 +37,26 @@ def work(cell) -> pd.DataFrame:
     with datasets.using_data_root(p["data"]):
         if cell.method == "sq-features":
             return _sq_features(p["names"])
+        if cell.method == "esf-views":
+            return robust.work_features(cell)
         train = datasets.shape_train(p["action"], clean=p["protocol"] == "clean")
         test = datasets.shape_test(p["action"])
         start = time.perf_counter()
-        if cell.method in ("dual", "simple"):
-            scorer = _network(cell.method, p)
-            scorer.fit(Features("esf", train.features), train.labels, groups=train.objects)
+        if cell.method in NETWORK_METHODS:
+            if cell.method in robust.METHODS:
+                bank = robust.FeatureBank.read(p["features"])
+                X, y, groups = robust.training_data(cell.method, bank, train)
+                x_test = robust.test_features(bank, test.objects)
+            else:
+                X, y, groups = Features("esf", train.features), train.labels, train.objects
+                x_test = Features("esf", test.features)
+            scorer = _network(robust.base_method(cell.method), p)
+            scorer.fit(X, y, groups=groups)
             fit_seconds = time.perf_counter() - start
             Path(p["model"]).parent.mkdir(parents=True, exist_ok=True)
             scorer.save(p["model"], meta={"action": p["action"], "protocol": p["protocol"],
                                           "cell": p.get("model_stem")})
             release_tensorflow()
-            x_test = Features("esf", test.features)
         elif cell.method == "superquadric":
             scorer, x_test = _superquadric(train, test, p)
             fit_seconds = time.perf_counter() - start

@@ -1,0 +1,86 @@
+"""Simulated single views of complete clouds: what a camera sees, seeded, and refused input."""
+
+import numpy as np
+import pytest
+
+from toolsub.features.views import (View, ViewError, ViewSettings, random_directions,
+                                    simulate_views, visible_points)
+
+
+def sphere(n=4000, seed=0):
+    v = np.random.default_rng(seed).normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def test_a_camera_sees_the_near_cap_of_a_sphere():
+    points = sphere()
+    camera = np.array([0.0, 0.0, 10.0])
+    seen = points[visible_points(points, camera)]
+    # From distance d a unit sphere shows the cap z > 1/d: a share (1 - 1/d) / 2 of its area.
+    assert abs(len(seen) / len(points) - (1 - 1 / 10) / 2) < 0.05
+    assert (seen[:, 2] > 0.0).all()        # nothing of the far side (HPR keeps a thin rim)
+
+
+def test_a_plate_hides_what_lies_under_it():
+    rng = np.random.default_rng(1)
+    top = np.column_stack([rng.uniform(-1, 1, (2000, 2)), np.full(2000, 0.5)])
+    under = np.column_stack([rng.uniform(-0.3, 0.3, (300, 2)), np.zeros(300)])
+    points = np.vstack([top, under])
+    seen = visible_points(points, np.array([0.0, 0.0, 20.0]))
+    assert (seen < len(top)).mean() > 0.99          # almost only the plate
+    assert (seen >= len(top)).sum() < 0.02 * len(under)
+
+
+def test_views_are_seeded_capped_and_noisy_along_the_ray():
+    points = sphere(6000)
+    settings = ViewSettings(views=3, points=500, depth_noise=0.0)
+    first = simulate_views(points, settings, seed=4)
+    again = simulate_views(points, settings, seed=4)
+    other = simulate_views(points, settings, seed=5)
+    assert len(first) == 3 and all(isinstance(v, View) for v in first)
+    for a, b in zip(first, again):
+        np.testing.assert_array_equal(a.points, b.points)
+    assert not np.array_equal(first[0].camera, other[0].camera)
+    assert all(len(v.points) == 500 for v in first)
+    # Without noise, every view point is a point of the cloud.
+    cloud = {tuple(p) for p in points.round(12)}
+    assert all(tuple(p) in cloud for p in first[0].points.round(12))
+    noisy = simulate_views(points, ViewSettings(views=1, points=0, depth_noise=0.01), seed=4)[0]
+    plain = simulate_views(points, ViewSettings(views=1, points=0, depth_noise=0.0), seed=4)[0]
+    moved = noisy.points - plain.points
+    rays = plain.points - plain.camera
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    along = np.sum(moved * rays, axis=1)
+    np.testing.assert_allclose(moved, along[:, None] * rays, atol=1e-12)   # on the ray only
+    diagonal = np.linalg.norm(points.max(0) - points.min(0))
+    assert abs(along.std() / diagonal - 0.01) < 0.002
+
+
+def test_directions_are_unit_and_spread():
+    d = random_directions(5000, np.random.default_rng(0))
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
+    assert np.abs(d.mean(axis=0)).max() < 0.05
+
+
+@pytest.mark.parametrize("points, message", [
+    (np.zeros((5, 3)), "at least 10 points"),
+    (np.zeros((20, 2)), "finite (n, 3)"),
+    (np.full((20, 3), np.nan), "finite (n, 3)"),
+    (np.ones((20, 3)), "same point"),
+])
+def test_clouds_no_view_can_be_made_of_are_refused(points, message):
+    with pytest.raises(ViewError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        simulate_views(points)
+
+
+def test_flat_clouds_fail_with_a_view_error_not_a_qhull_trace():
+    line = np.column_stack([np.linspace(0, 1, 50), np.zeros(50), np.zeros(50)])
+    with pytest.raises(ViewError):
+        visible_points(line, np.array([0.0, 0.0, 5.0]))
+
+
+@pytest.mark.parametrize("kwargs", [{"views": 0}, {"points": -1}, {"depth_noise": -0.1},
+                                    {"distance": 0.1}, {"radius_factor": 1.0}])
+def test_bad_view_settings_are_refused(kwargs):
+    with pytest.raises(ValueError):
+        ViewSettings(**kwargs)

@@ -1,0 +1,150 @@
+"""Beyond the paper: shape scorers trained for partial, noisy clouds (experiments 1 and 3).
+
+Two methods, rows of ``make exp1`` and ``make exp3`` beside the paper's:
+
+``dual+stable``
+    the paper's dual network, trained and scored on toolsub's ESF of the clouds themselves,
+    averaged over :data:`STABLE_DRAWS` seeded draws (:class:`~toolsub.features.steps.EsfStep`)
+    so that a score no longer depends on one random draw of point triples.
+``dual+views``
+    the same, trained on every training object's complete cloud *and*
+    :data:`VIEW_SETTINGS` simulated single views of it (:mod:`toolsub.features.views`), all
+    rows of one object in one group, so the validation split never cuts an object's views.
+
+``simple+views`` is the Simple NN baseline trained on the same rows. Both are tested on the
+stable ESF of the 30 complete test clouds (experiment 1) and of the 30 real single-view clouds
+(experiment 3). The features are computed once, in cells of their own, into
+``results/exp1/features/*.npz``, keyed by each cloud's content and the settings.
+"""
+
+from __future__ import annotations
+
+import io
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from toolsub import datasets
+from toolsub.experiments.runner import Cell
+from toolsub.features.steps import EsfStep, Features
+from toolsub.features.views import ViewSettings, simulate_views
+from toolsub.io.files import sha256_file, write_atomically
+
+#: ESF draws averaged per descriptor (see ``make bench-stability`` for the choice).
+STABLE_DRAWS = 8
+STABLE_STEP = EsfStep(seed=0, draws=STABLE_DRAWS)
+VIEW_SETTINGS = ViewSettings()
+#: Base of the per-cloud view seeds (each cloud's seed also mixes in its name).
+VIEW_SEED = 0
+#: QUICK=1: few draws and views, small views (every code path in seconds, no meaning).
+QUICK_STEP = EsfStep(seed=0, draws=2)
+QUICK_VIEW_SETTINGS = ViewSettings(views=2, points=800)
+METHODS = ("dual+stable", "dual+views", "simple+views")
+CHUNK = 16
+
+
+def uses_views(method: str) -> bool:
+    return method.endswith("+views")
+
+
+def base_method(method: str) -> str:
+    """``dual`` for ``dual+views``: the network the method trains."""
+    return method.split("+")[0]
+
+
+def feature_cells(names, data: str, folder: Path, quick: bool = False) -> list[Cell]:
+    """Cells that compute the stable ESF of each named cloud and of its simulated views."""
+    names = sorted(set(names))
+    step, views = (QUICK_STEP, QUICK_VIEW_SETTINGS) if quick else (STABLE_STEP, VIEW_SETTINGS)
+    cells = []
+    for i in range(0, len(names), CHUNK):
+        chunk = names[i:i + CHUNK]
+        params = {"names": chunk, "data": data, "chunk": i // CHUNK,
+                  "step": step.to_meta(), "views": views.to_meta(),
+                  "view_seed": VIEW_SEED,
+                  "clouds_sha": [sha256_file(datasets.cloud_path(n)) for n in chunk]}
+        key = Cell("exp1", "esf-views", params).key
+        path = Path(folder) / f"esf-views-{key}.npz"
+        cells.append(Cell("exp1", "esf-views", {**params, "file": str(path),
+                                                "outputs": [str(path)]}))
+    return cells
+
+
+def view_seed(name: str) -> int:
+    """The seed of one cloud's views: fixed by its name, so adding clouds changes no other."""
+    return (VIEW_SEED * 1_000_003 + zlib.crc32(name.encode())) & 0xFFFFFFFF
+
+
+def work_features(cell: Cell) -> pd.DataFrame:
+    """Stable ESF of each cloud (view -1) and of its views (0..V-1), saved as one .npz."""
+    from toolsub.features.steps import step_from_meta
+    from toolsub.io.ply import read_points
+
+    p = cell.params
+    step = step_from_meta(p["step"])
+    settings = ViewSettings(**p["views"])
+    names, views, counts, rows = [], [], [], []
+    with datasets.using_data_root(p["data"]):
+        for name in p["names"]:
+            points = read_points(datasets.cloud_path(name))
+            clouds = [points] + [v.points for v in simulate_views(points, settings,
+                                                                   view_seed(name))]
+            rows.append(step(clouds).values)
+            names += [name] * len(clouds)
+            views += list(range(-1, len(clouds) - 1))
+            counts += [len(c) for c in clouds]
+    buffer = io.BytesIO()
+    np.savez(buffer, names=np.array(names), views=np.array(views),
+             features=np.vstack(rows).astype(np.float64))
+    write_atomically(Path(p["file"]), buffer.getvalue())
+    return pd.DataFrame({"name": names, "view": views, "points": counts})
+
+
+@dataclass(frozen=True)
+class FeatureBank:
+    """The stable ESF rows of clouds and their views, read from the feature cells' files."""
+
+    names: np.ndarray
+    views: np.ndarray
+    features: np.ndarray
+
+    @classmethod
+    def read(cls, files) -> FeatureBank:
+        parts = []
+        for f in files:
+            with np.load(f, allow_pickle=False) as z:
+                parts.append((z["names"], z["views"], z["features"]))
+        return cls(np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+                   np.vstack([p[2] for p in parts]))
+
+    def rows(self, objects, with_views: bool) -> tuple[np.ndarray, np.ndarray]:
+        """``(features, index into objects)``: each object's complete row, and with
+        ``with_views`` its view rows after it."""
+        where: dict[str, list[int]] = {}
+        for i, (name, view) in enumerate(zip(self.names, self.views)):
+            if with_views or view == -1:
+                where.setdefault(str(name), []).append(i)
+        picked, owner = [], []
+        for k, name in enumerate(objects):
+            if name not in where:
+                raise KeyError(f"no stable ESF for {name}")
+            picked += where[name]
+            owner += [k] * len(where[name])
+        return self.features[picked], np.array(owner)
+
+
+def training_data(method: str, bank: FeatureBank, table) -> tuple[Features, np.ndarray,
+                                                                    np.ndarray]:
+    """``(X, y, groups)`` of a training table for ``method``: the rows of every object (its
+    views too for ``+views``), each labelled as its object and grouped by it."""
+    X, owner = bank.rows(list(table.objects), uses_views(method))
+    return (Features("esf", X), np.asarray(table.labels)[owner],
+            np.asarray(table.objects)[owner])
+
+
+def test_features(bank: FeatureBank, objects) -> Features:
+    X, _ = bank.rows(list(objects), with_views=False)
+    return Features("esf", X)

@@ -1,0 +1,118 @@
+"""Partial views of a complete point cloud, as one depth camera would see it.
+
+The paper's shape networks learn from complete 3-D models but judge single views taken by an
+RGB-D camera above a table. :func:`simulate_views` makes such views from a complete cloud:
+
+>>> views = simulate_views(points, ViewSettings(views=8), seed=0)   # list of (m, 3) arrays
+>>> views[0].camera, views[0].points
+
+Each view puts a camera on a random direction (uniform over the sphere: the training models
+share no "up" axis, so every pose of a tool lying on a table is one of these directions) at
+``distance`` times the cloud's bounding-box diagonal from its centre, keeps the points the
+camera sees (hidden-point removal, Katz, Tal and Basri, SIGGRAPH 2007), optionally moves each
+point along its viewing ray by Gaussian depth noise (a fraction of the diagonal), and keeps at
+most ``points`` of them (a uniform, seeded subset: real single-view clouds hold a few thousand
+points). The same cloud, settings and seed give the same views.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from toolsub.errors import ToolsubError
+
+
+@dataclass(frozen=True)
+class ViewSettings:
+    """How views are simulated (saved with the features they produce).
+
+    ``views``: per cloud; ``points``: at most this many per view (``0``: all visible);
+    ``depth_noise``: SD of the noise along the ray, as a fraction of the bounding-box
+    diagonal; ``distance``: camera distance in diagonals; ``radius_factor``: the
+    hidden-point-removal sphere's radius over the farthest point's distance (larger keeps
+    fewer points at grazing angles).
+    """
+
+    views: int = 8
+    points: int = 2500
+    depth_noise: float = 0.002
+    distance: float = 3.0
+    radius_factor: float = 100.0
+
+    def __post_init__(self):
+        if not 1 <= self.views <= 1000:
+            raise ValueError(f"views must be from 1 to 1000, not {self.views}")
+        if self.points < 0 or self.depth_noise < 0 or self.distance <= 0.5 or \
+                self.radius_factor <= 1:
+            raise ValueError(f"invalid view settings {self}")
+
+    def to_meta(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class View:
+    """One simulated view: the camera position and the points it sees (cloud coordinates)."""
+
+    camera: np.ndarray
+    points: np.ndarray
+
+
+class ViewError(ToolsubError, ValueError):
+    """A cloud from which no view can be made (too few points, or all on a line or plane)."""
+
+
+def visible_points(points: np.ndarray, camera: np.ndarray, radius_factor: float = 100.0
+                   ) -> np.ndarray:
+    """Indices of the points seen from ``camera`` (hidden-point removal by spherical flipping:
+    the visible points are those whose flipped image lies on the convex hull of the flipped
+    cloud and the camera)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    rel = np.asarray(points, dtype=np.float64) - camera
+    norms = np.linalg.norm(rel, axis=1)
+    norms = np.where(norms == 0, 1e-12, norms)
+    radius = norms.max() * radius_factor
+    flipped = rel + 2.0 * (radius - norms)[:, None] * rel / norms[:, None]
+    try:
+        hull = ConvexHull(np.vstack([flipped, np.zeros(3)]))
+    except (QhullError, ValueError) as exc:
+        raise ViewError(f"hidden-point removal failed ({str(exc).splitlines()[0]})") from None
+    vertices = hull.vertices
+    return np.sort(vertices[vertices < len(rel)])
+
+
+def random_directions(count: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` unit vectors, uniform over the sphere."""
+    v = rng.normal(size=(count, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def simulate_views(points: np.ndarray, settings: ViewSettings = ViewSettings(), seed: int = 0
+                   ) -> list[View]:
+    """``settings.views`` simulated single views of a complete cloud (see the module text)."""
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) < 10 or \
+            not np.isfinite(points).all():
+        raise ViewError(f"a view needs a finite (n, 3) cloud of at least 10 points, got "
+                        f"shape {points.shape}")
+    rng = np.random.default_rng(seed)
+    centre = (points.min(axis=0) + points.max(axis=0)) / 2
+    diagonal = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+    if diagonal == 0:
+        raise ViewError("every point of the cloud is the same point")
+    views = []
+    for direction in random_directions(settings.views, rng):
+        camera = centre + direction * settings.distance * diagonal
+        seen = points[visible_points(points, camera, settings.radius_factor)]
+        if settings.depth_noise:
+            rays = seen - camera
+            rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+            seen = seen + rays * rng.normal(0.0, settings.depth_noise * diagonal,
+                                            size=(len(seen), 1))
+        if settings.points and len(seen) > settings.points:
+            seen = seen[np.sort(rng.choice(len(seen), settings.points, replace=False))]
+        views.append(View(camera=camera, points=seen))
+    return views
