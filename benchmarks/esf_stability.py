@@ -44,7 +44,7 @@ def main() -> None:
 
     report = Report("esf-stability")
     report.line("| draws K | ESF ms per cloud | score SD across seeds (mean) | worst object SD "
-                "| scoop: lowest seed-to-seed correlation | all actions: lowest correlation "
+                "| scoop: lowest seed-to-seed correlation | other actions: lowest correlation "
                 "| sets whose top object changes with the seed |")
     report.line("|---:|---:|---:|---:|---:|---:|---:|")
     for draws in DRAWS:
@@ -63,7 +63,8 @@ def main() -> None:
             changed += len(tops) > 1
         report.line(f"| {draws} | {draws * per_draw * 1000:.0f} | {sd.mean():.4f} | "
                     f"{sd.max():.3f} | {correlations['scoop']:.3f} | "
-                    f"{min(correlations.values()):.3f} | {changed} of {len(sets)} |")
+                    f"{min(v for a, v in correlations.items() if a != 'scoop'):.3f} | "
+                    f"{changed} of {len(sets)} |")
     report.line()
     report.line(f"Released shape networks on the 30 real-object clouds, {len(BASE_SEEDS)} base "
                 f"seeds per K (draw k of seed s uses seed s + 7919 k), the {len(sets)} sets "

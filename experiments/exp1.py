@@ -9,7 +9,8 @@ Writes ``results/exp1/``: ``scores.csv`` (protocol, method, seed, action, item, 
 ``timing.csv`` (seconds per object), ``anova.csv``, ``posthoc.csv``, ``tukey.csv``,
 ``significant.csv`` (post-hoc differences at p < 0.01), ``superquadric_features.csv``,
 ``features/`` (toolsub's stable ESF of the clouds and their simulated views, for the robust
-methods), ``models/`` (the fitted networks, for experiment 3) and
+methods), ``views_scores.csv`` and ``views_summary.csv`` (every network scoring the simulated
+views of the 30 test objects: accuracy on partial clouds), ``models/`` (the fitted networks, for experiment 3) and
 ``run.json``. Cells are cached in ``results/exp1/cells/``: a second run computes nothing.
 """
 
@@ -96,8 +97,7 @@ def grid(settings: Settings, data: str, out, sq_table, feature_files=()) -> list
                     "test_sha": digest(test.features, test.labels, *test.objects)}
             for seed in settings.seeds:
                 for method, (config, schedule) in configs.items():
-                    extra = {"features": list(feature_files)} if method in robust.METHODS \
-                        else {}
+                    extra = {"features": list(feature_files)} if feature_files else {}
                     cell = Cell("exp1", method, {**base, "seed": seed,
                                                  "config": config_to_dict(config),
                                                  "schedule": schedule, **extra})
@@ -110,7 +110,8 @@ def grid(settings: Settings, data: str, out, sq_table, feature_files=()) -> list
             if "published" in methods:
                 cells.append(Cell("exp1", "published", {
                     **base, "seed": 0, "released_sha": released_sha,
-                    "anchors_sha": digest(anchors.features, *anchors.objects)}))
+                    "anchors_sha": digest(anchors.features, *anchors.objects),
+                    **({"features": list(feature_files)} if feature_files else {})}))
     return cells
 
 
@@ -149,11 +150,19 @@ def main() -> None:
         frame = run_grid(cells, shape.work, out / "cells", settings, stage="experiment 1")
         write_model_index(cells, out / "models")
     with watch("tables and statistics"):
+        is_view = frame["input"].eq("view") if "input" in frame.columns else \
+            pd.Series(False, index=frame.index)
+        views, frame = frame[is_view], frame[~is_view]
         scores = frame[SCORE_COLUMNS].sort_values(["protocol", "method", "action", "seed",
                                                    "item"])
         write_frame(scores, out / "scores.csv")
         summary = accuracy_summary(scores)
         write_frame(summary, out / "summary.csv")
+        if len(views):
+            views = views[SCORE_COLUMNS + ["view"]].astype({"view": int}).sort_values(
+                ["protocol", "method", "action", "seed", "item", "view"])
+            write_frame(views, out / "views_scores.csv")
+            write_frame(accuracy_summary(views), out / "views_summary.csv")
         test_objects = set(datasets.shape_test_objects().objects)
         sq_test = fits[fits["name"].isin(test_objects)]["seconds"].mean()
         esf_time = esf_seconds_per_object()
@@ -167,6 +176,7 @@ def main() -> None:
     write_json(run_record(settings, configs, watch.seconds,
                           {"experiment": 1, "cells": frame.attrs.get("cells"), "data": data,
                            "protocols": list(shape.PROTOCOLS),
+                           "robust": robust.settings_meta(settings.quick),
                            "methods": list(chosen_methods())}), out / "run.json")
     means = summary[summary["action"] == "mean"]
     print(means.to_string(index=False))

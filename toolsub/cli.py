@@ -90,6 +90,9 @@ def _parser() -> argparse.ArgumentParser:
     rank.add_argument("--format", choices=("table", "json", "html"), default="table")
     rank.add_argument("-o", "--output", type=Path, help="write here instead of the terminal")
     rank.add_argument("--jobs", type=int, default=1, help="ESF threads (default 1)")
+    rank.add_argument("--esf-draws", type=_draws, metavar="K", help="average K seeded ESF "
+                      "draws per cloud (default: what the model set says; more draws, a "
+                      "ranking that depends less on the draw, K times the ESF time)")
     rank.set_defaults(run=_run_rank)
 
     train = commands.add_parser(
@@ -107,10 +110,24 @@ def _parser() -> argparse.ArgumentParser:
                        "(default: its row of the action table)")
     train.add_argument("--schedule", default="fast", help="fast (default) or paper")
     train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--esf-draws", type=_draws, metavar="K", default=None,
+                       help="average K seeded ESF draws per cloud, in training and when the "
+                       "model scores (default: toolsub.train.DEFAULT_ESF_DRAWS)")
     train.add_argument("-o", "--output", type=Path, required=True, metavar="MODELS",
                        help="model-set folder (created, or extended)")
     train.set_defaults(run=_run_train)
     return parser
+
+
+def _draws(text: str) -> int:
+    """An argparse type: a number of ESF draws, 1 to 1000."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 1 <= value <= 1000:
+        raise argparse.ArgumentTypeError(f"{value}: give 1 to 1000 draws")
+    return value
 
 
 def _load_models(spec: str):
@@ -125,7 +142,7 @@ def _run_rank(args) -> int:
     models = _load_models(args.models)
     loaded = load_candidates(args.inputs, args.spectra)
     ranking = rank(models, args.action, loaded, top=args.top, n_jobs=args.jobs,
-                   models_name=args.models)
+                   models_name=args.models, esf_draws=args.esf_draws)
     text = {"table": ranking.to_table, "json": ranking.to_json,
             "html": ranking.to_html}[args.format]()
     if args.output is not None:
@@ -152,7 +169,8 @@ def _run_train(args) -> int:
     materials = args.materials.split(",") if args.materials else None
     model = train_action(args.action, args.suitable, args.unsuitable, args.output,
                          spectra=args.spectra, materials=materials, schedule=args.schedule,
-                         seed=args.seed, progress=sys.stderr.isatty())
+                         seed=args.seed, progress=sys.stderr.isatty(),
+                         **({"esf_draws": args.esf_draws} if args.esf_draws else {}))
     parts = " and ".join(m for m in ("shape", "material") if getattr(model, m) is not None)
     print(f"trained {model.action!r} ({parts}); model set {args.output} now has "
           f"{', '.join(_load_models(str(args.output)).actions)}")

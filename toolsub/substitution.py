@@ -179,9 +179,12 @@ def format_score(x: float | None) -> str:
 
 
 def rank(models: ModelSet, action: str, loaded: LoadedCandidates, top: int | None = None,
-         n_jobs: int = 1, models_name: str = "") -> Ranking:
-    """Score ``loaded`` candidates with ``models[action]`` and rank them."""
+         n_jobs: int = 1, models_name: str = "", esf_draws: int | None = None) -> Ranking:
+    """Score ``loaded`` candidates with ``models[action]`` and rank them; ``esf_draws``
+    overrides the number of ESF draws the shape model averages (default: its own)."""
     model = models[action]
+    if esf_draws is not None:
+        model = model.with_esf_draws(esf_draws)
     if not loaded.candidates:
         raise ToolsubError("no candidates to rank" + (
             f" ({len(loaded.problems)} inputs had problems)" if loaded.problems else ""))

@@ -151,6 +151,16 @@ class ToolModel:
         parts = [m for m in MODALITIES if getattr(self, m) is not None]
         return f"ToolModel({self.action!r}, {' + '.join(parts)})"
 
+    def with_esf_draws(self, draws: int) -> ToolModel:
+        """This model with its shape step averaging ``draws`` ESF draws (same seed): a score
+        that depends less on the draw, for ``draws`` times the ESF time (``make
+        bench-stability`` measures both)."""
+        if self.shape is None or not isinstance(self.shape.step, EsfStep):
+            return self
+        step = EsfStep(seed=self.shape.step.seed, draws=draws)
+        return ToolModel(self.action, ModalityModel(self.shape.scorer, step,
+                                                    self.shape.training_data), self.material)
+
     @classmethod
     def from_published(cls, action: str) -> ToolModel:
         """The authors' released networks for ``action`` (``make data`` converts them)."""

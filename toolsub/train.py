@@ -44,12 +44,19 @@ def suitable_materials_for(action: str, materials: Sequence[str] | None) -> froz
                        f"with --materials (from {', '.join(table.materials)})")
 
 
+#: ESF draws averaged per cloud by models that ``toolsub train`` makes (see the README's
+#: ESF-stability table for why).
+DEFAULT_ESF_DRAWS = 1
+
+
 def train_action(action: str, suitable: Sequence[str | os.PathLike],
                  unsuitable: Sequence[str | os.PathLike], models: str | os.PathLike, *,
                  spectra: str | os.PathLike | None = None,
                  materials: Sequence[str] | None = None, schedule: str = "fast",
-                 seed: int = 0, progress: bool = False) -> ToolModel:
-    """Fit and save the tool model of ``action``; returns it."""
+                 seed: int = 0, esf_draws: int = DEFAULT_ESF_DRAWS,
+                 progress: bool = False) -> ToolModel:
+    """Fit and save the tool model of ``action``; returns it. The shape network trains on,
+    and later scores, ESF averaged over ``esf_draws`` seeded draws per cloud."""
     from toolsub.models import MATERIAL_DUAL, SHAPE_DUAL, DualScorer
 
     action = action.strip().lower()
@@ -66,7 +73,7 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     both = sorted({f.resolve() for f in good} & {f.resolve() for f in bad})
     if both:
         raise ToolsubError(f"{both[0]}: given as both suitable and unsuitable")
-    step = EsfStep(seed=0, draws=1)
+    step = EsfStep(seed=0, draws=esf_draws)
     X = Features("esf", cached_esf(files, step, progress=progress))
     y = np.array([1] * len(good) + [0] * len(bad))
     names = [str(f) for f in files]

@@ -59,8 +59,10 @@ def exp1_table(results: Path) -> str:
     summary = pd.read_csv(results / "exp1" / "summary.csv")
     timing = pd.read_csv(results / "exp1" / "timing.csv").set_index("method")
     means = summary[summary["action"] == "mean"]
+    views_file = results / "exp1" / "views_summary.csv"
+    views = pd.read_csv(views_file) if views_file.is_file() else None
     lines = ["| method | protocol | mean accuracy (SD over seeds) | seeds | paper | "
-             "s per object (paper) |", "|---|---|---:|---:|---:|---:|"]
+             "s per object (paper) | on simulated views |", "|---|---|---:|---:|---:|---:|---:|"]
     for method in EXP1_METHODS:
         for protocol in ("paper", "clean"):
             row = means[(means["method"] == method) & (means["protocol"] == protocol)]
@@ -70,11 +72,25 @@ def exp1_table(results: Path) -> str:
             seconds = timing.loc[method, "total_s_per_object"] if method in timing.index \
                 else float("nan")
             paper_time = PAPER_TIME.get(method if method != "published" else "dual")
+            on_views = float("nan")
+            if views is not None:
+                v = views[(views["method"] == method) & (views["protocol"] == protocol) &
+                          (views["action"] == "mean")]
+                on_views = float(v["accuracy"].iloc[0]) if len(v) else on_views
             lines.append(f"| {NAMES[method]} | {protocol} | {_pct(r['accuracy'])} "
                          f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | "
                          f"{_pct(PAPER_EXP1.get('dual' if method == 'published' else method))} | "
                          f"{seconds:.3f} "
-                         f"({paper_time if paper_time else '-'}) |")
+                         f"({paper_time if paper_time else '-'}) | {_pct(on_views)} |")
+    robust_run = _run(results, 1).get("robust") or {}
+    if views is not None and robust_run:
+        lines += ["", f"On simulated views: the same networks scoring toolsub's ESF (mean of "
+                  f"{robust_run['step']['draws']} draws) of {robust_run['views']['views']} "
+                  f"simulated single views of each of the 30 test objects (at most "
+                  f"{robust_run['views']['points']} points, depth noise "
+                  f"{robust_run['views']['depth_noise']} of the diagonal; "
+                  f"`results/exp1/views_summary.csv`); the superquadric baseline is not run "
+                  f"on them."]
     per_action = summary[(summary["protocol"] == "clean") & (summary["action"] != "mean")]
     wide = per_action.pivot(index="method", columns="action", values="accuracy")
     lines += ["", "Per action, clean protocol (mean over seeds):", "",
@@ -138,6 +154,54 @@ def exp3_table(results: Path) -> str:
     return "\n".join(lines)
 
 
+#: The robust methods' goals (issue "shape scorers that survive partial clouds"): on the
+#: real-object sets, combined Hit@1 and Hit@5, shape-only Hit@5; experiment-1 accuracy lost.
+ROBUST_GOALS = {"combined Hit@1": 0.60, "combined Hit@5": 0.95, "shape Hit@5": 0.90,
+                "exp. 1 loss": 0.03}
+
+
+def robust_goals(results: Path) -> str | None:
+    """Goal against reached, per robust method (draw 0 and the mean of the extra draws), or
+    None when the robust methods were not run."""
+    from toolsub.experiments.robust import METHODS
+
+    s1 = pd.read_csv(results / "exp1" / "summary.csv")
+    s3 = pd.read_csv(results / "exp3" / "summary.csv")
+    if not set(METHODS) & set(s3["method"]):
+        return None
+
+    def hit(method, condition, metric, protocol="toolsub-esf-stable"):
+        part = s3[(s3["protocol"] == protocol) & (s3["method"] == method) &
+                  (s3["condition"] == condition)]
+        if not len(part):
+            return "-"
+        r = part.iloc[0]
+        return f"{_pct(r[metric])} ({_pct(r[metric + '_draws_mean'])})"
+
+    def exp1(method):
+        part = s1[(s1["protocol"] == "clean") & (s1["action"] == "mean")].set_index("method")
+        if method not in part.index or "dual" not in part.index:
+            return "-"
+        return f"{100 * (part.loc[method, 'accuracy'] - part.loc['dual', 'accuracy']):+.1f} pts"
+
+    g = ROBUST_GOALS
+    lines = [f"| shape scorer (material: released) | combined Hit@1 (goal {_pct(g['combined Hit@1'])}) "
+             f"| combined Hit@5 (goal {_pct(g['combined Hit@5'])}) | shape Hit@5 (goal "
+             f"{_pct(g['shape Hit@5'])}) | exp. 1 clean accuracy vs retrained Dual NN (goal "
+             f"no worse than -{100 * g['exp. 1 loss']:.0f} pts) |", "|---|---:|---:|---:|---:|"]
+    rows = [("published", "authors-esf", "released, authors' ESF (the paper's pipeline)"),
+            ("published", "toolsub-esf-stable", "released, toolsub's stable ESF")]
+    rows += [(m, "toolsub-esf-stable", NAMES[m]) for m in METHODS]
+    for method, protocol, label in rows:
+        lines.append(f"| {label} | {hit(method, 'combined', 'hit@1', protocol)} | "
+                     f"{hit(method, 'combined', 'hit@5', protocol)} | "
+                     f"{hit(method, 'shape', 'hit@5', protocol)} | "
+                     f"{exp1(method) if method in METHODS else '-'} |")
+    lines += ["", "Hit rates: draw 0 of experiment 3 (the mean over its extra draws in "
+              "brackets), real single-view clouds."]
+    return "\n".join(lines)
+
+
 def ablation_table(results: Path) -> str | None:
     """The experiment-1 ablation (``make exp1-ablation``), or None when it was not run."""
     folder = results / "exp1_ablation"
@@ -153,12 +217,25 @@ def ablation_table(results: Path) -> str | None:
     for _, r in table.iterrows():
         diff = "-" if pd.isna(r.get("difference")) else f"{100 * r['difference']:+.1f} pts"
         p = "-" if pd.isna(r.get("p_paired")) else f"{r['p_paired']:.3f}"
+        sd = "-" if pd.isna(r["sd"]) else f"{100 * r['sd']:.1f}"
         lines.append(f"| {r['factor']} | {r['level']} | {int(r['seeds'])} | "
-                     f"{_pct(r['accuracy'])} | {100 * r['sd']:.1f} | "
+                     f"{_pct(r['accuracy'])} | {sd} | "
                      f"{_pct(r['min'])} - {_pct(r['max'])} | {diff} | {p} | "
                      f"{100 * r['gap_to_released']:.1f} pts |")
     seconds = sum(run["seconds"].values())
     cells = run.get("cells") or {}
+    others = table[table["variant"] != "baseline"].dropna(subset=["difference"])
+    if len(others):
+        top = others.loc[others["accuracy"].idxmax()]
+        significant = others[others["p_paired"] < 0.01]
+        lines += ["", f"Best variant: {top['factor']} = {top['level']} "
+                  f"({_pct(top['accuracy'])}, {100 * top['difference']:+.1f} pts against the "
+                  f"baseline), {100 * top['gap_to_released']:.1f} pts below the released "
+                  f"networks. Variants that differ from the baseline at p < 0.01 (paired over "
+                  f"seeds): " + (", ".join(f"{r.factor} = {r.level} "
+                                           f"({100 * r.difference:+.1f} pts)"
+                                           for r in significant.itertuples())
+                                 if len(significant) else "none") + "."]
     lines += ["", "Selection on the test set: expected mean accuracy when each action keeps "
               "the best of N baseline seeds by its test accuracy: " +
               ", ".join(f"N = {int(r['n'])}: {_pct(r['accuracy'])}" for _, r in best.iterrows())
@@ -191,6 +268,10 @@ def build(results: Path, figures_link: str = "docs/figures") -> Report:
         exp1_table(results), "", "### Experiment 2: material matching, 58 unseen readings", "",
         exp2_table(results), "", "### Experiment 3: combined reasoning, 30 real objects", "",
         exp3_table(results), ""])
+    goals = robust_goals(results)
+    if goals:
+        readme += "\n".join(["", "### Beyond the paper: robust shape scorers against their "
+                              "goals", "", goals, ""])
     ablation = ablation_table(results)
     if ablation:
         readme += "\n".join(["", "### Training fidelity: the experiment-1 ablation", "",

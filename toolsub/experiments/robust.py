@@ -55,16 +55,21 @@ def base_method(method: str) -> str:
     return method.split("+")[0]
 
 
+def settings_meta(quick: bool = False) -> dict:
+    """The ESF step and the view settings of a run (for its run.json)."""
+    step, views = (QUICK_STEP, QUICK_VIEW_SETTINGS) if quick else (STABLE_STEP, VIEW_SETTINGS)
+    return {"step": step.to_meta(), "views": views.to_meta(), "view_seed": VIEW_SEED}
+
+
 def feature_cells(names, data: str, folder: Path, quick: bool = False) -> list[Cell]:
     """Cells that compute the stable ESF of each named cloud and of its simulated views."""
     names = sorted(set(names))
-    step, views = (QUICK_STEP, QUICK_VIEW_SETTINGS) if quick else (STABLE_STEP, VIEW_SETTINGS)
+    meta = settings_meta(quick)
     cells = []
     for i in range(0, len(names), CHUNK):
         chunk = names[i:i + CHUNK]
         params = {"names": chunk, "data": data, "chunk": i // CHUNK,
-                  "step": step.to_meta(), "views": views.to_meta(),
-                  "view_seed": VIEW_SEED,
+                  "step": meta["step"], "views": meta["views"], "view_seed": VIEW_SEED,
                   "clouds_sha": [sha256_file(datasets.cloud_path(n)) for n in chunk]}
         key = Cell("exp1", "esf-views", params).key
         path = Path(folder) / f"esf-views-{key}.npz"
@@ -134,6 +139,15 @@ class FeatureBank:
             picked += where[name]
             owner += [k] * len(where[name])
         return self.features[picked], np.array(owner)
+
+
+    def view_rows(self, objects) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(features, index into objects, view number)`` of every simulated view."""
+        position = {name: k for k, name in enumerate(objects)}
+        keep = [i for i, (name, view) in enumerate(zip(self.names, self.views))
+                if view >= 0 and str(name) in position]
+        return (self.features[keep], np.array([position[str(self.names[i])] for i in keep]),
+                self.views[keep])
 
 
 def training_data(method: str, bank: FeatureBank, table) -> tuple[Features, np.ndarray,

@@ -42,9 +42,9 @@ def work(cell) -> pd.DataFrame:
         train = datasets.shape_train(p["action"], clean=p["protocol"] == "clean")
         test = datasets.shape_test(p["action"])
         start = time.perf_counter()
+        bank = robust.FeatureBank.read(p["features"]) if p.get("features") else None
         if cell.method in NETWORK_METHODS:
             if cell.method in robust.METHODS:
-                bank = robust.FeatureBank.read(p["features"])
                 X, y, groups = robust.training_data(cell.method, bank, train)
                 x_test = robust.test_features(bank, test.objects)
             else:
@@ -69,9 +69,23 @@ def work(cell) -> pd.DataFrame:
         start = time.perf_counter()
         scores = scorer.score(x_test)
         per_object = (time.perf_counter() - start) / len(test)
-    return score_rows(p["protocol"], cell.method, p["seed"], p["action"], test.objects,
-                      test.labels, scores, fit_seconds=fit_seconds,
-                      score_seconds_per_object=per_object)
+        frame = score_rows(p["protocol"], cell.method, p["seed"], p["action"], test.objects,
+                           test.labels, scores, fit_seconds=fit_seconds,
+                           score_seconds_per_object=per_object, input="complete", view=-1)
+        if bank is not None and cell.method != "superquadric":
+            frame = pd.concat([frame, _view_rows(p, cell.method, scorer, bank, test)],
+                              ignore_index=True)
+    return frame
+
+
+def _view_rows(p: dict, method: str, scorer, bank, test) -> pd.DataFrame:
+    """Scores of the test objects' simulated views (toolsub's stable ESF of each view): how
+    a scorer copes with partial clouds of objects it was never trained on."""
+    X, owner, views = bank.view_rows(list(test.objects))
+    return score_rows(p["protocol"], method, p["seed"], p["action"],
+                      np.asarray(test.objects)[owner], np.asarray(test.labels)[owner],
+                      scorer.score(Features("esf", X)), fit_seconds=np.nan,
+                      score_seconds_per_object=np.nan, input="view", view=views)
 
 
 def _network(method: str, p: dict):
