@@ -34,7 +34,7 @@ def quick_results(tmp_path_factory):
     logs = {name: run_driver(name, results) for name in ("exp1", "exp2", "exp3")}
     # Two variants beside the baseline: one that trains (redraw), one that rescores its fit.
     logs["exp1_ablation"] = run_driver("exp1_ablation", results, VARIANTS="redraw,mc-dropout",
-                                       SEEDS="2")
+                                       SEEDS="2", MATERIAL_SEEDS="1")
     return results, logs
 
 
@@ -178,6 +178,13 @@ def test_quick_ablation_writes_its_tables(quick_results):
     assert list(best["n"]) == [1, 2] and best["accuracy"].is_monotonic_increasing
     run = json.loads((folder / "run.json").read_text())
     assert abs(run["released_accuracy"] - 0.7944) < 1e-3
+    assert abs(run["material_released_accuracy"] - 296 / 348) < 1e-4
+    material = pd.read_csv(folder / "material_variants.csv")
+    assert list(material["variant"]) == ["baseline", "redraw", "mc-dropout"]
+    material_scores = pd.read_csv(folder / "material_scores.csv")
+    # Each of the 58 readings is scored once per variant and action, by the fold holding it out.
+    assert len(material_scores) == 3 * 6 * 58 and material_scores.groupby(
+        ["method", "action"])["item"].nunique().eq(58).all()
 
 
 @pytest.mark.data

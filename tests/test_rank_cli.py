@@ -87,6 +87,29 @@ def test_json_is_the_documented_schema(world, tmp_path, capsys):
     assert data["provenance"]["material"]["training_data"]["materials"] == ["metal"]
 
 
+def test_esf_draws_are_averaged_when_asked_and_recorded(world, tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert main(rank_args(world, "--format", "json", "-o", str(out), "--esf-draws", "4")) == 0
+    data = json.loads(out.read_text())
+    assert data["provenance"]["shape"]["features"] == {"kind": "esf", "seed": 0, "draws": 4}
+    assert data["candidates"][0]["name"].startswith("long")
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_info:
+        main(rank_args(world, "--esf-draws", "0"))
+    assert exit_info.value.code == 2
+    assert "give 1 to 1000 draws" in capsys.readouterr().err
+
+
+def test_train_with_averaged_esf_records_it_in_the_manifest(world, tmp_path):
+    models = tmp_path / "models"
+    assert main(["train", "--action", "roll", "--suitable", str(world / "good"),
+                 "--unsuitable", str(world / "bad"), "-o", str(models), "--esf-draws",
+                 "3"]) == 0
+    manifest = json.loads((models / "manifest.json").read_text())
+    assert [e["features"] for e in manifest["models"]] == [{"kind": "esf", "seed": 0,
+                                                            "draws": 3}]
+
+
 def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_path):
     cache = Path(os.environ.get("TOOLSUB_CACHE", Path.home() / ".cache" / "toolsub")) / "esf"
     before = len(list(cache.glob("*.npy")))

@@ -90,6 +90,17 @@ OPTIONAL_VARIANTS = (
 )
 
 
+#: The material study: the dual material network on experiment 2's protocol (the readings
+#: here pooled and split by object; SMM50, the released networks' training set, is absent).
+MATERIAL_VARIANTS = (
+    BASELINE,
+    Variant("redraw", "pair redraw", "new pairs every epoch", config={"redraw_pairs": True}),
+    Variant("l2=0", "head L2 lambda", "0", config={"l2_head": 0.0}),
+    Variant("mc-dropout", "dropout at scoring", f"mean of {DROPOUT_PASSES} passes",
+            scoring="mc-dropout"),
+)
+
+
 def select(variants, names, optional=OPTIONAL_VARIANTS) -> tuple[Variant, ...]:
     """The variants named (the baseline always included), or all of ``variants`` when none
     is; ``optional`` ones run only when named. A ValueError lists the known names."""
@@ -103,19 +114,26 @@ def select(variants, names, optional=OPTIONAL_VARIANTS) -> tuple[Variant, ...]:
     return tuple(v for v in variants if v.name == BASELINE.name or v.name in names)
 
 
-def training_cells(variants, seeds, data: str, quick: bool = False) -> list[Cell]:
-    """One cell per (training signature, action, seed), listing the variants it scores."""
+def _fits(variants, base_config, quick: bool):
+    """Per training signature: ``(its variants, config, schedule name)``."""
     groups: dict[tuple, list[Variant]] = {}
     for variant in variants:
         groups.setdefault(variant.training_signature(), []).append(variant)
-    cells = []
     for members in groups.values():
         first = members[0]
-        config = replace(SHAPE_DUAL, **first.config)
+        config = replace(base_config, **first.config)
         schedule = first.schedule
         if quick:
             config, schedule = replace(config, schedules=Schedules(quick=QUICK_SCHEDULE)), "quick"
         config.schedules[schedule]  # an unknown schedule fails here, listing the known ones
+        yield members, config, schedule
+
+
+def training_cells(variants, seeds, data: str, quick: bool = False) -> list[Cell]:
+    """One cell per (training signature, action, seed), listing the variants it scores."""
+    cells = []
+    for members, config, schedule in _fits(variants, SHAPE_DUAL, quick):
+        first = members[0]
         count = min(v.seeds or len(seeds) for v in members)
         for action in ACTIONS:
             train = datasets.shape_train(action, clean=first.protocol == "clean")
@@ -160,6 +178,65 @@ def work(cell: Cell) -> pd.DataFrame:
                                      test.objects, test.labels, scores,
                                      fit_seconds=fit_seconds, epochs=len(
                                          scorer.history_.train_loss)))
+    return pd.concat(frames, ignore_index=True)
+
+
+def material_cells(variants, seeds, data: str, folds: int, quick: bool = False) -> list[Cell]:
+    """The material study's cells: per training signature, seed, fold and action."""
+    from toolsub.actions import default_table
+    from toolsub.experiments import material
+    from toolsub.models.config import MATERIAL_DUAL
+
+    pool = material.training_pool().readings
+    test = datasets.material_test()
+    table = default_table()
+    protocol = material.protocol_name()
+    # With SMM50 there is one split (train on it, test on the 58); without it, K folds.
+    fold_numbers = range(folds) if protocol == "pooled-kfold" else [-1]
+    cells = []
+    for members, config, schedule in _fits(variants, MATERIAL_DUAL, quick):
+        for seed in seeds:
+            for fold in fold_numbers:
+                for action in ACTIONS:
+                    cells.append(Cell("exp1-ablation", "material", {
+                        "action": action, "seed": int(seed), "fold": fold, "folds": folds,
+                        "protocol": protocol, "data": data,
+                        "config": config_to_dict(config), "schedule": schedule,
+                        "variants": [[v.name, v.scoring, v.anchor] for v in members],
+                        "suits": sorted(table.suits[action]),
+                        "data_sha": digest(pool.spectra, *pool.objects, *pool.materials),
+                        "test_sha": digest(test.spectra, *test.objects, *test.materials)}))
+    return cells
+
+
+def material_work(cell: Cell) -> pd.DataFrame:
+    """Train one material dual network on a fold and score its held-out test readings."""
+    from toolsub.experiments import material
+    from toolsub.features.spectra import first_derivative
+    from toolsub.models import DualScorer
+
+    p = cell.params
+    with datasets.using_data_root(p["data"]):
+        train, test = material.split(p)
+        x_train = Features("spectrum-derivative",
+                           first_derivative(train.spectra, train.wavelengths))
+        x_test = Features("spectrum-derivative", first_derivative(test.spectra, test.wavelengths))
+        y_train = np.isin(train.materials, p["suits"]).astype(int)
+        y_test = np.isin(test.materials, p["suits"]).astype(int)
+        start = time.perf_counter()
+        scorer = DualScorer(config_from_dict(p["config"]), schedule=p["schedule"],
+                            random_state=p["seed"])
+        scorer.fit(x_train, y_train, groups=train.objects)
+        fit_seconds = time.perf_counter() - start
+        release_tensorflow()
+        frames = []
+        for name, scoring, _ in p["variants"]:
+            scores = scorer.suitability_with_dropout(x_test, DROPOUT_PASSES, p["seed"]) \
+                if scoring == "mc-dropout" else scorer.score(x_test)
+            frames.append(score_rows(p["protocol"], name, p["seed"], p["action"],
+                                     list(test.objects), y_test, scores, fold=p["fold"],
+                                     material=test.materials, fit_seconds=fit_seconds,
+                                     epochs=len(scorer.history_.train_loss)))
     return pd.concat(frames, ignore_index=True)
 
 
