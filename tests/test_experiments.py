@@ -32,8 +32,9 @@ def run_driver(name: str, results: Path, **env) -> str:
 def quick_results(tmp_path_factory):
     results = tmp_path_factory.mktemp("results")
     logs = {name: run_driver(name, results) for name in ("exp1", "exp2", "exp3")}
-    # Two variants beside the baseline: one that trains (redraw), one that rescores its fit.
-    logs["exp1_ablation"] = run_driver("exp1_ablation", results, VARIANTS="redraw,mc-dropout",
+    # One variant beside the baseline, rescoring its fit (the variants that train are tested
+    # in test_models and test_ablation).
+    logs["exp1_ablation"] = run_driver("exp1_ablation", results, VARIANTS="mc-dropout",
                                        SEEDS="2", MATERIAL_SEEDS="1")
     return results, logs
 
@@ -155,7 +156,7 @@ def test_notebooks_execute_on_the_results_and_the_report_builds(quick_results, t
     assert "296 of 348" in report.readme and "QUICK" in report.readme
     assert "Dual NN, stable ESF + simulated views (toolsub)" in report.readme
     assert "### Training fidelity: the experiment-1 ablation" in report.readme
-    assert "| pair redraw | new pairs every epoch | 2 |" in report.readme
+    assert "| dropout at scoring | mean of 30 passes | 2 |" in report.readme
     assert "![robust_exp3.png](docs/figures/robust_exp3.png)" in report.readme
     assert "| Exp. 2, Dual NN, mean accuracy | 85.0 % | 85.1 % |" in report.reproduction
 
@@ -165,10 +166,10 @@ def test_quick_ablation_writes_its_tables(quick_results):
     results, _ = quick_results
     folder = results / "exp1_ablation"
     table = pd.read_csv(folder / "variants.csv")
-    assert list(table["variant"]) == ["baseline", "redraw", "mc-dropout"]
+    assert list(table["variant"]) == ["baseline", "mc-dropout"]
     assert (table["seeds"] == 2).all() and table["accuracy"].between(0, 1).all()
     scores = pd.read_csv(folder / "scores.csv")
-    assert len(scores) == 3 * 2 * 6 * 30              # variants x seeds x actions x objects
+    assert len(scores) == 2 * 2 * 6 * 30              # variants x seeds x actions x objects
     # Rescoring with dropout shares the baseline's fit: the same seconds, other scores.
     base = scores[scores["method"] == "baseline"].reset_index(drop=True)
     mc = scores[scores["method"] == "mc-dropout"].reset_index(drop=True)
@@ -180,10 +181,10 @@ def test_quick_ablation_writes_its_tables(quick_results):
     assert abs(run["released_accuracy"] - 0.7944) < 1e-3
     assert abs(run["material_released_accuracy"] - 296 / 348) < 1e-4
     material = pd.read_csv(folder / "material_variants.csv")
-    assert list(material["variant"]) == ["baseline", "redraw", "mc-dropout"]
+    assert list(material["variant"]) == ["baseline", "mc-dropout"]
     material_scores = pd.read_csv(folder / "material_scores.csv")
     # Each of the 58 readings is scored once per variant and action, by the fold holding it out.
-    assert len(material_scores) == 3 * 6 * 58 and material_scores.groupby(
+    assert len(material_scores) == 2 * 6 * 58 and material_scores.groupby(
         ["method", "action"])["item"].nunique().eq(58).all()
 
 

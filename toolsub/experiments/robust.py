@@ -40,8 +40,8 @@ VIEW_SETTINGS = ViewSettings()
 #: Base of the per-cloud view seeds (each cloud's seed also mixes in its name).
 VIEW_SEED = 0
 #: QUICK=1: few draws and views, small views (every code path in seconds, no meaning).
-QUICK_STEP = EsfStep(seed=0, draws=2)
-QUICK_VIEW_SETTINGS = ViewSettings(views=2, points=800)
+QUICK_STEP = EsfStep(seed=0, draws=1)
+QUICK_VIEW_SETTINGS = ViewSettings(views=1, points=500)
 METHODS = ("dual+stable", "dual+views", "simple+views")
 CHUNK = 16
 
