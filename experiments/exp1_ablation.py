@@ -47,8 +47,10 @@ def chosen_variants(variants, optional=ablation.OPTIONAL_VARIANTS) -> tuple:
     if unknown:
         raise ToolsubError(f"VARIANTS: unknown {unknown}; the variants are "
                            f"{', '.join(sorted(known))}")
-    here = {v.name for v in (*variants, *optional)}
-    return ablation.select(variants, [n for n in names if n in here], optional)
+    here = [n for n in names if n in {v.name for v in (*variants, *optional)}]
+    if names and not here:  # only the other study's variants were named: its baseline alone
+        return (ablation.BASELINE,)
+    return ablation.select(variants, here, optional)
 
 
 def material_settings(settings: Settings) -> tuple[tuple[int, ...], int]:
