@@ -76,3 +76,22 @@ def test_variant_table_pairs_seeds_and_reports_the_gap():
     best = ablation.best_of_n(scores, "baseline", [1, 2, 4, 9])
     assert list(best["n"]) == [1, 2, 4]                   # 9 > the 4 seeds run
     assert best["accuracy"].iloc[0] == pytest.approx(base["accuracy"])
+
+
+def test_variants_named_in_the_environment_apply_to_each_study(monkeypatch):
+    from experiments.exp1_ablation import chosen_variants
+    from toolsub.errors import ToolsubError
+
+    monkeypatch.setenv("VARIANTS", "pairing=same-label")
+    assert [v.name for v in chosen_variants(ablation.SHAPE_VARIANTS)] == [
+        "baseline", "pairing=same-label"]
+    assert [v.name for v in chosen_variants(ablation.MATERIAL_VARIANTS, optional=())] == [
+        "baseline"]
+    monkeypatch.setenv("VARIANTS", "redraw")
+    assert [v.name for v in chosen_variants(ablation.MATERIAL_VARIANTS, optional=())] == [
+        "baseline", "redraw"]
+    monkeypatch.setenv("VARIANTS", "pairing=magic")
+    with pytest.raises(ToolsubError, match="unknown"):
+        chosen_variants(ablation.SHAPE_VARIANTS)
+    monkeypatch.delenv("VARIANTS")
+    assert len(chosen_variants(ablation.SHAPE_VARIANTS)) == len(ablation.SHAPE_VARIANTS)
