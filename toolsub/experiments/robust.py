@@ -1,6 +1,6 @@
 """Beyond the paper: shape scorers trained for partial, noisy clouds (experiments 1 and 3).
 
-Two methods, rows of ``make exp1`` and ``make exp3`` beside the paper's:
+Three methods, rows of ``make exp1`` and ``make exp3`` beside the paper's:
 
 ``dual+stable``
     the paper's dual network, trained and scored on toolsub's ESF of the clouds themselves,
@@ -11,9 +11,11 @@ Two methods, rows of ``make exp1`` and ``make exp3`` beside the paper's:
     :data:`VIEW_SETTINGS` simulated single views of it (:mod:`toolsub.features.views`), all
     rows of one object in one group, so the validation split never cuts an object's views.
 
-``simple+views`` is the Simple NN baseline trained on the same rows. Both are tested on the
-stable ESF of the 30 complete test clouds (experiment 1) and of the 30 real single-view clouds
-(experiment 3). The features are computed once, in cells of their own, into
+``simple+views``
+    the Simple NN baseline trained on the same rows as ``dual+views``.
+
+All three are tested on the stable ESF of the 30 complete test clouds (experiment 1; the
+simulated views of those clouds too) and of the 30 real single-view clouds (experiment 3). The features are computed once, in cells of their own, into
 ``results/exp1/features/*.npz``, keyed by each cloud's content and the settings.
 """
 
