@@ -83,7 +83,7 @@ def test_json_is_the_documented_schema(world, tmp_path, capsys):
     assert set(first) == {"rank", "name", "combined", "shape", "material", "basis"}
     assert first["rank"] == 1 and first["name"].startswith("long")
     assert first["combined"] == pytest.approx(first["shape"] * first["material"], rel=1e-4)
-    assert data["provenance"]["shape"]["features"] == {"kind": "esf", "seed": 0, "draws": 1}
+    assert data["provenance"]["shape"]["features"] == {"kind": "esf", "seed": 0, "draws": 8}
     assert data["provenance"]["material"]["training_data"]["materials"] == ["metal"]
 
 

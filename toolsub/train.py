@@ -24,7 +24,8 @@ import numpy as np
 from toolsub.actions import default_table
 from toolsub.errors import ToolsubError
 from toolsub.features.cache import cached_esf
-from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, EsfStep, Features
+from toolsub.features.steps import (SCIO_WAVELENGTHS, STABLE_ESF_DRAWS, DerivativeStep, EsfStep,
+                                    Features)
 from toolsub.substitution import cloud_files
 from toolsub.toolmodel import MANIFEST, ModalityModel, ModelSet, ToolModel, fingerprint
 
@@ -44,9 +45,10 @@ def suitable_materials_for(action: str, materials: Sequence[str] | None) -> froz
                        f"with --materials (from {', '.join(table.materials)})")
 
 
-#: ESF draws averaged per cloud by models that ``toolsub train`` makes (see the README's
-#: ESF-stability table for why).
-DEFAULT_ESF_DRAWS = 1
+#: ESF draws averaged per cloud by models that ``toolsub train`` makes, in training and when
+#: they score: a ranking that depends far less on the ESF seed (the README's ESF-stability
+#: table), for 8 times one ESF's time. ``esf_draws=1`` is the paper's single ESF.
+DEFAULT_ESF_DRAWS = STABLE_ESF_DRAWS
 
 
 def train_action(action: str, suitable: Sequence[str | os.PathLike],

@@ -31,12 +31,12 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.experiments.runner import Cell
-from toolsub.features.steps import EsfStep, Features
+from toolsub.features.steps import STABLE_ESF_DRAWS, EsfStep, Features
 from toolsub.features.views import ViewSettings, simulate_views
 from toolsub.io.files import sha256_file, write_atomically
 
 #: ESF draws averaged per descriptor (see ``make bench-stability`` for the choice).
-STABLE_DRAWS = 8
+STABLE_DRAWS = STABLE_ESF_DRAWS
 STABLE_STEP = EsfStep(seed=0, draws=STABLE_DRAWS)
 VIEW_SETTINGS = ViewSettings()
 #: Base of the per-cloud view seeds (each cloud's seed also mixes in its name).

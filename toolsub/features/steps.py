@@ -25,6 +25,10 @@ ESF_KIND = "esf"
 DERIVATIVE_KIND = "spectrum-derivative"
 #: The SCiO's grid: 331 bands, 740-1070 nm, 1 nm apart (what the released networks expect).
 SCIO_WAVELENGTHS = np.arange(740.0, 1071.0)
+#: ESF draws that toolsub's own shape models average per cloud (``toolsub train``, the robust
+#: experiment methods): where the spread of a score across seeds has fallen to about a third
+#: of one draw's, for 8 times one ESF's time (the README's ESF-stability table).
+STABLE_ESF_DRAWS = 8
 # ESF draws of one descriptor use seeds this far apart: glibc's srand(0) and srand(1) give the
 # same sequence, and no two seeds seed, seed + 7919 k can be exactly {0, 1}.
 _DRAW_STRIDE = 7919
