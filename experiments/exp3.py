@@ -9,8 +9,9 @@ score source, seed, action, item, label, and the shape, material and combined sc
 ``set_metrics.csv`` (rank, hit@1, hit@5 per set and condition, every draw), ``sets.csv``,
 ``summary.csv`` (Table I: draw 0, and the spread over the extra draws, the paper beside it;
 ``protocol`` names the shape features: ``authors-esf``, ``toolsub-esf`` or
-``toolsub-esf-stable``; ``method`` the score source: ``published``, ``retrained``, or a robust
-shape method of experiment 1 beside the released material networks),
+``toolsub-esf-stable``; ``method`` the score source: ``published``, ``retrained``, a robust
+shape method of experiment 1 beside the released material networks, or
+``dual+views/material-retrained``: that shape scorer beside experiment 2's material networks),
 ``anova.csv``, ``posthoc.csv``, ``tukey.csv``, ``significant.csv``, ``objects.csv`` (material
 and correct actions of each object), ``thumbnails.npz`` and ``run.json``.
 """
@@ -74,6 +75,12 @@ def sources(settings: Settings) -> dict[tuple[str, int], dict[str, tuple]]:
             if all(s and s.is_file() for s in shapes.values()):
                 out[method, seed] = {a: (load_scorer(s), out["published", 0][a][1])
                                      for a, s in shapes.items()}
+                # And beside the retrained material networks (how much the material
+                # scorer limits the combined ranking).
+                if method == robust.BEST_METHOD and ("retrained", seed) in out:
+                    out[robust.WITH_RETRAINED_MATERIAL, seed] = {
+                        a: (out[method, seed][a][0], out["retrained", seed][a][1])
+                        for a in ACTIONS}
     if len(out) == 1:
         raise MissingDataError(f"no seed has both a clean-protocol shape network in {models1} "
                                f"and a material network in {models2}: run `make exp1 exp2`")

@@ -27,7 +27,9 @@ NAMES = {"dual": "Dual NN, retrained", "published": "Dual NN, released weights",
          "dual+stable": "Dual NN, stable ESF (toolsub)",
          "dual+views": "Dual NN, stable ESF + simulated views (toolsub)",
          "simple+views": "Simple NN, stable ESF + simulated views (toolsub)",
-         "retrained": "Dual NN, retrained (shape and material)"}
+         "retrained": "Dual NN, retrained (shape and material)",
+         "dual+views/material-retrained": "Dual NN, stable ESF + views, beside the retrained "
+                                          "material networks (toolsub)"}
 KEY_FIGURES = ("fig5_shape_accuracy_clean.png", "fig7_material_accuracy.png",
                "fig8_material_shares_published.png", "fig10_rankings.png", "robust_exp3.png",
                "ablation_effects.png")
@@ -38,7 +40,8 @@ EXP1_METHODS = ("dual", "published", "simple", "superquadric", "dual+stable", "d
 EXP3_ROWS = (("authors-esf", "published"), ("authors-esf", "retrained"),
              ("toolsub-esf", "published"), ("toolsub-esf-stable", "published"),
              ("toolsub-esf-stable", "dual+stable"), ("toolsub-esf-stable", "dual+views"),
-             ("toolsub-esf-stable", "simple+views"))
+             ("toolsub-esf-stable", "simple+views"),
+             ("toolsub-esf-stable", "dual+views/material-retrained"))
 
 
 @dataclass(frozen=True)
@@ -163,7 +166,7 @@ ROBUST_GOALS = {"combined Hit@1": 0.60, "combined Hit@5": 0.95, "shape Hit@5": 0
 def robust_goals(results: Path) -> str | None:
     """Goal against reached, per robust method (draw 0 and the mean of the extra draws), or
     None when the robust methods were not run."""
-    from toolsub.experiments.robust import METHODS
+    from toolsub.experiments.robust import METHODS, WITH_RETRAINED_MATERIAL
 
     s1 = pd.read_csv(results / "exp1" / "summary.csv")
     s3 = pd.read_csv(results / "exp3" / "summary.csv")
@@ -185,18 +188,20 @@ def robust_goals(results: Path) -> str | None:
         return f"{100 * (part.loc[method, 'accuracy'] - part.loc['dual', 'accuracy']):+.1f} pts"
 
     g = ROBUST_GOALS
-    lines = [f"| shape scorer (material: released) | combined Hit@1 (goal {_pct(g['combined Hit@1'])}) "
-             f"| combined Hit@5 (goal {_pct(g['combined Hit@5'])}) | shape Hit@5 (goal "
+    lines = [f"| shape scorer (material: the released networks unless said) | combined "
+             f"Hit@1 (goal {_pct(g['combined Hit@1'])}) | combined Hit@5 (goal {_pct(g['combined Hit@5'])}) | shape Hit@5 (goal "
              f"{_pct(g['shape Hit@5'])}) | exp. 1 clean accuracy vs retrained Dual NN (goal "
              f"no worse than -{100 * g['exp. 1 loss']:.0f} pts) |", "|---|---:|---:|---:|---:|"]
     rows = [("published", "authors-esf", "released, authors' ESF (the paper's pipeline)"),
             ("published", "toolsub-esf-stable", "released, toolsub's stable ESF")]
     rows += [(m, "toolsub-esf-stable", NAMES[m]) for m in METHODS]
+    rows += [(WITH_RETRAINED_MATERIAL, "toolsub-esf-stable",
+              NAMES[WITH_RETRAINED_MATERIAL])]
     for method, protocol, label in rows:
         lines.append(f"| {label} | {hit(method, 'combined', 'hit@1', protocol)} | "
                      f"{hit(method, 'combined', 'hit@5', protocol)} | "
                      f"{hit(method, 'shape', 'hit@5', protocol)} | "
-                     f"{exp1(method) if method in METHODS else '-'} |")
+                     f"{exp1(method.split('/')[0]) if method != 'published' else '-'} |")
     lines += ["", "Hit rates: draw 0 of experiment 3 (the mean over its extra draws in "
               "brackets), real single-view clouds."]
     return "\n".join(lines)

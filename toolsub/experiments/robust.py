@@ -45,6 +45,9 @@ VIEW_SEED = 0
 QUICK_STEP = EsfStep(seed=0, draws=1)
 QUICK_VIEW_SETTINGS = ViewSettings(views=1, points=500)
 METHODS = ("dual+stable", "dual+views", "simple+views")
+#: Experiment 3 also pairs this method's shape scorer with the retrained material networks.
+BEST_METHOD = "dual+views"
+WITH_RETRAINED_MATERIAL = f"{BEST_METHOD}/material-retrained"
 CHUNK = 16
 
 
