@@ -236,6 +236,24 @@ def _variant_lines(table: pd.DataFrame, released_label: str) -> list[str]:
     return lines
 
 
+def _ablation_sentence(results: Path) -> str:
+    """What the training-fidelity ablation says about the gap, from its files."""
+    folder = results / "exp1_ablation"
+    if not (folder / "variants.csv").is_file():
+        return "The training-fidelity ablation (`make exp1-ablation`) has not been run."
+    table = pd.read_csv(folder / "variants.csv")
+    best = pd.read_csv(folder / "best_of_n.csv")
+    released = json.loads((folder / "run.json").read_text())["released_accuracy"]
+    base = table[table["variant"] == "baseline"].iloc[0]
+    top = table.loc[table["accuracy"].idxmax()]
+    most = best.iloc[-1]
+    return (f"The training-fidelity ablation (`make exp1-ablation`, {int(base['seeds'])} seeds "
+            f"per variant): baseline {_pct(base['accuracy'])}, best single factor "
+            f"{top['factor']} = {top['level']} at {_pct(top['accuracy'])}, against the "
+            f"released {_pct(released)}; keeping each action's best of {int(most['n'])} "
+            f"seeds by test accuracy gives {_pct(most['accuracy'])}.")
+
+
 def ablation_table(results: Path) -> str | None:
     """The experiment-1 ablation (``make exp1-ablation``), or None when it was not run."""
     folder = results / "exp1_ablation"
@@ -367,9 +385,9 @@ def reproduction_page(results: Path, runs: dict, head: str) -> str:
               "incorrect objects, six distinct correct objects per action) and reports the "
               "spread over further draws. The sets are never tuned toward the paper's numbers.",
               "", "Why retrained networks differ: the released shape weights reach their "
-              "accuracy on the same cells, so the gap to retrained networks lies in training "
-              "(an open issue); the material networks were trained on SMM50, which is not in "
-              "the authors' release."]
+              "accuracy on the same cells, so the gap to retrained networks lies in training; "
+              "the material networks were trained on SMM50, which is not in the authors' "
+              "release. " + _ablation_sentence(results)]
     lines += ["", "The experiments' protocols are described in `toolsub/experiments/` and in "
               "the README; what toolsub found in the authors' data is in "
               "[authors-data.md](authors-data.md)."]
