@@ -95,7 +95,6 @@ OPTIONAL_VARIANTS = (
 MATERIAL_VARIANTS = (
     BASELINE,
     Variant("redraw", "pair redraw", "new pairs every epoch", config={"redraw_pairs": True}),
-    Variant("l2=0", "head L2 lambda", "0", config={"l2_head": 0.0}),
     Variant("mc-dropout", "dropout at scoring", f"mean of {DROPOUT_PASSES} passes",
             scoring="mc-dropout"),
 )
