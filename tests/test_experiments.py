@@ -120,8 +120,9 @@ def test_experiment3_sets_and_table(quick_results):
     assert (correct == 6).all()
     summary = pd.read_csv(results / "exp3" / "summary.csv")
     assert set(summary["condition"]) == set(combined.CONDITIONS)
-    assert set(summary["protocol"]) == {"authors-esf", "toolsub-esf"}
-    assert set(summary["method"]) == {"published", "retrained"}
+    assert set(summary["protocol"]) == {"authors-esf", "toolsub-esf", "toolsub-esf-stable"}
+    assert set(summary["method"]) == {"published", "retrained", "dual+stable", "dual+views",
+                                      "simple+views", "dual+views/material-retrained"}
 
 
 @pytest.mark.data
