@@ -12,7 +12,9 @@ score source, seed, action, item, label, and the shape, material and combined sc
 ``toolsub-esf-stable``; ``method`` the score source: ``published``, ``retrained``, a robust
 shape method of experiment 1 beside the released material networks, or
 ``dual+views/material-retrained``: that shape scorer beside experiment 2's material networks),
-``anova.csv``, ``posthoc.csv``, ``tukey.csv``, ``significant.csv``, ``objects.csv`` (material
+``anova.csv``, ``posthoc.csv``, ``tukey.csv``, ``significant.csv`` (conditions compared within
+each source), ``sources_posthoc.csv`` (the paper's pipeline and the robust shape scorers
+compared, paired over the sets of every draw), ``objects.csv`` (material
 and correct actions of each object), ``thumbnails.npz`` and ``run.json``.
 """
 
@@ -147,6 +149,33 @@ def statistics(metrics: pd.DataFrame) -> dict[str, pd.DataFrame]:
     return {k: pd.concat(v, ignore_index=True) for k, v in out.items()}
 
 
+#: Sources compared with one another (paired over sets): the paper's pipeline, the released
+#: networks on toolsub's stable ESF, and the robust shape scorers.
+COMPARED_SOURCES = (("authors-esf", "published"), ("toolsub-esf-stable", "published"),
+                    *(("toolsub-esf-stable", m) for m in robust.METHODS))
+
+
+def source_comparison(metrics: pd.DataFrame) -> pd.DataFrame:
+    """The compared sources against each other, per condition (combined, shape) and metric:
+    paired t-tests with Holm's correction over every set of every draw (a source's seeds
+    averaged per set)."""
+    frame = metrics.assign(source=metrics["protocol"] + ":" + metrics["method"])
+    keep = {f"{p}:{m}" for p, m in COMPARED_SOURCES}
+    frame = frame[frame["source"].isin(keep)]
+    frame = frame.assign(subject=frame["draw"].astype(str) + ":" + frame["action"] + ":" +
+                         frame["set"].astype(str))
+    out = []
+    for condition in ("combined", "shape"):
+        part = frame[frame["condition"] == condition]
+        if part["source"].nunique() < 2:
+            continue
+        for metric in ("rank", "hit@1", "hit@5"):
+            cells = part.groupby(["subject", "source"], as_index=False)[metric].mean()
+            out.append(stats.paired_posthoc(cells, metric, "subject", "source")
+                       .assign(condition=condition, metric=metric))
+    return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
+
+
 def thumbnails(real, path: Path) -> None:
     """A few hundred points of each real cloud (seeded), for the ranking figure."""
     import io
@@ -220,6 +249,7 @@ def main() -> None:
         write_frame(summary, out / "summary.csv")
     with watch("statistics and thumbnails"):
         write_statistics(statistics(metrics), out)
+        write_frame(source_comparison(metrics), out / "sources_posthoc.csv")
         thumbnails(real, out / "thumbnails.npz")
         write_frame(pd.DataFrame({"item": real.names, "material": real.materials,
                                   "actions": [" ".join(a) for a in real.actions]}),

@@ -204,6 +204,24 @@ def robust_goals(results: Path) -> str | None:
                      f"{exp1(method.split('/')[0]) if method != 'published' else '-'} |")
     lines += ["", "Hit rates: draw 0 of experiment 3 (the mean over its extra draws in "
               "brackets), real single-view clouds."]
+    compared = results / "exp3" / "sources_posthoc.csv"
+    if compared.is_file():
+        table = pd.read_csv(compared)
+        paper = "authors-esf:published"
+        rows = table[((table["a"] == paper) | (table["b"] == paper)) &
+                     (table["p_holm"] < 0.01)]
+        found = []
+        for r in rows.itertuples():
+            other, sign = (r.b, 1) if r.a == paper else (r.a, -1)
+            protocol, method = other.split(":")
+            change = sign * r.mean_b_minus_a
+            amount = f"{change:+.2f}" if r.metric == "rank" else f"{100 * change:+.1f} pts"
+            found.append(f"{NAMES.get(method, method)} on {protocol}, {r.condition} "
+                         f"{r.metric} {amount}")
+        lines += ["", f"Against the paper's pipeline (released networks, authors' ESF), paired "
+                  f"over the {int(table['n'].max())} sets of all draws, Holm-corrected "
+                  f"p < 0.01 (`results/exp3/sources_posthoc.csv`): " +
+                  ("; ".join(found) if found else "no difference") + "."]
     return "\n".join(lines)
 
 
