@@ -203,6 +203,10 @@ def test_experiment3_scores_the_robust_methods_on_stable_features(quick_results)
     views = scores[scores["method"] == "dual+views"].set_index(
         ["protocol", "action", "item"])["material"]
     np.testing.assert_allclose(views.to_numpy(), released.reindex(views.index).to_numpy())
+    compared = pd.read_csv(results / "exp3" / "sources_posthoc.csv")
+    assert set(compared["condition"]) == {"combined", "shape"}
+    assert len(compared) == 2 * 3 * 10                   # 5 sources: 10 pairs per metric
+    assert compared["p_holm"].between(0, 1).all()
 
 
 def test_the_same_seed_gives_the_same_cell(tmp_path):
