@@ -11,7 +11,7 @@ epochs cost 4-5 minutes per fit here. Writes ``results/exp1_ablation/``: ``score
 (``method`` = variant), ``variants.csv`` (mean, SD, min, max over seeds of the six-action
 accuracy, difference from the baseline and its paired p, per-action means, gap to the released
 networks), ``best_of_n.csv`` (the expected accuracy when each action keeps its best of N seeds on
-the test set), ``summary.csv`` (per variant and action), ``material_variants.csv`` and
+the test set, for the baseline and the most accurate variant), ``summary.csv`` (per variant and action), ``material_variants.csv`` and
 ``material_scores.csv`` (the material study: the dual material network on experiment 2's
 protocol, ``MATERIAL_SEEDS`` seeds (default: the run's) x ``FOLDS`` folds (default 3)) and
 ``run.json``. Cells are cached in
@@ -23,6 +23,7 @@ from __future__ import annotations
 import os
 
 import numpy as np
+import pandas as pd
 
 from toolsub import datasets
 from toolsub.errors import ToolsubError
@@ -125,7 +126,11 @@ def main() -> None:
         released = released_accuracy()
         table = ablation.variant_table(scores, variants, released)
         write_frame(table, out / "variants.csv")
-        best = ablation.best_of_n(scores, ablation.BASELINE.name, BEST_OF)
+        # Selection on the test set, for the baseline and for the most accurate variant.
+        top = table.loc[table["accuracy"].idxmax(), "variant"]
+        best = pd.concat([ablation.best_of_n(scores, name, BEST_OF)
+                          for name in dict.fromkeys([ablation.BASELINE.name, top])],
+                         ignore_index=True)
         write_frame(best, out / "best_of_n.csv")
         write_frame(accuracy_summary(scores), out / "summary.csv")
         material_scores = material_frame[SCORE_COLUMNS + ["fold", "material", "fit_seconds",

@@ -177,7 +177,9 @@ def test_quick_ablation_writes_its_tables(quick_results):
     np.testing.assert_array_equal(base["fit_seconds"], mc["fit_seconds"])
     assert not np.allclose(base["score"], mc["score"])
     best = pd.read_csv(folder / "best_of_n.csv")
-    assert list(best["n"]) == [1, 2] and best["accuracy"].is_monotonic_increasing
+    for _, part in best.groupby("variant"):      # the baseline, and the best variant if other
+        assert list(part["n"]) == [1, 2] and part["accuracy"].is_monotonic_increasing
+    assert "baseline" in set(best["variant"])
     run = json.loads((folder / "run.json").read_text())
     assert abs(run["released_accuracy"] - 0.7944) < 1e-3
     assert abs(run["material_released_accuracy"] - 296 / 348) < 1e-4

@@ -195,15 +195,19 @@ def ablation_effects(table: pd.DataFrame, released: float | None = None):
 
 def best_of_n_curve(best: pd.DataFrame, released: float | None = None):
     """The expected accuracy when each action keeps the best of N seeds on the test set
-    (``results/exp1_ablation/best_of_n.csv``), against the released networks."""
+    (``results/exp1_ablation/best_of_n.csv``, one line per variant), against the released
+    networks."""
     figure = new_figure((4.5, 3.2))
     ax = figure.add_subplot()
-    ax.plot(best["n"], best["accuracy"], "o-", color="tab:blue", label="retrained, best of N")
+    for (variant, part), colour in zip(best.groupby("variant", sort=False),
+                                       ("tab:blue", "tab:orange", "tab:green")):
+        ax.plot(part["n"], part["accuracy"], "o-", color=colour,
+                label=f"{variant}, best of N")
     if released is not None:
         ax.axhline(released, color="tab:purple", label=f"released {released:.3f}")
     ax.set_xlabel("seeds tried per action (N), best kept by test accuracy")
     ax.set_ylabel("expected mean accuracy")
-    ax.set_xticks(best["n"])
+    ax.set_xticks(sorted(best["n"].unique()))
     ax.legend(fontsize=8)
     figure.tight_layout()
     return figure

@@ -81,6 +81,9 @@ SHAPE_VARIANTS = (
             protocol="clean"),
     Variant("same-label+redraw", "combined", "same-label pairing, new pairs every epoch",
             config={"pairing": "same-label", "redraw_pairs": True}),
+    Variant("same-label+mc-dropout", "combined",
+            f"same-label pairing, mean of {DROPOUT_PASSES} dropout passes",
+            config={"pairing": "same-label"}, scoring="mc-dropout"),
 )
 #: Run only when named (``VARIANTS=schedule=paper``): the paper's 4000 epochs take 4-5 minutes
 #: per fit here, 4.5 CPU-hours for 10 seeds of the six actions. ``make bench-train`` compares

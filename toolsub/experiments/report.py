@@ -264,12 +264,13 @@ def _ablation_sentence(results: Path) -> str:
     released = json.loads((folder / "run.json").read_text())["released_accuracy"]
     base = table[table["variant"] == "baseline"].iloc[0]
     top = table.loc[table["accuracy"].idxmax()]
-    most = best.iloc[-1]
+    most = best[best["variant"] == top["variant"]]
+    most = (most if len(most) else best).iloc[-1]
     return (f"The training-fidelity ablation (`make exp1-ablation`, {int(base['seeds'])} seeds "
-            f"per variant): baseline {_pct(base['accuracy'])}, best single factor "
-            f"{top['factor']} = {top['level']} at {_pct(top['accuracy'])}, against the "
+            f"per variant): baseline {_pct(base['accuracy'])}, the most accurate variant "
+            f"({top['factor']}: {top['level']}) {_pct(top['accuracy'])}, against the "
             f"released {_pct(released)}; keeping each action's best of {int(most['n'])} "
-            f"seeds by test accuracy gives {_pct(most['accuracy'])}.")
+            f"seeds of {most['variant']} by test accuracy gives {_pct(most['accuracy'])}.")
 
 
 def ablation_table(results: Path) -> str | None:
@@ -285,8 +286,10 @@ def ablation_table(results: Path) -> str | None:
              f"released networks' {_pct(released)} minus the variant's):", ""]
     lines += _variant_lines(table, "the released networks")
     lines += ["", "Selection on the test set: expected mean accuracy when each action keeps "
-              "the best of N baseline seeds by its test accuracy: " +
-              ", ".join(f"N = {int(r['n'])}: {_pct(r['accuracy'])}" for _, r in best.iterrows())
+              "the best of N seeds by its test accuracy: " + "; ".join(
+                  f"{variant}: " + ", ".join(f"N = {int(r['n'])}: {_pct(r['accuracy'])}"
+                                             for _, r in part.iterrows())
+                  for variant, part in best.groupby("variant", sort=False))
               + f"; the released networks: {_pct(released)}."]
     material_file = folder / "material_variants.csv"
     if material_file.is_file():
