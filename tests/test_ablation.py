@@ -87,9 +87,9 @@ def test_variants_named_in_the_environment_apply_to_each_study(monkeypatch):
         "baseline", "pairing=same-label"]
     assert [v.name for v in chosen_variants(ablation.MATERIAL_VARIANTS, optional=())] == [
         "baseline"]
-    monkeypatch.setenv("VARIANTS", "redraw")
+    monkeypatch.setenv("VARIANTS", "mc-dropout")
     assert [v.name for v in chosen_variants(ablation.MATERIAL_VARIANTS, optional=())] == [
-        "baseline", "redraw"]
+        "baseline", "mc-dropout"]
     monkeypatch.setenv("VARIANTS", "pairing=magic")
     with pytest.raises(ToolsubError, match="unknown"):
         chosen_variants(ablation.SHAPE_VARIANTS)

@@ -95,9 +95,10 @@ OPTIONAL_VARIANTS = (
 
 #: The material study: the dual material network on experiment 2's protocol (the readings
 #: here pooled and split by object; SMM50, the released networks' training set, is absent).
+#: Every material fit takes about 13 s here (the 426-284-128 network on the pooled readings),
+#: 180 per trained variant: the study keeps to the variants that share one fit.
 MATERIAL_VARIANTS = (
     BASELINE,
-    Variant("redraw", "pair redraw", "new pairs every epoch", config={"redraw_pairs": True}),
     Variant("mc-dropout", "dropout at scoring", f"mean of {DROPOUT_PASSES} passes",
             scoring="mc-dropout"),
 )
