@@ -136,7 +136,9 @@ def exp3_table(results: Path) -> str:
     random_rows = summary["condition"] == "random"
     # One random row (it does not depend on the source), after the sources' rows.
     chosen = summary[shown.to_numpy() & ~random_rows]
-    chosen = pd.concat([chosen, summary[random_rows].head(1)])
+    paper_random = summary[random_rows & (summary["protocol"] == "authors-esf") &
+                           (summary["method"] == "published")]
+    chosen = pd.concat([chosen, paper_random])
     for _, r in chosen.iterrows():
         paper = PAPER_EXP3.get(r["condition"], {})
         paper_text = f"{_pct(paper['hit@1'])} / {_pct(paper['hit@5'])}" if paper else "-"
@@ -206,23 +208,33 @@ def robust_goals(results: Path) -> str | None:
               "brackets), real single-view clouds."]
     compared = results / "exp3" / "sources_posthoc.csv"
     if compared.is_file():
-        table = pd.read_csv(compared)
-        paper = "authors-esf:published"
-        rows = table[((table["a"] == paper) | (table["b"] == paper)) &
-                     (table["p_holm"] < 0.01)]
-        found = []
-        for r in rows.itertuples():
-            other, sign = (r.b, 1) if r.a == paper else (r.a, -1)
-            protocol, method = other.split(":")
-            change = sign * r.mean_b_minus_a
-            amount = f"{change:+.2f}" if r.metric == "rank" else f"{100 * change:+.1f} pts"
-            found.append(f"{NAMES.get(method, method)} on {protocol}, {r.condition} "
-                         f"{r.metric} {amount}")
-        lines += ["", f"Against the paper's pipeline (released networks, authors' ESF), paired "
-                  f"over the {int(table['n'].max())} sets of all draws, Holm-corrected "
-                  f"p < 0.01 (`results/exp3/sources_posthoc.csv`): " +
-                  ("; ".join(found) if found else "no difference") + "."]
+        lines += ["", *_against_paper(pd.read_csv(compared))]
     return "\n".join(lines)
+
+
+def _against_paper(table: pd.DataFrame) -> list[str]:
+    """Each source's difference from the paper's pipeline (released networks, authors' ESF)
+    in Hit@1 and Hit@5, with its Holm-corrected p (``sources_posthoc.csv``)."""
+    paper = "authors-esf:published"
+    columns = [(c, m) for c in ("combined", "shape") for m in ("hit@1", "hit@5")]
+    rows = {}
+    for r in table[(table["a"] == paper) | (table["b"] == paper)].itertuples():
+        if (r.condition, r.metric) not in columns:
+            continue
+        other, sign = (r.b, 1) if r.a == paper else (r.a, -1)
+        mark = "**" if r.p_holm < 0.01 else ""
+        rows.setdefault(other, {})[r.condition, r.metric] = \
+            f"{mark}{100 * sign * r.mean_b_minus_a:+.1f} pts{mark} (p {r.p_holm:.2g})"
+    lines = [f"Against the paper's pipeline, paired over the {int(table['n'].max())} sets of "
+             "all draws (Holm-corrected; bold: p < 0.01; `results/exp3/sources_posthoc.csv`):",
+             "", "| source (shape features) | " +
+             " | ".join(f"{c} {m.replace('hit', 'Hit')}" for c, m in columns) + " |",
+             "|---|" + "---:|" * len(columns)]
+    for other, cells in rows.items():
+        protocol, method = other.split(":")
+        lines.append(f"| {NAMES.get(method, method)} ({protocol}) | " +
+                     " | ".join(cells.get(c, "-") for c in columns) + " |")
+    return lines
 
 
 def _variant_lines(table: pd.DataFrame, released_label: str) -> list[str]:
