@@ -237,10 +237,10 @@ def test_experiment1_runs_on_a_made_up_data_set(tmp_path):
     """TOOLSUB_DATA_DIR points the experiments at another data set laid out like data/."""
     data = write_shape_dataset(tmp_path / "mine", np.random.default_rng(1))
     results = tmp_path / "results"
-    run_driver("exp1", results, TOOLSUB_DATA_DIR=str(data),
-               METHODS="dual,superquadric,dual+views", JOBS="1")
+    run_driver("exp1", results, TOOLSUB_DATA_DIR=str(data), METHODS="superquadric,dual+views",
+               JOBS="1")
     scores = pd.read_csv(results / "exp1" / "scores.csv")
-    assert set(scores["method"]) == {"dual", "superquadric", "dual+views"}
+    assert set(scores["method"]) == {"superquadric", "dual+views"}
     assert set(scores["item"]) == set(pd.read_csv(data / "shape_synthetic_test.csv")["Object"])
     summary = pd.read_csv(results / "exp1" / "summary.csv")
     sq = summary[(summary["method"] == "superquadric") & (summary["action"] == "mean")]

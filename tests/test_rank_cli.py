@@ -100,24 +100,17 @@ def test_esf_draws_are_averaged_when_asked_and_recorded(world, tmp_path, capsys)
     assert "give 1 to 1000 draws" in capsys.readouterr().err
 
 
-def test_train_with_averaged_esf_records_it_in_the_manifest(world, tmp_path):
-    models = tmp_path / "models"
-    assert main(["train", "--action", "roll", "--suitable", str(world / "good"),
-                 "--unsuitable", str(world / "bad"), "-o", str(models), "--esf-draws",
-                 "3"]) == 0
-    manifest = json.loads((models / "manifest.json").read_text())
-    assert [e["features"] for e in manifest["models"]] == [{"kind": "esf", "seed": 0,
-                                                            "draws": 3}]
-
-
 def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_path):
     cache = Path(os.environ.get("TOOLSUB_CACHE", Path.home() / ".cache" / "toolsub")) / "esf"
     before = len(list(cache.glob("*.npy")))
+    # --esf-draws as the default (8): the same descriptors as the first training, cached.
     assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",
-                 str(world / "good"), "-o", str(world / "models")]) == 0
+                 str(world / "good"), "-o", str(world / "models"), "--esf-draws", "8"]) == 0
     assert len(list(cache.glob("*.npy"))) == before   # the same clouds: nothing recomputed
     manifest = json.loads((world / "models" / "manifest.json").read_text())
     assert {e["action"] for e in manifest["models"]} == {"stir", "roll"}
+    assert all(e["features"].get("draws") == 8 for e in manifest["models"]
+               if e["modality"] == "shape")
 
 
 def test_candidates_without_readings_and_bad_clouds(world, tmp_path, capsys):

@@ -187,7 +187,7 @@ def ablation_effects(table: pd.DataFrame, released: float | None = None):
         ax.axvline(float(base.iloc[0]), color="tab:blue", ls="--", lw=0.8)
     if released is not None:
         ax.axvline(released, color="tab:purple", lw=1.2, label=f"released {released:.3f}")
-        ax.legend(fontsize=8, loc="lower right")
+        ax.legend(fontsize=8, loc="lower left")
     ax.set_xlabel("experiment-1 accuracy, mean of the six actions (± SD over seeds)")
     figure.tight_layout()
     return figure

@@ -255,7 +255,8 @@ def _variant_lines(table: pd.DataFrame, released_label: str) -> list[str]:
     if len(others):
         top = others.loc[others["accuracy"].idxmax()]
         significant = others[others["p_paired"] < 0.01]
-        lines += ["", f"Best variant: {top['factor']} = {top['level']} "
+        lines += ["", f"Most accurate variant besides the baseline: {top['factor']} = "
+                  f"{top['level']} "
                   f"({_pct(top['accuracy'])}, {100 * top['difference']:+.1f} pts against the "
                   f"baseline, {abs(100 * top['gap_to_released']):.1f} pts "
                   f"{'below' if top['gap_to_released'] > 0 else 'above'} {released_label}). "
