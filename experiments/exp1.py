@@ -97,6 +97,8 @@ def grid(settings: Settings, data: str, out, sq_table, feature_files=()) -> list
                     "test_sha": digest(test.features, test.labels, *test.objects)}
             for seed in settings.seeds:
                 for method, (config, schedule) in configs.items():
+                    if settings.quick and method in robust.METHODS and protocol == "paper":
+                        continue  # QUICK: the robust methods' code paths, on one protocol
                     extra = {"features": list(feature_files)} if feature_files else {}
                     cell = Cell("exp1", method, {**base, "seed": seed,
                                                  "config": config_to_dict(config),

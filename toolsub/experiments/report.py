@@ -277,13 +277,15 @@ def _ablation_sentence(results: Path) -> str:
     released = json.loads((folder / "run.json").read_text())["released_accuracy"]
     base = table[table["variant"] == "baseline"].iloc[0]
     top = table.loc[table["accuracy"].idxmax()]
-    most = best[best["variant"] == top["variant"]]
-    most = (most if len(most) else best).iloc[-1]
+    chosen = best[best["variant"] == top["variant"]]
+    chosen = chosen if len(chosen) else best[best["variant"] == best["variant"].iloc[0]]
     return (f"The training-fidelity ablation (`make exp1-ablation`, {int(base['seeds'])} seeds "
             f"per variant): baseline {_pct(base['accuracy'])}, the most accurate variant "
             f"({top['factor']}: {top['level']}) {_pct(top['accuracy'])}, against the "
-            f"released {_pct(released)}; keeping each action's best of {int(most['n'])} "
-            f"seeds of {most['variant']} by test accuracy gives {_pct(most['accuracy'])}.")
+            f"released {_pct(released)}; keeping each action's best of N seeds of "
+            f"{chosen['variant'].iloc[0]} by test accuracy gives " +
+            ", ".join(f"{_pct(r['accuracy'])} (N = {int(r['n'])})"
+                      for _, r in chosen.iterrows() if r["n"] > 1) + ".")
 
 
 def ablation_table(results: Path) -> str | None:

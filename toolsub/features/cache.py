@@ -26,27 +26,36 @@ def default_cache() -> Path:
     return Path.home() / ".cache" / "toolsub" / "esf"
 
 
-def cached_esf(paths, step: EsfStep, cache: Path | None = None, progress: bool = False
-               ) -> np.ndarray:
-    """ESF (``step``) of each PLY file, computing only those not in the cache."""
+#: Clouds described together (on ``n_jobs`` threads) between two cache writes.
+CHUNK = 16
+
+
+def cached_esf(paths, step: EsfStep, cache: Path | None = None, progress: bool = False,
+               n_jobs: int = -1) -> np.ndarray:
+    """ESF (``step``) of each PLY file, computing only those not in the cache, a chunk of
+    clouds at a time on ``n_jobs`` threads (-1: every core; the ESF is thread-safe)."""
     from toolsub.io.ply import read_points
 
     cache = default_cache() if cache is None else Path(cache)
-    rows = []
+    paths = list(paths)
+    keys = [cache / f"{sha256_file(path)}-{step.seed}-{step.draws}.npy" for path in paths]
+    rows = [_read(key) for key in keys]
+    missing = [i for i, row in enumerate(rows) if row is None]
     bar = progress_bar(len(paths), show=progress, unit="cloud", desc="ESF")
-    for path in paths:
-        key = cache / f"{sha256_file(path)}-{step.seed}-{step.draws}.npy"
-        row = _read(key)
-        if row is None:
-            row = step([read_points(path)], names=[str(path)]).values[0]
+    bar.update(len(paths) - len(missing))
+    for start in range(0, len(missing), CHUNK):
+        chunk = missing[start:start + CHUNK]
+        computed = step([read_points(paths[i]) for i in chunk],
+                        names=[str(paths[i]) for i in chunk], n_jobs=n_jobs).values
+        for i, row in zip(chunk, computed):
+            rows[i] = row
             buffer = io.BytesIO()
             np.save(buffer, row, allow_pickle=False)
             try:
-                write_atomically(key, buffer.getvalue())
+                write_atomically(keys[i], buffer.getvalue())
             except OSError:  # a read-only cache only costs time
                 pass
-        rows.append(row)
-        bar.update(1)
+        bar.update(len(chunk))
     bar.close()
     return np.vstack(rows) if rows else np.empty((0, 640))
 
