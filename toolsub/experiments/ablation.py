@@ -169,14 +169,9 @@ def work(cell: Cell) -> pd.DataFrame:
         x_test = Features("esf", test.features)
         frames = []
         for name, scoring, anchor in p["variants"]:
-            scored = scorer
-            if anchor == "released":
-                scored = with_anchor(scorer, datasets.shape_anchor_examples(
-                    p["action"], clean=clean).features)
-            if scoring == "mc-dropout":
-                scores = scored.suitability_with_dropout(x_test, DROPOUT_PASSES, p["seed"])
-            else:
-                scores = scored.score(x_test)
+            scored = scorer if anchor != "released" else scorer.with_anchor(Features(
+                "esf", datasets.shape_anchor_examples(p["action"], clean=clean).features))
+            scores = _scores(scored, x_test, scoring, p["seed"])
             frames.append(score_rows(p["protocol"], name, p["seed"], p["action"],
                                      test.objects, test.labels, scores,
                                      fit_seconds=fit_seconds, epochs=len(
@@ -234,23 +229,19 @@ def material_work(cell: Cell) -> pd.DataFrame:
         release_tensorflow()
         frames = []
         for name, scoring, _ in p["variants"]:
-            scores = scorer.suitability_with_dropout(x_test, DROPOUT_PASSES, p["seed"]) \
-                if scoring == "mc-dropout" else scorer.score(x_test)
             frames.append(score_rows(p["protocol"], name, p["seed"], p["action"],
-                                     list(test.objects), y_test, scores, fold=p["fold"],
+                                     list(test.objects), y_test,
+                                     _scores(scorer, x_test, scoring, p["seed"]), fold=p["fold"],
                                      material=test.materials, fit_seconds=fit_seconds,
                                      epochs=len(scorer.history_.train_loss)))
     return pd.concat(frames, ignore_index=True)
 
 
-def with_anchor(scorer, examples: np.ndarray):
-    """A copy of a fitted dual scorer whose anchor is the mean embedding of ``examples``."""
-    import copy
-
-    out = copy.copy(scorer)
-    out.anchor_embeddings_ = scorer.embed(Features("esf", examples))
-    out.anchor_ = out.anchor_embeddings_.mean(axis=0)
-    return out
+def _scores(scorer, X, scoring: str, seed: int) -> np.ndarray:
+    """A variant's scores: plain, or the mean of Monte-Carlo dropout passes."""
+    if scoring == "mc-dropout":
+        return scorer.suitability_with_dropout(X, DROPOUT_PASSES, seed)
+    return scorer.score(X)
 
 
 # --- tables ------------------------------------------------------------------------------------

@@ -3,7 +3,8 @@
 Methods: ``dual`` (retrained dual network), ``simple`` (Simple NN), ``superquadric``
 (Abelha et al.'s SQ models with a nearest-neighbour vote), ``published`` (the authors'
 released networks), and beyond the paper ``dual+stable``, ``dual+views`` and ``simple+views``
-(:mod:`toolsub.experiments.robust`: toolsub's averaged ESF of the clouds, and simulated views). Protocols: ``paper`` (the released training tables as they are) and
+(:mod:`toolsub.experiments.robust`: toolsub's averaged ESF of the clouds, and simulated
+views). Protocols: ``paper`` (the released training tables as they are) and
 ``clean`` (no experiment-1 test object in training or anchors). Every method sees the authors'
 ESF rows, as the paper's networks did, except the robust methods, which describe the clouds
 themselves; the SQ baseline fits the clouds themselves.
@@ -11,7 +12,6 @@ themselves; the SQ baseline fits the clouds themselves.
 
 from __future__ import annotations
 
-import copy
 import time
 from pathlib import Path
 
@@ -103,10 +103,8 @@ def published_scorer(action: str, protocol: str):
 
     scorer = published.load("shape", action)
     if protocol == "clean":
-        scorer = copy.copy(scorer)
-        examples = datasets.shape_anchor_examples(action, clean=True).features
-        scorer.anchor_embeddings_ = scorer.embed(Features("esf", examples))
-        scorer.anchor_ = scorer.anchor_embeddings_.mean(axis=0)
+        scorer = scorer.with_anchor(Features(
+            "esf", datasets.shape_anchor_examples(action, clean=True).features))
     return scorer
 
 

@@ -119,6 +119,16 @@ class DualScorer(Scorer):
         X = self._check_input(X)
         return self.base_(self.scaler_.transform(X))
 
+    def with_anchor(self, X) -> DualScorer:
+        """A copy of this fitted scorer whose anchor is the mean embedding of the examples
+        ``X`` (e.g. the suitable training rows without some objects)."""
+        import copy
+
+        out = copy.copy(self)
+        out.anchor_embeddings_ = self.embed(X)
+        out.anchor_ = out.anchor_embeddings_.mean(axis=0)
+        return out
+
     def suitability(self, X) -> np.ndarray:
         return self._head(self.embed(X))
 
