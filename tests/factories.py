@@ -233,3 +233,25 @@ def write_shape_dataset(root: Path, rng: np.random.Generator, per_class: int = 8
             esf_text(objects, features, long))
     (root / "shape_synthetic_test.csv").write_text(esf_text(objects, features))
     return root
+
+
+def write_cloud_dataset(root: Path, rng: np.random.Generator, per_class: int = 8,
+                        tests: int = 6) -> Path:
+    """The made-up data set of :func:`write_shape_dataset` as a researcher with clouds would
+    have it: ``point_clouds/<ACTION>/*.ply`` and ``shape_labels.csv`` (name,action,split,label)
+    holding the labels of the ESF tables, which are then removed."""
+    import shutil
+
+    from toolsub.actions import ACTIONS
+    from toolsub.io.esf_csv import read_esf_csv
+
+    write_shape_dataset(root, rng, per_class=per_class, tests=tests)
+    lines = ["name,action,split,label"]
+    for split in ("train", "test"):
+        for action in ACTIONS:
+            table = read_esf_csv(root / "shape_data" / action / f"esf_{action}_{split}.csv")
+            lines += [f"{n},{action},{split},{y}" for n, y in zip(table.objects, table.labels)]
+    (root / "shape_labels.csv").write_text("\n".join(lines) + "\n")
+    shutil.rmtree(root / "shape_data")
+    (root / "shape_synthetic_test.csv").unlink()
+    return root

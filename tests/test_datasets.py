@@ -121,8 +121,8 @@ def test_zero_variance_features_keep_unit_scale():
 
 def test_missing_data_says_to_run_make_data(tmp_path, monkeypatch):
     monkeypatch.setenv("TOOLSUB_DATA_DIR", str(tmp_path))
-    with pytest.raises(MissingDataError, match="make data"):
-        datasets.shape_train("cut")
+    with pytest.raises(MissingDataError, match="make data.*shape_labels.csv"):
+        datasets.shape_train("cut")   # or the clouds and a labels table (test_dataset_from_clouds)
     with pytest.raises(MissingDataError, match="make data"):
         published.load("shape", "cut")
     with pytest.raises(UnknownActionError):

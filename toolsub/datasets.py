@@ -10,12 +10,18 @@ This is the only module that knows where files live. The data folder is ``$TOOLS
 if set, else ``data/`` of the source checkout the package runs from, else ``./data``. Functions
 raise :class:`~toolsub.errors.MissingDataError` (saying to run ``make data``) when a file is
 absent, and :class:`~toolsub.errors.UnknownActionError` for an unknown action.
+
+A data set of one's own clouds needs no ESF tables: with ``point_clouds/<FOLDER>/*.ply`` and a
+labels table ``shape_labels.csv`` (``name,action,split,label``; data/README.md), the shape
+tables whose files are absent are computed from the clouds (:func:`shape_table_from_clouds`,
+ESF cached by cloud content); tables that are there are read as they are.
 """
 
 from __future__ import annotations
 
 import csv
 import os
+import sys
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
@@ -25,11 +31,13 @@ from pathlib import Path
 import numpy as np
 
 from toolsub.actions import check_action
-from toolsub.errors import MissingDataError
+from toolsub.errors import DataFormatError, MissingDataError, UnknownActionError
+from toolsub.features.steps import EsfStep
 from toolsub.io.esf_csv import EsfTable, read_esf_csv
 from toolsub.io.scio import ScioReadings, read_scio
+from toolsub.io.text import csv_rows, read_bytes
 
-MODALITIES = ("shape", "material")
+from toolsub.actions import MODALITIES  # defined once, in the ground layer
 
 
 def project_root() -> Path | None:
@@ -73,6 +81,21 @@ def data_file(relative: str | os.PathLike) -> Path:
 
 
 # --- shapes (experiment 1) ---------------------------------------------------------------------
+#
+# A data set holds the shape tables either as the authors' ESF CSV files (shape_data/, the test
+# tables) or as clouds and one labels table, ``shape_labels.csv``: where a table's file is absent
+# and the labels table is there, the same table is computed from the clouds
+# (:func:`shape_table_from_clouds`). The tables returned are the same in both cases.
+
+#: The labels table of a data set made of clouds (columns ``name,action,split,label``; see
+#: ``data/README.md``).
+SHAPE_LABELS = "shape_labels.csv"
+#: Rows of the labels table: training objects, test objects, optional anchor examples.
+SPLITS = ("train", "test", "anchor")
+#: The ESF of the tables computed from clouds: one seeded draw per cloud, as the authors' rows
+#: (cached by cloud content, :func:`~toolsub.features.cache.cached_esf`).
+CLOUD_ESF = EsfStep(seed=0, draws=1)
+
 
 def shape_train(action: str, *, clean: bool = False) -> EsfTable:
     """The authors' labelled ESF training table for ``action`` (Label 1 = the shape suits it).
@@ -81,14 +104,14 @@ def shape_train(action: str, *, clean: bool = False) -> EsfTable:
     ``hit``: rake_16, scoop_25, scoop_65): the leakage-free protocol.
     """
     action = check_action(action)
-    table = read_esf_csv(data_file(f"shape_data/{action}/esf_{action}_train.csv"))
+    table = _shape_table(f"shape_data/{action}/esf_{action}_train.csv", "train", action)
     return _without_test_objects(table) if clean else table
 
 
 def shape_test(action: str) -> EsfTable:
     """The 30 experiment-1 test objects, labelled for ``action`` (same rows for every action)."""
     action = check_action(action)
-    return read_esf_csv(data_file(f"shape_data/{action}/esf_{action}_test.csv"))
+    return _shape_table(f"shape_data/{action}/esf_{action}_test.csv", "test", action)
 
 
 def shape_anchor_examples(action: str, *, suitable: bool = True, clean: bool = False
@@ -97,7 +120,8 @@ def shape_anchor_examples(action: str, *, suitable: bool = True, clean: bool = F
     unsuitable ones). ``clean=True`` drops experiment-1 test objects (poke and scoop hold some)."""
     action = check_action(action)
     suffix = "" if suitable else "_bad"
-    table = read_esf_csv(data_file(f"shape_data/{action}/esf_{action}_embeddings{suffix}.csv"))
+    table = _shape_table(f"shape_data/{action}/esf_{action}_embeddings{suffix}.csv",
+                         "anchor" if suitable else "anchor_bad", action)
     return _without_test_objects(table) if clean else table
 
 
@@ -109,12 +133,14 @@ def test_object_names() -> frozenset[str]:
 @lru_cache(maxsize=4)
 def _test_object_names(root: Path) -> frozenset[str]:
     # Cached per data folder: the clean-protocol filters ask for it on every call.
+    if not (root / "shape_synthetic_test.csv").exists() and (root / SHAPE_LABELS).exists():
+        return frozenset(r.name for r in shape_labels() if r.split == "test")
     return frozenset(read_esf_csv(data_file("shape_synthetic_test.csv")).objects)
 
 
 def shape_test_objects() -> EsfTable:
     """The 30 experiment-1 test objects, unlabelled (``shape_synthetic_test.csv``)."""
-    return read_esf_csv(data_file("shape_synthetic_test.csv"))
+    return _shape_table("shape_synthetic_test.csv", "test", None)
 
 
 def _without_test_objects(table: EsfTable) -> EsfTable:
@@ -123,9 +149,192 @@ def _without_test_objects(table: EsfTable) -> EsfTable:
                     labels=None if table.labels is None else table.labels[keep])
 
 
+def _shape_table(relative: str, split: str, action: str | None) -> EsfTable:
+    """The ESF table file ``relative`` when the data set has it; else, when it has a labels
+    table, the same table computed from the clouds; else a MissingDataError saying both ways."""
+    root = data_root()
+    if (root / relative).exists():
+        return read_esf_csv(root / relative)
+    if (root / SHAPE_LABELS).exists():
+        return shape_table_from_clouds(split, action)
+    raise MissingDataError(
+        f"{root / relative} is missing: run `make data` (or `toolsub data`) to fetch the "
+        f"released data into {root}, or, for a data set of your own clouds, write "
+        f"{root / SHAPE_LABELS} (columns name,action,split,label) next to point_clouds/ and "
+        f"the ESF tables are computed from the clouds (data/README.md, \"Your own clouds\")")
+
+
+@dataclass(frozen=True)
+class ShapeLabel:
+    """One row of ``shape_labels.csv``: cloud ``name`` is a ``split`` object for ``action``
+    with ``label`` (1 = suitable); ``line`` is its line in the file."""
+
+    name: str
+    action: str
+    split: str
+    label: int
+    line: int
+
+
+def shape_labels() -> list[ShapeLabel]:
+    """The rows of the data set's ``shape_labels.csv``, checked (DataFormatError otherwise).
+
+    Columns (any order, more allowed): ``name`` (a cloud's file name, ``cut_1.ply``),
+    ``action``, ``split`` (``train``, ``test`` or ``anchor``) and ``label`` (0 or 1). Every
+    test object must be labelled for every action that has test rows.
+    """
+    path = data_file(SHAPE_LABELS)
+    raw = read_bytes(path)
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(path, f"not UTF-8 text ({exc.reason} at byte {exc.start})") \
+            from None
+    rows = csv_rows(text, str(path))
+    header = [c.strip().lower() for c in rows[0]] if rows else []
+    needed = ("name", "action", "split", "label")
+    absent = [c for c in needed if c not in header]
+    if absent:
+        raise DataFormatError(path, f"the header needs the columns {','.join(needed)}; "
+                                    f"{', '.join(absent)} missing", line=1)
+    column = {c: header.index(c) for c in needed}
+    labels, seen = [], {}
+    for lineno, row in enumerate(rows[1:], start=2):
+        if not any(cell.strip() for cell in row):
+            continue
+        if len(row) != len(header):
+            raise DataFormatError(path, f"the row has {len(row)} columns, the header "
+                                        f"{len(header)}", line=lineno)
+        name, action, split, label = (row[column[c]].strip() for c in needed)
+        if not name.lower().endswith(".ply") or "/" in name or "\\" in name:
+            raise DataFormatError(path, f"{name!r} is not a cloud's file name (like cut_1.ply, "
+                                        f"in point_clouds/<FOLDER>/)", line=lineno,
+                                  field="name")
+        try:
+            action = check_action(action)
+        except UnknownActionError as exc:
+            raise DataFormatError(path, str(exc), line=lineno, field="action") from None
+        split = split.lower()
+        if split not in SPLITS:
+            raise DataFormatError(path, f"split must be one of {', '.join(SPLITS)}, not "
+                                        f"{split!r}", line=lineno, field="split")
+        if label not in ("0", "1"):
+            raise DataFormatError(path, f"label must be 0 or 1, not {label!r}", line=lineno,
+                                  field="label")
+        key = (name, action, split)
+        if key in seen:
+            raise DataFormatError(path, f"{name} is a {split} object for {action} twice (also "
+                                        f"line {seen[key]})", line=lineno)
+        seen[key] = lineno
+        labels.append(ShapeLabel(name, action, split, int(label), lineno))
+    if not labels:
+        raise DataFormatError(path, "the table has no rows")
+    tests = {}
+    for r in labels:
+        if r.split == "test":
+            tests.setdefault(r.action, set()).add(r.name)
+    every = set().union(*tests.values())
+    for action, names in tests.items():
+        if names != every:
+            raise DataFormatError(path, f"test objects {', '.join(sorted(every - names))} have "
+                                        f"no row for action {action}: every test object needs "
+                                        f"a label for every action (the actions are tested on "
+                                        f"the same objects)")
+    return labels
+
+
+def shape_table_from_clouds(split: str, action: str | None = None) -> EsfTable:
+    """A shape table computed from the clouds that ``shape_labels.csv`` names.
+
+    ``split`` is ``"train"`` or ``"test"`` (labelled for ``action``; ``action=None``: the test
+    objects unlabelled, as ``shape_synthetic_test.csv``), ``"anchor"`` or ``"anchor_bad"``
+    (the action's ``anchor`` rows labelled 1, resp. 0; without anchor rows, its training rows
+    labelled 1, resp. 0). Rows keep the labels table's order; each cloud's ESF is
+    :data:`CLOUD_ESF`, computed once and cached by the cloud's content.
+    """
+    labels = shape_labels()
+    path = data_root() / SHAPE_LABELS
+    if split in ("anchor", "anchor_bad"):
+        wanted = int(split == "anchor")
+        rows = [r for r in labels if r.action == action and r.split == "anchor"] or \
+            [r for r in labels if r.action == action and r.split == "train"]
+        rows = [r for r in rows if r.label == wanted]
+    elif split == "test":
+        # One order for every action's test table: the test objects' first appearance.
+        order = {}
+        for r in labels:
+            if r.split == "test":
+                order.setdefault(r.name, r)
+        position = {name: i for i, name in enumerate(order)}
+        rows = list(order.values()) if action is None else sorted(
+            (r for r in labels if r.action == action and r.split == "test"),
+            key=lambda r: position[r.name])
+    elif split == "train":
+        rows = [r for r in labels if r.action == action and r.split == "train"]
+    else:
+        raise ValueError(f"split must be train, test, anchor or anchor_bad, not {split!r}")
+    if not rows:
+        kind = {"anchor_bad": "anchor"}.get(split, split)
+        what = f"{kind} rows" + (f" for action {action}" if action else "") + \
+            (" labelled 0" if split == "anchor_bad" else "")
+        raise MissingDataError(f"{path} has no {what}: add rows name,{action or '<action>'},"
+                               f"{kind},<label> (data/README.md)")
+    names = [r.name for r in rows]
+    features = _esf_of_clouds(names, {r.name: r.line for r in rows})
+    return EsfTable(objects=names, features=features,
+                    labels=None if action is None else np.array([r.label for r in rows],
+                                                                dtype=np.int64))
+
+
+def _esf_of_clouds(names: list[str], lines: dict[str, int]) -> np.ndarray:
+    """(n, 640) :data:`CLOUD_ESF` rows of the named clouds, from the ESF cache where it can."""
+    from toolsub.features.cache import cached_esf
+
+    paths, missing = [], []
+    for name in names:
+        found = _find_cloud(name)
+        paths.append(found)
+        if found is None:
+            missing.append(name)
+    if missing:
+        shown = "; ".join(f"{data_root() / _prefix_cloud(n)} (line {lines[n]})"
+                          for n in missing[:5])
+        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+        count = f"{len(missing)} clouds" if len(missing) > 1 else "a cloud"
+        raise MissingDataError(
+            f"{count} named in {data_root() / SHAPE_LABELS} missing: "
+            f"{shown}{more}. Put each under point_clouds/<FOLDER>/ (any folder; the name's "
+            f"prefix before '_' in capitals is looked in first), or remove its rows from "
+            f"{SHAPE_LABELS}")
+    return cached_esf(paths, CLOUD_ESF, progress=sys.stderr.isatty())
+
+
+def _prefix_cloud(name: str) -> str:
+    return f"point_clouds/{name.split('_')[0].upper()}/{name}"
+
+
+def _find_cloud(name: str) -> Path | None:
+    """``point_clouds/<PREFIX>/<name>`` (the authors' rule), else the one folder of
+    ``point_clouds/`` that holds ``name``; None when none does."""
+    root = data_root()
+    first = root / _prefix_cloud(name)
+    if first.is_file():
+        return first
+    folders = root / "point_clouds"
+    found = sorted(p / name for p in folders.iterdir()
+                   if p.is_dir() and (p / name).is_file()) if folders.is_dir() else []
+    if len(found) > 1:
+        raise DataFormatError(found[1], f"two clouds are named {name} ({found[0]} too): "
+                                        f"rename one, object names must be unique")
+    return found[0] if found else None
+
+
 def cloud_path(name: str) -> Path:
-    """Path of a synthetic tool's cloud by file name, e.g. ``cut_1.ply`` (training or test)."""
-    return data_file(f"point_clouds/{name.split('_')[0].upper()}/{name}")
+    """Path of a synthetic tool's cloud by file name, e.g. ``cut_1.ply`` (training or test):
+    ``point_clouds/<PREFIX>/<name>`` (the prefix before ``_``, in capitals), else the one
+    folder of ``point_clouds/`` that holds it."""
+    found = _find_cloud(name)
+    return found if found is not None else data_file(_prefix_cloud(name))
 
 
 def training_cloud_paths(action: str | None = None) -> list[Path]:
