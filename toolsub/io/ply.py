@@ -6,7 +6,15 @@ Handles the three PLY formats (``ascii``, ``binary_little_endian``, ``binary_big
 any number of extra elements before or after the vertices (PCL writes a ``camera`` element,
 VCGLIB a ``face`` element) and extra vertex properties (colour, alpha, normals). Only the
 ``x``, ``y``, ``z`` vertex properties are returned. Anything that is not a well-formed, complete,
-finite cloud raises :class:`~toolsub.errors.DataFormatError` naming the file and the problem.
+finite cloud raises :class:`~toolsub.errors.DataFormatError` naming the file and the problem;
+the body must hold exactly what the header declares (no record missing, none left over).
+
+Coordinates are returned as float32. A cloud lying far from the origin compared with its size
+(a scan in world or UTM coordinates) would lose its shape in that cast, so such a cloud is
+returned centred: its bounding-box centre, computed in float64, is subtracted first (the
+shape features do not depend on where a cloud lies). When the file's own precision already
+blurs the shape, a :class:`PrecisionWarning` says so. The limits on headers, elements and
+vertices are in :mod:`toolsub.io.limits`.
 """
 
 from __future__ import annotations
@@ -15,11 +23,14 @@ import io
 import mmap
 import os
 import stat
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from toolsub.errors import DataFormatError
+from toolsub.io.limits import (PLY_MAX_ASCII_LINE_BYTES, PLY_MAX_ELEMENTS, PLY_MAX_HEADER_BYTES,
+                               PLY_MAX_PROPERTIES, PLY_MAX_VERTICES)
 
 #: PLY scalar type names (both spellings of the standard) and their numpy codes.
 _SCALAR_TYPES = {
@@ -29,8 +40,23 @@ _SCALAR_TYPES = {
     "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
 }
 _FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
-# A header longer than this is not a PLY header: stop before reading a whole binary file as text.
-_MAX_HEADER_BYTES = 1 << 20
+# Kept for callers of the old name.
+_MAX_HEADER_BYTES = PLY_MAX_HEADER_BYTES
+# A cloud farther from the origin than this many times its extent is centred before the cast
+# to float32 (float32 then still resolves its shape to 2**-16 of its size).
+_CENTRE_BEYOND = 256.0
+# A shape blurred by more than this fraction of its extent by the file's own precision is
+# warned about.
+_WARN_QUANTUM = 1e-4
+# Bytes of an ASCII body parsed at a time (records never span two chunks).
+_ASCII_CHUNK = 4 << 20
+# Byte positions looked at together when variable-length list records are walked.
+_WALK_WINDOW = 1 << 16
+
+
+class PrecisionWarning(UserWarning):
+    """A cloud whose file stores its coordinates too coarsely for its size (far from the
+    origin, in single precision): its shape is blurred already in the file."""
 
 
 @dataclass(frozen=True)
@@ -62,9 +88,10 @@ def read_points(path: str | os.PathLike) -> np.ndarray:
     """Return the ``(N, 3)`` float32 vertex coordinates of the PLY file at ``path``.
 
     Raises :class:`DataFormatError` for a file that is not PLY, a truncated file, a header
-    announcing more vertices than the body holds, an empty cloud, or NaN/inf coordinates.
-    Only the header (at most 1 MiB) is read before the file is known to be a PLY; the body is
-    mapped, not read whole, and elements after the vertices are checked for length only.
+    announcing more (or fewer) records than the body holds, an empty cloud, or NaN/inf
+    coordinates. Only the header (at most ``PLY_MAX_HEADER_BYTES``) is read before the file is
+    known to be a PLY; the body is mapped, not read whole. See the module docstring for clouds
+    far from the origin.
     """
     path = os.fspath(path)
     try:
@@ -75,9 +102,11 @@ def read_points(path: str | os.PathLike) -> np.ndarray:
             raise DataFormatError(path, "not a regular file (a device, pipe or socket)")
         with open(path, "rb") as fh:
             info = os.fstat(fh.fileno())
+            if not stat.S_ISREG(info.st_mode):   # replaced between the two looks
+                raise DataFormatError(path, "not a regular file (a device, pipe or socket)")
             if info.st_size == 0:
                 raise DataFormatError(path, "not a PLY file (the file is empty)", line=1)
-            parse_header(fh.read(min(info.st_size, _MAX_HEADER_BYTES)), path)
+            parse_header(fh.read(min(info.st_size, PLY_MAX_HEADER_BYTES + 1)), path)
             data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
             try:
                 return parse_points(data, path)
@@ -88,6 +117,8 @@ def read_points(path: str | os.PathLike) -> np.ndarray:
                     pass             # then closed when that goes
     except IsADirectoryError:
         raise DataFormatError(path, "is a folder, not a PLY file") from None
+    except MemoryError:
+        raise DataFormatError(path, "too large to read into this machine's memory") from None
     except OSError as exc:
         raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
 
@@ -107,40 +138,102 @@ def parse_points(data, path: str | None = None) -> np.ndarray:
         raise DataFormatError(path, "list properties in the vertex element are not supported")
     if vertex.count == 0:
         raise DataFormatError(path, "the cloud is empty (element vertex 0)")
+    if vertex.count > PLY_MAX_VERTICES:
+        raise DataFormatError(path, f"element vertex {vertex.count:,}: more than the "
+                                    f"{PLY_MAX_VERTICES:,} vertices a cloud may have; "
+                                    f"downsample it first")
 
     if header.format == "ascii":
         columns = _read_ascii_body(data, header, path)
+        stored = "f8"   # decimal text: as precise as the parse
     else:
         columns = _read_binary_body(data, header, path)
-    xyz = np.stack([columns[a] for a in "xyz"], axis=1)
-    with np.errstate(over="ignore", invalid="ignore"):
-        points = xyz.astype(np.float32)
-    bad = ~np.isfinite(points).all(axis=1)
-    if bad.any():
+        props = {p.name: p.dtype for p in vertex.properties}
+        stored = max((props[a] for a in "xyz"), key=lambda c: np.dtype(c).itemsize
+                     if np.dtype(c).kind == "f" else 0)
+    return _to_float32(columns, stored, path)
+
+
+def _to_float32(columns: dict[str, np.ndarray], stored: str, path: str | None) -> np.ndarray:
+    """The x, y, z columns as one float32 ``(N, 3)`` array; centred first (in float64) when
+    the cast would otherwise blur the shape; NaN and infinite coordinates refused."""
+    n = len(columns["x"])
+    finite = np.ones(n, dtype=bool)
+    lows, highs = [], []
+    for a in "xyz":
+        column = columns[a]
+        with np.errstate(invalid="ignore"):
+            ok = np.isfinite(column)
+        finite &= ok
+    if not finite.all():
+        bad = ~finite
         first = int(np.flatnonzero(bad)[0])
         raise DataFormatError(
             path, f"{int(bad.sum())} vertices have NaN or infinite coordinates "
-                  f"(the first is vertex {first}: {xyz[first].tolist()})")
-    return np.ascontiguousarray(points)
+                  f"(the first is vertex {first}: {[float(columns[a][first]) for a in 'xyz']})")
+    for a in "xyz":
+        lows.append(float(np.min(columns[a])))
+        highs.append(float(np.max(columns[a])))
+    low, high = np.array(lows), np.array(highs)
+    extent = float(np.max(high - low))
+    magnitude = float(np.max(np.maximum(np.abs(low), np.abs(high))))
+    # The spacing of the file's own numbers where the cloud lies (integers are exact).
+    quantum = float(np.spacing(np.array(magnitude, dtype=stored))) \
+        if np.dtype(stored).kind == "f" else 0.0
+    if magnitude >= 1e3 and extent <= 4 * quantum:
+        raise DataFormatError(
+            path, f"the points lie about {magnitude:.3g} from the origin, where "
+                  f"{'double' if stored == 'f8' else 'single'} precision resolves only "
+                  f"{quantum:.3g}: the file cannot tell them apart; move the cloud near the "
+                  f"origin and write it again")
+    centre = np.zeros(3)
+    if extent > 0 and magnitude > _CENTRE_BEYOND * extent:
+        centre = (low + high) / 2
+    out = np.empty((n, 3), dtype=np.float32)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for i, a in enumerate("xyz"):
+            column = columns[a]
+            if centre[i] != 0:
+                out[:, i] = column.astype(np.float64) - centre[i]
+            else:
+                out[:, i] = column
+    if not np.isfinite(out).all():   # doubles beyond float32's range, not centred away
+        bad = ~np.isfinite(out).all(axis=1)
+        first = int(np.flatnonzero(bad)[0])
+        raise DataFormatError(
+            path, f"{int(bad.sum())} vertices have coordinates beyond single precision's range "
+                  f"(the first is vertex {first}: {[float(columns[a][first]) for a in 'xyz']})")
+    if extent > 0 and quantum > _WARN_QUANTUM * extent:
+        warnings.warn(PrecisionWarning(
+            f"{path or '<input>'}: the coordinates lie about {magnitude:.3g} from the origin "
+            f"and are stored to {quantum:.2g}, {100 * quantum / extent:.2g}% of the cloud's "
+            f"size: its shape is blurred in the file; store it centred or in double "
+            f"precision"), stacklevel=3)
+    return out
 
 
 def parse_header(data, path: str | None = None) -> PlyHeader:
-    """Parse the header of a PLY file given as bytes (only its first MiB is looked at)."""
+    """Parse the header of a PLY file given as bytes (only its first
+    ``PLY_MAX_HEADER_BYTES`` are looked at)."""
     if not data[:3] == b"ply":
         raise DataFormatError(path, "not a PLY file (it does not start with 'ply')", line=1)
     # The header ends at the first line that *is* end_header (a comment may contain the word).
-    limit = min(len(data), _MAX_HEADER_BYTES)
+    limit = min(len(data), PLY_MAX_HEADER_BYTES)
+    head = bytes(data[:limit])
     start, lines = 0, []
     while True:
-        newline = data.find(b"\n", start, limit)
+        newline = head.find(b"\n", start)
         if newline < 0:
-            rest = bytes(data[start:limit])
+            rest = head[start:]
             if rest.strip() == b"end_header":
                 raise DataFormatError(path, "the file ends right after 'end_header': there "
                                             "is no data")
-            raise DataFormatError(path, "no 'end_header' line in the first MiB: truncated or "
-                                        "not PLY")
-        line = bytes(data[start:newline])
+            if limit < len(data):
+                raise DataFormatError(path, f"no 'end_header' line in the first "
+                                            f"{PLY_MAX_HEADER_BYTES >> 20} MiB: a PLY header "
+                                            f"may be at most that long (truncated, or not PLY)")
+            raise DataFormatError(path, "no 'end_header' line: truncated or not PLY")
+        line = head[start:newline]
         start = newline + 1
         if line.strip() == b"end_header":
             break
@@ -153,6 +246,8 @@ def parse_header(data, path: str | None = None) -> PlyHeader:
 
     fmt: str | None = None
     elements: list[tuple[str, int, list[PlyProperty]]] = []
+    element_names: set[str] = set()
+    property_names: set[str] = set()
     for lineno, raw in enumerate(text.split("\n"), start=1):
         words = raw.split()
         if not words or words[0] in ("comment", "obj_info"):
@@ -163,46 +258,60 @@ def parse_header(data, path: str | None = None) -> PlyHeader:
                 raise DataFormatError(path, "the first line must be 'ply'", line=1)
         elif keyword == "format":
             if len(words) != 3 or words[1] not in _FORMATS:
-                raise DataFormatError(path, f"unknown format line {raw.strip()!r}", line=lineno)
+                raise DataFormatError(path, f"unknown format line {_short(raw)}", line=lineno)
             if words[2] != "1.0":
-                raise DataFormatError(path, f"unsupported PLY version {words[2]!r}", line=lineno)
+                raise DataFormatError(path, f"unsupported PLY version {_short(words[2])}",
+                                      line=lineno)
             fmt = words[1]
         elif keyword == "element":
             if len(words) != 3:
-                raise DataFormatError(path, f"malformed element line {raw.strip()!r}", line=lineno)
-            try:
-                count = int(words[2])
-            except ValueError:
-                count = -1
+                raise DataFormatError(path, f"malformed element line {_short(raw)}", line=lineno)
+            count = int(words[2]) if words[2].isdigit() and len(words[2]) < 20 else -1
             if count < 0:
-                raise DataFormatError(path, f"element {words[1]!r} has an invalid count "
-                                            f"{words[2]!r}", line=lineno)
-            if any(name == words[1] for name, _, _ in elements):
-                raise DataFormatError(path, f"element {words[1]!r} is declared twice",
+                raise DataFormatError(path, f"element {_short(words[1])} has an invalid count "
+                                            f"{_short(words[2])}", line=lineno)
+            if words[1] in element_names:
+                raise DataFormatError(path, f"element {_short(words[1])} is declared twice",
                                       line=lineno)
+            if len(elements) >= PLY_MAX_ELEMENTS:
+                raise DataFormatError(path, f"more than {PLY_MAX_ELEMENTS:,} elements: more "
+                                            f"than a PLY header may declare", line=lineno)
+            element_names.add(words[1])
+            property_names = set()
             elements.append((words[1], count, []))
         elif keyword == "property":
             if not elements:
                 raise DataFormatError(path, "a property comes before any element", line=lineno)
             prop = _parse_property(words, path, lineno)
-            if any(p.name == prop.name for p in elements[-1][2]):
-                raise DataFormatError(path, f"property {prop.name!r} of element "
-                                            f"{elements[-1][0]!r} is declared twice",
+            if prop.name in property_names:
+                raise DataFormatError(path, f"property {_short(prop.name)} of element "
+                                            f"{_short(elements[-1][0])} is declared twice",
                                       line=lineno)
+            if len(elements[-1][2]) >= PLY_MAX_PROPERTIES:
+                raise DataFormatError(path, f"element {_short(elements[-1][0])} has more than "
+                                            f"{PLY_MAX_PROPERTIES:,} properties: more than a "
+                                            f"PLY element may have", line=lineno)
+            property_names.add(prop.name)
             elements[-1][2].append(prop)
         else:
-            raise DataFormatError(path, f"unexpected header line {raw.strip()!r}", line=lineno)
+            raise DataFormatError(path, f"unexpected header line {_short(raw)}", line=lineno)
     if fmt is None:
         raise DataFormatError(path, "the header has no 'format' line")
     for name, count, props in elements:
         if count and not props:
-            raise DataFormatError(path, f"element {name!r} has {count} records but no "
+            raise DataFormatError(path, f"element {_short(name)} has {count} records but no "
                                         f"properties")
     return PlyHeader(
         format=fmt,
         elements=tuple(PlyElement(n, c, tuple(p)) for n, c, p in elements),
         body_offset=body_offset,
     )
+
+
+def _short(text: str, limit: int = 60) -> str:
+    """``text`` quoted for a message, cut to ``limit`` characters."""
+    text = text.strip()
+    return repr(text) if len(text) <= limit else repr(text[:limit]) + "..."
 
 
 def _parse_property(words: list[str], path: str | None, lineno: int) -> PlyProperty:
@@ -213,109 +322,168 @@ def _parse_property(words: list[str], path: str | None, lineno: int) -> PlyPrope
         if _SCALAR_TYPES[words[2]][0] == "f":
             raise DataFormatError(path, "a list length cannot be a float type", line=lineno)
         return PlyProperty(words[4], _SCALAR_TYPES[words[3]], _SCALAR_TYPES[words[2]])
-    raise DataFormatError(path, f"malformed property line {' '.join(words)!r}", line=lineno)
+    raise DataFormatError(path, f"malformed property line {_short(' '.join(words))}",
+                          line=lineno)
 
 
 # --- binary bodies -----------------------------------------------------------------------------
 
 def _read_binary_body(data, header: PlyHeader, path: str | None) -> dict[str, np.ndarray]:
+    """The vertex columns of a binary body (views into ``data``), after checking that every
+    element is complete and that nothing follows the last one."""
     order = _FORMATS[header.format]
     offset = header.body_offset
-    seen_vertex = False
+    buffer = np.frombuffer(data, np.uint8)
     vertex_columns: dict[str, np.ndarray] = {}
     for element in header.elements:
         if element.has_lists:
-            # After the vertices only the length matters (faces are never used): a quick check
-            # when every list has the same length, no record-by-record walk.
-            offset = _skip_binary_list_element(data, offset, element, order, path,
-                                               walk=not seen_vertex)
-            if offset is None:
-                break
+            offset = _list_element_end(buffer, offset, element, order, path)
             continue
         dtype = np.dtype([(p.name, order + p.dtype) for p in element.properties])
         size = dtype.itemsize * element.count
         if offset + size > len(data):
             present = (len(data) - offset) // max(dtype.itemsize, 1)
             raise DataFormatError(
-                path, f"truncated: the header announces {element.count} {element.name} "
-                      f"records but the file holds only {max(present, 0)}")
+                path, f"truncated: the header announces {element.count:,} {element.name} "
+                      f"records but the file holds only {max(present, 0):,}")
         if element.name == "vertex":
             table = np.frombuffer(data, dtype=dtype, count=element.count, offset=offset)
-            with np.errstate(all="ignore"):  # odd values are judged below, not warned about
-                vertex_columns = {a: np.array(table[a], dtype=np.float64) for a in "xyz"}
-            seen_vertex = True
+            vertex_columns = {a: table[a] for a in "xyz"}
         offset += size
+    _check_nothing_after(len(data) - offset, header, path, "bytes")
     return vertex_columns
 
 
-def _skip_binary_list_element(data, offset: int, element: PlyElement, order: str,
-                              path: str | None, walk: bool = True) -> int | None:
-    """Check an element with list properties (usually faces) is complete; return its end.
+def _check_nothing_after(extra: int, header: PlyHeader, path: str | None, unit: str) -> None:
+    if extra <= 0:
+        return
+    counts = ", ".join(f"{e.name} {e.count:,}" for e in header.elements[:4])
+    raise DataFormatError(path, f"{extra:,} {unit} follow the last record the header declares "
+                                f"({counts}): the element counts are too small; fix them "
+                                f"(a cloud must hold exactly what its header says)")
 
-    The common case (one list property of constant length, e.g. all triangles) is read in one
-    strided view; anything else is walked record by record, or, with ``walk=False``, left
-    unchecked (None: the end is unknown).
+
+def _list_element_end(buffer: np.ndarray, offset: int, element: PlyElement, order: str,
+                      path: str | None) -> int:
+    """The end of an element with list properties (usually faces), checked complete.
+
+    The common case (one list property of constant length, e.g. all triangles) is one strided
+    view; anything else is walked a window of byte positions at a time with pointer doubling,
+    in time proportional to the element's bytes (not a Python step per record).
     """
     props = element.properties
     if element.count == 0:
         return offset
+    size = len(buffer)
     # Every record takes at least its fixed-size part: a count the file cannot hold is
     # refused before anything is allocated or walked.
     least = sum(np.dtype(p.count_dtype or p.dtype).itemsize for p in props)
-    if offset + least * element.count > len(data):
-        raise DataFormatError(path, f"truncated: the header announces {element.count} "
+    if offset + least * element.count > size:
+        raise DataFormatError(path, f"truncated: the header announces {element.count:,} "
                                     f"{element.name} records, more than the file can hold")
     if len(props) == 1:
         prop = props[0]
         count_dtype = np.dtype(order + prop.count_dtype)
         item_dtype = np.dtype(order + prop.dtype)
-        first = int(np.frombuffer(data, count_dtype, 1, offset)[0])
-        if first < 0 or offset + count_dtype.itemsize + first * item_dtype.itemsize > len(data):
-            raise DataFormatError(path, f"truncated inside the {element.name!r} element (a "
-                                        f"list of {first} items)")
-        record = np.dtype([("n", count_dtype), ("items", item_dtype, (first,))]) if first > 0 \
-            else np.dtype([("n", count_dtype)])
-        size = record.itemsize * element.count
-        if offset + size <= len(data):
-            table = np.frombuffer(data, record, element.count, offset)
-            if (table["n"] == first).all():
-                return offset + size
-        elif not walk:
-            raise DataFormatError(path, f"truncated: the header announces {element.count} "
-                                        f"{element.name} records but the file holds fewer")
-    if not walk:
-        return None
-    # General walk: one record at a time.
-    for index in range(element.count):
-        for prop in props:
-            if prop.count_dtype is None:
-                step = np.dtype(prop.dtype).itemsize
-            else:
-                count_dtype = np.dtype(order + prop.count_dtype)
-                if offset + count_dtype.itemsize > len(data):
-                    raise DataFormatError(path, f"truncated at {element.name} record {index} of "
-                                                f"{element.count}")
-                n = int(np.frombuffer(data, count_dtype, 1, offset)[0])
-                if n < 0:
-                    raise DataFormatError(path, f"negative list length in {element.name} "
-                                                f"record {index}")
-                offset += count_dtype.itemsize
-                step = n * np.dtype(prop.dtype).itemsize
-            if offset + step > len(data):
-                raise DataFormatError(path, f"truncated at {element.name} record {index} of "
-                                            f"{element.count}")
-            offset += step
-    return offset
+        first = int(np.frombuffer(buffer, count_dtype, 1, offset)[0])
+        if 0 <= first and offset + count_dtype.itemsize + first * item_dtype.itemsize <= size:
+            record = count_dtype.itemsize + first * item_dtype.itemsize
+            if offset + record * element.count <= size:
+                lengths = np.ndarray((element.count,), count_dtype, buffer, offset, (record,))
+                if (lengths == first).all():
+                    return offset + record * element.count
+    return _walk(buffer, offset, element, order, path)
+
+
+def _walk(buffer: np.ndarray, offset: int, element: PlyElement, order: str,
+          path: str | None) -> int:
+    """Walk ``element``'s records from ``offset``; their end, or a DataFormatError."""
+    window = _WALK_WINDOW
+    levels = window.bit_length()
+    done, pos, count = 0, offset, element.count
+    while done < count:
+        # Records as long as a good part of the window are stepped over one by one (there
+        # are few of them: each takes window/16 bytes or more).
+        while done < count:
+            end = _record_ends(buffer, np.array([pos], np.int64), element, order)[0]
+            if end < 0:
+                raise DataFormatError(path, f"truncated or malformed at {element.name} record "
+                                            f"{done:,} of {count:,} (a list longer than the "
+                                            f"file, or of negative length)")
+            if end - pos < window // 16:
+                break
+            pos, done = int(end), done + 1
+        if done == count:
+            break
+        # next[p]: where the record starting at window position p ends (window-local);
+        # ``window`` stands for "leaves the window, or cannot be read".
+        starts = np.arange(pos, min(pos + window, len(buffer)), dtype=np.int64)
+        ends = _record_ends(buffer, starts, element, order) - pos
+        jump = np.full(window + 1, window, dtype=np.int32)
+        inside = (ends > 0) & (ends < window)
+        jump[:len(starts)][inside] = ends[inside]
+        jumps = [jump]
+        for _ in range(1, levels):
+            jumps.append(jumps[-1][jumps[-1]])
+        local, steps, left = 0, 0, count - done
+        for k in range(levels - 1, -1, -1):
+            if (1 << k) <= left - steps and jumps[k][local] != window:
+                local = int(jumps[k][local])
+                steps += 1 << k
+        pos, done = pos + local, done + steps
+        if done < count:   # the record that leaves the window
+            end = _record_ends(buffer, np.array([pos], np.int64), element, order)[0]
+            if end < 0:
+                raise DataFormatError(path, f"truncated or malformed at {element.name} record "
+                                            f"{done:,} of {count:,} (a list longer than the "
+                                            f"file, or of negative length)")
+            pos, done = int(end), done + 1
+    return pos
+
+
+def _record_ends(buffer: np.ndarray, starts: np.ndarray, element: PlyElement,
+                 order: str) -> np.ndarray:
+    """Where records of ``element`` starting at each of ``starts`` end; -1 where a record
+    would run past the file or has a negative list length."""
+    size = len(buffer)
+    ends = starts.copy()
+    bad = np.zeros(len(starts), dtype=bool)
+    for prop in element.properties:
+        if prop.count_dtype is None:
+            ends += np.dtype(prop.dtype).itemsize
+            continue
+        count_dtype = np.dtype(order + prop.count_dtype)
+        width = count_dtype.itemsize
+        fits = ends + width <= size
+        bad |= ~fits
+        at = np.where(fits, ends, 0)
+        if width == 1:
+            raw = buffer[np.minimum(at, size - 1)]
+            lengths = raw.view(count_dtype).astype(np.int64)
+        else:
+            index = np.minimum(at[:, None] + np.arange(width), size - 1)
+            lengths = np.ascontiguousarray(buffer[index]).view(count_dtype)[:, 0].astype(np.int64)
+        bad |= lengths < 0
+        ends += width + np.maximum(lengths, 0) * np.dtype(prop.dtype).itemsize
+        bad |= ends > size
+        ends = np.where(bad, size, ends)   # keeps later gathers in bounds
+    ends[bad | (ends > size)] = -1
+    return ends
 
 
 # --- ASCII bodies ------------------------------------------------------------------------------
 
-def _read_ascii_body(data, header: PlyHeader, path: str | None) -> dict[str, np.ndarray]:
-    """The vertex columns of an ASCII body, parsed by numpy's C reader.
+_BLANK = np.zeros(256, dtype=bool)
+_BLANK[[9, 10, 11, 12, 13, 32]] = True
 
-    Records are lines; the vertex block is found by counting the records of the elements
-    before it. Blank lines (which carry no record) and malformed rows send the block to
-    :func:`_read_ascii_lines`, slower but exact in its messages.
+
+def _read_ascii_body(data, header: PlyHeader, path: str | None) -> dict[str, np.ndarray]:
+    """The vertex columns of an ASCII body, parsed by numpy's C reader a chunk at a time.
+
+    Records are lines (blank lines carry none); the vertex block is found by counting the
+    records of the elements before it, and every line of the body is counted, so that a
+    body holding more or fewer records than the header declares is refused. Memory stays
+    that of one chunk plus the vertices.
     """
     before = 0
     vertex = None
@@ -324,77 +492,104 @@ def _read_ascii_body(data, header: PlyHeader, path: str | None) -> dict[str, np.
             vertex = element
             break
         before += element.count
-    body = np.frombuffer(data, np.uint8, offset=header.body_offset)
-    ends = np.flatnonzero(body == 10)
-    if len(body) and body[-1] != 10:
-        ends = np.append(ends, len(body))   # a last line without a newline
-    needed = before + vertex.count
-    if len(ends) < needed:
-        return _read_ascii_lines(data, header, path)
-    starts = np.concatenate([[0], ends[:needed - 1] + 1])
-    short = np.flatnonzero(ends[:needed] - starts <= 4)
-    if any(not bytes(body[starts[i]:ends[i]]).strip() for i in short):
-        return _read_ascii_lines(data, header, path)   # blank lines: count records exactly
-    first, last = (starts[before], ends[needed - 1]) if vertex.count else (0, 0)
-    block = bytes(body[first:last])
+    total = sum(e.count for e in header.elements)
+    first_vertex, end_vertex = before, before + vertex.count
     width = len(vertex.properties)
+    names = [p.name for p in vertex.properties]
+    picks = [names.index(a) for a in "xyz"]
+    parts: list[np.ndarray] = []
+    records = 0                  # records (non-blank lines) before this chunk
+    line = bytes(data[:header.body_offset]).count(b"\n") + 1   # file line of the chunk's start
+    pos, size = header.body_offset, len(data)
+    while pos < size:
+        stop = min(pos + _ASCII_CHUNK, size)
+        chunk = bytes(data[pos:stop])
+        if stop < size:
+            cut = chunk.rfind(b"\n")
+            if cut < 0:
+                raise DataFormatError(path, f"a line longer than {PLY_MAX_ASCII_LINE_BYTES >> 20} "
+                                            f"MiB: not a PLY record", line=line)
+            chunk = chunk[:cut + 1]
+        _release(data, pos, len(chunk))
+        array = np.frombuffer(chunk, np.uint8)
+        ends = np.flatnonzero(array == 10)
+        if len(array) and array[-1] != 10:
+            ends = np.append(ends, len(array))   # a last line without a newline
+        starts = np.empty_like(ends)
+        starts[:1] = 0
+        starts[1:] = ends[:-1] + 1
+        solid = np.concatenate([[0], np.cumsum(~_BLANK[array], dtype=np.int64)])
+        filled = solid[ends] > solid[starts]      # lines that hold a record
+        lines_with_records = np.flatnonzero(filled)
+        n = len(lines_with_records)
+        # Records of the vertex element in this chunk: indices [a, b) among its records.
+        a = min(max(first_vertex - records, 0), n)
+        b = min(max(end_vertex - records, 0), n)
+        if b > a:
+            first_line, last_line = lines_with_records[a], lines_with_records[b - 1]
+            block = chunk[starts[first_line]:ends[last_line]]
+            table = _parse_vertex_block(block, b - a, width, path,
+                                        line + int(first_line), first_vertex_index=records + a
+                                        - first_vertex)
+            parts.append(table[:, picks].copy())
+        records += n
+        if records > total:
+            extra_lines = lines_with_records[total - (records - n):]
+            raise DataFormatError(path, f"line {line + int(extra_lines[0])} and after: more "
+                                        f"records than the header declares "
+                                        f"({', '.join(f'{e.name} {e.count:,}' for e in header.elements[:4])}); "
+                                        f"the element counts are too small: fix them (a cloud "
+                                        f"must hold exactly what its header says)")
+        line += len(ends) - (1 if len(array) and array[-1] != 10 else 0)
+        pos += len(chunk)
+    if records < total:
+        seen = 0
+        for element in header.elements:
+            if records < seen + element.count:
+                raise DataFormatError(
+                    path, f"truncated: the header announces {element.count:,} {element.name} "
+                          f"records but the file holds only {max(records - seen, 0):,}")
+            seen += element.count
+    xyz = np.concatenate(parts) if len(parts) > 1 else parts[0]
+    return {a: xyz[:, i] for i, a in enumerate("xyz")}
+
+
+def _release(data, start: int, length: int) -> None:
+    """Let the kernel drop the mapped pages of a chunk already parsed (they would count in
+    the process's resident memory)."""
+    if isinstance(data, mmap.mmap) and hasattr(data, "madvise"):
+        page = mmap.PAGESIZE
+        first = start // page * page
+        try:
+            data.madvise(mmap.MADV_DONTNEED, first, max(start + length - first, 0) // page * page)
+        except (OSError, ValueError):
+            pass
+
+
+def _parse_vertex_block(block: bytes, count: int, width: int, path: str | None, line: int,
+                        first_vertex_index: int) -> np.ndarray:
+    """``count`` vertex records of ``width`` numbers (blank lines among them), as a float64
+    table; a malformed record is reported with its file line."""
     try:
         table = np.loadtxt(io.BytesIO(block), dtype=np.float64, ndmin=2, comments=None)
     except ValueError:
-        return _read_ascii_lines(data, header, path)
-    if table.shape != (vertex.count, width):
-        return _read_ascii_lines(data, header, path)
-    names = [p.name for p in vertex.properties]
-    return {a: table[:, names.index(a)] for a in "xyz"}
-
-
-def _read_ascii_lines(data, header: PlyHeader, path: str | None) -> dict[str, np.ndarray]:
-    """Line by line: the slow path, for blank lines and for exact error messages."""
-    try:
-        body = bytes(data[header.body_offset:]).decode("ascii")
-    except UnicodeDecodeError:
-        raise DataFormatError(path, "the ASCII body contains non-ASCII bytes") from None
-    lines = body.splitlines()
-    # Line numbers in errors count from the top of the file, header included.
-    first_body_line = bytes(data[:header.body_offset]).count(b"\n") + 1
-    cursor = 0
-    for element in header.elements:
-        rows: list[list[str]] = []
-        row_lines: list[int] = []   # file line number of each record, for error messages
-        while len(rows) < element.count:
-            if cursor >= len(lines):
-                raise DataFormatError(
-                    path, f"truncated: the header announces {element.count} {element.name} "
-                          f"records but the file holds only {len(rows)}")
-            words = lines[cursor].split()
-            cursor += 1
-            if words:  # blank lines carry no record
-                rows.append(words)
-                row_lines.append(first_body_line + cursor - 1)
-        if element.name != "vertex":
+        table = None
+    if table is not None and table.shape == (count, width):
+        return table
+    # Find the record at fault, line by line (one chunk at most).
+    index = first_vertex_index
+    for offset, raw in enumerate(block.split(b"\n")):
+        words = raw.split()
+        if not words:
             continue
-        width = len(element.properties)
-        for i, words in enumerate(rows):
-            if len(words) != width:
-                raise DataFormatError(
-                    path, f"vertex {i} has {len(words)} values, the header declares {width}",
-                    line=row_lines[i])
+        if len(words) != width:
+            raise DataFormatError(path, f"vertex {index} has {len(words)} values, the header "
+                                        f"declares {width}", line=line + offset)
         try:
-            table = np.array(rows, dtype=np.float64)
+            [float(w) for w in words]
         except ValueError:
-            bad = next(i for i, w in enumerate(rows) if not _all_numbers(w))
-            raise DataFormatError(path, f"vertex {bad} has a value that is not a number: "
-                                        f"{' '.join(rows[bad])!r}",
-                                  line=row_lines[bad]) from None
-        names = [p.name for p in element.properties]
-        return {a: table[:, names.index(a)] for a in "xyz"}
-    raise DataFormatError(path, "the header declares no 'vertex' element")
-
-
-def _all_numbers(words: list[str]) -> bool:
-    try:
-        [float(w) for w in words]
-    except ValueError:
-        return False
-    return True
-
+            shown = raw.decode("ascii", "backslashreplace").strip()
+            raise DataFormatError(path, f"vertex {index} has a value that is not a number: "
+                                        f"{_short(shown)}", line=line + offset) from None
+        index += 1
+    raise DataFormatError(path, "the vertex records cannot be read as numbers", line=line)

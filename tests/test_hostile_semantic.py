@@ -1,0 +1,183 @@
+"""The second round of hostile input (issue 19): the semantic cases a byte mutator does not
+reach. One test (or a few) per class; the fuzz harness has a generator for each class."""
+
+import os
+import subprocess
+import sys
+import time
+import warnings
+
+import numpy as np
+import pytest
+
+from factories import write_ply
+from toolsub.errors import DataFormatError
+from toolsub.io import limits
+from toolsub.io.ply import PrecisionWarning, read_points
+
+VERTEX = "element vertex {n}\nproperty float x\nproperty float y\nproperty float z\n"
+
+
+def binary_ply(path, header_lines, body):
+    path.write_bytes(("ply\nformat binary_little_endian 1.0\n" + header_lines +
+                      "end_header\n").encode() + body)
+    return path
+
+
+def xyz(n=4):
+    return np.arange(3 * n, dtype="<f4").tobytes()
+
+
+# --- PLY: silent wrong answers ---------------------------------------------------------------
+
+def test_a_double_precision_cloud_far_from_the_origin_keeps_its_shape(tmp_path):
+    rng = np.random.default_rng(0)
+    truth = rng.uniform(0, 0.6, (400, 3))
+    path = write_ply(tmp_path / "utm.ply", truth + [5e5, 4e6, 120.0], dtype="f8")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")        # no precision warning: nothing is lost
+        points = read_points(path)
+    centred = truth - (truth.min(0) + truth.max(0)) / 2
+    assert np.abs(points - centred).max() < 1e-6
+    assert len(np.unique(points, axis=0)) == 400
+
+
+def test_a_single_precision_cloud_far_from_the_origin_is_warned_about(tmp_path):
+    truth = np.random.default_rng(1).uniform(0, 0.6, (400, 3)) + 5e5
+    path = write_ply(tmp_path / "utm32.ply", truth, dtype="f4")
+    with pytest.warns(PrecisionWarning, match="utm32.ply.*blurred"):
+        read_points(path)
+
+
+def test_an_offset_beyond_the_files_precision_is_named(tmp_path):
+    truth = np.random.default_rng(2).uniform(0, 0.6, (50, 3)) + 1e30
+    path = write_ply(tmp_path / "far.ply", truth, dtype="f8")
+    with pytest.raises(DataFormatError, match="1e\\+30 from the origin.*near the origin"):
+        read_points(path)
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian", "binary_big_endian"])
+@pytest.mark.parametrize("faces", [None, [[0, 1, 2], [1, 2, 3]]])
+def test_a_vertex_count_smaller_than_the_body_is_refused(tmp_path, fmt, faces):
+    points = np.random.default_rng(3).normal(size=(10, 3))
+    path = write_ply(tmp_path / "short.ply", points, fmt=fmt, announce=8, faces=faces)
+    with pytest.raises(DataFormatError, match="short.ply.*(too small|truncated|malformed)"):
+        read_points(path)
+
+
+def test_ascii_records_after_the_vertices_are_counted(tmp_path):
+    path = write_ply(tmp_path / "f.ply", np.eye(3) * [1, 2, 3] + 1, fmt="ascii",
+                     faces=[[0, 1, 2]])
+    path.write_bytes(path.read_bytes() + b"3 0 1 2\n")          # one face more than declared
+    with pytest.raises(DataFormatError, match="more records than the header declares"):
+        read_points(path)
+    path.write_bytes(path.read_bytes()[:-len(b"3 0 1 2\n3 0 1 2\n")])  # one fewer
+    with pytest.raises(DataFormatError, match="truncated.*face"):
+        read_points(path)
+
+
+# --- PLY: valid files that were refused ------------------------------------------------------
+
+@pytest.mark.parametrize("fmt", ["binary_little_endian", "binary_big_endian", "ascii"])
+def test_a_mesh_whose_first_face_is_a_quad_is_read(tmp_path, fmt):
+    points = np.random.default_rng(4).normal(size=(6, 3))
+    path = write_ply(tmp_path / "quad.ply", points, fmt=fmt,
+                     faces=[[0, 1, 2, 3], [0, 1, 2], [3, 4, 5], [1, 2, 3, 4, 5]])
+    np.testing.assert_allclose(read_points(path), points, rtol=1e-6)
+
+
+def test_a_header_of_many_comments_is_read_up_to_the_stated_limit(tmp_path):
+    comments = "".join(f"comment line {i} of a long history\n" for i in range(100_000))
+    assert len(comments) > 1 << 20
+    path = binary_ply(tmp_path / "c.ply", comments + VERTEX.format(n=4), xyz())
+    assert read_points(path).shape == (4, 3)
+    too_long = "comment " + "x" * 1000 + "\n"
+    path = binary_ply(tmp_path / "d.ply", too_long * (limits.PLY_MAX_HEADER_BYTES // 1000),
+                      xyz())
+    with pytest.raises(DataFormatError, match="16 MiB"):
+        read_points(path)
+
+
+# --- PLY: time and memory --------------------------------------------------------------------
+
+def test_many_elements_and_properties_are_checked_in_linear_time(tmp_path):
+    elements = "".join(f"element e{i} 1\nproperty uchar a\n" for i in range(70_000))
+    path = binary_ply(tmp_path / "e.ply", elements + VERTEX.format(n=4), bytes(70_000) + xyz())
+    start = time.perf_counter()
+    assert read_points(path).shape == (4, 3)
+    props = "".join(f"property float p{i}\n" for i in range(45_000))
+    path = binary_ply(tmp_path / "p.ply", "element vertex 2\n" + props +
+                      "property float x\nproperty float y\nproperty float z\n",
+                      bytes(4 * 45_003 * 2))
+    assert read_points(path).shape == (2, 3)
+    assert time.perf_counter() - start < 5
+
+
+def test_limits_on_elements_and_properties_are_named(tmp_path):
+    elements = "".join(f"element e{i} 0\n" for i in range(limits.PLY_MAX_ELEMENTS + 1))
+    path = binary_ply(tmp_path / "e.ply", elements + VERTEX.format(n=4), xyz())
+    with pytest.raises(DataFormatError, match="100,000 elements"):
+        read_points(path)
+
+
+def test_variable_length_faces_before_the_vertices_are_walked_quickly(tmp_path):
+    n = 5_000_000
+    lengths = np.random.default_rng(5).choice([0, 1, 2], n).astype(np.uint8)
+    body = np.zeros(int(n + lengths.sum()), np.uint8)
+    body[np.concatenate([[0], np.cumsum(1 + lengths[:-1].astype(np.int64))])] = lengths
+    path = binary_ply(tmp_path / "f.ply", f"element face {n}\nproperty list uchar uchar v\n" +
+                      VERTEX.format(n=4), body.tobytes() + xyz())
+    start = time.perf_counter()
+    np.testing.assert_array_equal(read_points(path), np.arange(12.0).reshape(4, 3))
+    assert time.perf_counter() - start < 2
+    path.write_bytes(path.read_bytes()[:-13])       # the last vertex cut: the walk must say so
+    with pytest.raises(DataFormatError, match="truncated"):
+        read_points(path)
+
+
+def test_a_sparse_ascii_file_is_refused_without_reading_it(tmp_path):
+    path = tmp_path / "sparse.ply"
+    with open(path, "wb") as fh:
+        fh.write(b"ply\nformat ascii 1.0\n" + VERTEX.format(n=10_000_000).encode() +
+                 b"end_header\n")
+        fh.truncate(2_200_000_000)
+    start = time.perf_counter()
+    with pytest.raises(DataFormatError, match="longer than 4 MiB"):
+        read_points(path)
+    with open(path, "wb") as fh:
+        fh.write(b"ply\nformat ascii 1.0\n" + VERTEX.format(n=100_000_000).encode() +
+                 b"end_header\n")
+        fh.truncate(2_200_000_000)
+    with pytest.raises(DataFormatError, match="20,000,000 vertices"):
+        read_points(path)
+    assert time.perf_counter() - start < 1
+
+
+def peak_kb(code: str) -> tuple[str, int]:
+    wrapped = code + "\nimport re\nprint('PEAK', re.search(r'VmHWM:\\s+(\\d+)', " \
+                     "open('/proc/self/status').read()).group(1))\n"
+    out = subprocess.run([sys.executable, "-c", wrapped], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out.stdout, int(out.stdout.rsplit("PEAK", 1)[1])
+
+
+@pytest.mark.parametrize("damage", ["blank line", "bad last token"])
+def test_a_100_mb_ascii_cloud_off_the_fast_path_stays_under_1_gb(tmp_path, damage):
+    path = tmp_path / "big.ply"
+    n = 3_300_000
+    rng = np.random.default_rng(0)
+    with open(path, "w") as fh:
+        fh.write("ply\nformat ascii 1.0\n" + VERTEX.format(n=n) + "end_header\n\n")
+        for start in range(0, n, 500_000):
+            np.savetxt(fh, rng.normal(size=(min(500_000, n - start), 3)), fmt="%.7f")
+    if damage == "bad last token":
+        with open(path, "r+b") as fh:
+            fh.seek(-3, os.SEEK_END)
+            fh.write(b"x\n")
+    assert path.stat().st_size > 100_000_000
+    out, peak = peak_kb(f"from toolsub.io.ply import read_points\n"
+                        f"try:\n    print(read_points({str(path)!r}).shape)\n"
+                        f"except ValueError as e:\n    print(e)\n")
+    expected = f"({n}, 3)" if damage == "blank line" else "not a number"
+    assert expected in out and peak < 1_000_000

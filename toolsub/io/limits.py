@@ -1,0 +1,55 @@
+"""Every limit toolsub puts on its inputs, in one place.
+
+The README's "Bad input" section states these numbers (a test checks that it does); each
+reader names the limit in its error when a file passes it. The limits are chosen so that a
+file that passes them is read in bounded time and memory (under 1 GB for any input under
+100 MB), and so that no released or realistically written file comes near them.
+"""
+
+from __future__ import annotations
+
+KiB, MiB = 1 << 10, 1 << 20
+
+# --- PLY clouds ------------------------------------------------------------------------------
+#: The header (everything up to ``end_header``) may be at most this long; only this much is
+#: read before a file is known to be a PLY.
+PLY_MAX_HEADER_BYTES = 16 * MiB
+#: Elements a header may declare (vertex, face, camera, ...).
+PLY_MAX_ELEMENTS = 100_000
+#: Properties one element may declare.
+PLY_MAX_PROPERTIES = 100_000
+#: Vertices a cloud may have (ten times the largest released cloud would be 10 million;
+#: downsample a larger scan first). 20 million float32 points take 240 MB.
+PLY_MAX_VERTICES = 20_000_000
+#: One line of an ASCII body (one record) may be at most this long.
+PLY_MAX_ASCII_LINE_BYTES = 4 * MiB
+
+# --- text tables (SCiO exports, ESF tables) ----------------------------------------------------
+#: A CSV table may be at most this large (the largest released table is about 4 MB).
+TEXT_MAX_BYTES = 512 * MiB
+#: One CSV cell may hold at most this many characters (the csv module's own limit).
+CSV_MAX_CELL_CHARS = 131_072
+#: Columns one CSV row may have.
+CSV_MAX_COLUMNS = 100_000
+
+# --- .npz files (scorers, model sets) ----------------------------------------------------------
+#: One member of a .npz may inflate to at most this many bytes ...
+NPZ_MAX_MEMBER_BYTES = 256 * MiB
+#: ... and all its members together to at most this many.
+NPZ_MAX_TOTAL_BYTES = 512 * MiB
+#: Members one .npz may have.
+NPZ_MAX_MEMBERS = 1_000
+
+# --- JSON (model-set manifests, model metadata) ------------------------------------------------
+#: A JSON document (a manifest, a model's metadata) may be at most this large ...
+JSON_MAX_BYTES = 16 * MiB
+#: ... and nest arrays and objects at most this deep.
+JSON_MAX_DEPTH = 64
+
+# --- what a model set may ask for --------------------------------------------------------------
+#: ESF draws a shape model may average per cloud (``--esf-draws``, a manifest's ``draws``).
+MAX_ESF_DRAWS = 64
+#: Models (action x modality) one model set may hold.
+MAX_MODELS = 1_000
+#: Characters of an action name (it becomes part of a file name).
+MAX_ACTION_CHARS = 64
