@@ -181,3 +181,65 @@ def test_a_100_mb_ascii_cloud_off_the_fast_path_stays_under_1_gb(tmp_path, damag
                         f"except ValueError as e:\n    print(e)\n")
     expected = f"({n}, 3)" if damage == "blank line" else "not a number"
     assert expected in out and peak < 1_000_000
+
+
+# --- SCiO exports and CSV tables -------------------------------------------------------------
+
+def scio_file(tmp_path, n=3, name="scans.csv", **kw):
+    from factories import scio_text
+
+    spectra = np.random.default_rng(6).uniform(0.1, 0.9, (n, 331))
+    path = tmp_path / name
+    path.write_text(scio_text([f"obj{i}" for i in range(n)], ["wood"] * n, spectra, **kw))
+    return path
+
+
+def test_an_export_without_its_type_row_is_refused_not_shortened(tmp_path):
+    from toolsub.io.scio import read_scio
+
+    path = scio_file(tmp_path)
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[:11] + lines[12:]))       # the type row removed
+    with pytest.raises(DataFormatError, match="line 12: .*not the export's type row"):
+        read_scio(path)
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "0", "-1", "one"])
+def test_a_resolution_that_is_not_a_positive_number_is_refused(tmp_path, value):
+    from toolsub.io.scio import read_scio
+
+    path = scio_file(tmp_path)
+    path.write_text(path.read_text().replace("wavelengths_resolution, 1",
+                                             f"wavelengths_resolution, {value}"))
+    with pytest.raises(DataFormatError, match="scans.csv.*wavelengths_resolution"):
+        read_scio(path)
+
+
+def test_an_unterminated_quote_is_named_as_such(tmp_path):
+    from toolsub.io.scio import read_scio
+
+    path = scio_file(tmp_path, n=60)
+    text = path.read_text().replace("obj1,", '"obj1,', 1)
+    path.write_text(text)
+    with pytest.raises(DataFormatError, match="line 14: .*unterminated quote") as info:
+        read_scio(path)
+    assert "131,072-character" not in str(info.value)
+
+
+def test_a_large_export_is_read_in_memory_of_its_numbers(tmp_path):
+    from factories import scio_text
+
+    n = 1000
+    text = scio_text([f"o{i}" for i in range(n)], ["wood"] * n,
+                     np.random.default_rng(0).uniform(size=(n, 331)))
+    head, body = "\n".join(text.split("\n", 12)[:12]) + "\n", text.split("\n", 12)[12]
+    path = tmp_path / "big.csv"
+    with open(path, "w") as fh:
+        fh.write(head)
+        for k in range(6):
+            fh.write(body.replace(",o", f",k{k}o"))
+    size = path.stat().st_size
+    assert size > 100_000_000
+    out, peak = peak_kb(f"from toolsub.io.scio import read_scio\n"
+                        f"print(len(read_scio({str(path)!r})))")
+    assert "6000" in out and peak < 300_000          # ~3x less than the file

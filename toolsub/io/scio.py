@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from toolsub.errors import DataFormatError
-from toolsub.io.text import csv_rows, read_bytes
+from toolsub.io.text import csv_records, csv_rows
 
 OBJECT_COLUMNS = ("Object", "Object_name", "Object Name")
 SPECTRUM_KINDS = ("spectrum", "wr_raw", "sample_raw")
@@ -78,28 +78,36 @@ def read_scio(path: str | os.PathLike, *, kind: str = "spectrum",
 
     ``expected_bands`` is the spectrum length to insist on (``None`` accepts any length that
     agrees with the file's own ``num_wavelengths``). Raises :class:`DataFormatError` naming the
-    file and line for anything malformed.
+    file and line for anything malformed. The file is read a row at a time: memory holds the
+    chosen spectra, not the text.
     """
     path = os.fspath(path)
-    raw = read_bytes(path)
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise DataFormatError(path, f"not UTF-8 text (byte {exc.start})") from None
-    return parse_scio(text, path, kind=kind, expected_bands=expected_bands)
+    return _parse_records(csv_records(path), path, kind=kind, expected_bands=expected_bands)
 
 
 def parse_scio(text: str, path: str | None = None, *, kind: str = "spectrum",
                expected_bands: int | None = SCIO_BANDS) -> ScioReadings:
     """Like :func:`read_scio`, for the text of an export; ``path`` names it in errors."""
+    rows = csv_rows(text, path)
+    return _parse_records(enumerate(rows, start=1), path, kind=kind,
+                          expected_bands=expected_bands)
+
+
+def _parse_records(records, path: str | None, *, kind: str,
+                   expected_bands: int | None) -> ScioReadings:
     if kind not in SPECTRUM_KINDS:
         raise ValueError(f"kind must be one of {SPECTRUM_KINDS}, not {kind!r}")
-    rows = csv_rows(text, path)
-    if len(rows) < METADATA_ROWS + 2:
-        raise DataFormatError(path, f"too short for a SCiO export: {len(rows)} rows, expected "
+    records = iter(records)
+    head = []
+    for _, row in records:
+        head.append(row)
+        if len(head) == METADATA_ROWS + 2:
+            break
+    if len(head) < METADATA_ROWS + 2:
+        raise DataFormatError(path, f"too short for a SCiO export: {len(head)} rows, expected "
                                     f"{METADATA_ROWS} metadata rows, a header and a type row")
-    metadata = _parse_metadata(rows[:METADATA_ROWS], path)
-    header = [c.strip() for c in rows[METADATA_ROWS]]
+    metadata = _parse_metadata(head[:METADATA_ROWS], path)
+    header = [c.strip() for c in head[METADATA_ROWS]]
     header_line = METADATA_ROWS + 1
 
     object_col = next((header.index(c) for c in OBJECT_COLUMNS if c in header), None)
@@ -114,13 +122,19 @@ def parse_scio(text: str, path: str | None = None, *, kind: str = "spectrum",
     if expected_bands is not None and len(band_cols) != expected_bands:
         raise DataFormatError(path, f"the {kind} has {len(band_cols)} bands, expected "
                                     f"{expected_bands}", line=header_line)
+    types = head[METADATA_ROWS + 1]
+    if len(types) > band_cols[0] and _is_number(types[band_cols[0]]):
+        raise DataFormatError(path, "the row after the header is a reading, not the export's "
+                                    "type row (int, unicode, ..., float): restore the type row "
+                                    "(or add one) so that no reading is lost",
+                              line=header_line + 1)
 
     objects: list[str] = []
     materials: list[str] = []
     actions: list[tuple[str, ...]] = []
-    spectra: list[list[float]] = []
+    spectra: list[np.ndarray] = []
     width = len(header)
-    for lineno, row in enumerate(rows[METADATA_ROWS + 2:], start=METADATA_ROWS + 3):
+    for lineno, row in records:
         if not any(cell.strip() for cell in row):
             continue  # spreadsheets pad exports with empty rows
         if len(row) < width or any(cell.strip() for cell in row[width:]):
@@ -138,28 +152,36 @@ def parse_scio(text: str, path: str | None = None, *, kind: str = "spectrum",
         materials.append(material)
         if action_col is not None:
             actions.append(parse_action_list(row[action_col], path, lineno))
-        values = []
-        for col in band_cols:
-            try:
-                value = float(row[col])
-            except ValueError:
-                raise DataFormatError(path, f"not a number: {row[col]!r}", line=lineno,
-                                      field=header[col]) from None
-            if not np.isfinite(value):
-                raise DataFormatError(path, f"non-finite value {row[col]!r}", line=lineno,
-                                      field=header[col])
-            values.append(value)
+        cells = [row[col] for col in band_cols]
+        try:
+            values = np.array([float(c) for c in cells], dtype=np.float64)
+        except ValueError:
+            bad = next(i for i, c in enumerate(cells) if not _is_number(c))
+            raise DataFormatError(path, f"not a number: {cells[bad][:40]!r}", line=lineno,
+                                  field=header[band_cols[bad]]) from None
+        if not np.isfinite(values).all():
+            bad = int(np.flatnonzero(~np.isfinite(values))[0])
+            raise DataFormatError(path, f"non-finite value {cells[bad]!r}", line=lineno,
+                                  field=header[band_cols[bad]])
         spectra.append(values)
     if not objects:
         raise DataFormatError(path, "the export holds no readings")
     return ScioReadings(
         objects=objects,
         materials=materials,
-        spectra=np.asarray(spectra, dtype=np.float64),
+        spectra=np.vstack(spectra),
         wavelengths=wavelengths,
         actions=actions if action_col is not None else None,
         metadata=metadata,
     )
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def parse_action_list(cell: str, path: str | None = None, line: int | None = None
@@ -206,17 +228,36 @@ def _band_columns(header: list[str], kind: str, metadata: dict[str, str], path: 
         raise DataFormatError(path, f"{kind} bands are not contiguous: band {gap} is missing",
                               line=line)
     declared = metadata.get("num_wavelengths")
-    if declared is not None and declared.isdigit() and int(declared) != len(found):
-        raise DataFormatError(path, f"num_wavelengths says {declared} but the header has "
-                                    f"{len(found)} {kind} columns", line=line)
-    resolution = _float_or(metadata.get("wavelengths_resolution"), 1.0)
+    if declared:
+        if not declared.isdigit():
+            raise DataFormatError(path, f"num_wavelengths is {declared[:40]!r}, not a whole "
+                                        f"number; correct the metadata row", field="num_wavelengths")
+        if int(declared) != len(found):
+            raise DataFormatError(path, f"num_wavelengths says {declared} but the header has "
+                                        f"{len(found)} {kind} columns", line=line)
+    resolution = _metadata_number(metadata, "wavelengths_resolution", 1.0, path)
+    if not resolution > 0:
+        raise DataFormatError(path, f"wavelengths_resolution is {resolution:g}: the bands must "
+                                    f"be a positive number of nm apart; correct the metadata row",
+                              field="wavelengths_resolution")
     indexes = sorted(found)
     wavelengths = np.array([found[i][1] + i * resolution for i in indexes], dtype=np.float64)
+    if not np.isfinite(wavelengths).all():
+        raise DataFormatError(path, "the band wavelengths are not finite numbers", line=line)
     return [found[i][0] for i in indexes], wavelengths
 
 
-def _float_or(text: str | None, default: float) -> float:
-    try:
-        return float(text) if text is not None else default
-    except ValueError:
+def _metadata_number(metadata: dict[str, str], key: str, default: float,
+                     path: str | None) -> float:
+    """The finite number a metadata row holds (``default`` when the row is absent or empty)."""
+    text = metadata.get(key)
+    if not text:
         return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not np.isfinite(value):
+        raise DataFormatError(path, f"{key} is {text[:40]!r}, not a finite number; correct the "
+                                    f"metadata row", field=key)
+    return value

@@ -2,31 +2,37 @@
 
 >>> text = read_text(path, encodings=("utf-8-sig",))
 >>> rows = csv_rows(text, path)        # list of rows; csv errors become DataFormatError
+>>> for line, row in csv_records(path):  # a file row by row, in memory of one row
+...     ...
 
 A path that is not a regular file (a folder, a device such as /dev/zero, a FIFO) is refused
 before it is opened for reading, so nothing blocks or reads without end; files larger than
-``MAX_TEXT_BYTES`` are refused by their size. CSV problems (an unterminated quote, a cell over
-the csv module's limit, a carriage return inside a cell) are reported with the file and line.
-A file whose lines end in a bare carriage return (old spreadsheets) is read as such.
+``TEXT_MAX_BYTES`` are refused by their size. CSV problems (an unterminated quote, a cell over
+``CSV_MAX_CELL_CHARS``, a row of more than ``CSV_MAX_COLUMNS`` cells, a carriage return
+inside a cell) are reported with the file and line. A file whose lines end in a bare carriage
+return (old spreadsheets) is read as such.
 """
 
 from __future__ import annotations
 
+import codecs
 import csv
 import io
 import os
-import re
 import stat
+from collections.abc import Iterator
 
 from toolsub.errors import DataFormatError
+from toolsub.io.limits import CSV_MAX_CELL_CHARS, CSV_MAX_COLUMNS, TEXT_MAX_BYTES
 
-#: Text tables larger than this are refused (the largest released table is about 4 MB).
-MAX_TEXT_BYTES = 512 << 20
+#: Kept for callers of the old name.
+MAX_TEXT_BYTES = TEXT_MAX_BYTES
+csv.field_size_limit(CSV_MAX_CELL_CHARS)
 
 
-def read_bytes(path: str | os.PathLike, max_bytes: int = MAX_TEXT_BYTES) -> bytes:
-    """The content of a regular file of at most ``max_bytes``, or a DataFormatError."""
-    path = os.fspath(path)
+def _checked_size(path: str, max_bytes: int) -> int:
+    """The size of the regular file ``path``, or a DataFormatError saying why it is not one
+    that may be read."""
     try:
         info = os.stat(path)
     except FileNotFoundError:
@@ -40,32 +46,117 @@ def read_bytes(path: str | os.PathLike, max_bytes: int = MAX_TEXT_BYTES) -> byte
     if info.st_size > max_bytes:
         raise DataFormatError(path, f"{info.st_size:,} bytes: larger than the {max_bytes:,} "
                                     f"bytes a table may have")
+    return info.st_size
+
+
+def read_bytes(path: str | os.PathLike, max_bytes: int = TEXT_MAX_BYTES) -> bytes:
+    """The content of a regular file of at most ``max_bytes``, or a DataFormatError."""
+    path = os.fspath(path)
+    _checked_size(path, max_bytes)
     try:
         with open(path, "rb") as fh:
-            return fh.read(max_bytes + 1)
+            data = fh.read(max_bytes + 1)
     except OSError as exc:
         raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
+    if len(data) > max_bytes:   # grew since it was looked at
+        raise DataFormatError(path, f"larger than the {max_bytes:,} bytes a table may have")
+    return data
 
 
 def csv_rows(text: str, path: str | None) -> list[list[str]]:
     """Rows of CSV ``text``; a malformed file raises DataFormatError with the line."""
-    if "\r" in text and "\n" not in text:
-        text = text.replace("\r", "\n")     # classic Mac line endings
-    stray = re.search(r"\r(?!\n)", text)
-    if stray:  # a bare CR among LF lines would silently split a row in two
-        raise DataFormatError(path, "a stray carriage return inside a row",
-                              line=text.count("\n", 0, stray.start()) + 1)
-    reader = csv.reader(io.StringIO(text, newline=""))
-    rows = []
+    return [row for _, row in _records(io.StringIO(text, newline=""), path,
+                                       mac="\r" in text and "\n" not in text)]
+
+
+def csv_records(path: str | os.PathLike, max_bytes: int = TEXT_MAX_BYTES,
+                encoding: str = "utf-8-sig") -> Iterator[tuple[int, list[str]]]:
+    """``(line, row)`` for each row of the CSV file at ``path``, read a line at a time (the
+    memory of one row, whatever the file's size); ``line`` is the row's first line."""
+    path = os.fspath(path)
+    _checked_size(path, max_bytes)
     try:
-        for row in reader:
-            rows.append(row)
-    except csv.Error as exc:
-        problem = str(exc)
-        if "field larger than field limit" in problem:
-            problem = f"a cell is longer than {csv.field_size_limit():,} characters"
-        elif "new-line character" in problem:
-            problem = "a carriage return inside a cell"
-        raise DataFormatError(path, f"not a readable CSV table ({problem})",
-                              line=reader.line_num) from None
-    return rows
+        raw = open(path, "rb")
+    except OSError as exc:
+        raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
+    with raw:
+        head = raw.read(1 << 16)
+        raw.seek(0)
+        mac = b"\r" in head and b"\n" not in head
+        stream = io.TextIOWrapper(raw, encoding=encoding, newline=None if mac else "")
+        try:
+            yield from _records(stream, path, mac=mac)
+        except UnicodeDecodeError as exc:
+            raise DataFormatError(path, f"not {codecs.lookup(encoding).name} text "
+                                        f"({exc.reason})") from None
+        except OSError as exc:
+            raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") \
+                from None
+
+
+class _Lines:
+    """The physical lines of a text stream, checked for stray carriage returns; remembers
+    where the current row began (for messages about unterminated quotes)."""
+
+    def __init__(self, stream, path: str | None, mac: bool):
+        self.stream, self.path, self.mac = stream, path, mac
+        self.count = 0
+        self.row_start_text = ""
+        self._mark = False
+
+    def mark_row(self) -> None:
+        self._mark = True
+
+    def __iter__(self):
+        return self
+
+    def __next__(self) -> str:
+        line = self.stream.readline()
+        if not line:
+            raise StopIteration
+        self.count += 1
+        if not self.mac and line.endswith("\r"):
+            # A bare CR among LF lines would silently split a row in two.
+            raise DataFormatError(self.path, "a stray carriage return inside a row",
+                                  line=self.count)
+        if self._mark:
+            self.row_start_text, self._mark = line[:1000], False
+        return line
+
+
+def _records(stream, path: str | None, mac: bool) -> Iterator[tuple[int, list[str]]]:
+    lines = _Lines(stream, path, mac)
+    reader = csv.reader(lines)
+    while True:
+        start = lines.count + 1
+        lines.mark_row()
+        try:
+            row = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            problem = str(exc)
+            if "field larger than field limit" in problem:
+                if lines.count > start:
+                    problem = (f"an unterminated quote: the row starting at line {start} opens a "
+                               f"quoted cell that runs on for {CSV_MAX_CELL_CHARS:,} characters; "
+                               f"close the quote")
+                    raise DataFormatError(path, problem, line=start) from None
+                problem = f"a cell is longer than {CSV_MAX_CELL_CHARS:,} characters"
+            elif "new-line character" in problem:
+                problem = "a carriage return inside a cell"
+            raise DataFormatError(path, f"not a readable CSV table ({problem})",
+                                  line=reader.line_num) from None
+        if lines.count > start and row_has_newline(row):
+            raise DataFormatError(path, f"a quoted cell in the row starting here runs on to "
+                                        f"line {lines.count} (an unterminated quote?); close "
+                                        f"the quote", line=start)
+        if len(row) > CSV_MAX_COLUMNS:
+            raise DataFormatError(path, f"the row has {len(row):,} cells, more than the "
+                                        f"{CSV_MAX_COLUMNS:,} a table may have", line=start)
+        yield start, row
+
+
+def row_has_newline(row: list[str]) -> bool:
+    return any("\n" in cell or "\r" in cell for cell in row)
+
