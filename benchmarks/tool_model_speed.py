@@ -17,10 +17,10 @@ import time
 import numpy as np
 
 from readme_block import Report
-from toolsub import datasets
+from toolsub import datasets, published
 from toolsub.features.spectra import first_derivative
 from toolsub.io.ply import read_points
-from toolsub.toolmodel import Candidate, ModelSet
+from toolsub.toolmodel import Candidate
 
 POINTS = 10_000
 CANDIDATES = 10
@@ -29,10 +29,10 @@ COLD = """
 import time
 start = time.perf_counter()
 import numpy as np
-from toolsub import datasets
-from toolsub.toolmodel import Candidate, ModelSet
+from toolsub import datasets, published
+from toolsub.toolmodel import Candidate
 real = datasets.real_objects()
-models = ModelSet.published()
+models = published.model_set()
 scores = models["scoop"].score([Candidate(n, esf=e, spectrum=s, wavelengths=real.wavelengths)
                                 for n, e, s in zip(real.names[:10], real.esf, real.spectra)])
 assert np.isfinite(scores.combined).all()
@@ -65,7 +65,7 @@ def big_clouds() -> list[np.ndarray]:
 def main() -> None:
     real = datasets.real_objects()
     start = time.perf_counter()
-    models = ModelSet.published()
+    models = published.model_set()
     load = time.perf_counter() - start
     model = models["scoop"]
     derivative = first_derivative(real.spectra, real.wavelengths)

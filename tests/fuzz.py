@@ -189,7 +189,8 @@ def tiny_model_set(folder: Path) -> Path:
     """A model set whose "stir" tool model needs no training (nearest-neighbour scorers)."""
     from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, EsfStep, Features
     from toolsub.models import SuperquadricScorer
-    from toolsub.toolmodel import ModalityModel, ModelSet, ToolModel
+    from toolsub.modelset import ModelSet
+    from toolsub.toolmodel import ModalityModel, ToolModel
 
     rng = np.random.default_rng(1)
     shape = SuperquadricScorer(k=1).fit(Features("esf", rng.uniform(size=(4, 640))),

@@ -6,6 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import sklearn.base
+import sklearn.exceptions
+import sklearn.utils.validation
 from sklearn.model_selection import GroupKFold, cross_val_score
 
 from toolsub.errors import ToolsubError
@@ -86,6 +88,28 @@ def test_cross_validation_by_object_works(toy):
     auc = cross_val_score(SuperquadricScorer(k=5), X, y, groups=groups,
                           cv=GroupKFold(n_splits=3), scoring="roc_auc")
     assert (auc > 0.8).all()
+
+
+@pytest.mark.parametrize("unfitted", [DualScorer(TOY_DUAL), SimpleScorer(TOY_SIMPLE),
+                                      SuperquadricScorer(), MulticlassScorer("hit")])
+def test_an_unfitted_scorer_has_no_classes(unfitted):
+    # scikit-learn reads classes_ as a sign of a fitted estimator.
+    assert not hasattr(unfitted, "classes_")
+    with pytest.raises(sklearn.exceptions.NotFittedError):
+        sklearn.utils.validation.check_is_fitted(unfitted)
+
+
+def test_fitting_and_loading_set_classes(toy, tmp_path):
+    X, y, _, _, _ = toy
+    scorer = SuperquadricScorer(k=3).fit(X, y)
+    np.testing.assert_array_equal(scorer.classes_, [0, 1])
+    sklearn.utils.validation.check_is_fitted(scorer)
+    scorer.save(tmp_path / "sq.npz")
+    np.testing.assert_array_equal(load_scorer(tmp_path / "sq.npz").classes_, [0, 1])
+    refused = SuperquadricScorer()
+    with pytest.raises(ValueError):
+        refused.fit(X, y * 2)
+    assert not hasattr(refused, "classes_")  # a refused fit leaves it unfitted
 
 
 def test_y_is_suitability_for_every_scorer(toy):

@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from toolsub.errors import DataFormatError
+from toolsub.errors import DataFormatError, ToolsubError
 from toolsub.models import (MATERIAL_MULTICLASS, SHAPE_DUAL, SHAPE_SIMPLE, DualScorer,
                             NotFittedError, Schedule, load_scorer)
 from toolsub.models.pairs import draw_pairs
@@ -167,6 +167,76 @@ def test_unfitted_and_bad_input(fitted_dual):
         fitted_dual.score(np.zeros((2, 5)))
     with pytest.raises(ValueError, match="NaN"):
         fitted_dual.score(np.full((1, 12), np.nan))
+
+
+# --- built from arrays ----------------------------------------------------------------------
+
+def network_arrays(scorer: DualScorer) -> dict:
+    """The arguments of DualScorer.from_arrays that rebuild ``scorer``."""
+    return {"config": scorer.config, "scaler": scorer.scaler_,
+            "base_kernels": list(scorer.base_.kernels), "base_biases": list(scorer.base_.biases),
+            "head_kernel": scorer.head_kernel_, "head_bias": scorer.head_bias_,
+            "anchor_embeddings": scorer.anchor_embeddings_}
+
+
+def test_dual_scorer_from_arrays_scores_as_the_original(fitted_dual, toy, tmp_path):
+    built = DualScorer.from_arrays(**network_arrays(fitted_dual), random_state=3)
+    np.testing.assert_array_equal(built.score(toy[3]), fitted_dual.score(toy[3]))
+    np.testing.assert_array_equal(built.anchor_, fitted_dual.anchor_)
+    assert built.get_params() == fitted_dual.get_params()
+    keras_column = {**network_arrays(fitted_dual), "head_kernel": fitted_dual.head_kernel_[:, None]}
+    np.testing.assert_array_equal(DualScorer.from_arrays(**keras_column).score(toy[3]),
+                                  fitted_dual.score(toy[3]))
+    built.save(tmp_path / "built.npz")
+    np.testing.assert_array_equal(load_scorer(tmp_path / "built.npz").score(toy[3]),
+                                  fitted_dual.score(toy[3]))
+
+
+def _with(arrays: dict, **changes) -> dict:
+    return {**arrays, **changes}
+
+
+def _spoilt_kernel(kernels, value):
+    first = np.array(kernels[0], copy=True)
+    first[0, 0] = value
+    return [first, *kernels[1:]]
+
+
+def _zero_scale(scaler):
+    return replace(scaler, scale=np.where(np.arange(12) == 4, 0.0, scaler.scale))
+
+
+# (what goes wrong, the message that says so, the spoilt arguments)
+BAD_ARRAYS = [
+    ("one layer", "layer widths", lambda a: _with(a, base_kernels=a["base_kernels"][:1],
+                                                  base_biases=a["base_biases"][:1])),
+    ("a bias short", "kernels but", lambda a: _with(a, base_biases=a["base_biases"][:1])),
+    ("no chain", "does not take 12 inputs",
+     lambda a: _with(a, base_kernels=[a["base_kernels"][0][:5], *a["base_kernels"][1:]])),
+    ("short head", "head or the anchor", lambda a: _with(a, head_kernel=a["head_kernel"][:3])),
+    ("two biases", "head or the anchor", lambda a: _with(a, head_bias=np.zeros(2))),
+    ("no anchor", "anchor embeddings must be",
+     lambda a: _with(a, anchor_embeddings=np.zeros((0, 8)))),
+    ("NaN weight", "NaN or infinite",
+     lambda a: _with(a, base_kernels=_spoilt_kernel(a["base_kernels"], np.nan))),
+    ("infinite anchor", "NaN or infinite",
+     lambda a: _with(a, anchor_embeddings=np.full((2, 8), np.inf))),
+    ("zero scale", "zero or negative scale", lambda a: _with(a, scaler=_zero_scale(a["scaler"]))),
+    ("short scale", "one mean and one scale",
+     lambda a: _with(a, scaler=replace(a["scaler"], scale=a["scaler"].scale[:3]))),
+    ("tuple scaler", "must be a Standardiser",
+     lambda a: _with(a, scaler=(a["scaler"].mean, a["scaler"].scale))),
+    ("text head", "not numeric", lambda a: _with(a, head_kernel=np.array(["x"] * 8))),
+]
+
+
+@pytest.mark.parametrize("message, spoil", [pytest.param(m, f, id=i) for i, m, f in BAD_ARRAYS])
+def test_from_arrays_refuses_arrays_it_cannot_score_with(fitted_dual, message, spoil):
+    arrays = spoil(network_arrays(fitted_dual))
+    with pytest.raises(DataFormatError, match=f"weights.h5: .*{message}"):
+        DualScorer.from_arrays(**arrays, source="weights.h5")
+    with pytest.raises(ToolsubError, match="<input>"):
+        DualScorer.from_arrays(**arrays)
 
 
 # --- baselines -----------------------------------------------------------------------------

@@ -17,7 +17,7 @@ pytestmark = pytest.mark.data
 
 @pytest.mark.parametrize("action", ACTIONS)
 def test_published_shape_scorer_reproduces_anchor_and_hand_computed_scores(action):
-    scorer = DualScorer.from_published("shape", action)
+    scorer = published.load("shape", action)
     examples = Features("esf", datasets.shape_anchor_examples(action).features)
     np.testing.assert_allclose(scorer.embed(examples), scorer.anchor_embeddings_, atol=1e-5)
 
@@ -37,14 +37,14 @@ def material_cells(scheme: str) -> tuple[int, int]:
     scans = datasets.material_test()
     x = Features("spectrum-derivative",
                  first_derivative(scans.spectra, scans.wavelengths, scheme=scheme))
-    correct = sum(int((DualScorer.from_published("material", a).predict(x) ==
+    correct = sum(int((published.load("material", a).predict(x) ==
                        np.isin(scans.materials, list(suitable_materials(a)))).sum())
                   for a in ACTIONS)
     return correct, len(ACTIONS) * len(scans)
 
 
 def test_published_accuracy_is_the_authors():
-    shape = [np.mean(DualScorer.from_published("shape", a).predict(
+    shape = [np.mean(published.load("shape", a).predict(
         Features("esf", datasets.shape_test(a).features)) == datasets.shape_test(a).labels)
         for a in ACTIONS]
     assert np.mean(shape) == pytest.approx(0.794, abs=0.001)
@@ -70,7 +70,7 @@ def test_released_scalers_bear_the_forward_derivative(action):
 
 
 def test_raw_spectra_cannot_reach_a_material_network():
-    scorer = DualScorer.from_published("material", "hit")
+    scorer = published.load("material", "hit")
     spectra = datasets.material_test().spectra
     with pytest.raises(FeatureKindError, match="spectrum-derivative"):
         scorer.score(spectra)
@@ -79,7 +79,7 @@ def test_raw_spectra_cannot_reach_a_material_network():
 
 
 def test_published_scorer_saves_and_loads(tmp_path):
-    scorer = DualScorer.from_published("material", "poke")
+    scorer = published.load("material", "poke")
     scorer.save(tmp_path / "poke.npz")
     x = Features("spectrum-derivative", np.random.default_rng(0).normal(scale=1e-3, size=(4, 331)))
     loaded = load_scorer(tmp_path / "poke.npz")
@@ -89,8 +89,27 @@ def test_published_scorer_saves_and_loads(tmp_path):
         loaded.score(x.values)
 
 
+@pytest.mark.parametrize("modality", ["shape", "material"])
+def test_a_released_network_rebuilt_from_its_arrays_scores_the_same(modality):
+    scorer = published.load(modality, "cut")
+    rebuilt = DualScorer.from_arrays(
+        scorer.config, scorer.scaler_, scorer.base_.kernels, scorer.base_.biases,
+        scorer.head_kernel_, scorer.head_bias_, scorer.anchor_embeddings_,
+        feature_kind=scorer.feature_kind_, schedule="paper")
+    x = Features(scorer.feature_kind_,
+                 datasets.shape_test("cut").features if modality == "shape" else
+                 first_derivative(*_scans()))
+    np.testing.assert_array_equal(rebuilt.score(x), scorer.score(x))
+    assert rebuilt.get_params() == scorer.get_params()
+
+
+def _scans():
+    scans = datasets.material_test()
+    return scans.spectra, scans.wavelengths
+
+
 def test_released_weights_in_the_keras3_architecture_reproduce_the_anchors():
-    scorer = DualScorer.from_published("shape", "scoop")
+    scorer = published.load("shape", "scoop")
     _, base = scorer.to_keras()
     examples = datasets.shape_anchor_examples("scoop").features
     scaled = scorer.scaler_.transform(examples).astype(np.float32)
@@ -102,14 +121,14 @@ def test_tool_models_score_real_objects_without_tensorflow():
     code = """
 import sys
 import numpy as np
-from toolsub import datasets
+from toolsub import datasets, published
 from toolsub.io.ply import read_points
-from toolsub.toolmodel import Candidate, ModelSet
+from toolsub.toolmodel import Candidate
 real = datasets.real_objects()
 candidates = [Candidate(n, points=read_points(p), spectrum=s, wavelengths=real.wavelengths)
               for n, p, s in zip(real.names[:6], real.cloud_paths, real.spectra)]
 candidates.append(Candidate("no-reading", esf=real.esf[6]))
-scores = ModelSet.published()["scoop"].score(candidates)
+scores = published.model_set()["scoop"].score(candidates)
 assert np.isfinite(scores.shape).all() and np.isnan(scores.material[-1])
 assert scores.basis[-1] == "shape only" and scores.basis[0] == "shape x material"
 np.testing.assert_allclose(scores.combined[:6], scores.shape[:6] * scores.material[:6])

@@ -11,7 +11,8 @@ from toolsub.features.spectra import first_derivative
 from toolsub.features.steps import (SCIO_WAVELENGTHS, DerivativeStep, EsfStep,
                                     FeatureKindError, Features)
 from toolsub.models import SuperquadricScorer
-from toolsub.toolmodel import Candidate, ModalityModel, ModelSet, ToolModel, fingerprint
+from toolsub.modelset import ModelSet
+from toolsub.toolmodel import Candidate, ModalityModel, ToolModel, fingerprint
 
 
 def box(rng, size, n=600):

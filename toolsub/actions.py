@@ -5,6 +5,8 @@
 ('cut', 'flip', 'hit', 'poke', 'rake', 'scoop')
 >>> actions.suitable_materials("hit")
 frozenset({'metal', 'wood'})
+>>> actions.MODALITIES
+('shape', 'material')
 
 The table lives in ``toolsub/resources/action_materials.csv`` (the paper's Fig. 4). A user with
 other actions or materials passes their own file to :func:`load_action_table`.
@@ -95,3 +97,5 @@ def check_action(action: str) -> str:
 
 ACTIONS: tuple[str, ...] = default_table().actions
 MATERIALS: tuple[str, ...] = default_table().materials
+#: What a candidate is judged on; each action has a scorer per modality.
+MODALITIES: tuple[str, ...] = ("shape", "material")

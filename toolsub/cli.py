@@ -131,9 +131,9 @@ def _draws(text: str) -> int:
 
 
 def _load_models(spec: str):
-    from toolsub.toolmodel import ModelSet
+    from toolsub import modelset, published
 
-    return ModelSet.published() if spec == "published" else ModelSet.load(spec)
+    return published.model_set() if spec == "published" else modelset.ModelSet.load(spec)
 
 
 def _run_rank(args) -> int:

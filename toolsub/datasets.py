@@ -37,7 +37,7 @@ from toolsub.io.esf_csv import EsfTable, read_esf_csv
 from toolsub.io.scio import ScioReadings, read_scio
 from toolsub.io.text import csv_rows, read_bytes
 
-MODALITIES = ("shape", "material")
+from toolsub.actions import MODALITIES  # defined once, in the ground layer
 
 
 def project_root() -> Path | None:

@@ -14,6 +14,10 @@ A released network *is* a :class:`~toolsub.models.DualScorer` (config of the pap
 base layers, head, anchor): there is no second representation. Its feature steps are the ones
 its inputs were made with: one ESF draw per cloud (the authors ran stock PCL once per cloud),
 and the authors' forward-difference derivative on the SCiO grid (740-1070 nm).
+
+This is the only module that knows the release. It sits above the model sets: scorers
+(:meth:`DualScorer.from_arrays <toolsub.models.DualScorer.from_arrays>` builds one from the
+released arrays), tool models and model sets never import it; users reach the release here.
 """
 
 from __future__ import annotations
@@ -22,11 +26,16 @@ from functools import lru_cache
 from pathlib import Path
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS
+from toolsub.actions import ACTIONS, MODALITIES
 from toolsub.errors import DataFormatError, MissingDataError
 from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, EsfStep
 from toolsub.io.files import sha256_file
 from toolsub.io.legacy import read_anchor_embeddings, read_legacy_dual_weights, read_legacy_scaler
+from toolsub.models.config import DUAL_CONFIGS
+from toolsub.models.dual import DualScorer
+from toolsub.models.scaler import Standardiser
+from toolsub.modelset import ModelSet
+from toolsub.toolmodel import ModalityModel, ToolModel
 
 #: The feature kind each modality's released network takes.
 FEATURE_KINDS = {"shape": EsfStep.kind, "material": DerivativeStep.kind}
@@ -37,38 +46,20 @@ def released_steps() -> dict:
     return {"shape": EsfStep(seed=0, draws=1), "material": DerivativeStep(SCIO_WAVELENGTHS)}
 
 
-def read_released(modality: str, action: str):
+def read_released(modality: str, action: str) -> DualScorer:
     """A released network read straight from the authors' files (restricted readers), as a
-    fitted :class:`~toolsub.models.DualScorer`."""
-    from toolsub.models.base import History
-    from toolsub.models.config import DUAL_CONFIGS
-    from toolsub.models.dense import DenseStack
-    from toolsub.models.dual import DualScorer, _check_network_shapes
-    from toolsub.models.scaler import Standardiser
-
+    fitted :class:`~toolsub.models.DualScorer`; arrays that do not fit the paper's network
+    raise :class:`~toolsub.errors.DataFormatError` naming the weights file."""
     files = datasets.released_model_files(modality, action)
     weights = read_legacy_dual_weights(files.weights)
-    config = DUAL_CONFIGS[modality]
-    scorer = DualScorer(config, schedule="paper", random_state=0,
-                        feature_kind=FEATURE_KINDS[modality])
-    scorer.feature_kind_ = scorer.feature_kind
-    scorer.scaler_ = Standardiser.from_legacy(read_legacy_scaler(files.scaler))
-    scorer.base_ = DenseStack(kernels=tuple(layer.kernel for layer in weights.base),
-                              biases=tuple(layer.bias for layer in weights.base),
-                              activation=config.activation)
-    scorer.head_kernel_ = weights.head.kernel[:, 0]
-    scorer.head_bias_ = weights.head.bias
-    scorer.anchor_embeddings_ = read_anchor_embeddings(files.anchors)
-    scorer.anchor_ = scorer.anchor_embeddings_.mean(axis=0)
-    scorer.history_ = History()
-    if tuple(k.shape[1] for k in scorer.base_.kernels) != config.hidden:
-        raise DataFormatError(files.weights, f"layer widths differ from the paper's "
-                                             f"{config.hidden}")
-    try:
-        _check_network_shapes(scorer)
-    except ValueError as exc:
-        raise DataFormatError(files.weights, str(exc)) from None
-    return scorer
+    return DualScorer.from_arrays(
+        DUAL_CONFIGS[modality], Standardiser.from_legacy(read_legacy_scaler(files.scaler)),
+        base_kernels=[layer.kernel for layer in weights.base],
+        base_biases=[layer.bias for layer in weights.base],
+        head_kernel=weights.head.kernel, head_bias=weights.head.bias,
+        anchor_embeddings=read_anchor_embeddings(files.anchors),
+        feature_kind=FEATURE_KINDS[modality], schedule="paper", random_state=0,
+        source=files.weights)
 
 
 def released_sources(modality: str, action: str) -> dict[str, str]:
@@ -78,17 +69,15 @@ def released_sources(modality: str, action: str) -> dict[str, str]:
             for p in (files.weights, files.scaler, files.anchors)}
 
 
-def build_model_set():
+def build_model_set() -> ModelSet:
     """The twelve released networks as a model set, read from the authors' files."""
-    from toolsub.toolmodel import ModalityModel, ModelSet, ToolModel
-
     steps = released_steps()
     models = []
     for action in ACTIONS:
         parts = {modality: ModalityModel(read_released(modality, action), steps[modality],
                                          {"source": "the authors' release",
                                           "files": released_sources(modality, action)})
-                 for modality in datasets.MODALITIES}
+                 for modality in MODALITIES}
         models.append(ToolModel(action, **parts))
     return ModelSet(models, name="published")
 
@@ -105,14 +94,12 @@ def convert_all(force: bool = False) -> list[Path]:
 
 
 def _up_to_date(folder: Path) -> bool:
-    from toolsub.toolmodel import ModelSet
-
     try:
         models = ModelSet.load(folder)
     except (DataFormatError, MissingDataError):
         return False
     for action in ACTIONS:
-        for modality in datasets.MODALITIES:
+        for modality in MODALITIES:
             if action not in models:
                 return False
             part = getattr(models[action], modality)
@@ -123,13 +110,11 @@ def _up_to_date(folder: Path) -> bool:
 
 
 @lru_cache(maxsize=4)
-def _cached_model_set(folder: Path, stamp: tuple):
-    from toolsub.toolmodel import ModelSet
-
+def _cached_model_set(folder: Path, stamp: tuple) -> ModelSet:
     return ModelSet.load(folder)
 
 
-def model_set():
+def model_set() -> ModelSet:
     """The converted released networks (run ``make data`` first), loaded once per process
     while the files stay unchanged."""
     folder = datasets.published_dir()
@@ -142,7 +127,7 @@ def model_set():
     return _cached_model_set(folder, (stat.st_mtime_ns, stat.st_size)).copy()
 
 
-def load(modality: str, action: str):
+def load(modality: str, action: str) -> DualScorer:
     """The released ``modality`` network of ``action`` as a fitted DualScorer."""
     datasets.check_modality(modality)
     part = getattr(model_set()[action], modality)

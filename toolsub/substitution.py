@@ -1,8 +1,8 @@
 """Rank candidate objects for an action: the library behind ``toolsub rank``.
 
 >>> from toolsub.substitution import load_candidates, rank
->>> from toolsub.toolmodel import ModelSet
->>> models = ModelSet.published()                      # load once ...
+>>> from toolsub import published
+>>> models = published.model_set()                      # load once ...
 >>> found = load_candidates(["my_objects/"], spectra="scans.csv")
 >>> ranking = rank(models, "scoop", found)             # ... rank many candidate sets
 >>> print(ranking.to_table()); ranking.to_json(); ranking.to_html()
@@ -32,7 +32,8 @@ import numpy as np
 from toolsub import __version__
 from toolsub.errors import ToolsubError
 from toolsub.features.extract import ply_files as cloud_files
-from toolsub.toolmodel import Candidate, CandidateScores, ModelSet
+from toolsub.modelset import ModelSet
+from toolsub.toolmodel import Candidate, CandidateScores
 
 #: Version of the JSON that ``toolsub rank --format json`` writes (see the README's schema).
 JSON_SCHEMA_VERSION = 1

@@ -27,7 +27,8 @@ from toolsub.features.cache import cached_esf
 from toolsub.features.steps import (SCIO_WAVELENGTHS, STABLE_ESF_DRAWS, DerivativeStep, EsfStep,
                                     Features)
 from toolsub.substitution import cloud_files
-from toolsub.toolmodel import MANIFEST, ModalityModel, ModelSet, ToolModel, fingerprint
+from toolsub.modelset import MANIFEST, ModelSet
+from toolsub.toolmodel import ModalityModel, ToolModel, fingerprint
 
 
 def suitable_materials_for(action: str, materials: Sequence[str] | None) -> frozenset[str]:

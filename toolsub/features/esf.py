@@ -27,8 +27,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from toolsub.errors import CloudError
+from toolsub.io.esf_csv import ESF_LENGTH
 
-ESF_LENGTH = 640
 # Below this ratio of the second to the first principal extent a cloud is taken to be a line.
 _COLLINEAR_RATIO = 1e-6
 _stock_lock = threading.Lock()

@@ -25,6 +25,8 @@ from toolsub.errors import DataFormatError
 from toolsub.io.files import write_atomically
 from toolsub.io.text import csv_rows, read_bytes
 
+#: Values in one ESF descriptor (PCL's 10 histograms of 64 bins); defined here, the lowest
+#: layer that needs it, and imported by the features and the tool models.
 ESF_LENGTH = 640
 # A UTF-7 shifted run: '+', base64 letters, '-' (or '+-', the escape of '+' itself).
 _UTF7_RUN = re.compile(r"\+[A-Za-z0-9/]*-")

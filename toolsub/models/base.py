@@ -112,12 +112,13 @@ class Estimator:
 
 class Scorer(Estimator):
     """Base class: subclasses set ``kind`` and implement ``fit``, ``suitability``, ``_arrays``
-    and ``_restore`` (which sets the fitted attributes from saved arrays and metadata)."""
+    and ``_restore`` (which sets the fitted attributes from saved arrays and metadata).
+    Fitting or loading also sets ``classes_`` (``[0, 1]``, as scikit-learn expects of a fitted
+    classifier); an unfitted scorer has none."""
 
     kind: ClassVar[str] = ""
     # scikit-learn's model selection treats scorers as binary classifiers of suitability.
     _estimator_type: ClassVar[str] = "classifier"
-    classes_ = np.array([0, 1])
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -161,6 +162,7 @@ class Scorer(Estimator):
             raise ValueError("training features hold NaN or infinite values")
         if y.dtype.kind not in "biuf" or not np.isin(y, (0, 1)).all():
             raise ValueError("y must be the 0/1 suitability of each example for the action")
+        self._set_classes()
         return matrix, y.astype(int)
 
     def _check_input(self, X) -> np.ndarray:
@@ -175,6 +177,11 @@ class Scorer(Estimator):
         if not np.isfinite(X).all():
             raise ValueError("features hold NaN or infinite values")
         return X
+
+    def _set_classes(self) -> None:
+        # A fitted attribute, not a class one: an unfitted scorer must not look fitted to
+        # scikit-learn (which reads classes_). Suitability is always 0/1, whatever y held.
+        self.classes_ = np.array([0, 1])
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "scaler_"):
@@ -212,6 +219,7 @@ class Scorer(Estimator):
             scorer.scaler_ = Standardiser.from_arrays(arrays)
             scorer.feature_kind_ = meta.get("feature_kind")
             scorer._restore(arrays, meta)
+            scorer._set_classes()
             _check_saved_arrays(arrays)
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise DataFormatError(path, f"incomplete or corrupt scorer file ({exc})") from None

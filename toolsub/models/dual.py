@@ -9,16 +9,23 @@ Training pairs come from the training split only (see :mod:`toolsub.models.pairs
 training, the anchor is the mean embedding of the suitable training examples and a new input is
 scored by the trained head on its distance to the anchor. ``schedule="paper"`` trains the paper's
 4000 epochs; ``"fast"`` (the default) stops early on a validation split by object.
+
+A network trained elsewhere becomes a fitted scorer through :meth:`DualScorer.from_arrays`,
+which checks its arrays first (the authors' release is read that way, by
+:mod:`toolsub.published`; a scorer never imports the release).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from toolsub.errors import DataFormatError
 from toolsub.models.base import History, Scorer, network_meta
 from toolsub.models.config import SHAPE_DUAL, DualConfig
-from toolsub.models.dense import check_chain, sigmoid, stack_arrays, stack_from_arrays
+from toolsub.models.dense import (DenseStack, check_chain, sigmoid, stack_arrays,
+                                  stack_from_arrays)
 from toolsub.models.pairs import draw_pairs
+from toolsub.models.scaler import Standardiser
 
 #: Validation pairs drawn from the held-out objects (fast schedule).
 VALIDATION_PAIRS = 1000
@@ -104,14 +111,45 @@ class DualScorer(Scorer):
         return self
 
     @classmethod
-    def from_published(cls, modality: str, action: str) -> DualScorer:
-        """The authors' released network for ``modality`` and ``action`` as a fitted scorer
-        (from ``data/published``, converted by ``make data``). It takes ``"esf"`` or
-        ``"spectrum-derivative"`` :class:`~toolsub.features.steps.Features`; the tool models
-        (:class:`toolsub.toolmodel.ToolModel`) compute them from points and spectra."""
-        from toolsub import published
+    def from_arrays(cls, config: DualConfig, scaler: Standardiser, base_kernels, base_biases,
+                    head_kernel, head_bias, anchor_embeddings, *,
+                    feature_kind: str | None = None, schedule: str = "fast",
+                    random_state: int = 0, history: History | None = None,
+                    source=None) -> DualScorer:
+        """A fitted scorer from the arrays of a trained network (e.g. weights trained
+        elsewhere, or the authors' release, which :mod:`toolsub.published` reads so)::
 
-        return published.load(modality, action)
+            scorer = DualScorer.from_arrays(SHAPE_DUAL, Standardiser(mean, scale),
+                                            kernels, biases, head_kernel, head_bias,
+                                            anchor_embeddings, feature_kind="esf")
+
+        ``base_kernels[i]`` is ``(inputs, config.hidden[i])`` and ``base_biases[i]``
+        ``(config.hidden[i],)``; ``head_kernel`` is ``(width,)`` or Keras' ``(width, 1)``,
+        ``head_bias`` ``(1,)``; ``anchor_embeddings`` ``(k, width)`` are the base network's
+        embeddings of the suitable examples (the anchor is their mean). ``schedule`` and
+        ``random_state`` are what a refit would use. Arrays that do not chain, hold NaN or
+        infinite values, or a scaler with a scale <= 0 raise
+        :class:`~toolsub.errors.DataFormatError` naming ``source`` (a file, or ``<input>``).
+        """
+        try:
+            scorer = cls(config, schedule=schedule, random_state=random_state,
+                         feature_kind=feature_kind)
+            scorer.feature_kind_ = feature_kind
+            scorer.scaler_ = _checked_scaler(scaler)
+            scorer.base_ = DenseStack(kernels=_numeric_arrays(base_kernels, "base kernel"),
+                                      biases=_numeric_arrays(base_biases, "base bias"),
+                                      activation=config.activation)
+            scorer.head_kernel_ = _head_kernel(head_kernel)
+            scorer.head_bias_ = np.atleast_1d(_numeric(head_bias, "head bias"))
+            scorer.anchor_embeddings_ = _numeric(anchor_embeddings, "anchor embeddings")
+            _check_widths(scorer)
+            scorer.anchor_ = scorer.anchor_embeddings_.mean(axis=0)
+            scorer.history_ = history if history is not None else History()
+            _check_network_shapes(scorer)
+        except (TypeError, ValueError) as exc:
+            raise DataFormatError(source, str(exc)) from None
+        scorer._set_classes()
+        return scorer
 
     # --- scoring ---------------------------------------------------------------------------
     def embed(self, X) -> np.ndarray:
@@ -179,17 +217,64 @@ class DualScorer(Scorer):
 
 
 def _check_network_shapes(scorer: DualScorer) -> None:
-    """A restored network whose arrays do not chain is refused (ValueError), never scored."""
+    """A restored or built network whose arrays do not chain is refused (ValueError), never
+    scored."""
     width = check_chain(scorer.base_, scorer.scaler_.mean.shape[0])
     if scorer.head_kernel_.shape != (width,) or scorer.anchor_.shape != (width,) or \
             scorer.head_bias_.shape != (1,):
         raise ValueError("the head or the anchor does not match the embedding width")
+    embeddings = getattr(scorer, "anchor_embeddings_", None)
     for array in (*scorer.base_.kernels, *scorer.base_.biases, scorer.head_kernel_,
-                  scorer.head_bias_, scorer.anchor_, scorer.scaler_.mean, scorer.scaler_.scale):
+                  scorer.head_bias_, scorer.anchor_, scorer.scaler_.mean, scorer.scaler_.scale,
+                  *(() if embeddings is None else (embeddings,))):
         if not np.isfinite(array).all():
             raise ValueError("the network holds NaN or infinite values")
     if not (scorer.scaler_.scale > 0).all():
         raise ValueError("the scaler has a zero or negative scale")
+
+
+def _numeric(values, what: str) -> np.ndarray:
+    """``values`` as a numeric array, its dtype kept (the released float32 layers stay
+    float32, so scores do not move)."""
+    array = np.asarray(values)
+    if array.dtype.kind not in "biuf":
+        raise ValueError(f"the {what} is not numeric ({array.dtype})")
+    return array
+
+
+def _numeric_arrays(values, what: str) -> tuple[np.ndarray, ...]:
+    return tuple(_numeric(v, f"{what} {i}") for i, v in enumerate(values))
+
+
+def _head_kernel(values) -> np.ndarray:
+    kernel = _numeric(values, "head kernel")
+    # Keras stores a one-unit head as a (width, 1) column; scoring takes it flat.
+    return kernel[:, 0] if kernel.ndim == 2 and kernel.shape[1] == 1 else kernel
+
+
+def _checked_scaler(scaler) -> Standardiser:
+    if not isinstance(scaler, Standardiser):
+        raise ValueError(f"the scaler must be a Standardiser, not {type(scaler).__name__}")
+    mean, scale = _numeric(scaler.mean, "scaler mean"), _numeric(scaler.scale, "scaler scale")
+    if mean.ndim != 1 or scale.shape != mean.shape or mean.size == 0:
+        raise ValueError(f"the scaler needs one mean and one scale per feature, got "
+                         f"{mean.shape} and {scale.shape}")
+    return scaler
+
+
+def _check_widths(scorer: DualScorer) -> None:
+    """The layers are as wide as the config says, and the anchor examples are embeddings."""
+    if len(scorer.base_.kernels) != len(scorer.base_.biases):
+        raise ValueError(f"{len(scorer.base_.kernels)} base kernels but "
+                         f"{len(scorer.base_.biases)} biases")
+    widths = tuple(k.shape[-1] if k.ndim else 0 for k in scorer.base_.kernels)
+    if widths != tuple(scorer.config.hidden):
+        raise ValueError(f"layer widths {widths} differ from the config's "
+                         f"{tuple(scorer.config.hidden)}")
+    embeddings, width = scorer.anchor_embeddings_, widths[-1] if widths else 0
+    if embeddings.ndim != 2 or len(embeddings) == 0 or embeddings.shape[1] != width:
+        raise ValueError(f"the anchor embeddings must be (k >= 1, {width}), got "
+                         f"{embeddings.shape}")
 
 
 def _pair_embedder(base, features, rows_per_batch: int):

@@ -1,0 +1,188 @@
+"""Model sets: tool models of several actions, saved to and loaded from one folder.
+
+>>> from toolsub.modelset import ModelSet
+>>> models = ModelSet.load("my_models")         # the authors': toolsub.published.model_set()
+>>> models["hit"].score(candidates)             # CandidateScores of a ToolModel
+>>> models.add(ToolModel("stir", shape=...)); models.save("my_models")
+
+A folder holds ``manifest.json`` plus one ``.npz`` per action and modality (no pickle) and
+loads back with every file's checksum verified. The manifest records, per model, the action,
+the modality, the scorer, the feature step and its parameters, the training data's fingerprint
+and the toolsub version that wrote it. This module knows folders, not where the authors'
+release lives: :mod:`toolsub.published` builds on it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+from toolsub import __version__
+from toolsub.actions import MODALITIES
+from toolsub.errors import DataFormatError, ToolsubError, UnknownActionError
+from toolsub.features.steps import DERIVATIVE_KIND, ESF_KIND, step_from_meta
+from toolsub.io.files import sha256_file, write_atomically
+from toolsub.io.npz_store import load_npz
+from toolsub.models.base import Scorer
+from toolsub.toolmodel import ModalityModel, ToolModel
+
+#: The feature-step kind each modality's model takes.
+STEP_KINDS = {"shape": ESF_KIND, "material": DERIVATIVE_KIND}
+MANIFEST = "manifest.json"
+MANIFEST_FORMAT = "toolsub.modelset"
+MANIFEST_VERSION = 1
+
+
+class ModelSet:
+    """Tool models for several actions, saved to and loaded from one folder.
+
+    >>> models = ModelSet.load("my_models")     # or toolsub.published.model_set()
+    >>> models.actions                          # ('cut', 'flip', ...)
+    >>> models["scoop"].score(candidates)
+    >>> models.add(ToolModel("stir", shape=...)); models.save("my_models")
+    """
+
+    def __init__(self, models: Iterable[ToolModel] = (), name: str = "models"):
+        self.name = name
+        self._models: dict[str, ToolModel] = {}
+        for model in models:
+            self.add(model)
+
+    @property
+    def actions(self) -> tuple[str, ...]:
+        return tuple(self._models)
+
+    def __contains__(self, action: str) -> bool:
+        return action.strip().lower() in self._models
+
+    def __getitem__(self, action: str) -> ToolModel:
+        key = action.strip().lower()
+        if key not in self._models:
+            raise UnknownActionError(
+                f"the model set {self.name!r} has no model for action {action!r}; it has "
+                f"{', '.join(self._models) or 'none'}")
+        return self._models[key]
+
+    def __len__(self) -> int:
+        return len(self._models)
+
+    def __repr__(self) -> str:
+        return f"ModelSet({self.name!r}, actions={list(self._models)})"
+
+    def copy(self) -> ModelSet:
+        """A new set holding the same (immutable once fitted) tool models."""
+        return ModelSet(self._models.values(), name=self.name)
+
+    def add(self, model: ToolModel) -> None:
+        """Add ``model`` (replacing the model set's model of the same action)."""
+        self._models[model.action.strip().lower()] = model
+
+    # --- files ---------------------------------------------------------------------------
+    def save(self, folder: str | os.PathLike) -> Path:
+        """Write the set to ``folder`` so that a reader sees the old set or the new one, never
+        half of one: each model file is named by its content (``shape_cut-<sha>.npz``, so no
+        file the old manifest names is overwritten), the manifest is replaced atomically last,
+        and only then are files that no manifest entry names removed."""
+        folder = Path(folder)
+        if folder.exists() and not folder.is_dir():
+            raise ToolsubError(f"{folder}: exists and is not a folder")
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ToolsubError(f"{folder}: cannot create the folder "
+                               f"({exc.strerror or exc})") from None
+        entries = []
+        for action, model in self._models.items():
+            for modality in MODALITIES:
+                part = getattr(model, modality)
+                if part is None:
+                    continue
+                facts = {"action": action, "modality": modality,
+                         "features": part.step.to_meta(), "training_data": part.training_data}
+                staging = folder / f".{modality}_{action}.npz.staging"
+                part.scorer.save(staging, meta=facts)
+                digest = sha256_file(staging)
+                file = f"{modality}_{action}-{digest[:12]}.npz"
+                os.replace(staging, folder / file)
+                entries.append({**facts, "file": file, "scorer": part.scorer.kind,
+                                "sha256": digest, "toolsub": __version__})
+        manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION, "name": self.name,
+                    "toolsub": __version__, "models": entries}
+        write_atomically(folder / MANIFEST,
+                         (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+        named = {e["file"] for e in entries}
+        for stale in folder.glob("*.npz"):
+            if stale.name not in named and stale.name.startswith(MODALITIES):
+                stale.unlink()
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | os.PathLike) -> ModelSet:
+        """Read a set written by :meth:`save`; every model file is checked against the
+        manifest's checksum before it is read."""
+        folder = Path(folder)
+        manifest = read_manifest(folder)
+        parts: dict[str, dict[str, ModalityModel]] = {}
+        for entry in manifest["models"]:
+            path = folder / entry["file"]
+            if not path.is_file():
+                raise DataFormatError(path, "listed in the manifest but missing")
+            if sha256_file(path) != entry["sha256"]:
+                raise DataFormatError(path, "checksum differs from the manifest's: the file is "
+                                            "corrupt or was changed (for the released models, "
+                                            "run `make data` to rebuild them)")
+            arrays, meta = load_npz(path)
+            if (meta.get("action"), meta.get("modality")) != (entry["action"], entry["modality"]):
+                raise DataFormatError(path, "its action or modality differs from the manifest's")
+            scorer = Scorer.from_saved(arrays, meta, path)
+            try:
+                step = step_from_meta(entry["features"])
+                if step.kind != STEP_KINDS[entry["modality"]]:
+                    raise ValueError(f"a {entry['modality']} model needs a "
+                                     f"{STEP_KINDS[entry['modality']]!r} step, not {step.kind!r}")
+                training = entry.get("training_data") or {}
+                if not isinstance(training, dict):
+                    raise ValueError("training_data is not an object")
+                part = ModalityModel(scorer, step, dict(training))
+            except (KeyError, TypeError, ValueError, ToolsubError) as exc:
+                raise DataFormatError(path, f"unusable model entry ({exc})") from None
+            found = parts.setdefault(entry["action"], {})
+            if entry["modality"] in found:
+                raise DataFormatError(folder / MANIFEST, f"two {entry['modality']} models for "
+                                                         f"{entry['action']!r}")
+            found[entry["modality"]] = part
+        return cls((ToolModel(action, **found) for action, found in parts.items()),
+                   name=str(manifest.get("name") or folder.name))
+
+
+def read_manifest(folder: Path) -> dict:
+    """The checked manifest of a model-set folder."""
+    path = folder / MANIFEST
+    if not folder.is_dir():
+        raise DataFormatError(folder, "no such model-set folder")
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DataFormatError(path, "missing: not a toolsub model set") from None
+    except (OSError, ValueError) as exc:
+        raise DataFormatError(path, f"not a readable manifest ({exc})") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
+        raise DataFormatError(path, "not a toolsub model-set manifest")
+    if manifest.get("version") != MANIFEST_VERSION:
+        raise DataFormatError(path, f"manifest version {manifest.get('version')!r}; this "
+                                    f"toolsub reads version {MANIFEST_VERSION}")
+    models = manifest.get("models")
+    needed = ("action", "modality", "file", "sha256", "features")
+    if not isinstance(models, list) or not all(
+            isinstance(e, dict) and all(k in e for k in needed) for e in models):
+        raise DataFormatError(path, f"every model entry needs {', '.join(needed)}")
+    for entry in models:
+        if not all(isinstance(entry[k], str) for k in ("action", "modality", "file", "sha256")):
+            raise DataFormatError(path, "an entry's action, modality, file and sha256 must be "
+                                        "text")
+        if entry["modality"] not in MODALITIES or Path(entry["file"]).name != entry["file"] \
+                or not entry["file"].endswith(".npz"):
+            raise DataFormatError(path, f"bad entry for {entry['file']!r}")
+    return manifest
