@@ -243,3 +243,75 @@ def test_a_large_export_is_read_in_memory_of_its_numbers(tmp_path):
     out, peak = peak_kb(f"from toolsub.io.scio import read_scio\n"
                         f"print(len(read_scio({str(path)!r})))")
     assert "6000" in out and peak < 300_000          # ~3x less than the file
+
+
+# --- .npz members and JSON ---------------------------------------------------------------------
+
+def test_npz_members_are_capped_in_total_not_only_each(tmp_path):
+    import zipfile
+
+    from toolsub.io.npz_store import load_npz
+
+    path = tmp_path / "many.npz"
+    size = 100 << 20                                   # each under the member cap
+    header = np.lib.format.header_data_from_array_1_0(np.zeros(1, "<f8"))
+    header["shape"] = (size // 8,)
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for i in range(4):
+            with archive.open(f"a{i}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array_header_1_0(member, header)
+                zeros = bytes(1 << 22)
+                for _ in range(size // len(zeros)):
+                    member.write(zeros)
+    assert path.stat().st_size < 2_000_000
+    start = time.perf_counter()
+    with pytest.raises(DataFormatError, match="members would take .* bytes once inflated"):
+        load_npz(path)
+    assert time.perf_counter() - start < 1
+
+
+def test_an_npy_member_announcing_more_than_it_holds_is_refused_unallocated(tmp_path):
+    import zipfile
+
+    from toolsub.io.npz_store import load_npz
+
+    path = tmp_path / "liar.npz"
+    header = np.lib.format.header_data_from_array_1_0(np.zeros(1, "<f8"))
+    header["shape"] = (50_000_000,)                    # 400 MB announced, 8 bytes held
+    with zipfile.ZipFile(path, "w") as archive:
+        with archive.open("kernel_0.npy", "w") as member:
+            np.lib.format.write_array_header_1_0(member, header)
+            member.write(bytes(8))
+    with pytest.raises(DataFormatError, match="announces 400,000,000 bytes"):
+        load_npz(path)
+
+
+@pytest.mark.parametrize("meta, problem", [
+    ("[" * 100_000 + "]" * 100_000, "nested 100,000 levels"),
+    ('{"a": Infinity}', "Infinity"),
+    ('{"a": NaN}', "NaN"),
+    ('{"a": 1e400}', "beyond double"),
+    ('{"a": 1' + "0" * 400 + '}', "more than 19 digits"),
+])
+def test_hostile_json_is_a_format_error_not_a_traceback(tmp_path, meta, problem):
+    from toolsub.io.jsonfile import loads_bounded, read_json
+
+    with pytest.raises(DataFormatError, match=problem):
+        loads_bounded(meta, "meta")
+    path = tmp_path / "m.json"
+    path.write_text(meta)
+    with pytest.raises(DataFormatError, match="m.json.*" + problem):
+        read_json(path)
+
+
+@pytest.mark.parametrize("special", ["fifo", "/dev/zero"])
+def test_json_from_a_fifo_or_a_device_is_refused_at_once(tmp_path, special):
+    from toolsub.io.jsonfile import read_json
+
+    path = tmp_path / "manifest.json"
+    if special == "fifo":
+        os.mkfifo(path)
+    else:
+        path.symlink_to(special)
+    with pytest.raises(DataFormatError, match="not a regular file"):
+        read_json(path)

@@ -1,16 +1,20 @@
 """Writing files so that no reader ever sees half of one, and checksumming them.
 
->>> with atomic_writer("out.csv") as fh:      # a temporary file beside the target ...
+>>> output = check_output("out.csv", inputs=files)   # before any work: can it be written?
+>>> with atomic_writer(output) as fh:        # a temporary file beside the target ...
 ...     fh.write(b"...")                       # ... renamed over it only when the block ends
 >>> write_atomically("out.bin", data)
 >>> sha256_file("out.bin")
+>>> ply_files(["clouds/", "one.ply"])         # files and the *.ply of folders, checked
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import stat
 import tempfile
+from collections.abc import Iterable
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -21,7 +25,8 @@ def atomic_writer(path: str | os.PathLike):
     error; on an error the temporary file is removed and ``path`` is untouched."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
+    # The temporary name stays short: a target name near the file system's limit still works.
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:32]}.", suffix=".part")
     try:
         with os.fdopen(fd, "wb") as fh:
             yield fh
@@ -33,23 +38,93 @@ def atomic_writer(path: str | os.PathLike):
         raise
 
 
-def check_output(path: str | os.PathLike) -> Path:
-    """``path`` as a file that can be written (its folder exists, it is not a folder), or a
-    ToolsubError saying why not: checked before any work whose result would go there."""
+def check_output(path: str | os.PathLike, inputs: Iterable[str | os.PathLike] = ()) -> Path:
+    """``path`` as a file that can be written, or a ToolsubError saying why not: checked
+    before any work whose result would go there. The folder must exist and take a new file
+    (tried, not guessed), the name must fit the file system, an existing target must be a
+    regular file, and it must not be one of ``inputs`` (also through links). A symbolic link
+    is followed: its target is written, the link stays."""
     from toolsub.errors import ToolsubError
 
     text = os.fspath(path)
-    if not text.strip():
-        raise ToolsubError("the output file name is empty")
+    if not str(text).strip():
+        raise ToolsubError("the output file name is empty; give a file name with -o")
     path = Path(text)
+    shown = printable_path(path)
     if path.is_dir():
-        raise ToolsubError(f"{path}: is a folder; give a file name")
+        raise ToolsubError(f"{shown}: is a folder; give a file name")
+    if path.is_symlink():
+        path = Path(os.path.realpath(path))
     parent = path.parent if str(path.parent) else Path(".")
+    try:
+        name_max = os.pathconf(parent if parent.is_dir() else ".", "PC_NAME_MAX")
+    except (OSError, ValueError):
+        name_max = 255
+    if len(os.fsencode(path.name)) > name_max:
+        raise ToolsubError(f"{shown}: the file name is {len(os.fsencode(path.name))} bytes "
+                           f"long, more than the {name_max} this file system allows; give a "
+                           f"shorter name")
     if not parent.is_dir():
-        raise ToolsubError(f"{path}: the folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise ToolsubError(f"{path}: the folder {parent} is not writable")
+        raise ToolsubError(f"{shown}: the folder {printable_path(parent)} does not exist")
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        info = None
+    except OSError as exc:
+        raise ToolsubError(f"{shown}: cannot be written ({exc.strerror or exc})") from None
+    if info is not None and not stat.S_ISREG(info.st_mode):
+        raise ToolsubError(f"{shown}: exists and is not a regular file (a device, pipe or "
+                           f"socket); give a file name")
+    if info is not None:
+        for item in inputs:
+            try:
+                same = os.path.samefile(item, path)
+            except OSError:
+                same = False
+            if same:
+                raise ToolsubError(f"{shown}: is also an input ({printable_path(item)}); "
+                                   f"writing it would overwrite that input: give another "
+                                   f"output name")
+    try:
+        fd, probe = tempfile.mkstemp(dir=parent, prefix=".toolsub-probe-", suffix=".part")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ToolsubError(f"{shown}: the folder {printable_path(parent)} does not take new "
+                           f"files ({exc.strerror or exc}); choose another folder") from None
     return path
+
+
+def printable_path(path: str | os.PathLike) -> str:
+    """A path as text that is safe to print (see :func:`toolsub.io.text.printable`)."""
+    from toolsub.io.text import printable
+
+    return printable(os.fspath(path) if not isinstance(path, bytes) else os.fsdecode(path))
+
+
+def ply_files(inputs: Iterable[str | os.PathLike]) -> list[Path]:
+    """Expand files and folders (their ``*.ply``, sorted) into a list of files; a folder that
+    cannot be read, holds no .ply file, or an input that does not exist is a ToolsubError."""
+    from toolsub.errors import ToolsubError
+
+    files: list[Path] = []
+    for item in map(Path, inputs):
+        if item.is_dir():
+            try:
+                with os.scandir(item):
+                    pass
+            except OSError as exc:
+                raise ToolsubError(f"{printable_path(item)}: cannot read the folder "
+                                   f"({exc.strerror or exc}); check its permissions") from None
+            found = sorted(item.glob("*.ply"))
+            if not found:
+                raise ToolsubError(f"{printable_path(item)}: no .ply files in this folder")
+            files.extend(found)
+        elif item.exists() or item.is_symlink():
+            files.append(item)     # a dangling link is reported by the reader, with the rest
+        else:
+            raise ToolsubError(f"{printable_path(item)}: no such file or folder")
+    return files
 
 
 def write_atomically(path: str | os.PathLike, data: bytes) -> None:

@@ -36,13 +36,13 @@ CSV_MAX_COLUMNS = 100_000
 #: One member of a .npz may inflate to at most this many bytes ...
 NPZ_MAX_MEMBER_BYTES = 256 * MiB
 #: ... and all its members together to at most this many.
-NPZ_MAX_TOTAL_BYTES = 512 * MiB
+NPZ_MAX_TOTAL_BYTES = 256 * MiB
 #: Members one .npz may have.
 NPZ_MAX_MEMBERS = 1_000
 
 # --- JSON (model-set manifests, model metadata) ------------------------------------------------
 #: A JSON document (a manifest, a model's metadata) may be at most this large ...
-JSON_MAX_BYTES = 16 * MiB
+JSON_MAX_BYTES = 4 * MiB
 #: ... and nest arrays and objects at most this deep.
 JSON_MAX_DEPTH = 64
 

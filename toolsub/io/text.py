@@ -160,3 +160,29 @@ def _records(stream, path: str | None, mac: bool) -> Iterator[tuple[int, list[st
 def row_has_newline(row: list[str]) -> bool:
     return any("\n" in cell or "\r" in cell for cell in row)
 
+
+
+def printable(text: str) -> str:
+    """``text`` safe to print on a terminal or in a one-line message: control characters
+    (newlines, escapes), and bytes of a file name that are not UTF-8 (surrogate escapes) are
+    written as ``\\n``, ``\\x1b``, ``\\xff``; everything else is kept."""
+    if text.isprintable():
+        return text
+    out = []
+    for char in text:
+        code = ord(char)
+        if char.isprintable():
+            out.append(char)
+        elif 0xDC80 <= code <= 0xDCFF:            # a byte that was not UTF-8
+            out.append(f"\\x{code - 0xDC00:02x}")
+        elif char == "\n":
+            out.append("\\n")
+        elif char == "\t":
+            out.append("\\t")
+        elif char == "\r":
+            out.append("\\r")
+        elif code < 0x100:
+            out.append(f"\\x{code:02x}")
+        else:
+            out.append(f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}")
+    return "".join(out)
