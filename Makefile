@@ -32,24 +32,30 @@ test: data ## run the test suite (unit tests and checks on data/)
 	$(PY) -m pytest -q
 
 # Experiments: settings from the environment (SEEDS=5, SCHEDULE=fast|paper, QUICK=1, JOBS=2,
-# BACKEND=loky|dask, SCHEDULER=host:port, RESULTS=results). Cells are cached: reruns are cheap.
-exp1: data ## experiment 1, shape matching -> results/exp1/
-	$(PY) -m experiments.exp1
+# BACKEND=loky|dask, SCHEDULER=host:port, RESULTS=results, METHODS, VARIANTS, DRAWS,
+# MATERIAL_SEEDS, FOLDS: see toolsub/experiments/settings.py). Cells are cached, keyed by the
+# code that runs them: reruns are cheap, and a change of code recomputes what it touches.
+# With TOOLSUB_DATA_DIR set (a data set of one's own) the authors' data is not fetched into it.
+EXPDATA := $(if $(TOOLSUB_DATA_DIR),$(STAMP),data)
+EXP     := $(PY) -m toolsub.experiments
 
-exp2: data ## experiment 2, material matching -> results/exp2/
-	$(PY) -m experiments.exp2
+exp1: $(EXPDATA) ## experiment 1, shape matching -> results/exp1/
+	$(EXP) exp1
 
-exp1-ablation: data ## which training factor moves a retrained shape network -> results/exp1_ablation/
-	$(PY) -m experiments.exp1_ablation
+exp2: $(EXPDATA) ## experiment 2, material matching -> results/exp2/
+	$(EXP) exp2
 
-exp3: data exp1 exp2 ## experiment 3, combined reasoning on the real objects -> results/exp3/
-	$(PY) -m experiments.exp3
+exp1-ablation: $(EXPDATA) ## which training factor moves a retrained shape network -> results/exp1_ablation/
+	$(EXP) exp1-ablation
+
+exp3: $(EXPDATA) exp1 exp2 ## experiment 3, combined reasoning on the real objects -> results/exp3/
+	$(EXP) exp3
 
 figures: $(STAMP) ## execute the notebooks on results/ -> results/figures/*.png
-	$(PY) -m experiments.figures --docs
+	$(EXP) figures --docs
 
 report: $(STAMP) ## write the README results section and docs/reproduction.md from results/
-	$(PY) -m experiments.report
+	$(EXP) report
 
 bench-esf: data ## ESF speed against stock PCL, and fidelity to the authors' ESF tables
 	$(PY) benchmarks/esf_speed.py

@@ -12,21 +12,18 @@ Each function returns a matplotlib ``Figure`` (no global pyplot state); the note
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 import pandas as pd
 
+from toolsub.experiments import methods as registry
 from toolsub.plotting import new_figure
 
-METHOD_COLOURS = {"dual": "tab:blue", "published": "tab:purple", "simple": "tab:orange",
-                  "superquadric": "tab:green", "multiclass": "tab:red",
-                  "dual+stable": "tab:cyan", "dual+views": "navy", "simple+views": "tab:brown"}
-METHOD_NAMES = {"dual": "Dual NN (retrained)", "published": "Dual NN (released)",
-                "simple": "Simple NN", "superquadric": "Superquadrics",
-                "multiclass": "Multi-class (Erickson et al.)",
-                "dual+stable": "Dual NN, stable ESF", "dual+views": "Dual NN, stable ESF + views",
-                "simple+views": "Simple NN, stable ESF + views"}
-#: The methods of the paper's own figures (the others are toolsub's additions).
-PAPER_METHODS = ("dual", "published", "simple", "superquadric", "multiclass")
+def paper_methods(experiment: str | None = None) -> tuple[str, ...]:
+    """The registry's methods of the paper's own figures (the others are toolsub's)."""
+    return tuple(m.name for m in registry.all_methods()
+                 if m.paper and (experiment is None or experiment in m.experiments))
 
 
 def per_seed_accuracy(scores: pd.DataFrame, protocol: str | None = None) -> pd.DataFrame:
@@ -40,7 +37,7 @@ def per_seed_accuracy(scores: pd.DataFrame, protocol: str | None = None) -> pd.D
 
 
 def accuracy_by_action(scores: pd.DataFrame, protocol: str | None = None, title: str = "",
-                       methods=PAPER_METHODS):
+                       methods=None):
     """Box plots of accuracy per action, one box per method of ``methods`` (spread over
     seeds), with the mean over actions at the right."""
     acc = per_seed_accuracy(scores, protocol)
@@ -48,7 +45,7 @@ def accuracy_by_action(scores: pd.DataFrame, protocol: str | None = None, title:
         action="mean")
     acc = pd.concat([acc, mean], ignore_index=True)
     actions = [a for a in sorted(acc["action"].unique()) if a != "mean"] + ["mean"]
-    methods = [m for m in methods if m in set(acc["method"])]
+    methods = [m for m in (methods or paper_methods()) if m in set(acc["method"])]
     figure = new_figure((1.3 * len(actions) + 2, 3.8))
     ax = figure.add_subplot()
     width = 0.8 / len(methods)
@@ -59,12 +56,12 @@ def accuracy_by_action(scores: pd.DataFrame, protocol: str | None = None, title:
         parts = ax.boxplot(data, positions=positions, widths=width * 0.85, patch_artist=True,
                            showfliers=False, medianprops={"color": "black"})
         for box in parts["boxes"]:
-            box.set_facecolor(METHOD_COLOURS[method])
+            box.set_facecolor(registry.colour(method))
             box.set_alpha(0.45)
         for x, values in zip(positions, data):  # the seeds themselves (one for fixed methods)
-            ax.scatter(np.full(len(values), x), values, s=12, color=METHOD_COLOURS[method],
+            ax.scatter(np.full(len(values), x), values, s=12, color=registry.colour(method),
                        edgecolor="black", linewidth=0.4, zorder=3)
-        ax.plot([], [], "s", color=METHOD_COLOURS[method], label=METHOD_NAMES[method])
+        ax.plot([], [], "s", color=registry.colour(method), label=registry.label(method))
     ax.set_xticks(np.arange(len(actions)), actions)
     ax.set_ylim(0, 1.02)
     ax.set_ylabel("accuracy")
@@ -76,22 +73,23 @@ def accuracy_by_action(scores: pd.DataFrame, protocol: str | None = None, title:
 
 
 def hardest_and_easiest(scores: pd.DataFrame, protocol: str | None = None,
-                        reference: str = "dual"):
+                        reference: str | None = None):
     """Every method on the action where ``reference`` does worst and the one where it does
     best (the paper: rake and hit)."""
     acc = per_seed_accuracy(scores, protocol)
     means = acc.groupby(["method", "action"])["correct"].agg(["mean", "std"]).reset_index()
+    reference = reference or paper_methods()[0]  # the registry's first: the retrained Dual NN
     ref = means[means["method"] == reference].set_index("action")["mean"]
     chosen = [ref.idxmin(), ref.idxmax()]
-    methods = [m for m in PAPER_METHODS if m in set(means["method"])]
+    methods = [m for m in paper_methods() if m in set(means["method"])]
     figure = new_figure((7.5, 3.6))
     for i, action in enumerate(chosen):
         ax = figure.add_subplot(1, 2, i + 1)
         part = means[means["action"] == action].set_index("method").reindex(methods)
         ax.bar(range(len(methods)), part["mean"], yerr=part["std"].fillna(0),
-               color=[METHOD_COLOURS[m] for m in methods], alpha=0.8, capsize=3)
+               color=[registry.colour(m) for m in methods], alpha=0.8, capsize=3)
         ax.set_xticks(range(len(methods)),
-                      [METHOD_NAMES[m].replace(" (", "\n(") for m in methods], fontsize=7)
+                      [textwrap.fill(registry.label(m), 16) for m in methods], fontsize=7)
         ax.set_ylim(0, 1.02)
         ax.set_title(f"{'hardest' if i == 0 else 'easiest'}: {action}", fontsize=10)
     figure.axes[0].set_ylabel("accuracy")
@@ -120,7 +118,7 @@ def material_shares(shares: pd.DataFrame, method: str, table=None):
                     color="white" if value > 0.6 else "black")
     ax.set_xticks(range(grid.shape[1]), grid.columns)
     ax.set_yticks(range(grid.shape[0]), grid.index)
-    ax.set_title(f"share predicted suitable: {METHOD_NAMES.get(method, method)}", fontsize=10)
+    ax.set_title(f"share predicted suitable: {registry.label(method)}", fontsize=10)
     figure.colorbar(image, ax=ax, fraction=0.04)
     figure.tight_layout()
     return figure
@@ -143,10 +141,11 @@ def table_one(summary: pd.DataFrame, protocol: str = "authors-esf") -> pd.DataFr
 
 
 def rankings(scores: pd.DataFrame, sets: pd.DataFrame, thumbnails, materials: dict,
-             actions=None, method: str = "published", protocol: str = "authors-esf",
+             actions=None, method: str | None = None, protocol: str = "authors-esf",
              top: int = 3):
     """The top ``top`` objects (combined score) of the first set of each action of draw 0,
     as point-cloud thumbnails with their material; a tick marks the correct substitute."""
+    method = method or registry.paper_source().name
     part = scores[(scores["method"] == method) & (scores["protocol"] == protocol)]
     part = part[part["seed"] == part["seed"].min()]
     first = sets[(sets["draw"] == 0) & (sets["set"] == 0)]
@@ -229,9 +228,9 @@ def hit_rates(summary: pd.DataFrame, rows, conditions=("combined", "shape")):
             x = np.arange(2) + (j - (len(rows) - 1) / 2) * width
             values = [part["hit@1"].iloc[0], part["hit@5"].iloc[0]]
             means = [part["hit@1_draws_mean"].iloc[0], part["hit@5_draws_mean"].iloc[0]]
-            ax.bar(x, values, width * 0.9, color=METHOD_COLOURS.get(method, "0.5"),
+            ax.bar(x, values, width * 0.9, color=registry.colour(method),
                    alpha=0.35 + 0.65 * (protocol == "toolsub-esf-stable"),
-                   label=f"{METHOD_NAMES.get(method, method)} [{protocol}]")
+                   label=f"{registry.label(method)} [{protocol}]")
             ax.scatter(x, means, marker="_", s=120, color="black", zorder=3)
         ax.set_xticks([0, 1], ["Hit@1", "Hit@5"])
         ax.set_ylim(0, 1.02)
@@ -239,3 +238,36 @@ def hit_rates(summary: pd.DataFrame, rows, conditions=("combined", "shape")):
     figure.axes[0].legend(fontsize=6.5, loc="upper left")
     figure.tight_layout()
     return figure
+
+
+def main(argv=None) -> None:
+    """``python -m toolsub.experiments figures [--docs]`` (``make figures``): execute the
+    notebooks on ``results/`` and save their PNGs in ``results/figures/`` (with ``--docs``,
+    copy the README's key figures to ``docs/figures/`` under the current folder)."""
+    import argparse
+    import shutil
+    from pathlib import Path
+
+    from toolsub.experiments.report import KEY_FIGURES
+    from toolsub.experiments.settings import Settings
+    from toolsub.notebooks import ready_notebooks, run_notebooks
+
+    parser = argparse.ArgumentParser(prog="python -m toolsub.experiments figures",
+                                     description="execute the notebooks on results/")
+    parser.add_argument("--docs", action="store_true",
+                        help="copy the README's key figures to docs/figures")
+    args = parser.parse_args(argv)
+    settings = Settings.from_env()
+    figures = settings.results / "figures"
+    names, missing = ready_notebooks(settings.results)
+    for name, why in missing.items():
+        print(f"skipped {name}.ipynb: it {why}")
+    written = run_notebooks(settings.results, figures, names)
+    print(f"{len(written)} figures in {figures}")
+    if args.docs:
+        docs = Path("docs") / "figures"
+        docs.mkdir(parents=True, exist_ok=True)
+        for name in KEY_FIGURES:
+            if (figures / name).is_file():
+                shutil.copyfile(figures / name, docs / name)
+        print(f"key figures copied to {docs}")

@@ -1,6 +1,7 @@
 """Accuracy, the rank of the correct tool in a set, Hit@k, and the seeded substitution sets.
 
->>> accuracy(scores, labels)                    # share of predictions at 0.5 that are right
+>>> grade(scores)                               # the decisions: suitable where score >= 0.5
+>>> accuracy(scores, labels)                    # share of those decisions that are right
 >>> expected_rank(scores, correct=3)            # 1 + #higher + #tied / 2
 >>> hit_at_k(scores, correct=3, k=5)            # probability the correct tool is in the top 5
 >>> sets = draw_sets(names, actions_of, "hit", np.random.default_rng(0))
@@ -21,12 +22,22 @@ import numpy as np
 from toolsub.errors import ToolsubError
 
 
-def accuracy(scores, labels, threshold: float = 0.5) -> float:
-    """Share of items whose prediction ``score >= threshold`` equals its 0/1 label."""
+#: A score at or above this is a "suitable" decision (the paper's rule).
+THRESHOLD = 0.5
+
+
+def grade(scores, threshold: float = THRESHOLD) -> np.ndarray:
+    """The decisions of suitability scores: True where ``score >= threshold``. Every
+    accuracy in the project is graded by this one rule."""
+    return np.asarray(scores, dtype=float) >= threshold
+
+
+def accuracy(scores, labels, threshold: float = THRESHOLD) -> float:
+    """Share of items whose decision (:func:`grade`) equals its 0/1 label."""
     scores, labels = np.asarray(scores, dtype=float), np.asarray(labels).astype(int)
     if scores.shape != labels.shape or scores.size == 0:
         raise ValueError(f"scores {scores.shape} and labels {labels.shape} must match")
-    return float(np.mean((scores >= threshold).astype(int) == labels))
+    return float(np.mean(grade(scores, threshold).astype(int) == labels))
 
 
 def _higher_and_tied(scores, correct: int) -> tuple[int, int]:

@@ -132,7 +132,8 @@ def _fits(variants, base_config, quick: bool):
         yield members, config, schedule
 
 
-def training_cells(variants, seeds, data: str, quick: bool = False) -> list[Cell]:
+def training_cells(variants, seeds, data: str, quick: bool = False,
+                   code: str = "") -> list[Cell]:
     """One cell per (training signature, action, seed), listing the variants it scores."""
     cells = []
     for members, config, schedule in _fits(variants, SHAPE_DUAL, quick):
@@ -147,7 +148,7 @@ def training_cells(variants, seeds, data: str, quick: bool = False) -> list[Cell
                     "data": data, "config": config_to_dict(config), "schedule": schedule,
                     "variants": [[v.name, v.scoring, v.anchor] for v in members],
                     "data_sha": digest(train.features, train.labels, *train.objects),
-                    "anchors_sha": digest(anchors.features, *anchors.objects)}))
+                    "anchors_sha": digest(anchors.features, *anchors.objects)}, code=code))
     return cells
 
 
@@ -179,7 +180,8 @@ def work(cell: Cell) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
-def material_cells(variants, seeds, data: str, folds: int, quick: bool = False) -> list[Cell]:
+def material_cells(variants, seeds, data: str, folds: int, quick: bool = False,
+                   code: str = "") -> list[Cell]:
     """The material study's cells: per training signature, seed, fold and action."""
     from toolsub.actions import default_table
     from toolsub.experiments import material
@@ -203,7 +205,8 @@ def material_cells(variants, seeds, data: str, folds: int, quick: bool = False) 
                         "variants": [[v.name, v.scoring, v.anchor] for v in members],
                         "suits": sorted(table.suits[action]),
                         "data_sha": digest(pool.spectra, *pool.objects, *pool.materials),
-                        "test_sha": digest(test.spectra, *test.objects, *test.materials)}))
+                        "test_sha": digest(test.spectra, *test.objects, *test.materials)},
+                        code=code))
     return cells
 
 
@@ -272,15 +275,14 @@ def variant_table(scores: pd.DataFrame, variants=SHAPE_VARIANTS,
         m = means.loc[v.name]
         row = {"variant": v.name, "factor": v.factor, "level": v.level, "seeds": len(m),
                "accuracy": m.mean(), "sd": m.std(ddof=1) if len(m) > 1 else np.nan,
-               "min": m.min(), "max": m.max()}
+               "min": m.min(), "max": m.max(), "difference": np.nan, "p_paired": np.nan}
         if base is not None and v.name != BASELINE.name:
             shared = m.index.intersection(base.index)
             row["difference"] = m.mean() - base.loc[m.index.intersection(base.index)].mean() \
                 if len(shared) else np.nan
             row["p_paired"] = scipy_stats.ttest_rel(m.loc[shared], base.loc[shared]).pvalue \
                 if len(shared) > 2 else np.nan
-        if released is not None:
-            row["gap_to_released"] = released - m.mean()
+        row["gap_to_released"] = np.nan if released is None else released - m.mean()
         rows.append({**row, **{a: per_action.loc[v.name].get(a, np.nan) for a in ACTIONS}})
     return pd.DataFrame(rows)
 

@@ -5,11 +5,10 @@ substitute (the 6 correct objects distinct) and 9 objects that are not correct f
 Draw 0 is the project's Table I and is kept as a data file (``toolsub/resources/exp3_sets.csv``,
 written by ``python -m experiments.exp3 --write-sets``); further draws give the spread.
 
-Each object gets a shape score and a material score per action from a *source*: the authors'
-released networks, or the networks retrained by experiments 1 (clean protocol) and 2. Shape is
-computed from the authors' ESF rows of the real clouds (``authors-esf``) and from toolsub's own
-ESF of the clouds (``toolsub-esf``). A set is then ranked under four conditions: combined
-(shape x material), shape only, material only, and random (seeded uniform scores).
+Each object gets a shape, a material and a combined score per action from a *source* (a model
+set: :mod:`toolsub.experiments.exp3` scores the objects through ``ToolModel.score``, the path of
+``toolsub rank``). A set is then ranked under four conditions: combined (the tool model's
+shape x material), shape only, material only, and random (seeded uniform scores).
 """
 
 from __future__ import annotations
@@ -25,10 +24,6 @@ from toolsub.metrics import SubstitutionSet, draw_sets, set_metrics
 CONDITIONS = ("combined", "shape", "material", "random")
 SETS_SEED = 2020
 SETS_FILE = "exp3_sets.csv"
-#: The paper's Table I (text of Sec. V-C): rank is "about 3" for the combined condition only.
-PAPER = {"combined": {"hit@1": 0.53, "hit@5": 0.86, "rank": 3.0},
-         "shape": {"hit@1": 0.28, "hit@5": 0.67},
-         "material": {"hit@1": 0.22, "hit@5": 0.58}}
 
 
 def draw(names, actions_of, index: int) -> list[SubstitutionSet]:
@@ -65,16 +60,18 @@ def committed_sets() -> pd.DataFrame:
 def evaluate_sets(sets: list[SubstitutionSet], index: int, object_scores: pd.DataFrame,
                   ) -> pd.DataFrame:
     """Metrics of every set under every condition, for each (protocol, method, seed) of
-    ``object_scores`` (columns protocol, method, seed, action, item, shape, material)."""
+    ``object_scores`` (columns protocol, method, seed, action, item, shape, material, and
+    score: the tool model's combined score)."""
     rows = []
     keyed = object_scores.set_index(["protocol", "method", "seed", "action", "item"])
     for (protocol, method, seed), _ in object_scores.groupby(["protocol", "method", "seed"]):
         for s in sets:
             block = keyed.loc[[(protocol, method, seed, s.action, m) for m in s.members]]
-            shape, mat = block["shape"].to_numpy(float), block["material"].to_numpy(float)
             rng = np.random.default_rng([SETS_SEED, index, ACTIONS.index(s.action), s.index,
                                          int(seed)])
-            by_condition = {"combined": shape * mat, "shape": shape, "material": mat,
+            by_condition = {"combined": block["score"].to_numpy(float),
+                            "shape": block["shape"].to_numpy(float),
+                            "material": block["material"].to_numpy(float),
                             "random": rng.uniform(size=len(s.members))}
             for condition in CONDITIONS:
                 rows.append({"draw": index, "protocol": protocol, "method": method,

@@ -1,8 +1,8 @@
 """Experiment 2 (material matching on the 58 unseen readings): the cell functions.
 
-Methods: ``dual`` (retrained dual network per action), ``simple`` (Simple NN per action),
-``multiclass`` (Erickson et al.'s classifier: one network for all actions, scored through the
-action table) and ``published`` (the authors' released networks).
+The methods are the registry's experiment-2 entries (:mod:`toolsub.experiments.methods`): a
+network per action, a classifier for all actions scored through the action table, or the
+authors' released networks.
 
 Protocols. With SMM50 in ``data/smm50/``, ``paper``: train on the paper's recipe, test on the
 58 readings. Without it (as here), ``pooled-kfold``: the readings that are here (the everyday
@@ -24,11 +24,10 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.actions import ACTIONS, default_table
+from toolsub.experiments import methods
 from toolsub.experiments.common import release_tensorflow, score_rows
 from toolsub.features.spectra import first_derivative
 from toolsub.features.steps import Features
-
-METHODS = ("dual", "simple", "multiclass", "published")
 
 
 def protocol_name() -> str:
@@ -104,21 +103,22 @@ def split(p: dict):
 def work(cell) -> pd.DataFrame:
     """Run one experiment-2 cell."""
     p = cell.params
+    method = methods.get(cell.method)
     with datasets.using_data_root(p["data"]):
-        if cell.method == "published":
-            return _published(p)
+        if method.released:
+            return _published(cell.method, p)
         train, test = split(p)
         x_train = Features("spectrum-derivative",
                            first_derivative(train.spectra, train.wavelengths))
         x_test = Features("spectrum-derivative", first_derivative(test.spectra, test.wavelengths))
         table = default_table()
         start = time.perf_counter()
-        if cell.method == "multiclass":
-            return _multiclass(p, train, test, x_train, x_test, table, start)
+        if method.all_actions:
+            return _classifier(method, p, train, test, x_train, x_test, table, start)
         action = p["action"]
         y_train = np.isin(train.materials, list(table.suits[action])).astype(int)
         y_test = np.isin(test.materials, list(table.suits[action])).astype(int)
-        scorer = _network(cell.method, p)
+        scorer = method.build("material", _config(p), p["schedule"], p["seed"])
         scorer.fit(x_train, y_train, groups=train.objects)
         fit_seconds = time.perf_counter() - start
         release_tensorflow()
@@ -139,21 +139,15 @@ def _items(readings) -> list[str]:
     return list(readings.objects)
 
 
-def _network(method: str, p: dict):
-    from toolsub.models import DualScorer, SimpleScorer
+def _config(p: dict):
     from toolsub.models.config import config_from_dict
 
-    cls = DualScorer if method == "dual" else SimpleScorer
-    return cls(config_from_dict(p["config"]), schedule=p["schedule"], random_state=p["seed"])
+    return config_from_dict(p["config"])
 
 
-def _multiclass(p, train, test, x_train, x_test, table, start) -> pd.DataFrame:
-    from toolsub.models.config import config_from_dict
-    from toolsub.models.simple import MulticlassScorer
-
+def _classifier(method, p, train, test, x_train, x_test, table, start) -> pd.DataFrame:
     frames = []
-    classifier = MulticlassScorer(ACTIONS[0], config_from_dict(p["config"]),
-                                  schedule=p["schedule"], random_state=p["seed"])
+    classifier = method.build("material", _config(p), p["schedule"], p["seed"])
     classifier.fit(x_train, None, groups=train.objects, materials=train.materials)
     fit_seconds = time.perf_counter() - start
     release_tensorflow()
@@ -166,7 +160,7 @@ def _multiclass(p, train, test, x_train, x_test, table, start) -> pd.DataFrame:
         # one material dominates).
         scores = probabilities[:, suits].sum(axis=1)
         labels = np.isin(test.materials, list(table.suits[action])).astype(int)
-        frames.append(score_rows(p["protocol"], "multiclass", p["seed"], action, _items(test),
+        frames.append(score_rows(p["protocol"], method.name, p["seed"], action, _items(test),
                                  labels, scores, material=test.materials,
                                  fold=p.get("fold", -1), fit_seconds=fit_seconds,
                                  score_seconds_per_object=0.0,
@@ -176,7 +170,7 @@ def _multiclass(p, train, test, x_train, x_test, table, start) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
-def _published(p) -> pd.DataFrame:
+def _published(name: str, p) -> pd.DataFrame:
     from toolsub import published
 
     test = datasets.material_test()
@@ -187,6 +181,6 @@ def _published(p) -> pd.DataFrame:
     scores = scorer.score(x)
     per_object = (time.perf_counter() - start) / len(test)
     labels = np.isin(test.materials, list(table.suits[p["action"]])).astype(int)
-    return score_rows("released", "published", 0, p["action"], _items(test), labels, scores,
+    return score_rows("released", name, 0, p["action"], _items(test), labels, scores,
                       material=test.materials, fold=-1, fit_seconds=0.0,
                       score_seconds_per_object=per_object)

@@ -16,32 +16,72 @@ from pathlib import Path
 
 import pandas as pd
 
-from toolsub.experiments.combined import PAPER as PAPER_EXP3
+from toolsub.errors import ToolsubError
+from toolsub.experiments import methods
+from toolsub.io.files import write_atomically
+from toolsub.metrics import grade
+from toolsub.paper import paper_number
 
-PAPER_EXP1 = {"dual": 0.81, "superquadric": 0.67, "simple": 0.49}
-PAPER_EXP2 = {"dual": 0.85, "multiclass": 0.798}
-PAPER_TIME = {"dual": 1.967, "simple": 1.911, "superquadric": 342.27}
-NAMES = {"dual": "Dual NN, retrained", "published": "Dual NN, released weights",
-         "simple": "Simple NN", "superquadric": "Superquadrics (Abelha et al.)",
-         "multiclass": "Multi-class classifier (Erickson et al.)",
-         "dual+stable": "Dual NN, stable ESF (toolsub)",
-         "dual+views": "Dual NN, stable ESF + simulated views (toolsub)",
-         "simple+views": "Simple NN, stable ESF + simulated views (toolsub)",
-         "retrained": "Dual NN, retrained (shape and material)",
-         "dual+views/material-retrained": "Dual NN, stable ESF + views, beside the retrained "
-                                          "material networks (toolsub)"}
+NAMES = methods.label
 KEY_FIGURES = ("fig5_shape_accuracy_clean.png", "fig7_material_accuracy.png",
                "fig8_material_shares_published.png", "fig10_rankings.png", "robust_exp3.png",
                "ablation_effects.png")
-EXP1_METHODS = ("dual", "published", "simple", "superquadric", "dual+stable", "dual+views",
-                "simple+views")
-#: Experiment 3 rows of the README (every row is in results/exp3/summary.csv): the paper's
-#: sources on the authors' ESF rows, and the shape scorers on toolsub's stable ESF.
-EXP3_ROWS = (("authors-esf", "published"), ("authors-esf", "retrained"),
-             ("toolsub-esf", "published"), ("toolsub-esf-stable", "published"),
-             ("toolsub-esf-stable", "dual+stable"), ("toolsub-esf-stable", "dual+views"),
-             ("toolsub-esf-stable", "simple+views"),
-             ("toolsub-esf-stable", "dual+views/material-retrained"))
+#: The experiments' folders under results/, and the make target that writes each.
+EXPERIMENTS = {"exp1": "make exp1", "exp2": "make exp2", "exp3": "make exp3",
+               "exp1_ablation": "make exp1-ablation"}
+
+
+def _paper(experiment: str, method: str, metric: str = "accuracy") -> float | None:
+    return paper_number(experiment, methods.get(method).paper_key(), metric) \
+        if method in {m.name for m in methods.all_methods()} else None
+
+
+def exp3_rows() -> list[tuple[str, str]]:
+    """(shape features, source) rows of the README's experiment-3 table: each source on the
+    features its shape scorer was trained on, and the paper's source on toolsub's ESF too."""
+    paper = methods.paper_source().name
+    rows = []
+    for source in methods.sources():
+        stable = methods.get(source.shape).uses_stable_esf
+        rows.append(("toolsub-esf-stable" if stable else "authors-esf", source.name))
+        if source.name == paper:
+            rows += [("toolsub-esf", paper), ("toolsub-esf-stable", paper)]
+    return sorted(set(rows), key=lambda r: (r[0] != "authors-esf", r[0], rows.index(r)))
+
+
+def current_codes() -> dict[str, str]:
+    """The code fingerprint of each experiment's driver as the code stands now."""
+    from toolsub.experiments import exp1, exp1_ablation, exp2, exp3
+
+    return {"exp1": exp1.driver_code(), "exp2": exp2.driver_code(), "exp3": exp3.driver_code(),
+            "exp1_ablation": exp1_ablation.driver_code()}
+
+
+def check_results(results: Path, required=("exp1", "exp2", "exp3")) -> None:
+    """Refuse results that the code beside them did not make, or experiment-3 results built
+    on other experiment-1 or -2 runs than those in ``results``: a ToolsubError says which
+    experiments to recompute."""
+    codes = current_codes()
+    stale = []
+    for name, target in EXPERIMENTS.items():
+        path = Path(results) / name / "run.json"
+        if not path.is_file():
+            if name in required:
+                stale.append(f"{name} (no run.json: run `{target}`)")
+            continue
+        run = json.loads(path.read_text())
+        if run.get("code") != codes[name]:
+            stale.append(f"{name} (made by code {run.get('code')} at commit "
+                         f"{run.get('commit')}; the code is now {codes[name]}: run `{target}`)")
+    exp3_run = Path(results) / "exp3" / "run.json"
+    if exp3_run.is_file():
+        inputs = json.loads(exp3_run.read_text()).get("inputs_code", {})
+        for name in ("exp1", "exp2"):
+            run = Path(results) / name / "run.json"
+            if run.is_file() and inputs.get(name) != json.loads(run.read_text()).get("code"):
+                stale.append(f"exp3 (read the models of another {name} run: run `make exp3`)")
+    if stale:
+        raise ToolsubError(f"{results}: results of other code; recompute: " + "; ".join(stale))
 
 
 @dataclass(frozen=True)
@@ -66,7 +106,7 @@ def exp1_table(results: Path) -> str:
     views = pd.read_csv(views_file) if views_file.is_file() else None
     lines = ["| method | protocol | mean accuracy (SD over seeds) | seeds | paper | "
              "s per object (paper) | on simulated views |", "|---|---|---:|---:|---:|---:|---:|"]
-    for method in EXP1_METHODS:
+    for method in [m.name for m in methods.for_experiment("exp1")]:
         for protocol in ("paper", "clean"):
             row = means[(means["method"] == method) & (means["protocol"] == protocol)]
             if row.empty:
@@ -74,15 +114,15 @@ def exp1_table(results: Path) -> str:
             r = row.iloc[0]
             seconds = timing.loc[method, "total_s_per_object"] if method in timing.index \
                 else float("nan")
-            paper_time = PAPER_TIME.get(method if method != "published" else "dual")
+            paper_time = _paper("exp1", method, "seconds_per_object")
             on_views = float("nan")
             if views is not None:
                 v = views[(views["method"] == method) & (views["protocol"] == protocol) &
                           (views["action"] == "mean")]
                 on_views = float(v["accuracy"].iloc[0]) if len(v) else on_views
-            lines.append(f"| {NAMES[method]} | {protocol} | {_pct(r['accuracy'])} "
+            lines.append(f"| {NAMES(method)} | {protocol} | {_pct(r['accuracy'])} "
                          f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | "
-                         f"{_pct(PAPER_EXP1.get('dual' if method == 'published' else method))} | "
+                         f"{_pct(_paper('exp1', method))} | "
                          f"{seconds:.3f} "
                          f"({paper_time if paper_time else '-'}) | {_pct(on_views)} |")
     robust_run = _run(results, 1).get("robust") or {}
@@ -100,7 +140,7 @@ def exp1_table(results: Path) -> str:
               "| method | " + " | ".join(wide.columns) + " |",
               "|---|" + "---:|" * len(wide.columns)]
     for method, row in wide.iterrows():
-        lines.append(f"| {NAMES.get(method, method)} | " +
+        lines.append(f"| {NAMES(method)} | " +
                      " | ".join(f"{v:.3f}" for v in row) + " |")
     return "\n".join(lines)
 
@@ -111,15 +151,15 @@ def exp2_table(results: Path) -> str:
     means = summary[summary["action"] == "mean"]
     lines = ["| method | protocol | mean accuracy (SD over seeds) | seeds | paper |",
              "|---|---|---:|---:|---:|"]
-    for method in ("published", "dual", "simple", "multiclass"):
+    for method in [m.name for m in methods.for_experiment("exp2")]:
         for _, r in means[means["method"] == method].iterrows():
-            lines.append(f"| {NAMES[method]} | {r['protocol']} | {_pct(r['accuracy'])} "
+            lines.append(f"| {NAMES(method)} | {r['protocol']} | {_pct(r['accuracy'])} "
                          f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | "
-                         f"{_pct(PAPER_EXP2.get(method if method != 'published' else 'dual'))}"
-                         f" |")
+                         f"{_pct(_paper('exp2', method))} |")
     scores = pd.read_csv(results / "exp2" / "scores.csv")
-    released = scores[scores["method"] == "published"]
-    correct = int((((released["score"] >= 0.5).astype(int)) == released["label"]).sum())
+    released = scores[scores["method"].isin([m.name for m in methods.for_experiment("exp2")
+                                             if m.released])]
+    correct = int((grade(released["score"]).astype(int) == released["label"]).sum())
     lines += ["", f"Released networks: {correct} of {len(released)} (action, reading) cells "
               f"correct. Retrained protocol: `{run['protocol']}`, {run['folds']} folds by object, "
               f"seeds {run['material_seeds']}."]
@@ -132,25 +172,30 @@ def exp3_table(results: Path) -> str:
     lines = ["| shape features | source | condition | avg rank | Hit@1 | Hit@5 | "
              f"Hit@1 over {run['draws']} draws | Hit@5 over draws | paper Hit@1 / Hit@5 |",
              "|---|---|---|---:|---:|---:|---:|---:|---:|"]
-    shown = pd.Series(list(zip(summary["protocol"], summary["method"]))).isin(EXP3_ROWS)
+    rows = exp3_rows()
+    order = {row: i for i, row in enumerate(rows)}
+    keyed = pd.Series(list(zip(summary["protocol"], summary["method"])), index=summary.index)
     random_rows = summary["condition"] == "random"
     # One random row (it does not depend on the source), after the sources' rows.
-    chosen = summary[shown.to_numpy() & ~random_rows]
-    paper_random = summary[random_rows & (summary["protocol"] == "authors-esf") &
-                           (summary["method"] == "published")]
+    chosen = summary[keyed.isin(rows) & ~random_rows].assign(
+        _order=lambda f: [order[(p, m)] for p, m in zip(f["protocol"], f["method"])])
+    chosen = chosen.sort_values("_order", kind="stable")
+    features, paper_source = "authors-esf", methods.paper_source().name
+    paper_random = summary[random_rows & (summary["protocol"] == features) &
+                           (summary["method"] == paper_source)]
     chosen = pd.concat([chosen, paper_random])
     for _, r in chosen.iterrows():
-        paper = PAPER_EXP3.get(r["condition"], {})
-        paper_text = f"{_pct(paper['hit@1'])} / {_pct(paper['hit@5'])}" if paper else "-"
+        hit1, hit5 = (paper_number("exp3", r["condition"], m) for m in ("hit@1", "hit@5"))
+        paper_text = f"{_pct(hit1)} / {_pct(hit5)}" if hit1 is not None else "-"
         lines.append(
-            f"| {r['protocol']} | {NAMES.get(r['method'], r['method'])} | {r['condition']} | "
+            f"| {r['protocol']} | {NAMES(r['method'])} | {r['condition']} | "
             f"{r['rank']:.2f} | "
             f"{_pct(r['hit@1'])} | {_pct(r['hit@5'])} | {_pct(r['hit@1_draws_mean'])} "
             f"± {100 * r['hit@1_draws_sd']:.1f} | {_pct(r['hit@5_draws_mean'])} "
             f"± {100 * r['hit@5_draws_sd']:.1f} | {paper_text} |")
     posthoc = pd.read_csv(results / "exp3" / "posthoc.csv")
-    strong = posthoc[(posthoc["p_holm"] < 0.01) & (posthoc["protocol"] == "authors-esf") &
-                     (posthoc["method"] == "published")]
+    strong = posthoc[(posthoc["p_holm"] < 0.01) & (posthoc["protocol"] == features) &
+                     (posthoc["method"] == paper_source)]
     pairs = sorted({f"{r.a} vs {r.b} ({r.metric})" for r in strong.itertuples()})
     lines += ["", "Differences significant at p < 0.01 (paired t-tests over the 36 sets of "
               "draw 0, Holm-corrected; released networks, authors' ESF): " +
@@ -166,14 +211,15 @@ ROBUST_GOALS = {"combined Hit@1": 0.60, "combined Hit@5": 0.95, "shape Hit@5": 0
 
 
 def robust_goals(results: Path) -> str | None:
-    """Goal against reached, per robust method (draw 0 and the mean of the extra draws), or
-    None when the robust methods were not run."""
-    from toolsub.experiments.robust import METHODS, WITH_RETRAINED_MATERIAL
-
+    """Goal against reached for every source whose shape scorer trains on toolsub's stable ESF
+    (draw 0 and the mean of the extra draws), or None when none of them was run."""
     s1 = pd.read_csv(results / "exp1" / "summary.csv")
     s3 = pd.read_csv(results / "exp3" / "summary.csv")
-    if not set(METHODS) & set(s3["method"]):
+    stable = [src for src in methods.sources() if methods.get(src.shape).uses_stable_esf]
+    if not {src.name for src in stable} & set(s3["method"]):
         return None
+    baseline = next(m.name for m in methods.for_experiment("exp1")
+                    if m.shape_input == "authors-esf" and not m.released and m.paper)
 
     def hit(method, condition, metric, protocol="toolsub-esf-stable"):
         part = s3[(s3["protocol"] == protocol) & (s3["method"] == method) &
@@ -185,25 +231,26 @@ def robust_goals(results: Path) -> str | None:
 
     def exp1(method):
         part = s1[(s1["protocol"] == "clean") & (s1["action"] == "mean")].set_index("method")
-        if method not in part.index or "dual" not in part.index:
+        if method not in part.index or baseline not in part.index:
             return "-"
-        return f"{100 * (part.loc[method, 'accuracy'] - part.loc['dual', 'accuracy']):+.1f} pts"
+        return f"{100 * (part.loc[method, 'accuracy'] - part.loc[baseline, 'accuracy']):+.1f} pts"
 
     g = ROBUST_GOALS
-    lines = [f"| shape scorer (material: the released networks unless said) | combined "
-             f"Hit@1 (goal {_pct(g['combined Hit@1'])}) | combined Hit@5 (goal {_pct(g['combined Hit@5'])}) | shape Hit@5 (goal "
-             f"{_pct(g['shape Hit@5'])}) | exp. 1 clean accuracy vs retrained Dual NN (goal "
+    lines = [f"| source | combined "
+             f"Hit@1 (goal {_pct(g['combined Hit@1'])}) | combined Hit@5 (goal "
+             f"{_pct(g['combined Hit@5'])}) | shape Hit@5 (goal "
+             f"{_pct(g['shape Hit@5'])}) | exp. 1 clean accuracy vs {NAMES(baseline)} (goal "
              f"no worse than -{100 * g['exp. 1 loss']:.0f} pts) |", "|---|---:|---:|---:|---:|"]
-    rows = [("published", "authors-esf", "released, authors' ESF (the paper's pipeline)"),
-            ("published", "toolsub-esf-stable", "released, toolsub's stable ESF")]
-    rows += [(m, "toolsub-esf-stable", NAMES[m]) for m in METHODS]
-    rows += [(WITH_RETRAINED_MATERIAL, "toolsub-esf-stable",
-              NAMES[WITH_RETRAINED_MATERIAL])]
-    for method, protocol, label in rows:
-        lines.append(f"| {label} | {hit(method, 'combined', 'hit@1', protocol)} | "
-                     f"{hit(method, 'combined', 'hit@5', protocol)} | "
-                     f"{hit(method, 'shape', 'hit@5', protocol)} | "
-                     f"{exp1(method.split('/')[0]) if method != 'published' else '-'} |")
+    paper = methods.paper_source()
+    rows = [(paper.name, "authors-esf", f"{paper.label}, authors' ESF (the paper's pipeline)"),
+            (paper.name, "toolsub-esf-stable", f"{paper.label}, toolsub's stable ESF")]
+    rows += [(src.name, "toolsub-esf-stable", src.label) for src in stable]
+    for name, protocol, label in rows:
+        shape_method = methods.source(name).shape
+        lines.append(f"| {label} | {hit(name, 'combined', 'hit@1', protocol)} | "
+                     f"{hit(name, 'combined', 'hit@5', protocol)} | "
+                     f"{hit(name, 'shape', 'hit@5', protocol)} | "
+                     f"{'-' if methods.get(shape_method).released else exp1(shape_method)} |")
     lines += ["", "Hit rates: draw 0 of experiment 3 (the mean over its extra draws in "
               "brackets), real single-view clouds."]
     compared = results / "exp3" / "sources_posthoc.csv"
@@ -215,7 +262,7 @@ def robust_goals(results: Path) -> str | None:
 def _against_paper(table: pd.DataFrame) -> list[str]:
     """Each source's difference from the paper's pipeline (released networks, authors' ESF)
     in Hit@1 and Hit@5, with its Holm-corrected p (``sources_posthoc.csv``)."""
-    paper = "authors-esf:published"
+    paper = "authors-esf:" + methods.paper_source().name
     columns = [(c, m) for c in ("combined", "shape") for m in ("hit@1", "hit@5")]
     rows = {}
     for r in table[(table["a"] == paper) | (table["b"] == paper)].itertuples():
@@ -232,7 +279,7 @@ def _against_paper(table: pd.DataFrame) -> list[str]:
              "|---|" + "---:|" * len(columns)]
     for other, cells in rows.items():
         protocol, method = other.split(":")
-        lines.append(f"| {NAMES.get(method, method)} ({protocol}) | " +
+        lines.append(f"| {NAMES(method)} ({protocol}) | " +
                      " | ".join(cells.get(c, "-") for c in columns) + " |")
     return lines
 
@@ -321,8 +368,12 @@ def ablation_table(results: Path) -> str | None:
     return "\n".join(lines)
 
 
-def build(results: Path, figures_link: str = "docs/figures") -> Report:
+def build(results: Path, figures_link: str = "docs/figures", check: bool = True) -> Report:
+    """The README block and the reproduction page from ``results`` (refused, unless
+    ``check=False``, when the results were made by other code than this)."""
     results = Path(results)
+    if check:
+        check_results(results)
     runs = {n: _run(results, n) for n in (1, 2, 3)}
     seconds = {n: sum(r["seconds"].values()) for n, r in runs.items()}
     settings = runs[1]["settings"]
@@ -352,70 +403,71 @@ def build(results: Path, figures_link: str = "docs/figures") -> Report:
         readme += "\n".join(["", "### Training fidelity: the experiment-1 ablation", "",
                               ablation, ""])
     readme += "\n" + " ".join(f"![{f}]({figures_link}/{f})" for f in figures)
-    reproduction = reproduction_page(results, runs, head)
+    reproduction = reproduction_page(results, head)
     return Report(readme=readme, reproduction=reproduction)
 
 
-def reproduction_page(results: Path, runs: dict, head: str) -> str:
-    s1 = pd.read_csv(results / "exp1" / "summary.csv")
-    s2 = pd.read_csv(results / "exp2" / "summary.csv")
-    s3 = pd.read_csv(results / "exp3" / "summary.csv")
+#: How toolsub measured a paper's number, per protocol of the results files.
+PROTOCOL_NOTES = {
+    "paper": "the released training tables (the paper's protocol)",
+    "clean": "without the experiment-1 test objects the released tables leak into training",
+    "released": "the released weights, the authors' forward-difference derivative",
+    "pooled-kfold": "retrained on the readings here, folds by object; SMM50 is not here",
+}
 
-    def mean(frame, method, protocol=None):
-        part = frame[(frame["method"] == method) & (frame["action"] == "mean")]
-        if protocol:
-            part = part[part["protocol"] == protocol]
-        return float(part["accuracy"].iloc[0]) if len(part) else float("nan")
 
-    def exp3(method, condition, metric):
-        part = s3[(s3["protocol"] == "authors-esf") & (s3["method"] == method) &
-                  (s3["condition"] == condition)]
-        return float(part[metric].iloc[0]) if len(part) else float("nan")
+def reproduction_rows(results: Path) -> list[tuple[str, float, float, str]]:
+    """(what, the paper's value, toolsub's, how toolsub measured it) for every number of the
+    paper's file, measured by every method of the registry that stands for it."""
+    from toolsub.paper import paper_numbers
 
-    # (what, the paper's value, ours, how ours was measured)
-    rows = [
-        ("Exp. 1, Dual NN, mean accuracy", 0.81, mean(s1, "published", "paper"),
-         "released weights, authors' ESF rows"),
-        ("Exp. 1, Dual NN, mean accuracy", 0.81, mean(s1, "dual", "paper"),
-         "retrained here, released tables (paper protocol)"),
-        ("Exp. 1, Dual NN, mean accuracy", 0.81, mean(s1, "dual", "clean"),
-         "retrained here, without the leaked test objects"),
-        ("Exp. 1, superquadrics", 0.67, mean(s1, "superquadric", "paper"),
-         "toolsub's SQ fits and nearest-neighbour vote, not the authors' code"),
-        ("Exp. 1, Simple NN", 0.49, mean(s1, "simple", "paper"), "the paper's architecture"),
-        ("Exp. 2, Dual NN, mean accuracy", 0.85, mean(s2, "published"),
-         "released weights, the authors' forward-difference derivative"),
-        ("Exp. 2, Dual NN, mean accuracy", 0.85, mean(s2, "dual"),
-         f"retrained on the readings here ({runs[2]['protocol']}); SMM50 is not here"),
-        ("Exp. 2, multi-class classifier", 0.798, mean(s2, "multiclass"),
-         f"retrained on the readings here ({runs[2]['protocol']}); SMM50 is not here"),
-        ("Exp. 3, combined Hit@1", 0.53, exp3("published", "combined", "hit@1"),
-         "released networks, draw 0 of sets drawn at random as the text describes"),
-        ("Exp. 3, combined Hit@5", 0.86, exp3("published", "combined", "hit@5"), "as above"),
-        ("Exp. 3, shape only Hit@1", 0.28, exp3("published", "shape", "hit@1"), "as above"),
-        ("Exp. 3, shape only Hit@5", 0.67, exp3("published", "shape", "hit@5"), "as above"),
-        ("Exp. 3, material only Hit@1", 0.22, exp3("published", "material", "hit@1"),
-         "as above"),
-        ("Exp. 3, material only Hit@5", 0.58, exp3("published", "material", "hit@5"),
-         "as above"),
-    ]
+    summaries = {n: pd.read_csv(results / f"exp{n[-1]}" / "summary.csv")
+                 for n in ("exp1", "exp2", "exp3")}
+    paper_source = methods.paper_source()
+    rows = []
+    for (experiment, what, metric), value in paper_numbers().items():
+        if metric == "seconds_per_object":
+            continue
+        summary = summaries[experiment]
+        if experiment == "exp3":
+            part = summary[(summary["protocol"] == "authors-esf") &
+                           (summary["method"] == paper_source.name) &
+                           (summary["condition"] == what)]
+            if len(part):
+                rows.append((f"Exp. 3, {what} {metric.replace('hit', 'Hit')}", value,
+                             float(part[metric].iloc[0]), f"{paper_source.label}, authors' "
+                             f"ESF, draw 0 of sets drawn at random as the text describes"))
+            continue
+        for method in methods.for_experiment(experiment):
+            if method.paper_key() != what:
+                continue
+            means = summary[(summary["method"] == method.name) & (summary["action"] == "mean")]
+            for _, r in means.iterrows():
+                rows.append((f"Exp. {experiment[-1]}, {NAMES(what)}, mean accuracy", value,
+                             float(r["accuracy"]), f"{method.label}: "
+                             f"{PROTOCOL_NOTES.get(r['protocol'], r['protocol'])}"))
+    return rows
 
-    def verdict(paper, ours, how):
+
+def reproduction_page(results: Path, head: str) -> str:
+    def verdict(paper, ours, how, metric_is_rank=False):
         if pd.isna(ours):
             return "not run"
+        if metric_is_rank:
+            return "yes" if abs(ours - paper) <= 0.5 else f"no ({ours - paper:+.2f})"
         gap = 100 * (ours - paper)
         if "SMM50 is not here" in how:  # another training set: a comparison, not a replication
             return f"not comparable (other training data), {gap:+.1f} points"
         return "yes (within 3 points)" if abs(gap) <= 3 else f"no ({gap:+.1f} points)"
 
-    rank = exp3("published", "combined", "rank")
     lines = ["# Reproduction: each number of the paper, and what toolsub measures", "", head,
              "", "| the paper's number | paper | toolsub | how toolsub measured it | "
              "reproduced? |", "|---|---:|---:|---|---|"]
-    lines += [f"| {what} | {_pct(paper)} | {_pct(ours)} | {how} | "
-              f"{verdict(paper, ours, how)} |" for what, paper, ours, how in rows]
-    lines += [f"| Exp. 3, combined average rank | about 3 | {rank:.2f} | as above | "
-              f"{'yes' if abs(rank - 3) <= 0.5 else 'no'} |"]
+    for what, paper, ours, how in reproduction_rows(results):
+        rank = "rank" in what
+        shown = (f"{paper:.2f}", f"{ours:.2f}") if rank else (_pct(paper), _pct(ours))
+        lines.append(f"| {what} | {shown[0]} | {shown[1]} | {how} | "
+                     f"{verdict(paper, ours, how, rank)} |")
     lines += ["", "Why experiment 3 cannot be matched: the paper's 36 sets were not published; "
               "toolsub draws them at random as the text describes (one correct and nine "
               "incorrect objects, six distinct correct objects per action) and reports the "
@@ -425,6 +477,39 @@ def reproduction_page(results: Path, runs: dict, head: str) -> str:
               "the material networks were trained on SMM50, which is not in the authors' "
               "release. " + _ablation_sentence(results)]
     lines += ["", "The experiments' protocols are described in `toolsub/experiments/` and in "
-              "the README; what toolsub found in the authors' data is in "
+              "[experiments.md](experiments.md); what toolsub found in the authors' data is in "
               "[authors-data.md](authors-data.md)."]
     return "\n".join(lines) + "\n"
+
+
+START, END = "<!-- results -->", "<!-- /results -->"
+
+
+def write_report(results: Path, root: Path = Path(".")) -> None:
+    """Fill the README's results block and write docs/reproduction.md under ``root``."""
+    import re
+
+    report = build(results)
+    readme = Path(root) / "README.md"
+    text = readme.read_text(encoding="utf-8")
+    pattern = re.compile(re.escape(START) + ".*?" + re.escape(END), re.S)
+    if not pattern.search(text):
+        raise ToolsubError(f"{readme} has no {START} ... {END} block to fill")
+    block = f"{START}\n{report.readme}\n{END}"
+    write_atomically(readme, pattern.sub(lambda _: block, text).encode())
+    write_atomically(Path(root) / "docs" / "reproduction.md", report.reproduction.encode())
+    print(f"rewrote the results block of {readme} and {Path(root) / 'docs' / 'reproduction.md'}")
+
+
+def main(argv=None) -> None:
+    """``python -m toolsub.experiments report [--root DIR]`` (``make report``)."""
+    import argparse
+
+    from toolsub.experiments.settings import Settings
+
+    parser = argparse.ArgumentParser(prog="python -m toolsub.experiments report",
+                                     description="write the README results block and "
+                                                 "docs/reproduction.md from results/")
+    parser.add_argument("--root", default=".", help="the repository root (default: here)")
+    args = parser.parse_args(argv)
+    write_report(Settings.from_env().results, Path(args.root))

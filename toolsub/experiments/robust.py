@@ -1,21 +1,14 @@
-"""Beyond the paper: shape scorers trained for partial, noisy clouds (experiments 1 and 3).
+"""Beyond the paper: the features of shape scorers trained for partial, noisy clouds.
 
-Three methods, rows of ``make exp1`` and ``make exp3`` beside the paper's:
-
-``dual+stable``
-    the paper's dual network, trained and scored on toolsub's ESF of the clouds themselves,
-    averaged over :data:`STABLE_DRAWS` seeded draws (:class:`~toolsub.features.steps.EsfStep`)
-    so that a score no longer depends on one random draw of point triples.
-``dual+views``
-    the same, trained on every training object's complete cloud *and*
-    :data:`VIEW_SETTINGS` simulated single views of it (:mod:`toolsub.features.views`), all
-    rows of one object in one group, so the validation split never cuts an object's views.
-
-``simple+views``
-    the Simple NN baseline trained on the same rows as ``dual+views``.
-
-All three are tested on the stable ESF of the 30 complete test clouds (experiment 1; the
-simulated views of those clouds too) and of the 30 real single-view clouds (experiment 3). The features are computed once, in cells of their own, into
+Methods of the registry (:mod:`toolsub.experiments.methods`) whose ``shape_input`` is
+``stable-esf`` train and score on toolsub's ESF of the clouds themselves, averaged over
+:data:`STABLE_DRAWS` seeded draws (:class:`~toolsub.features.steps.EsfStep`) so that a score no
+longer depends on one random draw of point triples; ``stable-esf+views`` adds, for every
+training object, :data:`VIEW_SETTINGS` simulated single views of it
+(:mod:`toolsub.features.views`), all rows of one object in one group, so the validation split
+never cuts an object's views. Both are tested on the stable ESF of the 30 complete test clouds
+(experiment 1; the simulated views of those clouds too) and of the 30 real single-view clouds
+(experiment 3). The features are computed once, in cells of their own, into
 ``results/exp1/features/*.npz``, keyed by each cloud's content and the settings.
 """
 
@@ -44,20 +37,7 @@ VIEW_SEED = 0
 #: QUICK=1: few draws and views, small views (every code path in seconds, no meaning).
 QUICK_STEP = EsfStep(seed=0, draws=1)
 QUICK_VIEW_SETTINGS = ViewSettings(views=1, points=500)
-METHODS = ("dual+stable", "dual+views", "simple+views")
-#: Experiment 3 also pairs this method's shape scorer with the retrained material networks.
-BEST_METHOD = "dual+views"
-WITH_RETRAINED_MATERIAL = f"{BEST_METHOD}/material-retrained"
 CHUNK = 16
-
-
-def uses_views(method: str) -> bool:
-    return method.endswith("+views")
-
-
-def base_method(method: str) -> str:
-    """``dual`` for ``dual+views``: the network the method trains."""
-    return method.split("+")[0]
 
 
 def settings_meta(quick: bool = False) -> dict:
@@ -66,7 +46,8 @@ def settings_meta(quick: bool = False) -> dict:
     return {"step": step.to_meta(), "views": views.to_meta(), "view_seed": VIEW_SEED}
 
 
-def feature_cells(names, data: str, folder: Path, quick: bool = False) -> list[Cell]:
+def feature_cells(names, data: str, folder: Path, quick: bool = False,
+                  code: str = "") -> list[Cell]:
     """Cells that compute the stable ESF of each named cloud and of its simulated views."""
     names = sorted(set(names))
     meta = settings_meta(quick)
@@ -76,10 +57,10 @@ def feature_cells(names, data: str, folder: Path, quick: bool = False) -> list[C
         params = {"names": chunk, "data": data, "chunk": i // CHUNK,
                   "step": meta["step"], "views": meta["views"], "view_seed": VIEW_SEED,
                   "clouds_sha": [sha256_file(datasets.cloud_path(n)) for n in chunk]}
-        key = Cell("exp1", "esf-views", params).key
+        key = Cell("exp1", "esf-views", params, code=code).key
         path = Path(folder) / f"esf-views-{key}.npz"
         cells.append(Cell("exp1", "esf-views", {**params, "file": str(path),
-                                                "outputs": [str(path)]}))
+                                                "outputs": [str(path)]}, code=code))
     return cells
 
 
@@ -155,11 +136,11 @@ class FeatureBank:
                 self.views[keep])
 
 
-def training_data(method: str, bank: FeatureBank, table) -> tuple[Features, np.ndarray,
-                                                                    np.ndarray]:
-    """``(X, y, groups)`` of a training table for ``method``: the rows of every object (its
-    views too for ``+views``), each labelled as its object and grouped by it."""
-    X, owner = bank.rows(list(table.objects), uses_views(method))
+def training_data(bank: FeatureBank, table, with_views: bool) -> tuple[Features, np.ndarray,
+                                                                       np.ndarray]:
+    """``(X, y, groups)`` of a training table: the rows of every object (its views too
+    ``with_views``), each labelled as its object and grouped by it."""
+    X, owner = bank.rows(list(table.objects), with_views)
     return (Features("esf", X), np.asarray(table.labels)[owner],
             np.asarray(table.objects)[owner])
 

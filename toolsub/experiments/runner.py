@@ -1,14 +1,17 @@
 """Run a grid of cells in parallel, each cached on disk, and describe the run.
 
->>> settings = Settings.from_env()                    # SEEDS, SCHEDULE, QUICK, JOBS, BACKEND
->>> cells = [Cell("exp1", "dual", {"action": "cut", "seed": 0, ...}), ...]
+>>> settings = Settings.from_env()                    # toolsub.experiments.settings
+>>> code = code_fingerprint(work.__module__)            # the code the cells run
+>>> cells = [Cell("exp1", "dual", {"action": "cut", "seed": 0, ...}, code=code), ...]
 >>> frame = run_grid(cells, work, cache=results / "exp1" / "cells", settings=settings)
 
-A cell is one fit (or one batch of feature computations): a function of its parameters alone.
-Its result, a DataFrame, is written to ``cache/<method>/<key>.csv`` (atomically) as soon as it
-is done, so an interrupted run resumes where it stopped and a second run with the same settings
-computes nothing. The key is a hash of every parameter, the data's fingerprint included, so a
-change of settings or data never reuses a stale cell.
+A cell is one fit (or one batch of feature computations): a function of its parameters and of
+the code it runs. Its result, a DataFrame, is written to ``cache/<method>/<key>.csv``
+(atomically) as soon as it is done, beside ``<key>.json`` (the parameters, the commit and the
+code fingerprint that made it), so an interrupted run resumes where it stopped and a second run
+with the same settings and code computes nothing. The key hashes every parameter, the data's
+fingerprint and the code fingerprint (:mod:`toolsub.experiments.fingerprint`), so a change of
+settings, data or code never serves a stale cell.
 
 Cells run through joblib (``JOBS`` processes, one thread each); ``BACKEND=dask`` runs the same
 grid on a Dask cluster (``SCHEDULER=host:port``, or a local cluster of ``JOBS`` workers).
@@ -31,55 +34,15 @@ from pathlib import Path
 import pandas as pd
 
 from toolsub.errors import ToolsubError
+from toolsub.experiments.settings import Settings
 from toolsub.io.files import write_atomically
 
 
 @dataclass(frozen=True)
-class Settings:
-    """What a run is asked to do; read from the environment by the ``make`` targets."""
-
-    seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
-    schedule: str = "fast"
-    quick: bool = False
-    jobs: int = 2
-    backend: str = "loky"
-    scheduler: str | None = None
-    results: Path = Path("results")
-
-    @classmethod
-    def from_env(cls, environ=None) -> Settings:
-        env = os.environ if environ is None else environ
-        quick = env.get("QUICK", "") not in ("", "0")
-        seeds = env.get("SEEDS")
-        if seeds:
-            try:
-                seed_list = tuple(range(int(seeds))) if seeds.isdigit() else \
-                    tuple(int(s) for s in seeds.split(","))
-            except ValueError:
-                raise ToolsubError(f"SEEDS={seeds!r}: a count (5) or a list (0,3,7)") from None
-        else:
-            seed_list = (0,) if quick else cls.seeds
-        backend = env.get("BACKEND", "loky")
-        if backend not in ("loky", "dask"):
-            raise ToolsubError(f"BACKEND={backend!r}: use loky (the default) or dask")
-        schedule = env.get("SCHEDULE", "fast")
-        try:
-            jobs = int(env.get("JOBS", "2"))
-        except ValueError:
-            raise ToolsubError(f"JOBS={env.get('JOBS')!r} is not a number") from None
-        return cls(seeds=seed_list, schedule=schedule, quick=quick, jobs=max(1, jobs),
-                   backend=backend, scheduler=env.get("SCHEDULER") or None,
-                   results=Path(env.get("RESULTS", "results")))
-
-    def to_meta(self) -> dict:
-        return {"seeds": list(self.seeds), "schedule": self.schedule, "quick": self.quick,
-                "jobs": self.jobs, "backend": self.backend, "scheduler": self.scheduler,
-                "results": str(self.results)}
-
-
-@dataclass(frozen=True)
 class Cell:
-    """One unit of work: ``method`` of ``experiment`` with ``params`` (JSON-ready values).
+    """One unit of work: ``method`` of ``experiment`` with ``params`` (JSON-ready values),
+    run by the code of fingerprint ``code`` (:func:`~toolsub.experiments.fingerprint.
+    code_fingerprint` of the work function's module: :func:`run_grid` refuses a cell without).
 
     ``params["outputs"]`` may list files the cell writes besides its result (a fitted model):
     the cell counts as done only while they exist.
@@ -88,11 +51,13 @@ class Cell:
     experiment: str
     method: str
     params: dict = field(default_factory=dict)
+    code: str = ""
 
     @property
     def key(self) -> str:
         text = json.dumps({"experiment": self.experiment, "method": self.method,
-                           "params": self.params}, sort_keys=True, default=str)
+                           "params": self.params, "code": self.code}, sort_keys=True,
+                          default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @property
@@ -111,7 +76,8 @@ def with_model(cell: Cell, folder: Path, stem: str) -> Cell:
     taken for this one."""
     path = Path(folder) / f"{stem}-{cell.key}.npz"
     return Cell(cell.experiment, cell.method,
-                {**cell.params, "model": str(path), "model_stem": stem, "outputs": [str(path)]})
+                {**cell.params, "model": str(path), "model_stem": stem, "outputs": [str(path)]},
+                code=cell.code)
 
 
 def write_model_index(cells: Sequence[Cell], folder: Path) -> dict[str, str]:
@@ -139,6 +105,10 @@ def run_grid(cells: Sequence[Cell], work: Callable[[Cell], pd.DataFrame], cache:
     """Results of every cell, concatenated in the order of ``cells`` (cached ones read back,
     missing ones computed in parallel and cached as they finish)."""
     cache = Path(cache)
+    unversioned = [c.label for c in cells if not c.code]
+    if unversioned:
+        raise ToolsubError(f"{stage}: {len(unversioned)} cell(s) carry no code fingerprint "
+                           f"(first: {unversioned[0]}); build them with code=code_fingerprint(...)")
     results: dict[int, pd.DataFrame] = {}
     todo = []
     for i, cell in enumerate(cells):
@@ -151,11 +121,16 @@ def run_grid(cells: Sequence[Cell], work: Callable[[Cell], pd.DataFrame], cache:
     print(f"{stage}: {len(cells)} cells, {len(cells) - len(todo)} cached, {len(todo)} to run "
           f"on {settings.jobs} {settings.backend} worker(s)", flush=True)
     start = time.perf_counter()
+    commit = _commit() if todo else None
     for done, (i, frame) in enumerate(_execute([cells[i] for i in todo], todo, work, settings),
                                       start=1):
         buffer = io.StringIO()
         frame.to_csv(buffer, index=False)
-        write_atomically(cells[i].cache_path(cache), buffer.getvalue().encode())
+        path = cells[i].cache_path(cache)
+        write_json({"experiment": cells[i].experiment, "method": cells[i].method,
+                    "params": cells[i].params, "code": cells[i].code, "commit": commit},
+                   path.with_suffix(".json"))
+        write_atomically(path, buffer.getvalue().encode())
         results[i] = frame
         print(f"  [{done}/{len(todo)}] {cells[i].label}  {time.perf_counter() - start:.0f} s",
               flush=True)
@@ -213,8 +188,9 @@ def _dask_client(settings: Settings):
 # --- what a run records ------------------------------------------------------------------------
 
 def run_record(settings: Settings, configs: dict, stages: dict[str, float],
-               extra: dict | None = None) -> dict:
-    """The content of ``run.json``: settings, resolved configs, commit, versions, timings."""
+               extra: dict | None = None, code: str | None = None) -> dict:
+    """The content of ``run.json``: settings, resolved configs, commit, the code fingerprint
+    of the driver (``code``), package versions, timings."""
     from importlib import metadata
 
     from toolsub import __version__
@@ -231,6 +207,7 @@ def run_record(settings: Settings, configs: dict, stages: dict[str, float],
             except metadata.PackageNotFoundError:
                 pass
     return {"settings": settings.to_meta(), "configs": configs, "commit": _commit(),
+            "code": code,
             "versions": versions, "seconds": {k: round(v, 2) for k, v in stages.items()},
             **(extra or {})}
 

@@ -1,13 +1,11 @@
 """Experiment 1 (shape matching on the 30 unseen test objects): the cell functions.
 
-Methods: ``dual`` (retrained dual network), ``simple`` (Simple NN), ``superquadric``
-(Abelha et al.'s SQ models with a nearest-neighbour vote), ``published`` (the authors'
-released networks), and beyond the paper ``dual+stable``, ``dual+views`` and ``simple+views``
-(:mod:`toolsub.experiments.robust`: toolsub's averaged ESF of the clouds, and simulated
-views). Protocols: ``paper`` (the released training tables as they are) and
-``clean`` (no experiment-1 test object in training or anchors). Every method sees the authors'
-ESF rows, as the paper's networks did, except the robust methods, which describe the clouds
-themselves; the SQ baseline fits the clouds themselves.
+The methods are entries of :mod:`toolsub.experiments.methods`; a cell trains (or loads) one
+method for one protocol, action and seed and scores the test objects. What a method trains and
+scores on is its ``shape_input``: the authors' ESF rows (as the paper's networks did), toolsub's
+stable ESF of the clouds (:mod:`toolsub.experiments.robust`), the same with simulated views,
+or superquadric parameters fitted to the clouds. Protocols: ``paper`` (the released training
+tables as they are) and ``clean`` (no experiment-1 test object in training or anchors).
 """
 
 from __future__ import annotations
@@ -19,63 +17,81 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.experiments import robust
+from toolsub.experiments import methods, robust
 from toolsub.experiments.common import release_tensorflow, score_rows
 from toolsub.features.steps import Features
 
 PROTOCOLS = ("paper", "clean")
-METHODS = ("dual", "simple", "superquadric", "published", *robust.METHODS)
-#: Methods that train a network per seed.
-NETWORK_METHODS = ("dual", "simple", *robust.METHODS)
 #: QUICK=1: the SQ baseline is trained on this many (seeded) training objects per action.
 QUICK_SQ_OBJECTS = 24
 
 
 def work(cell) -> pd.DataFrame:
-    """Run one experiment-1 cell (dispatch on its method)."""
+    """Run one experiment-1 cell: a feature batch, or one method's fit and scores."""
     p = cell.params
     with datasets.using_data_root(p["data"]):
-        if cell.method == "sq-features":
-            return _sq_features(p["names"])
-        if cell.method == "esf-views":
-            return robust.work_features(cell)
+        if cell.method in FEATURE_CELLS:
+            return FEATURE_CELLS[cell.method](cell)
+        method = methods.get(cell.method)
         train = datasets.shape_train(p["action"], clean=p["protocol"] == "clean")
         test = datasets.shape_test(p["action"])
         start = time.perf_counter()
         bank = robust.FeatureBank.read(p["features"]) if p.get("features") else None
-        if cell.method in NETWORK_METHODS:
-            if cell.method in robust.METHODS:
-                X, y, groups = robust.training_data(cell.method, bank, train)
-                x_test = robust.test_features(bank, test.objects)
-            else:
-                X, y, groups = Features("esf", train.features), train.labels, train.objects
-                x_test = Features("esf", test.features)
-            scorer = _network(robust.base_method(cell.method), p)
+        X, y, groups, x_test = INPUTS[method.shape_input](train, test, bank, p)
+        if method.released:
+            scorer = published_scorer(p["action"], p["protocol"])
+        else:
+            scorer = method.build("shape", _config(p), p.get("schedule", "fast"), p["seed"])
             scorer.fit(X, y, groups=groups)
-            fit_seconds = time.perf_counter() - start
+        fit_seconds = time.perf_counter() - start
+        if p.get("model"):
             Path(p["model"]).parent.mkdir(parents=True, exist_ok=True)
             scorer.save(p["model"], meta={"action": p["action"], "protocol": p["protocol"],
                                           "cell": p.get("model_stem")})
-            release_tensorflow()
-        elif cell.method == "superquadric":
-            scorer, x_test = _superquadric(train, test, p)
-            fit_seconds = time.perf_counter() - start
-        elif cell.method == "published":
-            scorer = published_scorer(p["action"], p["protocol"])
-            fit_seconds = 0.0
-            x_test = Features("esf", test.features)
-        else:
-            raise ValueError(f"unknown experiment-1 method {cell.method!r}")
+        release_tensorflow()
         start = time.perf_counter()
         scores = scorer.score(x_test)
         per_object = (time.perf_counter() - start) / len(test)
         frame = score_rows(p["protocol"], cell.method, p["seed"], p["action"], test.objects,
                            test.labels, scores, fit_seconds=fit_seconds,
                            score_seconds_per_object=per_object, input="complete", view=-1)
-        if bank is not None and cell.method != "superquadric":
+        if bank is not None and method.shape_input != "superquadric":
             frame = pd.concat([frame, _view_rows(p, cell.method, scorer, bank, test)],
                               ignore_index=True)
     return frame
+
+
+def _config(p: dict):
+    from toolsub.models.config import config_from_dict
+
+    return config_from_dict(p["config"]) if "config" in p else None
+
+
+def _authors_esf(train, test, bank, p):
+    return (Features("esf", train.features), train.labels, train.objects,
+            Features("esf", test.features))
+
+
+def _stable_esf(with_views: bool):
+    def inputs(train, test, bank, p):
+        X, y, groups = robust.training_data(bank, train, with_views)
+        return X, y, groups, robust.test_features(bank, test.objects)
+    return inputs
+
+
+def _superquadric_inputs(train, test, bank, p):
+    table = pd.read_csv(p["sq_table"]).set_index("name")
+    columns = [c for c in table.columns if c.startswith("f")]
+    keep = sq_training_rows(train.objects, p["seed"], p.get("quick", False))
+    objects, labels = [train.objects[i] for i in keep], np.asarray(train.labels)[keep]
+    return (Features("superquadric", table.loc[objects, columns].to_numpy(float)), labels,
+            np.asarray(objects),
+            Features("superquadric", table.loc[list(test.objects), columns].to_numpy(float)))
+
+
+#: How each ``shape_input`` of the registry becomes ``(X, y, groups, x_test)``.
+INPUTS = {"authors-esf": _authors_esf, "stable-esf": _stable_esf(False),
+          "stable-esf+views": _stable_esf(True), "superquadric": _superquadric_inputs}
 
 
 def _view_rows(p: dict, method: str, scorer, bank, test) -> pd.DataFrame:
@@ -86,14 +102,6 @@ def _view_rows(p: dict, method: str, scorer, bank, test) -> pd.DataFrame:
                       np.asarray(test.objects)[owner], np.asarray(test.labels)[owner],
                       scorer.score(Features("esf", X)), fit_seconds=np.nan,
                       score_seconds_per_object=np.nan, input="view", view=views)
-
-
-def _network(method: str, p: dict):
-    from toolsub.models import DualScorer, SimpleScorer
-    from toolsub.models.config import config_from_dict
-
-    cls = DualScorer if method == "dual" else SimpleScorer
-    return cls(config_from_dict(p["config"]), schedule=p["schedule"], random_state=p["seed"])
 
 
 def published_scorer(action: str, protocol: str):
@@ -108,18 +116,6 @@ def published_scorer(action: str, protocol: str):
     return scorer
 
 
-def _superquadric(train, test, p: dict):
-    from toolsub.models import SuperquadricScorer
-
-    table = pd.read_csv(p["sq_table"]).set_index("name")
-    columns = [c for c in table.columns if c.startswith("f")]
-    keep = sq_training_rows(train.objects, p["seed"], p.get("quick", False))
-    objects, labels = [train.objects[i] for i in keep], np.asarray(train.labels)[keep]
-    X = table.loc[objects, columns].to_numpy(float)
-    scorer = SuperquadricScorer().fit(Features("superquadric", X), labels)
-    return scorer, Features("superquadric", table.loc[list(test.objects), columns].to_numpy(float))
-
-
 def sq_training_rows(objects, seed: int, quick: bool) -> np.ndarray:
     """Rows of a training table the SQ baseline trains on: all, or a seeded few with QUICK."""
     if not quick:
@@ -128,13 +124,13 @@ def sq_training_rows(objects, seed: int, quick: bool) -> np.ndarray:
     return np.sort(np.random.default_rng(seed).choice(len(objects), count, replace=False))
 
 
-def _sq_features(names: list[str]) -> pd.DataFrame:
+def _sq_features(cell) -> pd.DataFrame:
     """Two-part SQ models of the named clouds (seed 0), with the seconds each fit took."""
     from toolsub.features.superquadrics import fit_tool
     from toolsub.io.ply import read_points
 
     rows = []
-    for name in names:
+    for name in cell.params["names"]:
         points = read_points(datasets.cloud_path(name))
         start = time.perf_counter()
         tool = fit_tool(points, seed=0)
@@ -142,3 +138,7 @@ def _sq_features(names: list[str]) -> pd.DataFrame:
                      "residual": tool.residual,
                      **{f"f{i}": v for i, v in enumerate(tool.features)}})
     return pd.DataFrame(rows)
+
+
+#: Cells that compute features for the methods' cells (run before them).
+FEATURE_CELLS = {"sq-features": _sq_features, "esf-views": robust.work_features}

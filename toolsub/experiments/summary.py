@@ -10,14 +10,16 @@ import numpy as np
 import pandas as pd
 
 from toolsub import stats
+from toolsub.metrics import THRESHOLD, grade
 
 
-def correctness(scores: pd.DataFrame, threshold: float = 0.5) -> pd.DataFrame:
+def correctness(scores: pd.DataFrame, threshold: float = THRESHOLD) -> pd.DataFrame:
     """``scores`` with a 0/1 ``correct`` column: the prediction equals the label. The
     prediction is a row's ``decision`` where it has one (the multi-class classifier decides by
-    its most probable material, as the paper scored it), else ``score >= threshold``."""
+    its most probable material, as the paper scored it), else :func:`toolsub.metrics.grade`
+    of its score."""
     out = scores.copy()
-    predicted = (out["score"] >= threshold).astype(float)
+    predicted = pd.Series(grade(out["score"], threshold).astype(float), index=out.index)
     if "decision" in out.columns:
         predicted = out["decision"].where(out["decision"].notna(), predicted)
     out["correct"] = (predicted.astype(int) == out["label"]).astype(float)

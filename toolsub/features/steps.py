@@ -15,7 +15,7 @@ comes back with :func:`step_from_meta`.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -183,3 +183,34 @@ def step_from_meta(meta: dict):
             raise ValueError("the derivative step has no usable wavelength list") from None
         return DerivativeStep(wavelengths, scheme=meta.get("scheme"))
     raise ValueError(f"unknown feature step {kind!r}")
+
+
+@dataclass(frozen=True)
+class MemoisedEsfStep(EsfStep):
+    """An :class:`EsfStep` that remembers each cloud's row (keyed by the cloud's bytes and the
+    step), for scoring the same clouds with many models: experiment 3 scores 30 clouds with
+    dozens of model sets, and each row is computed once, by :class:`EsfStep` itself.
+
+    >>> memo = {}
+    >>> step = MemoisedEsfStep(seed=0, draws=8, memo=memo)
+    """
+
+    memo: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
+
+    def __call__(self, clouds: Sequence[np.ndarray], names: Sequence[str] | None = None,
+                 n_jobs: int = 1) -> Features:
+        import hashlib
+
+        clouds = list(clouds)
+        keys = [(self.seed, self.draws,
+                 hashlib.sha256(np.ascontiguousarray(c).tobytes()).hexdigest() + str(c.shape))
+                for c in clouds]
+        todo = [i for i, key in enumerate(keys) if key not in self.memo]
+        if todo:
+            rows = EsfStep(self.seed, self.draws)([clouds[i] for i in todo],
+                                                  names=[names[i] for i in todo] if names
+                                                  else None, n_jobs=n_jobs).values
+            for i, row in zip(todo, rows):
+                self.memo[keys[i]] = row
+        return Features(ESF_KIND, np.stack([self.memo[k] for k in keys]) if keys
+                        else EsfStep(self.seed, self.draws)([]).values)

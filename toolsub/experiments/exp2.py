@@ -1,0 +1,134 @@
+"""Experiment 2: material matching on the 58 unseen readings (``make exp2``).
+
+    python -m toolsub.experiments exp2             # settings from the environment
+    FOLDS=5 MATERIAL_SEEDS=3 python -m toolsub.experiments exp2
+    QUICK=1 python -m toolsub.experiments exp2
+
+Writes ``results/exp2/``: ``scores.csv`` (protocol, method, seed, action, item, label, score,
+material), ``summary.csv``, ``shares.csv`` (per method and action, the share of each material
+predicted suitable: the paper's Fig. 8), ``anova.csv``, ``posthoc.csv``, ``tukey.csv``,
+``significant.csv``, ``multiclass_decisions.csv``, ``models/`` (the fold-0 networks kept for
+experiment 3) and ``run.json``.
+
+The retrained networks train for ``MATERIAL_SEEDS`` seeds (default 2) on ``FOLDS`` folds by
+object (default 3); the protocol is described in :mod:`toolsub.experiments.material`.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from toolsub import datasets
+from toolsub.actions import ACTIONS, default_table
+from toolsub.experiments import material, methods
+from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
+from toolsub.experiments.fingerprint import code_fingerprint
+from toolsub.experiments.runner import (Cell, Stopwatch, run_grid, run_record, with_model,
+                                        write_frame, write_json, write_model_index)
+from toolsub.experiments.settings import Settings
+from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary, correctness,
+                                         write_statistics)
+from toolsub.io.files import sha256_file
+from toolsub.models.config import config_to_dict
+
+VERSION = 2
+#: Material seeds unless MATERIAL_SEEDS says otherwise (each is K fits per action).
+DEFAULT_MATERIAL_SEEDS = 2
+
+
+def cell_code() -> str:
+    return code_fingerprint(material.__name__, version=VERSION)
+
+
+def driver_code() -> str:
+    return code_fingerprint(__name__, version=VERSION)
+
+
+def grid(settings: Settings, chosen, data: str, out, code: str) -> list[Cell]:
+    protocol = material.protocol_name()
+    seeds, n_folds = settings.material_plan(DEFAULT_MATERIAL_SEEDS)
+    pool = material.training_pool().readings
+    test = datasets.material_test()
+    table = default_table()
+    released = datasets.data_root() / "published" / "manifest.json"
+    released_sha = sha256_file(released) if released.is_file() else None
+    base = {"protocol": protocol, "data": data, "folds": n_folds,
+            "data_sha": digest(pool.spectra, *pool.objects, *pool.materials),
+            "test_sha": digest(test.spectra, *test.objects, *test.materials),
+            "table": {a: sorted(table.suits[a]) for a in table.actions}}
+    folds = range(n_folds) if protocol == "pooled-kfold" else [-1]
+    cells = []
+    for method in chosen:
+        if method.released:
+            cells += [Cell("exp2", method.name, {**base, "action": a, "seed": 0,
+                                                 "released_sha": released_sha}, code=code)
+                      for a in ACTIONS]
+            continue
+        config, schedule = network_config(method.config("material"), settings)
+        trained = {**base, "config": config_to_dict(config), "schedule": schedule}
+        for seed in method.seeds(seeds):
+            for fold in folds:
+                for action in ((None,) if method.all_actions else ACTIONS):
+                    params = {**trained, "seed": seed, "fold": fold}
+                    if action is not None:
+                        params["action"] = action
+                    cell = Cell("exp2", method.name, params, code=code)
+                    if method.saves_model and action is not None and fold in (0, -1):
+                        cell = with_model(cell, out / "models",
+                                          f"{method.name}-{action}-seed{seed}")
+                    cells.append(cell)
+    return cells
+
+
+def material_shares(scores: pd.DataFrame) -> pd.DataFrame:
+    """Per method and action, the share of each material's readings predicted suitable (the
+    method's decision: score >= 0.5, or the multi-class classifier's material), over seeds."""
+    graded = correctness(scores).assign(
+        predicted=lambda f: (f["correct"] == f["label"]).astype(float))
+    return graded.groupby(["method", "action", "material"], as_index=False).agg(
+        share=("predicted", "mean"), readings=("item", "nunique"))
+
+
+def main(settings: Settings | None = None) -> None:
+    settings = settings or Settings.from_env()
+    chosen = methods.for_experiment("exp2", settings.methods)
+    out = settings.results / "exp2"
+    data = str(datasets.data_root().resolve())
+    watch = Stopwatch()
+    with watch("training and scoring"):
+        cells = grid(settings, chosen, data, out, cell_code())
+        frame = run_grid(cells, material.work, out / "cells", settings, stage="experiment 2")
+        write_model_index(cells, out / "models")
+    with watch("tables and statistics"):
+        summary = write_tables(frame, out)
+    seeds, folds = settings.material_plan(DEFAULT_MATERIAL_SEEDS)
+    configs = {m.name: config_to_dict(network_config(m.config("material"), settings)[0])
+               for m in chosen if "material" in m.configs}
+    write_json(run_record(settings, configs, watch.seconds, {
+        "experiment": 2, "cells": frame.attrs.get("cells"), "data": data,
+        "protocol": material.protocol_name(), "material_seeds": list(seeds), "folds": folds,
+        "methods": [m.name for m in chosen], "cell_code": cell_code(),
+        "training_note": material.training_pool().note}, code=driver_code()),
+        out / "run.json")
+    print(summary[summary["action"] == "mean"].to_string(index=False))
+    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
+
+
+def write_tables(frame: pd.DataFrame, out) -> pd.DataFrame:
+    """The results files of experiment 2 from its cells' rows; returns the summary."""
+    columns = SCORE_COLUMNS + ["material", "fold"] + \
+        (["decision"] if "decision" in frame.columns else [])
+    scores = frame[columns].sort_values(["protocol", "method", "action", "seed", "item"])
+    write_frame(scores, out / "scores.csv")
+    summary = accuracy_summary(scores)
+    write_frame(summary, out / "summary.csv")
+    write_frame(material_shares(scores), out / "shares.csv")
+    # All methods on one footing: the released networks' protocol is folded in so that the
+    # statistics compare every method on the same 58 readings.
+    write_statistics(accuracy_statistics(scores.assign(protocol="all")), out)
+    if "predicted_material" in frame.columns:
+        decisions = frame[frame["predicted_material"].notna()]
+        write_frame(decisions[["method", "seed", "fold", "action", "item", "material",
+                               "predicted_material", "decision", "label"]],
+                    out / "multiclass_decisions.csv")
+    return summary
