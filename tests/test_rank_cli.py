@@ -97,7 +97,7 @@ def test_esf_draws_are_averaged_when_asked_and_recorded(world, tmp_path, capsys)
     with pytest.raises(SystemExit) as exit_info:
         main(rank_args(world, "--esf-draws", "0"))
     assert exit_info.value.code == 2
-    assert "give 1 to 1000 draws" in capsys.readouterr().err
+    assert "give 1 to 64 draws" in capsys.readouterr().err
 
 
 def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_path):
@@ -198,8 +198,8 @@ def test_html_report_in_headless_chromium(world, tmp_path):
 
 
 @pytest.mark.data
-def test_the_readme_walkthrough_runs(tmp_path):
-    text = (ROOT / "README.md").read_text()
+def test_the_walkthrough_of_the_docs_runs(tmp_path):
+    text = (ROOT / "docs" / "using.md").read_text()
     block = re.search(r"<!-- walkthrough -->\s*```sh\n(.*?)```", text, re.S).group(1)
     (tmp_path / "data").symlink_to(ROOT / "data")
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}"

@@ -17,11 +17,14 @@ says what is wrong and what to do, and exit with code 2; there is no traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from pathlib import Path
 
 from toolsub.errors import ToolsubError
+from toolsub.io.limits import MAX_ESF_DRAWS
+from toolsub.io.text import printable
 
 EXIT_BAD_INPUT = 2
 
@@ -32,21 +35,78 @@ def main(argv: list[str] | None = None) -> int:
     if not hasattr(args, "run"):
         parser.print_help()
         return EXIT_BAD_INPUT
+    _safe_streams()
     try:
         # numpy's floating-point warnings are not the user's concern: the commands check
-        # their inputs and say what is wrong in their own words.
+        # their inputs and say what is wrong in their own words. toolsub's own warnings
+        # (a cloud stored too coarsely, say) are one line each.
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.showwarning = _show_warning
             return args.run(args)
     except ToolsubError as exc:
-        print(f"toolsub: error: {exc}", file=sys.stderr)
+        for source, problem in getattr(exc, "problems", ()):
+            _err(f"toolsub: {printable(str(source))}: {printable(str(problem))}")
+        _err(f"toolsub: error: {printable(str(exc))}")
         return EXIT_BAD_INPUT
     except UnicodeDecodeError as exc:  # a text file that is not text, read by a reader
-        print(f"toolsub: error: a file is not UTF-8 text ({exc.reason})", file=sys.stderr)
+        _err(f"toolsub: error: a file is not UTF-8 text ({exc.reason})")
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:            # `toolsub rank ... | head -1`: the reader has gone
+        _silence_stdout()
+        return 0
+    except OSError as exc:             # the last net: a file that could not be written or read
+        where = printable(os.fsdecode(exc.filename)) if exc.filename is not None else "a file"
+        _err(f"toolsub: error: {where}: {exc.strerror or exc}; check the path and its "
+             f"permissions")
+        return EXIT_BAD_INPUT
+    except MemoryError:
+        _err("toolsub: error: an input is too large for this machine's memory")
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("toolsub: interrupted", file=sys.stderr)
+        _err("toolsub: interrupted")
         return 130
+
+
+def _safe_streams() -> None:
+    """Standard output and error that never fail on a character they cannot encode (a file
+    name that is not UTF-8, printed to a strict or ASCII terminal)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError, OSError):
+            pass
+
+
+def _err(line: str) -> None:
+    try:
+        print(line, file=sys.stderr)
+    except (BrokenPipeError, ValueError):
+        pass
+
+
+def _out(text: str) -> None:
+    """``text`` on standard output; a reader that has gone (``| head``) ends the output, not
+    the command."""
+    try:
+        print(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _silence_stdout()
+
+
+def _silence_stdout() -> None:
+    # Later writes (and the interpreter's flush at exit) go nowhere instead of failing.
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    _err(f"toolsub: warning: {printable(str(message))}")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -68,8 +128,8 @@ def _parser() -> argparse.ArgumentParser:
                               "reported and skipped; the exit code is then 2.")
     esf.add_argument("inputs", nargs="+", type=Path, metavar="FILE_OR_DIR",
                      help="PLY files, or folders whose *.ply files are taken (sorted)")
-    esf.add_argument("-o", "--output", type=Path, required=True, help="CSV file to write")
-    esf.add_argument("--seed", type=int, default=0, help="random seed of the point triples "
+    esf.add_argument("-o", "--output", required=True, help="CSV file to write")
+    esf.add_argument("--seed", type=_seed, default=0, help="random seed of the point triples "
                      "(default 0; the same seed gives the same descriptors)")
     esf.add_argument("--jobs", type=int, default=-1, help="threads (default: all cores)")
     esf.set_defaults(run=_run_esf)
@@ -88,7 +148,7 @@ def _parser() -> argparse.ArgumentParser:
                       "networks, from make data) or a model-set folder from toolsub train")
     rank.add_argument("--top", type=int, help="show only the best K candidates")
     rank.add_argument("--format", choices=("table", "json", "html"), default="table")
-    rank.add_argument("-o", "--output", type=Path, help="write here instead of the terminal")
+    rank.add_argument("-o", "--output", help="write here instead of the terminal")
     rank.add_argument("--jobs", type=int, default=1, help="ESF threads (default 1)")
     rank.add_argument("--esf-draws", type=_draws, metavar="K", help="average K seeded ESF "
                       "draws per cloud (default: what the model set says; more draws, a "
@@ -109,24 +169,36 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--materials", help="comma-separated materials that suit the action "
                        "(default: its row of the action table)")
     train.add_argument("--schedule", default="fast", help="fast (default) or paper")
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--seed", type=_seed, default=0, help="random seed of the training "
+                       "(0 to 2**32 - 1)")
     train.add_argument("--esf-draws", type=_draws, metavar="K", default=None,
                        help="average K seeded ESF draws per cloud, in training and when the "
                        "model scores (default: toolsub.train.DEFAULT_ESF_DRAWS)")
-    train.add_argument("-o", "--output", type=Path, required=True, metavar="MODELS",
+    train.add_argument("-o", "--output", required=True, metavar="MODELS",
                        help="model-set folder (created, or extended)")
     train.set_defaults(run=_run_train)
     return parser
 
 
 def _draws(text: str) -> int:
-    """An argparse type: a number of ESF draws, 1 to 1000."""
+    """An argparse type: a number of ESF draws, 1 to MAX_ESF_DRAWS."""
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 1 <= value <= 1000:
-        raise argparse.ArgumentTypeError(f"{value}: give 1 to 1000 draws")
+    if not 1 <= value <= MAX_ESF_DRAWS:
+        raise argparse.ArgumentTypeError(f"{value}: give 1 to {MAX_ESF_DRAWS} draws")
+    return value
+
+
+def _seed(text: str) -> int:
+    """An argparse type: a random seed, 0 to 2**32 - 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 0 <= value < 2 ** 32:
+        raise argparse.ArgumentTypeError(f"{value}: give a seed from 0 to {2 ** 32 - 1}")
     return value
 
 
@@ -137,28 +209,34 @@ def _load_models(spec: str):
 
 
 def _run_rank(args) -> int:
+    from toolsub.io.files import check_output, ply_files
     from toolsub.substitution import load_candidates, rank
 
+    files = ply_files(args.inputs)
+    output = None
+    if args.output is not None:
+        inputs = files + ([args.spectra] if args.spectra is not None else [])
+        output = check_output(args.output, inputs=inputs)
     models = _load_models(args.models)
-    loaded = load_candidates(args.inputs, args.spectra)
+    loaded = load_candidates(files, args.spectra)
     ranking = rank(models, args.action, loaded, top=args.top, n_jobs=args.jobs,
                    models_name=args.models, esf_draws=args.esf_draws)
     text = {"table": ranking.to_table, "json": ranking.to_json,
             "html": ranking.to_html}[args.format]()
-    if args.output is not None:
-        _write_output(args.output, text)
-        print(f"wrote {args.output}: {len(ranking.rows())} candidates for {ranking.action}",
-              file=sys.stderr)
+    if output is not None:
+        _write_output(output, text)
+        _err(f"wrote {printable(str(args.output))}: {len(ranking.rows())} candidates for "
+             f"{printable(ranking.action)}")
     else:
-        print(text.rstrip("\n"))
+        _out(text.rstrip("\n"))
     for source, note in ranking.notes:
-        print(f"toolsub: note: {source}: {note}", file=sys.stderr)
+        _err(f"toolsub: note: {printable(source)}: {printable(note)}")
     for source, problem in ranking.problems:
-        print(f"toolsub: {source}: {problem}", file=sys.stderr)
+        _err(f"toolsub: {printable(source)}: {printable(problem)}")
     if ranking.problems:
-        print(f"toolsub: {len(ranking.problems)} of "
-              f"{len(ranking.problems) + len(loaded.candidates)} candidates could not be read "
-              f"(listed above); the others are ranked", file=sys.stderr)
+        _err(f"toolsub: {len(ranking.problems)} of "
+             f"{len(ranking.problems) + len(loaded.candidates)} candidates could not be read "
+             f"(listed above); the others are ranked")
         return EXIT_BAD_INPUT
     return 0
 
@@ -166,46 +244,71 @@ def _run_rank(args) -> int:
 def _run_train(args) -> int:
     from toolsub.train import train_action
 
-    materials = args.materials.split(",") if args.materials else None
+    materials = args.materials.split(",") if args.materials is not None else None
     model = train_action(args.action, args.suitable, args.unsuitable, args.output,
                          spectra=args.spectra, materials=materials, schedule=args.schedule,
                          seed=args.seed, progress=sys.stderr.isatty(),
                          **({"esf_draws": args.esf_draws} if args.esf_draws else {}))
     parts = " and ".join(m for m in ("shape", "material") if getattr(model, m) is not None)
-    print(f"trained {model.action!r} ({parts}); model set {args.output} now has "
-          f"{', '.join(_load_models(str(args.output)).actions)}")
+    _out(f"trained {model.action!r} ({parts}); model set {printable(str(args.output))} now has "
+         f"{', '.join(_load_models(str(args.output)).actions)}")
     return 0
 
 
 def _write_output(path: Path, text: str) -> None:
-    from toolsub.io.files import check_output, write_atomically
+    from toolsub.io.files import write_atomically
 
-    check_output(path)
     try:
-        write_atomically(path, text.encode("utf-8"))
+        write_atomically(path, text.encode("utf-8", "backslashreplace"))
     except OSError as exc:
-        raise ToolsubError(f"{path}: cannot write ({exc.strerror or exc})") from None
+        raise ToolsubError(f"{printable(str(path))}: cannot write ({exc.strerror or exc})") \
+            from None
+
+
+def _without_path(path: str, problem: str) -> str:
+    """A reader's message without the file name it starts with (printed before it)."""
+    for lead in (f"{path}: ", f"{path}, "):
+        if problem.startswith(lead):
+            return problem[len(lead):] if lead.endswith(": ") else problem[len(path) + 2:]
+    return problem
 
 
 def _run_esf(args) -> int:
-    from toolsub.features.extract import extract_files, ply_files
-    from toolsub.io.files import check_output
+    from toolsub.features.extract import extract_files
+    from toolsub.io.files import check_output, ply_files
 
-    output = check_output(args.output)
     files = ply_files(args.inputs)
-    result = extract_files(files, seed=args.seed, n_jobs=args.jobs, output=output,
-                           progress=sys.stderr.isatty())
-    for path, problem in result.failed:
-        print(f"toolsub: {path}: {problem}", file=sys.stderr)
+    output = check_output(args.output, inputs=files)
+    # A name that is not UTF-8 cannot be written into the CSV's Object column: reported like
+    # any other bad file, and the others are described.
+    named = [f for f in files if _utf8(f.name)]
+    unnamed = [(str(f), "the file name is not valid UTF-8, so it cannot be written into the "
+                        "CSV; rename the file") for f in files if not _utf8(f.name)]
+    try:
+        result = extract_files(named, seed=args.seed, n_jobs=args.jobs, output=output,
+                               progress=sys.stderr.isatty())
+    except OSError as exc:
+        raise ToolsubError(f"{printable(str(output))}: cannot write "
+                           f"({exc.strerror or exc})") from None
+    failed = unnamed + list(result.failed)
+    for path, problem in failed:
+        _err(f"toolsub: {printable(path)}: {printable(_without_path(path, problem))}")
     if result.objects:
-        print(f"wrote {output}: {len(result.objects)} descriptors")
-    if result.failed:
-        kept = f"{output} holds the other {len(result.objects)}" if result.objects \
-            else f"{output} not written"
-        print(f"toolsub: {len(result.failed)} of {len(files)} files failed (listed above); "
-              f"{kept}", file=sys.stderr)
+        _out(f"wrote {printable(str(output))}: {len(result.objects)} descriptors")
+    if failed:
+        kept = f"{printable(str(output))} holds the other {len(result.objects)}" \
+            if result.objects else f"{printable(str(output))} not written"
+        _err(f"toolsub: {len(failed)} of {len(files)} files failed (listed above); {kept}")
         return EXIT_BAD_INPUT
     return 0
+
+
+def _utf8(name: str) -> bool:
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
 
 
 def _run_data(args) -> int:
@@ -220,24 +323,35 @@ def _run_data(args) -> int:
 
 
 def _fetch_and_convert(dest: Path, source: str | None) -> int:
-    from toolsub import fetch, published
+    from toolsub import datasets, fetch, published
 
-    report = fetch.fetch(dest, source)
+    try:
+        report = fetch.fetch(dest, source)
+    except OSError as exc:
+        where = printable(os.fsdecode(exc.filename)) if exc.filename is not None else str(dest)
+        raise ToolsubError(f"{where}: cannot write the data ({exc.strerror or exc}); make "
+                           f"{printable(str(dest))} writable and run again") from None
     for path, problem in report.repaired:
-        print(f"repaired {dest / path}: {problem}")
+        _out(f"repaired {printable(str(dest / path))}: {problem}")
     if 0 < len(report.copied) <= 20:  # a few: name them (restored after a deletion, say)
         for path in report.copied:
-            print(f"fetched {dest / path} (it was missing)")
+            _out(f"fetched {printable(str(dest / path))} (it was missing)")
     elif report.copied:
-        print(f"copied {len(report.copied)} files from {report.source}")
+        _out(f"copied {len(report.copied)} files from {printable(str(report.source))}")
     for path, why in report.failed:
-        print(f"toolsub: {dest / path}: {why}", file=sys.stderr)
+        _err(f"toolsub: {printable(str(dest / path))}: {printable(why)}")
     if not report.ok:
         raise ToolsubError(f"{len(report.failed)} of {report.checked} files have no valid copy "
                            f"in {report.source}; the files listed above are missing or corrupt")
-    converted = published.convert_all()
-    print(f"{dest}: all {report.checked} files valid ({len(report.copied)} copied, "
-          f"{len(report.repaired)} repaired); {len(converted)} released models converted")
+    try:
+        converted = published.convert_all()
+    except OSError as exc:
+        folder = datasets.published_dir()
+        raise ToolsubError(f"{printable(str(folder))}: cannot write the converted models "
+                           f"({exc.strerror or exc}); make the folder writable and run "
+                           f"`toolsub data` again") from None
+    _out(f"{printable(str(dest))}: all {report.checked} files valid ({len(report.copied)} "
+         f"copied, {len(report.repaired)} repaired); {len(converted)} released models converted")
     return 0
 
 

@@ -31,7 +31,8 @@ import numpy as np
 
 from toolsub import __version__
 from toolsub.errors import ToolsubError
-from toolsub.features.extract import ply_files as cloud_files
+from toolsub.io.files import ply_files as cloud_files
+from toolsub.io.text import printable
 from toolsub.modelset import ModelSet
 from toolsub.toolmodel import Candidate, CandidateScores
 
@@ -85,7 +86,10 @@ def load_candidates(inputs: Sequence[str | os.PathLike], spectra: str | os.PathL
         try:
             points = validate_cloud(read_points(path), str(path))
         except ValueError as exc:  # the reader's DataFormatError, ESF's CloudError
-            loaded.problems.append((str(path), str(exc).removeprefix(f"{path}: ")))
+            loaded.problems.append((str(path), problem_text(exc, path)))
+            continue
+        except MemoryError:
+            loaded.problems.append((str(path), "too large to read into this machine's memory"))
             continue
         spectrum = readings.get(name)
         if spectra is not None and spectrum is None:
@@ -96,6 +100,33 @@ def load_candidates(inputs: Sequence[str | os.PathLike], spectra: str | os.PathL
                                            else wavelengths))
         loaded.clouds[name] = points
     return loaded
+
+
+def problem_text(exc: Exception, path) -> str:
+    """An error's message without the file name (and line) it would repeat: the caller
+    prints the file first."""
+    line = getattr(exc, "line", None)
+    problem = getattr(exc, "problem", None)
+    if problem is not None and getattr(exc, "path", None) == str(path):
+        field = getattr(exc, "field", None)
+        where = ", ".join(p for p in (f"line {line}" if line is not None else None,
+                                      f"field {field!r}" if field is not None else None) if p)
+        return f"{where}: {problem}" if where else problem
+    text = str(exc)
+    for lead in (f"{path}: ", f"{path}, "):
+        if text.startswith(lead):
+            return text[len(lead):]
+    return text
+
+
+def _json_text(name: str) -> str:
+    """A name as JSON can carry it: bytes that were not UTF-8 (surrogate escapes) as
+    ``\\xNN``."""
+    try:
+        name.encode("utf-8")
+        return name
+    except UnicodeEncodeError:
+        return name.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
 @dataclass
@@ -125,9 +156,9 @@ class Ranking:
     def to_table(self) -> str:
         cell = format_score
 
-        rows = self.rows()
+        rows = [{**r, "name": printable(r["name"])} for r in self.rows()]
         width = max([len(r["name"]) for r in rows] + [6])
-        lines = [f"action: {self.action}   models: {self.models}",
+        lines = [f"action: {printable(self.action)}   models: {printable(self.models)}",
                  f"{'rank':>4}  {'object':<{width}}  {'combined':>8}  {'shape':>8}  "
                  f"{'material':>8}  basis"]
         for r in rows:
@@ -138,37 +169,47 @@ class Ranking:
     def to_json(self) -> str:
         return json.dumps({
             "schema": "toolsub.ranking", "version": JSON_SCHEMA_VERSION,
-            "toolsub": __version__, "action": self.action, "models": self.models,
-            "provenance": self.provenance, "candidates": self.rows(),
-            "problems": [{"source": s, "problem": p} for s, p in self.problems],
-            "notes": [{"source": s, "note": n} for s, n in self.notes]},
+            "toolsub": __version__, "action": self.action, "models": _json_text(self.models),
+            "provenance": self.provenance,
+            "candidates": [{**r, "name": _json_text(r["name"])} for r in self.rows()],
+            "problems": [{"source": _json_text(s), "problem": _json_text(p)}
+                         for s, p in self.problems],
+            "notes": [{"source": _json_text(s), "note": _json_text(n)} for s, n in self.notes]},
             indent=1, sort_keys=False) + "\n"
 
     def to_html(self) -> str:
         """One self-contained page (pictures inline, no network): each candidate's cloud
         beside its scores, the action, the models and their provenance."""
         rows = []
+        esc = _html_text
         for r in self.rows():
             picture = _thumbnail(self.clouds.get(r["name"]))
-            image = (f'<img alt="{html.escape(r["name"])}" src="data:image/png;base64,'
+            r = {**r, "name": printable(r["name"])}
+            image = (f'<img alt="{esc(r["name"])}" src="data:image/png;base64,'
                      f'{picture}">') if picture else "<span>(no cloud)</span>"
 
             def cell(x):
                 return "&ndash;" if x is None else format_score(x)
 
             rows.append(
-                f'<tr class="candidate" data-name="{html.escape(r["name"])}">'
+                f'<tr class="candidate" data-name="{esc(r["name"])}">'
                 f'<td class="rank">{r["rank"]}</td><td class="thumb">{image}</td>'
-                f'<td class="name">{html.escape(r["name"])}</td>'
+                f'<td class="name">{esc(r["name"])}</td>'
                 f'<td>{cell(r["combined"])}</td><td>{cell(r["shape"])}</td>'
                 f'<td>{cell(r["material"])}</td><td>{html.escape(r["basis"])}</td></tr>')
-        problems = "".join(f"<li><code>{html.escape(s)}</code>: {html.escape(p)}</li>"
+        problems = "".join(f"<li><code>{esc(s)}</code>: {esc(p)}</li>"
                            for s, p in self.problems + self.notes)
         provenance = html.escape(json.dumps(self.provenance, indent=1))
-        return _PAGE.format(action=html.escape(self.action), models=html.escape(self.models),
+        return _PAGE.format(action=esc(self.action), models=esc(self.models),
                             version=__version__, rows="\n".join(rows),
                             problems=f"<h2>Problems and notes</h2><ul>{problems}</ul>"
                             if problems else "", provenance=provenance)
+
+
+def _html_text(text: str) -> str:
+    """Text for the page: escaped for HTML, control characters and bytes that were not UTF-8
+    written visibly (the page is UTF-8)."""
+    return html.escape(printable(text))
 
 
 def format_score(x: float | None) -> str:
@@ -214,7 +255,7 @@ def _thumbnail(points: np.ndarray | None, size: float = 1.4) -> str | None:
     """A small PNG (base64) of a cloud seen from above and the side."""
     if points is None or len(points) == 0:
         return None
-    from toolsub.plotting import new_figure
+    from toolsub.figures import new_figure
 
     rng = np.random.default_rng(0)
     if len(points) > 1500:

@@ -16,6 +16,7 @@ action is replaced), which ``toolsub rank --models`` reads.
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -24,6 +25,9 @@ import numpy as np
 from toolsub.actions import default_table
 from toolsub.errors import ToolsubError
 from toolsub.features.cache import cached_esf
+from toolsub.io.files import sha256_file
+from toolsub.io.limits import MAX_ACTION_CHARS, MAX_ESF_DRAWS
+from toolsub.io.text import printable
 from toolsub.features.steps import (SCIO_WAVELENGTHS, STABLE_ESF_DRAWS, DerivativeStep, EsfStep,
                                     Features)
 from toolsub.substitution import cloud_files
@@ -52,6 +56,113 @@ def suitable_materials_for(action: str, materials: Sequence[str] | None) -> froz
 DEFAULT_ESF_DRAWS = STABLE_ESF_DRAWS
 
 
+class TrainingInputError(ToolsubError):
+    """Inputs of ``toolsub train`` that cannot be used, all of them: ``problems`` lists
+    ``(file, problem)``, the message counts them."""
+
+    def __init__(self, problems: list[tuple[str, str]], message: str):
+        super().__init__(message)
+        self.problems = problems
+
+
+def check_training_arguments(action: str, models: str | os.PathLike, schedule: str, seed: int,
+                             esf_draws: int, spectra, materials) -> tuple[str, Path]:
+    """The action name (normalised) and the model-set folder, or a ToolsubError for the first
+    argument that cannot be used; nothing expensive has run yet."""
+    from toolsub.models import SHAPE_DUAL
+
+    action = str(action).strip().lower()
+    if not action or not action.replace("-", "").replace("_", "").isalnum() \
+            or not action.isascii():
+        raise ToolsubError(f"action name {printable(action)!r}: use ASCII letters, digits, '-' "
+                           f"or '_'")
+    if len(action) > MAX_ACTION_CHARS:
+        raise ToolsubError(f"action name of {len(action)} characters: at most "
+                           f"{MAX_ACTION_CHARS} (it becomes part of file names)")
+    if schedule not in SHAPE_DUAL.schedules:
+        raise ToolsubError(f"--schedule {printable(str(schedule))!r}: give "
+                           f"{' or '.join(SHAPE_DUAL.schedules)}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) \
+            or not 0 <= seed < 2 ** 32:
+        raise ToolsubError(f"--seed {seed!r}: give a whole number from 0 to {2 ** 32 - 1}")
+    if isinstance(esf_draws, bool) or not isinstance(esf_draws, (int, np.integer)) \
+            or not 1 <= esf_draws <= MAX_ESF_DRAWS:
+        raise ToolsubError(f"--esf-draws {esf_draws!r}: give 1 to {MAX_ESF_DRAWS}")
+    if materials is not None and spectra is None:
+        raise ToolsubError("--materials needs --spectra (the readings whose materials it "
+                           "names); give both, or neither")
+    text = os.fspath(models)
+    if not str(text).strip():
+        raise ToolsubError("the model-set folder name is empty; give one with -o")
+    models = Path(text)
+    if models.exists() and not models.is_dir():
+        raise ToolsubError(f"{printable(str(models))}: exists and is not a folder; give a "
+                           f"model-set folder")
+    _check_writable_folder(models)
+    return action, models
+
+
+def _check_writable_folder(folder: Path) -> None:
+    """``folder`` (or, when it does not exist yet, the nearest folder above it) must take new
+    files: tried, so that a long training does not end in a refusal to save."""
+    probe_in = folder
+    while not probe_in.exists():
+        if probe_in.is_symlink():
+            raise ToolsubError(f"{printable(str(probe_in))}: a link to nothing; give a "
+                               f"model-set folder")
+        probe_in = probe_in.parent
+    try:
+        name_max = os.pathconf(probe_in, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        name_max = 255
+    for part in folder.parts:
+        if len(os.fsencode(part)) > name_max:
+            raise ToolsubError(f"{printable(str(folder))}: a name longer than the {name_max} "
+                               f"bytes this file system allows")
+    try:
+        fd, probe = tempfile.mkstemp(dir=probe_in, prefix=".toolsub-probe-", suffix=".part")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ToolsubError(f"{printable(str(folder))}: cannot write there "
+                           f"({exc.strerror or exc}); choose a writable model-set folder") \
+            from None
+
+
+def check_clouds(good: list[Path], bad: list[Path]) -> None:
+    """Read every cloud once (nothing is hashed or described before all of them are known
+    to be clouds) and refuse a cloud given as both suitable and unsuitable (the same file,
+    a link to it, or a copy); a TrainingInputError lists every problem."""
+    from toolsub.features.esf import validate_cloud
+    from toolsub.io.ply import read_points
+    from toolsub.substitution import problem_text
+
+    problems: list[tuple[str, str]] = []
+    for path in good + bad:
+        try:
+            validate_cloud(read_points(path), str(path))
+        except ValueError as exc:             # the reader's DataFormatError, ESF's CloudError
+            problems.append((str(path), problem_text(exc, path)))
+        except MemoryError:
+            problems.append((str(path), "too large to read into this machine's memory"))
+    if problems:
+        raise TrainingInputError(problems, f"{len(problems)} of {len(good) + len(bad)} clouds "
+                                           f"cannot be used (listed above); nothing was "
+                                           f"trained: fix or remove them")
+    digests = {}
+    for path in good:
+        digests.setdefault(sha256_file(path), path)
+    for path in bad:
+        twin = digests.get(sha256_file(path))
+        if twin is not None:
+            problems.append((str(path), f"the same cloud as the suitable {twin} (a copy or a "
+                                        f"link): a cloud cannot be both suitable and "
+                                        f"unsuitable"))
+    if problems:
+        raise TrainingInputError(problems, f"{len(problems)} unsuitable clouds are also given "
+                                           f"as suitable (listed above); nothing was trained")
+
+
 def train_action(action: str, suitable: Sequence[str | os.PathLike],
                  unsuitable: Sequence[str | os.PathLike], models: str | os.PathLike, *,
                  spectra: str | os.PathLike | None = None,
@@ -59,23 +170,26 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                  seed: int = 0, esf_draws: int = DEFAULT_ESF_DRAWS,
                  progress: bool = False) -> ToolModel:
     """Fit and save the tool model of ``action``; returns it. The shape network trains on,
-    and later scores, ESF averaged over ``esf_draws`` seeded draws per cloud."""
+    and later scores, ESF averaged over ``esf_draws`` seeded draws per cloud.
+
+    Every argument and every input (each cloud read, the export read and its materials
+    counted, the model-set folder tried) is checked before the first ESF is computed."""
     from toolsub.models import MATERIAL_DUAL, SHAPE_DUAL, DualScorer
 
-    action = action.strip().lower()
-    if not action or not action.replace("-", "").replace("_", "").isalnum():
-        raise ToolsubError(f"action name {action!r}: use letters, digits, '-' or '_'")
-    models = Path(models)
-    existing = ModelSet.load(models) if (models / MANIFEST).is_file() else \
+    action, models = check_training_arguments(action, models, schedule, seed, esf_draws,
+                                              spectra, materials)
+    manifest = models / MANIFEST
+    existing = ModelSet.load(models) if manifest.exists() or manifest.is_symlink() else \
         ModelSet(name=models.name)
     good, bad = cloud_files(suitable), cloud_files(unsuitable)
     if len(good) < 2 or len(bad) < 1:
         raise ToolsubError(f"training {action!r} needs at least 2 suitable and 1 unsuitable "
                            f"cloud; got {len(good)} and {len(bad)}")
+    check_clouds(good, bad)
+    material_input = None
+    if spectra is not None:
+        material_input = _material_input(action, spectra, materials)
     files = good + bad
-    both = sorted({f.resolve() for f in good} & {f.resolve() for f in bad})
-    if both:
-        raise ToolsubError(f"{both[0]}: given as both suitable and unsuitable")
     step = EsfStep(seed=0, draws=esf_draws)
     X = Features("esf", cached_esf(files, step, progress=progress))
     y = np.array([1] * len(good) + [0] * len(bad))
@@ -83,17 +197,22 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     shape = DualScorer(SHAPE_DUAL, schedule=schedule, random_state=seed).fit(X, y, groups=names)
     parts = {"shape": ModalityModel(shape, step, {"source": "toolsub train",
                                                    **fingerprint(X, y, names)})}
-    if spectra is not None:
-        parts["material"] = _material_model(action, spectra, materials, schedule, seed,
-                                            DualScorer, MATERIAL_DUAL)
+    if material_input is not None:
+        parts["material"] = _material_model(material_input, schedule, seed, DualScorer,
+                                            MATERIAL_DUAL)
     model = ToolModel(action, **parts)
     existing.add(model)
-    existing.save(models)
+    try:
+        existing.save(models)
+    except OSError as exc:
+        raise ToolsubError(f"{printable(str(models))}: cannot save the model set "
+                           f"({exc.strerror or exc}); the trained model is lost: make the "
+                           f"folder writable and train again") from None
     return model
 
 
-def _material_model(action, spectra, materials, schedule, seed, scorer_class, config):
-    from toolsub.features.spectra import first_derivative
+def _material_input(action, spectra, materials):
+    """The readings, their labels and the suitable materials, checked (before any ESF)."""
     from toolsub.io.scio import read_scio
 
     suits = suitable_materials_for(action, materials)
@@ -105,6 +224,13 @@ def _material_model(action, spectra, materials, schedule, seed, scorer_class, co
         raise ToolsubError(f"{spectra}: {int(y.sum())} readings of a suitable material "
                            f"({', '.join(sorted(suits))}) and {int((y == 0).sum())} of others; "
                            f"a material model needs at least 2 and 1")
+    return scans, y, suits, step
+
+
+def _material_model(material_input, schedule, seed, scorer_class, config):
+    from toolsub.features.spectra import first_derivative
+
+    scans, y, suits, step = material_input
     X = Features("spectrum-derivative", first_derivative(scans.spectra, scans.wavelengths))
     scorer = scorer_class(config, schedule=schedule, random_state=seed).fit(
         X, y, groups=scans.objects)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import io
 import os
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +39,7 @@ def cached_esf(paths, step: EsfStep, cache: Path | None = None, progress: bool =
 
     cache = default_cache() if cache is None else Path(cache)
     paths = list(paths)
-    keys = [cache / f"{sha256_file(path)}-{step.seed}-{step.draws}.npy" for path in paths]
+    keys = [cache / f"{_content_key(path)}-{step.seed}-{step.draws}.npy" for path in paths]
     rows = [_read(key) for key in keys]
     missing = [i for i, row in enumerate(rows) if row is None]
     bar = progress_bar(len(paths), show=progress, unit="cloud", desc="ESF")
@@ -58,6 +59,24 @@ def cached_esf(paths, step: EsfStep, cache: Path | None = None, progress: bool =
         bar.update(len(chunk))
     bar.close()
     return np.vstack(rows) if rows else np.empty((0, 640))
+
+
+def _content_key(path) -> str:
+    """The SHA-256 of a cloud file; a path that is not a readable regular file (a FIFO would
+    block the hash forever, a device never end) is a DataFormatError, looked at first."""
+    from toolsub.errors import DataFormatError
+
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise DataFormatError(path, "is a folder, not a PLY file" if stat.S_ISDIR(info.st_mode)
+                              else "not a regular file (a device, pipe or socket)")
+    try:
+        return sha256_file(path)
+    except OSError as exc:
+        raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
 
 
 def _read(path: Path) -> np.ndarray | None:

@@ -84,7 +84,7 @@ def parse_esf_csv(text: str, path: str | None = None, *,
         if len(row) != len(header):
             raise DataFormatError(path, f"the row has {len(row)} columns, the header "
                                         f"{len(header)}", line=lineno)
-        name = row[0].strip()
+        name = from_spreadsheet_safe(row[0].strip())
         if not name:
             raise DataFormatError(path, "empty object name", line=lineno, field="Object")
         objects.append(name)
@@ -129,8 +129,24 @@ def write_esf_csv(path: str | os.PathLike, objects: list[str], features: np.ndar
         label = [int(labels[i])] if labels is not None else []
         # str of a numpy scalar is the shortest text that reads back to the same value
         # in the array's own precision (float32 ESF: '0.00178106').
-        writer.writerow([name, *label, *(str(v) for v in features[i])])
+        writer.writerow([spreadsheet_safe(name), *label, *(str(v) for v in features[i])])
     write_atomically(path, buffer.getvalue().encode("utf-8"))
+
+
+#: A cell starting with one of these is a formula to a spreadsheet (``=1+2.ply``).
+_FORMULA_LEADS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def spreadsheet_safe(name: str) -> str:
+    """``name`` as a CSV cell that a spreadsheet shows as text, never runs as a formula: a
+    leading ``'`` is added where the name starts like a formula (read back by
+    :func:`from_spreadsheet_safe`)."""
+    return "'" + name if name.startswith(_FORMULA_LEADS) else name
+
+
+def from_spreadsheet_safe(cell: str) -> str:
+    """The name written by :func:`spreadsheet_safe`."""
+    return cell[1:] if cell.startswith("'") and cell[1:].startswith(_FORMULA_LEADS) else cell
 
 
 def _decode(raw: bytes, encoding: str, path: str) -> str:
