@@ -5,7 +5,7 @@ On the 30 real-object clouds (single views), for K = 1, 2, 4, 8, 16 draws and si
 the released shape networks score every object; the table gives, per K, the spread of a score
 across base seeds (SD per object, averaged; and the worst object), the lowest correlation of
 one seed's scores with another's over the 30 objects, how often the top-ranked object of a
-ten-object set changes with the seed, and the ESF time per cloud. The README block
+ten-object set changes with the seed, and the ESF time per cloud. The docs/benchmarks.md block
 ``esf-stability`` is rewritten with the table.
 """
 

@@ -5,7 +5,7 @@
 Candidates: binary PLY clouds of 10,000 points (experiment-1 test clouds, subsampled) named
 after real objects, and a SCiO export with one reading each (rows of the real objects' export).
 Measured: 10 candidates with spectra, and 100 candidates, the released models, median of 3
-runs of the whole command; the README block ``rank-speed`` is rewritten.
+runs of the whole command; the docs/benchmarks.md block ``rank-speed`` is rewritten.
 """
 
 from __future__ import annotations

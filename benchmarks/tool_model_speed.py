@@ -3,7 +3,7 @@
 Three measurements on one core: scoring 10 candidates whose ESF and spectrum derivative are
 given (the scoring itself), 10 candidates given as clouds of 10,000 points plus spectra (ESF
 included), and a new Python process that imports toolsub, loads the model set and scores 10
-candidates (what a robot's first call costs). The README block ``tool-model-speed`` is
+candidates (what a robot's first call costs). The docs/benchmarks.md block ``tool-model-speed`` is
 rewritten with the table.
 """
 

@@ -123,7 +123,7 @@ def summarise(path: Path) -> None:
         report.line(f"| {action} | " + " | ".join(values) + " |")
     complete = all(cell.get((s, a), (0, 0, 0))[2] >= 5 for s in ("paper", "fast", "scaled")
                    for a in actions) and len(actions) == 6
-    if complete:  # only the full grid (3 schedules x 6 actions x 5 seeds) goes into the README
+    if complete:  # only the full grid (3 schedules x 6 actions x 5 seeds) goes into docs/benchmarks.md
         report.write()
 
 

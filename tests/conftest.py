@@ -1,13 +1,22 @@
 """Shared fixtures. Tests marked ``data`` read the released data under data/ (``make data``);
-without it they are skipped locally and fail in CI, where their absence would be a bug."""
+without it they are skipped locally and fail in CI, where their absence would be a bug.
 
+Tiers: tests marked ``slow`` (they train networks, run the experiments, execute notebooks or
+fuzz) form the second tier; ``make test-fast`` runs the rest (``-m "not slow"``), ``make
+test`` runs the fast tier first, then the slow one.
+"""
+
+import contextlib
+import io
 import os
-import tempfile
+from pathlib import Path
 
 import pytest
 
-# ESF caches written by `toolsub train` during the tests stay out of the user's home.
-os.environ.setdefault("TOOLSUB_CACHE", tempfile.mkdtemp(prefix="toolsub-test-cache-"))
+ROOT = Path(__file__).resolve().parent.parent
+# ESF rows written by `toolsub train` and the data sets made from clouds are cached by the
+# clouds' content, so one cache can serve every session: it stays out of the user's home.
+os.environ.setdefault("TOOLSUB_CACHE", str(ROOT / ".pytest_cache" / "toolsub"))
 
 from toolsub import datasets
 
@@ -27,3 +36,30 @@ def pytest_collection_modifyitems(config, items):
 def rng():
     import numpy as np
     return np.random.default_rng(0)
+
+
+def run_quietly(main, *args, **kwargs) -> str:
+    """Call a driver's ``main`` in this process, returning what it printed."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+        main(*args, **kwargs)
+    return out.getvalue()
+
+
+@pytest.fixture(scope="session")
+def quick_results(tmp_path_factory):
+    """``(results folder, logs)``: one QUICK run of experiments 1, 2, 3 and of the ablation
+    (one variant beside the baseline, two seeds), shared by every test of the session. The
+    drivers run in this process; their cells' fits run in worker processes."""
+    from dataclasses import replace
+
+    from toolsub.experiments import exp1, exp1_ablation, exp2, exp3
+    from toolsub.experiments.settings import Settings
+
+    results = tmp_path_factory.mktemp("results")
+    settings = Settings(seeds=(0,), quick=True, jobs=2, results=results)
+    logs = {"exp1": run_quietly(exp1.main, settings), "exp2": run_quietly(exp2.main, settings),
+            "exp3": run_quietly(exp3.main, settings, argv=[])}
+    logs["exp1_ablation"] = run_quietly(exp1_ablation.main, replace(
+        settings, seeds=(0, 1), variants=("mc-dropout",), material_seeds=1))
+    return results, logs

@@ -78,20 +78,30 @@ def test_variant_table_pairs_seeds_and_reports_the_gap():
     assert best["accuracy"].iloc[0] == pytest.approx(base["accuracy"])
 
 
-def test_variants_named_in_the_environment_apply_to_each_study(monkeypatch):
-    from experiments.exp1_ablation import chosen_variants
+def test_variants_named_in_the_settings_apply_to_each_study():
     from toolsub.errors import ToolsubError
+    from toolsub.experiments.exp1_ablation import chosen_variants
 
-    monkeypatch.setenv("VARIANTS", "pairing=same-label")
-    assert [v.name for v in chosen_variants(ablation.SHAPE_VARIANTS)] == [
+    names = ("pairing=same-label",)
+    assert [v.name for v in chosen_variants(names, ablation.SHAPE_VARIANTS)] == [
         "baseline", "pairing=same-label"]
-    assert [v.name for v in chosen_variants(ablation.MATERIAL_VARIANTS, optional=())] == [
-        "baseline"]
-    monkeypatch.setenv("VARIANTS", "mc-dropout")
-    assert [v.name for v in chosen_variants(ablation.MATERIAL_VARIANTS, optional=())] == [
-        "baseline", "mc-dropout"]
-    monkeypatch.setenv("VARIANTS", "pairing=magic")
+    assert [v.name for v in chosen_variants(names, ablation.MATERIAL_VARIANTS,
+                                            optional=())] == ["baseline"]
+    assert [v.name for v in chosen_variants(("mc-dropout",), ablation.MATERIAL_VARIANTS,
+                                            optional=())] == ["baseline", "mc-dropout"]
     with pytest.raises(ToolsubError, match="unknown"):
-        chosen_variants(ablation.SHAPE_VARIANTS)
-    monkeypatch.delenv("VARIANTS")
-    assert len(chosen_variants(ablation.SHAPE_VARIANTS)) == len(ablation.SHAPE_VARIANTS)
+        chosen_variants(("pairing=magic",), ablation.SHAPE_VARIANTS)
+    assert len(chosen_variants((), ablation.SHAPE_VARIANTS)) == len(ablation.SHAPE_VARIANTS)
+
+
+def test_a_baseline_only_table_has_every_column():
+    """VARIANTS naming only shape variants leaves the material study its baseline alone: its
+    table must still carry the columns the driver prints (this was a KeyError)."""
+    rows = [{"protocol": "p", "method": "baseline", "seed": s, "action": a, "item": i,
+             "label": i % 2, "score": (i * 7 + s) % 10 / 10}
+            for s in range(3) for a in ablation.ACTIONS for i in range(10)]
+    table = ablation.variant_table(pd.DataFrame(rows), (BASELINE,), 0.85)
+    for column in ("variant", "seeds", "accuracy", "sd", "difference", "p_paired",
+                   "gap_to_released"):
+        assert column in table.columns
+    assert table["difference"].isna().all()

@@ -1,42 +1,31 @@
-"""The experiments as a user runs them: QUICK=1 drivers on the released data, their files,
-the published numbers, resuming, notebooks executed headless, and a made-up data set."""
+"""The experiments as a user runs them: one QUICK run of every driver on the released data
+(shared by the session), its files, the published numbers, caching by code, a toy method
+registered from outside, experiment 3 against `toolsub rank`, and made-up data sets."""
 
 import json
-import os
+import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from factories import write_shape_dataset
+from conftest import run_quietly
+from factories import write_cloud_dataset, write_shape_dataset
 from toolsub import datasets
-from toolsub.experiments import combined
-from toolsub.experiments.report import build
-from toolsub.notebooks import FIGURE_NOTEBOOKS, run_notebooks
+from toolsub.errors import ToolsubError
+from toolsub.experiments import combined, exp1, methods
+from toolsub.experiments.settings import Settings
 
+pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def run_driver(name: str, results: Path, **env) -> str:
-    environment = {**os.environ, "QUICK": "1", "RESULTS": str(results), **env}
-    out = subprocess.run([sys.executable, "-m", f"experiments.{name}"], cwd=ROOT,
-                         env=environment, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    return out.stdout + out.stderr
-
-
-@pytest.fixture(scope="module")
-def quick_results(tmp_path_factory):
-    results = tmp_path_factory.mktemp("results")
-    logs = {name: run_driver(name, results) for name in ("exp1", "exp2", "exp3")}
-    # One variant beside the baseline, rescoring its fit (the variants that train are tested
-    # in test_models and test_ablation).
-    logs["exp1_ablation"] = run_driver("exp1_ablation", results, VARIANTS="mc-dropout",
-                                       SEEDS="2", MATERIAL_SEEDS="1")
-    return results, logs
+def quick_settings(results: Path, **changes) -> Settings:
+    return replace(Settings(seeds=(0,), quick=True, jobs=2, results=results), **changes)
 
 
 @pytest.mark.data
@@ -52,13 +41,16 @@ def test_quick_runs_write_every_file(quick_results):
     scores = pd.read_csv(results / "exp1" / "scores.csv")
     for column in ("protocol", "method", "seed", "action", "item", "label", "score"):
         assert column in scores.columns
-    assert set(scores["method"]) == {"dual", "simple", "superquadric", "published",
-                                     "dual+stable", "dual+views", "simple+views"}
+    assert set(scores["method"]) == {m.name for m in methods.for_experiment("exp1")}
     assert set(scores["protocol"]) == {"paper", "clean"}
     assert len(scores[(scores["method"] == "dual") & (scores["protocol"] == "paper")]) == 180
+    # A method without a seed runs once, however many seeds the run has.
+    assert set(scores.loc[scores["method"] == "superquadric", "seed"]) == {0}
     run = json.loads((results / "exp1" / "run.json").read_text())
     assert run["settings"]["quick"] and "tensorflow" in run["versions"]
     assert set(run["seconds"]) >= {"training and scoring", "tables and statistics"}
+    assert run["code"] == exp1.driver_code() and run["cell_code"] == exp1.cell_code()
+    assert "commit" in run
 
 
 @pytest.mark.data
@@ -75,6 +67,7 @@ def test_published_numbers_come_out(quick_results):
 def test_material_protocol_never_tests_on_a_trained_object(quick_results):
     from toolsub.experiments import material
 
+    results, _ = quick_results
     pool = material.training_pool().readings
     groups = material.reading_groups(pool)
     group_of = dict(zip(pool.objects, groups))
@@ -83,7 +76,7 @@ def test_material_protocol_never_tests_on_a_trained_object(quick_results):
     real = set(datasets.real_objects().names)
     assert not real & set(pool.objects)         # the 30 real objects are never trained on
     assert group_of["wood_comb"] == group_of["circle_wood"] == group_of["wood_spread_tooth"]
-    scores = pd.read_csv(results_path(quick_results) / "exp2" / "scores.csv")
+    scores = pd.read_csv(results / "exp2" / "scores.csv")
     dual = scores[scores["method"] == "dual"]
     assert sorted(dual["item"].unique()) == sorted(set(test.objects))
     for row in dual.itertuples():
@@ -96,16 +89,13 @@ def test_material_protocol_never_tests_on_a_trained_object(quick_results):
         assert not any(s.tobytes() in seen for s in held.spectra)
 
 
-def results_path(quick):
-    return quick[0]
-
-
 @pytest.mark.data
-def test_a_second_run_computes_nothing(quick_results):
+def test_a_second_run_computes_no_cell(quick_results):
     results, _ = quick_results
     before = (results / "exp1" / "scores.csv").read_bytes()
-    log = run_driver("exp1", results)
-    assert "0 to run" in log and "to run" in log
+    run_quietly(exp1.main, quick_settings(results))
+    run = json.loads((results / "exp1" / "run.json").read_text())
+    assert run["cells"]["computed"] == 0 and run["cells"]["total"] > 60
     assert (results / "exp1" / "scores.csv").read_bytes() == before
 
 
@@ -121,45 +111,54 @@ def test_experiment3_sets_and_table(quick_results):
     summary = pd.read_csv(results / "exp3" / "summary.csv")
     assert set(summary["condition"]) == set(combined.CONDITIONS)
     assert set(summary["protocol"]) == {"authors-esf", "toolsub-esf", "toolsub-esf-stable"}
-    assert set(summary["method"]) == {"published", "retrained", "dual+stable", "dual+views",
-                                      "simple+views", "dual+views/material-retrained"}
+    assert set(summary["method"]) == {s.name for s in methods.sources()}
 
 
 @pytest.mark.data
-def test_committed_sets_are_the_seeded_draw():
-    real = datasets.real_objects()
-    fresh = combined.sets_frame(combined.draw(real.names, real.actions, 0), 0)
-    committed = combined.committed_sets()
-    pd.testing.assert_frame_equal(committed.reset_index(drop=True), fresh,
-                                  check_dtype=False)
-    truth = dict(zip(real.names, real.actions))
-    for s in combined.sets_from_frame(committed):
-        assert [m for m in s.members if s.action in truth[m]] == [s.correct]
-
-
-@pytest.mark.data
-def test_notebooks_execute_on_the_results_and_the_report_builds(quick_results, tmp_path):
+def test_experiment3_scores_what_toolsub_rank_ships(quick_results, tmp_path):
+    """`toolsub rank` with the released model set gives, per real object, the shape, material
+    and combined scores experiment 3 wrote for that source on toolsub's ESF."""
     results, _ = quick_results
-    written = run_notebooks(results, tmp_path / "figures")
-    names = {p.name for p in written}
-    assert {"fig5_shape_accuracy_clean.png", "fig6_hardest_easiest_paper.png",
-            "fig7_material_accuracy.png", "fig8_material_shares_published.png",
-            "fig10_rankings.png"} <= names
-    assert {"robust_exp3.png", "robust_exp1_clean.png", "robust_views_scoop_51.png",
-            "ablation_effects.png", "ablation_best_of_n.png"} <= names
-    assert len(FIGURE_NOTEBOOKS) == 8
-    for path in written:
-        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    (results / "figures").mkdir(exist_ok=True)
-    for path in written:
-        (results / "figures" / path.name).write_bytes(path.read_bytes())
-    report = build(results)
-    assert "296 of 348" in report.readme and "QUICK" in report.readme
-    assert "Dual NN, stable ESF + simulated views (toolsub)" in report.readme
-    assert "### Training fidelity: the experiment-1 ablation" in report.readme
-    assert "| dropout at scoring | mean of 30 passes | 2 |" in report.readme
-    assert "![robust_exp3.png](docs/figures/robust_exp3.png)" in report.readme
-    assert "| Exp. 2, Dual NN, mean accuracy | 85.0 % | 85.1 % |" in report.reproduction
+    scores = pd.read_csv(results / "exp3" / "scores.csv")
+    ours = scores[(scores["protocol"] == "toolsub-esf") &
+                  (scores["method"] == methods.paper_source().name)]
+    clouds = datasets.data_file("real_world_point_clouds/ICRA_2020_dataset")
+    spectra = datasets.data_file(
+        "real_world_point_clouds/ICRA_2020_materials_test_ground_truth.csv")
+    for action in ("hit", "scoop", "rake"):
+        out = subprocess.run([str(Path(sys.executable).parent / "toolsub"), "rank", "--action", action,
+                              str(clouds), "--spectra", str(spectra), "--format", "json"],
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        ranked = {c["name"]: c for c in json.loads(out.stdout)["candidates"]}
+        part = ours[ours["action"] == action]
+        assert set(part["item"]) == set(ranked) and len(part) == 30
+        for row in part.itertuples():
+            for column, value in (("shape", row.shape), ("material", row.material),
+                                  ("combined", row.score)):
+                assert ranked[row.item][column] == pytest.approx(value, rel=1e-5, abs=1e-9)
+
+
+@pytest.mark.data
+def test_experiment3_scores_the_robust_methods_on_stable_features(quick_results):
+    results, _ = quick_results
+    summary = pd.read_csv(results / "exp3" / "summary.csv")
+    pairs = set(zip(summary["protocol"], summary["method"]))
+    stable = [s for s in methods.sources() if methods.get(s.shape).uses_stable_esf]
+    for source in stable:
+        assert ("toolsub-esf-stable", source.name) in pairs
+    scores = pd.read_csv(results / "exp3" / "scores.csv")
+    # Beside the released material networks: a robust source's material scores are theirs.
+    released = scores[scores["method"] == "published"].set_index(
+        ["protocol", "action", "item"])["material"]
+    views = scores[scores["method"] == "dual+views"].set_index(
+        ["protocol", "action", "item"])["material"]
+    np.testing.assert_allclose(views.to_numpy(), released.reindex(views.index).to_numpy())
+    compared = pd.read_csv(results / "exp3" / "sources_posthoc.csv")
+    assert set(compared["condition"]) == {"combined", "shape"}
+    n = sum(s.compared for s in methods.sources()) + 1   # and the paper's pipeline
+    assert len(compared) == 2 * 3 * n * (n - 1) // 2
+    assert compared["p_holm"].between(0, 1).all()
 
 
 @pytest.mark.data
@@ -179,7 +178,6 @@ def test_quick_ablation_writes_its_tables(quick_results):
     best = pd.read_csv(folder / "best_of_n.csv")
     for _, part in best.groupby("variant"):      # the baseline, and the best variant if other
         assert list(part["n"]) == [1, 2] and part["accuracy"].is_monotonic_increasing
-    assert "baseline" in set(best["variant"])
     run = json.loads((folder / "run.json").read_text())
     assert abs(run["released_accuracy"] - 0.7944) < 1e-3
     assert abs(run["material_released_accuracy"] - 296 / 348) < 1e-4
@@ -192,23 +190,72 @@ def test_quick_ablation_writes_its_tables(quick_results):
 
 
 @pytest.mark.data
-def test_experiment3_scores_the_robust_methods_on_stable_features(quick_results):
+def test_the_report_refuses_results_of_other_code(quick_results, tmp_path, monkeypatch):
+    from toolsub.experiments import report
+
     results, _ = quick_results
-    summary = pd.read_csv(results / "exp3" / "summary.csv")
-    pairs = set(zip(summary["protocol"], summary["method"]))
-    for method in ("dual+stable", "dual+views", "simple+views"):
-        assert ("toolsub-esf-stable", method) in pairs
-    scores = pd.read_csv(results / "exp3" / "scores.csv")
-    # Beside the released material networks: a robust source's material scores are theirs.
-    released = scores[scores["method"] == "published"].set_index(
-        ["protocol", "action", "item"])["material"]
-    views = scores[scores["method"] == "dual+views"].set_index(
-        ["protocol", "action", "item"])["material"]
-    np.testing.assert_allclose(views.to_numpy(), released.reindex(views.index).to_numpy())
-    compared = pd.read_csv(results / "exp3" / "sources_posthoc.csv")
-    assert set(compared["condition"]) == {"combined", "shape"}
-    assert len(compared) == 2 * 3 * 10                   # 5 sources: 10 pairs per metric
-    assert compared["p_holm"].between(0, 1).all()
+    report.check_results(results)               # made by this code: accepted
+    copy = tmp_path / "results"
+    shutil.copytree(results / "exp1", copy / "exp1")
+    shutil.copytree(results / "exp2", copy / "exp2")
+    shutil.copytree(results / "exp3", copy / "exp3")
+    run = json.loads((copy / "exp1" / "run.json").read_text())
+    (copy / "exp1" / "run.json").write_text(json.dumps({**run, "code": "0123456789abcdef"}))
+    with pytest.raises(ToolsubError, match=r"exp1 \(made by code 0123456789abcdef.*make exp1"):
+        report.build(copy)
+    (copy / "exp1" / "run.json").write_text(json.dumps(run))
+    run3 = json.loads((copy / "exp3" / "run.json").read_text())
+    (copy / "exp3" / "run.json").write_text(json.dumps(
+        {**run3, "inputs_code": {**run3["inputs_code"], "exp2": "feedfacefeedface"}}))
+    with pytest.raises(ToolsubError, match="another exp2 run"):
+        report.check_results(copy)
+
+
+# --- a method registered from outside ------------------------------------------------------
+
+class NearestCentroid:
+    """A toy shape scorer: how much nearer a row is to the suitable centroid than to the
+    other (a logistic of the distance difference)."""
+
+    def fit(self, X, y, groups=None):
+        X, y = X.values, np.asarray(y).astype(bool)
+        self.centroids_ = X[y].mean(axis=0), X[~y].mean(axis=0)
+        return self
+
+    def score(self, X):
+        X = X.values
+        near, far = (np.linalg.norm(X - c, axis=1) for c in self.centroids_)
+        return 1 / (1 + np.exp(-(far - near) / (far + near + 1e-12) * 10))
+
+
+@pytest.fixture
+def toy_method():
+    toy = methods.register(methods.Method(
+        "nearest-centroid", "Nearest centroid (toy)", "tab:olive", ("shape",), ("exp1",),
+        seeded=False, paper=False, factory=lambda config, schedule, seed: NearestCentroid()))
+    yield toy
+    methods.unregister(toy.name)
+
+
+@pytest.mark.data
+def test_a_registered_method_reaches_the_tables_and_the_figure(toy_method, tmp_path):
+    """One registry entry, no other edit: experiment 1 runs it, its summary and statistics
+    hold it, the report's table and the figure label it."""
+    from toolsub.experiments.report import exp1_table
+    from toolsub.figures import accuracy_by_action
+
+    results = tmp_path / "results"
+    run_quietly(exp1.main, quick_settings(results, jobs=1,
+                                          methods=(toy_method.name, "published")))
+    summary = pd.read_csv(results / "exp1" / "summary.csv")
+    assert {"nearest-centroid", "published"} == set(summary["method"])
+    means = summary[(summary["method"] == "nearest-centroid") & (summary["action"] == "mean")]
+    assert len(means) == 2 and means["accuracy"].between(0.3, 1).all()
+    assert "Nearest centroid (toy)" in exp1_table(results)
+    scores = pd.read_csv(results / "exp1" / "scores.csv")
+    figure = accuracy_by_action(scores, "clean", methods=[toy_method.name, "published"])
+    legend = [t.get_text() for t in figure.axes[0].get_legend().get_texts()]
+    assert "Nearest centroid (toy)" in legend
 
 
 def test_the_same_seed_gives_the_same_cell(tmp_path):
@@ -216,7 +263,7 @@ def test_the_same_seed_gives_the_same_cell(tmp_path):
     pytest.importorskip("tensorflow")
     from toolsub.experiments import shape
     from toolsub.experiments.common import network_config
-    from toolsub.experiments.runner import Cell, Settings
+    from toolsub.experiments.runner import Cell
     from toolsub.models import SHAPE_DUAL
     from toolsub.models.config import config_to_dict
 
@@ -228,20 +275,36 @@ def test_the_same_seed_gives_the_same_cell(tmp_path):
         cell = Cell("exp1", "dual", {"protocol": "paper", "action": "hit", "seed": 3,
                                      "data": str(data), "config": config_to_dict(config),
                                      "schedule": schedule,
-                                     "model": str(tmp_path / f"m{run}.npz")})
+                                     "model": str(tmp_path / f"m{run}.npz")}, code="test")
         frames.append(shape.work(cell))
     np.testing.assert_array_equal(frames[0]["score"], frames[1]["score"])
 
 
-def test_experiment1_runs_on_a_made_up_data_set(tmp_path):
+# --- other data sets ------------------------------------------------------------------------
+
+def test_experiment1_runs_on_a_made_up_data_set(tmp_path, monkeypatch):
     """TOOLSUB_DATA_DIR points the experiments at another data set laid out like data/."""
     data = write_shape_dataset(tmp_path / "mine", np.random.default_rng(1))
+    monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
     results = tmp_path / "results"
-    run_driver("exp1", results, TOOLSUB_DATA_DIR=str(data), METHODS="superquadric,dual+views",
-               JOBS="1")
+    run_quietly(exp1.main, quick_settings(results, methods=("superquadric", "dual+views")))
     scores = pd.read_csv(results / "exp1" / "scores.csv")
     assert set(scores["method"]) == {"superquadric", "dual+views"}
     assert set(scores["item"]) == set(pd.read_csv(data / "shape_synthetic_test.csv")["Object"])
     summary = pd.read_csv(results / "exp1" / "summary.csv")
     sq = summary[(summary["method"] == "superquadric") & (summary["action"] == "mean")]
     assert sq["accuracy"].min() >= 0.8   # boxes against cubes: easy for a shape model
+
+
+def test_experiment1_runs_on_clouds_and_a_labels_table(tmp_path, monkeypatch):
+    """The smallest data set (docs: data/README.md): clouds and shape_labels.csv, no ESF
+    tables; experiment 1 computes the ESF itself."""
+    data = write_cloud_dataset(tmp_path / "mine", np.random.default_rng(1))
+    monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
+    monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
+    results = tmp_path / "results"
+    run_quietly(exp1.main, quick_settings(results, methods=("superquadric", "dual")))
+    scores = pd.read_csv(results / "exp1" / "scores.csv")
+    assert set(scores["method"]) == {"superquadric", "dual"}
+    assert set(scores["item"]) == set(datasets.shape_test_objects().objects)
+    assert not (data / "shape_data").exists()

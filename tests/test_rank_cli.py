@@ -198,8 +198,8 @@ def test_html_report_in_headless_chromium(world, tmp_path):
 
 
 @pytest.mark.data
-def test_the_readme_walkthrough_runs(tmp_path):
-    text = (ROOT / "README.md").read_text()
+def test_the_walkthrough_of_the_docs_runs(tmp_path):
+    text = (ROOT / "docs" / "using.md").read_text()
     block = re.search(r"<!-- walkthrough -->\s*```sh\n(.*?)```", text, re.S).group(1)
     (tmp_path / "data").symlink_to(ROOT / "data")
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}"

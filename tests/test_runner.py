@@ -6,7 +6,8 @@ import pandas as pd
 import pytest
 
 from toolsub.errors import ToolsubError
-from toolsub.experiments.runner import Cell, Settings, run_grid, run_record, write_frame
+from toolsub.experiments.runner import Cell, run_grid, run_record, write_frame
+from toolsub.experiments.settings import Settings
 
 CALLS = []
 
@@ -19,8 +20,8 @@ def square(cell) -> pd.DataFrame:
     return pd.DataFrame({"x": [cell.params["x"]], "y": [cell.params["x"] ** 2]})
 
 
-def cells(n, **extra):
-    return [Cell("toy", "square", {"x": i, **extra}) for i in range(n)]
+def cells(n, code="c0", **extra):
+    return [Cell("toy", "square", {"x": i, **extra}, code=code) for i in range(n)]
 
 
 def test_cells_are_cached_and_a_rerun_computes_nothing(tmp_path):
@@ -38,7 +39,7 @@ def test_cells_are_cached_and_a_rerun_computes_nothing(tmp_path):
 
 def test_an_interrupted_run_resumes(tmp_path):
     settings = Settings(jobs=1)
-    grid = cells(3) + [Cell("toy", "square", {"x": 9, "fail": True})]
+    grid = cells(3) + [Cell("toy", "square", {"x": 9, "fail": True}, code="c0")]
     with pytest.raises(RuntimeError):
         run_grid(grid, square, tmp_path, settings)
     CALLS.clear()
@@ -49,7 +50,7 @@ def test_an_interrupted_run_resumes(tmp_path):
 def test_a_cell_whose_outputs_vanished_runs_again(tmp_path):
     model = tmp_path / "model.bin"
     model.write_text("x")
-    grid = [Cell("toy", "square", {"x": 2, "outputs": [str(model)]})]
+    grid = [Cell("toy", "square", {"x": 2, "outputs": [str(model)]}, code="c0")]
     run_grid(grid, square, tmp_path / "cache", Settings(jobs=1))
     CALLS.clear()
     model.unlink()
@@ -69,6 +70,24 @@ def test_dask_local_cluster_of_two_workers(tmp_path):
     assert len(list((tmp_path / "square").glob("*.csv"))) == 4
 
 
+def test_other_code_is_another_cell_and_its_record_says_which(tmp_path):
+    CALLS.clear()
+    run_grid(cells(3), square, tmp_path, Settings(jobs=1))
+    frame = run_grid(cells(3, code="c1"), square, tmp_path, Settings(jobs=1))
+    assert CALLS == [0, 1, 2, 0, 1, 2]
+    assert frame.attrs["cells"] == {"total": 3, "computed": 3}
+    records = [json.loads(p.read_text()) for p in (tmp_path / "square").glob("*.json")]
+    assert sorted(r["code"] for r in records) == ["c0"] * 3 + ["c1"] * 3
+    assert all("commit" in r and r["params"]["x"] in (0, 1, 2) for r in records)
+    again = run_grid(cells(3, code="c1"), square, tmp_path, Settings(jobs=1))
+    assert again.attrs["cells"]["computed"] == 0
+
+
+def test_a_cell_without_a_code_fingerprint_is_refused(tmp_path):
+    with pytest.raises(ToolsubError, match="code fingerprint"):
+        run_grid([Cell("toy", "square", {"x": 1})], square, tmp_path, Settings(jobs=1))
+
+
 def test_settings_from_the_environment():
     s = Settings.from_env({"SEEDS": "3", "JOBS": "4", "SCHEDULE": "paper"})
     assert s.seeds == (0, 1, 2) and s.jobs == 4 and s.schedule == "paper"
@@ -79,6 +98,25 @@ def test_settings_from_the_environment():
         Settings.from_env({"SEEDS": "many"})
     with pytest.raises(ToolsubError, match="BACKEND"):
         Settings.from_env({"BACKEND": "spark"})
+    s = Settings.from_env({"METHODS": "dual, simple", "VARIANTS": "mc-dropout", "DRAWS": "5",
+                           "MATERIAL_SEEDS": "3", "FOLDS": "4", "SEEDS": "2"})
+    assert s.methods == ("dual", "simple") and s.variants == ("mc-dropout",)
+    assert s.extra_draws() == 5 and s.material_plan(2) == ((0, 1, 2), 4)
+    with pytest.raises(ToolsubError, match="FOLDS"):
+        Settings.from_env({"FOLDS": "1"})
+    with pytest.raises(ToolsubError, match="DRAWS"):
+        Settings.from_env({"DRAWS": "x"})
+
+
+def test_one_material_settings_rule():
+    """Material seeds are the first MATERIAL_SEEDS of the run's seeds (the experiment's own
+    default count), folds 3 (2 with QUICK); the ablation's default seeds yield to SEEDS."""
+    assert Settings(seeds=(4, 5, 6)).material_plan(2) == ((4, 5), 3)
+    assert Settings(seeds=(4,), material_seeds=3).material_plan(2) == ((0, 1, 2), 3)
+    assert Settings(quick=True, seeds=(0,)).material_plan(2) == ((0,), 2)
+    assert Settings().with_default_seeds(10).seeds == tuple(range(10))
+    assert Settings.from_env({"SEEDS": "2"}).with_default_seeds(10).seeds == (0, 1)
+    assert Settings.from_env({"QUICK": "1"}).with_default_seeds(10).seeds == (0,)
 
 
 def test_results_files_are_byte_stable(tmp_path):

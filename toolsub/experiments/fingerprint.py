@@ -38,11 +38,18 @@ def code_fingerprint(*modules: str, root: Path | None = None, version: int | str
     """16 hex digits identifying the code that ``modules`` run (and ``version``, a constant an
     experiment bumps when its meaning changes without its code doing so)."""
     root = Path(root) if root is not None else package_root()
-    return _fingerprint(tuple(sorted(modules)), root, str(version))
+    return _fingerprint(tuple(sorted(modules)), root, str(version), _stamp(root))
+
+
+def _stamp(root: Path) -> tuple:
+    """Size and modification time of every file under ``root``: a cached fingerprint is
+    reused only while no file changed."""
+    return tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size)
+                 for p in sorted(root.rglob("*")) if p.is_file() and "__pycache__" not in p.parts)
 
 
 @lru_cache(maxsize=64)
-def _fingerprint(modules: tuple[str, ...], root: Path, version: str) -> str:
+def _fingerprint(modules: tuple[str, ...], root: Path, version: str, stamp: tuple) -> str:
     digest = hashlib.sha256(f"version {version}\n".encode())
     for name in sorted(_closure(modules, root)):
         digest.update(f"module {name}\n".encode())

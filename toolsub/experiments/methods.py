@@ -214,6 +214,11 @@ def label(name: str) -> str:
     return name
 
 
+def source_label(name: str) -> str:
+    """A source's label (experiment 3), the name itself for an unregistered one."""
+    return _SOURCES[name].label if name in _SOURCES else name
+
+
 def colour(name: str) -> str:
     return _METHODS[name].colour if name in _METHODS else "0.5"
 

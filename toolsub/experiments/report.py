@@ -86,7 +86,11 @@ def check_results(results: Path, required=("exp1", "exp2", "exp3")) -> None:
 
 @dataclass(frozen=True)
 class Report:
+    """``readme``: the README's short results block; ``details``: every table, for
+    docs/experiments.md; ``reproduction``: docs/reproduction.md."""
+
     readme: str
+    details: str
     reproduction: str
 
 
@@ -188,7 +192,7 @@ def exp3_table(results: Path) -> str:
         hit1, hit5 = (paper_number("exp3", r["condition"], m) for m in ("hit@1", "hit@5"))
         paper_text = f"{_pct(hit1)} / {_pct(hit5)}" if hit1 is not None else "-"
         lines.append(
-            f"| {r['protocol']} | {NAMES(r['method'])} | {r['condition']} | "
+            f"| {r['protocol']} | {methods.source_label(r['method'])} | {r['condition']} | "
             f"{r['rank']:.2f} | "
             f"{_pct(r['hit@1'])} | {_pct(r['hit@5'])} | {_pct(r['hit@1_draws_mean'])} "
             f"± {100 * r['hit@1_draws_sd']:.1f} | {_pct(r['hit@5_draws_mean'])} "
@@ -279,7 +283,7 @@ def _against_paper(table: pd.DataFrame) -> list[str]:
              "|---|" + "---:|" * len(columns)]
     for other, cells in rows.items():
         protocol, method = other.split(":")
-        lines.append(f"| {NAMES(method)} ({protocol}) | " +
+        lines.append(f"| {methods.source_label(method)} ({protocol}) | " +
                      " | ".join(cells.get(c, "-") for c in columns) + " |")
     return lines
 
@@ -389,22 +393,66 @@ def build(results: Path, figures_link: str = "docs/figures", check: bool = True)
             f"experiment 2 {timing(2)}, experiment 3 {timing(3)}, {settings['jobs']} workers "
             f"on this project's 2-core machine).")
     figures = [f for f in KEY_FIGURES if (results / "figures" / f).is_file()]
-    readme = "\n".join([
+    details = "\n".join([
         head, "", "### Experiment 1: shape matching, 30 unseen test objects", "",
         exp1_table(results), "", "### Experiment 2: material matching, 58 unseen readings", "",
         exp2_table(results), "", "### Experiment 3: combined reasoning, 30 real objects", "",
         exp3_table(results), ""])
     goals = robust_goals(results)
     if goals:
-        readme += "\n".join(["", "### Beyond the paper: robust shape scorers against their "
-                              "goals", "", goals, ""])
+        details += "\n".join(["", "### Beyond the paper: robust shape scorers against their "
+                               "goals", "", goals, ""])
     ablation = ablation_table(results)
     if ablation:
-        readme += "\n".join(["", "### Training fidelity: the experiment-1 ablation", "",
-                              ablation, ""])
-    readme += "\n" + " ".join(f"![{f}]({figures_link}/{f})" for f in figures)
-    reproduction = reproduction_page(results, head)
-    return Report(readme=readme, reproduction=reproduction)
+        details += "\n".join(["", "### Training fidelity: the experiment-1 ablation", "",
+                               ablation, ""])
+    pictures = " ".join(f"![{f}]({figures_link}/{f})" for f in figures)
+    readme = "\n".join([head, "", headline(results), "", pictures])
+    details = details + "\n" + " ".join(f"![{f}](figures/{f})" for f in figures)
+    return Report(readme=readme, details=details,
+                  reproduction=reproduction_page(results, head))
+
+
+def headline(results: Path) -> str:
+    """The README's results at a glance: every method's mean accuracy in experiments 1 and 2,
+    and experiment 3's hit rates (mean over the extra draws) for the paper's pipeline and the
+    sources on toolsub's stable ESF, the paper's number beside each."""
+    s1 = pd.read_csv(results / "exp1" / "summary.csv")
+    s2 = pd.read_csv(results / "exp2" / "summary.csv")
+    s3 = pd.read_csv(results / "exp3" / "summary.csv")
+    lines = ["| experiment | method or source | measure | toolsub | paper |",
+             "|---|---|---|---:|---:|"]
+    for experiment, summary in (("exp1", s1), ("exp2", s2)):
+        means = summary[summary["action"] == "mean"]
+        for method in methods.for_experiment(experiment):
+            for _, r in means[means["method"] == method.name].iterrows():
+                if experiment == "exp1" and r["protocol"] != "clean":
+                    continue  # the clean protocol: no test object in training
+                lines.append(f"| {experiment[-1]} | {method.label} | accuracy ({r['protocol']}"
+                             f", {int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | "
+                             f"{_pct(r['accuracy'])} | {_pct(_paper(experiment, method.name))} |")
+    features, paper_source = "authors-esf", methods.paper_source().name
+    rows = [(features, paper_source)] + [
+        ("toolsub-esf-stable", s.name) for s in methods.sources()
+        if methods.get(s.shape).uses_stable_esf]
+    for protocol, source in rows:
+        for condition in ("combined", "shape"):
+            part = s3[(s3["protocol"] == protocol) & (s3["method"] == source) &
+                      (s3["condition"] == condition)]
+            if not len(part):
+                continue
+            r = part.iloc[0]
+            paper = (paper_number("exp3", condition, "hit@1"),
+                     paper_number("exp3", condition, "hit@5")) \
+                if (protocol, source) == (features, paper_source) else (None, None)
+            lines.append(f"| 3 | {methods.source_label(source)} [{protocol}] | {condition} Hit@1 / Hit@5 "
+                         f"(mean of {int(r['draws'])} draws) | {_pct(r['hit@1_draws_mean'])} / "
+                         f"{_pct(r['hit@5_draws_mean'])} | "
+                         f"{_pct(paper[0])} / {_pct(paper[1])} |".replace("- / -", "-"))
+    lines += ["", "Every table, the statistics and the ablation: "
+              "[docs/experiments.md](docs/experiments.md); each number of the paper against "
+              "toolsub's: [docs/reproduction.md](docs/reproduction.md)."]
+    return "\n".join(lines)
 
 
 #: How toolsub measured a paper's number, per protocol of the results files.
@@ -485,20 +533,28 @@ def reproduction_page(results: Path, head: str) -> str:
 START, END = "<!-- results -->", "<!-- /results -->"
 
 
-def write_report(results: Path, root: Path = Path(".")) -> None:
-    """Fill the README's results block and write docs/reproduction.md under ``root``."""
+def fill_block(path: Path, body: str) -> None:
+    """Replace what stands between ``<!-- results -->`` and ``<!-- /results -->`` in
+    ``path`` with ``body``."""
     import re
 
-    report = build(results)
-    readme = Path(root) / "README.md"
-    text = readme.read_text(encoding="utf-8")
+    text = path.read_text(encoding="utf-8")
     pattern = re.compile(re.escape(START) + ".*?" + re.escape(END), re.S)
     if not pattern.search(text):
-        raise ToolsubError(f"{readme} has no {START} ... {END} block to fill")
-    block = f"{START}\n{report.readme}\n{END}"
-    write_atomically(readme, pattern.sub(lambda _: block, text).encode())
-    write_atomically(Path(root) / "docs" / "reproduction.md", report.reproduction.encode())
-    print(f"rewrote the results block of {readme} and {Path(root) / 'docs' / 'reproduction.md'}")
+        raise ToolsubError(f"{path} has no {START} ... {END} block to fill")
+    write_atomically(path, pattern.sub(lambda _: f"{START}\n{body}\n{END}", text).encode())
+
+
+def write_report(results: Path, root: Path = Path(".")) -> None:
+    """Fill the results blocks of the README and docs/experiments.md, and write
+    docs/reproduction.md, under ``root``."""
+    report = build(results)
+    root = Path(root)
+    fill_block(root / "README.md", report.readme)
+    fill_block(root / "docs" / "experiments.md", report.details)
+    write_atomically(root / "docs" / "reproduction.md", report.reproduction.encode())
+    print(f"rewrote the results blocks of {root / 'README.md'} and "
+          f"{root / 'docs' / 'experiments.md'}, and {root / 'docs' / 'reproduction.md'}")
 
 
 def main(argv=None) -> None:

@@ -1,0 +1,113 @@
+"""The registry, the settings of a run and the code fingerprints: fast checks that need no
+experiment run."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from toolsub import datasets
+from toolsub.errors import ToolsubError
+from toolsub.experiments import combined, methods
+from toolsub.experiments.fingerprint import code_fingerprint, modules_used
+
+
+def test_every_method_and_source_is_one_consistent_entry():
+    names = [m.name for m in methods.all_methods()]
+    assert len(names) == len(set(names))
+    for method in methods.all_methods():
+        assert method.label and method.colour and method.experiments
+        assert method.released or method.factory is not None
+        for modality in method.configs:
+            assert modality in method.modalities
+    for source in methods.sources():
+        assert "shape" in methods.get(source.shape).modalities
+        assert "material" in methods.get(source.material).modalities
+    assert methods.paper_source().name in {s.name for s in methods.sources()}
+    assert methods.label("dual") == "Dual NN, retrained"
+
+
+def test_unknown_names_list_the_known_ones():
+    with pytest.raises(ToolsubError, match="the methods are dual, published"):
+        methods.get("duel")
+    with pytest.raises(ToolsubError, match="unknown.*exp2"):
+        methods.for_experiment("exp2", ("superquadric",))
+    with pytest.raises(ToolsubError, match="registered already"):
+        methods.register(methods.get("dual"))
+    with pytest.raises(ToolsubError, match="shape_input"):
+        methods.Method("x", "X", "red", ("shape",), ("exp1",), seeded=False, paper=False,
+                       factory=lambda c, s, r: None, shape_input="voxels")
+
+
+def test_a_method_builds_its_scorer_from_its_config():
+    dual = methods.get("dual+views")
+    scorer = dual.build("shape", dual.config("shape"), "fast", 3)
+    assert type(scorer).__name__ == "DualScorer" and scorer.random_state == 3
+    assert dual.uses_views and dual.uses_stable_esf and dual.seeds((0, 1)) == (0, 1)
+    assert methods.get("superquadric").seeds((0, 1, 2)) == (0,)
+    with pytest.raises(ToolsubError, match="released"):
+        methods.get("published").build("shape", None, "fast", 0)
+
+
+def test_the_paper_numbers_are_read_from_one_file():
+    from toolsub.paper import paper_number
+
+    assert paper_number("exp1", "dual", "accuracy") == 0.81
+    assert paper_number("exp3", "combined", "rank") == 3.0
+    assert paper_number("exp2", "simple", "accuracy") is None
+
+
+def test_a_change_of_code_changes_exactly_the_fingerprints_it_reaches(tmp_path):
+    """Edit a module in a scratch copy of the package: the fingerprint of every experiment
+    whose cells import it changes; a comment, a docstring or an unreached module does not."""
+    scratch = tmp_path / "toolsub"
+    shutil.copytree(Path(__import__("toolsub").__file__).parent, scratch,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.so"))
+    cells = {"exp1": "toolsub.experiments.shape", "exp2": "toolsub.experiments.material",
+             "ablation": "toolsub.experiments.ablation"}
+
+    def prints():
+        return {name: code_fingerprint(module, root=scratch) for name, module in cells.items()}
+
+    before = prints()
+    assert "toolsub.models.pairs" in modules_used(cells["exp1"], root=scratch)
+    assert "toolsub.cli" not in modules_used(cells["exp1"], root=scratch)
+    pairs = scratch / "models" / "pairs.py"
+    text = pairs.read_text()
+    pairs.write_text(text.replace('"""', '"""A docstring edit. ', 1) + "\n# a comment\n")
+    assert prints() == before
+    (scratch / "cli.py").write_text((scratch / "cli.py").read_text() + "\nX = 1\n")
+    assert prints() == before
+    pairs.write_text(text + "\nCHANGED = 1\n")
+    after = prints()
+    assert after["exp1"] != before["exp1"] and after["ablation"] != before["ablation"]
+    spectra = scratch / "features" / "spectra.py"
+    assert "toolsub.features.spectra" in modules_used(cells["exp2"], root=scratch)
+    spectra.write_text(spectra.read_text() + "\nCHANGED = 2\n")
+    assert prints()["exp2"] != after["exp2"]
+    assert code_fingerprint(cells["exp1"], root=scratch, version=3) != after["exp1"]
+
+
+def test_committed_sets_are_the_seeded_draw():
+    if not (datasets.data_root() / "real_world_point_clouds").is_dir():
+        pytest.skip("no data/: run `make data`")
+    real = datasets.real_objects()
+    fresh = combined.sets_frame(combined.draw(real.names, real.actions, 0), 0)
+    committed = combined.committed_sets()
+    pd.testing.assert_frame_equal(committed.reset_index(drop=True), fresh,
+                                  check_dtype=False)
+    truth = dict(zip(real.names, real.actions))
+    for s in combined.sets_from_frame(committed):
+        assert [m for m in s.members if s.action in truth[m]] == [s.correct]
+
+
+def test_the_experiments_command_lists_its_commands():
+    out = subprocess.run([sys.executable, "-m", "toolsub.experiments", "--help"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and "exp1-ablation" in out.stdout
+    out = subprocess.run([sys.executable, "-m", "toolsub.experiments", "exp9"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "usage" in out.stderr
