@@ -289,3 +289,116 @@ def test_an_unreadable_folder_says_so(tmp_path, capsys, monkeypatch):
     assert main(["esf", str(folder), "-o", str(tmp_path / "o.csv")]) == 2
     err = one_line(capsys.readouterr().err)
     assert len(err) == 1 and "cannot read the folder" in err[0] and "no .ply" not in err[0]
+
+
+# --- model sets with consistent checksums but hostile content ---------------------------------
+
+def copy_set(models, folder):
+    import shutil
+
+    shutil.copytree(models, folder)
+    return folder
+
+
+def rewrite_manifest(folder, edit):
+    import json
+
+    path = folder / "manifest.json"
+    path.write_text(edit(path.read_text(), json.loads(path.read_text())))
+
+
+@pytest.mark.parametrize("hostile", ["deep", "infinity", "huge int", "draws"])
+def test_rank_refuses_a_hostile_manifest_in_one_line(tmp_path, capsys, models, hostile):
+    import json
+
+    folder = copy_set(models, tmp_path / "set")
+
+    def edit(text, manifest):
+        entry = manifest["models"][0]
+        if hostile == "deep":
+            entry["training_data"] = "@"
+            return json.dumps(manifest).replace('"@"', "[" * 100_000 + "]" * 100_000)
+        if hostile == "infinity":
+            entry["features"]["seed"] = "@"
+            return json.dumps(manifest).replace('"@"', "Infinity")
+        if hostile == "huge int":
+            entry["features"]["seed"] = "@"
+            return json.dumps(manifest).replace('"@"', "1" + "0" * 400)
+        entry["features"]["draws"] = 1000
+        return json.dumps(manifest)
+
+    rewrite_manifest(folder, edit)
+    a = cloud(tmp_path / "a.ply")
+    start = time.perf_counter()
+    assert main(rank(folder, a)) == 2
+    assert time.perf_counter() - start < 5
+    err = one_line(capsys.readouterr().err)
+    assert len(err) == 1 and "manifest.json" in err[0] or "npz" in err[0]
+
+
+@pytest.mark.parametrize("hostile", ["[" * 100_000 + "]" * 100_000, '{"format": Infinity}',
+                                     '{"format": "toolsub.scorer", "kind": "superquadric-knn", '
+                                     '"params": {"k": 1' + "0" * 400 + '}}'])
+def test_a_hostile_model_metadata_with_a_good_checksum_is_refused(tmp_path, capsys, models,
+                                                                   hostile):
+    import json
+
+    from toolsub.io.files import sha256_file
+
+    folder = copy_set(models, tmp_path / "set")
+    manifest = json.loads((folder / "manifest.json").read_text())
+    entry = manifest["models"][0]
+    target = folder / entry["file"]
+    with np.load(target) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays["__meta__"] = np.array(hostile)
+    with open(target, "wb") as fh:
+        np.savez(fh, **arrays)
+    entry["sha256"] = sha256_file(target)
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    assert main(rank(folder, cloud(tmp_path / "a.ply"))) == 2
+    err = one_line(capsys.readouterr().err)
+    assert len(err) == 1 and entry["file"] in err[0]
+
+
+@pytest.mark.parametrize("special", ["fifo", "/dev/zero", "outside"])
+def test_a_manifest_that_is_a_fifo_a_device_or_outside_the_set_is_refused(tmp_path, capsys,
+                                                                          models, special):
+    folder = copy_set(models, tmp_path / "set")
+    manifest = folder / "manifest.json"
+    if special == "fifo":
+        manifest.unlink()
+        os.mkfifo(manifest)
+    elif special == "/dev/zero":
+        manifest.unlink()
+        manifest.symlink_to("/dev/zero")
+    else:
+        manifest.rename(tmp_path / "elsewhere.json")
+        manifest.symlink_to(tmp_path / "elsewhere.json")
+    a = cloud(tmp_path / "a.ply")
+    start = time.perf_counter()
+    assert main(rank(folder, a)) == 2
+    err = one_line(capsys.readouterr().err)
+    assert len(err) == 1 and "manifest.json" in err[0]
+    # train -o into such a set stops before any work, and so does toolsub data's check
+    for i in range(3):
+        cloud(tmp_path / "good" / f"g{i}.ply", i)
+    assert main(["train", "--action", "ladle", "--suitable", str(tmp_path / "good"),
+                 "--unsuitable", str(a), "-o", str(folder)]) == 2
+    one_line(capsys.readouterr().err)
+    from toolsub import published
+
+    assert published._up_to_date(folder) is False
+    assert time.perf_counter() - start < 5
+
+
+def test_a_model_file_linked_from_outside_the_set_is_refused(tmp_path, capsys, models):
+    import json
+
+    folder = copy_set(models, tmp_path / "set")
+    entry = json.loads((folder / "manifest.json").read_text())["models"][0]
+    (folder / entry["file"]).rename(tmp_path / "outside.npz")
+    (folder / entry["file"]).symlink_to(tmp_path / "outside.npz")
+    assert main(rank(folder, cloud(tmp_path / "a.ply"))) == 2
+    err = one_line(capsys.readouterr().err)
+    assert len(err) == 1 and "outside the model set's folder" in err[0]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -24,7 +25,10 @@ from toolsub.actions import MODALITIES
 from toolsub.errors import DataFormatError, ToolsubError, UnknownActionError
 from toolsub.features.steps import DERIVATIVE_KIND, ESF_KIND, step_from_meta
 from toolsub.io.files import sha256_file, write_atomically
+from toolsub.io.jsonfile import read_json
+from toolsub.io.limits import MAX_ESF_DRAWS, MAX_MODELS
 from toolsub.io.npz_store import load_npz
+from toolsub.io.text import printable
 from toolsub.models.base import Scorer
 from toolsub.toolmodel import ModalityModel, ToolModel
 
@@ -127,8 +131,12 @@ class ModelSet:
         parts: dict[str, dict[str, ModalityModel]] = {}
         for entry in manifest["models"]:
             path = folder / entry["file"]
-            if not path.is_file():
+            _check_inside(folder, path)
+            if not path.exists() and not path.is_symlink():
                 raise DataFormatError(path, "listed in the manifest but missing")
+            if not stat.S_ISREG(os.stat(path).st_mode):
+                raise DataFormatError(path, "not a regular file (a folder, device or pipe): "
+                                            "a model file must be one")
             if sha256_file(path) != entry["sha256"]:
                 raise DataFormatError(path, "checksum differs from the manifest's: the file is "
                                             "corrupt or was changed (for the released models, "
@@ -136,9 +144,18 @@ class ModelSet:
             arrays, meta = load_npz(path)
             if (meta.get("action"), meta.get("modality")) != (entry["action"], entry["modality"]):
                 raise DataFormatError(path, "its action or modality differs from the manifest's")
-            scorer = Scorer.from_saved(arrays, meta, path)
             try:
-                step = step_from_meta(entry["features"])
+                scorer = Scorer.from_saved(arrays, meta, path)
+            except (OverflowError, MemoryError, RecursionError, ZeroDivisionError) as exc:
+                raise DataFormatError(path, f"incomplete or corrupt scorer file "
+                                            f"({type(exc).__name__}: {str(exc)[:120]})") from None
+            try:
+                features = entry["features"]
+                if isinstance(features, dict) and isinstance(features.get("draws"), int) \
+                        and not 1 <= features["draws"] <= MAX_ESF_DRAWS:
+                    raise ValueError(f"{features['draws']} ESF draws asked for; a model may "
+                                     f"ask for 1 to {MAX_ESF_DRAWS}")
+                step = step_from_meta(features)
                 if step.kind != STEP_KINDS[entry["modality"]]:
                     raise ValueError(f"a {entry['modality']} model needs a "
                                      f"{STEP_KINDS[entry['modality']]!r} step, not {step.kind!r}")
@@ -146,8 +163,8 @@ class ModelSet:
                 if not isinstance(training, dict):
                     raise ValueError("training_data is not an object")
                 part = ModalityModel(scorer, step, dict(training))
-            except (KeyError, TypeError, ValueError, ToolsubError) as exc:
-                raise DataFormatError(path, f"unusable model entry ({exc})") from None
+            except (KeyError, TypeError, ValueError, OverflowError, ToolsubError) as exc:
+                raise DataFormatError(path, f"unusable model entry ({str(exc)[:200]})") from None
             found = parts.setdefault(entry["action"], {})
             if entry["modality"] in found:
                 raise DataFormatError(folder / MANIFEST, f"two {entry['modality']} models for "
@@ -158,16 +175,16 @@ class ModelSet:
 
 
 def read_manifest(folder: Path) -> dict:
-    """The checked manifest of a model-set folder."""
+    """The checked manifest of a model-set folder: read as bounded JSON (a FIFO, a link to a
+    device, deep nesting, Infinity or huge numbers are refused), inside the folder."""
+    folder = Path(folder)
     path = folder / MANIFEST
     if not folder.is_dir():
         raise DataFormatError(folder, "no such model-set folder")
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise DataFormatError(path, "missing: not a toolsub model set") from None
-    except (OSError, ValueError) as exc:
-        raise DataFormatError(path, f"not a readable manifest ({exc})") from None
+    if not path.exists() and not path.is_symlink():
+        raise DataFormatError(path, "missing: not a toolsub model set")
+    _check_inside(folder, path)
+    manifest = read_json(path)
     if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
         raise DataFormatError(path, "not a toolsub model-set manifest")
     if manifest.get("version") != MANIFEST_VERSION:
@@ -178,6 +195,9 @@ def read_manifest(folder: Path) -> dict:
     if not isinstance(models, list) or not all(
             isinstance(e, dict) and all(k in e for k in needed) for e in models):
         raise DataFormatError(path, f"every model entry needs {', '.join(needed)}")
+    if len(models) > MAX_MODELS:
+        raise DataFormatError(path, f"{len(models):,} model entries: more than the "
+                                    f"{MAX_MODELS:,} a model set may hold")
     for entry in models:
         if not all(isinstance(entry[k], str) for k in ("action", "modality", "file", "sha256")):
             raise DataFormatError(path, "an entry's action, modality, file and sha256 must be "
@@ -186,3 +206,16 @@ def read_manifest(folder: Path) -> dict:
                 or not entry["file"].endswith(".npz"):
             raise DataFormatError(path, f"bad entry for {entry['file']!r}")
     return manifest
+
+
+def _check_inside(folder: Path, path: Path) -> None:
+    """Refuse ``path`` when it resolves (through symbolic links) to a place outside
+    ``folder``: a model set is read from its own folder only."""
+    try:
+        home = folder.resolve(strict=True)
+        target = path.resolve(strict=False)
+    except (OSError, RuntimeError) as exc:   # a link loop
+        raise DataFormatError(path, f"cannot be resolved ({exc})") from None
+    if target != home and home not in target.parents:
+        raise DataFormatError(path, f"a link to {printable(str(target))}, outside the model "
+                                    f"set's folder: refused (copy the file into the folder)")
