@@ -123,6 +123,10 @@ def test_esf_names_that_look_like_formulas_stay_text(tmp_path, capsys):
     cells = [line.split(",")[0] for line in out.read_text().splitlines()[1:]]
     assert all(c.startswith("'") for c in cells)
     assert sorted(read_esf_csv(out).objects) == ["=1+2.ply", "@SUM(A1).ply"]
+    # A name that looks like a UTF-7 escape run reads back as written (a UTF-8 mark).
+    cloud(tmp_path / "in" / "a+AF8-b.ply", 2)
+    assert main(["esf", str(tmp_path / "in"), "-o", str(out)]) == 0
+    assert "a+AF8-b.ply" in read_esf_csv(out).objects
 
 
 def test_the_html_page_escapes_every_name_path_and_note(tmp_path, models):

@@ -130,7 +130,11 @@ def write_esf_csv(path: str | os.PathLike, objects: list[str], features: np.ndar
         # str of a numpy scalar is the shortest text that reads back to the same value
         # in the array's own precision (float32 ESF: '0.00178106').
         writer.writerow([spreadsheet_safe(name), *label, *(str(v) for v in features[i])])
-    write_atomically(path, buffer.getvalue().encode("utf-8"))
+    text = buffer.getvalue()
+    # A name that looks like a UTF-7 escape run ("+AF8-") would make the reader's "auto"
+    # decoding take the file for UTF-7: a byte-order mark says it is UTF-8.
+    mark = codecs.BOM_UTF8 if any(_UTF7_RUN.search(name) for name in objects) else b""
+    write_atomically(path, mark + text.encode("utf-8"))
 
 
 #: A cell starting with one of these is a formula to a spreadsheet (``=1+2.ply``).
@@ -161,6 +165,8 @@ def _decode(raw: bytes, encoding: str, path: str) -> str:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise DataFormatError(path, f"not UTF-8 text (byte {exc.start})") from None
+    if raw.startswith(codecs.BOM_UTF8):
+        return text                       # marked as UTF-8: never taken for UTF-7
     if encoding == "auto" and _UTF7_RUN.search(text):
         try:
             decoded = codecs.decode(raw, "utf-7")
