@@ -46,17 +46,27 @@ def run_quietly(main, *args, **kwargs) -> str:
     return out.getvalue()
 
 
+#: Where the session's QUICK run keeps its results. Its cells are keyed by the code they run
+#: (toolsub.experiments.fingerprint), so a later session recomputes exactly the cells that a
+#: change of code can affect, and serves the others; TOOLSUB_FRESH_QUICK=1 starts afresh.
+QUICK_RESULTS = ROOT / ".pytest_cache" / "toolsub" / "quick-results"
+
+
 @pytest.fixture(scope="session")
 def quick_results(tmp_path_factory):
     """``(results folder, logs)``: one QUICK run of experiments 1, 2, 3 and of the ablation
     (one variant beside the baseline, two seeds), shared by every test of the session. The
     drivers run in this process; their cells' fits run in worker processes."""
+    import shutil
     from dataclasses import replace
 
     from toolsub.experiments import exp1, exp1_ablation, exp2, exp3
     from toolsub.experiments.settings import Settings
 
-    results = tmp_path_factory.mktemp("results")
+    results = QUICK_RESULTS
+    if os.environ.get("TOOLSUB_FRESH_QUICK") or os.environ.get("CI"):
+        shutil.rmtree(results, ignore_errors=True)
+    results.mkdir(parents=True, exist_ok=True)
     settings = Settings(seeds=(0,), quick=True, jobs=2, results=results)
     logs = {"exp1": run_quietly(exp1.main, settings), "exp2": run_quietly(exp2.main, settings),
             "exp3": run_quietly(exp3.main, settings, argv=[])}

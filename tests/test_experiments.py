@@ -43,13 +43,15 @@ def test_quick_runs_write_every_file(quick_results):
         assert column in scores.columns
     assert set(scores["method"]) == {m.name for m in methods.for_experiment("exp1")}
     assert set(scores["protocol"]) == {"paper", "clean"}
-    assert len(scores[(scores["method"] == "dual") & (scores["protocol"] == "paper")]) == 180
+    # QUICK trains the networks on the clean protocol only: 6 actions x 30 objects.
+    assert len(scores[(scores["method"] == "dual") & (scores["protocol"] == "clean")]) == 180
+    assert not len(scores[(scores["method"] == "dual") & (scores["protocol"] == "paper")])
     # A method without a seed runs once, however many seeds the run has.
     assert set(scores.loc[scores["method"] == "superquadric", "seed"]) == {0}
     run = json.loads((results / "exp1" / "run.json").read_text())
     assert run["settings"]["quick"] and "tensorflow" in run["versions"]
     assert set(run["seconds"]) >= {"training and scoring", "tables and statistics"}
-    assert run["code"] == exp1.driver_code() and run["cell_code"] == exp1.cell_code()
+    assert run["code"] == exp1.CODE.driver() and run["cell_code"] == exp1.CODE.cells()
     assert "commit" in run
 
 
@@ -95,7 +97,7 @@ def test_a_second_run_computes_no_cell(quick_results):
     before = (results / "exp1" / "scores.csv").read_bytes()
     run_quietly(exp1.main, quick_settings(results))
     run = json.loads((results / "exp1" / "run.json").read_text())
-    assert run["cells"]["computed"] == 0 and run["cells"]["total"] > 60
+    assert run["cells"]["computed"] == 0 and run["cells"]["total"] > 50
     assert (results / "exp1" / "scores.csv").read_bytes() == before
 
 

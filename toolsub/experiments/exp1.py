@@ -24,7 +24,7 @@ from toolsub import datasets
 from toolsub.actions import ACTIONS
 from toolsub.experiments import methods, robust, shape
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
-from toolsub.experiments.fingerprint import code_fingerprint
+from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments.runner import (Cell, Stopwatch, run_grid, run_record, with_model,
                                         write_frame, write_json, write_model_index)
 from toolsub.experiments.settings import Settings
@@ -33,19 +33,11 @@ from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary,
 from toolsub.io.files import sha256_file
 from toolsub.models.config import config_to_dict
 
-#: Bump when a cell's meaning changes without its code changing (a new column, say).
-VERSION = 2
+#: The code of the cells and the driver; bump ``version`` when a result's meaning changes
+#: without its code changing.
+CODE = ExperimentCode(cells_module="toolsub.experiments.shape", driver_module=__name__,
+                      version=2)
 SQ_CHUNK = 25
-
-
-def cell_code() -> str:
-    """The fingerprint of the code experiment 1's cells run."""
-    return code_fingerprint(shape.__name__, version=VERSION)
-
-
-def driver_code() -> str:
-    """The fingerprint of the whole experiment (cells, tables, statistics)."""
-    return code_fingerprint(__name__, version=VERSION)
 
 
 def sq_cells(settings: Settings, seeds, data: str, code: str) -> list[Cell]:
@@ -92,8 +84,8 @@ def grid(settings: Settings, chosen, data: str, out, sq_table, feature_files,
                     "data_sha": digest(train.features, train.labels, *train.objects),
                     "test_sha": digest(test.features, test.labels, *test.objects)}
             for method in chosen:
-                if settings.quick and method.uses_stable_esf and protocol == "paper":
-                    continue  # QUICK: the stable-ESF methods' code paths, on one protocol
+                if settings.quick and protocol == "paper" and method.configs:
+                    continue  # QUICK: the trained networks' code paths, on one protocol
                 params = dict(base)
                 if method.shape_input == "superquadric":
                     params.update(quick=settings.quick, sq_table=str(sq_table),
@@ -143,7 +135,7 @@ def main(settings: Settings | None = None) -> None:
     chosen = methods.for_experiment("exp1", settings.methods)
     out = settings.results / "exp1"
     data = str(datasets.data_root().resolve())
-    code = cell_code()
+    code = CODE.cells()
     watch = Stopwatch()
     sq_table = out / "superquadric_features.csv"
     fits = pd.DataFrame({"name": [], "seconds": []})
@@ -171,7 +163,7 @@ def main(settings: Settings | None = None) -> None:
     write_json(run_record(settings, configs, watch.seconds, {
         "experiment": 1, "cells": frame.attrs.get("cells"), "data": data,
         "protocols": list(shape.PROTOCOLS), "robust": robust.settings_meta(settings.quick),
-        "methods": [m.name for m in chosen], "cell_code": code}, code=driver_code()),
+        "methods": [m.name for m in chosen], "cell_code": code}, code=CODE.driver()),
         out / "run.json")
     print(summary[summary["action"] == "mean"].to_string(index=False))
     print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")

@@ -27,7 +27,7 @@ from toolsub.actions import ACTIONS, default_table
 from toolsub.errors import ToolsubError
 from toolsub.experiments import ablation, shape
 from toolsub.experiments.common import SCORE_COLUMNS
-from toolsub.experiments.fingerprint import code_fingerprint
+from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments.runner import Stopwatch, run_grid, run_record, write_frame, write_json
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import accuracy_summary
@@ -35,18 +35,13 @@ from toolsub.features.spectra import first_derivative
 from toolsub.features.steps import Features
 from toolsub.metrics import grade
 
-VERSION = 2
+#: The code of the cells and the driver; bump ``version`` when a result's meaning changes
+#: without its code changing.
+CODE = ExperimentCode(cells_module="toolsub.experiments.ablation", driver_module=__name__,
+                      version=2)
 #: Seeds per variant unless SEEDS says otherwise.
 DEFAULT_SEEDS = 10
 BEST_OF = (1, 2, 3, 5, 10)
-
-
-def cell_code() -> str:
-    return code_fingerprint(ablation.__name__, version=VERSION)
-
-
-def driver_code() -> str:
-    return code_fingerprint(__name__, version=VERSION)
 
 
 def chosen_variants(names, variants, optional=ablation.OPTIONAL_VARIANTS) -> tuple:
@@ -89,7 +84,7 @@ def main(settings: Settings | None = None) -> None:
     settings = (settings or Settings.from_env()).with_default_seeds(DEFAULT_SEEDS)
     out = settings.results / "exp1_ablation"
     data = str(datasets.data_root().resolve())
-    code = cell_code()
+    code = CODE.cells()
     watch = Stopwatch()
     variants = chosen_variants(settings.variants, ablation.SHAPE_VARIANTS)
     with watch("shape networks"):
@@ -115,7 +110,7 @@ def main(settings: Settings | None = None) -> None:
         "material_variants": [v.name for v in material_variants],
         "material_released_accuracy": released_material, "material_seeds": list(material_seeds),
         "folds": folds, "material_cells": material_frame.attrs.get("cells"),
-        "cell_code": code}, code=driver_code()), out / "run.json")
+        "cell_code": code}, code=CODE.driver()), out / "run.json")
     shown = ["variant", "seeds", "accuracy", "sd", "difference", "p_paired"]
     print(table[shown].to_string(index=False))
     print(best.to_string(index=False))

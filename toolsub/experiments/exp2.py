@@ -22,7 +22,7 @@ from toolsub import datasets
 from toolsub.actions import ACTIONS, default_table
 from toolsub.experiments import material, methods
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
-from toolsub.experiments.fingerprint import code_fingerprint
+from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments.runner import (Cell, Stopwatch, run_grid, run_record, with_model,
                                         write_frame, write_json, write_model_index)
 from toolsub.experiments.settings import Settings
@@ -31,17 +31,12 @@ from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary, 
 from toolsub.io.files import sha256_file
 from toolsub.models.config import config_to_dict
 
-VERSION = 2
+#: The code of the cells and the driver; bump ``version`` when a result's meaning changes
+#: without its code changing.
+CODE = ExperimentCode(cells_module="toolsub.experiments.material", driver_module=__name__,
+                      version=2)
 #: Material seeds unless MATERIAL_SEEDS says otherwise (each is K fits per action).
 DEFAULT_MATERIAL_SEEDS = 2
-
-
-def cell_code() -> str:
-    return code_fingerprint(material.__name__, version=VERSION)
-
-
-def driver_code() -> str:
-    return code_fingerprint(__name__, version=VERSION)
 
 
 def grid(settings: Settings, chosen, data: str, out, code: str) -> list[Cell]:
@@ -96,7 +91,7 @@ def main(settings: Settings | None = None) -> None:
     data = str(datasets.data_root().resolve())
     watch = Stopwatch()
     with watch("training and scoring"):
-        cells = grid(settings, chosen, data, out, cell_code())
+        cells = grid(settings, chosen, data, out, CODE.cells())
         frame = run_grid(cells, material.work, out / "cells", settings, stage="experiment 2")
         write_model_index(cells, out / "models")
     with watch("tables and statistics"):
@@ -107,8 +102,8 @@ def main(settings: Settings | None = None) -> None:
     write_json(run_record(settings, configs, watch.seconds, {
         "experiment": 2, "cells": frame.attrs.get("cells"), "data": data,
         "protocol": material.protocol_name(), "material_seeds": list(seeds), "folds": folds,
-        "methods": [m.name for m in chosen], "cell_code": cell_code(),
-        "training_note": material.training_pool().note}, code=driver_code()),
+        "methods": [m.name for m in chosen], "cell_code": CODE.cells(),
+        "training_note": material.training_pool().note}, code=CODE.driver()),
         out / "run.json")
     print(summary[summary["action"] == "mean"].to_string(index=False))
     print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")

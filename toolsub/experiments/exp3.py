@@ -34,7 +34,7 @@ from toolsub import datasets, published, stats
 from toolsub.actions import ACTIONS
 from toolsub.errors import MissingDataError
 from toolsub.experiments import combined, methods, robust
-from toolsub.experiments.fingerprint import code_fingerprint
+from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments.runner import (Stopwatch, read_model_index, run_record, write_frame,
                                         write_json)
 from toolsub.experiments.settings import Settings
@@ -47,15 +47,13 @@ from toolsub.models import load_scorer
 from toolsub.paper import paper_number
 from toolsub.toolmodel import Candidate, ModalityModel, ToolModel
 
-VERSION = 2
+#: The code of the cells and the driver; bump ``version`` when a result's meaning changes
+#: without its code changing.
+CODE = ExperimentCode(cells_module=__name__, driver_module=__name__, version=2)
 THUMBNAIL_POINTS = 600
 #: The shape features the real objects are scored on (the ``protocol`` column): the authors'
 #: ESF rows, or toolsub's ESF of the clouds with this many draws (None: the stable ESF).
 FEATURE_VARIANTS = {"authors-esf": 0, "toolsub-esf": 1, "toolsub-esf-stable": None}
-
-
-def driver_code() -> str:
-    return code_fingerprint(__name__, version=VERSION)
 
 
 # --- the sources as model sets ---------------------------------------------------------------
@@ -316,7 +314,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
         "experiment": 3, "draws": draws, "sets": sets_source, "sets_seed": combined.SETS_SEED,
         "inputs_code": _inputs_code(settings),
         "sources": sorted(f"{name} seed {seed}" for name, seed in sources)},
-        code=driver_code()), out / "run.json")
+        code=CODE.driver()), out / "run.json")
     shown = summary[summary["protocol"] == paper_pipeline()[0]]
     print(shown[["method", "condition", "rank", "hit@1", "hit@5", "hit@1_draws_mean",
                  "paper_hit@1"]].to_string(index=False))

@@ -21,12 +21,34 @@ from __future__ import annotations
 
 import ast
 import hashlib
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 import toolsub
 
 PACKAGE = "toolsub"
+
+
+@dataclass(frozen=True)
+class ExperimentCode:
+    """The code of one experiment: the module of its cells' work functions, its driver, and a
+    version constant bumped when a result's meaning changes without its code doing so.
+
+    >>> CODE = ExperimentCode(cells="toolsub.experiments.shape", driver=__name__, version=2)
+    >>> CODE.cells()      # part of every cell's key
+    >>> CODE.driver()     # recorded in run.json, checked by the report
+    """
+
+    cells_module: str
+    driver_module: str
+    version: int
+
+    def cells(self) -> str:
+        return code_fingerprint(self.cells_module, version=self.version)
+
+    def driver(self) -> str:
+        return code_fingerprint(self.driver_module, version=self.version)
 
 
 def package_root() -> Path:

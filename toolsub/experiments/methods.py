@@ -178,13 +178,17 @@ def register_source(source: Source, replace: bool = False) -> Source:
     return source
 
 
+def _lookup(table: dict, name: str, kind: str):
+    try:
+        return table[name]
+    except KeyError:
+        raise ToolsubError(f"unknown {kind} {name!r}; the {kind}s are "
+                           f"{', '.join(table)}") from None
+
+
 def get(name: str) -> Method:
     """The method called ``name``; an unknown name lists the known ones."""
-    try:
-        return _METHODS[name]
-    except KeyError:
-        raise ToolsubError(f"unknown method {name!r}; the methods are "
-                           f"{', '.join(_METHODS)}") from None
+    return _lookup(_METHODS, name, "method")
 
 
 def all_methods() -> tuple[Method, ...]:
@@ -224,11 +228,8 @@ def colour(name: str) -> str:
 
 
 def source(name: str) -> Source:
-    try:
-        return _SOURCES[name]
-    except KeyError:
-        raise ToolsubError(f"unknown source {name!r}; the sources are "
-                           f"{', '.join(_SOURCES)}") from None
+    """The experiment-3 source called ``name``; an unknown name lists the known ones."""
+    return _lookup(_SOURCES, name, "source")
 
 
 def sources() -> tuple[Source, ...]:

@@ -53,8 +53,8 @@ def current_codes() -> dict[str, str]:
     """The code fingerprint of each experiment's driver as the code stands now."""
     from toolsub.experiments import exp1, exp1_ablation, exp2, exp3
 
-    return {"exp1": exp1.driver_code(), "exp2": exp2.driver_code(), "exp3": exp3.driver_code(),
-            "exp1_ablation": exp1_ablation.driver_code()}
+    return {name: module.CODE.driver() for name, module in
+            (("exp1", exp1), ("exp2", exp2), ("exp3", exp3), ("exp1_ablation", exp1_ablation))}
 
 
 def check_results(results: Path, required=("exp1", "exp2", "exp3")) -> None:

@@ -23,7 +23,7 @@ from toolsub.features.steps import Features
 
 PROTOCOLS = ("paper", "clean")
 #: QUICK=1: the SQ baseline is trained on this many (seeded) training objects per action.
-QUICK_SQ_OBJECTS = 24
+QUICK_SQ_OBJECTS = 12
 
 
 def work(cell) -> pd.DataFrame:
