@@ -315,3 +315,44 @@ def test_json_from_a_fifo_or_a_device_is_refused_at_once(tmp_path, special):
         path.symlink_to(special)
     with pytest.raises(DataFormatError, match="not a regular file"):
         read_json(path)
+
+
+# --- the README states the limits as the code enforces them ----------------------------------
+
+def test_the_readme_states_the_limits_the_code_enforces():
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    section = text[text.index("## Bad input"):]
+    section = section[:section.index("\n## ", 4)] if "\n## " in section[4:] else section
+    rows = dict(re.findall(r"^\| (.+?) \| (.+?) \|$", section, re.M))
+
+    def size(n):
+        return f"{n >> 20} MiB" if n % (1 << 20) == 0 else f"{n:,}"
+
+    expected = {
+        "PLY header (up to `end_header`)": size(limits.PLY_MAX_HEADER_BYTES),
+        "PLY elements in a header": f"{limits.PLY_MAX_ELEMENTS:,}",
+        "PLY properties of one element": f"{limits.PLY_MAX_PROPERTIES:,}",
+        "PLY vertices of a cloud": f"{limits.PLY_MAX_VERTICES:,}",
+        "one line (record) of an ASCII PLY body": size(limits.PLY_MAX_ASCII_LINE_BYTES),
+        "CSV table (SCiO export, ESF table)": size(limits.TEXT_MAX_BYTES),
+        "one CSV cell": f"{limits.CSV_MAX_CELL_CHARS:,} characters",
+        "cells of one CSV row": f"{limits.CSV_MAX_COLUMNS:,}",
+        "one `.npz` member, inflated": size(limits.NPZ_MAX_MEMBER_BYTES),
+        "all members of one `.npz`, inflated": size(limits.NPZ_MAX_TOTAL_BYTES),
+        "members of one `.npz`": f"{limits.NPZ_MAX_MEMBERS:,}",
+        "one JSON document (manifest, model metadata)": size(limits.JSON_MAX_BYTES),
+        "JSON nesting depth": f"{limits.JSON_MAX_DEPTH}",
+        "digits of a JSON whole number": "19",
+        "ESF draws (`--esf-draws`, a manifest's `draws`)": f"1 to {limits.MAX_ESF_DRAWS}",
+        "models in one model set": f"{limits.MAX_MODELS:,}",
+        "characters of an action name (`toolsub train`)": f"{limits.MAX_ACTION_CHARS}",
+        "random seeds (`--seed`)": f"0 to {2 ** 32 - 1:,}",
+    }
+    from toolsub.io.jsonfile import JSON_MAX_INT_DIGITS
+    from toolsub.io.ply import _ASCII_CHUNK
+
+    assert JSON_MAX_INT_DIGITS == 19 and _ASCII_CHUNK == limits.PLY_MAX_ASCII_LINE_BYTES
+    assert {k: rows.get(k) for k in expected} == expected
