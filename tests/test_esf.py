@@ -146,6 +146,7 @@ def test_seed_range_is_checked(cloud):
             esf(cloud, seed=seed)
 
 
+@pytest.mark.slow
 def test_five_million_points(rng):
     points = box_surface(rng, n=5_000_000)
     d = esf(points, seed=1)

@@ -136,6 +136,7 @@ def test_fitted_feature_kind_is_enforced_and_saved(toy, tmp_path):
 
 # --- the training loop ---------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_first_layer_shortcut_equals_the_plain_path():
     """The shortcut computes features @ W1 once for all rows; the plain path applies the
     network to the gathered rows. Same loss and the same gradients, on a table larger than
@@ -167,6 +168,7 @@ def test_first_layer_shortcut_equals_the_plain_path():
     replace(TOY_DUAL, distance="absolute", schedules=FAST_TOY),     # the material network
     replace(TOY_DUAL, pairing="same-label", schedules=FAST_TOY),    # the released shape script
 ])
+@pytest.mark.slow
 def test_material_distance_and_same_label_pairing_train(toy, variant):
     X, y, groups, X_test, y_test = toy
     scorer = DualScorer(variant, random_state=0).fit(X, y, groups=groups)

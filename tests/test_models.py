@@ -96,6 +96,7 @@ def test_object_split_keeps_objects_whole():
 
 # --- the dual network ----------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_dual_scorer_learns_the_toy_problem(toy, fitted_dual):
     _, _, _, X_test, y_test = toy
     scores = fitted_dual.score(X_test)
@@ -105,6 +106,7 @@ def test_dual_scorer_learns_the_toy_problem(toy, fitted_dual):
     assert fitted_dual.history_.best_epoch < len(fitted_dual.history_.train_loss)
 
 
+@pytest.mark.slow
 def test_dual_scorer_cannot_learn_shuffled_labels(toy):
     X, y, groups, X_test, y_test = toy
     shuffled = np.random.default_rng(0).permutation(y)
@@ -113,6 +115,7 @@ def test_dual_scorer_cannot_learn_shuffled_labels(toy):
     assert (scorer.predict(X_test) == (y_test == 1)).mean() < 0.85
 
 
+@pytest.mark.slow
 def test_same_seed_same_scores_other_seed_other_weights(toy, fitted_dual):
     X, y, groups, X_test, _ = toy
     again = DualScorer(TOY_DUAL, random_state=3).fit(X, y, groups=groups)
@@ -121,6 +124,7 @@ def test_same_seed_same_scores_other_seed_other_weights(toy, fitted_dual):
     assert not np.array_equal(other.score(X_test), fitted_dual.score(X_test))
 
 
+@pytest.mark.slow
 def test_numpy_scores_equal_keras(toy, fitted_dual):
     import keras
 
@@ -135,6 +139,7 @@ def test_numpy_scores_equal_keras(toy, fitted_dual):
     np.testing.assert_allclose(keras_scores, fitted_dual.score(X_test), atol=1e-5)
 
 
+@pytest.mark.slow
 def test_keras_model_saves_to_keras_format(tmp_path, fitted_dual, toy):
     import keras
 
@@ -146,6 +151,7 @@ def test_keras_model_saves_to_keras_format(tmp_path, fitted_dual, toy):
                                atol=1e-6)
 
 
+@pytest.mark.slow
 def test_save_and_load_round_trip(tmp_path, fitted_dual, toy):
     path = tmp_path / "cut.npz"
     fitted_dual.save(path)
@@ -160,6 +166,7 @@ def test_save_and_load_round_trip(tmp_path, fitted_dual, toy):
         load_scorer(tmp_path / "bad.npz")
 
 
+@pytest.mark.slow
 def test_unfitted_and_bad_input(fitted_dual):
     with pytest.raises(NotFittedError):
         DualScorer(TOY_DUAL).score(np.zeros((2, 12)))
@@ -179,6 +186,7 @@ def network_arrays(scorer: DualScorer) -> dict:
             "anchor_embeddings": scorer.anchor_embeddings_}
 
 
+@pytest.mark.slow
 def test_dual_scorer_from_arrays_scores_as_the_original(fitted_dual, toy, tmp_path):
     built = DualScorer.from_arrays(**network_arrays(fitted_dual), random_state=3)
     np.testing.assert_array_equal(built.score(toy[3]), fitted_dual.score(toy[3]))
@@ -231,6 +239,7 @@ BAD_ARRAYS = [
 
 
 @pytest.mark.parametrize("message, spoil", [pytest.param(m, f, id=i) for i, m, f in BAD_ARRAYS])
+@pytest.mark.slow
 def test_from_arrays_refuses_arrays_it_cannot_score_with(fitted_dual, message, spoil):
     arrays = spoil(network_arrays(fitted_dual))
     with pytest.raises(DataFormatError, match=f"weights.h5: .*{message}"):
@@ -241,6 +250,7 @@ def test_from_arrays_refuses_arrays_it_cannot_score_with(fitted_dual, message, s
 
 # --- baselines -----------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_simple_scorer_learns_and_round_trips(tmp_path, toy):
     X, y, groups, X_test, y_test = toy
     scorer = SimpleScorer(TOY_SIMPLE, random_state=1).fit(X, y, groups=groups)
@@ -250,6 +260,7 @@ def test_simple_scorer_learns_and_round_trips(tmp_path, toy):
                                   scorer.score(X_test))
 
 
+@pytest.mark.slow
 def test_multiclass_scorer_scores_the_mass_of_suitable_materials(tmp_path):
     rng = np.random.default_rng(0)
     materials = ["plastic", "paper", "wood", "metal", "foam"]
@@ -280,6 +291,7 @@ def test_multiclass_scorer_scores_the_mass_of_suitable_materials(tmp_path):
 
 # --- options the training-fidelity ablation measures -----------------------------------------
 
+@pytest.mark.slow
 def test_redrawn_pairs_train_another_network_from_the_same_seed(toy, fitted_dual):
     X, y, groups, X_test, y_test = toy
     redrawn = DualScorer(replace(TOY_DUAL, redraw_pairs=True), random_state=3).fit(
@@ -293,6 +305,7 @@ def test_redrawn_pairs_train_another_network_from_the_same_seed(toy, fitted_dual
         replace(TOY_DUAL, pairs_per_epoch=1)
 
 
+@pytest.mark.slow
 def test_monte_carlo_dropout_averages_stochastic_passes(toy, fitted_dual):
     _, _, _, X_test, _ = toy
     plain = fitted_dual.score(X_test)

@@ -63,6 +63,7 @@ def test_joblib_workers_give_the_same_results_in_order(tmp_path):
     assert list(out["x"]) == list(range(6))
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_of_two_workers(tmp_path):
     pytest.importorskip("dask.distributed")
     out = run_grid(cells(4), square, tmp_path, Settings(jobs=2, backend="dask"))

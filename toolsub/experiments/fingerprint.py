@@ -120,7 +120,7 @@ def _module_file(name: str, root: Path) -> Path | None:
 
 def _imports(name: str, root: Path) -> list[str]:
     path = _module_file(name, root)
-    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    tree = _parsed(path, *_file_stamp(path))
     is_package = path.name == "__init__.py"
     found = []
     for node in ast.walk(tree):
@@ -146,7 +146,23 @@ def _absolute(node: ast.ImportFrom, importer: str, is_package: bool) -> str | No
     return ".".join(base + ([node.module] if node.module else [])) or None
 
 
+def _file_stamp(path: Path) -> tuple[int, int]:
+    stat = path.stat()
+    return stat.st_mtime_ns, stat.st_size
+
+
+@lru_cache(maxsize=1024)
+def _parsed(path: Path, mtime_ns: int, size: int) -> ast.Module:
+    """A module's syntax tree, parsed once per version of the file."""
+    return ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+
+
 def _normalised_source(path: Path) -> str:
+    return _normalised(path, *_file_stamp(path))
+
+
+@lru_cache(maxsize=1024)
+def _normalised(path: Path, mtime_ns: int, size: int) -> str:
     """The module's syntax tree without docstrings (comments and layout are gone already)."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     for node in ast.walk(tree):
