@@ -71,6 +71,17 @@ def test_rank_refuses_to_write_over_its_spectra(tmp_path, capsys, models):
     assert "is also an input" in capsys.readouterr().err and scans.read_bytes() == before
 
 
+def test_rank_refuses_to_write_over_its_model_set(tmp_path, capsys, models):
+    import shutil
+
+    folder = tmp_path / "set"
+    shutil.copytree(models, folder)
+    before = (folder / "manifest.json").read_bytes()
+    assert main(rank(folder, cloud(tmp_path / "a.ply"), "-o", folder / "manifest.json")) == 2
+    assert "is also an input" in capsys.readouterr().err
+    assert (folder / "manifest.json").read_bytes() == before
+
+
 # --- file names that are not UTF-8, control characters, spreadsheet formulas -----------------
 
 def test_esf_keeps_good_files_when_one_name_is_not_utf8(tmp_path, capsys):

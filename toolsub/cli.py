@@ -215,7 +215,8 @@ def _run_rank(args) -> int:
     files = ply_files(args.inputs)
     output = None
     if args.output is not None:
-        inputs = files + ([args.spectra] if args.spectra is not None else [])
+        inputs = files + ([args.spectra] if args.spectra is not None else []) + \
+            _model_files(args.models)
         output = check_output(args.output, inputs=inputs)
     models = _load_models(args.models)
     loaded = load_candidates(files, args.spectra)
@@ -239,6 +240,17 @@ def _run_rank(args) -> int:
              f"(listed above); the others are ranked")
         return EXIT_BAD_INPUT
     return 0
+
+
+def _model_files(spec: str) -> list[Path]:
+    """The files of the model set ``spec`` names (an output must not overwrite them)."""
+    from toolsub import datasets
+
+    folder = datasets.published_dir() if spec == "published" else Path(spec)
+    try:
+        return [p for p in folder.iterdir() if p.is_file()] if folder.is_dir() else []
+    except OSError:
+        return []
 
 
 def _run_train(args) -> int:
