@@ -3,7 +3,7 @@
 For each action, a *draw* is 6 sets of 10 real objects, each with exactly one correct
 substitute (the 6 correct objects distinct) and 9 objects that are not correct for the action.
 Draw 0 is the project's Table I and is kept as a data file (``toolsub/resources/exp3_sets.csv``,
-written by ``python -m experiments.exp3 --write-sets``); further draws give the spread.
+written by ``python -m toolsub.experiments exp3 --write-sets``); further draws give the spread.
 
 Each object gets a shape, a material and a combined score per action from a *source* (a model
 set: :mod:`toolsub.experiments.exp3` scores the objects through ``ToolModel.score``, the path of
