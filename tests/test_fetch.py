@@ -178,3 +178,24 @@ def test_a_few_restored_files_are_named(tmp_path, release, capsys, monkeypatch):
     capsys.readouterr()
     assert cli.main(["data", "--dest", str(dest), "--source", str(src)]) == 0
     assert f"fetched {dest / 'LICENSE'} (it was missing)" in capsys.readouterr().out
+
+
+def test_a_fifo_or_a_device_in_the_source_is_refused_not_read(tmp_path, release):
+    import os
+
+    src, manifest = release
+    (src / "LICENSE").unlink()
+    os.mkfifo(src / "LICENSE")
+    (src / "models" / "shape" / "w.h5").unlink()
+    (src / "models" / "shape" / "w.h5").symlink_to("/dev/zero")
+    report = fetch.fetch(tmp_path / "data", src, manifest=manifest)
+    assert sorted(p for p, _ in report.failed) == ["LICENSE", "models/shape/w.h5"]
+    assert all("not a regular file" in why for _, why in report.failed)
+
+
+def test_a_damaged_ledger_is_only_a_cost(tmp_path, release):
+    src, manifest = release
+    dest = tmp_path / "data"
+    assert fetch.fetch(dest, src, manifest=manifest).ok
+    (dest / fetch.ORIGINALS_LEDGER).write_bytes(b"\xff\xfe not a ledger \x00" * 100)
+    assert fetch.fetch(dest, src, manifest=manifest).ok

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import stat
 import sys
 import tarfile
 import tempfile
@@ -36,6 +37,7 @@ from pathlib import Path
 from toolsub.errors import DataFormatError, ToolsubError
 from toolsub.io.files import sha256_file, write_atomically
 from toolsub.io.ply import parse_header, parse_points
+from toolsub.io.text import read_bytes
 from toolsub.progress import iterate, progress_bar
 
 UPSTREAM_REPOSITORY = ("NithinShrivatsav/Tool-Substitution-with-Shape-and-Material-"
@@ -127,6 +129,11 @@ def fetch(dest: str | os.PathLike, source: str | os.PathLike | None = None, *,
                                                    "move it away and run again"))
                 continue
             try:
+                # A FIFO or a device in the source would block or never end: looked at first.
+                if not stat.S_ISREG(os.stat(root / entry.path).st_mode):
+                    report.failed.append((entry.local, f"not a regular file in the source "
+                                                       f"{source}"))
+                    continue
                 data = (root / entry.path).read_bytes()
             except OSError:
                 report.failed.append((entry.local, f"not in the source {source}"))
@@ -220,8 +227,12 @@ def _read_ledger(dest: Path) -> dict[str, str]:
     path = dest / ORIGINALS_LEDGER
     if not path.is_file():
         return {}
+    try:   # a damaged ledger only costs a check: the originals are verified again
+        text = read_bytes(path, max_bytes=16 << 20).decode("utf-8", "replace")
+    except DataFormatError:
+        return {}
     ledger = {}
-    for line in path.read_text().splitlines():
+    for line in text.splitlines():
         digest, _, name = line.partition("  ")
         if len(digest) == 64 and name:
             ledger[name] = digest
