@@ -486,9 +486,12 @@ def gen_odd_names(data: bytes, tmp: Path, ctx: dict) -> None:
         kept = [n for n in names if _utf8(n)] + ["plain.ply"]
         if sorted(table.objects) != sorted(kept):
             raise AssertionError(f"the CSV holds {table.objects}, expected {kept}")
-        for cell in (line.split(",")[0] for line in out.read_text().splitlines()[1:]):
-            if cell.lstrip('"').startswith(("=", "+", "-", "@")):
-                raise AssertionError(f"a formula cell {cell!r}")
+        import csv
+
+        for row in list(csv.reader(io.StringIO(out.read_text(encoding="utf-8-sig"),
+                                               newline="")))[1:]:
+            if row[0].startswith(("=", "+", "-", "@")):   # what a spreadsheet would run
+                raise AssertionError(f"a formula cell {row[0]!r}")
         return
     text = out.read_bytes().decode("utf-8") if to_file else printed
     if command == "html":

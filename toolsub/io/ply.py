@@ -50,8 +50,6 @@ _CENTRE_BEYOND = 256.0
 _WARN_QUANTUM = 1e-4
 # Bytes of an ASCII body parsed at a time (records never span two chunks).
 _ASCII_CHUNK = 4 << 20
-# Byte positions looked at together when variable-length list records are walked.
-_WALK_WINDOW = 1 << 16
 
 
 class PrecisionWarning(UserWarning):
@@ -337,7 +335,7 @@ def _read_binary_body(data, header: PlyHeader, path: str | None) -> dict[str, np
     vertex_columns: dict[str, np.ndarray] = {}
     for element in header.elements:
         if element.has_lists:
-            offset = _list_element_end(buffer, offset, element, order, path)
+            offset = _list_element_end(data, buffer, offset, element, order, path)
             continue
         dtype = np.dtype([(p.name, order + p.dtype) for p in element.properties])
         size = dtype.itemsize * element.count
@@ -363,13 +361,12 @@ def _check_nothing_after(extra: int, header: PlyHeader, path: str | None, unit: 
                                 f"(a cloud must hold exactly what its header says)")
 
 
-def _list_element_end(buffer: np.ndarray, offset: int, element: PlyElement, order: str,
-                      path: str | None) -> int:
+def _list_element_end(data, buffer: np.ndarray, offset: int, element: PlyElement,
+                      order: str, path: str | None) -> int:
     """The end of an element with list properties (usually faces), checked complete.
 
     The common case (one list property of constant length, e.g. all triangles) is one strided
-    view; anything else is walked a window of byte positions at a time with pointer doubling,
-    in time proportional to the element's bytes (not a Python step per record).
+    view; anything else (quads among triangles, say) is walked record by record.
     """
     props = element.properties
     if element.count == 0:
@@ -392,83 +389,56 @@ def _list_element_end(buffer: np.ndarray, offset: int, element: PlyElement, orde
                 lengths = np.ndarray((element.count,), count_dtype, buffer, offset, (record,))
                 if (lengths == first).all():
                     return offset + record * element.count
-    return _walk(buffer, offset, element, order, path)
+    return _walk(data, offset, element, order, path)
 
 
-def _walk(buffer: np.ndarray, offset: int, element: PlyElement, order: str,
-          path: str | None) -> int:
-    """Walk ``element``'s records from ``offset``; their end, or a DataFormatError."""
-    window = _WALK_WINDOW
-    levels = window.bit_length()
-    done, pos, count = 0, offset, element.count
-    while done < count:
-        # Records as long as a good part of the window are stepped over one by one (there
-        # are few of them: each takes window/16 bytes or more).
-        while done < count:
-            end = _record_ends(buffer, np.array([pos], np.int64), element, order)[0]
-            if end < 0:
-                raise DataFormatError(path, f"truncated or malformed at {element.name} record "
-                                            f"{done:,} of {count:,} (a list longer than the "
-                                            f"file, or of negative length)")
-            if end - pos < window // 16:
-                break
-            pos, done = int(end), done + 1
-        if done == count:
-            break
-        # next[p]: where the record starting at window position p ends (window-local);
-        # ``window`` stands for "leaves the window, or cannot be read".
-        starts = np.arange(pos, min(pos + window, len(buffer)), dtype=np.int64)
-        ends = _record_ends(buffer, starts, element, order) - pos
-        jump = np.full(window + 1, window, dtype=np.int32)
-        inside = (ends > 0) & (ends < window)
-        jump[:len(starts)][inside] = ends[inside]
-        jumps = [jump]
-        for _ in range(1, levels):
-            jumps.append(jumps[-1][jumps[-1]])
-        local, steps, left = 0, 0, count - done
-        for k in range(levels - 1, -1, -1):
-            if (1 << k) <= left - steps and jumps[k][local] != window:
-                local = int(jumps[k][local])
-                steps += 1 << k
-        pos, done = pos + local, done + steps
-        if done < count:   # the record that leaves the window
-            end = _record_ends(buffer, np.array([pos], np.int64), element, order)[0]
-            if end < 0:
-                raise DataFormatError(path, f"truncated or malformed at {element.name} record "
-                                            f"{done:,} of {count:,} (a list longer than the "
-                                            f"file, or of negative length)")
-            pos, done = int(end), done + 1
-    return pos
+def _walk(data, offset: int, element: PlyElement, order: str, path: str | None) -> int:
+    """Walk ``element``'s records from ``offset``; their end, or a DataFormatError.
 
-
-def _record_ends(buffer: np.ndarray, starts: np.ndarray, element: PlyElement,
-                 order: str) -> np.ndarray:
-    """Where records of ``element`` starting at each of ``starts`` end; -1 where a record
-    would run past the file or has a negative list length."""
-    size = len(buffer)
-    ends = starts.copy()
-    bad = np.zeros(len(starts), dtype=bool)
+    One step per record (about 80 ns for the usual one-list face); the caller has checked
+    that the file can hold ``element.count`` records of their fixed-size parts at least, so
+    the walk is bounded by the file's size.
+    """
+    size, pos, count = len(data), offset, element.count
+    byteorder = "little" if order == "<" else "big"
+    plan = []   # (fixed bytes before the list, count width, signed, item size) per list
+    fixed = 0
     for prop in element.properties:
         if prop.count_dtype is None:
-            ends += np.dtype(prop.dtype).itemsize
-            continue
-        count_dtype = np.dtype(order + prop.count_dtype)
-        width = count_dtype.itemsize
-        fits = ends + width <= size
-        bad |= ~fits
-        at = np.where(fits, ends, 0)
-        if width == 1:
-            raw = buffer[np.minimum(at, size - 1)]
-            lengths = raw.view(count_dtype).astype(np.int64)
+            fixed += np.dtype(prop.dtype).itemsize
         else:
-            index = np.minimum(at[:, None] + np.arange(width), size - 1)
-            lengths = np.ascontiguousarray(buffer[index]).view(count_dtype)[:, 0].astype(np.int64)
-        bad |= lengths < 0
-        ends += width + np.maximum(lengths, 0) * np.dtype(prop.dtype).itemsize
-        bad |= ends > size
-        ends = np.where(bad, size, ends)   # keeps later gathers in bounds
-    ends[bad | (ends > size)] = -1
-    return ends
+            width = np.dtype(prop.count_dtype).itemsize
+            plan.append((fixed, width, np.dtype(prop.count_dtype).kind == "i",
+                         np.dtype(prop.dtype).itemsize))
+            fixed = 0
+    tail = fixed
+    done = 0
+    if len(plan) == 1 and plan[0][:3] == (0, 1, False) and tail == 0:
+        item = plan[0][3]           # the usual face: a uchar count, then the items
+        while done < count and pos < size:
+            pos += 1 + data[pos] * item
+            done += 1
+    else:
+        while done < count:
+            for before, width, signed, item in plan:
+                pos += before
+                if pos + width > size:
+                    pos = size + 1
+                    break
+                n = int.from_bytes(data[pos:pos + width], byteorder, signed=signed)
+                if n < 0:
+                    raise DataFormatError(path, f"negative list length in {element.name} "
+                                                f"record {done:,}")
+                pos += width + n * item
+            pos += tail
+            if pos > size:
+                break
+            done += 1
+    if done < count or pos > size:
+        raise DataFormatError(path, f"truncated at {element.name} record "
+                                    f"{min(done, count - 1):,} of {count:,} (a list runs past "
+                                    f"the end of the file)")
+    return pos
 
 
 # --- ASCII bodies ------------------------------------------------------------------------------
