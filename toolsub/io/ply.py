@@ -22,6 +22,7 @@ from __future__ import annotations
 import io
 import mmap
 import os
+import re
 import stat
 import warnings
 from dataclasses import dataclass
@@ -40,6 +41,8 @@ _SCALAR_TYPES = {
     "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
 }
 _FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
+# A line that is end_header (whitespace around it allowed), not one that mentions it.
+_END_HEADER = re.compile(rb"^[ \t\r\f\v]*end_header[ \t\r\f\v]*$", re.M)
 # Kept for callers of the old name.
 _MAX_HEADER_BYTES = PLY_MAX_HEADER_BYTES
 # A cloud farther from the origin than this many times its extent is centred before the cast
@@ -104,10 +107,10 @@ def read_points(path: str | os.PathLike) -> np.ndarray:
                 raise DataFormatError(path, "not a regular file (a device, pipe or socket)")
             if info.st_size == 0:
                 raise DataFormatError(path, "not a PLY file (the file is empty)", line=1)
-            parse_header(fh.read(min(info.st_size, PLY_MAX_HEADER_BYTES + 1)), path)
+            header = parse_header(fh.read(min(info.st_size, PLY_MAX_HEADER_BYTES + 1)), path)
             data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
             try:
-                return parse_points(data, path)
+                return parse_points(data, path, header=header)
             finally:
                 try:
                     data.close()
@@ -121,10 +124,11 @@ def read_points(path: str | os.PathLike) -> np.ndarray:
         raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
 
 
-def parse_points(data, path: str | None = None) -> np.ndarray:
+def parse_points(data, path: str | None = None, header: PlyHeader | None = None
+                 ) -> np.ndarray:
     """Like :func:`read_points`, for the bytes of a PLY file (``bytes`` or a memory map);
-    ``path`` names it in errors."""
-    header = parse_header(data, path)
+    ``path`` names it in errors; ``header`` is its parsed header, when known already."""
+    header = parse_header(data, path) if header is None else header
     vertex = next((e for e in header.elements if e.name == "vertex"), None)
     if vertex is None:
         raise DataFormatError(path, "the header declares no 'vertex' element")
@@ -218,24 +222,20 @@ def parse_header(data, path: str | None = None) -> PlyHeader:
     # The header ends at the first line that *is* end_header (a comment may contain the word).
     limit = min(len(data), PLY_MAX_HEADER_BYTES)
     head = bytes(data[:limit])
-    start, lines = 0, []
-    while True:
-        newline = head.find(b"\n", start)
-        if newline < 0:
-            rest = head[start:]
-            if rest.strip() == b"end_header":
-                raise DataFormatError(path, "the file ends right after 'end_header': there "
-                                            "is no data")
-            if limit < len(data):
-                raise DataFormatError(path, f"no 'end_header' line in the first "
-                                            f"{PLY_MAX_HEADER_BYTES >> 20} MiB: a PLY header "
-                                            f"may be at most that long (truncated, or not PLY)")
-            raise DataFormatError(path, "no 'end_header' line: truncated or not PLY")
-        line = head[start:newline]
-        start = newline + 1
-        if line.strip() == b"end_header":
-            break
-        lines.append(line)
+    end = _END_HEADER.search(head)
+    if end is None or end.end() >= len(head):
+        if end is not None and limit == len(data):
+            raise DataFormatError(path, "the file ends right after 'end_header': there is no "
+                                        "data")
+        if limit < len(data):
+            raise DataFormatError(path, f"no 'end_header' line in the first "
+                                        f"{PLY_MAX_HEADER_BYTES >> 20} MiB: a PLY header may "
+                                        f"be at most that long (truncated, or not PLY)")
+        raise DataFormatError(path, "no 'end_header' line: truncated or not PLY")
+    lines = head[:end.start()].split(b"\n")
+    if lines and not lines[-1]:
+        lines.pop()
+    start = end.end() + 1
     try:
         text = b"\n".join(lines).decode("ascii")
     except UnicodeDecodeError:
