@@ -135,6 +135,34 @@ def test_variable_length_faces_before_the_vertices_are_walked_quickly(tmp_path):
         read_points(path)
 
 
+def test_more_varying_records_than_are_walked_is_refused_at_once(tmp_path):
+    n = limits.PLY_MAX_WALKED_RECORDS + 1
+    body = np.zeros(n + 1, np.uint8)
+    body[1] = 0
+    body[0] = 1                                   # lengths 1, 0, 0, ...: varying
+    path = binary_ply(tmp_path / "f.ply", VERTEX.format(n=4) +
+                      f"element face {n}\nproperty list uchar uchar v\n", xyz() + body.tobytes())
+    start = time.perf_counter()
+    with pytest.raises(DataFormatError, match="20,000,000 toolsub walks; remove the element"):
+        read_points(path)
+    assert time.perf_counter() - start < 1
+
+
+def test_a_100_mb_esf_table_is_read_in_memory_of_its_numbers(tmp_path):
+    rng = np.random.default_rng(0)
+    path = tmp_path / "big.csv"
+    block = "\n".join(f"obj{i}.ply," + ",".join(f"{v:.6g}" for v in rng.uniform(size=640))
+                      for i in range(1000)) + "\n"
+    with open(path, "w") as fh:
+        fh.write("Object," + ",".join(f"Feature{i}" for i in range(1, 641)) + "\n")
+        for _ in range(16):
+            fh.write(block)
+    assert path.stat().st_size > 90_000_000
+    out, peak = peak_kb(f"from toolsub.io.esf_csv import read_esf_csv\n"
+                        f"print(read_esf_csv({str(path)!r}).features.shape)")
+    assert "(16000, 640)" in out and peak < 500_000      # was 1.3 GB
+
+
 def test_a_sparse_ascii_file_is_refused_without_reading_it(tmp_path):
     path = tmp_path / "sparse.ply"
     with open(path, "wb") as fh:
@@ -337,6 +365,8 @@ def test_the_readme_states_the_limits_the_code_enforces():
         "PLY properties of one element": f"{limits.PLY_MAX_PROPERTIES:,}",
         "PLY vertices of a cloud": f"{limits.PLY_MAX_VERTICES:,}",
         "one line (record) of an ASCII PLY body": size(limits.PLY_MAX_ASCII_LINE_BYTES),
+        "PLY records of varying length in one element (walked one by one)":
+            f"{limits.PLY_MAX_WALKED_RECORDS:,}",
         "CSV table (SCiO export, ESF table)": size(limits.TEXT_MAX_BYTES),
         "one CSV cell": f"{limits.CSV_MAX_CELL_CHARS:,} characters",
         "cells of one CSV row": f"{limits.CSV_MAX_COLUMNS:,}",

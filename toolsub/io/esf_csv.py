@@ -23,13 +23,14 @@ import numpy as np
 
 from toolsub.errors import DataFormatError
 from toolsub.io.files import write_atomically
-from toolsub.io.text import csv_rows, read_bytes
+from toolsub.io.text import csv_records, csv_rows, read_bytes
 
 #: Values in one ESF descriptor (PCL's 10 histograms of 64 bins); defined here, the lowest
 #: layer that needs it, and imported by the features and the tool models.
 ESF_LENGTH = 640
 # A UTF-7 shifted run: '+', base64 letters, '-' (or '+-', the escape of '+' itself).
 _UTF7_RUN = re.compile(r"\+[A-Za-z0-9/]*-")
+_UTF7_RUN_BYTES = re.compile(rb"\+[A-Za-z0-9/]*-")
 
 
 @dataclass(frozen=True)
@@ -49,19 +50,40 @@ def read_esf_csv(path: str | os.PathLike, *, encoding: str = "auto",
     """Read an ESF table; ``encoding`` is ``"auto"``, ``"utf-8"`` or ``"utf-7"``.
 
     ``n_features`` is the descriptor length to insist on (``None`` accepts any). Raises
-    :class:`DataFormatError` naming the file, line and column of anything malformed.
+    :class:`DataFormatError` naming the file, line and column of anything malformed. A UTF-8
+    file is read a row at a time (memory of its numbers, not of its text).
     """
     path = os.fspath(path)
-    return parse_esf_csv(_decode(read_bytes(path), encoding, path), path, n_features=n_features)
+    if encoding not in ("auto", "utf-8", "utf-7"):
+        raise ValueError(f"encoding must be 'auto', 'utf-8' or 'utf-7', not {encoding!r}")
+    if encoding == "utf-7" or (encoding == "auto" and _is_utf7(read_bytes(path))):
+        return parse_esf_csv(_decode(read_bytes(path), encoding, path), path,
+                             n_features=n_features)
+    return _parse_records(csv_records(path), path, n_features)
+
+
+def _is_utf7(raw: bytes) -> bool:
+    """Whether ``raw`` is the released UTF-7-escaped layout (see the module docstring)."""
+    if raw.startswith(codecs.BOM_UTF8) or not _UTF7_RUN_BYTES.search(raw):
+        return False
+    try:
+        return codecs.decode(raw, "utf-7").isascii()
+    except UnicodeDecodeError:
+        return False
 
 
 def parse_esf_csv(text: str, path: str | None = None, *,
                   n_features: int | None = ESF_LENGTH) -> EsfTable:
     """Like :func:`read_esf_csv`, for already decoded text; ``path`` names it in errors."""
-    rows = csv_rows(text, path)
-    if not rows:
+    return _parse_records(enumerate(csv_rows(text, path), start=1), path, n_features)
+
+
+def _parse_records(records, path: str | None, n_features: int | None) -> EsfTable:
+    records = iter(records)
+    first = next(records, None)
+    if first is None:
         raise DataFormatError(path, "the file is empty")
-    header = [c.strip() for c in rows[0]]
+    header = [c.strip() for c in first[1]]
     if not header or header[0] != "Object":
         raise DataFormatError(path, "the first column must be 'Object'", line=1)
     has_label = len(header) > 1 and header[1] == "Label"
@@ -69,16 +91,16 @@ def parse_esf_csv(text: str, path: str | None = None, *,
     feature_names = header[first_feature:]
     for i, name in enumerate(feature_names):
         if name != f"Feature{i + 1}":
-            raise DataFormatError(path, f"column {first_feature + i + 1} is {name!r}, expected "
-                                        f"'Feature{i + 1}'", line=1)
+            raise DataFormatError(path, f"column {first_feature + i + 1} is {name[:40]!r}, "
+                                        f"expected 'Feature{i + 1}'", line=1)
     if n_features is not None and len(feature_names) != n_features:
         raise DataFormatError(path, f"{len(feature_names)} feature columns, expected "
                                     f"{n_features}", line=1)
 
     objects: list[str] = []
     labels: list[int] = []
-    features: list[list[float]] = []
-    for lineno, row in enumerate(rows[1:], start=2):
+    features: list[np.ndarray] = []
+    for lineno, row in records:
         if not any(cell.strip() for cell in row):
             continue
         if len(row) != len(header):
@@ -90,14 +112,15 @@ def parse_esf_csv(text: str, path: str | None = None, *,
         objects.append(name)
         if has_label:
             if row[1].strip() not in ("0", "1"):
-                raise DataFormatError(path, f"label must be 0 or 1, not {row[1]!r}",
+                raise DataFormatError(path, f"label must be 0 or 1, not {row[1][:20]!r}",
                                       line=lineno, field="Label")
             labels.append(int(row[1]))
+        cells = row[first_feature:]
         try:
-            values = [float(v) for v in row[first_feature:]]
+            values = np.array([float(v) for v in cells], dtype=np.float64)
         except ValueError:
-            col = next(i for i, v in enumerate(row[first_feature:]) if not _is_float(v))
-            raise DataFormatError(path, f"not a number: {row[first_feature + col]!r}",
+            col = next(i for i, v in enumerate(cells) if not _is_float(v))
+            raise DataFormatError(path, f"not a number: {cells[col][:40]!r}",
                                   line=lineno, field=f"Feature{col + 1}") from None
         if not np.isfinite(values).all():
             col = int(np.flatnonzero(~np.isfinite(values))[0])
@@ -108,7 +131,7 @@ def parse_esf_csv(text: str, path: str | None = None, *,
         raise DataFormatError(path, "the table has no rows")
     return EsfTable(
         objects=objects,
-        features=np.asarray(features, dtype=np.float64).reshape(len(objects), -1),
+        features=np.vstack(features).reshape(len(objects), -1),
         labels=np.asarray(labels, dtype=np.int64) if has_label else None,
     )
 

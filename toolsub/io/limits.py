@@ -21,6 +21,10 @@ PLY_MAX_PROPERTIES = 100_000
 #: Vertices a cloud may have (ten times the largest released cloud would be 10 million;
 #: downsample a larger scan first). 20 million float32 points take 240 MB.
 PLY_MAX_VERTICES = 20_000_000
+#: Records of varying length (faces mixing triangles and quads, say) one element may have:
+#: they are walked one by one (about 80 ns each). Elements of constant-length records are
+#: checked at once, whatever their count.
+PLY_MAX_WALKED_RECORDS = 20_000_000
 #: One line of an ASCII body (one record) may be at most this long.
 PLY_MAX_ASCII_LINE_BYTES = 4 * MiB
 

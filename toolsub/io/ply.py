@@ -31,7 +31,7 @@ import numpy as np
 
 from toolsub.errors import DataFormatError
 from toolsub.io.limits import (PLY_MAX_ASCII_LINE_BYTES, PLY_MAX_ELEMENTS, PLY_MAX_HEADER_BYTES,
-                               PLY_MAX_PROPERTIES, PLY_MAX_VERTICES)
+                               PLY_MAX_PROPERTIES, PLY_MAX_VERTICES, PLY_MAX_WALKED_RECORDS)
 
 #: PLY scalar type names (both spellings of the standard) and their numpy codes.
 _SCALAR_TYPES = {
@@ -389,6 +389,11 @@ def _list_element_end(data, buffer: np.ndarray, offset: int, element: PlyElement
                 lengths = np.ndarray((element.count,), count_dtype, buffer, offset, (record,))
                 if (lengths == first).all():
                     return offset + record * element.count
+    if element.count > PLY_MAX_WALKED_RECORDS:
+        raise DataFormatError(path, f"element {element.name} has {element.count:,} records of "
+                                    f"varying length, more than the "
+                                    f"{PLY_MAX_WALKED_RECORDS:,} toolsub walks; remove the "
+                                    f"element (only the vertices are read) and try again")
     return _walk(data, offset, element, order, path)
 
 

@@ -87,8 +87,8 @@ def csv_records(path: str | os.PathLike, max_bytes: int = TEXT_MAX_BYTES,
         try:
             yield from _records(stream, path, mac=mac)
         except UnicodeDecodeError as exc:
-            raise DataFormatError(path, f"not {codecs.lookup(encoding).name} text "
-                                        f"({exc.reason})") from None
+            name = "UTF-8" if codecs.lookup(encoding).name.startswith("utf-8") else encoding
+            raise DataFormatError(path, f"not {name} text ({exc.reason})") from None
         except OSError as exc:
             raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") \
                 from None
