@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test exp1 exp2 exp3 exp1-ablation figures report bench-esf bench-train bench-sq \
+.PHONY: help setup data test exp1 exp2 exp3 exp1-ablation figures notebooks report bench-esf bench-train bench-sq \
 	bench-toolmodel bench-rank bench-stability fuzz clean
 
 help: ## list the targets with what each does
@@ -53,6 +53,14 @@ exp3: $(EXPDATA) exp1 exp2 ## experiment 3, combined reasoning on the real objec
 
 figures: $(STAMP) ## execute the notebooks on results/ -> results/figures/*.png
 	$(EXP) figures --docs
+
+# JupyterLab of .venv (its kernel runs on .venv's Python), opened on notebooks/; the notebooks
+# read TOOLSUB_RESULTS (RESULTS=... picks another results folder). Ctrl-C stops it. As root
+# (a container), JupyterLab needs --allow-root.
+notebooks: $(STAMP) ## open the notebooks in JupyterLab, on the results in results/
+	TOOLSUB_RESULTS="$(abspath $(or $(RESULTS),results))" TOOLSUB_NOTEBOOKS="$(CURDIR)/notebooks" \
+		$(VENV)/bin/jupyter lab --ServerApp.root_dir="$(CURDIR)/notebooks" \
+		$(if $(filter 0,$(shell id -u)),--allow-root)
 
 report: $(STAMP) ## write the README results section and docs/reproduction.md from results/
 	$(EXP) report
