@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test exp1 exp2 exp3 exp1-ablation figures notebooks report bench-esf bench-train bench-sq \
+.PHONY: help setup data test test-fast exp1 exp2 exp3 exp1-ablation figures notebooks report bench-esf bench-train bench-sq \
 	bench-toolmodel bench-rank bench-stability fuzz clean
 
 help: ## list the targets with what each does
@@ -28,8 +28,12 @@ $(STAMP): pyproject.toml environment.txt CMakeLists.txt $(wildcard src/esf/*) sc
 data: $(STAMP) ## fetch the released data into data/, verify checksums, convert the models
 	$(VENV)/bin/toolsub data
 
-test: data ## run the test suite (unit tests and checks on data/)
-	$(PY) -m pytest -q
+test: data ## run the whole test suite: the fast tier, then (if it passed) the slow tier
+	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m slow
+
+test-fast: data ## the fast tier alone (units, readers, hostile input, contracts): about a minute
+	$(PY) -m pytest -q -m "not slow"
 
 # Experiments: settings from the environment (SEEDS=5, SCHEDULE=fast|paper, QUICK=1, JOBS=2,
 # BACKEND=loky|dask, SCHEDULER=host:port, RESULTS=results, METHODS, VARIANTS, DRAWS,

@@ -200,11 +200,8 @@ def colour(name: str) -> str:
     return registry.colour(name)
 
 
-def source_label(name: str) -> str:
-    """An experiment-3 source's label (a method's label for anything else)."""
-    if name in {s.name for s in registry.sources()}:
-        return registry.source(name).label
-    return registry.label(name)
+#: An experiment-3 source's label (the registry's).
+source_label = registry.source_label
 
 
 def exp3_rows(summary=None) -> list[tuple[str, str]]:

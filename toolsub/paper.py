@@ -26,3 +26,11 @@ def paper_numbers() -> dict[tuple[str, str, str], float]:
 def paper_number(experiment: str, what: str, metric: str) -> float | None:
     """The paper's value, or None when its text gives none."""
     return paper_numbers().get((experiment, what, metric))
+
+
+@lru_cache(maxsize=1)
+def paper_names() -> dict[tuple[str, str], str]:
+    """The paper's own name for each thing it gives a number for: ``(experiment, what)``."""
+    with resources.files("toolsub.resources").joinpath(PAPER_FILE).open(encoding="utf-8") as fh:
+        rows = csv.DictReader(line for line in fh if not line.startswith("#"))
+        return {(r["experiment"], r["what"]): r["name"] for r in rows}

@@ -467,7 +467,7 @@ PROTOCOL_NOTES = {
 def reproduction_rows(results: Path) -> list[tuple[str, float, float, str]]:
     """(what, the paper's value, toolsub's, how toolsub measured it) for every number of the
     paper's file, measured by every method of the registry that stands for it."""
-    from toolsub.paper import paper_numbers
+    from toolsub.paper import paper_names, paper_numbers
 
     summaries = {n: pd.read_csv(results / f"exp{n[-1]}" / "summary.csv")
                  for n in ("exp1", "exp2", "exp3")}
@@ -482,7 +482,8 @@ def reproduction_rows(results: Path) -> list[tuple[str, float, float, str]]:
                            (summary["method"] == paper_source.name) &
                            (summary["condition"] == what)]
             if len(part):
-                rows.append((f"Exp. 3, {what} {metric.replace('hit', 'Hit')}", value,
+                rows.append((f"Exp. 3, {paper_names()['exp3', what]} "
+                             f"{metric.replace('hit', 'Hit')}", value,
                              float(part[metric].iloc[0]), f"{paper_source.label}, authors' "
                              f"ESF, draw 0 of sets drawn at random as the text describes"))
             continue
@@ -491,7 +492,8 @@ def reproduction_rows(results: Path) -> list[tuple[str, float, float, str]]:
                 continue
             means = summary[(summary["method"] == method.name) & (summary["action"] == "mean")]
             for _, r in means.iterrows():
-                rows.append((f"Exp. {experiment[-1]}, {NAMES(what)}, mean accuracy", value,
+                rows.append((f"Exp. {experiment[-1]}, {paper_names()[experiment, what]}, "
+                             f"mean accuracy", value,
                              float(r["accuracy"]), f"{method.label}: "
                              f"{PROTOCOL_NOTES.get(r['protocol'], r['protocol'])}"))
     return rows
