@@ -111,3 +111,23 @@ def test_the_experiments_command_lists_its_commands():
     out = subprocess.run([sys.executable, "-m", "toolsub.experiments", "exp9"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "usage" in out.stderr
+
+
+def test_a_cached_rerun_keeps_the_record_of_the_run_that_computed(tmp_path):
+    import json
+
+    from toolsub.experiments.fingerprint import write_run
+
+    path = tmp_path / "run.json"
+    computing = {"code": "c1", "commit": "abc", "cells": {"total": 4, "computed": 4},
+                 "seconds": {"fit": 800.0, "tables": 2.0}}
+    write_run(computing, path)
+    assert json.loads(path.read_text())["computed_by"] == {"commit": "abc", "cells": 4,
+                                                           "seconds": 802.0}
+    cached = {**computing, "commit": "def", "cells": {"total": 4, "computed": 0},
+              "seconds": {"fit": 1.0}}
+    write_run(cached, path)
+    record = json.loads(path.read_text())
+    assert record["computed_by"]["commit"] == "abc" and record["commit"] == "def"
+    write_run({**cached, "code": "c2"}, path)          # other code: no claim carried over
+    assert json.loads(path.read_text())["computed_by"] is None

@@ -24,9 +24,9 @@ from toolsub import datasets
 from toolsub.actions import ACTIONS
 from toolsub.experiments import methods, robust, shape
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
-from toolsub.experiments.fingerprint import ExperimentCode
+from toolsub.experiments.fingerprint import ExperimentCode, write_run
 from toolsub.experiments.runner import (Cell, Stopwatch, run_grid, run_record, with_model,
-                                        write_frame, write_json, write_model_index)
+                                        write_frame, write_model_index)
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary,
                                          timing_summary, write_statistics)
@@ -132,6 +132,7 @@ def feature_seconds(chosen, sq_fits: pd.DataFrame) -> dict[str, float]:
 
 def main(settings: Settings | None = None) -> None:
     settings = settings or Settings.from_env()
+    driver_code = CODE.driver()  # the code as it was when the run began
     chosen = methods.for_experiment("exp1", settings.methods)
     out = settings.results / "exp1"
     data = str(datasets.data_root().resolve())
@@ -160,10 +161,10 @@ def main(settings: Settings | None = None) -> None:
         summary = write_tables(frame, out, feature_seconds(chosen, fits))
     configs = {m.name: config_to_dict(network_config(m.config("shape"), settings)[0])
                for m in chosen if "shape" in m.configs}
-    write_json(run_record(settings, configs, watch.seconds, {
+    write_run(run_record(settings, configs, watch.seconds, {
         "experiment": 1, "cells": frame.attrs.get("cells"), "data": data,
         "protocols": list(shape.PROTOCOLS), "robust": robust.settings_meta(settings.quick),
-        "methods": [m.name for m in chosen], "cell_code": code}, code=CODE.driver()),
+        "methods": [m.name for m in chosen], "cell_code": code}, code=driver_code),
         out / "run.json")
     print(summary[summary["action"] == "mean"].to_string(index=False))
     print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")

@@ -27,8 +27,8 @@ from toolsub.actions import ACTIONS, default_table
 from toolsub.errors import ToolsubError
 from toolsub.experiments import ablation, shape
 from toolsub.experiments.common import SCORE_COLUMNS
-from toolsub.experiments.fingerprint import ExperimentCode
-from toolsub.experiments.runner import Stopwatch, run_grid, run_record, write_frame, write_json
+from toolsub.experiments.fingerprint import ExperimentCode, write_run
+from toolsub.experiments.runner import Stopwatch, run_grid, run_record, write_frame
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import accuracy_summary
 from toolsub.features.spectra import first_derivative
@@ -82,6 +82,7 @@ def released_accuracy() -> float:
 
 def main(settings: Settings | None = None) -> None:
     settings = (settings or Settings.from_env()).with_default_seeds(DEFAULT_SEEDS)
+    driver_code = CODE.driver()  # the code as it was when the run began
     out = settings.results / "exp1_ablation"
     data = str(datasets.data_root().resolve())
     code = CODE.cells()
@@ -104,13 +105,13 @@ def main(settings: Settings | None = None) -> None:
         table, best, material_table = write_tables(frame, material_frame, variants,
                                                    material_variants, released,
                                                    released_material, out)
-    write_json(run_record(settings, {}, watch.seconds, {
+    write_run(run_record(settings, {}, watch.seconds, {
         "experiment": "exp1-ablation", "cells": frame.attrs.get("cells"), "data": data,
         "variants": [v.name for v in variants], "released_accuracy": released,
         "material_variants": [v.name for v in material_variants],
         "material_released_accuracy": released_material, "material_seeds": list(material_seeds),
         "folds": folds, "material_cells": material_frame.attrs.get("cells"),
-        "cell_code": code}, code=CODE.driver()), out / "run.json")
+        "cell_code": code}, code=driver_code), out / "run.json")
     shown = ["variant", "seeds", "accuracy", "sd", "difference", "p_paired"]
     print(table[shown].to_string(index=False))
     print(best.to_string(index=False))

@@ -22,9 +22,9 @@ from toolsub import datasets
 from toolsub.actions import ACTIONS, default_table
 from toolsub.experiments import material, methods
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
-from toolsub.experiments.fingerprint import ExperimentCode
+from toolsub.experiments.fingerprint import ExperimentCode, write_run
 from toolsub.experiments.runner import (Cell, Stopwatch, run_grid, run_record, with_model,
-                                        write_frame, write_json, write_model_index)
+                                        write_frame, write_model_index)
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary, correctness,
                                          write_statistics)
@@ -86,6 +86,7 @@ def material_shares(scores: pd.DataFrame) -> pd.DataFrame:
 
 def main(settings: Settings | None = None) -> None:
     settings = settings or Settings.from_env()
+    driver_code = CODE.driver()  # the code as it was when the run began
     chosen = methods.for_experiment("exp2", settings.methods)
     out = settings.results / "exp2"
     data = str(datasets.data_root().resolve())
@@ -99,11 +100,11 @@ def main(settings: Settings | None = None) -> None:
     seeds, folds = settings.material_plan(DEFAULT_MATERIAL_SEEDS)
     configs = {m.name: config_to_dict(network_config(m.config("material"), settings)[0])
                for m in chosen if "material" in m.configs}
-    write_json(run_record(settings, configs, watch.seconds, {
+    write_run(run_record(settings, configs, watch.seconds, {
         "experiment": 2, "cells": frame.attrs.get("cells"), "data": data,
         "protocol": material.protocol_name(), "material_seeds": list(seeds), "folds": folds,
         "methods": [m.name for m in chosen], "cell_code": CODE.cells(),
-        "training_note": material.training_pool().note}, code=CODE.driver()),
+        "training_note": material.training_pool().note}, code=driver_code),
         out / "run.json")
     print(summary[summary["action"] == "mean"].to_string(index=False))
     print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")

@@ -34,9 +34,8 @@ from toolsub import datasets, published, stats
 from toolsub.actions import ACTIONS
 from toolsub.errors import MissingDataError
 from toolsub.experiments import combined, methods, robust
-from toolsub.experiments.fingerprint import ExperimentCode
-from toolsub.experiments.runner import (Stopwatch, read_model_index, run_record, write_frame,
-                                        write_json)
+from toolsub.experiments.fingerprint import ExperimentCode, write_run
+from toolsub.experiments.runner import Stopwatch, read_model_index, run_record, write_frame
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import write_statistics
 from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, EsfStep, MemoisedEsfStep
@@ -284,6 +283,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
     if parser.parse_args(argv).write_sets:
         return write_sets()
     settings = settings or Settings.from_env()
+    driver_code = CODE.driver()  # the code as it was when the run began
     draws = settings.extra_draws()
     out = settings.results / "exp3"
     watch = Stopwatch()
@@ -310,11 +310,11 @@ def main(settings: Settings | None = None, argv=None) -> None:
         write_frame(pd.DataFrame({"item": real.names, "material": real.materials,
                                   "actions": [" ".join(a) for a in real.actions]}),
                     out / "objects.csv")
-    write_json(run_record(settings, {}, watch.seconds, {
+    write_run(run_record(settings, {}, watch.seconds, {
         "experiment": 3, "draws": draws, "sets": sets_source, "sets_seed": combined.SETS_SEED,
         "inputs_code": _inputs_code(settings),
         "sources": sorted(f"{name} seed {seed}" for name, seed in sources)},
-        code=CODE.driver()), out / "run.json")
+        code=driver_code), out / "run.json")
     shown = summary[summary["protocol"] == paper_pipeline()[0]]
     print(shown[["method", "condition", "rank", "hit@1", "hit@5", "hit@1_draws_mean",
                  "paper_hit@1"]].to_string(index=False))

@@ -51,6 +51,32 @@ class ExperimentCode:
         return code_fingerprint(self.driver_module, version=self.version)
 
 
+def write_run(record: dict, path: Path) -> None:
+    """Write ``run.json``. A rerun that computed no cell (all served from the cache, same code)
+    keeps, from the file it replaces, ``computed_by``: the commit, seconds and cell count of the
+    run that computed them, so the report says what the results cost, not what reading them
+    back did."""
+    import json
+
+    from toolsub.experiments.runner import write_json
+
+    path = Path(path)
+    try:
+        previous = json.loads(path.read_text())
+    except (OSError, ValueError):
+        previous = {}
+    cells = record.get("cells") or {}
+    if cells.get("total") and not cells.get("computed") and \
+            previous.get("code") == record.get("code") and previous.get("computed_by"):
+        computed_by = previous["computed_by"]
+    elif cells.get("total") and not cells.get("computed"):
+        computed_by = None  # served from a cache whose computing run left no record here
+    else:
+        computed_by = {"commit": record.get("commit"), "cells": cells.get("computed"),
+                       "seconds": round(sum(record.get("seconds", {}).values()), 1)}
+    write_json({**record, "computed_by": computed_by}, path)
+
+
 def package_root() -> Path:
     """The folder holding the ``toolsub`` package's sources."""
     return Path(toolsub.__file__).resolve().parent
