@@ -345,15 +345,13 @@ def test_json_from_a_fifo_or_a_device_is_refused_at_once(tmp_path, special):
         read_json(path)
 
 
-# --- the README states the limits as the code enforces them ----------------------------------
+# --- the docs state the limits as the code enforces them ------------------------------------
 
-def test_the_readme_states_the_limits_the_code_enforces():
+def test_the_docs_state_the_limits_the_code_enforces():
     import re
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    section = text[text.index("## Bad input"):]
-    section = section[:section.index("\n## ", 4)] if "\n## " in section[4:] else section
+    section = (Path(__file__).resolve().parent.parent / "docs" / "bad-input.md").read_text()
     rows = dict(re.findall(r"^\| (.+?) \| (.+?) \|$", section, re.M))
 
     def size(n):

@@ -1,6 +1,6 @@
 """Every limit toolsub puts on its inputs, in one place.
 
-The README's "Bad input" section states these numbers (a test checks that it does); each
+docs/bad-input.md states these numbers (a test checks that it does); each
 reader names the limit in its error when a file passes it. The limits are chosen so that a
 file that passes them is read in bounded time and memory (under 1 GB for any input under
 100 MB), and so that no released or realistically written file comes near them.
