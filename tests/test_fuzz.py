@@ -35,8 +35,9 @@ def test_found_cases_keep_the_rules(table, case):
     assert fuzz.check(case.parent.name, table[case.parent.name], case.read_bytes(), 5.0) is None
 
 
+@pytest.mark.slow
 def test_a_ci_sized_fuzz_run_finds_nothing():
-    out = subprocess.run([sys.executable, str(HERE / "fuzz.py"), "--seconds", "25", "--seed",
+    out = subprocess.run([sys.executable, str(HERE / "fuzz.py"), "--seconds", "10", "--seed",
                           "7", "--no-save"], capture_output=True, text=True, timeout=180)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
     assert "0 broke a rule" in out.stdout

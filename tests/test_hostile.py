@@ -117,6 +117,7 @@ def run_measured(code: str) -> tuple[str, int]:
     return out.stdout, peak
 
 
+@pytest.mark.slow
 def test_a_100_mb_ascii_cloud_reads_in_under_1_gb(tmp_path):
     path = tmp_path / "big.ply"
     n = 3_300_000
@@ -271,6 +272,7 @@ def test_malformed_scorer_files_are_format_errors(tmp_path, saved_scorer, change
         load_scorer(tmp_path / "bad.npz")
 
 
+@pytest.mark.slow
 def test_an_npz_member_that_inflates_to_gigabytes_is_refused_unread(tmp_path):
     path = tmp_path / "bomb.npz"
     header = b"\x93NUMPY\x01\x00v\x00{'descr': '<f8', 'fortran_order': False, " \

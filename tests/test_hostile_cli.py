@@ -193,6 +193,7 @@ def test_train_refuses_a_long_action_and_an_unwritable_set_before_training(tmp_p
         main(base + ["--action", "ladle", "--seed", "-1", "-o", str(tmp_path / "m")])
 
 
+@pytest.mark.slow
 def test_train_reports_a_save_that_fails_in_one_line(tmp_path, capsys, monkeypatch):
     from toolsub.modelset import ModelSet
 

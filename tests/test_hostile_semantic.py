@@ -100,6 +100,7 @@ def test_a_header_of_many_comments_is_read_up_to_the_stated_limit(tmp_path):
 
 # --- PLY: time and memory --------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_many_elements_and_properties_are_checked_in_linear_time(tmp_path):
     elements = "".join(f"element e{i} 1\nproperty uchar a\n" for i in range(70_000))
     path = binary_ply(tmp_path / "e.ply", elements + VERTEX.format(n=4), bytes(70_000) + xyz())
@@ -190,6 +191,7 @@ def peak_kb(code: str) -> tuple[str, int]:
     return out.stdout, int(out.stdout.rsplit("PEAK", 1)[1])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["blank line", "bad last token"])
 def test_a_100_mb_ascii_cloud_off_the_fast_path_stays_under_1_gb(tmp_path, damage):
     path = tmp_path / "big.ply"
@@ -254,6 +256,7 @@ def test_an_unterminated_quote_is_named_as_such(tmp_path):
     assert "131,072-character" not in str(info.value)
 
 
+@pytest.mark.slow
 def test_a_large_export_is_read_in_memory_of_its_numbers(tmp_path):
     from factories import scio_text
 

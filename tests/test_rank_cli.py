@@ -62,6 +62,7 @@ def rank_args(world, *extra):
             str(world / "candidates"), "--spectra", str(world / "scans.csv"), *extra]
 
 
+@pytest.mark.slow
 def test_train_adds_the_action_and_rank_puts_sticks_first(world, capsys):
     manifest = json.loads((world / "models" / "manifest.json").read_text())
     assert {(e["action"], e["modality"]) for e in manifest["models"]} == \
@@ -73,6 +74,7 @@ def test_train_adds_the_action_and_rank_puts_sticks_first(world, capsys):
     assert "shape x material" in table
 
 
+@pytest.mark.slow
 def test_json_is_the_documented_schema(world, tmp_path, capsys):
     out = tmp_path / "r.json"
     assert main(rank_args(world, "--format", "json", "-o", str(out), "--top", "3")) == 0
@@ -87,6 +89,7 @@ def test_json_is_the_documented_schema(world, tmp_path, capsys):
     assert data["provenance"]["material"]["training_data"]["materials"] == ["metal"]
 
 
+@pytest.mark.slow
 def test_esf_draws_are_averaged_when_asked_and_recorded(world, tmp_path, capsys):
     out = tmp_path / "r.json"
     assert main(rank_args(world, "--format", "json", "-o", str(out), "--esf-draws", "4")) == 0
@@ -100,6 +103,7 @@ def test_esf_draws_are_averaged_when_asked_and_recorded(world, tmp_path, capsys)
     assert "give 1 to 64 draws" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_path):
     cache = Path(os.environ.get("TOOLSUB_CACHE", Path.home() / ".cache" / "toolsub")) / "esf"
     before = len(list(cache.glob("*.npy")))
@@ -113,6 +117,7 @@ def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_pa
                if e["modality"] == "shape")
 
 
+@pytest.mark.slow
 def test_candidates_without_readings_and_bad_clouds(world, tmp_path, capsys):
     folder = tmp_path / "cands"
     shutil.copytree(world / "candidates", folder)
@@ -134,6 +139,7 @@ def test_candidates_without_readings_and_bad_clouds(world, tmp_path, capsys):
     (["--top", "9"], "--top 9: there are 4 candidates"),
     (["-o", "/nonexistent/folder/out.txt"], "does not exist"),
 ])
+@pytest.mark.slow
 def test_user_errors_are_one_line_and_exit_2(world, capsys, args, message):
     base = rank_args(world)
     if args[0] == "--action":
@@ -144,6 +150,7 @@ def test_user_errors_are_one_line_and_exit_2(world, capsys, args, message):
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_spectra_of_another_length_and_duplicate_names(world, tmp_path, capsys):
     short = tmp_path / "short.csv"
     short.write_text(scio_text(["long_a"], ["metal"], np.full((1, 300), 0.5)))
@@ -163,6 +170,7 @@ def test_spectra_of_another_length_and_duplicate_names(world, tmp_path, capsys):
     assert "no .ply files" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_an_output_that_fails_leaves_nothing_behind(world, tmp_path):
     target = tmp_path / "out.html"
     target.mkdir()
@@ -172,6 +180,7 @@ def test_an_output_that_fails_leaves_nothing_behind(world, tmp_path):
 
 @pytest.mark.skipif(CHROMIUM is None and not os.environ.get("CI"),
                     reason="Debian's chromium is not installed here (make setup installs it)")
+@pytest.mark.slow
 def test_html_report_in_headless_chromium(world, tmp_path):
     from playwright.sync_api import sync_playwright
 
@@ -197,6 +206,7 @@ def test_html_report_in_headless_chromium(world, tmp_path):
     assert (tmp_path / "report.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 @pytest.mark.data
 def test_the_walkthrough_of_the_docs_runs(tmp_path):
     text = (ROOT / "docs" / "using.md").read_text()
