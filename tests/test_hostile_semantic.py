@@ -149,6 +149,7 @@ def test_more_varying_records_than_are_walked_is_refused_at_once(tmp_path):
     assert time.perf_counter() - start < 1
 
 
+@pytest.mark.slow
 def test_a_100_mb_esf_table_is_read_in_memory_of_its_numbers(tmp_path):
     rng = np.random.default_rng(0)
     path = tmp_path / "big.csv"

@@ -45,6 +45,7 @@ def test_configs_are_hashable_and_immutable():
     assert isinstance(replace(SHAPE_DUAL, hidden=[4, 2]).hidden, tuple)
 
 
+@pytest.mark.slow
 def test_unknown_schedule_lists_the_known_ones():
     with pytest.raises(UnknownScheduleError, match="'paper', 'fast', 'scaled'") as info:
         SHAPE_DUAL.schedules["slow"]
