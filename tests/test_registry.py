@@ -119,7 +119,7 @@ def test_a_cached_rerun_keeps_the_record_of_the_run_that_computed(tmp_path):
     from toolsub.experiments.fingerprint import write_run
 
     path = tmp_path / "run.json"
-    computing = {"code": "c1", "commit": "abc", "cells": {"total": 4, "computed": 4},
+    computing = {"cell_code": "c1", "commit": "abc", "cells": {"total": 4, "computed": 4},
                  "seconds": {"fit": 800.0, "tables": 2.0}}
     write_run(computing, path)
     assert json.loads(path.read_text())["computed_by"] == {"commit": "abc", "cells": 4,
@@ -129,5 +129,12 @@ def test_a_cached_rerun_keeps_the_record_of_the_run_that_computed(tmp_path):
     write_run(cached, path)
     record = json.loads(path.read_text())
     assert record["computed_by"]["commit"] == "abc" and record["commit"] == "def"
-    write_run({**cached, "code": "c2"}, path)          # other code: no claim carried over
+    write_run({**cached, "cell_code": "c2"}, path)     # other code: no claim carried over
     assert json.loads(path.read_text())["computed_by"] is None
+    # A run.json written before computed_by existed still tells what its run computed.
+    write_run(computing, path)
+    old = json.loads(path.read_text())
+    del old["computed_by"]
+    path.write_text(json.dumps(old))
+    write_run(cached, path)
+    assert json.loads(path.read_text())["computed_by"]["seconds"] == 802.0

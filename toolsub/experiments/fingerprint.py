@@ -52,10 +52,10 @@ class ExperimentCode:
 
 
 def write_run(record: dict, path: Path) -> None:
-    """Write ``run.json``. A rerun that computed no cell (all served from the cache, same code)
-    keeps, from the file it replaces, ``computed_by``: the commit, seconds and cell count of the
-    run that computed them, so the report says what the results cost, not what reading them
-    back did."""
+    """Write ``run.json``. A rerun that computed no cell (all served from the cache, the same
+    cell code) keeps, from the file it replaces, ``computed_by``: the commit, seconds and cell
+    count of the run that computed them, so the report says what the results cost, not what
+    reading them back did."""
     import json
 
     from toolsub.experiments.runner import write_json
@@ -66,15 +66,24 @@ def write_run(record: dict, path: Path) -> None:
     except (OSError, ValueError):
         previous = {}
     cells = record.get("cells") or {}
-    if cells.get("total") and not cells.get("computed") and \
-            previous.get("code") == record.get("code") and previous.get("computed_by"):
-        computed_by = previous["computed_by"]
-    elif cells.get("total") and not cells.get("computed"):
-        computed_by = None  # served from a cache whose computing run left no record here
+    same_cells = previous.get("cell_code") is not None and \
+        previous.get("cell_code") == record.get("cell_code")
+    if cells.get("total") and not cells.get("computed"):
+        # Served from the cache: the run that computed these cells (same cell code) said so.
+        computed_by = (previous.get("computed_by") or _computing(previous)) if same_cells \
+            else None
     else:
-        computed_by = {"commit": record.get("commit"), "cells": cells.get("computed"),
-                       "seconds": round(sum(record.get("seconds", {}).values()), 1)}
+        computed_by = _computing(record)
     write_json({**record, "computed_by": computed_by}, path)
+
+
+def _computing(record: dict) -> dict | None:
+    """What the run of ``record`` computed: commit, cells and seconds (None if nothing)."""
+    cells = record.get("cells") or {}
+    if cells.get("total") and not cells.get("computed"):
+        return None
+    return {"commit": record.get("commit"), "cells": cells.get("computed"),
+            "seconds": round(sum(record.get("seconds", {}).values()), 1)}
 
 
 def package_root() -> Path:
