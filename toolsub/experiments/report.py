@@ -467,7 +467,7 @@ def headline(results: Path) -> str:
 #: How toolsub measured a paper's number, per protocol of the results files.
 PROTOCOL_NOTES = {
     "paper": "the released training tables (the paper's protocol)",
-    "clean": "without the experiment-1 test objects the released tables leak into training",
+    "clean": "without the experiment-1 test objects that the released tables leak into training",
     "released": "the released weights, the authors' forward-difference derivative",
     "pooled-kfold": "retrained on the readings here, folds by object; SMM50 is not here",
 }
