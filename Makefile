@@ -32,7 +32,7 @@ test: data ## run the whole test suite: the fast tier, then (if it passed) the s
 	$(PY) -m pytest -q -m "not slow"
 	$(PY) -m pytest -q -m slow
 
-test-fast: data ## the fast tier alone (units, readers, hostile input, contracts): about a minute
+test-fast: data ## the fast tier alone (units, readers, hostile input, contracts)
 	$(PY) -m pytest -q -m "not slow"
 
 # Experiments: settings from the environment (SEEDS=5, SCHEDULE=fast|paper, QUICK=1, JOBS=2,
@@ -66,7 +66,7 @@ notebooks: $(STAMP) ## open the notebooks in JupyterLab, on the results in resul
 		$(VENV)/bin/jupyter lab --ServerApp.root_dir="$(CURDIR)/notebooks" \
 		$(if $(filter 0,$(shell id -u)),--allow-root)
 
-report: $(STAMP) ## write the README results section and docs/reproduction.md from results/
+report: $(STAMP) ## write the results of README.md, docs/experiments.md and docs/reproduction.md from results/
 	$(EXP) report
 
 bench-esf: data ## ESF speed against stock PCL, and fidelity to the authors' ESF tables
