@@ -12,7 +12,8 @@ import toolsub
 PACKAGE = Path(toolsub.__file__).parent
 
 # Module (or folder of modules) -> toolsub modules it must never import, at the top or inside a
-# function: each layer sees only the layers below it (see ../shared/DESIGN.md).
+# function: each layer sees only the layers below it (the layers are drawn in the README:
+# readers -> features -> scorers -> tool model -> model set -> release -> ranking).
 FORBIDDEN = {
     "models": ("toolsub.published", "toolsub.modelset", "toolsub.toolmodel",
                "toolsub.substitution", "toolsub.cli", "toolsub.experiments"),
