@@ -23,7 +23,8 @@ from pathlib import Path
 from toolsub import __version__
 from toolsub.actions import MODALITIES
 from toolsub.errors import DataFormatError, ToolsubError, UnknownActionError
-from toolsub.features.steps import DERIVATIVE_KIND, ESF_KIND, step_from_meta
+from toolsub.features.steps import step_from_meta
+from toolsub.fusion import Fusion
 from toolsub.io.files import sha256_file, write_atomically
 from toolsub.io.jsonfile import read_json
 from toolsub.io.limits import MAX_ESF_DRAWS, MAX_MODELS
@@ -33,7 +34,6 @@ from toolsub.models.base import Scorer
 from toolsub.toolmodel import ModalityModel, ToolModel
 
 #: The feature-step kind each modality's model takes.
-STEP_KINDS = {"shape": ESF_KIND, "material": DERIVATIVE_KIND}
 MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "toolsub.modelset"
 MANIFEST_VERSION = 1
@@ -113,7 +113,9 @@ class ModelSet:
                 entries.append({**facts, "file": file, "scorer": part.scorer.kind,
                                 "sha256": digest, "toolsub": __version__})
         manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION, "name": self.name,
-                    "toolsub": __version__, "models": entries}
+                    "toolsub": __version__, "models": entries,
+                    "fusions": {action: model.fusion.to_meta()
+                                for action, model in self._models.items()}}
         write_atomically(folder / MANIFEST,
                          (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
         named = {e["file"] for e in entries}
@@ -156,9 +158,9 @@ class ModelSet:
                     raise ValueError(f"{features['draws']} ESF draws asked for; a model may "
                                      f"ask for 1 to {MAX_ESF_DRAWS}")
                 step = step_from_meta(features)
-                if step.kind != STEP_KINDS[entry["modality"]]:
+                if getattr(step, "modality", None) != entry["modality"]:
                     raise ValueError(f"a {entry['modality']} model needs a "
-                                     f"{STEP_KINDS[entry['modality']]!r} step, not {step.kind!r}")
+                                     f"{entry['modality']} feature step, not {step.kind!r}")
                 training = entry.get("training_data") or {}
                 if not isinstance(training, dict):
                     raise ValueError("training_data is not an object")
@@ -170,7 +172,16 @@ class ModelSet:
                 raise DataFormatError(folder / MANIFEST, f"two {entry['modality']} models for "
                                                          f"{entry['action']!r}")
             found[entry["modality"]] = part
-        return cls((ToolModel(action, **found) for action, found in parts.items()),
+        fusions = manifest.get("fusions") or {}
+        if not isinstance(fusions, dict):
+            raise DataFormatError(folder / MANIFEST, "its fusions are not an object")
+        try:
+            fusion = {action: Fusion.from_meta(fusions.get(action)) for action in parts}
+        except ValueError as exc:
+            raise DataFormatError(folder / MANIFEST, f"unusable fusion ({str(exc)[:200]})") \
+                from None
+        return cls((ToolModel(action, fusion=fusion[action], **found)
+                    for action, found in parts.items()),
                    name=str(manifest.get("name") or folder.name))
 
 

@@ -23,8 +23,8 @@ import numpy as np
 
 from toolsub.actions import MODALITIES
 from toolsub.errors import ToolsubError
-from toolsub.features.steps import DERIVATIVE_KIND, ESF_KIND, DerivativeStep, EsfStep, Features
-from toolsub.io.esf_csv import ESF_LENGTH
+from toolsub.features.steps import DERIVATIVE_KIND, ESF_KIND, EsfStep, Features
+from toolsub.fusion import Fusion
 
 
 # --- candidates ----------------------------------------------------------------------------
@@ -106,7 +106,8 @@ class ModalityModel:
     """A fitted scorer and the feature step that makes its input."""
 
     scorer: object
-    step: EsfStep | DerivativeStep
+    #: A feature step (:mod:`toolsub.features.steps`): ESF, a descriptor set, a spectral step.
+    step: object
     training_data: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -115,8 +116,7 @@ class ModalityModel:
             raise ToolsubError(f"a scorer of {kind!r} features cannot use a {self.step.kind!r} "
                                f"step")
         scaler = getattr(self.scorer, "scaler_", None)
-        width = ESF_LENGTH if self.step.kind == ESF_KIND else \
-            len(getattr(self.step, "wavelengths", []))
+        width = self.step.width()
         if scaler is not None and len(scaler.mean) != width:
             raise ToolsubError(f"the scorer takes {len(scaler.mean)} features, its "
                                f"{self.step.kind!r} step makes {width}")
@@ -124,15 +124,21 @@ class ModalityModel:
 
 class ToolModel:
     """The shape and material models of one action. Either may be None (e.g. a new action
-    trained from clouds only)."""
+    trained from clouds only). ``fusion`` joins their scores (:mod:`toolsub.fusion`; the
+    paper's product unless given)."""
 
     def __init__(self, action: str, shape: ModalityModel | None = None,
-                 material: ModalityModel | None = None):
+                 material: ModalityModel | None = None, fusion: Fusion | None = None):
         if shape is None and material is None:
             raise ToolsubError(f"tool model {action!r} has neither a shape nor a material model")
         self.action = action
         self.shape = shape
         self.material = material
+        self.fusion = fusion if fusion is not None else Fusion()
+
+    def with_fusion(self, fusion: Fusion) -> ToolModel:
+        """This model with another way of joining its scores."""
+        return ToolModel(self.action, self.shape, self.material, fusion)
 
     def __repr__(self) -> str:
         parts = [m for m in MODALITIES if getattr(self, m) is not None]
@@ -146,7 +152,8 @@ class ToolModel:
             return self
         step = EsfStep(seed=self.shape.step.seed, draws=draws)
         return ToolModel(self.action, ModalityModel(self.shape.scorer, step,
-                                                    self.shape.training_data), self.material)
+                                                    self.shape.training_data), self.material,
+                         self.fusion)
 
     def score(self, candidates: Sequence[Candidate], n_jobs: int = 1) -> CandidateScores:
         """Shape, material and combined scores of ``candidates`` (ESF on ``n_jobs`` threads)."""
@@ -164,43 +171,42 @@ class ToolModel:
             if rows:
                 material[rows] = self.material.scorer.score(self._material_features(
                     [candidates[i] for i in rows]))
-        combined, basis = combine(shape, material)
+        combined, basis = self.fusion.combine(shape, material)
         return CandidateScores(self.action, [c.name for c in candidates], shape, material,
                                combined, basis)
 
     def _shape_features(self, candidates: list[Candidate], n_jobs: int):
         step = self.shape.step
-        out = np.empty((len(candidates), ESF_LENGTH))
+        out = np.empty((len(candidates), step.width()))
         raw = [i for i, c in enumerate(candidates) if c.points is not None]
         given = [i for i, c in enumerate(candidates) if c.points is None]
+        if given and step.kind != ESF_KIND:
+            raise ToolsubError(f"{candidates[given[0]].name}: this {self.action!r} model "
+                               f"computes {step.kind!r} features from the points; give the "
+                               f"cloud, not ESF values")
         if raw:
             out[raw] = step([candidates[i].points for i in raw],
                             names=[candidates[i].name for i in raw], n_jobs=n_jobs).values
         for i in given:
-            out[i] = _feature_row(candidates[i], "esf", candidates[i].esf, ESF_LENGTH)
-        return Features(ESF_KIND, out)
+            out[i] = _feature_row(candidates[i], "esf", candidates[i].esf, step.width())
+        return Features(step.kind, out)
 
     def _material_features(self, candidates: list[Candidate]):
         step = self.material.step
-        bands = len(step.wavelengths)
-        out = np.empty((len(candidates), bands))
+        out = np.empty((len(candidates), step.width()))
+        given = [c for c in candidates if c.spectrum is None]
+        if given and step.kind != DERIVATIVE_KIND:
+            raise ToolsubError(f"{given[0].name}: this {self.action!r} model computes "
+                               f"{step.kind!r} features from the spectrum; give the "
+                               f"spectrum, not its derivative")
         for i, c in enumerate(candidates):
             if c.spectrum is not None:
                 spectrum = _feature_row(c, "spectrum", c.spectrum, len(np.ravel(c.wavelengths)))
                 out[i] = step(spectrum, c.wavelengths, source=f"{c.name}: the spectrum").values
             else:
-                out[i] = _feature_row(c, "spectrum_derivative", c.spectrum_derivative, bands)
-        return Features(DERIVATIVE_KIND, out)
-
-
-def combine(shape: np.ndarray, material: np.ndarray) -> tuple[np.ndarray, list[str]]:
-    """Shape x material where both are known, else whichever is (NaN if neither)."""
-    both = ~np.isnan(shape) & ~np.isnan(material)
-    combined = np.where(both, shape * material, np.where(np.isnan(shape), material, shape))
-    basis = ["shape x material" if b else "shape only" if not np.isnan(s) else
-             "material only" if not np.isnan(m) else "none"
-             for b, s, m in zip(both, shape, material)]
-    return combined, basis
+                out[i] = _feature_row(c, "spectrum_derivative", c.spectrum_derivative,
+                                      step.width())
+        return Features(step.kind, out)
 
 
 def _feature_row(candidate: Candidate, what: str, values, width: int) -> np.ndarray:

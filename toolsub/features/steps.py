@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from toolsub.errors import ToolsubError
+from toolsub.io.esf_csv import ESF_LENGTH
 
 ESF_KIND = "esf"
 DERIVATIVE_KIND = "spectrum-derivative"
@@ -88,6 +89,7 @@ class EsfStep:
     seed: int = 0
     draws: int = 1
     kind = ESF_KIND
+    modality = "shape"
 
     def __post_init__(self):
         for name, value in (("seed", self.seed), ("draws", self.draws)):
@@ -110,6 +112,10 @@ class EsfStep:
                     for seed in self.draw_seeds())
         return Features(ESF_KIND, total / self.draws if clouds else np.empty((0, 640)))
 
+    def width(self) -> int:
+        """Features per cloud."""
+        return ESF_LENGTH
+
     def to_meta(self) -> dict:
         return {"kind": ESF_KIND, "seed": int(self.seed), "draws": int(self.draws)}
 
@@ -122,6 +128,7 @@ class DerivativeStep:
     wavelengths: np.ndarray
     scheme: str = "forward"
     kind = DERIVATIVE_KIND
+    modality = "material"
     #: Wavelengths may differ from the trained grid by this much (nm): rounding in exports.
     tolerance_nm = 1e-3
 
@@ -153,6 +160,10 @@ class DerivativeStep:
         return Features(DERIVATIVE_KIND,
                         first_derivative(spectra, self.wavelengths, scheme=self.scheme))
 
+    def width(self) -> int:
+        """Features per spectrum: one per band."""
+        return len(self.wavelengths)
+
     def _grid(self) -> str:
         w = self.wavelengths
         return f"{len(w)} bands, {w[0]:g}-{w[-1]:g} nm" if len(w) else "no bands"
@@ -169,11 +180,39 @@ class DerivativeStep:
         return hash((self.scheme, self.wavelengths.tobytes()))
 
 
+#: Step families defined in modules of their own, imported when a manifest names them: the
+#: family is the part of a step's kind before any ``:`` ("descriptors:esf+d2" is of the
+#: "descriptors" family).
+STEP_MODULES = {"descriptors": "toolsub.features.descriptors",
+                "spectrum-chemometric": "toolsub.features.chemometrics"}
+_STEP_TYPES: dict[str, type] = {}
+
+
+def register_step(family: str):
+    """Class decorator: steps of ``family`` are read back by the class's ``from_meta``.
+
+    A step is a frozen value with ``kind`` (its family, or ``family:detail``), ``modality``
+    ("shape": called as ``step(clouds, names=None, n_jobs=1)``; "material": called as
+    ``step(spectra, wavelengths, source=...)``), ``width()`` (features per input), and
+    ``to_meta()`` / ``from_meta(meta)`` (a JSON object with ``kind``; ``from_meta`` raises
+    ValueError on anything it cannot use)."""
+    def decorate(cls):
+        _STEP_TYPES[family] = cls
+        return cls
+    return decorate
+
+
 def step_from_meta(meta: dict):
     """The step a manifest entry describes (the inverse of ``to_meta``)."""
     if not isinstance(meta, dict):
         raise ValueError(f"a feature step is described by an object, not {type(meta).__name__}")
     kind = meta.get("kind")
+    family = kind.split(":", 1)[0] if isinstance(kind, str) else None
+    if family in STEP_MODULES:
+        import importlib
+
+        importlib.import_module(STEP_MODULES[family])
+        return _STEP_TYPES[family].from_meta(meta)
     if kind == ESF_KIND:
         return EsfStep(seed=meta.get("seed"), draws=meta.get("draws"))
     if kind == DERIVATIVE_KIND:
