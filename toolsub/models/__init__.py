@@ -4,6 +4,7 @@ Importing this package does not import TensorFlow; fitting a learned scorer does
 """
 
 from toolsub.models.base import NotFittedError, Scorer, load_scorer
+from toolsub.models.chemometric import ChemometricScorer
 from toolsub.models.config import (DUAL_CONFIGS, MATERIAL_DUAL, MATERIAL_MULTICLASS,
                                    MATERIAL_SIMPLE, SHAPE_DUAL, SHAPE_SIMPLE, SIMPLE_CONFIGS,
                                    DualConfig, Schedule, SimpleConfig)
@@ -11,7 +12,7 @@ from toolsub.models.dual import DualScorer
 from toolsub.models.simple import MulticlassScorer, SimpleScorer
 from toolsub.models.superquadric import SuperquadricScorer
 
-__all__ = ["DUAL_CONFIGS", "DualConfig", "DualScorer", "MATERIAL_DUAL", "MATERIAL_MULTICLASS",
-           "MATERIAL_SIMPLE", "MulticlassScorer", "NotFittedError", "SHAPE_DUAL", "SHAPE_SIMPLE",
-           "SIMPLE_CONFIGS", "Schedule", "Scorer", "SimpleConfig", "SimpleScorer",
-           "SuperquadricScorer", "load_scorer"]
+__all__ = ["ChemometricScorer", "DUAL_CONFIGS", "DualConfig", "DualScorer", "MATERIAL_DUAL",
+           "MATERIAL_MULTICLASS", "MATERIAL_SIMPLE", "MulticlassScorer", "NotFittedError",
+           "SHAPE_DUAL", "SHAPE_SIMPLE", "SIMPLE_CONFIGS", "Schedule", "Scorer", "SimpleConfig",
+           "SimpleScorer", "SuperquadricScorer", "load_scorer"]
