@@ -7,8 +7,9 @@
                  [--top K] [--format table|json|html] [-o OUT]
                                                      rank candidate objects for an action
     toolsub train --action A --suitable DIR... --unsuitable DIR... [--spectra SCANS.csv
-                  --materials m1,m2] [--schedule fast|paper] -o MODELS
-                                                     add an action's tool model to a model set
+                  --materials m1,m2] [--schedule fast|paper] [--no-estimate] -o MODELS
+                                                     add an action's tool model to a model set,
+                                                     with a cross-validated estimate of it
 
 Errors caused by input (a malformed file, missing data, an unknown action) print one line that
 says what is wrong and what to do, and exit with code 2; there is no traceback.
@@ -174,6 +175,9 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--esf-draws", type=_draws, metavar="K", default=None,
                        help="average K seeded ESF draws per cloud, in training and when the "
                        "model scores (default: toolsub.train.DEFAULT_ESF_DRAWS)")
+    train.add_argument("--no-estimate", dest="estimate", action="store_false",
+                       help="skip the cross-validated estimate of the new shape model (up to 5 "
+                       "more fits, each as long as the training's)")
     train.add_argument("-o", "--output", required=True, metavar="MODELS",
                        help="model-set folder (created, or extended)")
     train.set_defaults(run=_run_train)
@@ -230,6 +234,10 @@ def _run_rank(args) -> int:
              f"{printable(ranking.action)}")
     else:
         _out(text.rstrip("\n"))
+    # Under the table (standard error, so the table stays a table): ties at the top and
+    # how good the model is; the JSON and the page carry the same lines.
+    for kind, line in ranking.summary():
+        _err(f"toolsub: {kind}: {printable(line)}")
     for source, note in ranking.notes:
         _err(f"toolsub: note: {printable(source)}: {printable(note)}")
     for source, problem in ranking.problems:
@@ -259,12 +267,43 @@ def _run_train(args) -> int:
     materials = args.materials.split(",") if args.materials is not None else None
     model = train_action(args.action, args.suitable, args.unsuitable, args.output,
                          spectra=args.spectra, materials=materials, schedule=args.schedule,
-                         seed=args.seed, progress=sys.stderr.isatty(),
+                         seed=args.seed, progress=sys.stderr.isatty(), estimate=args.estimate,
                          **({"esf_draws": args.esf_draws} if args.esf_draws else {}))
     parts = " and ".join(m for m in ("shape", "material") if getattr(model, m) is not None)
     _out(f"trained {model.action!r} ({parts}); model set {printable(str(args.output))} now has "
          f"{', '.join(_load_models(str(args.output)).actions)}")
+    # Said after the save succeeded, so a failed save stays a one-line error.
+    for line in _estimate_lines(model):
+        _out(line)
+    for line in _estimate_warnings(model):
+        _err(f"toolsub: warning: {line}")
     return 0
+
+
+def _estimate_lines(model) -> list[str]:
+    """The estimate of each modality of a trained ``model``, one sentence each."""
+    from toolsub.estimate import ESTIMATE_KEY, summary_line
+
+    lines = []
+    for modality in ("shape", "material"):
+        part = getattr(model, modality)
+        if part is not None:
+            line = summary_line(part.training_data.get(ESTIMATE_KEY), modality)
+            lines += [f"estimate: {line}"] if line else []
+    return lines
+
+
+def _estimate_warnings(model) -> list[str]:
+    """One warning per modality whose estimate is weak or could not be made."""
+    from toolsub.estimate import ESTIMATE_KEY, warning_line
+
+    found = []
+    for modality in ("shape", "material"):
+        part = getattr(model, modality)
+        if part is not None:
+            line = warning_line(part.training_data.get(ESTIMATE_KEY), modality, model.action)
+            found += [line] if line else []
+    return found
 
 
 def _write_output(path: Path, text: str) -> None:

@@ -11,11 +11,18 @@ network (MATERIAL_DUAL) on the authors' derivative of its readings, a reading su
 its material is one of ``materials`` (or the action table's row for a known action). The
 result joins the model set at ``models`` (created if absent; an earlier model of the same
 action is replaced), which ``toolsub rank --models`` reads.
+
+After the shape network's final fit, unless ``estimate=False``, a grouped cross-validated
+estimate of how it ranks unseen clouds (:mod:`toolsub.estimate`: up to 5 more fits on the same
+ESF rows) is stored in its ``training_data["estimate"]``, so in the manifest. The material
+network, trained on an export's labelled readings rather than on the action's few example
+clouds, gets none.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -168,9 +175,11 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                  spectra: str | os.PathLike | None = None,
                  materials: Sequence[str] | None = None, schedule: str = "fast",
                  seed: int = 0, esf_draws: int = DEFAULT_ESF_DRAWS,
-                 progress: bool = False) -> ToolModel:
+                 progress: bool = False, estimate: bool = True) -> ToolModel:
     """Fit and save the tool model of ``action``; returns it. The shape network trains on,
-    and later scores, ESF averaged over ``esf_draws`` seeded draws per cloud.
+    and later scores, ESF averaged over ``esf_draws`` seeded draws per cloud. With
+    ``estimate`` (the default), the shape model's ``training_data["estimate"]`` holds its
+    cross-validated estimate (see :func:`with_estimate`).
 
     Every argument and every input (each cloud read, the export read and its materials
     counted, the model-set folder tried) is checked before the first ESF is computed."""
@@ -195,8 +204,9 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     y = np.array([1] * len(good) + [0] * len(bad))
     names = [str(f) for f in files]
     shape = DualScorer(SHAPE_DUAL, schedule=schedule, random_state=seed).fit(X, y, groups=names)
-    parts = {"shape": ModalityModel(shape, step, {"source": "toolsub train",
-                                                   **fingerprint(X, y, names)})}
+    facts = {"source": "toolsub train", **fingerprint(X, y, names)}
+    parts = {"shape": ModalityModel(shape, step, with_estimate(
+        facts, shape, X, y, names, seed, estimate, progress))}
     if material_input is not None:
         parts["material"] = _material_model(material_input, schedule, seed, DualScorer,
                                             MATERIAL_DUAL)
@@ -236,3 +246,18 @@ def _material_model(material_input, schedule, seed, scorer_class, config):
         X, y, groups=scans.objects)
     return ModalityModel(scorer, step, {"source": "toolsub train", "materials": sorted(suits),
                                         **fingerprint(X, y, scans.objects)})
+
+
+def with_estimate(facts: dict, scorer, X, y, groups, seed: int, estimate: bool = True,
+                  progress: bool = False) -> dict:
+    """``facts`` (a model's training_data) with the cross-validated estimate of ``scorer``
+    on the rows it was fitted on (``X``: the features of the final fit, reused, so no ESF is
+    recomputed) under ``"estimate"``; with ``estimate=False``, a record that it was skipped."""
+    from toolsub.estimate import ESTIMATE_KEY, cross_validated_estimate
+
+    if not estimate:
+        return {**facts, ESTIMATE_KEY: {"status": "skipped", "why": "--no-estimate"}}
+    report = (lambda line: print(f"toolsub: {line}", file=sys.stderr, flush=True)) \
+        if progress else None
+    return {**facts, ESTIMATE_KEY: cross_validated_estimate(scorer, X, y, groups, seed=seed,
+                                                            progress=report)}

@@ -1,0 +1,126 @@
+"""The cross-validated estimate of a new action's model: its folds, its numbers, its words,
+and `toolsub train` recording and printing it (the training tests are slow: they fit
+networks)."""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from factories import write_ply
+from toolsub.cli import main
+from toolsub.estimate import (MIN_PER_CLASS, auc, cross_validated_estimate, fold_of_rows,
+                              summary_line, warning_line)
+from toolsub.models import SuperquadricScorer
+
+
+def separable(rng, good=5, bad=12, width=6):
+    """Two well-separated clusters: suitable rows near +2, unsuitable near -2."""
+    X = np.vstack([rng.normal(2, 0.3, (good, width)), rng.normal(-2, 0.3, (bad, width))])
+    return X, np.array([1] * good + [0] * bad)
+
+
+def test_folds_hold_out_both_classes_and_never_split_an_object():
+    y = np.array([1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0])
+    groups = ["a", "a", "b", "c", "d", "d", "e", "f", "g", "h", "i"]
+    fold = fold_of_rows(y, groups, seed=4)
+    assert fold.max() + 1 == 3                  # min(5, 3 suitable objects, 6 unsuitable)
+    for k in range(3):
+        assert set(y[fold == k]) == {0, 1}
+    assert fold[0] == fold[1] and fold[4] == fold[5]
+    assert (fold_of_rows(y, groups, seed=4) == fold).all()          # seeded
+    assert fold_of_rows(np.array([1, 1, 0, 0, 0]), list("abcde"), seed=0) is None
+
+
+def test_the_estimate_of_a_good_scorer_is_high_and_repeats_with_its_seed(rng):
+    X, y = separable(rng)
+    names = [f"cloud{i}" for i in range(len(y))]
+    estimate = cross_validated_estimate(SuperquadricScorer(k=3), X, y, names, seed=1)
+    assert estimate["status"] == "ok" and estimate["folds"] == 5
+    assert estimate["auc"] == 1.0 and estimate["median_rank"] == 1.0
+    assert estimate["ranked_first"] == 1.0 and not estimate["weak"]
+    assert sum(estimate["held_out_negatives"]) == 12        # every unsuitable cloud once
+    assert cross_validated_estimate(SuperquadricScorer(k=3), X, y, names, seed=1) == estimate
+    json.dumps(estimate, allow_nan=False)                   # fit for the manifest
+
+
+def test_a_scorer_that_learns_nothing_is_called_weak(rng):
+    X = rng.normal(size=(20, 4))
+    y = np.array([1, 0] * 10)
+    estimate = cross_validated_estimate(SuperquadricScorer(k=3), X, y, seed=0)
+    assert estimate["auc"] < 0.7 and estimate["weak"] and estimate["median_rank"] > 1
+    line = warning_line(estimate, "shape", "ladle")
+    assert line.startswith("the shape model of 'ladle' is weak: cross-validated AUC")
+
+
+def test_too_few_objects_give_a_record_saying_so(rng):
+    X, y = separable(rng, good=MIN_PER_CLASS - 1, bad=6)
+    estimate = cross_validated_estimate(SuperquadricScorer(k=1), X, y, seed=0)
+    assert estimate["status"] == "too few examples"
+    assert estimate["positives"] == 2 and estimate["negatives"] == 6
+    assert "no estimate of quality: 2 suitable and 6 unsuitable" in summary_line(estimate,
+                                                                                  "shape")
+    assert "too few training objects" in warning_line(estimate, "shape", "ladle")
+
+
+def test_auc_counts_ties_half():
+    from sklearn.metrics import roc_auc_score
+
+    good, bad = np.array([0.9, 0.5, 0.5]), np.array([0.5, 0.1, 0.7, 0.5])
+    expected = roc_auc_score([1] * 3 + [0] * 4, np.concatenate([good, bad]))
+    assert auc(good, bad) == pytest.approx(expected)
+
+
+# --- toolsub train -----------------------------------------------------------------------------
+
+def clouds(folder: Path, kind: str, count: int, seed: int) -> Path:
+    rng = np.random.default_rng(seed)
+    size = (4, 0.4, 0.4) if kind == "stick" else (1, 1, 1)
+    for i in range(count):
+        points = rng.uniform(-0.5, 0.5, (400, 3)) * np.array(size)
+        write_ply(folder / f"{kind}_{i}.ply", points.astype(np.float32))
+    return folder
+
+
+@pytest.mark.slow
+def test_train_records_prints_and_ranks_with_the_estimate(tmp_path, capsys):
+    good = clouds(tmp_path / "good", "stick", 3, 0)
+    bad = clouds(tmp_path / "bad", "cube", 3, 1)
+    cache = Path(os.environ["TOOLSUB_CACHE"]) / "esf"
+    assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
+                 "-o", str(tmp_path / "m")]) == 0
+    out = capsys.readouterr().out
+    assert "estimate: shape: cross-validated estimate (3 folds by object, seed 0): AUC" in out
+    manifest = json.loads((tmp_path / "m" / "manifest.json").read_text())
+    estimate = manifest["models"][0]["training_data"]["estimate"]
+    assert estimate["status"] == "ok" and estimate["folds"] == 3
+    assert estimate["positives"] == 3 and estimate["negatives"] == 3
+    assert sum(estimate["held_out_negatives"]) == 3
+    cached = len(list(cache.glob("*.npy")))
+    # Too few suitable clouds for an estimate: trained, recorded and said; no fold refits.
+    assert main(["train", "--action", "roll", "--suitable", str(good / "stick_0.ply"),
+                 str(good / "stick_1.ply"), "--unsuitable", str(bad), "-o",
+                 str(tmp_path / "m")]) == 0
+    captured = capsys.readouterr()
+    assert len(list(cache.glob("*.npy"))) == cached        # the ESF rows were reused
+    assert "toolsub: warning: the shape model of 'roll' has too few training objects" \
+        in captured.err
+    assert main(["rank", "--action", "stir", "--models", str(tmp_path / "m"), str(good),
+                 str(bad), "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["estimate"] == estimate
+    assert main(["rank", "--action", "roll", "--models", str(tmp_path / "m"), str(good)]) == 0
+    assert "too few training objects" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_no_estimate_skips_it_and_says_so(tmp_path, capsys):
+    good = clouds(tmp_path / "good", "stick", 3, 2)
+    bad = clouds(tmp_path / "bad", "cube", 3, 3)
+    assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
+                 "--no-estimate", "-o", str(tmp_path / "m")]) == 0
+    assert "skipped: trained with --no-estimate" in capsys.readouterr().out
+    manifest = json.loads((tmp_path / "m" / "manifest.json").read_text())
+    assert manifest["models"][0]["training_data"]["estimate"]["status"] == "skipped"

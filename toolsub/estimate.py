@@ -1,0 +1,172 @@
+"""How good is a newly trained model? A grouped, seeded cross-validated estimate.
+
+>>> from toolsub.estimate import cross_validated_estimate, summary_line, warning_line
+>>> estimate = cross_validated_estimate(fitted_scorer, X, y, groups=names, seed=0)
+>>> estimate["auc"], estimate["median_rank"]
+>>> print(summary_line(estimate, "shape")); warning_line(estimate, "shape", "ladle")
+
+``toolsub train`` calls it after the final fit, on the features that fit used (no ESF is
+recomputed), and stores the result in the model's ``training_data`` under
+:data:`ESTIMATE_KEY`, which the model set's manifest already carries; ``toolsub rank`` shows
+it for the action it ranks.
+
+The procedure, chosen to be cheap (a few fits) and honest about few examples:
+
+- **Groups.** Every object (a cloud, or the readings of one object) is one group, and a group
+  is never split between training and held-out rows.
+- **Folds.** ``K = min(5, suitable groups, unsuitable groups)`` stratified folds: the suitable
+  groups, shuffled with ``seed``, are dealt round-robin to the folds, and so are the
+  unsuitable ones, so every fold holds out at least one of each. With fewer than
+  :data:`MIN_PER_CLASS` groups of either class no estimate is made and the record says so.
+- **Refits.** Each fold fits a fresh scorer of the same class with the same parameters
+  (config, schedule, seed) as the final model, on the fold's training rows.
+- **Measures**, per fold on its held-out rows, by the fold's model: the AUC (the chance that a
+  held-out suitable row scores above a held-out unsuitable one, ties counted half), and each
+  held-out suitable row's *rank among the held-out unsuitable rows* (1 + the number of them
+  scoring at least as high: 1 means above all of them). The record keeps the mean AUC over
+  the folds, the median rank, and the fraction of held-out suitable rows ranked first.
+
+Same inputs and seed, same numbers (the scorers are seeded, the folds too).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+#: The key of the estimate in a ModalityModel's ``training_data`` (and so in the manifest).
+ESTIMATE_KEY = "estimate"
+#: At most this many folds (a fold is one more fit of the network: 2-5 s with "fast").
+MAX_FOLDS = 5
+#: Fewer suitable or unsuitable groups than this: no estimate (a fold's AUC would rest on
+#: one or two objects and the refits on one).
+MIN_PER_CLASS = 3
+#: A mean held-out AUC below this is reported as weak.
+WEAK_AUC = 0.7
+METHOD = "grouped stratified cross-validation"
+
+
+def fold_of_rows(y, groups, seed: int, max_folds: int = MAX_FOLDS) -> np.ndarray | None:
+    """The fold (0..K-1) of every row, or None when there are fewer than
+    :data:`MIN_PER_CLASS` suitable or unsuitable groups. A group is suitable when any of its
+    rows is; all rows of a group share its fold."""
+    y = np.asarray(y).astype(int)
+    groups = np.asarray([str(g) for g in groups])
+    names, inverse = np.unique(groups, return_inverse=True)   # sorted: independent of order
+    suitable = np.zeros(len(names), dtype=bool)
+    np.logical_or.at(suitable, inverse, y == 1)
+    n_good, n_bad = int(suitable.sum()), int((~suitable).sum())
+    if min(n_good, n_bad) < MIN_PER_CLASS:
+        return None
+    folds = min(max_folds, n_good, n_bad)
+    rng = np.random.default_rng(seed)
+    group_fold = np.empty(len(names), dtype=int)
+    for members in (np.flatnonzero(suitable), np.flatnonzero(~suitable)):
+        shuffled = rng.permutation(members)
+        group_fold[shuffled] = np.arange(len(shuffled)) % folds
+    return group_fold[inverse]
+
+
+def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
+                             progress: Callable[[str], None] | None = None) -> dict:
+    """The estimate (a JSON-safe dict) of how ``scorer``'s class and parameters rank unseen
+    objects, refitting a copy per fold on ``X`` (a ``Features`` matrix or an array), ``y``
+    (0/1) and ``groups`` (the object of each row; default: every row its own). ``scorer`` may
+    be fitted or not: only its class and ``get_params()`` are used. ``progress`` gets a line
+    per fold."""
+    y = np.asarray(y).astype(int)
+    groups = np.arange(len(y)) if groups is None else np.asarray(groups)
+    fold = fold_of_rows(y, groups, seed)
+    counts = _group_counts(y, groups)
+    if fold is None:
+        return {"status": "too few examples", "method": METHOD, **counts,
+                "needs": f"at least {MIN_PER_CLASS} suitable and {MIN_PER_CLASS} unsuitable "
+                         f"objects"}
+    params = scorer.get_params(deep=False)
+    aucs, ranks, negatives = [], [], []
+    for k in range(int(fold.max()) + 1):
+        held, kept = np.flatnonzero(fold == k), np.flatnonzero(fold != k)
+        if progress is not None:
+            progress(f"estimate: fold {k + 1} of {int(fold.max()) + 1}")
+        model = type(scorer)(**params).fit(_rows(X, kept), y[kept], groups=groups[kept])
+        scores = np.asarray(model.score(_rows(X, held)), dtype=np.float64)
+        good, bad = scores[y[held] == 1], scores[y[held] == 0]
+        aucs.append(auc(good, bad))
+        ranks.extend(int(1 + (bad >= s).sum()) for s in good)
+        negatives.append(int(len(bad)))
+    ranks = np.array(ranks)
+    auc_mean = float(np.mean(aucs))
+    return {"status": "ok", "method": METHOD, **counts, "folds": len(aucs), "seed": int(seed),
+            "auc": round(auc_mean, 4), "fold_auc": [round(float(a), 4) for a in aucs],
+            "median_rank": float(np.median(ranks)),
+            "ranked_first": round(float(np.mean(ranks == 1)), 4),
+            "held_out_negatives": negatives, "weak_below_auc": WEAK_AUC,
+            "weak": bool(auc_mean < WEAK_AUC)}
+
+
+def auc(good: np.ndarray, bad: np.ndarray) -> float:
+    """The chance that a suitable row scores above an unsuitable one (ties count half): the
+    Mann-Whitney AUC of the two score arrays."""
+    good, bad = np.asarray(good, dtype=float)[:, None], np.asarray(bad, dtype=float)[None, :]
+    return float(((good > bad).sum() + 0.5 * (good == bad).sum()) / (good.size * bad.size))
+
+
+def _rows(X, index):
+    """Rows of a ``Features`` matrix (its kind kept) or of an array."""
+    return X.rows(index) if hasattr(X, "rows") else np.asarray(X)[index]
+
+
+def _group_counts(y, groups) -> dict:
+    """How many rows, suitable objects and unsuitable objects the training data holds."""
+    names = {}
+    for label, group in zip(y, map(str, groups)):
+        names[group] = max(names.get(group, 0), int(label))
+    good = sum(names.values())
+    return {"rows": int(len(y)), "positives": good, "negatives": len(names) - good}
+
+
+# --- words for the user ------------------------------------------------------------------------
+
+def summary_line(estimate: dict | None, modality: str) -> str | None:
+    """One sentence on an estimate (None when there is none to report), e.g. for ``toolsub
+    train``'s last lines and ``toolsub rank``'s notes."""
+    if not isinstance(estimate, dict):
+        return None
+    if estimate.get("status") == "skipped":
+        return f"{modality}: no estimate of quality (skipped: trained with --no-estimate)"
+    if estimate.get("status") != "ok":
+        return (f"{modality}: no estimate of quality: {estimate.get('positives', '?')} suitable "
+                f"and {estimate.get('negatives', '?')} unsuitable objects, "
+                f"{estimate.get('needs', 'too few')} are needed to tell")
+    negatives = estimate.get("held_out_negatives") or []
+    shown = f"{min(negatives)}" if negatives and min(negatives) == max(negatives) else \
+        f"{min(negatives)}-{max(negatives)}" if negatives else "?"
+    return (f"{modality}: cross-validated estimate ({estimate.get('folds')} folds by object, "
+            f"seed {estimate.get('seed')}): AUC {_number(estimate.get('auc'), 2)}; a held-out "
+            f"suitable object ranks {_number(estimate.get('median_rank'), 1)} (median) among "
+            f"{shown} held-out unsuitable {'one' if shown == '1' else 'ones'} (1: above them "
+            f"all), first in {_percent(estimate.get('ranked_first'))}")
+
+
+def warning_line(estimate: dict | None, modality: str, action: str) -> str | None:
+    """One line of warning when the estimate is weak or could not be made, else None."""
+    if not isinstance(estimate, dict) or estimate.get("status") == "skipped":
+        return None
+    if estimate.get("status") != "ok":
+        return (f"the {modality} model of {action!r} has too few training objects to estimate "
+                f"how well it ranks (at least {MIN_PER_CLASS} suitable and {MIN_PER_CLASS} "
+                f"unsuitable): its ranking may be no better than chance")
+    if estimate.get("weak"):
+        return (f"the {modality} model of {action!r} is weak: cross-validated AUC "
+                f"{_number(estimate.get('auc'), 2)} (below {estimate.get('weak_below_auc')}); "
+                f"give it more, or more varied, examples")
+    return None
+
+
+def _number(value, digits: int) -> str:
+    return f"{value:.{digits}f}" if isinstance(value, (int, float)) else "?"
+
+
+def _percent(value) -> str:
+    return f"{100 * value:.0f} %" if isinstance(value, (int, float)) else "?"
