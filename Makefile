@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test test-fast exp1 exp2 exp3 exp1-ablation figures notebooks report bench-esf bench-train bench-sq \
+.PHONY: help setup data test test-fast exp1 exp2 exp3 models exp1-ablation figures notebooks report bench-esf bench-train bench-sq \
 	bench-toolmodel bench-rank bench-stability fuzz clean
 
 help: ## list the targets with what each does
@@ -54,6 +54,9 @@ exp1-ablation: $(EXPDATA) ## which training factor moves a retrained shape netwo
 
 exp3: $(EXPDATA) exp1 exp2 ## experiment 3, combined reasoning on the real objects -> results/exp3/
 	$(EXP) exp3
+
+models: $(EXPDATA) exp3 ## the variant selected for real objects -> data/toolsub-models/ (toolsub rank --models toolsub)
+	$(EXP) models
 
 figures: $(STAMP) ## execute the notebooks on results/ -> results/figures/*.png
 	$(EXP) figures --docs

@@ -487,6 +487,12 @@ def published_dir() -> Path:
     return data_root() / "published"
 
 
+def toolsub_models_dir() -> Path:
+    """The model set of the variant selected for real objects that ``make models`` writes
+    (``toolsub rank --models toolsub``)."""
+    return data_root() / "toolsub-models"
+
+
 def check_modality(modality: str) -> str:
     if modality not in MODALITIES:
         raise ValueError(f"modality must be one of {MODALITIES}, not {modality!r}")

@@ -15,8 +15,9 @@ from toolsub.errors import ToolsubError
 COMMANDS = {"exp1": "toolsub.experiments.exp1", "exp2": "toolsub.experiments.exp2",
             "exp3": "toolsub.experiments.exp3",
             "exp1-ablation": "toolsub.experiments.exp1_ablation",
-            "report": "toolsub.experiments.report", "figures": "toolsub.figures"}
-ARGUMENTS = ("exp3", "report", "figures")
+            "report": "toolsub.experiments.report", "figures": "toolsub.figures",
+            "models": "toolsub.experiments.ship"}
+ARGUMENTS = ("exp3", "report", "figures", "models")
 
 
 def main(argv=None) -> int:

@@ -7,8 +7,13 @@ written by ``python -m toolsub.experiments exp3 --write-sets``); further draws g
 
 Each object gets a shape, a material and a combined score per action from a *source* (a model
 set: :mod:`toolsub.experiments.exp3` scores the objects through ``ToolModel.score``, the path of
-``toolsub rank``). A set is then ranked under four conditions: combined (the tool model's
-shape x material), shape only, material only, and random (seeded uniform scores).
+``toolsub rank``). A set is then ranked under the paper's four conditions: combined (the tool
+model's shape x material), shape only, material only, and random (seeded uniform scores); and,
+beyond the paper, under the other fusions of :mod:`toolsub.fusion` (``soft``: shape x (1/2 +
+1/2 material); ``calibrated``: Platt-calibrated shape x material) and with an oracle material
+score (1 where the object's true material suits the action by the action table, else 0):
+``oracle-combined`` (shape x oracle) and ``oracle-material`` (the oracle alone), which bound
+what any material channel that follows the table could do.
 """
 
 from __future__ import annotations
@@ -21,7 +26,13 @@ import pandas as pd
 from toolsub.actions import ACTIONS
 from toolsub.metrics import SubstitutionSet, draw_sets, set_metrics
 
-CONDITIONS = ("combined", "shape", "material", "random")
+#: The paper's conditions (its Table I, its statistics).
+PAPER_CONDITIONS = ("combined", "shape", "material", "random")
+#: Every condition, and the column of the object scores it ranks by (random: drawn).
+CONDITION_COLUMNS = {"combined": "score", "shape": "shape", "material": "material",
+                     "random": None, "soft": "soft", "calibrated": "calibrated",
+                     "oracle-combined": "oracle_combined", "oracle-material": "oracle"}
+CONDITIONS = tuple(CONDITION_COLUMNS)
 SETS_SEED = 2020
 SETS_FILE = "exp3_sets.csv"
 
@@ -60,22 +71,26 @@ def committed_sets() -> pd.DataFrame:
 def evaluate_sets(sets: list[SubstitutionSet], index: int, object_scores: pd.DataFrame,
                   ) -> pd.DataFrame:
     """Metrics of every set under every condition, for each (protocol, method, seed) of
-    ``object_scores`` (columns protocol, method, seed, action, item, shape, material, and
-    score: the tool model's combined score)."""
+    ``object_scores`` (columns protocol, method, seed, action, item, and the column of each
+    condition of :data:`CONDITION_COLUMNS` that is there; ``score`` is the tool model's
+    combined score)."""
     rows = []
-    keyed = object_scores.set_index(["protocol", "method", "seed", "action", "item"])
-    for (protocol, method, seed), _ in object_scores.groupby(["protocol", "method", "seed"]):
+    conditions = [c for c, column in CONDITION_COLUMNS.items()
+                  if column is None or column in object_scores.columns]
+    for (protocol, method, seed), part in object_scores.groupby(["protocol", "method", "seed"]):
+        where = {key: i for i, key in enumerate(zip(part["action"], part["item"]))}
+        values = {c: part[CONDITION_COLUMNS[c]].to_numpy(float) for c in conditions
+                  if CONDITION_COLUMNS[c] is not None}
         for s in sets:
-            block = keyed.loc[[(protocol, method, seed, s.action, m) for m in s.members]]
+            picked = [where[(s.action, m)] for m in s.members]
             rng = np.random.default_rng([SETS_SEED, index, ACTIONS.index(s.action), s.index,
                                          int(seed)])
-            by_condition = {"combined": block["score"].to_numpy(float),
-                            "shape": block["shape"].to_numpy(float),
-                            "material": block["material"].to_numpy(float),
-                            "random": rng.uniform(size=len(s.members))}
-            for condition in CONDITIONS:
+            drawn = rng.uniform(size=len(s.members))
+            for condition in conditions:
+                scores = drawn if CONDITION_COLUMNS[condition] is None else \
+                    values[condition][picked]
                 rows.append({"draw": index, "protocol": protocol, "method": method,
                              "seed": int(seed), "action": s.action, "set": s.index,
                              "correct": s.correct, "condition": condition,
-                             **set_metrics(by_condition[condition], s.correct_position)})
+                             **set_metrics(scores, s.correct_position)})
     return pd.DataFrame(rows)

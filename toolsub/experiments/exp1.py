@@ -9,8 +9,9 @@ Writes ``results/exp1/``: ``scores.csv`` (protocol, method, seed, action, item, 
 ``timing.csv`` (seconds per object), ``anova.csv``, ``posthoc.csv``, ``tukey.csv``,
 ``significant.csv`` (post-hoc differences at p < 0.01), ``superquadric_features.csv``,
 ``features/`` (toolsub's stable ESF of the clouds and their simulated views),
-``views_scores.csv`` and ``views_summary.csv`` (every ESF method scoring simulated views of the
-30 test objects), ``models/`` (the fitted scorers, for experiment 3) and ``run.json``. Cells
+``views_scores.csv`` and ``views_summary.csv`` (every ESF or descriptor method scoring simulated
+views of the 30 test objects: ``input`` = ``view``, cameras on a sphere, or ``view-above``, as
+the real scans were taken), ``models/`` (the fitted scorers, for experiment 3) and ``run.json``. Cells
 are cached in ``results/exp1/cells/``, keyed by their code: a second run computes nothing.
 """
 
@@ -60,21 +61,23 @@ def sq_cells(settings: Settings, seeds, data: str, code: str) -> list[Cell]:
         for i in range(0, len(names), SQ_CHUNK)]
 
 
-def view_cells(settings: Settings, data: str, out, code: str) -> list[Cell]:
-    """Stable-ESF cells of every training and test cloud, with their simulated views."""
+def view_cells(settings: Settings, data: str, out, code: str, bank: str) -> list[Cell]:
+    """Feature cells of one bank (:data:`robust.BANKS`): every training and test cloud, with
+    its simulated views."""
     names = set(datasets.shape_test_objects().objects)
     for action in ACTIONS:
         names.update(datasets.shape_train(action).objects)
-    return robust.feature_cells(names, data, out / "features", settings.quick, code=code)
+    return robust.feature_cells(names, data, out / "features", settings.quick, code=code,
+                                bank=bank)
 
 
-def grid(settings: Settings, chosen, data: str, out, sq_table, feature_files,
+def grid(settings: Settings, chosen, data: str, out, sq_table, feature_files: dict,
          code: str) -> list[Cell]:
     """Every method cell: protocol x action x method x the method's seeds."""
     sq_digest = digest(sq_table.read_bytes()) if sq_table.is_file() else None
     released = datasets.data_root() / "published" / "manifest.json"
     released_sha = sha256_file(released) if released.is_file() else None
-    features = {"features": list(feature_files)} if feature_files else {}
+    features = {shape.BANK_PARAMS[bank]: list(files) for bank, files in feature_files.items()}
     cells = []
     for protocol in shape.PROTOCOLS:
         for action in ACTIONS:
@@ -84,6 +87,8 @@ def grid(settings: Settings, chosen, data: str, out, sq_table, feature_files,
                     "data_sha": digest(train.features, train.labels, *train.objects),
                     "test_sha": digest(test.features, test.labels, *test.objects)}
             for method in chosen:
+                if protocol not in method.protocols:
+                    continue
                 if settings.quick and protocol == "paper" and method.configs:
                     continue  # QUICK: the trained networks' code paths, on one protocol
                 params = dict(base)
@@ -147,12 +152,15 @@ def main(settings: Settings | None = None) -> None:
             fits = run_grid(sq_cells(settings, sq_seeds, data, code), shape.work, out / "cells",
                             settings, stage="superquadric fits")
             write_frame(fits.sort_values("name"), sq_table)
-    feature_files = []
-    if any(m.uses_stable_esf for m in chosen):
-        with watch("stable ESF and views"):
-            cells = view_cells(settings, data, out, code)
-            run_grid(cells, shape.work, out / "cells", settings, stage="stable ESF and views")
-            feature_files = [c.params["file"] for c in cells]
+    feature_files = {}
+    if any(m.shape_input != "superquadric" for m in chosen):
+        # Every ESF or descriptor method scores both banks' views of the test objects.
+        for bank, stage in (("sphere", "stable ESF and views"),
+                            ("above", "descriptors and views from above")):
+            with watch(stage):
+                cells = view_cells(settings, data, out, code, bank)
+                run_grid(cells, shape.work, out / "cells", settings, stage=stage)
+                feature_files[bank] = [c.params["file"] for c in cells]
     with watch("training and scoring"):
         cells = grid(settings, chosen, data, out, sq_table, feature_files, code)
         frame = run_grid(cells, shape.work, out / "cells", settings, stage="experiment 1")
@@ -172,17 +180,19 @@ def main(settings: Settings | None = None) -> None:
 
 def write_tables(frame: pd.DataFrame, out, seconds: dict[str, float]) -> pd.DataFrame:
     """The results files of experiment 1 from its cells' rows; returns the summary."""
-    is_view = frame["input"].eq("view")
+    is_view = frame["input"].ne("complete")
     views, frame = frame[is_view], frame[~is_view]
     scores = frame[SCORE_COLUMNS].sort_values(["protocol", "method", "action", "seed", "item"])
     write_frame(scores, out / "scores.csv")
     summary = accuracy_summary(scores)
     write_frame(summary, out / "summary.csv")
     if len(views):
-        views = views[SCORE_COLUMNS + ["view"]].astype({"view": int}).sort_values(
-            ["protocol", "method", "action", "seed", "item", "view"])
+        views = views[SCORE_COLUMNS + ["input", "view"]].astype({"view": int}).sort_values(
+            ["input", "protocol", "method", "action", "seed", "item", "view"])
         write_frame(views, out / "views_scores.csv")
-        write_frame(accuracy_summary(views), out / "views_summary.csv")
+        write_frame(pd.concat([accuracy_summary(part).assign(input=kind)
+                               for kind, part in views.groupby("input")], ignore_index=True),
+                    out / "views_summary.csv")
     write_frame(timing_summary(frame, seconds), out / "timing.csv")
     write_statistics(accuracy_statistics(scores), out)
     return summary

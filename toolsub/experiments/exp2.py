@@ -59,8 +59,10 @@ def grid(settings: Settings, chosen, data: str, out, code: str) -> list[Cell]:
                                                  "released_sha": released_sha}, code=code)
                       for a in ACTIONS]
             continue
-        config, schedule = network_config(method.config("material"), settings)
-        trained = {**base, "config": config_to_dict(config), "schedule": schedule}
+        trained = dict(base)
+        if "material" in method.configs:  # a network (the chemometric classifier has none)
+            config, schedule = network_config(method.config("material"), settings)
+            trained.update(config=config_to_dict(config), schedule=schedule)
         for seed in method.seeds(seeds):
             for fold in folds:
                 for action in ((None,) if method.all_actions else ACTIONS):
@@ -68,9 +70,10 @@ def grid(settings: Settings, chosen, data: str, out, code: str) -> list[Cell]:
                     if action is not None:
                         params["action"] = action
                     cell = Cell("exp2", method.name, params, code=code)
-                    if method.saves_model and action is not None and fold in (0, -1):
+                    if method.saves_model and fold in (0, -1):
+                        # A classifier's one fit serves every action: saved once, as "all".
                         cell = with_model(cell, out / "models",
-                                          f"{method.name}-{action}-seed{seed}")
+                                          f"{method.name}-{action or 'all'}-seed{seed}")
                     cells.append(cell)
     return cells
 

@@ -11,8 +11,18 @@ was trained on. The real objects are :class:`~toolsub.toolmodel.Candidate` s (th
 the authors' ESF rows, and their SCiO readings) scored by ``ToolModel.score``: the path of
 ``toolsub rank``, so these numbers measure what users run.
 
+Every declared source (``toolsub/resources/exp3_sources.csv``) is shown under every fusion
+and the variant for real objects is selected on training-side data only
+(:mod:`toolsub.experiments.selection`); what decides the ranking is taken apart by
+:mod:`toolsub.experiments.decomposition`; the real scans are set beside the simulated views by
+:mod:`toolsub.experiments.scans`.
+
 Writes ``results/exp3/``: ``scores.csv`` (per object: protocol = shape features, method =
-source, seed, action, item, label, and the shape, material and combined scores),
+source, seed, action, item, label, the shape, material and combined scores, the other
+fusions' scores and the oracle material), ``criterion.csv`` and ``platt.csv`` (training side),
+``variants.csv`` (every source x fusion, selected and best in hindsight marked),
+``decomposition.csv``, ``decomposition_actions.csv``, ``ground_truth_materials.csv``,
+``material_real.csv``, ``object_failures.csv``, ``scan_statistics.csv``,
 ``set_metrics.csv`` (rank, hit@1, hit@5 per set and condition, every draw), ``sets.csv``,
 ``summary.csv`` (Table I: draw 0 and the spread over the extra draws, the paper beside it),
 ``anova.csv``, ``posthoc.csv``, ``tukey.csv``, ``significant.csv`` (conditions compared within
@@ -33,12 +43,13 @@ import pandas as pd
 from toolsub import datasets, published, stats
 from toolsub.actions import ACTIONS
 from toolsub.errors import MissingDataError
-from toolsub.experiments import combined, methods, robust
+from toolsub.experiments import combined, decomposition, methods, robust, scans, selection
 from toolsub.experiments.fingerprint import ExperimentCode, write_run
+from toolsub.experiments.material import material_step
 from toolsub.experiments.runner import Stopwatch, read_model_index, run_record, write_frame
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import write_statistics
-from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, EsfStep, MemoisedEsfStep
+from toolsub.features.steps import SCIO_WAVELENGTHS, EsfStep, MemoisedStep
 from toolsub.io.files import write_atomically
 from toolsub.io.ply import read_points
 from toolsub.modelset import ModelSet
@@ -57,41 +68,72 @@ FEATURE_VARIANTS = {"authors-esf": 0, "toolsub-esf": 1, "toolsub-esf-stable": No
 
 # --- the sources as model sets ---------------------------------------------------------------
 
-def native_shape_step(method: methods.Method, quick: bool) -> EsfStep:
-    """The ESF step a shape method's scorer was trained on."""
-    if method.uses_stable_esf:
-        return robust.QUICK_STEP if quick else robust.STABLE_STEP
-    return EsfStep(seed=0, draws=1)
+def native_shape_step(method: methods.Method, quick: bool):
+    """The feature step a shape method's scorer was trained on."""
+    if method.shape_input in ("authors-esf", "superquadric"):
+        return EsfStep(seed=0, draws=1)
+    return robust.shape_step(method, quick)
+
+
+def source_features(source: methods.Source) -> str:
+    """The protocol (shape features) a source is judged at: the authors' ESF rows for a shape
+    scorer trained on them, else toolsub's own features of the clouds."""
+    return "authors-esf" if methods.get(source.shape).shape_input == "authors-esf" \
+        else "toolsub-esf-stable"
+
+
+def feature_variants(source: methods.Source) -> dict[str, int | None]:
+    """The protocols a source is scored at: all of :data:`FEATURE_VARIANTS` for the ESF
+    scorers of the paper's layout, its own features alone for the real-object methods."""
+    method = methods.get(source.shape)
+    if method.protocols == ("clean",) or method.shape_input == "descriptors+above":
+        return {"toolsub-esf-stable": None}
+    return FEATURE_VARIANTS
 
 
 def model_sets(settings: Settings) -> dict[tuple[str, int], ModelSet]:
     """Per (source, seed), the source's model set; sources whose models are not all there
     (a method left out by METHODS) are skipped."""
     released = published.model_set()
+    index = model_indexes(settings)
+    out = {}
+    for source in methods.sources():
+        for seed in (settings.seeds if source.seeded else (0,)):
+            models = source_model_set(source, seed, released, index, settings.quick)
+            if models is not None:
+                out[source.name, seed] = models
+    if not any(methods.source(name).seeded for name, _ in out):
+        raise MissingDataError(f"no seed has a complete trained source in {settings.results}: "
+                               f"run `make exp1 exp2`")
+    return out
+
+
+def source_model_set(source: methods.Source, seed: int, released: ModelSet, index: dict,
+                     quick: bool = False, fusions: dict | None = None) -> ModelSet | None:
+    """One source's model set at ``seed`` (None if a model is missing): its shape scorers of
+    experiment 1 and material scorers of experiment 2 (``index``: their model indexes), each
+    with its feature step; ``fusions`` per action (the paper's product by default)."""
+    models = []
+    for action in ACTIONS:
+        shape = _modality(methods.get(source.shape), "shape", action, seed, released,
+                          index["exp1"], quick)
+        material = _modality(methods.get(source.material), "material", action, seed,
+                             released, index["exp2"], quick)
+        if shape is None or material is None:
+            return None
+        models.append(ToolModel(action, shape, material, (fusions or {}).get(action)))
+    return ModelSet(models, name=f"{source.name} seed {seed}")
+
+
+def model_indexes(settings: Settings) -> dict[str, dict]:
+    """The model indexes of experiments 1 and 2 (refused when either is missing)."""
     index = {"exp1": read_model_index(settings.results / "exp1" / "models"),
              "exp2": read_model_index(settings.results / "exp2" / "models")}
     if not index["exp1"] or not index["exp2"]:
         raise MissingDataError(f"{settings.results}/exp1/models/index.json or "
                                f"{settings.results}/exp2/models/index.json is missing: run "
                                f"`make exp1 exp2` first")
-    out = {}
-    for source in methods.sources():
-        for seed in (settings.seeds if source.seeded else (0,)):
-            models = []
-            for action in ACTIONS:
-                shape = _modality(methods.get(source.shape), "shape", action, seed, released,
-                                  index["exp1"], settings.quick)
-                material = _modality(methods.get(source.material), "material", action, seed,
-                                     released, index["exp2"], settings.quick)
-                if shape is None or material is None:
-                    break
-                models.append(ToolModel(action, shape, material))
-            else:
-                out[source.name, seed] = ModelSet(models, name=f"{source.name} seed {seed}")
-    if not any(methods.source(name).seeded for name, _ in out):
-        raise MissingDataError(f"no seed has a complete trained source in {settings.results}: "
-                               f"run `make exp1 exp2`")
-    return out
+    return index
 
 
 def _modality(method: methods.Method, modality: str, action: str, seed: int,
@@ -99,13 +141,14 @@ def _modality(method: methods.Method, modality: str, action: str, seed: int,
     if method.released:
         return getattr(released[action], modality)
     stem = f"{method.name}-clean-{action}-seed{seed}" if modality == "shape" else \
-        f"{method.name}-{action}-seed{seed}"
+        f"{method.name}-{'all' if method.all_actions else action}-seed{seed}"
     path = index.get(stem)
     if path is None or not path.is_file():
         return None
     step = native_shape_step(method, quick) if modality == "shape" else \
-        DerivativeStep(SCIO_WAVELENGTHS)
-    return ModalityModel(load_scorer(path), step)
+        material_step(method, SCIO_WAVELENGTHS)
+    scorer = load_scorer(path)
+    return ModalityModel(scorer.for_action(action) if method.all_actions else scorer, step)
 
 
 # --- scoring the real objects ----------------------------------------------------------------
@@ -120,33 +163,78 @@ def candidates(real, variant: str) -> list[Candidate]:
             for n, p, s in zip(real.names, real.cloud_paths, real.spectra)]
 
 
-def _variant_model(model: ToolModel, draws: int | None, quick: bool, memo: dict) -> ToolModel:
+def _variant_model(model: ToolModel, method: methods.Method, draws: int | None, quick: bool,
+                   memo: dict) -> ToolModel:
     """``model`` with its shape step set for a feature variant (rows remembered in ``memo``
     across the many models that score the same clouds)."""
     if draws == 0:
         return model  # the candidates carry the authors' ESF rows: no step runs
-    stable = robust.QUICK_STEP if quick else robust.STABLE_STEP
-    step = MemoisedEsfStep(seed=model.shape.step.seed, draws=draws or stable.draws, memo=memo)
-    return ToolModel(model.action, ModalityModel(model.shape.scorer, step,
+    if method.shape_input == "descriptors+above":
+        step = native_shape_step(method, quick)
+    else:
+        stable = robust.QUICK_STEP if quick else robust.STABLE_STEP
+        step = EsfStep(seed=model.shape.step.seed, draws=draws or stable.draws)
+    return ToolModel(model.action, ModalityModel(model.shape.scorer, MemoisedStep(step, memo),
                                                  model.shape.training_data), model.material)
 
 
-def object_scores(real, sets: dict[tuple[str, int], ModelSet], quick: bool = False
-                  ) -> pd.DataFrame:
+def object_scores(real, sets: dict[tuple[str, int], ModelSet], platt: pd.DataFrame | None,
+                  quick: bool = False) -> pd.DataFrame:
     """Shape, material and combined score of every real object, per feature variant, source,
-    seed and action, each from ``ToolModel.score``."""
+    seed and action, each from ``ToolModel.score``; beside them the other fusions' scores
+    (:mod:`toolsub.fusion`) and the oracle material (1 where the true material suits)."""
     frames, memo = [], {}
     pools = {v: candidates(real, v) for v in FEATURE_VARIANTS}
-    for (source, seed), models in sets.items():
+    materials_of = dict(zip(real.names, real.materials))
+    for (name, seed), models in sets.items():
+        source = methods.source(name)
+        shape_method = methods.get(source.shape)
         for action in models.actions:
             labels = [int(action in acts) for acts in real.actions]
-            for variant, draws in FEATURE_VARIANTS.items():
-                scored = _variant_model(models[action], draws, quick, memo).score(
-                    pools[variant], n_jobs=-1)
-                frames.append(pd.DataFrame({
-                    "protocol": variant, "method": source, "seed": seed, "action": action,
+            oracle = decomposition.oracle_column(real.names, [action] * len(real.names),
+                                                 materials_of)
+            for variant, draws in feature_variants(source).items():
+                scored = _variant_model(models[action], shape_method, draws, quick,
+                                        memo).score(pools[variant], n_jobs=-1)
+                frame = pd.DataFrame({
+                    "protocol": variant, "method": name, "seed": seed, "action": action,
                     "item": scored.names, "label": labels, "shape": scored.shape,
-                    "material": scored.material, "score": scored.combined}))
+                    "material": scored.material, "score": scored.combined, "oracle": oracle,
+                    "oracle_combined": scored.shape * oracle})
+                for kind in ("soft", "calibrated"):
+                    fusion = selection.fusion_for(kind, platt, source.shape,
+                                                  seed if shape_method.seeded else 0, action)
+                    frame[kind] = fusion.combine(scored.shape, scored.material)[0]
+                frames.append(frame)
+    return pd.concat(frames, ignore_index=True)
+
+
+def material_scores(real, settings: Settings) -> pd.DataFrame:
+    """Every material method's scores of the 30 real readings, per seed and action (its
+    models as experiment 2 saved them, the released networks as released), with the
+    oracle, and the predicted material of the classifiers."""
+    released = published.model_set()
+    index = model_indexes(settings)["exp2"]
+    materials_of = dict(zip(real.names, real.materials))
+    candidates_ = [Candidate(n, spectrum=s, wavelengths=real.wavelengths)
+                   for n, s in zip(real.names, real.spectra)]
+    frames = []
+    for method in methods.for_experiment("exp2"):
+        for seed in method.seeds(settings.seeds):
+            for action in ACTIONS:
+                part = _modality(method, "material", action, seed, released, index,
+                                 settings.quick)
+                if part is None:
+                    break
+                scored = ToolModel(action, material=part).score(candidates_)
+                predicted = part.scorer.predict_material(
+                    part.step(real.spectra, real.wavelengths)) if method.all_actions else None
+                frames.append(pd.DataFrame({
+                    "method": method.name, "seed": seed, "action": action, "item": real.names,
+                    "material": scored.material, "true": real.materials,
+                    "predicted": predicted if predicted is not None else [None] * len(real.names),
+                    "oracle": decomposition.oracle_column(real.names, [action] * len(real.names),
+                                                          materials_of)}))
     return pd.concat(frames, ignore_index=True)
 
 
@@ -180,8 +268,10 @@ def table_one(metrics: pd.DataFrame) -> pd.DataFrame:
 
 
 def statistics(metrics: pd.DataFrame) -> dict[str, pd.DataFrame]:
-    """Draw 0, for each protocol x method: the four conditions compared over the 36 sets."""
-    first = metrics[metrics["draw"] == 0].copy()
+    """Draw 0, for each protocol x method: the paper's four conditions compared over the 36
+    sets."""
+    first = metrics[(metrics["draw"] == 0) &
+                    metrics["condition"].isin(combined.PAPER_CONDITIONS)].copy()
     first["subject"] = first["action"] + ":" + first["set"].astype(str)
     out = {"anova": [], "posthoc": [], "tukey": []}
     for (protocol, method), part in first.groupby(["protocol", "method"]):
@@ -204,8 +294,8 @@ def paper_pipeline() -> tuple[str, str]:
 def compared_sources() -> list[tuple[str, str]]:
     """(features, source) pairs compared with one another: the paper's pipeline, and every
     compared source of the registry on toolsub's stable ESF."""
-    return [paper_pipeline()] + [("toolsub-esf-stable", s.name) for s in methods.sources()
-                               if s.compared]
+    return [paper_pipeline()] + [(source_features(s), s.name) for s in methods.sources()
+                                 if s.compared and not s.paper]
 
 
 def source_comparison(metrics: pd.DataFrame) -> pd.DataFrame:
@@ -266,6 +356,14 @@ def write_sets() -> None:
     print(f"wrote {target}: {frame.groupby(['action', 'set']).ngroups} sets")
 
 
+def _exp1_views(settings: Settings) -> pd.DataFrame:
+    """Experiment 1's scores of its test objects' simulated views (the criterion's data)."""
+    path = settings.results / "exp1" / "views_scores.csv"
+    if not path.is_file():
+        raise MissingDataError(f"{path} is missing: run `make exp1` first")
+    return pd.read_csv(path)
+
+
 def _inputs_code(settings: Settings) -> dict:
     """The code fingerprints of the experiment-1 and -2 runs whose models this run reads."""
     out = {}
@@ -288,9 +386,15 @@ def main(settings: Settings | None = None, argv=None) -> None:
     out = settings.results / "exp3"
     watch = Stopwatch()
     real = datasets.real_objects()
+    with watch("the training-side criterion"):
+        views = _exp1_views(settings)
+        crit = selection.criterion(views)
+        platt = selection.platt_table(views)
+        write_frame(crit, out / "criterion.csv")
+        write_frame(platt, out / "platt.csv")
     with watch("features and scores"):
         sources = model_sets(settings)
-        scores = object_scores(real, sources, settings.quick)
+        scores = object_scores(real, sources, platt, settings.quick)
         write_frame(scores, out / "scores.csv")
     with watch("sets and metrics"):
         first, sets_source = table_sets(real)
@@ -303,6 +407,21 @@ def main(settings: Settings | None = None, argv=None) -> None:
         write_frame(metrics, out / "set_metrics.csv")
         summary = table_one(metrics)
         write_frame(summary, out / "summary.csv")
+    with watch("variants and decomposition"):
+        features = {s.name: source_features(s) for s in methods.sources()}
+        variants = selection.variants_table(metrics, crit, features)
+        write_frame(variants, out / "variants.csv")
+        overall, per_action = decomposition.decomposition(metrics, features)
+        write_frame(overall, out / "decomposition.csv")
+        write_frame(per_action, out / "decomposition_actions.csv")
+        write_frame(decomposition.ground_truth_materials(real), out / "ground_truth_materials.csv")
+        write_frame(decomposition.material_accuracy(material_scores(real, settings)),
+                    out / "material_real.csv")
+        chosen = variants.loc[variants["selected"], "source"]
+        shown = [paper_pipeline()] + [(features[c], c) for c in chosen.unique()]
+        write_frame(decomposition.object_failures(metrics, scores, shown),
+                    out / "object_failures.csv")
+        write_frame(scans.scan_statistics(real, settings.quick), out / "scan_statistics.csv")
     with watch("statistics and thumbnails"):
         write_statistics(statistics(metrics), out)
         write_frame(source_comparison(metrics), out / "sources_posthoc.csv")
@@ -315,7 +434,6 @@ def main(settings: Settings | None = None, argv=None) -> None:
         "inputs_code": _inputs_code(settings),
         "sources": sorted(f"{name} seed {seed}" for name, seed in sources)},
         code=driver_code), out / "run.json")
-    shown = summary[summary["protocol"] == paper_pipeline()[0]]
-    print(shown[["method", "condition", "rank", "hit@1", "hit@5", "hit@1_draws_mean",
-                 "paper_hit@1"]].to_string(index=False))
+    print(variants[["source", "fusion", "criterion_hit@1", "hit@1", "hit@5", "rank",
+                    "selected", "hindsight"]].to_string(index=False))
     print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")

@@ -108,9 +108,9 @@ def work(cell) -> pd.DataFrame:
         if method.released:
             return _published(cell.method, p)
         train, test = split(p)
-        x_train = Features("spectrum-derivative",
-                           first_derivative(train.spectra, train.wavelengths))
-        x_test = Features("spectrum-derivative", first_derivative(test.spectra, test.wavelengths))
+        step = material_step(method, train.wavelengths)
+        x_train = step(train.spectra, train.wavelengths)
+        x_test = step(test.spectra, test.wavelengths)
         table = default_table()
         start = time.perf_counter()
         if method.all_actions:
@@ -118,7 +118,7 @@ def work(cell) -> pd.DataFrame:
         action = p["action"]
         y_train = np.isin(train.materials, list(table.suits[action])).astype(int)
         y_test = np.isin(test.materials, list(table.suits[action])).astype(int)
-        scorer = method.build("material", _config(p), p["schedule"], p["seed"])
+        scorer = method.build("material", _config(p), p.get("schedule", "fast"), p["seed"])
         scorer.fit(x_train, y_train, groups=train.objects)
         fit_seconds = time.perf_counter() - start
         release_tensorflow()
@@ -134,6 +134,17 @@ def work(cell) -> pd.DataFrame:
                       fit_seconds=fit_seconds, score_seconds_per_object=per_object)
 
 
+def material_step(method, wavelengths):
+    """The feature step of a material method on a wavelength grid: its declared step
+    (``Method.material_step``), else the first derivative as the paper's networks take it."""
+    from toolsub.features.steps import DerivativeStep, step_from_meta
+
+    if method.material_step is None:
+        return DerivativeStep(np.asarray(wavelengths, dtype=np.float64))
+    return step_from_meta({**method.material_step,
+                           "wavelengths": [float(w) for w in wavelengths]})
+
+
 def _items(readings) -> list[str]:
     # The 58 experiment-2 readings are one per object: the object names the items.
     return list(readings.objects)
@@ -142,15 +153,19 @@ def _items(readings) -> list[str]:
 def _config(p: dict):
     from toolsub.models.config import config_from_dict
 
-    return config_from_dict(p["config"])
+    return config_from_dict(p["config"]) if "config" in p else None
 
 
 def _classifier(method, p, train, test, x_train, x_test, table, start) -> pd.DataFrame:
     frames = []
-    classifier = method.build("material", _config(p), p["schedule"], p["seed"])
+    classifier = method.build("material", _config(p), p.get("schedule", "fast"), p["seed"])
     classifier.fit(x_train, None, groups=train.objects, materials=train.materials)
     fit_seconds = time.perf_counter() - start
     release_tensorflow()
+    if p.get("model"):
+        Path(p["model"]).parent.mkdir(parents=True, exist_ok=True)
+        classifier.save(p["model"], meta={"action": classifier.action_,
+                                          "protocol": p["protocol"], "fold": p.get("fold")})
     probabilities = classifier.probabilities(x_test)
     predicted = np.array(classifier.materials_)[probabilities.argmax(axis=1)]
     for action in ACTIONS:

@@ -28,9 +28,14 @@ from toolsub.models.config import (MATERIAL_DUAL, MATERIAL_MULTICLASS, MATERIAL_
                                    SHAPE_DUAL, SHAPE_SIMPLE)
 
 #: What a shape method trains and scores on (experiment 1): the authors' ESF rows, toolsub's
-#: stable ESF of the clouds, the same with each training object's simulated views, or
-#: superquadric parameters of the clouds.
-SHAPE_INPUTS = ("authors-esf", "stable-esf", "stable-esf+views", "superquadric")
+#: stable ESF of the clouds, the same with each training object's simulated views (cameras
+#: anywhere on a sphere, or above a table as the real scans were taken), toolsub's descriptor
+#: blocks (``descriptors``) with views from above, or superquadric parameters of the clouds.
+SHAPE_INPUTS = ("authors-esf", "stable-esf", "stable-esf+views", "stable-esf+above",
+                "descriptors+above", "superquadric")
+#: The view kind each shape input trains on (None: the complete clouds only).
+INPUT_VIEWS = {"stable-esf+views": "sphere", "stable-esf+above": "above",
+               "descriptors+above": "above"}
 
 SHAPE, MATERIAL = "shape", "material"
 EXP1, EXP2 = "exp1", "exp2"
@@ -65,13 +70,22 @@ class Method:
     paper_as: str | None = None
     #: One scorer for all actions (a material classifier, read through the action table).
     all_actions: bool = False
+    #: With ``shape_input="descriptors+above"``: the descriptor blocks, in
+    #: :mod:`toolsub.features.descriptors`' order.
+    descriptors: tuple[str, ...] = ()
+    #: A material method's feature step as saved in a manifest (None: the first derivative,
+    #: as the paper's networks).
+    material_step: Mapping | None = None
+    #: The experiment-1 protocols it runs under (the real-object methods: the clean one).
+    protocols: tuple[str, ...] = ("paper", "clean")
 
     def __post_init__(self):
         if self.shape_input not in SHAPE_INPUTS:
             raise ToolsubError(f"method {self.name!r}: shape_input {self.shape_input!r} is "
                                f"not one of {', '.join(SHAPE_INPUTS)}")
-        if not self.released and not self.configs and self.factory is None:
-            raise ToolsubError(f"method {self.name!r} has neither a factory nor is released")
+        if (self.shape_input == "descriptors+above") != bool(self.descriptors):
+            raise ToolsubError(f"method {self.name!r}: descriptors go with shape_input "
+                               f"'descriptors+above' and only with it")
         object.__setattr__(self, "configs", MappingProxyType(dict(self.configs)))
 
     @property
@@ -81,11 +95,16 @@ class Method:
 
     @property
     def uses_views(self) -> bool:
-        return self.shape_input == "stable-esf+views"
+        return self.shape_input in INPUT_VIEWS
+
+    @property
+    def views(self) -> str | None:
+        """The kind of simulated views it trains on ("sphere", "above"), None for none."""
+        return INPUT_VIEWS.get(self.shape_input)
 
     @property
     def uses_stable_esf(self) -> bool:
-        return self.shape_input in ("stable-esf", "stable-esf+views")
+        return self.shape_input in ("stable-esf", "stable-esf+views", "stable-esf+above")
 
     def config(self, modality: str):
         try:
@@ -120,6 +139,9 @@ class Source:
     compared: bool = False
     #: The paper's own pipeline (on the authors' ESF rows): what the paper's numbers measure.
     paper: bool = False
+    #: May be selected as the project's variant for real objects (a toolsub-trained shape
+    #: scorer; chosen on training-side data, see :mod:`toolsub.experiments.selection`).
+    candidate: bool = False
 
     @property
     def seeded(self) -> bool:
@@ -151,6 +173,27 @@ def _superquadric(config, schedule: str, seed: int):
     from toolsub.models import SuperquadricScorer
 
     return SuperquadricScorer()
+
+
+def _chemometric(config, schedule: str, seed: int):
+    from toolsub.actions import ACTIONS
+    from toolsub.models import ChemometricScorer
+
+    return ChemometricScorer(ACTIONS[0], C=CHEMOMETRIC_C, random_state=seed)
+
+
+#: The chemometric classifier's chain and C: chosen by grouped cross-validation over the
+#: experiment-2 training readings without the 58 test readings (``python
+#: benchmarks/chemometric_choice.py``; there only foam and plastic remain, so the choice is
+#: weak evidence: docs/experiments.md).
+CHEMOMETRIC_CHAIN = ({"name": "snv"}, {"name": "sg1", "window": 11, "polyorder": 2})
+CHEMOMETRIC_C = 1.0
+
+
+def _neighbours(config, schedule: str, seed: int):
+    from toolsub.models import NeighbourScorer
+
+    return NeighbourScorer(k=3)
 
 
 # --- the registry -------------------------------------------------------------------------
@@ -249,12 +292,17 @@ for _method in (
            (EXP1, EXP2), seeded=False, paper=True, paper_as="dual"),
     Method("simple", "Simple NN", "tab:orange", (SHAPE, MATERIAL), (EXP1, EXP2), seeded=True,
            paper=True, factory=_simple,
-           configs={SHAPE: SHAPE_SIMPLE, MATERIAL: MATERIAL_SIMPLE}),
+           configs={SHAPE: SHAPE_SIMPLE, MATERIAL: MATERIAL_SIMPLE}, saves_model=True),
     Method("superquadric", "Superquadrics (Abelha et al.)", "tab:green", (SHAPE,), (EXP1,),
            seeded=False, paper=True, factory=_superquadric, shape_input="superquadric"),
     Method("multiclass", "Multi-class classifier (Erickson et al.)", "tab:red", (MATERIAL,),
            (EXP2,), seeded=True, paper=True, factory=_multiclass,
-           configs={MATERIAL: MATERIAL_MULTICLASS}, all_actions=True),
+           configs={MATERIAL: MATERIAL_MULTICLASS}, all_actions=True, saves_model=True),
+    Method("chemometric", "Chemometric classifier: SNV + Savitzky-Golay, logistic regression "
+           "(toolsub)", "tab:cyan", (MATERIAL,), (EXP2,), seeded=False, paper=False,
+           factory=_chemometric, all_actions=True, saves_model=True,
+           material_step={"kind": "spectrum-chemometric:snv+sg1(w=11,p=2)",
+                          "chain": list(CHEMOMETRIC_CHAIN)}),
     Method("dual+stable", "Dual NN, stable ESF (toolsub)", "tab:cyan", (SHAPE,), (EXP1,),
            seeded=True, paper=False, factory=_dual, configs={SHAPE: SHAPE_DUAL},
            shape_input="stable-esf", saves_model=True),
@@ -266,20 +314,52 @@ for _method in (
            (SHAPE,), (EXP1,), seeded=True, paper=False, factory=_simple,
            configs={SHAPE: SHAPE_SIMPLE}, shape_input="stable-esf+views",
            saves_model=True),
+    # For the real objects (declared before experiment 3 was run on them): views taken as
+    # the real scans were, descriptors beyond ESF, a neighbour vote. Clean protocol only.
+    Method("dual+above", "Dual NN, stable ESF + views from above (toolsub)", "darkgreen",
+           (SHAPE,), (EXP1,), seeded=True, paper=False, factory=_dual,
+           configs={SHAPE: SHAPE_DUAL}, shape_input="stable-esf+above", saves_model=True,
+           protocols=("clean",)),
+    Method("simple+above", "Simple NN, stable ESF + views from above (toolsub)", "olive",
+           (SHAPE,), (EXP1,), seeded=True, paper=False, factory=_simple,
+           configs={SHAPE: SHAPE_SIMPLE}, shape_input="stable-esf+above", saves_model=True,
+           protocols=("clean",)),
+    Method("neighbours+above", "Neighbour vote, stable ESF + views from above (toolsub)",
+           "tab:pink", (SHAPE,), (EXP1,), seeded=False, paper=False, factory=_neighbours,
+           shape_input="stable-esf+above", saves_model=True, protocols=("clean",)),
+    Method("simple+descriptors", "Simple NN, ESF + D2 + FPFH + extents, views from above "
+           "(toolsub)", "tab:olive", (SHAPE,), (EXP1,), seeded=True, paper=False,
+           factory=_simple, configs={SHAPE: SHAPE_SIMPLE}, shape_input="descriptors+above",
+           descriptors=("esf", "d2", "fpfh", "extent"), saves_model=True,
+           protocols=("clean",)),
+    Method("neighbours+descriptors", "Neighbour vote, ESF + D2 + FPFH + extents, views from "
+           "above (toolsub)", "tab:gray", (SHAPE,), (EXP1,), seeded=False, paper=False,
+           factory=_neighbours, shape_input="descriptors+above",
+           descriptors=("esf", "d2", "fpfh", "extent"), saves_model=True,
+           protocols=("clean",)),
+    Method("simple+geometry", "Simple NN, D2 + FPFH + extents (no ESF), views from above "
+           "(toolsub)", "gold", (SHAPE,), (EXP1,), seeded=True, paper=False, factory=_simple,
+           configs={SHAPE: SHAPE_SIMPLE}, shape_input="descriptors+above",
+           descriptors=("d2", "fpfh", "extent"), saves_model=True, protocols=("clean",)),
 ):
     register(_method)
 
-for _source in (
-    Source("published", "Dual NN, released weights (shape and material)", "published",
-           "published", compared=True, paper=True),
-    Source("retrained", "Dual NN, retrained (shape and material)", "dual", "dual"),
-    Source("dual+stable", "Dual NN, stable ESF (toolsub), beside the released material "
-           "networks", "dual+stable", "published", compared=True),
-    Source("dual+views", "Dual NN, stable ESF + simulated views (toolsub), beside the released "
-           "material networks", "dual+views", "published", compared=True),
-    Source("simple+views", "Simple NN, stable ESF + simulated views (toolsub), beside the "
-           "released material networks", "simple+views", "published", compared=True),
-    Source("dual+views/material-retrained", "Dual NN, stable ESF + views, beside the retrained "
-           "material networks (toolsub)", "dual+views", "dual"),
-):
+#: The declared score sources of experiment 3 (a data file, written before experiment 3 was
+#: run on them: every row is reported, see docs/experiments.md).
+SOURCES_FILE = "exp3_sources.csv"
+
+
+def read_sources() -> list[Source]:
+    """The sources of :data:`SOURCES_FILE`, in its order."""
+    import csv
+    from importlib import resources
+
+    text = resources.files("toolsub.resources").joinpath(SOURCES_FILE).read_text()
+    rows = csv.DictReader(line for line in text.splitlines() if not line.startswith("#"))
+    flags = ("compared", "paper", "candidate")
+    return [Source(r["name"], r["label"], r["shape"], r["material"],
+                   **{f: r[f].strip() == "1" for f in flags}) for r in rows]
+
+
+for _source in read_sources():
     register_source(_source)

@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 
 from toolsub.errors import ToolsubError
-from toolsub.experiments import methods
+from toolsub.experiments import methods, real_report
 from toolsub.io.files import write_atomically
 from toolsub.metrics import grade
 from toolsub.paper import paper_number
@@ -109,7 +109,8 @@ def exp1_table(results: Path) -> str:
     views_file = results / "exp1" / "views_summary.csv"
     views = pd.read_csv(views_file) if views_file.is_file() else None
     lines = ["| method | protocol | mean accuracy (SD over seeds) | seeds | paper | "
-             "s per object (paper) | on simulated views |", "|---|---|---:|---:|---:|---:|---:|"]
+             "s per object (paper) | on simulated views | on views from above |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
     for method in [m.name for m in methods.for_experiment("exp1")]:
         for protocol in ("paper", "clean"):
             row = means[(means["method"] == method) & (means["protocol"] == protocol)]
@@ -119,25 +120,30 @@ def exp1_table(results: Path) -> str:
             seconds = timing.loc[method, "total_s_per_object"] if method in timing.index \
                 else float("nan")
             paper_time = _paper("exp1", method, "seconds_per_object")
-            on_views = float("nan")
-            if views is not None:
+            on_views = {"view": float("nan"), "view-above": float("nan")}
+            for kind in on_views if views is not None else ():
                 v = views[(views["method"] == method) & (views["protocol"] == protocol) &
-                          (views["action"] == "mean")]
-                on_views = float(v["accuracy"].iloc[0]) if len(v) else on_views
+                          (views["action"] == "mean") & (views["input"] == kind)]
+                on_views[kind] = float(v["accuracy"].iloc[0]) if len(v) else float("nan")
             lines.append(f"| {NAMES(method)} | {protocol} | {_pct(r['accuracy'])} "
                          f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | "
                          f"{_pct(_paper('exp1', method))} | "
                          f"{seconds:.3f} "
-                         f"({paper_time if paper_time else '-'}) | {_pct(on_views)} |")
+                         f"({paper_time if paper_time else '-'}) | {_pct(on_views['view'])} | "
+                         f"{_pct(on_views['view-above'])} |")
     robust_run = _run(results, 1).get("robust") or {}
-    if views is not None and robust_run:
-        lines += ["", f"On simulated views: the same networks scoring toolsub's ESF (mean of "
-                  f"{robust_run['step']['draws']} draws) of {robust_run['views']['views']} "
-                  f"simulated single views of each of the 30 test objects (at most "
-                  f"{robust_run['views']['points']} points, depth noise "
-                  f"{robust_run['views']['depth_noise']} of the diagonal; "
-                  f"`results/exp1/views_summary.csv`); the superquadric baseline is not run "
-                  f"on them."]
+    if views is not None and robust_run.get("sphere"):
+        sphere, above = robust_run["sphere"], robust_run["above"]
+        lines += ["", f"On simulated views: the same scorers on toolsub's features (ESF: mean "
+                  f"of {sphere['step']['draws']} draws) of {sphere['views']['views']} "
+                  f"simulated single views of each of the 30 test objects: cameras anywhere "
+                  f"on a sphere (at most {sphere['views']['points']} points, depth noise "
+                  f"{sphere['views']['depth_noise']} of the diagonal), and from above a table "
+                  f"as the real scans were taken ({above['views']['views']} views, elevations "
+                  f"{above['views']['elevation']:g}-90 degrees, {above['views']['min_points']}-"
+                  f"{above['views']['points']} points, depth noise "
+                  f"{above['views']['depth_noise']}); `results/exp1/views_summary.csv`. The "
+                  f"superquadric baseline is not run on them."]
     per_action = summary[(summary["protocol"] == "clean") & (summary["action"] != "mean")]
     wide = per_action.pivot(index="method", columns="action", values="accuracy")
     lines += ["", "Per action, clean protocol (mean over seeds):", "",
@@ -258,7 +264,7 @@ def robust_goals(results: Path) -> str | None:
     lines += ["", "Hit rates: draw 0 of experiment 3 (the mean over its extra draws in "
               "brackets), real single-view clouds."]
     compared = results / "exp3" / "sources_posthoc.csv"
-    if compared.is_file():
+    if compared.is_file() and compared.stat().st_size > 1:  # empty: fewer than 2 compared
         lines += ["", *_against_paper(pd.read_csv(compared))]
     return "\n".join(lines)
 
@@ -411,6 +417,10 @@ def build(results: Path, figures_link: str = "docs/figures", check: bool = True)
     if goals:
         details += "\n".join(["", "### Beyond the paper: robust shape scorers against their "
                                "goals", "", goals, ""])
+    if (results / "exp3" / "variants.csv").is_file():
+        details += "\n".join(["", "### Real objects: the declared variants, the selection and "
+                               "what decides the ranking", "", real_report.details(results),
+                               ""])
     ablation = ablation_table(results)
     if ablation:
         details += "\n".join(["", "### Training fidelity: the experiment-1 ablation", "",
@@ -441,9 +451,11 @@ def headline(results: Path) -> str:
                              f", {int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | "
                              f"{_pct(r['accuracy'])} | {_pct(_paper(experiment, method.name))} |")
     features, paper_source = "authors-esf", methods.paper_source().name
-    rows = [(features, paper_source)] + [
-        ("toolsub-esf-stable", s.name) for s in methods.sources()
-        if methods.get(s.shape).uses_stable_esf]
+    rows = [(features, paper_source)]
+    if (results / "exp3" / "variants.csv").is_file():
+        selected, hindsight = real_report.chosen_rows(results)
+        rows += list(dict.fromkeys([(selected["features"], selected["source"]),
+                                    (hindsight["features"], hindsight["source"])]))
     for protocol, source in rows:
         for condition in ("combined", "shape"):
             part = s3[(s3["protocol"] == protocol) & (s3["method"] == source) &
@@ -458,6 +470,10 @@ def headline(results: Path) -> str:
                          f"(mean of {int(r['draws'])} draws) | {_pct(r['hit@1_draws_mean'])} / "
                          f"{_pct(r['hit@5_draws_mean'])} | "
                          f"{_pct(paper[0])} / {_pct(paper[1])} |".replace("- / -", "-"))
+    if (results / "exp3" / "variants.csv").is_file():
+        lines += ["", "Experiment 3, the variant for real objects (selected on training-side "
+                  "data only) and the best in hindsight against the goals:", "",
+                  real_report.goals_table(results)]
     lines += ["", "Every table, the statistics and the ablation: "
               "[docs/experiments.md](docs/experiments.md); each number of the paper against "
               "toolsub's: [docs/reproduction.md](docs/reproduction.md)."]

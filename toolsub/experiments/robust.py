@@ -8,7 +8,12 @@ training object, :data:`VIEW_SETTINGS` simulated single views of it
 (:mod:`toolsub.features.views`), all rows of one object in one group, so the validation split
 never cuts an object's views. Both are tested on the stable ESF of the 30 complete test clouds
 (experiment 1; the simulated views of those clouds too) and of the 30 real single-view clouds
-(experiment 3). The features are computed once, in cells of their own, into
+(experiment 3). ``stable-esf+above`` trains on views taken as the real scans were
+(:data:`ABOVE_VIEW_SETTINGS`: cameras above the table, the real scans' range of point counts,
+their depth noise), and ``descriptors+above`` on toolsub's descriptor blocks
+(:mod:`toolsub.features.descriptors`: ESF, D2, pooled FPFH, extents) of the same views; one
+*above* bank holds every block of every cloud and view, and a method takes the columns of its
+blocks. The features are computed once, in cells of their own, into
 ``results/exp1/features/*.npz``, keyed by each cloud's content and the settings.
 """
 
@@ -34,32 +39,64 @@ STABLE_STEP = EsfStep(seed=0, draws=STABLE_DRAWS)
 VIEW_SETTINGS = ViewSettings()
 #: Base of the per-cloud view seeds (each cloud's seed also mixes in its name).
 VIEW_SEED = 0
+#: Views as the real scans were taken: a camera above the table (elevations 30-90 degrees),
+#: each view keeping a log-uniform count of points between 600 and 10,000 (the real scans hold
+#: 109-10,852, median 2,432: their one use in training, a label-free statistic, as the
+#: scan-statistics table of experiment 3 shows side by side), depth noise of 0.4 % of the
+#: diagonal (the real scans' local plane residual is about twice the 0.2 % views').
+ABOVE_VIEW_SETTINGS = ViewSettings(views=8, points=10000, min_points=600, depth_noise=0.004,
+                                   camera="above", elevation=30.0)
+#: The blocks of the above bank (every descriptor method takes a subset of its columns).
+DESCRIPTOR_PARTS = ("esf", "d2", "fpfh", "extent")
 #: QUICK=1: few draws and views, small views (every code path in seconds, no meaning).
 QUICK_STEP = EsfStep(seed=0, draws=1)
 QUICK_VIEW_SETTINGS = ViewSettings(views=1, points=500)
+QUICK_ABOVE_SETTINGS = ViewSettings(views=1, points=500, camera="above")
 CHUNK = 16
+#: The two banks: cell name, file prefix.
+BANKS = {"sphere": "esf-views", "above": "above-views"}
+
+
+def descriptor_step(parts=DESCRIPTOR_PARTS, quick: bool = False):
+    """The descriptor step of ``parts`` (ESF averaged over the stable draws)."""
+    from toolsub.features.descriptors import DescriptorStep
+
+    return DescriptorStep(parts=tuple(parts), seed=0, draws=QUICK_STEP.draws if quick
+                          else STABLE_DRAWS)
+
+
+def bank_settings(bank: str, quick: bool = False) -> tuple[dict, ViewSettings]:
+    """``(step meta, view settings)`` of a bank."""
+    if bank == "sphere":
+        step = QUICK_STEP if quick else STABLE_STEP
+        return step.to_meta(), QUICK_VIEW_SETTINGS if quick else VIEW_SETTINGS
+    return descriptor_step(quick=quick).to_meta(), \
+        QUICK_ABOVE_SETTINGS if quick else ABOVE_VIEW_SETTINGS
 
 
 def settings_meta(quick: bool = False) -> dict:
-    """The ESF step and the view settings of a run (for its run.json)."""
-    step, views = (QUICK_STEP, QUICK_VIEW_SETTINGS) if quick else (STABLE_STEP, VIEW_SETTINGS)
-    return {"step": step.to_meta(), "views": views.to_meta(), "view_seed": VIEW_SEED}
+    """The ESF step and the view settings of a run's banks (for its run.json)."""
+    out = {}
+    for bank in BANKS:
+        step, views = bank_settings(bank, quick)
+        out[bank] = {"step": step, "views": views.to_meta()}
+    return {**out, "view_seed": VIEW_SEED}
 
 
 def feature_cells(names, data: str, folder: Path, quick: bool = False,
-                  code: str = "") -> list[Cell]:
-    """Cells that compute the stable ESF of each named cloud and of its simulated views."""
+                  code: str = "", bank: str = "sphere") -> list[Cell]:
+    """Cells that compute a bank's features of each named cloud and of its simulated views."""
     names = sorted(set(names))
-    meta = settings_meta(quick)
+    step, views = bank_settings(bank, quick)
     cells = []
     for i in range(0, len(names), CHUNK):
         chunk = names[i:i + CHUNK]
         params = {"names": chunk, "data": data, "chunk": i // CHUNK,
-                  "step": meta["step"], "views": meta["views"], "view_seed": VIEW_SEED,
+                  "step": step, "views": views.to_meta(), "view_seed": VIEW_SEED,
                   "clouds_sha": [sha256_file(datasets.cloud_path(n)) for n in chunk]}
-        key = Cell("exp1", "esf-views", params, code=code).key
-        path = Path(folder) / f"esf-views-{key}.npz"
-        cells.append(Cell("exp1", "esf-views", {**params, "file": str(path),
+        key = Cell("exp1", BANKS[bank], params, code=code).key
+        path = Path(folder) / f"{BANKS[bank]}-{key}.npz"
+        cells.append(Cell("exp1", BANKS[bank], {**params, "file": str(path),
                                                 "outputs": [str(path)]}, code=code))
     return cells
 
@@ -70,7 +107,7 @@ def view_seed(name: str) -> int:
 
 
 def work_features(cell: Cell) -> pd.DataFrame:
-    """Stable ESF of each cloud (view -1) and of its views (0..V-1), saved as one .npz."""
+    """A bank's features of each cloud (view -1) and of its views (0..V-1), one .npz."""
     from toolsub.features.steps import step_from_meta
     from toolsub.io.ply import read_points
 
@@ -83,7 +120,7 @@ def work_features(cell: Cell) -> pd.DataFrame:
             points = read_points(datasets.cloud_path(name))
             clouds = [points] + [v.points for v in simulate_views(points, settings,
                                                                    view_seed(name))]
-            rows.append(step(clouds).values)
+            rows.append(step(clouds, names=[name] * len(clouds)).values)
             names += [name] * len(clouds)
             views += list(range(-1, len(clouds) - 1))
             counts += [len(c) for c in clouds]
@@ -96,11 +133,22 @@ def work_features(cell: Cell) -> pd.DataFrame:
 
 @dataclass(frozen=True)
 class FeatureBank:
-    """The stable ESF rows of clouds and their views, read from the feature cells' files."""
+    """The feature rows of clouds and their views, read from the feature cells' files."""
 
     names: np.ndarray
     views: np.ndarray
     features: np.ndarray
+
+    def columns(self, parts) -> FeatureBank:
+        """The bank with only the columns of descriptor blocks ``parts`` (an above bank)."""
+        widths = [descriptor_step((p,)).width() for p in DESCRIPTOR_PARTS]
+        starts = np.concatenate([[0], np.cumsum(widths)])
+        if starts[-1] != self.features.shape[1]:
+            raise ValueError(f"the bank has {self.features.shape[1]} columns, the blocks "
+                             f"{starts[-1]}")
+        keep = np.concatenate([np.arange(starts[i], starts[i + 1])
+                               for i, p in enumerate(DESCRIPTOR_PARTS) if p in parts])
+        return FeatureBank(self.names, self.views, self.features[:, keep])
 
     @classmethod
     def read(cls, files) -> FeatureBank:
@@ -136,15 +184,44 @@ class FeatureBank:
                 self.views[keep])
 
 
-def training_data(bank: FeatureBank, table, with_views: bool) -> tuple[Features, np.ndarray,
-                                                                       np.ndarray]:
+def training_data(bank: FeatureBank, table, with_views: bool, kind: str = "esf"
+                  ) -> tuple[Features, np.ndarray, np.ndarray]:
     """``(X, y, groups)`` of a training table: the rows of every object (its views too
     ``with_views``), each labelled as its object and grouped by it."""
     X, owner = bank.rows(list(table.objects), with_views)
-    return (Features("esf", X), np.asarray(table.labels)[owner],
+    return (Features(kind, X), np.asarray(table.labels)[owner],
             np.asarray(table.objects)[owner])
 
 
-def test_features(bank: FeatureBank, objects) -> Features:
+def test_features(bank: FeatureBank, objects, kind: str = "esf") -> Features:
     X, _ = bank.rows(list(objects), with_views=False)
-    return Features("esf", X)
+    return Features(kind, X)
+
+
+def method_bank(method, banks: dict, quick: bool = False) -> tuple[FeatureBank, str]:
+    """``(bank, feature kind)`` a shape method trains on: the sphere bank's ESF, the above
+    bank's ESF columns, or the columns of its descriptor blocks."""
+    if method.shape_input == "descriptors+above":
+        return banks["above"].columns(method.descriptors), \
+            descriptor_step(method.descriptors, quick).kind
+    if method.views == "above":
+        return banks["above"].columns(("esf",)), "esf"
+    return banks["sphere"], "esf"
+
+
+def scoring_bank(method, banks: dict, bank_name: str, quick: bool = False
+                 ) -> tuple[FeatureBank, str]:
+    """``(bank, feature kind)`` of a method's features in bank ``bank_name``: a descriptor
+    method's blocks (the above bank), or the ESF columns of either bank."""
+    if method.shape_input == "descriptors+above":
+        return method_bank(method, banks, quick)
+    bank = banks[bank_name]
+    return (bank.columns(("esf",)) if bank_name == "above" else bank), "esf"
+
+
+def shape_step(method, quick: bool = False):
+    """The feature step a toolsub-trained shape method's scorer takes (its scores in
+    experiment 3, the model set ``make models`` writes)."""
+    if method.shape_input == "descriptors+above":
+        return descriptor_step(method.descriptors, quick)
+    return QUICK_STEP if quick else STABLE_STEP

@@ -36,8 +36,9 @@ def work(cell) -> pd.DataFrame:
         train = datasets.shape_train(p["action"], clean=p["protocol"] == "clean")
         test = datasets.shape_test(p["action"])
         start = time.perf_counter()
-        bank = robust.FeatureBank.read(p["features"]) if p.get("features") else None
-        X, y, groups, x_test = INPUTS[method.shape_input](train, test, bank, p)
+        banks = {name: robust.FeatureBank.read(p[key]) for name, key in BANK_PARAMS.items()
+                 if p.get(key)}
+        X, y, groups, x_test = INPUTS[method.shape_input](train, test, method, banks, p)
         if method.released:
             scorer = published_scorer(p["action"], p["protocol"])
         else:
@@ -55,8 +56,9 @@ def work(cell) -> pd.DataFrame:
         frame = score_rows(p["protocol"], cell.method, p["seed"], p["action"], test.objects,
                            test.labels, scores, fit_seconds=fit_seconds,
                            score_seconds_per_object=per_object, input="complete", view=-1)
-        if bank is not None and method.shape_input != "superquadric":
-            frame = pd.concat([frame, _view_rows(p, cell.method, scorer, bank, test)],
+        if method.shape_input != "superquadric":
+            frame = pd.concat([frame] + [_view_rows(p, method, scorer, banks, test, kind)
+                                         for kind in VIEW_INPUTS if kind in banks],
                               ignore_index=True)
     return frame
 
@@ -67,19 +69,18 @@ def _config(p: dict):
     return config_from_dict(p["config"]) if "config" in p else None
 
 
-def _authors_esf(train, test, bank, p):
+def _authors_esf(train, test, method, banks, p):
     return (Features("esf", train.features), train.labels, train.objects,
             Features("esf", test.features))
 
 
-def _stable_esf(with_views: bool):
-    def inputs(train, test, bank, p):
-        X, y, groups = robust.training_data(bank, train, with_views)
-        return X, y, groups, robust.test_features(bank, test.objects)
-    return inputs
+def _bank_inputs(train, test, method, banks, p):
+    bank, kind = robust.method_bank(method, banks, p.get("quick", False))
+    X, y, groups = robust.training_data(bank, train, method.uses_views, kind)
+    return X, y, groups, robust.test_features(bank, test.objects, kind)
 
 
-def _superquadric_inputs(train, test, bank, p):
+def _superquadric_inputs(train, test, method, banks, p):
     table = pd.read_csv(p["sq_table"]).set_index("name")
     columns = [c for c in table.columns if c.startswith("f")]
     keep = sq_training_rows(train.objects, p["seed"], p.get("quick", False))
@@ -90,18 +91,29 @@ def _superquadric_inputs(train, test, bank, p):
 
 
 #: How each ``shape_input`` of the registry becomes ``(X, y, groups, x_test)``.
-INPUTS = {"authors-esf": _authors_esf, "stable-esf": _stable_esf(False),
-          "stable-esf+views": _stable_esf(True), "superquadric": _superquadric_inputs}
+INPUTS = {"authors-esf": _authors_esf, "stable-esf": _bank_inputs,
+          "stable-esf+views": _bank_inputs, "stable-esf+above": _bank_inputs,
+          "descriptors+above": _bank_inputs, "superquadric": _superquadric_inputs}
+#: The cell parameter holding each bank's files.
+BANK_PARAMS = {"sphere": "features", "above": "above_features"}
+#: The ``input`` of the rows scoring each bank's views of the test objects.
+VIEW_INPUTS = {"sphere": "view", "above": "view-above"}
 
 
-def _view_rows(p: dict, method: str, scorer, bank, test) -> pd.DataFrame:
-    """Scores of the test objects' simulated views (toolsub's stable ESF of each view): how
-    a scorer copes with partial clouds of objects it was never trained on."""
+def _view_rows(p: dict, method, scorer, banks: dict, test, bank_name: str) -> pd.DataFrame:
+    """Scores of the test objects' simulated views of one bank (the method's features of
+    each view): how a scorer copes with partial clouds of objects it was never trained on.
+    A method trained on ESF scores the ESF columns of either bank; a descriptor method only
+    the above bank (the sphere bank holds ESF alone)."""
+    if method.shape_input == "descriptors+above" and bank_name != "above":
+        return pd.DataFrame()
+    bank, kind = robust.scoring_bank(method, banks, bank_name, p.get("quick", False))
     X, owner, views = bank.view_rows(list(test.objects))
-    return score_rows(p["protocol"], method, p["seed"], p["action"],
+    return score_rows(p["protocol"], method.name, p["seed"], p["action"],
                       np.asarray(test.objects)[owner], np.asarray(test.labels)[owner],
-                      scorer.score(Features("esf", X)), fit_seconds=np.nan,
-                      score_seconds_per_object=np.nan, input="view", view=views)
+                      scorer.score(Features(kind, X)), fit_seconds=np.nan,
+                      score_seconds_per_object=np.nan, input=VIEW_INPUTS[bank_name],
+                      view=views)
 
 
 def published_scorer(action: str, protocol: str):
@@ -141,4 +153,5 @@ def _sq_features(cell) -> pd.DataFrame:
 
 
 #: Cells that compute features for the methods' cells (run before them).
-FEATURE_CELLS = {"sq-features": _sq_features, "esf-views": robust.work_features}
+FEATURE_CELLS = {"sq-features": _sq_features, "esf-views": robust.work_features,
+                 "above-views": robust.work_features}

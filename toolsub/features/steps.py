@@ -224,32 +224,52 @@ def step_from_meta(meta: dict):
     raise ValueError(f"unknown feature step {kind!r}")
 
 
-@dataclass(frozen=True)
-class MemoisedEsfStep(EsfStep):
-    """An :class:`EsfStep` that remembers each cloud's row (keyed by the cloud's bytes and the
-    step), for scoring the same clouds with many models: experiment 3 scores 30 clouds with
-    dozens of model sets, and each row is computed once, by :class:`EsfStep` itself.
+@dataclass(frozen=True, eq=False)
+class MemoisedStep:
+    """A shape step that remembers each cloud's row (keyed by the cloud's bytes and the step),
+    for scoring the same clouds with many models: experiment 3 scores 30 clouds with dozens
+    of model sets, and each row is computed once, by the wrapped step itself.
 
     >>> memo = {}
-    >>> step = MemoisedEsfStep(seed=0, draws=8, memo=memo)
+    >>> step = MemoisedStep(EsfStep(seed=0, draws=8), memo)
     """
 
-    memo: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
+    step: object
+    memo: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def kind(self) -> str:
+        return self.step.kind
+
+    @property
+    def modality(self) -> str:
+        return self.step.modality
+
+    @property
+    def seed(self) -> int:
+        return self.step.seed
+
+    def width(self) -> int:
+        return self.step.width()
+
+    def to_meta(self) -> dict:
+        return self.step.to_meta()
 
     def __call__(self, clouds: Sequence[np.ndarray], names: Sequence[str] | None = None,
                  n_jobs: int = 1) -> Features:
         import hashlib
+        import json
 
         clouds = list(clouds)
-        keys = [(self.seed, self.draws,
-                 hashlib.sha256(np.ascontiguousarray(c).tobytes()).hexdigest() + str(c.shape))
-                for c in clouds]
+        step_key = json.dumps(self.step.to_meta(), sort_keys=True)
+        keys = [(step_key, hashlib.sha256(np.ascontiguousarray(c).tobytes()).hexdigest() +
+                 str(c.shape)) for c in clouds]
         todo = [i for i, key in enumerate(keys) if key not in self.memo]
         if todo:
-            rows = EsfStep(self.seed, self.draws)([clouds[i] for i in todo],
-                                                  names=[names[i] for i in todo] if names
-                                                  else None, n_jobs=n_jobs).values
+            rows = self.step([clouds[i] for i in todo],
+                             names=[names[i] for i in todo] if names else None,
+                             n_jobs=n_jobs).values
             for i, row in zip(todo, rows):
                 self.memo[keys[i]] = row
-        return Features(ESF_KIND, np.stack([self.memo[k] for k in keys]) if keys
-                        else EsfStep(self.seed, self.draws)([]).values)
+        return Features(self.kind, np.stack([self.memo[k] for k in keys]) if keys
+                        else np.empty((0, self.width())))

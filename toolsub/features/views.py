@@ -6,13 +6,19 @@ RGB-D camera above a table. :func:`simulate_views` makes such views from a compl
 >>> views = simulate_views(points, ViewSettings(views=8), seed=0)   # list of (m, 3) arrays
 >>> views[0].camera, views[0].points
 
-Each view puts a camera on a random direction (uniform over the sphere: the training models
-share no "up" axis, so every pose of a tool lying on a table is one of these directions) at
-``distance`` times the cloud's bounding-box diagonal from its centre, keeps the points the
-camera sees (hidden-point removal, Katz, Tal and Basri, SIGGRAPH 2007), optionally moves each
-point along its viewing ray by Gaussian depth noise (a fraction of the diagonal), and keeps at
-most ``points`` of them (a uniform, seeded subset: real single-view clouds hold a few thousand
-points). The same cloud, settings and seed give the same views.
+Each view puts a camera on a random direction at ``distance`` times the cloud's bounding-box
+diagonal from its centre: with ``camera="sphere"``, uniform over the sphere (the training
+models share no "up" axis, so every pose of a tool lying on a table is one of these
+directions); with ``camera="above"``, as the real scans were taken, from above a table on
+which the object rests on its flattest side (its smallest principal axis vertical, either way
+up), at an elevation drawn uniformly between ``elevation`` degrees and straight down, any
+azimuth. The camera then keeps the points the
+keeps the points it sees (hidden-point removal, Katz, Tal and Basri, SIGGRAPH 2007),
+optionally moves each point along its viewing ray by Gaussian depth noise (a fraction of the
+diagonal), and keeps at most ``points`` of them (a uniform, seeded subset: real single-view
+clouds hold a few thousand points); with ``min_points`` set, each view's count is drawn
+log-uniformly between ``min_points`` and ``points`` instead. The same cloud, settings and seed
+give the same views.
 """
 
 from __future__ import annotations
@@ -22,6 +28,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from toolsub.errors import ToolsubError
+
+CAMERAS = ("sphere", "above")
 
 
 @dataclass(frozen=True)
@@ -40,12 +48,21 @@ class ViewSettings:
     depth_noise: float = 0.002
     distance: float = 3.0
     radius_factor: float = 100.0
+    #: "sphere" or "above" (see the module text).
+    camera: str = "sphere"
+    #: With ``camera="above"``: the lowest camera elevation over the table, in degrees.
+    elevation: float = 30.0
+    #: 0: every view keeps ``points``; else each view's count is drawn log-uniformly between
+    #: ``min_points`` and ``points``.
+    min_points: int = 0
 
     def __post_init__(self):
         if not 1 <= self.views <= 1000:
             raise ValueError(f"views must be from 1 to 1000, not {self.views}")
         if self.points < 0 or self.depth_noise < 0 or self.distance <= 0.5 or \
-                self.radius_factor <= 1:
+                self.radius_factor <= 1 or self.camera not in CAMERAS or \
+                not 0 <= self.elevation <= 90 or \
+                not (self.min_points == 0 or 10 <= self.min_points <= self.points):
             raise ValueError(f"invalid view settings {self}")
 
     def to_meta(self) -> dict:
@@ -90,6 +107,24 @@ def random_directions(count: int, rng: np.random.Generator) -> np.ndarray:
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
+def directions_above(points: np.ndarray, count: int, elevation: float,
+                     rng: np.random.Generator) -> np.ndarray:
+    """``count`` camera directions from above a table the cloud rests on by its flattest side:
+    the table's normal is the cloud's smallest principal axis (its sign drawn per view: a tool
+    may lie either way up), elevations uniform in ``[elevation, 90]`` degrees, any azimuth."""
+    centred = points - points.mean(axis=0)
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    long_axis, mid_axis, up = vectors[:, 2], vectors[:, 1], vectors[:, 0]
+    out = np.empty((count, 3))
+    for i in range(count):
+        sign = 1.0 if rng.random() < 0.5 else -1.0
+        height = np.radians(rng.uniform(elevation, 90.0))
+        azimuth = rng.uniform(0.0, 2 * np.pi)
+        flat = np.cos(azimuth) * long_axis + np.sin(azimuth) * mid_axis
+        out[i] = np.cos(height) * flat + np.sin(height) * sign * up
+    return out
+
+
 def simulate_views(points: np.ndarray, settings: ViewSettings = ViewSettings(), seed: int = 0
                    ) -> list[View]:
     """``settings.views`` simulated single views of a complete cloud (see the module text)."""
@@ -104,7 +139,9 @@ def simulate_views(points: np.ndarray, settings: ViewSettings = ViewSettings(), 
     if diagonal == 0:
         raise ViewError("every point of the cloud is the same point")
     views = []
-    for direction in random_directions(settings.views, rng):
+    directions = random_directions(settings.views, rng) if settings.camera == "sphere" else \
+        directions_above(points, settings.views, settings.elevation, rng)
+    for direction in directions:
         camera = centre + direction * settings.distance * diagonal
         seen = points[visible_points(points, camera, settings.radius_factor)]
         if settings.depth_noise:
@@ -112,7 +149,11 @@ def simulate_views(points: np.ndarray, settings: ViewSettings = ViewSettings(), 
             rays /= np.linalg.norm(rays, axis=1, keepdims=True)
             seen = seen + rays * rng.normal(0.0, settings.depth_noise * diagonal,
                                             size=(len(seen), 1))
-        if settings.points and len(seen) > settings.points:
-            seen = seen[np.sort(rng.choice(len(seen), settings.points, replace=False))]
+        keep = settings.points
+        if settings.min_points:
+            keep = int(round(np.exp(rng.uniform(np.log(settings.min_points),
+                                                np.log(settings.points)))))
+        if keep and len(seen) > keep:
+            seen = seen[np.sort(rng.choice(len(seen), keep, replace=False))]
         views.append(View(camera=camera, points=seen))
     return views

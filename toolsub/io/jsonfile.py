@@ -16,12 +16,12 @@ from __future__ import annotations
 import json
 import os
 import re
-import stat
 
 import numpy as np
 
 from toolsub.errors import DataFormatError
 from toolsub.io.limits import JSON_MAX_BYTES, JSON_MAX_DEPTH
+from toolsub.io.text import checked_size
 
 #: Whole numbers in a document may have at most this many digits (int64 has 19).
 JSON_MAX_INT_DIGITS = 19
@@ -109,19 +109,7 @@ def loads_bounded(text: str | bytes, source: str | os.PathLike | None = None):
 def read_json(path: str | os.PathLike, max_bytes: int = JSON_MAX_BYTES):
     """The JSON document in the regular file ``path``, within this module's bounds."""
     path = os.fspath(path)
-    try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        raise DataFormatError(path, "no such file") from None
-    except OSError as exc:
-        raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
-    if stat.S_ISDIR(info.st_mode):
-        raise DataFormatError(path, "is a folder, not a JSON file")
-    if not stat.S_ISREG(info.st_mode):
-        raise DataFormatError(path, "not a regular file (a device, pipe or socket)")
-    if info.st_size > max_bytes:
-        raise DataFormatError(path, f"{info.st_size:,} bytes: more than the {max_bytes:,} a "
-                                    f"JSON file may have")
+    checked_size(path, max_bytes, kind="JSON file", holder="a JSON file")
     try:
         with open(path, "rb") as fh:
             data = fh.read(max_bytes + 1)

@@ -30,9 +30,10 @@ MAX_TEXT_BYTES = TEXT_MAX_BYTES
 csv.field_size_limit(CSV_MAX_CELL_CHARS)
 
 
-def _checked_size(path: str, max_bytes: int) -> int:
+def checked_size(path: str, max_bytes: int, kind: str = "file", holder: str = "a table"
+                 ) -> int:
     """The size of the regular file ``path``, or a DataFormatError saying why it is not one
-    that may be read."""
+    that may be read (``kind``: what it should be; ``holder``: what the size limit is of)."""
     try:
         info = os.stat(path)
     except FileNotFoundError:
@@ -40,19 +41,19 @@ def _checked_size(path: str, max_bytes: int) -> int:
     except OSError as exc:
         raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
     if stat.S_ISDIR(info.st_mode):
-        raise DataFormatError(path, "is a folder, not a file")
+        raise DataFormatError(path, f"is a folder, not a {kind}")
     if not stat.S_ISREG(info.st_mode):
         raise DataFormatError(path, "not a regular file (a device, pipe or socket)")
     if info.st_size > max_bytes:
         raise DataFormatError(path, f"{info.st_size:,} bytes: larger than the {max_bytes:,} "
-                                    f"bytes a table may have")
+                                    f"bytes {holder} may have")
     return info.st_size
 
 
 def read_bytes(path: str | os.PathLike, max_bytes: int = TEXT_MAX_BYTES) -> bytes:
     """The content of a regular file of at most ``max_bytes``, or a DataFormatError."""
     path = os.fspath(path)
-    _checked_size(path, max_bytes)
+    checked_size(path, max_bytes)
     try:
         with open(path, "rb") as fh:
             data = fh.read(max_bytes + 1)
@@ -74,7 +75,7 @@ def csv_records(path: str | os.PathLike, max_bytes: int = TEXT_MAX_BYTES,
     """``(line, row)`` for each row of the CSV file at ``path``, read a line at a time (the
     memory of one row, whatever the file's size); ``line`` is the row's first line."""
     path = os.fspath(path)
-    _checked_size(path, max_bytes)
+    checked_size(path, max_bytes)
     try:
         raw = open(path, "rb")
     except OSError as exc:

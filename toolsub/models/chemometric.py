@@ -23,6 +23,7 @@ import numpy as np
 from toolsub.actions import ActionTable, default_table
 from toolsub.features.chemometrics import ChemometricStep, chain_label
 from toolsub.models.base import Scorer
+from toolsub.models.classifier import MaterialClassifierMixin
 from toolsub.models.dense import softmax
 from toolsub.models.scaler import fit_standardiser
 
@@ -35,7 +36,7 @@ CHOICE_CS = (0.1, 1.0, 10.0)
 _MAX_ITER = 10_000
 
 
-class ChemometricScorer(Scorer):
+class ChemometricScorer(MaterialClassifierMixin, Scorer):
     """Multinomial logistic regression over materials; suitability from the action table.
 
     Trained on material names, passed as ``fit(X, y, materials=...)`` as for
@@ -57,28 +58,14 @@ class ChemometricScorer(Scorer):
         self.random_state = random_state
         self.feature_kind = feature_kind
 
-    def _table(self) -> ActionTable:
-        return self.table if self.table is not None else default_table()
-
     def fit(self, X, y=None, groups=None, *, materials) -> ChemometricScorer:
         """Fit on features ``X`` and their ``materials``. ``groups`` is accepted for the
         scorer contract and unused: the fit has no validation split to keep objects apart."""
         from sklearn.linear_model import LogisticRegression
 
-        table = self._table()
-        self.action_ = table.check(self.action)
         _check_C(self.C)
-        materials = np.asarray(materials, dtype=str)
-        suits = np.isin(materials, list(table.suits[self.action_])).astype(int)
-        if y is not None and not np.array_equal(np.asarray(y).astype(int), suits):
-            raise ValueError(f"y disagrees with the suitability of the materials for "
-                             f"{self.action_!r} in the action table")
-        X, _ = self._training_data(X, suits)
-        if len(materials) != len(X):
-            raise ValueError(f"{len(materials)} materials for {len(X)} rows")
-        unknown = sorted(set(materials) - set(table.materials))
-        if unknown:
-            raise ValueError(f"materials not in the action table: {unknown}")
+        X, materials = self._material_rows(X, y, materials)
+        table = self._table()
         self.materials_ = tuple(m for m in table.materials if m in set(materials))
         if len(self.materials_) < 2:
             raise ValueError(f"a material classifier needs at least two materials, the "
@@ -100,19 +87,6 @@ class ChemometricScorer(Scorer):
         # than one row, and a candidate must score the same alone as among others.
         logits = (z[:, None, :] * self.coef_[None, :, :]).sum(axis=2) + self.intercept_
         return softmax(logits)
-
-    def predict_material(self, X) -> list[str]:
-        return [self.materials_[i] for i in self.probabilities(X).argmax(axis=1)]
-
-    def suitability(self, X) -> np.ndarray:
-        return self.probabilities(X)[:, self.suits_].sum(axis=1)
-
-    def predict(self, X, threshold: float | None = None) -> np.ndarray:
-        """Whether the most probable material suits the action (``threshold``: use the score
-        instead)."""
-        if threshold is not None:
-            return (self.suitability(X) >= threshold).astype(int)
-        return self.suits_[self.probabilities(X).argmax(axis=1)].astype(int)
 
     def _arrays(self):
         return ({"coef": self.coef_, "intercept": self.intercept_},

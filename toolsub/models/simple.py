@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolsub.actions import ActionTable, default_table
+from toolsub.actions import ActionTable
 from toolsub.models.base import History, Scorer, network_meta
+from toolsub.models.classifier import MaterialClassifierMixin
 from toolsub.models.config import MATERIAL_MULTICLASS, SHAPE_SIMPLE, SimpleConfig
 from toolsub.models.dense import (check_chain, sigmoid, softmax, stack_arrays,
                                   stack_from_arrays)
@@ -106,7 +107,7 @@ class SimpleScorer(_FeedForward):
         return sigmoid(self._logits(X)[:, 0])
 
 
-class MulticlassScorer(_FeedForward):
+class MulticlassScorer(MaterialClassifierMixin, _FeedForward):
     """Material classification after Erickson et al. (2019), turned into an action score.
 
     Trained on material names, passed as ``fit(X, y, materials=...)``; ``y`` (the 0/1
@@ -125,27 +126,13 @@ class MulticlassScorer(_FeedForward):
         self.action = action
         self.table = table
 
-    def _table(self) -> ActionTable:
-        return self.table if self.table is not None else default_table()
-
     def fit(self, X, y=None, groups=None, *, materials) -> MulticlassScorer:
+        X, materials = self._material_rows(X, y, materials)
         table = self._table()
-        self.action_ = table.check(self.action)
-        materials = np.asarray(materials, dtype=str)
-        suits = np.isin(materials, list(table.suits[self.action_])).astype(int)
-        if y is not None and not np.array_equal(np.asarray(y).astype(int), suits):
-            raise ValueError(f"y disagrees with the suitability of the materials for "
-                             f"{self.action_!r} in the action table")
-        X, _ = self._training_data(X, suits)
-        if len(materials) != len(X):
-            raise ValueError(f"{len(materials)} materials for {len(X)} rows")
         self.materials_ = tuple(table.materials)
         if self.config.classes != len(self.materials_):
             raise ValueError(f"the config has {self.config.classes} classes, the table "
                              f"{len(self.materials_)} materials")
-        unknown = sorted(set(materials) - set(self.materials_))
-        if unknown:
-            raise ValueError(f"materials not in the action table: {unknown}")
         codes = np.array([self.materials_.index(m) for m in materials])
         self.suits_ = np.array([m in table.suits[self.action_] for m in self.materials_])
         self._fit_network(X, codes, groups, stratify=codes)
@@ -154,19 +141,6 @@ class MulticlassScorer(_FeedForward):
     def probabilities(self, X) -> np.ndarray:
         """(n, materials) softmax output, columns in ``materials_`` order."""
         return softmax(self._logits(X))
-
-    def predict_material(self, X) -> list[str]:
-        return [self.materials_[i] for i in self.probabilities(X).argmax(axis=1)]
-
-    def suitability(self, X) -> np.ndarray:
-        return self.probabilities(X)[:, self.suits_].sum(axis=1)
-
-    def predict(self, X, threshold: float | None = None) -> np.ndarray:
-        """Whether the most probable material suits the action (``threshold``: use the score
-        instead)."""
-        if threshold is not None:
-            return (self.suitability(X) >= threshold).astype(int)
-        return self.suits_[self.probabilities(X).argmax(axis=1)].astype(int)
 
     def _extra_meta(self) -> dict:
         return {"action_": self.action_, "materials": list(self.materials_),

@@ -1,0 +1,165 @@
+"""Choosing the variant for real objects without looking at them: the training-side criterion,
+the calibration, and the table of every declared variant.
+
+The variants are the score sources of ``toolsub/resources/exp3_sources.csv`` (a shape method
+of experiment 1 beside a material method of experiment 2) under every fusion of
+:mod:`toolsub.fusion`. Nothing here reads the 30 real objects. What it reads instead:
+
+- **The criterion** (:func:`simulated_sets`): experiment 1 scores, for every shape method and
+  seed, the simulated views *from above* of its 30 test objects (``views_scores.csv``, input
+  ``view-above``; cameras as the real scans were taken, objects no method trained on). From
+  them, sets like experiment 3's: for each action and each suitable test object, that object
+  beside 9 unsuitable ones, each shown as one random view, :data:`CRITERION_DRAWS` times.
+  A shape method's Hit@1 over these sets is the criterion.
+- **The calibration** (:func:`platt_table`): the calibrated fusion's Platt map of a shape
+  scorer is fitted on the same held-out view scores (per method, seed and action). The material
+  scores are taken as the probabilities they are trained to be: no held-out training-side
+  readings exist for the released networks without refitting them.
+
+The selected variant (:func:`select`) is the candidate source whose shape method has the
+highest criterion, with :data:`SELECTED_FUSION`, declared in advance: no training object has
+both a cloud and a reading, so no training-side data can rank the fusions; the calibrated
+product is the one whose parameters come from held-out training-side data. Experiment 3 then
+reports every variant, the selected one, the best in hindsight and the difference.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from toolsub.experiments import methods
+from toolsub.fusion import Fusion, fit_platt
+from toolsub.metrics import set_metrics
+
+CRITERION_DRAWS = 20
+CRITERION_SEED = 2026
+SET_SIZE = 10
+SELECTED_FUSION = "calibrated"
+SOFT_WEIGHT = 0.5
+#: The fusions every variant is shown under, and the condition of experiment 3 each is.
+FUSION_CONDITIONS = {"product": "combined", "shape": "shape", "soft": "soft",
+                     "calibrated": "calibrated"}
+VIEW_INPUT = "view-above"
+
+
+def above_view_scores(views: pd.DataFrame) -> pd.DataFrame:
+    """The clean protocol's scores of the test objects' views from above."""
+    return views[(views["input"] == VIEW_INPUT) & (views["protocol"] == "clean")]
+
+
+def simulated_sets(views: pd.DataFrame, draws: int = CRITERION_DRAWS) -> pd.DataFrame:
+    """Per shape method, seed, action and draw: rank, Hit@1 and Hit@5 over sets of simulated
+    views (see the module text), from experiment 1's ``views_scores.csv``."""
+    rows = []
+    for (method, seed, action), part in above_view_scores(views).groupby(
+            ["method", "seed", "action"]):
+        by_item = {item: g["score"].to_numpy(float) for item, g in part.groupby("item")}
+        labels = part.groupby("item")["label"].first()
+        good = sorted(labels.index[labels == 1])
+        bad = sorted(labels.index[labels == 0])
+        if not good or len(bad) < SET_SIZE - 1:
+            continue
+        for draw in range(draws):
+            # The same sets and views for every method and seed: compared on equal terms.
+            rng = np.random.default_rng([CRITERION_SEED, draw, sum(map(ord, action))])
+            metrics = []
+            for correct in good:
+                members = [correct] + list(rng.choice(bad, SET_SIZE - 1, replace=False))
+                scores = [by_item[m][rng.integers(len(by_item[m]))] for m in members]
+                metrics.append(set_metrics(np.asarray(scores), 0))
+            rows.append({"method": method, "seed": int(seed), "action": action,
+                         "draw": draw, **pd.DataFrame(metrics).mean().to_dict()})
+    return pd.DataFrame(rows)
+
+
+def criterion(views: pd.DataFrame) -> pd.DataFrame:
+    """Per shape method: the criterion (simulated-set Hit@1), Hit@5 and rank, mean over
+    actions, draws and seeds, and the spread over seeds."""
+    sets = simulated_sets(views)
+    if sets.empty:
+        return pd.DataFrame(columns=["method", "hit@1", "hit@5", "rank", "hit@1_sd", "seeds"])
+    per_seed = sets.groupby(["method", "seed"], as_index=False)[["hit@1", "hit@5", "rank"]].mean()
+    out = per_seed.groupby("method", as_index=False).agg(
+        **{"hit@1": ("hit@1", "mean"), "hit@5": ("hit@5", "mean"), "rank": ("rank", "mean"),
+           "hit@1_sd": ("hit@1", "std"), "seeds": ("seed", "nunique")})
+    return out.fillna({"hit@1_sd": 0.0})
+
+
+def platt_table(views: pd.DataFrame) -> pd.DataFrame:
+    """Per shape method, seed and action: the Platt map ``(a, b)`` of its scores, fitted on
+    the held-out views of experiment 1's test objects."""
+    rows = []
+    for (method, seed, action), part in above_view_scores(views).groupby(
+            ["method", "seed", "action"]):
+        a, b = fit_platt(part["score"].to_numpy(float), part["label"].to_numpy(int))
+        rows.append({"method": method, "seed": int(seed), "action": action, "a": a, "b": b})
+    return pd.DataFrame(rows)
+
+
+def fusion_for(kind: str, platt: pd.DataFrame | None, shape_method: str, seed: int,
+               action: str) -> Fusion:
+    """The fusion ``kind`` of one model: the calibrated one with its fitted Platt map."""
+    if kind == "soft":
+        return Fusion("soft", weight=SOFT_WEIGHT)
+    if kind != "calibrated":
+        return Fusion(kind)
+    row = platt[(platt["method"] == shape_method) & (platt["seed"] == seed) &
+                (platt["action"] == action)] if platt is not None else []
+    if len(row) != 1:
+        raise KeyError(f"no Platt map for {shape_method} seed {seed} {action}: run "
+                       f"`make exp1` (its views from above)")
+    return Fusion("calibrated", shape_platt=(float(row["a"].iloc[0]), float(row["b"].iloc[0])))
+
+
+def select(table: pd.DataFrame) -> str:
+    """The selected source of a variants table: the candidate with the highest criterion
+    (ties: the first in the declared order)."""
+    candidates = table[table["candidate"]].dropna(subset=["criterion_hit@1"])
+    if candidates.empty:
+        raise ValueError("no candidate source has a criterion: run `make exp1`")
+    best = candidates["criterion_hit@1"].max()
+    return str(candidates[candidates["criterion_hit@1"] == best]["source"].iloc[0])
+
+
+def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str, str]
+                   ) -> pd.DataFrame:
+    """Every declared source under every fusion: its criterion (training side) beside its
+    experiment-3 numbers (mean over the extra draws and seeds; ``*_seed_sd``: the spread of
+    the per-seed means over seeds), with the selected variant and the best in hindsight
+    marked. ``metrics`` are experiment 3's set metrics; ``features`` the protocol each source
+    is read at."""
+    extra = metrics[metrics["draw"] > 0] if (metrics["draw"] > 0).any() else metrics
+    per_seed = extra.groupby(["protocol", "method", "condition", "seed"], as_index=False)[
+        ["hit@1", "hit@5", "rank"]].mean()
+    by_method = crit.set_index("method") if len(crit) else pd.DataFrame()
+    rows = []
+    for order, source in enumerate(methods.sources()):
+        protocol = features.get(source.name)
+        c = by_method.loc[source.shape] if source.shape in by_method.index else None
+        for fusion, condition in FUSION_CONDITIONS.items():
+            part = per_seed[(per_seed["protocol"] == protocol) &
+                            (per_seed["method"] == source.name) &
+                            (per_seed["condition"] == condition)]
+            if part.empty:
+                continue
+            rows.append({
+                "order": order, "source": source.name, "shape": source.shape,
+                "material": source.material, "features": protocol, "fusion": fusion,
+                "candidate": source.candidate,
+                "criterion_hit@1": np.nan if c is None else float(c["hit@1"]),
+                "criterion_hit@5": np.nan if c is None else float(c["hit@5"]),
+                "hit@1": float(part["hit@1"].mean()), "hit@5": float(part["hit@5"].mean()),
+                "rank": float(part["rank"].mean()), "seeds": int(len(part)),
+                "hit@1_seed_sd": float(part["hit@1"].std(ddof=1)) if len(part) > 1 else 0.0,
+                "hit@5_seed_sd": float(part["hit@5"].std(ddof=1)) if len(part) > 1 else 0.0})
+    table = pd.DataFrame(rows)
+    if table.empty:
+        return table
+    chosen = select(table)
+    table["selected"] = (table["source"] == chosen) & (table["fusion"] == SELECTED_FUSION)
+    pool = table[table["candidate"]]
+    best = pool.loc[pool["hit@1"].idxmax()]
+    table["hindsight"] = (table["source"] == best["source"]) & \
+        (table["fusion"] == best["fusion"])
+    return table.sort_values(["order", "fusion"]).drop(columns="order").reset_index(drop=True)

@@ -1,0 +1,87 @@
+"""``make models``: the model set of the variant selected for real objects, for ``toolsub rank
+--models toolsub``.
+
+    python -m toolsub.experiments models              # seed: the first of SEEDS (0)
+    python -m toolsub.experiments models --seed 2 --out my-models/
+
+The variant is the one experiment 3 selected on training-side data
+(``results/exp3/variants.csv``, :mod:`toolsub.experiments.selection`): its shape scorers as
+experiment 1 trained them (clean protocol: no experiment-1 test object in training), its
+material scorers as experiment 2 did, and its fusion with the Platt maps experiment 3 fitted.
+The set is exactly what experiment 3 measured at that seed; its manifest records the variant,
+the seed and the measured numbers (``training_data``), so a ranking says what made it. The
+released networks stay ``--models published``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from toolsub import datasets, published
+from toolsub.actions import ACTIONS
+from toolsub.errors import MissingDataError
+from toolsub.experiments import exp3, methods, selection
+from toolsub.experiments.settings import Settings
+from toolsub.modelset import ModelSet
+from toolsub.toolmodel import ModalityModel, ToolModel
+
+
+def selected_variant(results: Path) -> pd.Series:
+    """The selected row of experiment 3's variants table."""
+    path = Path(results) / "exp3" / "variants.csv"
+    if not path.is_file():
+        raise MissingDataError(f"{path} is missing: run `make exp3` first")
+    table = pd.read_csv(path)
+    chosen = table[table["selected"]]
+    if len(chosen) != 1:
+        raise MissingDataError(f"{path} marks {len(chosen)} selected variants, not one: run "
+                               f"`make exp3` again")
+    return chosen.iloc[0]
+
+
+def selected_model_set(settings: Settings, seed: int) -> ModelSet:
+    """The selected variant's model set at ``seed``, its fusion and provenance set."""
+    row = selected_variant(settings.results)
+    source = methods.source(row["source"])
+    shape_method = methods.get(source.shape)
+    if not source.seeded:
+        seed = 0
+    platt = pd.read_csv(settings.results / "exp3" / "platt.csv")
+    fusions = {a: selection.fusion_for(row["fusion"], platt, source.shape,
+                                       seed if shape_method.seeded else 0, a) for a in ACTIONS}
+    models = exp3.source_model_set(source, seed, published.model_set(),
+                                   exp3.model_indexes(settings), settings.quick, fusions)
+    if models is None:
+        raise MissingDataError(f"the models of {source.name} seed {seed} are not all in "
+                               f"{settings.results}: run `make exp1 exp2` with that seed")
+    provenance = {"variant": source.name, "label": source.label, "seed": int(seed),
+                  "fusion": row["fusion"], "features": row["features"],
+                  "selected_by": "training-side criterion (simulated-set shape Hit@1 on views "
+                                 "from above of the experiment-1 test objects)",
+                  "experiment3": {"hit@1": float(row["hit@1"]), "hit@5": float(row["hit@5"]),
+                                  "rank": float(row["rank"])}}
+    out = ModelSet(name=f"toolsub: {source.name} seed {seed}")
+    for action in models.actions:
+        model = models[action]
+        shape = ModalityModel(model.shape.scorer, model.shape.step,
+                              {**model.shape.training_data, "provenance": provenance})
+        out.add(ToolModel(action, shape, model.material, model.fusion))
+    return out
+
+
+def main(settings: Settings | None = None, argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m toolsub.experiments models",
+                                     description=__doc__.split("\n")[0])
+    parser.add_argument("--seed", type=int, default=None,
+                        help="which seed's models (default: the first of SEEDS)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="the folder to write (default: data/toolsub-models)")
+    args = parser.parse_args(argv)
+    settings = settings or Settings.from_env()
+    seed = settings.seeds[0] if args.seed is None else args.seed
+    models = selected_model_set(settings, seed)
+    folder = models.save(args.out or datasets.toolsub_models_dir())
+    print(f"wrote {folder}: {models.name}, actions {', '.join(models.actions)}")
