@@ -52,6 +52,11 @@ def run_quietly(main, *args, **kwargs) -> str:
 QUICK_RESULTS = ROOT / ".pytest_cache" / "toolsub" / "quick-results"
 
 
+#: Experiment-1 methods the QUICK fixture leaves out (their shape inputs and scorers are
+#: exercised by others: simple+above, neighbours+descriptors).
+QUICK_SKIPS = ("dual+above", "simple+descriptors", "simple+geometry")
+
+
 @pytest.fixture(scope="session")
 def quick_results(tmp_path_factory):
     """``(results folder, logs)``: one QUICK run of experiments 1, 2, 3 and of the ablation
@@ -60,7 +65,7 @@ def quick_results(tmp_path_factory):
     import shutil
     from dataclasses import replace
 
-    from toolsub.experiments import exp1, exp1_ablation, exp2, exp3
+    from toolsub.experiments import exp1, exp1_ablation, exp2, exp3, methods
     from toolsub.experiments.settings import Settings
 
     results = QUICK_RESULTS
@@ -68,7 +73,12 @@ def quick_results(tmp_path_factory):
         shutil.rmtree(results, ignore_errors=True)
     results.mkdir(parents=True, exist_ok=True)
     settings = Settings(seeds=(0,), quick=True, jobs=2, results=results)
-    logs = {"exp1": run_quietly(exp1.main, settings), "exp2": run_quietly(exp2.main, settings),
+    # Experiment 1 without the real-object methods whose code paths others already run (a
+    # TensorFlow fit each): every shape input and scorer kind is still there.
+    shape_methods = tuple(m.name for m in methods.for_experiment("exp1")
+                          if m.name not in QUICK_SKIPS)
+    logs = {"exp1": run_quietly(exp1.main, replace(settings, methods=shape_methods)),
+            "exp2": run_quietly(exp2.main, settings),
             "exp3": run_quietly(exp3.main, settings, argv=[])}
     logs["exp1_ablation"] = run_quietly(exp1_ablation.main, replace(
         settings, seeds=(0, 1), variants=("mc-dropout",), material_seeds=1))

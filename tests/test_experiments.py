@@ -13,11 +13,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import run_quietly
+from conftest import QUICK_SKIPS, run_quietly
 from factories import write_cloud_dataset, write_shape_dataset
 from toolsub import datasets
 from toolsub.errors import ToolsubError
-from toolsub.experiments import combined, exp1, methods
+from toolsub.experiments import combined, decomposition, exp1, methods, selection
 from toolsub.experiments.settings import Settings
 
 pytestmark = pytest.mark.slow
@@ -113,7 +113,69 @@ def test_experiment3_sets_and_table(quick_results):
     summary = pd.read_csv(results / "exp3" / "summary.csv")
     assert set(summary["condition"]) == set(combined.CONDITIONS)
     assert set(summary["protocol"]) == {"authors-esf", "toolsub-esf", "toolsub-esf-stable"}
-    assert set(summary["method"]) == {s.name for s in methods.sources()}
+    assert set(summary["method"]) == {s.name for s in methods.sources()
+                                      if s.shape not in QUICK_SKIPS}
+
+
+@pytest.mark.data
+def test_experiment3_reports_every_declared_variant_and_selects_one(quick_results):
+    """Every source the QUICK run has models for, under every fusion; one selected by the
+    training-side criterion alone (the best criterion among the candidates), one best in
+    hindsight; the decomposition and the material table are there."""
+    results, _ = quick_results
+    variants = pd.read_csv(results / "exp3" / "variants.csv")
+    ran = {s.name for s in methods.sources() if s.shape not in QUICK_SKIPS}
+    assert set(variants["source"]) == ran
+    assert variants.groupby("source")["fusion"].nunique().eq(4).all()
+    assert variants["selected"].sum() == 1 and variants["hindsight"].sum() == 1
+    chosen = variants[variants["selected"]].iloc[0]
+    candidates = variants[variants["candidate"]]
+    assert chosen["criterion_hit@1"] == candidates["criterion_hit@1"].max()
+    assert chosen["fusion"] == selection.SELECTED_FUSION
+    criterion = pd.read_csv(results / "exp1" / "views_scores.csv")
+    assert set(criterion["input"]) == {"view", "view-above"}
+    decomposition_ = pd.read_csv(results / "exp3" / "decomposition.csv")
+    assert set(decomposition_["condition"]) == set(decomposition.DECOMPOSITION)
+    # The oracle material alone is the same for every source (it reads no model).
+    oracle = decomposition_[decomposition_["condition"] == "oracle-material"]["hit@1"]
+    assert oracle.max() - oracle.min() < 1e-12
+    material = pd.read_csv(results / "exp3" / "material_real.csv")
+    assert set(material["method"]) == {m.name for m in methods.for_experiment("exp2")}
+    assert material["suitability_accuracy"].between(0, 1).all()
+    truth = pd.read_csv(results / "exp3" / "ground_truth_materials.csv").set_index("action")
+    assert truth["correct"].sum() == sum(len(a) for a in datasets.real_objects().actions)
+
+
+@pytest.mark.data
+def test_make_models_ships_what_experiment3_measured(quick_results, tmp_path):
+    """`make models` writes the selected variant's model set; `toolsub rank --models` on it
+    gives the shape, material and combined scores experiment 3 wrote for that variant (its
+    fusion's column), per real object."""
+    from toolsub.experiments import ship
+
+    results, _ = quick_results
+    ship.main(quick_settings(results), argv=["--out", str(tmp_path / "models")])
+    chosen = ship.selected_variant(results)
+    scores = pd.read_csv(results / "exp3" / "scores.csv")
+    ours = scores[(scores["protocol"] == chosen["features"]) &
+                  (scores["method"] == chosen["source"]) & (scores["seed"] == 0)]
+    column = {"product": "score"}.get(chosen["fusion"], chosen["fusion"])
+    clouds = datasets.data_file("real_world_point_clouds/ICRA_2020_dataset")
+    spectra = datasets.data_file(
+        "real_world_point_clouds/ICRA_2020_materials_test_ground_truth.csv")
+    action = "hit"
+    out = subprocess.run([str(Path(sys.executable).parent / "toolsub"), "rank", "--action",
+                          action, str(clouds), "--spectra", str(spectra), "--models",
+                          str(tmp_path / "models"), "--format", "json"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    ranked = {c["name"]: c for c in json.loads(out.stdout)["candidates"]}
+    part = ours[ours["action"] == action]
+    assert set(part["item"]) == set(ranked)
+    for row in part.itertuples():
+        assert ranked[row.item]["shape"] == pytest.approx(row.shape, rel=1e-5, abs=1e-9)
+        assert ranked[row.item]["combined"] == pytest.approx(getattr(row, column), rel=1e-5,
+                                                             abs=1e-9)
 
 
 @pytest.mark.data
@@ -146,7 +208,8 @@ def test_experiment3_scores_the_robust_methods_on_stable_features(quick_results)
     results, _ = quick_results
     summary = pd.read_csv(results / "exp3" / "summary.csv")
     pairs = set(zip(summary["protocol"], summary["method"]))
-    stable = [s for s in methods.sources() if methods.get(s.shape).uses_stable_esf]
+    stable = [s for s in methods.sources() if methods.get(s.shape).uses_stable_esf and
+              s.shape not in QUICK_SKIPS]
     for source in stable:
         assert ("toolsub-esf-stable", source.name) in pairs
     scores = pd.read_csv(results / "exp3" / "scores.csv")

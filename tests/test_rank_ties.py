@@ -127,9 +127,9 @@ def test_the_page_marks_tied_ranks_and_carries_the_summary(scene, tmp_path, caps
     page = tmp_path / "r.html"
     assert main(rank(scene, "--format", "html", "-o", str(page))) == 0
     text = page.read_text()
-    cells = re.findall(r'<td class="rank">([^<]*)</td>', text)
+    cells = re.findall(r'<td class="rank tied">([^<]*)</td>', text)
     assert cells == ["1=", "1=", "1=", "4=", "4="]
-    assert text.count('class="candidate tied"') == 5 and 'data-tied="3"' in text
+    assert text.count('class="candidate"') == 5 and text.count('data-tied="3"') == 3
     assert "3 candidates share the top score 0.875" in text
     assert "cross-validated estimate" in text
 

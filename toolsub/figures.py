@@ -333,8 +333,11 @@ def material_shares(shares: pd.DataFrame, method: str, table=None):
 
 def table_one(summary: pd.DataFrame, protocol: str = "authors-esf") -> pd.DataFrame:
     """Table I: per source and condition, rank / Hit@1 / Hit@5 of draw 0, the mean and SD over
-    the extra draws, and the paper's numbers."""
-    part = summary[summary["protocol"] == protocol]
+    the extra draws, and the paper's numbers (the paper's four conditions)."""
+    from toolsub.experiments.combined import PAPER_CONDITIONS
+
+    part = summary[(summary["protocol"] == protocol) &
+                   summary["condition"].isin(PAPER_CONDITIONS)]
     out = pd.DataFrame({
         "source": [source_label(m) for m in part["method"]], "condition": part["condition"],
         "avg rank": part["rank"].round(2), "Hit@1": part["hit@1"].round(3),
@@ -464,12 +467,93 @@ def hit_rates(summary: pd.DataFrame, rows=None, conditions=("combined", "shape")
     return figure
 
 
+# --- real objects: the scans, the selection, the decomposition --------------------------------
+
+#: The statistics :func:`scan_statistics` draws, and their axis labels.
+SCAN_PANELS = {"points": "points per cloud (log)", "middle_over_longest": "middle / longest extent",
+               "shortest_over_longest": "shortest / longest extent",
+               "spacing_over_diagonal": "point spacing / diagonal",
+               "noise_over_diagonal": "noise / diagonal", "held_share": "share of the object held"}
+
+
+def scan_statistics(frame: pd.DataFrame):
+    """The real scans beside the complete training clouds and their simulated views: one
+    panel per statistic, a box per group. ``frame`` is ``results/exp3/scan_statistics.csv``."""
+    from toolsub.experiments.scans import GROUPS
+
+    groups = [g for g in GROUPS if g in set(frame["group"])]
+    figure = new_figure((12, 6.2))
+    for k, (column, label) in enumerate(SCAN_PANELS.items()):
+        ax = figure.add_subplot(2, 3, k + 1)
+        data = [frame.loc[frame["group"] == g, column].dropna().to_numpy() for g in groups]
+        # Every group keeps its row in every panel (a real scan's held share is unknown).
+        shown = [(i + 1, d) for i, d in enumerate(data) if len(d)]
+        ax.boxplot([d for _, d in shown], positions=[i for i, _ in shown], vert=False,
+                   showfliers=False)
+        ax.set_ylim(0.5, len(groups) + 0.5)
+        ax.set_yticks(range(1, len(groups) + 1), groups if k % 3 == 0 else [""] * len(groups),
+                      fontsize=8)
+        if column == "points":
+            ax.set_xscale("log")
+        ax.set_xlabel(label, fontsize=9)
+    figure.suptitle("Real single-view scans beside the clouds the shape scorers train on",
+                    fontsize=11)
+    figure.tight_layout()
+    return figure
+
+
+def criterion_against_test(variants: pd.DataFrame, fusion: str = "shape"):
+    """Each source's training-side criterion (simulated-set shape Hit@1) against its
+    experiment-3 Hit@1 under ``fusion``: whether choosing on training-side data picks what the
+    real objects reward. ``variants`` is ``results/exp3/variants.csv``."""
+    part = variants[variants["fusion"] == fusion].dropna(subset=["criterion_hit@1"])
+    figure = new_figure((6.4, 4.8))
+    ax = figure.add_subplot(1, 1, 1)
+    for _, r in part.iterrows():
+        ax.scatter(r["criterion_hit@1"], r["hit@1"], color=colour(r["shape"]), s=40,
+                   edgecolor="black" if r["candidate"] else "none")
+        ax.annotate(r["source"], (r["criterion_hit@1"], r["hit@1"]), fontsize=7,
+                    xytext=(3, 3), textcoords="offset points")
+    ax.set_xlabel("criterion: shape Hit@1 on simulated views from above (exp. 1 test objects)")
+    ax.set_ylabel(f"experiment 3 Hit@1, fusion {fusion} (real objects)")
+    ax.set_title("Training-side criterion against the real objects", fontsize=10)
+    figure.tight_layout()
+    return figure
+
+
+def decomposition_bars(frame: pd.DataFrame, sources=None, metric: str = "hit@1"):
+    """Per source, ``metric`` under each condition of the decomposition (combined as measured,
+    with the oracle material, material alone and its oracle, shape alone, chance).
+    ``frame`` is ``results/exp3/decomposition.csv``."""
+    from toolsub.experiments.decomposition import DECOMPOSITION
+
+    sources = list(sources) if sources is not None else list(dict.fromkeys(frame["method"]))
+    figure = new_figure((max(6.0, 1.1 * len(sources) + 2), 4.2))
+    ax = figure.add_subplot(1, 1, 1)
+    import matplotlib
+
+    width = 0.8 / len(DECOMPOSITION)
+    cmap = matplotlib.colormaps["tab10"]
+    for j, condition in enumerate(DECOMPOSITION):
+        values = [frame[(frame["method"] == s) & (frame["condition"] == condition)][metric]
+                  .mean() for s in sources]
+        ax.bar(np.arange(len(sources)) + (j - (len(DECOMPOSITION) - 1) / 2) * width, values,
+               width * 0.9, label=condition, color=cmap(j))
+    ax.set_xticks(range(len(sources)), sources, rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel(metric)
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=7, ncol=3)
+    ax.set_title("What decides the ranking of the real objects", fontsize=10)
+    figure.tight_layout()
+    return figure
+
+
 # --- the notebooks, executed headless -------------------------------------------------------
 
 #: The notebooks ``make figures`` and the tests execute, in order.
 FIGURE_NOTEBOOKS = ("fig5_shape_accuracy", "fig6_hardest_easiest", "fig7_material_accuracy",
                     "fig8_material_shares", "table1_combined", "fig10_rankings",
-                    "robust_shape", "exp1_ablation", "superquadrics")
+                    "robust_shape", "real_objects", "exp1_ablation", "superquadrics")
 
 
 class NotebookInputs(NamedTuple):
@@ -490,6 +574,8 @@ NOTEBOOK_INPUTS = {
     "table1_combined": NotebookInputs(("exp3/summary.csv",), "make exp3"),
     "fig10_rankings": NotebookInputs(("exp3/scores.csv", "exp3/thumbnails.npz"), "make exp3"),
     "robust_shape": NotebookInputs(("exp1/scores.csv", "exp3/summary.csv"), "make exp1 exp3"),
+    "real_objects": NotebookInputs(("exp3/variants.csv", "exp3/decomposition.csv",
+                                    "exp3/scan_statistics.csv"), "make exp3"),
     "exp1_ablation": NotebookInputs(("exp1_ablation/variants.csv",), "make exp1-ablation"),
     "superquadrics": NotebookInputs((), "make data", data=("point_clouds",)),
 }

@@ -303,9 +303,10 @@ class Ranking:
             tied = r["tied"] > 1
             tie = f"tied ({r['tied']})" if tied else ""
             rows.append(
-                f'<tr class="candidate{" tied" if tied else ""}" data-name="{esc(r["name"])}" '
+                f'<tr class="candidate" data-name="{esc(r["name"])}" '
                 f'data-rank="{r["rank"]}" data-tied="{r["tied"]}">'
-                f'<td class="rank">{r["rank"]}{"=" if tied else ""}</td>'
+                f'<td class="rank{" tied" if tied else ""}">{r["rank"]}{"=" if tied else ""}'
+                f'</td>'
                 f'<td class="thumb">{image}</td>'
                 f'<td class="name">{esc(r["name"])}</td>'
                 f'<td>{cell(r["combined"])}</td><td>{_logit_text(r["logit"])}</td>'
@@ -439,7 +440,7 @@ td, th {{ border-bottom: 1px solid #ddd; padding: 4px 10px; text-align: right; }
 td.name, th.name {{ text-align: left; font-weight: bold; }}
 td.thumb img {{ width: 112px; height: 112px; }}
 pre {{ background: #f6f6f6; padding: 1em; font-size: 11px; }}
-tr.tied td.rank, td.tie {{ color: #a05a00; }}
+td.rank.tied, td.tie {{ color: #a05a00; }}
 p.warning {{ color: #a00000; font-weight: bold; }}
 </style></head><body>
 <h1>Substitutes for <em>{action}</em></h1>

@@ -294,8 +294,8 @@ def paper_pipeline() -> tuple[str, str]:
 def compared_sources() -> list[tuple[str, str]]:
     """(features, source) pairs compared with one another: the paper's pipeline, and every
     compared source of the registry on toolsub's stable ESF."""
-    return [paper_pipeline()] + [(source_features(s), s.name) for s in methods.sources()
-                                 if s.compared and not s.paper]
+    return [paper_pipeline()] + [("toolsub-esf-stable", s.name) for s in methods.sources()
+                                 if s.compared]
 
 
 def source_comparison(metrics: pd.DataFrame) -> pd.DataFrame:

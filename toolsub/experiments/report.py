@@ -18,6 +18,7 @@ import pandas as pd
 
 from toolsub.errors import ToolsubError
 from toolsub.experiments import methods, real_report
+from toolsub.experiments.combined import PAPER_CONDITIONS
 from toolsub.io.files import write_atomically
 from toolsub.metrics import grade
 from toolsub.paper import paper_number
@@ -25,6 +26,7 @@ from toolsub.paper import paper_number
 NAMES = methods.label
 KEY_FIGURES = ("fig5_shape_accuracy_clean.png", "fig7_material_accuracy.png",
                "fig8_material_shares_published.png", "fig10_rankings.png", "robust_exp3.png",
+               "real_scans.png", "real_criterion.png", "real_decomposition.png",
                "ablation_effects.png")
 #: The experiments' folders under results/, and the make target that writes each.
 EXPERIMENTS = {"exp1": "make exp1", "exp2": "make exp2", "exp3": "make exp3",
@@ -42,8 +44,8 @@ def exp3_rows() -> list[tuple[str, str]]:
     paper = methods.paper_source().name
     rows = []
     for source in methods.sources():
-        stable = methods.get(source.shape).uses_stable_esf
-        rows.append(("toolsub-esf-stable" if stable else "authors-esf", source.name))
+        own = methods.get(source.shape).shape_input != "authors-esf"  # toolsub's features
+        rows.append(("toolsub-esf-stable" if own else "authors-esf", source.name))
         if source.name == paper:
             rows += [("toolsub-esf", paper), ("toolsub-esf-stable", paper)]
     return sorted(set(rows), key=lambda r: (r[0] != "authors-esf", r[0], rows.index(r)))
@@ -184,6 +186,7 @@ def exp3_table(results: Path) -> str:
              "|---|---|---|---:|---:|---:|---:|---:|---:|"]
     rows = exp3_rows()
     order = {row: i for i, row in enumerate(rows)}
+    summary = summary[summary["condition"].isin(PAPER_CONDITIONS)]  # the others: below
     keyed = pd.Series(list(zip(summary["protocol"], summary["method"])), index=summary.index)
     random_rows = summary["condition"] == "random"
     # One random row (it does not depend on the source), after the sources' rows.
@@ -560,16 +563,17 @@ def reproduction_page(results: Path, head: str) -> str:
 START, END = "<!-- results -->", "<!-- /results -->"
 
 
-def fill_block(path: Path, body: str) -> None:
-    """Replace what stands between ``<!-- results -->`` and ``<!-- /results -->`` in
-    ``path`` with ``body``."""
+def fill_block(path: Path, body: str, name: str = "results") -> None:
+    """Replace what stands between ``<!-- results -->`` and ``<!-- /results -->`` (or the
+    block called ``name``) in ``path`` with ``body``."""
     import re
 
+    start, end = f"<!-- {name} -->", f"<!-- /{name} -->"
     text = path.read_text(encoding="utf-8")
-    pattern = re.compile(re.escape(START) + ".*?" + re.escape(END), re.S)
+    pattern = re.compile(re.escape(start) + ".*?" + re.escape(end), re.S)
     if not pattern.search(text):
-        raise ToolsubError(f"{path} has no {START} ... {END} block to fill")
-    write_atomically(path, pattern.sub(lambda _: f"{START}\n{body}\n{END}", text).encode())
+        raise ToolsubError(f"{path} has no {start} ... {end} block to fill")
+    write_atomically(path, pattern.sub(lambda _: f"{start}\n{body}\n{end}", text).encode())
 
 
 def write_report(results: Path, root: Path = Path(".")) -> None:
@@ -580,8 +584,12 @@ def write_report(results: Path, root: Path = Path(".")) -> None:
     fill_block(root / "README.md", report.readme)
     fill_block(root / "docs" / "experiments.md", report.details)
     write_atomically(root / "docs" / "reproduction.md", report.reproduction.encode())
-    print(f"rewrote the results blocks of {root / 'README.md'} and "
-          f"{root / 'docs' / 'experiments.md'}, and {root / 'docs' / 'reproduction.md'}")
+    if (Path(results) / "exp3" / "ground_truth_materials.csv").is_file():
+        fill_block(root / "docs" / "authors-data.md", real_report.ground_truth_markdown(results),
+                   name="ground-truth-materials")
+    print(f"rewrote the results blocks of {root / 'README.md'}, "
+          f"{root / 'docs' / 'experiments.md'} and {root / 'docs' / 'authors-data.md'}, and "
+          f"{root / 'docs' / 'reproduction.md'}")
 
 
 def main(argv=None) -> None:
