@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test test-fast exp1 exp2 exp3 models exp1-ablation figures notebooks report bench-esf bench-train bench-sq \
+.PHONY: help setup data test test-fast exp1 exp2 exp3 models exp1-ablation figures notebooks report bench-esf bench-train bench-sq bench-descriptors bench-chemometric \
 	bench-toolmodel bench-rank bench-stability fuzz clean
 
 help: ## list the targets with what each does
@@ -90,6 +90,12 @@ bench-toolmodel: data ## scoring speed of the released tool models (features giv
 
 bench-rank: data ## time the whole toolsub rank command (10 and 100 candidates, cold)
 	$(PY) benchmarks/rank_speed.py
+
+bench-descriptors: data ## time per cloud and invariance of the shape descriptor blocks (ESF, D2, FPFH, extents)
+	$(PY) benchmarks/descriptors.py
+
+bench-chemometric: data ## the chemometric classifier's chain and C, chosen by grouped CV on training readings
+	$(PY) benchmarks/chemometric_choice.py
 
 fuzz: $(STAMP) ## ten minutes of the fuzz harness on every reader and command (found cases -> tests/fuzz_corpus)
 	$(PY) tests/fuzz.py --seconds $${FUZZ_SECONDS:-600}

@@ -26,6 +26,7 @@ import time
 
 import numpy as np
 
+from readme_block import Report
 from toolsub import datasets
 from toolsub.experiments import material
 from toolsub.features.chemometrics import ChemometricStep
@@ -104,15 +105,17 @@ def main(argv=None) -> None:
     pool, train = training_side()
     groups = material.reading_groups(train)
     counts = {str(m): int(n) for m, n in zip(*np.unique(train.materials, return_counts=True))}
-    print(f"training side: {len(train.objects)} readings of {len(set(groups))} objects "
-          f"{counts} (pool {len(pool.objects)})")
+    report = Report("chemometric-choice")
+    report.line(f"Training side: {len(train.objects)} readings of {len(set(groups))} objects "
+                f"{counts} (pool {len(pool.objects)}).\n")
     start = time.perf_counter()
     best, table = choose_chemometric(train, train.materials, groups, CHOICE_CHAINS, CHOICE_CS,
                                      folds=FOLDS, seed=SEED)
     seconds = time.perf_counter() - start
-    print(markdown(table.drop(columns=["seconds"])))
-    print(f"\nchoice: {len(table)} candidates x {FOLDS} folds in {seconds:.1f} s")
-    print(f"CHOSEN (training-side CV only): chain {best['chain']}, C = {best['C']:g}\n")
+    report.line(markdown(table.drop(columns=["seconds"])))
+    report.line(f"\nChoice: {len(table)} candidates x {FOLDS} folds in {seconds:.1f} s; "
+                f"chosen (training-side CV only): chain {best['chain']}, C = {best['C']:g}.")
+    report.write()
     if args.held_out:
         held_out(best, pool, train)
 

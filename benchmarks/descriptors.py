@@ -9,8 +9,8 @@ many (the size of a simulated view). Times are single-threaded Python calls of e
 checked cloud (Open3D runs its own OpenMP threads inside ``fpfh``), median over the clouds;
 ``check`` is the validation every row starts with. Invariance: the largest difference between
 a cloud's block and that of the cloud scaled by 1000, moved by 5 diagonals, or rotated, over
-sets (a) and (b), beside the largest value of the block. Prints Markdown tables (the block of
-docs/benchmarks.md is not rewritten: that page belongs to another change).
+sets (a) and (b), beside the largest value of the block. Prints Markdown tables and rewrites
+their block in docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -23,9 +23,12 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from readme_block import Report
 from toolsub import datasets
 from toolsub.features.descriptors import BLOCKS, DescriptorStep, check_cloud, esf_block
 from toolsub.io.ply import read_points
+
+REPORT = Report("descriptors")
 
 SUBSET = 2500
 #: ESF draws of the benchmark's ESF block (the step's default).
@@ -64,15 +67,15 @@ def median_ms(fn, clouds) -> float:
 
 def speed_table(sets: dict[str, list[np.ndarray]]) -> None:
     names = list(sets)
-    print("| block (width) | " + " | ".join(f"{n}: ms/cloud" for n in names) + " |")
-    print("|---|" + "---:|" * len(names))
+    REPORT.line("| block (width) | " + " | ".join(f"{n}: ms/cloud" for n in names) + " |")
+    REPORT.line("|---|" + "---:|" * len(names))
     rows = [("check", lambda p: check_cloud(p))] + \
         [(f"{part} ({BLOCKS[part].width})", block(part)) for part in BLOCKS]
     for label, fn in rows:
-        print(f"| {label} | " + " | ".join(f"{median_ms(fn, sets[n]):.1f}" for n in names)
+        REPORT.line(f"| {label} | " + " | ".join(f"{median_ms(fn, sets[n]):.1f}" for n in names)
               + " |")
     points = {n: int(statistics.median(len(c) for c in sets[n])) for n in names}
-    print(f"\nMedian points per cloud: {', '.join(f'{n}: {v}' for n, v in points.items())}.")
+    REPORT.line(f"\nMedian points per cloud: {', '.join(f'{n}: {v}' for n, v in points.items())}.")
 
 
 def invariance_table(clouds: list[np.ndarray]) -> None:
@@ -80,16 +83,16 @@ def invariance_table(clouds: list[np.ndarray]) -> None:
     changes = {"x 1000": lambda p: p * 1000.0,
                "moved": lambda p: p + 5 * np.linalg.norm(np.ptp(p, axis=0)),
                "rotated": lambda p: p @ rotation.T}
-    print("\n| block | largest value | " + " | ".join(f"max diff, {c}" for c in changes)
+    REPORT.line("\n| block | largest value | " + " | ".join(f"max diff, {c}" for c in changes)
           + " |")
-    print("|---|---:|" + "---:|" * len(changes))
+    REPORT.line("|---|---:|" + "---:|" * len(changes))
     for part in BLOCKS:
         fn = block(part)
         base = [fn(c) for c in clouds]
         diffs = [max(float(np.abs(fn(change(c)) - b).max()) for c, b in zip(clouds, base))
                  for change in changes.values()]
         top = max(float(np.abs(b).max()) for b in base)
-        print(f"| {part} | {top:.3g} | " + " | ".join(f"{d:.2g}" for d in diffs) + " |")
+        REPORT.line(f"| {part} | {top:.3g} | " + " | ".join(f"{d:.2g}" for d in diffs) + " |")
 
 
 def jobs_table(clouds: list[np.ndarray]) -> None:
@@ -103,9 +106,9 @@ def jobs_table(clouds: list[np.ndarray]) -> None:
             "2 threads (n_jobs=2)": lambda: step(clouds, n_jobs=2).values,
             "2 processes (loky)": lambda: np.stack(Parallel(n_jobs=2, backend="loky")(
                 delayed(step.row)(c) for c in clouds))}
-    print(f"\n| all blocks ({step.width()} values), {len(clouds)} clouds | seconds | "
+    REPORT.line(f"\n| all blocks ({step.width()} values), {len(clouds)} clouds | seconds | "
           "vs 1 thread | rows equal |")
-    print("|---|---:|---:|---|")
+    REPORT.line("|---|---:|---:|---|")
     base = reference = None
     for label, run in runs.items():
         start = time.perf_counter()
@@ -113,12 +116,12 @@ def jobs_table(clouds: list[np.ndarray]) -> None:
         elapsed = time.perf_counter() - start
         base = base or elapsed
         reference = rows if reference is None else reference
-        print(f"| {label} | {elapsed:.2f} | {base / elapsed:.2f}x | "
+        REPORT.line(f"| {label} | {elapsed:.2f} | {base / elapsed:.2f}x | "
               f"{np.array_equal(rows, reference)} |")
 
 
 def main() -> None:
-    print(f"Machine: {os.cpu_count()} cores; {Path(__file__).name}.\n")
+    REPORT.line(f"Machine: {os.cpu_count()} cores; {Path(__file__).name}.\n")
     sets = cloud_sets()
     speed_table(sets)
     first, second = list(sets.values())[:2]
@@ -128,3 +131,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    REPORT.write()

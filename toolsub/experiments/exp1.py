@@ -125,13 +125,28 @@ def esf_seconds_per_object() -> float:
     return (time.perf_counter() - start) / len(clouds)
 
 
-def feature_seconds(chosen, sq_fits: pd.DataFrame) -> dict[str, float]:
-    """Seconds per test object of each method's features (ESF draws, or the SQ fit)."""
+def descriptor_seconds_per_object(parts, quick: bool = False) -> float:
+    """toolsub's descriptor step of ``parts`` on the 30 test clouds, one thread."""
+    from toolsub.io.ply import read_points
+
+    clouds = [read_points(datasets.cloud_path(n)) for n in datasets.shape_test_objects().objects]
+    step = robust.descriptor_step(parts, quick)
+    start = time.perf_counter()
+    step(clouds)
+    return (time.perf_counter() - start) / len(clouds)
+
+
+def feature_seconds(chosen, sq_fits: pd.DataFrame, quick: bool = False) -> dict[str, float]:
+    """Seconds per test object of each method's features (ESF draws, descriptor blocks, or
+    the SQ fit)."""
     test_objects = set(datasets.shape_test_objects().objects)
     sq_time = sq_fits[sq_fits["name"].isin(test_objects)]["seconds"].mean() \
         if len(sq_fits) else float("nan")
     esf_time = esf_seconds_per_object()
+    blocks = {m.descriptors: descriptor_seconds_per_object(m.descriptors, quick)
+              for m in chosen if m.descriptors}
     return {m.name: sq_time if m.shape_input == "superquadric" else
+            blocks[m.descriptors] if m.descriptors else
             esf_time * (robust.STABLE_DRAWS if m.uses_stable_esf else 1) for m in chosen}
 
 
@@ -166,7 +181,7 @@ def main(settings: Settings | None = None) -> None:
         frame = run_grid(cells, shape.work, out / "cells", settings, stage="experiment 1")
         write_model_index(cells, out / "models")
     with watch("tables and statistics"):
-        summary = write_tables(frame, out, feature_seconds(chosen, fits))
+        summary = write_tables(frame, out, feature_seconds(chosen, fits, settings.quick))
     configs = {m.name: config_to_dict(network_config(m.config("shape"), settings)[0])
                for m in chosen if "shape" in m.configs}
     write_run(run_record(settings, configs, watch.seconds, {
