@@ -53,8 +53,8 @@ def world(tmp_path_factory):
     models = root / "models"
     assert main(["train", "--action", "stir", "--suitable", str(root / "good"),
                  "--unsuitable", str(root / "bad"), "--spectra", str(root / "train_scans.csv"),
-                 "--materials", "metal", "-o", str(models)]) == 0
-    return root
+                 "--materials", "metal", "-o", str(models), "--no-estimate"]) == 0
+    return root  # (the estimate is tested in test_train_estimate.py; here it costs 5 fits)
 
 
 def rank_args(world, *extra):
@@ -109,7 +109,8 @@ def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_pa
     before = len(list(cache.glob("*.npy")))
     # --esf-draws as the default (8): the same descriptors as the first training, cached.
     assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",
-                 str(world / "good"), "-o", str(world / "models"), "--esf-draws", "8"]) == 0
+                 str(world / "good"), "-o", str(world / "models"), "--esf-draws", "8",
+                 "--no-estimate"]) == 0
     assert len(list(cache.glob("*.npy"))) == before   # the same clouds: nothing recomputed
     manifest = json.loads((world / "models" / "manifest.json").read_text())
     assert {e["action"] for e in manifest["models"]} == {"stir", "roll"}

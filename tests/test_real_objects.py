@@ -208,3 +208,32 @@ def test_ground_truth_materials_count_correct_objects_the_table_calls_unsuitable
     oracle = decomposition.oracle_column(["lid", "pan"], ["flip", "flip"],
                                          dict(zip(_Real.names, _Real.materials)))
     assert list(oracle) == [0.0, 1.0]
+
+
+# --- toolsub rank --models toolsub --------------------------------------------------------
+
+def test_rank_models_toolsub_reads_the_set_make_models_writes(tmp_path, monkeypatch, capsys):
+    from toolsub import cli, datasets
+    from toolsub.features.steps import EsfStep
+    from factories import write_ply
+    from toolsub.modelset import ModelSet
+    from toolsub.toolmodel import ModalityModel, ToolModel
+
+    folder = tmp_path / "toolsub-models"
+    monkeypatch.setattr(datasets, "toolsub_models_dir", lambda: folder)
+    rng = np.random.default_rng(3)
+    clouds = tmp_path / "clouds"
+    clouds.mkdir()
+    for i in range(3):
+        write_ply(clouds / f"c{i}.ply", rng.normal(size=(400, 3)) * [3, 1, 0.5])
+    assert cli.main(["rank", "--action", "cut", "--models", "toolsub", str(clouds)]) == 2
+    assert "run `make models`" in capsys.readouterr().err
+    X, y, groups = _objects(rng)
+    scorer = NeighbourScorer(feature_kind="esf").fit(Features("esf", X), y, groups=groups)
+    ModelSet([ToolModel("cut", ModalityModel(scorer, EsfStep()), fusion=Fusion("shape"))],
+             name="toolsub: test").save(folder)
+    assert cli.main(["rank", "--action", "cut", "--models", "toolsub", str(clouds),
+                     "--format", "json"]) == 0
+    import json
+
+    assert len(json.loads(capsys.readouterr().out)["candidates"]) == 3

@@ -146,7 +146,8 @@ def _parser() -> argparse.ArgumentParser:
     rank.add_argument("--action", required=True, help="the action to substitute a tool for")
     rank.add_argument("--spectra", type=Path, help="SCiO CSV export, one reading per candidate")
     rank.add_argument("--models", default="published", help="'published' (the authors' "
-                      "networks, from make data) or a model-set folder from toolsub train")
+                      "networks, from make data), 'toolsub' (the variant selected for real "
+                      "objects, from make models) or a model-set folder from toolsub train")
     rank.add_argument("--top", type=int, help="show only the best K candidates")
     rank.add_argument("--format", choices=("table", "json", "html"), default="table")
     rank.add_argument("-o", "--output", help="write here instead of the terminal")
@@ -207,9 +208,19 @@ def _seed(text: str) -> int:
 
 
 def _load_models(spec: str):
-    from toolsub import modelset, published
+    from toolsub import datasets, modelset, published
+    from toolsub.errors import MissingDataError
 
-    return published.model_set() if spec == "published" else modelset.ModelSet.load(spec)
+    if spec == "published":
+        return published.model_set()
+    if spec == "toolsub":
+        folder = datasets.toolsub_models_dir()
+        if not (folder / "manifest.json").is_file():
+            raise MissingDataError(f"{folder}: no model set there: run `make models` (after "
+                                   f"`make exp3`) to write the variant selected for real "
+                                   f"objects")
+        return modelset.ModelSet.load(folder)
+    return modelset.ModelSet.load(spec)
 
 
 def _run_rank(args) -> int:
