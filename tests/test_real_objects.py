@@ -186,10 +186,15 @@ def test_the_criterion_reads_only_clean_views_from_above():
     pd.testing.assert_frame_equal(selection.criterion(both), selection.criterion(views))
 
 
-def test_selection_takes_the_best_candidate_by_criterion_not_by_test_numbers():
-    table = pd.DataFrame({"source": ["a", "b", "c"], "candidate": [True, True, False],
-                          "criterion_hit@1": [0.4, 0.5, 0.9], "hit@1": [0.9, 0.1, 0.5]})
-    assert selection.select(table) == "b"
+def test_selection_reads_the_criterion_of_the_declared_candidates_only():
+    from toolsub.experiments import methods
+
+    candidates = [s for s in methods.sources() if s.candidate]
+    others = [s for s in methods.sources() if not s.candidate]
+    crit = pd.DataFrame({"method": [candidates[0].shape, candidates[1].shape, others[0].shape],
+                         "hit@1": [0.4, 0.5, 0.9]})
+    # The non-candidate's higher criterion does not count; no test number is read at all.
+    assert selection.select(crit) == candidates[1].name
 
 
 # --- the decomposition -----------------------------------------------------------------------
@@ -237,3 +242,43 @@ def test_rank_models_toolsub_reads_the_set_make_models_writes(tmp_path, monkeypa
     import json
 
     assert len(json.loads(capsys.readouterr().out)["candidates"]) == 3
+
+
+# --- hostile model files -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("change", ["k", "labels-one-class", "owner-float", "owner-empty"])
+def test_a_corrupt_neighbour_file_is_refused_with_its_name(tmp_path, change):
+    from toolsub.io.npz_store import load_npz, save_npz
+
+    X, y, groups = _objects(np.random.default_rng(4), width=6)
+    path = tmp_path / "n.npz"
+    NeighbourScorer().fit(X, y, groups=groups).save(path)
+    arrays, meta = load_npz(path)
+    if change == "k":
+        meta["params"]["k"] = "abc"
+    elif change == "labels-one-class":
+        arrays["labels"] = np.ones_like(arrays["labels"])
+    elif change == "owner-float":
+        arrays["owner"] = arrays["owner"].astype(float) + 0.9
+    else:
+        arrays["owner"] = np.zeros_like(arrays["owner"])  # every object but one owns no row
+    save_npz(path, arrays, meta)
+    with pytest.raises(DataFormatError, match="n.npz"):
+        load_scorer(path)
+
+
+@pytest.mark.parametrize("meta", [{"kind": "calibrated"},
+                                  {"kind": "calibrated", "shape_platt": "12",
+                                   "material_platt": [1, 0]},
+                                  {"kind": "soft", "weight": True},
+                                  {"kind": "product", "weight": 0.5},
+                                  {"kind": "shape", "shape_platt": [1, 0]}])
+def test_a_fusion_must_carry_exactly_its_own_fields(meta):
+    with pytest.raises(ValueError):
+        Fusion.from_meta(meta)
+
+
+def test_platt_never_reverses_a_scorer():
+    labels = np.repeat([0, 1], 30)
+    scores = np.where(labels == 1, 0.2, 0.8) + np.linspace(0, 0.01, 60)  # backwards
+    assert fit_platt(scores, labels) == (1.0, 0.0)

@@ -6,9 +6,11 @@
 >>> Fusion("calibrated", shape_platt=(4.1, -2.0), material_platt=(3.0, -1.2))
 >>> combined, basis = Fusion().combine(shape, material)
 
-``calibrated`` maps each score to a probability with Platt scaling, ``1 / (1 + exp(-(a s +
-b)))``, fitted beforehand on held-out training data (:func:`fit_platt`), and multiplies the
-two: the probability that shape and material both suit, if the channels are independent. A
+``calibrated`` maps each score to a probability with Platt scaling on its log-odds,
+``sigmoid(a logit(s) + b)`` (:func:`platt`), fitted beforehand on held-out training data
+(:func:`fit_platt`; experiment 3 fits the shape map and leaves the material map the identity),
+and multiplies the two: the probability that shape and material both suit, if the channels
+are independent. A
 missing channel (a candidate without a reading) leaves the other alone in every fusion. A
 fusion is a small frozen value saved in a model set's manifest (:meth:`to_meta`,
 :meth:`from_meta`).
@@ -37,21 +39,22 @@ class Fusion:
         if self.kind not in FUSIONS:
             raise ValueError(f"unknown fusion {self.kind!r}; the fusions are "
                              f"{', '.join(FUSIONS)}")
-        if not (isinstance(self.weight, (int, float)) and 0.0 <= float(self.weight) <= 1.0):
-            raise ValueError(f"the soft product's weight must be in [0, 1], not "
+        if not (_number(self.weight) and 0.0 <= float(self.weight) <= 1.0):
+            raise ValueError(f"the soft product's weight must be a number in [0, 1], not "
                              f"{self.weight!r}")
         for name in ("shape_platt", "material_platt"):
-            pair = tuple(float(v) for v in getattr(self, name))
-            if len(pair) != 2 or not np.isfinite(pair).all():
+            pair = getattr(self, name)
+            if not (isinstance(pair, (tuple, list)) and len(pair) == 2 and
+                    all(_number(v) for v in pair) and np.isfinite(pair).all()):
                 raise ValueError(f"{name} must be two finite numbers, not {pair!r}")
-            object.__setattr__(self, name, pair)
+            object.__setattr__(self, name, (float(pair[0]), float(pair[1])))
         object.__setattr__(self, "weight", float(self.weight))
 
     @property
     def label(self) -> str:
         return {"product": "shape x material", "shape": "shape only",
                 "soft": f"shape x ({self.weight:g} + {1 - self.weight:g} x material)",
-                "calibrated": "P(shape) x P(material), Platt-calibrated"}[self.kind]
+                "calibrated": "Platt-calibrated shape x material"}[self.kind]
 
     def combine(self, shape: np.ndarray, material: np.ndarray) -> tuple[np.ndarray, list[str]]:
         """``(combined, basis)``: the joined score where both are known, else whichever is
@@ -94,13 +97,25 @@ class Fusion:
             return cls()
         if not isinstance(meta, dict):
             raise ValueError(f"a fusion is described by an object, not {type(meta).__name__}")
-        unknown = set(meta) - {"kind", "weight", "shape_platt", "material_platt"}
-        if unknown:
-            raise ValueError(f"unknown fusion fields {sorted(unknown)}")
-        try:
-            return cls(**meta)
-        except TypeError as exc:
-            raise ValueError(f"unusable fusion ({exc})") from None
+        kind = meta.get("kind")
+        if kind not in FUSIONS:
+            raise ValueError(f"unknown fusion {kind!r}; the fusions are {', '.join(FUSIONS)}")
+        fields = set(meta) - {"kind"}
+        if fields != _FIELDS[kind]:
+            raise ValueError(f"a {kind!r} fusion has the fields {sorted(_FIELDS[kind]) or 'none'}"
+                             f", not {sorted(fields) or 'none'}")
+        return cls(**meta)
+
+
+#: The fields besides ``kind`` each fusion's meta holds (exactly these).
+_FIELDS = {"product": set(), "shape": set(), "soft": {"weight"},
+           "calibrated": {"shape_platt", "material_platt"}}
+
+
+def _number(value) -> bool:
+    """A JSON number (not a bool, not a string)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and \
+        not isinstance(value, (bool, np.bool_))
 
 
 def platt(scores: np.ndarray, a: float, b: float) -> np.ndarray:
@@ -113,7 +128,10 @@ def fit_platt(scores, labels) -> tuple[float, float]:
     """``(a, b)`` of :func:`platt` fitted by logistic regression of ``labels`` on the logit of
     held-out ``scores`` (scores that no model was trained on: out-of-fold, or of objects
     outside training). A lightly regularised fit, so separable scores give a steep, finite
-    map rather than an infinite one."""
+    map rather than an infinite one. The slope is kept at least 0: a map that reversed or
+    flattened the scorer's order would turn a shape model into its opposite or into nothing,
+    so where held-out scores do not rise with the labels, the identity ``(1, 0)`` is
+    returned (the scores as they are)."""
     from sklearn.linear_model import LogisticRegression
 
     s = np.clip(np.asarray(scores, dtype=np.float64), 1e-6, 1 - 1e-6)
@@ -122,4 +140,5 @@ def fit_platt(scores, labels) -> tuple[float, float]:
         raise ValueError("Platt scaling needs held-out scores of both labels")
     logit = np.log(s / (1 - s))[:, None]
     model = LogisticRegression(C=1.0).fit(logit, y)
-    return float(model.coef_[0, 0]), float(model.intercept_[0])
+    a, b = float(model.coef_[0, 0]), float(model.intercept_[0])
+    return (a, b) if a > 0 else (1.0, 0.0)

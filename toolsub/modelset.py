@@ -172,7 +172,7 @@ class ModelSet:
                 raise DataFormatError(folder / MANIFEST, f"two {entry['modality']} models for "
                                                          f"{entry['action']!r}")
             found[entry["modality"]] = part
-        fusions = manifest.get("fusions") or {}
+        fusions = manifest.get("fusions", {})
         if not isinstance(fusions, dict):
             raise DataFormatError(folder / MANIFEST, "its fusions are not an object")
         try:

@@ -98,29 +98,30 @@ def material_accuracy(scored: pd.DataFrame) -> pd.DataFrame:
     return out.fillna({"sd": 0.0})
 
 
-def object_failures(metrics: pd.DataFrame, scores: pd.DataFrame, sources: list[tuple[str, str]]
-                    ) -> pd.DataFrame:
-    """Per (protocol, source) of ``sources`` and per correct (object, action): shape alone's
-    and the combined score's Hit@1 over every set holding it (every draw and seed), its mean
-    material score, whether its material suits by the table, and the channel that fails it
-    ("shape": shape alone puts it first in fewer than half its sets; "material": shape does,
-    and combining with material loses at least a tenth of the sets; "both"; "none")."""
+def object_failures(metrics: pd.DataFrame, scores: pd.DataFrame,
+                    sources: list[tuple[str, str, str]]) -> pd.DataFrame:
+    """Per (protocol, source, condition of its fusion) of ``sources`` and per correct (object,
+    action): shape alone's and the fused score's Hit@1 over every set holding it (every draw
+    and seed), its mean material score, whether its material suits by the table, and the
+    channel that fails it ("shape": shape alone puts it first in fewer than half its sets;
+    "material": shape does, and fusing with material loses at least a tenth of the sets;
+    "both"; "none")."""
     rows = []
-    for protocol, source in sources:
+    for protocol, source, fused in sources:
         part = metrics[(metrics["protocol"] == protocol) & (metrics["method"] == source)]
-        hits = part[part["condition"].isin(["shape", "combined"])].groupby(
+        hits = part[part["condition"].isin(["shape", fused])].groupby(
             ["action", "correct", "condition"])["hit@1"].mean().unstack("condition")
         objects = scores[(scores["protocol"] == protocol) & (scores["method"] == source)]
         material = objects.groupby(["action", "item"])["material"].mean()
         oracle = objects.groupby(["action", "item"])["oracle"].first()
         for (action, item), h in hits.iterrows():
             shape_ok = h["shape"] >= 0.5
-            hurt = h["combined"] <= h["shape"] - 0.1
+            hurt = h[fused] <= h["shape"] - 0.1
             channel = "both" if not shape_ok and hurt else "shape" if not shape_ok else \
                 "material" if hurt else "none"
-            rows.append({"protocol": protocol, "source": source, "action": action,
-                         "object": item, "shape_hit@1": float(h["shape"]),
-                         "combined_hit@1": float(h["combined"]),
+            rows.append({"protocol": protocol, "source": source, "fusion": fused,
+                         "action": action, "object": item, "shape_hit@1": float(h["shape"]),
+                         "fused_hit@1": float(h[fused]),
                          "material_score": float(material.get((action, item), np.nan)),
                          "material_suits": bool(oracle.get((action, item), np.nan) == 1.0),
                          "fails": channel})

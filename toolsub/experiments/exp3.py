@@ -86,7 +86,7 @@ def feature_variants(source: methods.Source) -> dict[str, int | None]:
     """The protocols a source is scored at: all of :data:`FEATURE_VARIANTS` for the ESF
     scorers of the paper's layout, its own features alone for the real-object methods."""
     method = methods.get(source.shape)
-    if method.protocols == ("clean",) or method.shape_input == "descriptors+above":
+    if method.views == "above":
         return {"toolsub-esf-stable": None}
     return FEATURE_VARIANTS
 
@@ -140,6 +140,7 @@ def _modality(method: methods.Method, modality: str, action: str, seed: int,
               released: ModelSet, index: dict, quick: bool) -> ModalityModel | None:
     if method.released:
         return getattr(released[action], modality)
+    seed = seed if method.seeded else 0  # an unseeded method ran (and saved) once, as seed 0
     stem = f"{method.name}-clean-{action}-seed{seed}" if modality == "shape" else \
         f"{method.name}-{'all' if method.all_actions else action}-seed{seed}"
     path = index.get(stem)
@@ -169,13 +170,14 @@ def _variant_model(model: ToolModel, method: methods.Method, draws: int | None, 
     across the many models that score the same clouds)."""
     if draws == 0:
         return model  # the candidates carry the authors' ESF rows: no step runs
-    if method.shape_input == "descriptors+above":
-        step = native_shape_step(method, quick)
+    if method.views == "above":
+        step = native_shape_step(method, quick)  # its own blocks; one protocol
     else:
         stable = robust.QUICK_STEP if quick else robust.STABLE_STEP
         step = EsfStep(seed=model.shape.step.seed, draws=draws or stable.draws)
     return ToolModel(model.action, ModalityModel(model.shape.scorer, MemoisedStep(step, memo),
-                                                 model.shape.training_data), model.material)
+                                                 model.shape.training_data), model.material,
+                     model.fusion)
 
 
 def object_scores(real, sets: dict[tuple[str, int], ModelSet], platt: pd.DataFrame | None,
@@ -387,11 +389,16 @@ def main(settings: Settings | None = None, argv=None) -> None:
     watch = Stopwatch()
     real = datasets.real_objects()
     with watch("the training-side criterion"):
+        # Everything chosen is chosen here, before a real object is read.
         views = _exp1_views(settings)
         crit = selection.criterion(views)
         platt = selection.platt_table(views)
+        chosen_source = selection.select(crit)
         write_frame(crit, out / "criterion.csv")
         write_frame(platt, out / "platt.csv")
+        write_frame(pd.DataFrame([{"source": chosen_source,
+                                   "fusion": selection.SELECTED_FUSION}]),
+                    out / "selected.csv")
     with watch("features and scores"):
         sources = model_sets(settings)
         scores = object_scores(real, sources, platt, settings.quick)
@@ -409,7 +416,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
         write_frame(summary, out / "summary.csv")
     with watch("variants and decomposition"):
         features = {s.name: source_features(s) for s in methods.sources()}
-        variants = selection.variants_table(metrics, crit, features)
+        variants = selection.variants_table(metrics, crit, features, chosen_source)
         write_frame(variants, out / "variants.csv")
         overall, per_action = decomposition.decomposition(metrics, features)
         write_frame(overall, out / "decomposition.csv")
@@ -417,8 +424,9 @@ def main(settings: Settings | None = None, argv=None) -> None:
         write_frame(decomposition.ground_truth_materials(real), out / "ground_truth_materials.csv")
         write_frame(decomposition.material_accuracy(material_scores(real, settings)),
                     out / "material_real.csv")
-        chosen = variants.loc[variants["selected"], "source"]
-        shown = [paper_pipeline()] + [(features[c], c) for c in chosen.unique()]
+        shown = [(*paper_pipeline(), "combined"),
+                 (features[chosen_source], chosen_source,
+                  selection.FUSION_CONDITIONS[selection.SELECTED_FUSION])]
         write_frame(decomposition.object_failures(metrics, scores, shown),
                     out / "object_failures.csv")
         write_frame(scans.scan_statistics(real, settings.quick), out / "scan_statistics.csv")

@@ -357,8 +357,15 @@ def read_sources() -> list[Source]:
     text = resources.files("toolsub.resources").joinpath(SOURCES_FILE).read_text()
     rows = csv.DictReader(line for line in text.splitlines() if not line.startswith("#"))
     flags = ("compared", "paper", "candidate")
-    return [Source(r["name"], r["label"], r["shape"], r["material"],
-                   **{f: r[f].strip() == "1" for f in flags}) for r in rows]
+    out = []
+    for r in rows:
+        bad = [f for f in flags if r[f].strip() not in ("0", "1")]
+        if bad:
+            raise ToolsubError(f"{SOURCES_FILE}: source {r['name']!r}: {', '.join(bad)} must be "
+                               f"0 or 1")
+        out.append(Source(r["name"], r["label"], r["shape"], r["material"],
+                          **{f: r[f].strip() == "1" for f in flags}))
+    return out
 
 
 for _source in read_sources():

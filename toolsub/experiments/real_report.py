@@ -16,7 +16,7 @@ import pandas as pd
 from toolsub.experiments import methods
 from toolsub.experiments.decomposition import DECOMPOSITION
 from toolsub.experiments.scans import scan_summary
-from toolsub.experiments.selection import SELECTED_FUSION
+from toolsub.experiments.selection import FUSION_CONDITIONS, SELECTED_FUSION
 
 #: The goals for the variant selected for real objects (mean over the extra draws).
 GOALS = {("shape", "hit@1"): 0.60, ("shape", "hit@5"): 0.95, ("combined", "hit@1"): 0.60,
@@ -48,8 +48,6 @@ def goals_table(results: Path) -> str:
     """The selected variant (and the best in hindsight) against :data:`GOALS`."""
     summary = _read(results, "summary.csv")
     selected, hindsight = chosen_rows(results)
-    condition_of = {"product": "combined", "shape": "shape", "soft": "soft",
-                    "calibrated": "calibrated"}
     lines = ["| variant | shape Hit@1 | shape Hit@5 | combined Hit@1 | combined Hit@5 | "
              "combined avg rank |", "|---|---:|---:|---:|---:|---:|"]
     goal = " | ".join(f"<= {v:.0f}" if m == "rank" else f">= {_pct(v)}"
@@ -57,7 +55,7 @@ def goals_table(results: Path) -> str:
     lines.append(f"| goal | {goal} |")
     for what, row in (("selected (training-side criterion)", selected),
                       ("best in hindsight (chosen on the real objects)", hindsight)):
-        combined = condition_of[row["fusion"]]
+        combined = FUSION_CONDITIONS[row["fusion"]]
         cells = []
         for condition, metric in GOALS:
             c = combined if condition == "combined" else condition
@@ -77,15 +75,16 @@ def variants_markdown(results: Path) -> str:
     """Every declared source under every fusion, the criterion beside experiment 3."""
     table = _read(results, "variants.csv")
     lines = ["| source | fusion | criterion: simulated-set shape Hit@1 | exp. 3 Hit@1 "
-             "(± SD over seeds) | exp. 3 Hit@5 | exp. 3 avg rank | seeds | |",
+             "(± SD over seeds, where several) | exp. 3 Hit@5 | exp. 3 avg rank | seeds | |",
              "|---|---|---:|---:|---:|---:|---:|---|"]
     for _, r in table.iterrows():
         mark = " ".join(m for m, flag in (("**selected**", r["selected"]),
                                           ("best in hindsight", r["hindsight"])) if flag)
         candidate = "" if r["candidate"] else " (not a candidate)"
+        spread = f" ± {100 * r['hit@1_seed_sd']:.1f}" if r["seeds"] > 1 else ""
         lines.append(f"| {r['source']}{candidate} | {r['fusion']} | "
-                     f"{_pct(r['criterion_hit@1'])} | {_pct(r['hit@1'])} ± "
-                     f"{100 * r['hit@1_seed_sd']:.1f} | {_pct(r['hit@5'])} | "
+                     f"{_pct(r['criterion_hit@1'])} | {_pct(r['hit@1'])}{spread} | "
+                     f"{_pct(r['hit@5'])} | "
                      f"{r['rank']:.2f} | {int(r['seeds'])} | {mark} |")
     lines += ["", f"The selected variant: the candidate whose shape method has the highest "
               f"criterion, with the `{SELECTED_FUSION}` fusion (declared in advance; "
@@ -138,8 +137,9 @@ def material_markdown(results: Path) -> str:
     for _, r in frame.iterrows():
         material = _pct(r["material_accuracy"]) if "material_accuracy" in frame.columns \
             else "-"
-        lines.append(f"| {methods.label(r['method'])} | {_pct(r['suitability_accuracy'])} ± "
-                     f"{100 * r['sd']:.1f} ({int(r['seeds'])} seeds) | " +
+        spread = f" ± {100 * r['sd']:.1f}" if r["seeds"] > 1 else ""
+        lines.append(f"| {methods.label(r['method'])} | {_pct(r['suitability_accuracy'])}"
+                     f"{spread} ({int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | " +
                      " | ".join(_pct(r[f"suitability_{a}"]) for a in actions) +
                      f" | {material} |")
     lines += ["", "Suitability at 0.5 against the action table and each object's known "

@@ -437,8 +437,9 @@ def build(results: Path, figures_link: str = "docs/figures", check: bool = True)
 
 def headline(results: Path) -> str:
     """The README's results at a glance: every method's mean accuracy in experiments 1 and 2,
-    and experiment 3's hit rates (mean over the extra draws) for the paper's pipeline and the
-    sources on toolsub's stable ESF, the paper's number beside each."""
+    and experiment 3's hit rates (mean over the extra draws) for the paper's pipeline, the
+    variant selected for real objects and the best in hindsight (each under its own fusion),
+    the paper's number beside each."""
     s1 = pd.read_csv(results / "exp1" / "summary.csv")
     s2 = pd.read_csv(results / "exp2" / "summary.csv")
     s3 = pd.read_csv(results / "exp3" / "summary.csv")
@@ -454,13 +455,16 @@ def headline(results: Path) -> str:
                              f", {int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | "
                              f"{_pct(r['accuracy'])} | {_pct(_paper(experiment, method.name))} |")
     features, paper_source = "authors-esf", methods.paper_source().name
-    rows = [(features, paper_source)]
+    rows = [(features, paper_source, "combined", "the paper's pipeline")]
     if (results / "exp3" / "variants.csv").is_file():
         selected, hindsight = real_report.chosen_rows(results)
-        rows += list(dict.fromkeys([(selected["features"], selected["source"]),
-                                    (hindsight["features"], hindsight["source"])]))
-    for protocol, source in rows:
-        for condition in ("combined", "shape"):
+        for row, what in ((selected, "selected for real objects"),
+                          (hindsight, "best in hindsight")):
+            rows.append((row["features"], row["source"],
+                         real_report.FUSION_CONDITIONS[row["fusion"]],
+                         f"{what}, fusion {row['fusion']}"))
+    for protocol, source, fused, what in rows:
+        for condition in (fused, "shape"):
             part = s3[(s3["protocol"] == protocol) & (s3["method"] == source) &
                       (s3["condition"] == condition)]
             if not len(part):
@@ -469,9 +473,10 @@ def headline(results: Path) -> str:
             paper = (paper_number("exp3", condition, "hit@1"),
                      paper_number("exp3", condition, "hit@5")) \
                 if (protocol, source) == (features, paper_source) else (None, None)
-            lines.append(f"| 3 | {methods.source_label(source)} [{protocol}] | {condition} Hit@1 / Hit@5 "
-                         f"(mean of {int(r['draws'])} draws) | {_pct(r['hit@1_draws_mean'])} / "
-                         f"{_pct(r['hit@5_draws_mean'])} | "
+            shown = "combined" if condition == fused else condition
+            lines.append(f"| 3 | {methods.source_label(source)} [{protocol}; {what}] | "
+                         f"{shown} Hit@1 / Hit@5 (mean of {int(r['draws'])} draws) | "
+                         f"{_pct(r['hit@1_draws_mean'])} / {_pct(r['hit@5_draws_mean'])} | "
                          f"{_pct(paper[0])} / {_pct(paper[1])} |".replace("- / -", "-"))
     if (results / "exp3" / "variants.csv").is_file():
         lines += ["", "Experiment 3, the variant for real objects (selected on training-side "

@@ -199,21 +199,22 @@ def test_features(bank: FeatureBank, objects, kind: str = "esf") -> Features:
 
 
 def method_bank(method, banks: dict, quick: bool = False) -> tuple[FeatureBank, str]:
-    """``(bank, feature kind)`` a shape method trains on: the sphere bank's ESF, the above
-    bank's ESF columns, or the columns of its descriptor blocks."""
-    if method.shape_input == "descriptors+above":
-        return banks["above"].columns(method.descriptors), \
-            descriptor_step(method.descriptors, quick).kind
+    """``(bank, feature kind)`` a shape method trains on: the sphere bank's ESF, or the above
+    bank's columns of its descriptor blocks (ESF alone for ``stable-esf+above``: the ESF of the
+    normalised cloud, exactly what :func:`shape_step` computes when it scores)."""
     if method.views == "above":
-        return banks["above"].columns(("esf",)), "esf"
+        parts = method.descriptors or ("esf",)
+        return banks["above"].columns(parts), descriptor_step(parts, quick).kind
     return banks["sphere"], "esf"
 
 
 def scoring_bank(method, banks: dict, bank_name: str, quick: bool = False
                  ) -> tuple[FeatureBank, str]:
-    """``(bank, feature kind)`` of a method's features in bank ``bank_name``: a descriptor
-    method's blocks (the above bank), or the ESF columns of either bank."""
-    if method.shape_input == "descriptors+above":
+    """``(bank, feature kind)`` of a method's features in bank ``bank_name``: a method trained
+    on the above bank scores its own columns of it; a method trained on ESF rows scores the
+    ESF of either bank (the above bank's ESF is that of the normalised cloud, within about
+    1e-5 of the raw cloud's: ESF itself normalises the distances)."""
+    if method.views == "above":
         return method_bank(method, banks, quick)
     bank = banks[bank_name]
     return (bank.columns(("esf",)) if bank_name == "above" else bank), "esf"
@@ -222,6 +223,6 @@ def scoring_bank(method, banks: dict, bank_name: str, quick: bool = False
 def shape_step(method, quick: bool = False):
     """The feature step a toolsub-trained shape method's scorer takes (its scores in
     experiment 3, the model set ``make models`` writes)."""
-    if method.shape_input == "descriptors+above":
-        return descriptor_step(method.descriptors, quick)
+    if method.views == "above":
+        return descriptor_step(method.descriptors or ("esf",), quick)
     return QUICK_STEP if quick else STABLE_STEP

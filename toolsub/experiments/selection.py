@@ -28,7 +28,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from toolsub.errors import MissingDataError
 from toolsub.experiments import methods
+from toolsub.experiments.shape import VIEW_INPUTS
 from toolsub.fusion import Fusion, fit_platt
 from toolsub.metrics import set_metrics
 
@@ -36,11 +38,11 @@ CRITERION_DRAWS = 20
 CRITERION_SEED = 2026
 SET_SIZE = 10
 SELECTED_FUSION = "calibrated"
-SOFT_WEIGHT = 0.5
+SOFT_WEIGHT = Fusion().weight  # the soft product's a: 1/2
 #: The fusions every variant is shown under, and the condition of experiment 3 each is.
 FUSION_CONDITIONS = {"product": "combined", "shape": "shape", "soft": "soft",
                      "calibrated": "calibrated"}
-VIEW_INPUT = "view-above"
+VIEW_INPUT = VIEW_INPUTS["above"]
 
 
 def above_view_scores(views: pd.DataFrame) -> pd.DataFrame:
@@ -112,23 +114,26 @@ def fusion_for(kind: str, platt: pd.DataFrame | None, shape_method: str, seed: i
     return Fusion("calibrated", shape_platt=(float(row["a"].iloc[0]), float(row["b"].iloc[0])))
 
 
-def select(table: pd.DataFrame) -> str:
-    """The selected source of a variants table: the candidate with the highest criterion
-    (ties: the first in the declared order)."""
-    candidates = table[table["candidate"]].dropna(subset=["criterion_hit@1"])
-    if candidates.empty:
-        raise ValueError("no candidate source has a criterion: run `make exp1`")
-    best = candidates["criterion_hit@1"].max()
-    return str(candidates[candidates["criterion_hit@1"] == best]["source"].iloc[0])
+def select(crit: pd.DataFrame) -> str:
+    """The selected source: of the declared candidate sources, the one whose shape method has
+    the highest criterion (ties: the first in the declared order). Reads the criterion only:
+    it is made before any real object is read."""
+    by_method = crit.set_index("method")["hit@1"] if len(crit) else pd.Series(dtype=float)
+    scored = [(by_method[s.shape], -i, s.name) for i, s in enumerate(methods.sources())
+              if s.candidate and s.shape in by_method.index]
+    if not scored:
+        raise MissingDataError("no candidate source has a criterion: run `make exp1` (its "
+                               "views from above)")
+    return max(scored)[2]
 
 
-def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str, str]
-                   ) -> pd.DataFrame:
+def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str, str],
+                   chosen: str) -> pd.DataFrame:
     """Every declared source under every fusion: its criterion (training side) beside its
     experiment-3 numbers (mean over the extra draws and seeds; ``*_seed_sd``: the spread of
-    the per-seed means over seeds), with the selected variant and the best in hindsight
-    marked. ``metrics`` are experiment 3's set metrics; ``features`` the protocol each source
-    is read at."""
+    the per-seed means over seeds), with the selected variant (``chosen``, by :func:`select`)
+    and the best in hindsight marked. ``metrics`` are experiment 3's set metrics;
+    ``features`` the protocol each source is read at."""
     extra = metrics[metrics["draw"] > 0] if (metrics["draw"] > 0).any() else metrics
     per_seed = extra.groupby(["protocol", "method", "condition", "seed"], as_index=False)[
         ["hit@1", "hit@5", "rank"]].mean()
@@ -156,7 +161,6 @@ def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str
     table = pd.DataFrame(rows)
     if table.empty:
         return table
-    chosen = select(table)
     table["selected"] = (table["source"] == chosen) & (table["fusion"] == SELECTED_FUSION)
     pool = table[table["candidate"]]
     best = pool.loc[pool["hit@1"].idxmax()]

@@ -103,10 +103,10 @@ VIEW_INPUTS = {"sphere": "view", "above": "view-above"}
 def _view_rows(p: dict, method, scorer, banks: dict, test, bank_name: str) -> pd.DataFrame:
     """Scores of the test objects' simulated views of one bank (the method's features of
     each view): how a scorer copes with partial clouds of objects it was never trained on.
-    A method trained on ESF scores the ESF columns of either bank; a descriptor method only
-    the above bank (the sphere bank holds ESF alone)."""
-    if method.shape_input == "descriptors+above" and bank_name != "above":
-        return pd.DataFrame()
+    A method trained on ESF rows scores the ESF columns of either bank; a method trained on
+    the above bank scores only that bank."""
+    if method.views == "above" and bank_name != "above":
+        return pd.DataFrame()  # its features are the above bank's
     bank, kind = robust.scoring_bank(method, banks, bank_name, p.get("quick", False))
     X, owner, views = bank.view_rows(list(test.objects))
     return score_rows(p["protocol"], method.name, p["seed"], p["action"],

@@ -42,6 +42,19 @@ def selected_variant(results: Path) -> pd.Series:
     return chosen.iloc[0]
 
 
+def seed_numbers(results: Path, row: pd.Series, seed: int) -> dict:
+    """Experiment 3's numbers of this variant at this seed: rank, Hit@1 and Hit@5 under its
+    fusion, mean over the extra draws (all draws where there are none)."""
+    metrics = pd.read_csv(Path(results) / "exp3" / "set_metrics.csv")
+    part = metrics[(metrics["protocol"] == row["features"]) &
+                   (metrics["method"] == row["source"]) & (metrics["seed"] == seed) &
+                   (metrics["condition"] == selection.FUSION_CONDITIONS[row["fusion"]])]
+    if (part["draw"] > 0).any():
+        part = part[part["draw"] > 0]
+    return {"seed": int(seed), "draws": int(part["draw"].nunique()),
+            **{k: float(part[k].mean()) for k in ("hit@1", "hit@5", "rank")}}
+
+
 def selected_model_set(settings: Settings, seed: int) -> ModelSet:
     """The selected variant's model set at ``seed``, its fusion and provenance set."""
     row = selected_variant(settings.results)
@@ -61,8 +74,7 @@ def selected_model_set(settings: Settings, seed: int) -> ModelSet:
                   "fusion": row["fusion"], "features": row["features"],
                   "selected_by": "training-side criterion (simulated-set shape Hit@1 on views "
                                  "from above of the experiment-1 test objects)",
-                  "experiment3": {"hit@1": float(row["hit@1"]), "hit@5": float(row["hit@5"]),
-                                  "rank": float(row["rank"])}}
+                  "experiment3": seed_numbers(settings.results, row, seed)}
     out = ModelSet(name=f"toolsub: {source.name} seed {seed}")
     for action in models.actions:
         model = models[action]

@@ -12,10 +12,9 @@ models share no "up" axis, so every pose of a tool lying on a table is one of th
 directions); with ``camera="above"``, as the real scans were taken, from above a table on
 which the object rests on its flattest side (its smallest principal axis vertical, either way
 up), at an elevation drawn uniformly between ``elevation`` degrees and straight down, any
-azimuth. The camera then keeps the points the
-keeps the points it sees (hidden-point removal, Katz, Tal and Basri, SIGGRAPH 2007),
-optionally moves each point along its viewing ray by Gaussian depth noise (a fraction of the
-diagonal), and keeps at most ``points`` of them (a uniform, seeded subset: real single-view
+azimuth. The camera keeps the points it sees (hidden-point removal, Katz, Tal and Basri,
+SIGGRAPH 2007), optionally moves each point along its viewing ray by Gaussian depth noise (a
+fraction of the diagonal), and keeps at most ``points`` of them (a uniform, seeded subset: real single-view
 clouds hold a few thousand points); with ``min_points`` set, each view's count is drawn
 log-uniformly between ``min_points`` and ``points`` instead. The same cloud, settings and seed
 give the same views.

@@ -29,6 +29,7 @@ class NeighbourScorer(Scorer):
         self.feature_kind = feature_kind
 
     def fit(self, X, y, groups=None) -> NeighbourScorer:
+        _check_k(self.k)
         X, y = self._training_data(X, y)
         groups = np.arange(len(X)) if groups is None else np.asarray(groups)
         if len(groups) != len(X):
@@ -61,9 +62,11 @@ class NeighbourScorer(Scorer):
         return out
 
     def _ratio(self, distances: np.ndarray) -> np.ndarray:
+        k = int(self.k)
+
         def mean_nearest(columns):
             part = np.sort(distances[:, columns], axis=1)
-            return part[:, :max(1, min(int(self.k), part.shape[1]))].mean(axis=1)
+            return part[:, :min(k, part.shape[1])].mean(axis=1)
 
         good = mean_nearest(self.labels_ == 1)
         bad = mean_nearest(self.labels_ == 0)
@@ -74,11 +77,23 @@ class NeighbourScorer(Scorer):
         return {"examples": self.examples_, "owner": self.owner_, "labels": self.labels_}, {}
 
     def _restore(self, arrays, meta) -> None:
-        self.examples_ = arrays["examples"]
-        self.owner_ = arrays["owner"].astype(np.int64)
-        self.labels_ = arrays["labels"].astype(int)
-        if self.examples_.ndim != 2 or self.examples_.shape[1] != len(self.scaler_.mean) or \
-                self.owner_.shape != (len(self.examples_),) or len(self.labels_) == 0 or \
-                self.owner_.min(initial=0) < 0 or self.owner_.max(initial=0) >= len(self.labels_) \
-                or set(np.unique(self.labels_)) - {0, 1}:
+        _check_k(self.k)
+        examples, owner, labels = arrays["examples"], arrays["owner"], arrays["labels"]
+        if owner.dtype.kind not in "iu" or labels.dtype.kind not in "iu":
+            raise ValueError("the stored owners and labels must be whole numbers")
+        if examples.ndim != 2 or examples.shape[1] != len(self.scaler_.mean) or \
+                owner.shape != (len(examples),) or labels.ndim != 1 or len(labels) == 0 or \
+                owner.min(initial=0) < 0 or owner.max(initial=0) >= len(labels):
             raise ValueError("the stored examples do not match the scaler, owners or labels")
+        if set(np.unique(labels)) != {0, 1}:
+            raise ValueError("the stored labels must hold suitable (1) and unsuitable (0) "
+                             "objects, and nothing else")
+        if np.bincount(owner, minlength=len(labels)).min() == 0:
+            raise ValueError("a stored object owns no example row")
+        self.examples_, self.owner_, self.labels_ = examples, owner.astype(np.int64), \
+            labels.astype(int)
+
+
+def _check_k(k) -> None:
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= 1000:
+        raise ValueError(f"k must be a whole number from 1 to 1000, not {k!r}")
