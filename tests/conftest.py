@@ -57,6 +57,13 @@ QUICK_RESULTS = ROOT / ".pytest_cache" / "toolsub" / "quick-results"
 QUICK_SKIPS = ("dual+above", "simple+descriptors", "simple+geometry")
 
 
+def quick_methods() -> tuple[str, ...]:
+    """The experiment-1 methods of the QUICK fixture."""
+    from toolsub.experiments import methods
+
+    return tuple(m.name for m in methods.for_experiment("exp1") if m.name not in QUICK_SKIPS)
+
+
 @pytest.fixture(scope="session")
 def quick_results(tmp_path_factory):
     """``(results folder, logs)``: one QUICK run of experiments 1, 2, 3 and of the ablation
@@ -65,7 +72,7 @@ def quick_results(tmp_path_factory):
     import shutil
     from dataclasses import replace
 
-    from toolsub.experiments import exp1, exp1_ablation, exp2, exp3, methods
+    from toolsub.experiments import exp1, exp1_ablation, exp2, exp3
     from toolsub.experiments.settings import Settings
 
     results = QUICK_RESULTS
@@ -75,9 +82,7 @@ def quick_results(tmp_path_factory):
     settings = Settings(seeds=(0,), quick=True, jobs=2, results=results)
     # Experiment 1 without the real-object methods whose code paths others already run (a
     # TensorFlow fit each): every shape input and scorer kind is still there.
-    shape_methods = tuple(m.name for m in methods.for_experiment("exp1")
-                          if m.name not in QUICK_SKIPS)
-    logs = {"exp1": run_quietly(exp1.main, replace(settings, methods=shape_methods)),
+    logs = {"exp1": run_quietly(exp1.main, replace(settings, methods=quick_methods())),
             "exp2": run_quietly(exp2.main, settings),
             "exp3": run_quietly(exp3.main, settings, argv=[])}
     logs["exp1_ablation"] = run_quietly(exp1_ablation.main, replace(

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import QUICK_SKIPS, run_quietly
+from conftest import QUICK_SKIPS, quick_methods, run_quietly
 from factories import write_cloud_dataset, write_shape_dataset
 from toolsub import datasets
 from toolsub.errors import ToolsubError
@@ -41,7 +41,8 @@ def test_quick_runs_write_every_file(quick_results):
     scores = pd.read_csv(results / "exp1" / "scores.csv")
     for column in ("protocol", "method", "seed", "action", "item", "label", "score"):
         assert column in scores.columns
-    assert set(scores["method"]) == {m.name for m in methods.for_experiment("exp1")}
+    assert set(scores["method"]) == {m.name for m in methods.for_experiment("exp1")
+                                     if m.name not in QUICK_SKIPS}
     assert set(scores["protocol"]) == {"paper", "clean"}
     # QUICK trains the networks on the clean protocol only: 6 actions x 30 objects.
     assert len(scores[(scores["method"] == "dual") & (scores["protocol"] == "clean")]) == 180
@@ -95,7 +96,7 @@ def test_material_protocol_never_tests_on_a_trained_object(quick_results):
 def test_a_second_run_computes_no_cell(quick_results):
     results, _ = quick_results
     before = (results / "exp1" / "scores.csv").read_bytes()
-    run_quietly(exp1.main, quick_settings(results))
+    run_quietly(exp1.main, quick_settings(results, methods=quick_methods()))
     run = json.loads((results / "exp1" / "run.json").read_text())
     assert run["cells"]["computed"] == 0 and run["cells"]["total"] > 50
     assert (results / "exp1" / "scores.csv").read_bytes() == before

@@ -464,7 +464,7 @@ def headline(results: Path) -> str:
                          real_report.FUSION_CONDITIONS[row["fusion"]],
                          f"{what}, fusion {row['fusion']}"))
     for protocol, source, fused, what in rows:
-        for condition in (fused, "shape"):
+        for condition in dict.fromkeys((fused, "shape")):  # once, where it fuses by shape
             part = s3[(s3["protocol"] == protocol) & (s3["method"] == source) &
                       (s3["condition"] == condition)]
             if not len(part):
@@ -473,7 +473,7 @@ def headline(results: Path) -> str:
             paper = (paper_number("exp3", condition, "hit@1"),
                      paper_number("exp3", condition, "hit@5")) \
                 if (protocol, source) == (features, paper_source) else (None, None)
-            shown = "combined" if condition == fused else condition
+            shown = "combined" if condition == fused != "shape" else condition
             lines.append(f"| 3 | {methods.source_label(source)} [{protocol}; {what}] | "
                          f"{shown} Hit@1 / Hit@5 (mean of {int(r['draws'])} draws) | "
                          f"{_pct(r['hit@1_draws_mean'])} / {_pct(r['hit@5_draws_mean'])} | "
