@@ -63,6 +63,15 @@ def goals_table(results: Path) -> str:
             cells.append(f"{value:.2f}" if metric == "rank" else _pct(value))
         lines.append(f"| {what}: {methods.source_label(row['source'])}, fusion "
                      f"`{row['fusion']}` | " + " | ".join(cells) + " |")
+    paper = _read(results, "variants.csv")
+    paper = paper[(paper["source"] == methods.paper_source().name) &
+                  (paper["fusion"] == "product")]
+    if len(paper):
+        gap = selected["hit@1"] - paper["hit@1"].iloc[0]
+        lines += ["", f"Against the paper's pipeline as measured here (released networks, "
+                  f"product, {_pct(paper['hit@1'].iloc[0])} combined Hit@1), the selected "
+                  f"variant's combined Hit@1 is {abs(100 * gap):.1f} points "
+                  f"{'higher' if gap > 0 else 'lower'}."]
     lines += ["", f"Optimism of choosing on the test objects: "
               f"{100 * (hindsight['hit@1'] - selected['hit@1']):+.1f} points of Hit@1 "
               f"(best in hindsight {_pct(hindsight['hit@1'])} against the selected "
