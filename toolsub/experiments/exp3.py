@@ -164,17 +164,16 @@ def candidates(real, variant: str) -> list[Candidate]:
             for n, p, s in zip(real.names, real.cloud_paths, real.spectra)]
 
 
-def _variant_model(model: ToolModel, method: methods.Method, draws: int | None, quick: bool,
-                   memo: dict) -> ToolModel:
+def _variant_model(model: ToolModel, draws: int | None, quick: bool, memo: dict) -> ToolModel:
     """``model`` with its shape step set for a feature variant (rows remembered in ``memo``
-    across the many models that score the same clouds)."""
+    across the many models that score the same clouds): an ESF scorer's ESF at the variant's
+    draws; any other step (descriptor blocks, one protocol) as the scorer was trained on it."""
     if draws == 0:
         return model  # the candidates carry the authors' ESF rows: no step runs
-    if method.views == "above":
-        step = native_shape_step(method, quick)  # its own blocks; one protocol
-    else:
+    step = model.shape.step
+    if isinstance(step, EsfStep):
         stable = robust.QUICK_STEP if quick else robust.STABLE_STEP
-        step = EsfStep(seed=model.shape.step.seed, draws=draws or stable.draws)
+        step = EsfStep(seed=step.seed, draws=draws or stable.draws)
     return ToolModel(model.action, ModalityModel(model.shape.scorer, MemoisedStep(step, memo),
                                                  model.shape.training_data), model.material,
                      model.fusion)
@@ -196,8 +195,8 @@ def object_scores(real, sets: dict[tuple[str, int], ModelSet], platt: pd.DataFra
             oracle = decomposition.oracle_column(real.names, [action] * len(real.names),
                                                  materials_of)
             for variant, draws in feature_variants(source).items():
-                scored = _variant_model(models[action], shape_method, draws, quick,
-                                        memo).score(pools[variant], n_jobs=-1)
+                scored = _variant_model(models[action], draws, quick, memo).score(
+                    pools[variant], n_jobs=-1)
                 frame = pd.DataFrame({
                     "protocol": variant, "method": name, "seed": seed, "action": action,
                     "item": scored.names, "label": labels, "shape": scored.shape,

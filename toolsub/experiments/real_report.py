@@ -95,6 +95,12 @@ def variants_markdown(results: Path) -> str:
                      f"{_pct(r['criterion_hit@1'])} | {_pct(r['hit@1'])}{spread} | "
                      f"{_pct(r['hit@5'])} | "
                      f"{r['rank']:.2f} | {int(r['seeds'])} | {mark} |")
+    shape_only = table[table["candidate"] & (table["fusion"] == "shape")]
+    if len(shape_only) > 2:
+        agreement = shape_only["criterion_hit@1"].corr(shape_only["hit@1"], method="spearman")
+        lines += ["", f"How well the criterion foretells the real objects: Spearman's rank "
+                  f"correlation between the criterion and the real objects' shape-only Hit@1 "
+                  f"over the {len(shape_only)} candidates: {agreement:.2f}."]
     lines += ["", f"The selected variant: the candidate whose shape method has the highest "
               f"criterion, with the `{SELECTED_FUSION}` fusion (declared in advance; "
               f"`toolsub/experiments/selection.py` says why). `results/exp3/variants.csv`."]

@@ -41,11 +41,12 @@ def _paper(experiment: str, method: str, metric: str = "accuracy") -> float | No
 def exp3_rows() -> list[tuple[str, str]]:
     """(shape features, source) rows of the README's experiment-3 table: each source on the
     features its shape scorer was trained on, and the paper's source on toolsub's ESF too."""
+    from toolsub.experiments.exp3 import source_features
+
     paper = methods.paper_source().name
     rows = []
     for source in methods.sources():
-        own = methods.get(source.shape).shape_input != "authors-esf"  # toolsub's features
-        rows.append(("toolsub-esf-stable" if own else "authors-esf", source.name))
+        rows.append((source_features(source), source.name))
         if source.name == paper:
             rows += [("toolsub-esf", paper), ("toolsub-esf-stable", paper)]
     return sorted(set(rows), key=lambda r: (r[0] != "authors-esf", r[0], rows.index(r)))
