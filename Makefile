@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test test-fast exp1 exp2 exp3 models exp1-ablation figures notebooks report bench-esf bench-train bench-sq bench-descriptors bench-chemometric \
+.PHONY: help setup data test test-fast exp1 exp2 exp3 real-objects models ablation figures notebooks report bench-esf bench-train bench-sq bench-descriptors bench-chemometric \
 	bench-toolmodel bench-rank bench-stability fuzz clean
 
 help: ## list the targets with what each does
@@ -35,7 +35,7 @@ test: data ## run the whole test suite: the fast tier, then (if it passed) the s
 test-fast: data ## the fast tier alone (units, readers, hostile input, contracts)
 	$(PY) -m pytest -q -m "not slow"
 
-# Experiments: settings from the environment (SEEDS=5, SCHEDULE=fast|paper, QUICK=1, JOBS=2,
+# Experiments (the paper: exp1 exp2 exp3) and studies beyond it: settings from the environment (SEEDS=5, SCHEDULE=fast|paper, QUICK=1, JOBS=2,
 # BACKEND=loky|dask, SCHEDULER=host:port, RESULTS=results, METHODS, VARIANTS, DRAWS,
 # MATERIAL_SEEDS, FOLDS: see toolsub/experiments/settings.py). Cells are cached, keyed by the
 # code that runs them: reruns are cheap, and a change of code recomputes what it touches.
@@ -49,14 +49,18 @@ exp1: $(EXPDATA) ## experiment 1, shape matching -> results/exp1/
 exp2: $(EXPDATA) ## experiment 2, material matching -> results/exp2/
 	$(EXP) exp2
 
-exp1-ablation: $(EXPDATA) ## which training factor moves a retrained shape network -> results/exp1_ablation/
-	$(EXP) exp1-ablation
-
 exp3: $(EXPDATA) exp1 exp2 ## experiment 3, combined reasoning on the real objects -> results/exp3/
 	$(EXP) exp3
 
-models: $(EXPDATA) exp3 ## the variant selected for real objects -> data/toolsub-models/ (toolsub rank --models toolsub)
+# Studies beyond the paper: each reads the paper runs' results and writes a folder of its own.
+real-objects: $(EXPDATA) exp1 exp2 ## study: shape scorers for partial clouds, the variant for real objects -> results/real_objects/
+	$(EXP) real-objects
+
+models: $(EXPDATA) real-objects ## the variant selected for real objects -> data/toolsub-models/ (toolsub rank --models toolsub)
 	$(EXP) models
+
+ablation: $(EXPDATA) ## study: which training factor moves a retrained shape network -> results/ablation/
+	$(EXP) ablation
 
 figures: $(STAMP) ## execute the notebooks on results/ -> results/figures/*.png
 	$(EXP) figures --docs

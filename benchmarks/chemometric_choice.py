@@ -1,17 +1,17 @@
 """The chemometric material classifier's chain and C, chosen on training readings only, then
 measured once on held-out readings (``.venv/bin/python benchmarks/chemometric_choice.py``).
 
-1. The choice. Experiment 2's training pool (:func:`toolsub.experiments.material.training_pool`)
+1. The choice. Experiment 2's training pool (:func:`toolsub.experiments.material_cells.training_pool`)
    without the 58 experiment-2 test readings and the 30 real objects' readings (by object name
    and by byte-identical spectrum; without SMM50 the pool holds the 58, so they are taken out
    here). :func:`~toolsub.models.chemometric.choose_chemometric` cross-validates the declared
    grid (``CHOICE_CHAINS`` x ``CHOICE_CS``) on it, 5 folds grouped by object
-   (:func:`~toolsub.experiments.material.reading_groups`), and the chosen chain and C are
+   (:func:`~toolsub.experiments.material_cells.reading_groups`), and the chosen chain and C are
    printed before anything held out is read.
 2. The held-out measures of that one classifier, which change nothing above: (a) trained on
    the training side, on the 58 test readings; (a') experiment 2's own pooled-kfold protocol
    (the 58 are in the pool, each scored by the fold model that held its object out;
-   :func:`toolsub.experiments.material.split`), seeds 0 and 1; (b) on the 30 real objects,
+   :func:`toolsub.experiments.material_cells.split`), seeds 0 and 1; (b) on the 30 real objects,
    trained on the training side and on the whole pool (the 58 are not real objects, and
    experiment 3's material models train on them).
 
@@ -28,7 +28,7 @@ import numpy as np
 
 from readme_block import Report
 from toolsub import datasets
-from toolsub.experiments import material
+from toolsub.experiments import material_cells as material
 from toolsub.features.chemometrics import ChemometricStep
 from toolsub.models.chemometric import (CHOICE_CHAINS, CHOICE_CS, ChemometricScorer,
                                         accuracies, choose_chemometric)

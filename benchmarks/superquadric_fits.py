@@ -25,7 +25,7 @@ from toolsub import datasets
 from toolsub.actions import ACTIONS
 from toolsub.features.superquadrics import fit_tool
 from toolsub.io.ply import read_points
-from toolsub.models.superquadric import SuperquadricScorer
+from toolsub.models.superquadric import SuperquadricNeighbourVoteScorer
 
 
 def main() -> None:
@@ -67,7 +67,7 @@ def main() -> None:
     accuracies = []
     for action in ACTIONS:
         train, test = datasets.shape_train(action), datasets.shape_test(action)
-        scorer = SuperquadricScorer().fit(np.stack([features[n] for n in train.objects]),
+        scorer = SuperquadricNeighbourVoteScorer().fit(np.stack([features[n] for n in train.objects]),
                                           train.labels)
         predicted = scorer.predict(np.stack([features[n] for n in test.objects]))
         accuracies.append(float(np.mean(predicted == (test.labels == 1))))

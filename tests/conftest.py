@@ -52,39 +52,45 @@ def run_quietly(main, *args, **kwargs) -> str:
 QUICK_RESULTS = ROOT / ".pytest_cache" / "toolsub" / "quick-results"
 
 
-#: Experiment-1 methods the QUICK fixture leaves out (their shape inputs and scorers are
-#: exercised by others: simple+above, neighbours+descriptors).
+#: The real-object study's shape methods the QUICK fixture leaves out (their features and
+#: scorers are exercised by others: simple+above, neighbours+descriptors).
 QUICK_SKIPS = ("dual+above", "simple+descriptors", "simple+geometry")
 
 
 def quick_methods() -> tuple[str, ...]:
-    """The experiment-1 methods of the QUICK fixture."""
+    """The real-object study's shape methods of the QUICK fixture."""
     from toolsub.experiments import methods
 
-    return tuple(m.name for m in methods.for_experiment("exp1") if m.name not in QUICK_SKIPS)
+    return tuple(m.name for m in methods.for_experiment("exp1", study="real-objects")
+                 if m.name not in QUICK_SKIPS)
 
 
 @pytest.fixture(scope="session")
 def quick_results(tmp_path_factory):
-    """``(results folder, logs)``: one QUICK run of experiments 1, 2, 3 and of the ablation
-    (one variant beside the baseline, two seeds), shared by every test of the session. The
-    drivers run in this process; their cells' fits run in worker processes."""
+    """``(results folder, logs)``: one QUICK run of experiments 1, 2, 3, of the real-object
+    study and of the ablation (one variant beside the baseline, two seeds), shared by every
+    test of the session. The drivers run in this process; their cells' fits run in worker
+    processes."""
     import shutil
     from dataclasses import replace
 
-    from toolsub.experiments import exp1, exp1_ablation, exp2, exp3
+    from toolsub.experiments import exp1, exp2, exp3
     from toolsub.experiments.settings import Settings
+    from toolsub.studies.ablation import run as ablation
+    from toolsub.studies.real_objects import run as real_objects
 
     results = QUICK_RESULTS
     if os.environ.get("TOOLSUB_FRESH_QUICK") or os.environ.get("CI"):
         shutil.rmtree(results, ignore_errors=True)
     results.mkdir(parents=True, exist_ok=True)
     settings = Settings(seeds=(0,), quick=True, jobs=2, results=results)
-    # Experiment 1 without the real-object methods whose code paths others already run (a
-    # TensorFlow fit each): every shape input and scorer kind is still there.
-    logs = {"exp1": run_quietly(exp1.main, replace(settings, methods=quick_methods())),
+    logs = {"exp1": run_quietly(exp1.main, settings),
             "exp2": run_quietly(exp2.main, settings),
-            "exp3": run_quietly(exp3.main, settings, argv=[])}
-    logs["exp1_ablation"] = run_quietly(exp1_ablation.main, replace(
+            "exp3": run_quietly(exp3.main, settings, argv=[]),
+            # The study without the methods whose code paths others already run (a
+            # TensorFlow fit each): every kind of features and scorer is still there.
+            "real_objects": run_quietly(real_objects.main,
+                                        replace(settings, methods=quick_methods()), argv=[])}
+    logs["ablation"] = run_quietly(ablation.main, replace(
         settings, seeds=(0, 1), variants=("mc-dropout",), material_seeds=1))
     return results, logs

@@ -74,7 +74,7 @@ TOKENS = [b"end_header", b"\r", b"\n", b'"', b",", b"\x00", b"comment end_header
 
 def seed_files(folder: Path) -> dict[str, list[bytes]]:
     """Seed inputs per target, made here (no data needed)."""
-    from toolsub.models import SuperquadricScorer
+    from toolsub.models import SuperquadricNeighbourVoteScorer
 
     rng = np.random.default_rng(0)
     cloud = rng.normal(size=(40, 3)).astype(np.float32)
@@ -88,7 +88,7 @@ def seed_files(folder: Path) -> dict[str, list[bytes]]:
     esf_rows = "Object,Label," + ",".join(f"Feature{i}" for i in range(1, 6)) + "\n" + \
         "".join(f"{n},{i % 2}," + ",".join(f"{v:.6f}" for v in rng.uniform(size=5)) + "\n"
                 for i, n in enumerate(names))
-    scorer = SuperquadricScorer(k=2).fit(rng.normal(size=(6, 4)), np.arange(6) % 2)
+    scorer = SuperquadricNeighbourVoteScorer(k=2).fit(rng.normal(size=(6, 4)), np.arange(6) % 2)
     scorer.save(folder / "seed.npz")
     var = rng.uniform(0.5, 2, 6)
     scaler = joblib_scaler_bytes({"with_mean": True, "with_std": True, "copy": True,
@@ -201,14 +201,14 @@ def targets(models: Path, good_cloud: Path, good_scans: Path) -> dict:
 def tiny_model_set(folder: Path) -> Path:
     """A model set whose "stir" tool model needs no training (nearest-neighbour scorers)."""
     from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, EsfStep, Features
-    from toolsub.models import SuperquadricScorer
+    from toolsub.models import SuperquadricNeighbourVoteScorer
     from toolsub.modelset import ModelSet
     from toolsub.toolmodel import ModalityModel, ToolModel
 
     rng = np.random.default_rng(1)
-    shape = SuperquadricScorer(k=1).fit(Features("esf", rng.uniform(size=(4, 640))),
+    shape = SuperquadricNeighbourVoteScorer(k=1).fit(Features("esf", rng.uniform(size=(4, 640))),
                                         np.array([1, 1, 0, 0]))
-    material = SuperquadricScorer(k=1).fit(
+    material = SuperquadricNeighbourVoteScorer(k=1).fit(
         Features("spectrum-derivative", rng.normal(size=(4, 331))), np.array([1, 0, 1, 0]))
     model = ToolModel("stir", ModalityModel(shape, EsfStep()),
                       ModalityModel(material, DerivativeStep(SCIO_WAVELENGTHS)))

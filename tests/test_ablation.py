@@ -1,13 +1,15 @@
-"""The ablation's pieces: variants as data, shared fits, the tables, best-of-N selection."""
+"""The ablation study's pieces: variants as data, shared fits, the tables, best-of-N selection,
+and its QUICK run (the session's fixture)."""
 
 import itertools
+import json
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from toolsub.experiments import ablation
-from toolsub.experiments.ablation import BASELINE, Variant
+from toolsub.studies.ablation import variants as ablation
+from toolsub.studies.ablation.variants import BASELINE, Variant
 
 
 def test_expected_best_of_n_is_the_mean_maximum_over_every_subset():
@@ -80,7 +82,7 @@ def test_variant_table_pairs_seeds_and_reports_the_gap():
 
 def test_variants_named_in_the_settings_apply_to_each_study():
     from toolsub.errors import ToolsubError
-    from toolsub.experiments.exp1_ablation import chosen_variants
+    from toolsub.studies.ablation.run import chosen_variants
 
     names = ("pairing=same-label",)
     assert [v.name for v in chosen_variants(names, ablation.SHAPE_VARIANTS)] == [
@@ -105,3 +107,32 @@ def test_a_baseline_only_table_has_every_column():
                    "gap_to_released"):
         assert column in table.columns
     assert table["difference"].isna().all()
+
+
+@pytest.mark.slow
+@pytest.mark.data
+def test_quick_ablation_writes_its_tables(quick_results):
+    results, _ = quick_results
+    folder = results / "ablation"
+    table = pd.read_csv(folder / "variants.csv")
+    assert list(table["variant"]) == ["baseline", "mc-dropout"]
+    assert (table["seeds"] == 2).all() and table["accuracy"].between(0, 1).all()
+    scores = pd.read_csv(folder / "scores.csv")
+    assert len(scores) == 2 * 2 * 6 * 30              # variants x seeds x actions x objects
+    # Rescoring with dropout shares the baseline's fit: the same seconds, other scores.
+    base = scores[scores["method"] == "baseline"].reset_index(drop=True)
+    mc = scores[scores["method"] == "mc-dropout"].reset_index(drop=True)
+    np.testing.assert_array_equal(base["fit_seconds"], mc["fit_seconds"])
+    assert not np.allclose(base["score"], mc["score"])
+    best = pd.read_csv(folder / "best_of_n.csv")
+    for _, part in best.groupby("variant"):      # the baseline, and the best variant if other
+        assert list(part["n"]) == [1, 2] and part["accuracy"].is_monotonic_increasing
+    run = json.loads((folder / "run.json").read_text())
+    assert abs(run["released_accuracy"] - 0.7944) < 1e-3
+    assert abs(run["material_released_accuracy"] - 296 / 348) < 1e-4
+    material = pd.read_csv(folder / "material_variants.csv")
+    assert list(material["variant"]) == ["baseline", "mc-dropout"]
+    material_scores = pd.read_csv(folder / "material_scores.csv")
+    # Each of the 58 readings is scored once per variant and action, by the fold holding it out.
+    assert len(material_scores) == 2 * 6 * 58 and material_scores.groupby(
+        ["method", "action"])["item"].nunique().eq(58).all()

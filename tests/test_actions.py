@@ -36,3 +36,14 @@ def test_malformed_tables(tmp_path, text, problem):
     path.write_text(text)
     with pytest.raises(DataFormatError, match=problem):
         actions.load_action_table(path)
+
+
+def test_labels_and_suitable_answer_from_the_table():
+    table = actions.default_table()
+    assert table.suitable("hit", "wood") and not table.suitable(" HIT ", "foam")
+    labels = table.labels("hit", ["wood", "foam", "metal", "unknown"])
+    assert labels.dtype.kind == "i" and labels.tolist() == [1, 0, 1, 0]
+    assert table.labels("hit", []).tolist() == []
+    assert actions.suitability_labels(["glass", "wood"], {"glass"}).tolist() == [1, 0]
+    with pytest.raises(UnknownActionError):
+        table.labels("dig", ["wood"])

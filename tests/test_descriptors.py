@@ -10,7 +10,7 @@ from toolsub.errors import ToolsubError
 from toolsub.features.descriptors import (BLOCKS, D2_BINS, DescriptorCloudError,
                                           DescriptorStep, check_cloud, normalise)
 from toolsub.features.steps import Features, step_from_meta
-from toolsub.models.superquadric import SuperquadricScorer
+from toolsub.models.superquadric import SuperquadricNeighbourVoteScorer
 from toolsub.modelset import ModelSet
 from toolsub.toolmodel import Candidate, ModalityModel, ToolModel
 
@@ -190,7 +190,7 @@ def test_tool_model_scores_and_survives_a_model_set(tmp_path):
               for h in (0.5, 0.6, 0.7, 0.55, 0.65, 0.08, 0.1, 0.12, 0.09, 0.11)]
     labels = np.array([1] * 5 + [0] * 5)
     step = DescriptorStep(parts=("d2", "fpfh", "extent"), seed=1)
-    scorer = SuperquadricScorer(k=3, feature_kind=step.kind).fit(step(clouds), labels)
+    scorer = SuperquadricNeighbourVoteScorer(k=3, feature_kind=step.kind).fit(step(clouds), labels)
     model = ToolModel("scoop", shape=ModalityModel(scorer, step, {"rows": len(clouds)}))
     candidates = [Candidate("wide", points=tool(rng, head=0.6, n=900) * 3.0),
                   Candidate("narrow", points=tool(rng, head=0.1, n=900) * 0.01)]

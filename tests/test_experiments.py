@@ -1,6 +1,8 @@
-"""The experiments as a user runs them: one QUICK run of every driver on the released data
-(shared by the session), its files, the published numbers, caching by code, a toy method
-registered from outside, experiment 3 against `toolsub rank`, and made-up data sets."""
+"""The paper's experiments as a user runs them: one QUICK run of every driver on the released
+data (shared by the session), its files, the published numbers, caching by code, a toy method
+with features of its own registered from outside, experiment 3 against `toolsub rank`, and
+made-up data sets. The studies' QUICK runs are checked in test_study_real_objects.py and
+test_ablation.py."""
 
 import json
 import shutil
@@ -13,11 +15,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import QUICK_SKIPS, quick_methods, run_quietly
+from conftest import run_quietly
 from factories import write_cloud_dataset, write_shape_dataset
 from toolsub import datasets
 from toolsub.errors import ToolsubError
-from toolsub.experiments import combined, decomposition, exp1, methods, selection
+from toolsub.experiments import exp1, exp3_sets, methods
 from toolsub.experiments.settings import Settings
 
 pytestmark = pytest.mark.slow
@@ -41,8 +43,9 @@ def test_quick_runs_write_every_file(quick_results):
     scores = pd.read_csv(results / "exp1" / "scores.csv")
     for column in ("protocol", "method", "seed", "action", "item", "label", "score"):
         assert column in scores.columns
-    assert set(scores["method"]) == {m.name for m in methods.for_experiment("exp1")
-                                     if m.name not in QUICK_SKIPS}
+    # The paper's methods and nothing else: the studies run apart.
+    assert set(scores["method"]) == {m.name for m in methods.for_experiment("exp1")} == \
+        {"dual", "published", "simple", "superquadric"}
     assert set(scores["protocol"]) == {"paper", "clean"}
     # QUICK trains the networks on the clean protocol only: 6 actions x 30 objects.
     assert len(scores[(scores["method"] == "dual") & (scores["protocol"] == "clean")]) == 180
@@ -54,6 +57,10 @@ def test_quick_runs_write_every_file(quick_results):
     assert set(run["seconds"]) >= {"training and scoring", "tables and statistics"}
     assert run["code"] == exp1.CODE.driver() and run["cell_code"] == exp1.CODE.cells()
     assert "commit" in run
+    machine = run["machine"]   # where it was computed: CPU, BLAS kernel, TensorFlow build
+    assert machine["cpu"]["logical_cores"] and machine["blas"] is not None
+    assert machine["tensorflow"]["version"]
+    assert run["features"]["superquadric"]["kind"] == "superquadric"
 
 
 @pytest.mark.data
@@ -68,7 +75,7 @@ def test_published_numbers_come_out(quick_results):
 
 @pytest.mark.data
 def test_material_protocol_never_tests_on_a_trained_object(quick_results):
-    from toolsub.experiments import material
+    from toolsub.experiments import material_cells as material
 
     results, _ = quick_results
     pool = material.training_pool().readings
@@ -96,9 +103,9 @@ def test_material_protocol_never_tests_on_a_trained_object(quick_results):
 def test_a_second_run_computes_no_cell(quick_results):
     results, _ = quick_results
     before = (results / "exp1" / "scores.csv").read_bytes()
-    run_quietly(exp1.main, quick_settings(results, methods=quick_methods()))
+    run_quietly(exp1.main, quick_settings(results))
     run = json.loads((results / "exp1" / "run.json").read_text())
-    assert run["cells"]["computed"] == 0 and run["cells"]["total"] > 50
+    assert run["cells"]["computed"] == 0 and run["cells"]["total"] > 40
     assert (results / "exp1" / "scores.csv").read_bytes() == before
 
 
@@ -112,71 +119,11 @@ def test_experiment3_sets_and_table(quick_results):
     correct = first[first["correct"] == 1].groupby("action")["object"].nunique()
     assert (correct == 6).all()
     summary = pd.read_csv(results / "exp3" / "summary.csv")
-    assert set(summary["condition"]) == set(combined.CONDITIONS)
-    assert set(summary["protocol"]) == {"authors-esf", "toolsub-esf", "toolsub-esf-stable"}
-    assert set(summary["method"]) == {s.name for s in methods.sources()
-                                      if s.shape not in QUICK_SKIPS}
-
-
-@pytest.mark.data
-def test_experiment3_reports_every_declared_variant_and_selects_one(quick_results):
-    """Every source the QUICK run has models for, under every fusion; one selected by the
-    training-side criterion alone (the best criterion among the candidates), one best in
-    hindsight; the decomposition and the material table are there."""
-    results, _ = quick_results
-    variants = pd.read_csv(results / "exp3" / "variants.csv")
-    ran = {s.name for s in methods.sources() if s.shape not in QUICK_SKIPS}
-    assert set(variants["source"]) == ran
-    assert variants.groupby("source")["fusion"].nunique().eq(4).all()
-    assert variants["selected"].sum() == 1 and variants["hindsight"].sum() == 1
-    chosen = variants[variants["selected"]].iloc[0]
-    candidates = variants[variants["candidate"]]
-    assert chosen["criterion_hit@1"] == candidates["criterion_hit@1"].max()
-    assert chosen["fusion"] == selection.SELECTED_FUSION
-    criterion = pd.read_csv(results / "exp1" / "views_scores.csv")
-    assert set(criterion["input"]) == {"view", "view-above"}
-    decomposition_ = pd.read_csv(results / "exp3" / "decomposition.csv")
-    assert set(decomposition_["condition"]) == set(decomposition.DECOMPOSITION)
-    # The oracle material alone is the same for every source (it reads no model).
-    oracle = decomposition_[decomposition_["condition"] == "oracle-material"]["hit@1"]
-    assert oracle.max() - oracle.min() < 1e-12
-    material = pd.read_csv(results / "exp3" / "material_real.csv")
-    assert set(material["method"]) == {m.name for m in methods.for_experiment("exp2")}
-    assert material["suitability_accuracy"].between(0, 1).all()
-    truth = pd.read_csv(results / "exp3" / "ground_truth_materials.csv").set_index("action")
-    assert truth["correct"].sum() == sum(len(a) for a in datasets.real_objects().actions)
-
-
-@pytest.mark.data
-def test_make_models_ships_what_experiment3_measured(quick_results, tmp_path):
-    """`make models` writes the selected variant's model set; `toolsub rank --models` on it
-    gives the shape, material and combined scores experiment 3 wrote for that variant (its
-    fusion's column), per real object."""
-    from toolsub.experiments import ship
-
-    results, _ = quick_results
-    ship.main(quick_settings(results), argv=["--out", str(tmp_path / "models")])
-    chosen = ship.selected_variant(results)
-    scores = pd.read_csv(results / "exp3" / "scores.csv")
-    ours = scores[(scores["protocol"] == chosen["features"]) &
-                  (scores["method"] == chosen["source"]) & (scores["seed"] == 0)]
-    column = {"product": "score"}.get(chosen["fusion"], chosen["fusion"])
-    clouds = datasets.data_file("real_world_point_clouds/ICRA_2020_dataset")
-    spectra = datasets.data_file(
-        "real_world_point_clouds/ICRA_2020_materials_test_ground_truth.csv")
-    action = "hit"
-    out = subprocess.run([str(Path(sys.executable).parent / "toolsub"), "rank", "--action",
-                          action, str(clouds), "--spectra", str(spectra), "--models",
-                          str(tmp_path / "models"), "--format", "json"],
-                         capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr
-    ranked = {c["name"]: c for c in json.loads(out.stdout)["candidates"]}
-    part = ours[ours["action"] == action]
-    assert set(part["item"]) == set(ranked)
-    for row in part.itertuples():
-        assert ranked[row.item]["shape"] == pytest.approx(row.shape, rel=1e-5, abs=1e-9)
-        assert ranked[row.item]["combined"] == pytest.approx(getattr(row, column), rel=1e-5,
-                                                             abs=1e-9)
+    # The paper's four conditions; the other fusions are the real-object study's.
+    assert set(summary["condition"]) == set(exp3_sets.PAPER_CONDITIONS)
+    assert set(summary["features"]) == {"authors-esf", "toolsub-esf", "toolsub-esf-stable"}
+    assert set(summary["method"]) == {s.name for s in methods.sources()} == \
+        {"published", "retrained"}
 
 
 @pytest.mark.data
@@ -185,7 +132,7 @@ def test_experiment3_scores_what_toolsub_rank_ships(quick_results, tmp_path):
     and combined scores experiment 3 wrote for that source on toolsub's ESF."""
     results, _ = quick_results
     scores = pd.read_csv(results / "exp3" / "scores.csv")
-    ours = scores[(scores["protocol"] == "toolsub-esf") &
+    ours = scores[(scores["features"] == "toolsub-esf") &
                   (scores["method"] == methods.paper_source().name)]
     clouds = datasets.data_file("real_world_point_clouds/ICRA_2020_dataset")
     spectra = datasets.data_file(
@@ -202,57 +149,6 @@ def test_experiment3_scores_what_toolsub_rank_ships(quick_results, tmp_path):
             for column, value in (("shape", row.shape), ("material", row.material),
                                   ("combined", row.score)):
                 assert ranked[row.item][column] == pytest.approx(value, rel=1e-5, abs=1e-9)
-
-
-@pytest.mark.data
-def test_experiment3_scores_the_robust_methods_on_stable_features(quick_results):
-    results, _ = quick_results
-    summary = pd.read_csv(results / "exp3" / "summary.csv")
-    pairs = set(zip(summary["protocol"], summary["method"]))
-    stable = [s for s in methods.sources() if methods.get(s.shape).uses_stable_esf and
-              s.shape not in QUICK_SKIPS]
-    for source in stable:
-        assert ("toolsub-esf-stable", source.name) in pairs
-    scores = pd.read_csv(results / "exp3" / "scores.csv")
-    # Beside the released material networks: a robust source's material scores are theirs.
-    released = scores[scores["method"] == "published"].set_index(
-        ["protocol", "action", "item"])["material"]
-    views = scores[scores["method"] == "dual+views"].set_index(
-        ["protocol", "action", "item"])["material"]
-    np.testing.assert_allclose(views.to_numpy(), released.reindex(views.index).to_numpy())
-    compared = pd.read_csv(results / "exp3" / "sources_posthoc.csv")
-    assert set(compared["condition"]) == {"combined", "shape"}
-    n = sum(s.compared for s in methods.sources()) + 1   # and the paper's pipeline
-    assert len(compared) == 2 * 3 * n * (n - 1) // 2
-    assert compared["p_holm"].between(0, 1).all()
-
-
-@pytest.mark.data
-def test_quick_ablation_writes_its_tables(quick_results):
-    results, _ = quick_results
-    folder = results / "exp1_ablation"
-    table = pd.read_csv(folder / "variants.csv")
-    assert list(table["variant"]) == ["baseline", "mc-dropout"]
-    assert (table["seeds"] == 2).all() and table["accuracy"].between(0, 1).all()
-    scores = pd.read_csv(folder / "scores.csv")
-    assert len(scores) == 2 * 2 * 6 * 30              # variants x seeds x actions x objects
-    # Rescoring with dropout shares the baseline's fit: the same seconds, other scores.
-    base = scores[scores["method"] == "baseline"].reset_index(drop=True)
-    mc = scores[scores["method"] == "mc-dropout"].reset_index(drop=True)
-    np.testing.assert_array_equal(base["fit_seconds"], mc["fit_seconds"])
-    assert not np.allclose(base["score"], mc["score"])
-    best = pd.read_csv(folder / "best_of_n.csv")
-    for _, part in best.groupby("variant"):      # the baseline, and the best variant if other
-        assert list(part["n"]) == [1, 2] and part["accuracy"].is_monotonic_increasing
-    run = json.loads((folder / "run.json").read_text())
-    assert abs(run["released_accuracy"] - 0.7944) < 1e-3
-    assert abs(run["material_released_accuracy"] - 296 / 348) < 1e-4
-    material = pd.read_csv(folder / "material_variants.csv")
-    assert list(material["variant"]) == ["baseline", "mc-dropout"]
-    material_scores = pd.read_csv(folder / "material_scores.csv")
-    # Each of the 58 readings is scored once per variant and action, by the fold holding it out.
-    assert len(material_scores) == 2 * 6 * 58 and material_scores.groupby(
-        ["method", "action"])["item"].nunique().eq(58).all()
 
 
 @pytest.mark.data
@@ -327,7 +223,7 @@ def test_a_registered_method_reaches_the_tables_and_the_figure(toy_method, tmp_p
 def test_the_same_seed_gives_the_same_cell(tmp_path):
     """A retrained network's cell, run twice from the same seed, gives the same scores."""
     pytest.importorskip("tensorflow")
-    from toolsub.experiments import shape
+    from toolsub.experiments import shape_cells
     from toolsub.experiments.common import network_config
     from toolsub.experiments.runner import Cell
     from toolsub.models import SHAPE_DUAL
@@ -342,7 +238,7 @@ def test_the_same_seed_gives_the_same_cell(tmp_path):
                                      "data": str(data), "config": config_to_dict(config),
                                      "schedule": schedule,
                                      "model": str(tmp_path / f"m{run}.npz")}, code="test")
-        frames.append(shape.work(cell))
+        frames.append(shape_cells.work(cell))
     np.testing.assert_array_equal(frames[0]["score"], frames[1]["score"])
 
 

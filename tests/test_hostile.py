@@ -245,10 +245,10 @@ def test_array_state_that_disagrees_with_its_data_is_refused(tmp_path):
 
 @pytest.fixture
 def saved_scorer(tmp_path):
-    from toolsub.models import SuperquadricScorer
+    from toolsub.models import SuperquadricNeighbourVoteScorer
 
     rng = np.random.default_rng(0)
-    scorer = SuperquadricScorer(k=3).fit(rng.normal(size=(12, 4)), np.arange(12) % 2)
+    scorer = SuperquadricNeighbourVoteScorer(k=3).fit(rng.normal(size=(12, 4)), np.arange(12) % 2)
     scorer.save(tmp_path / "s.npz")
     return tmp_path / "s.npz"
 

@@ -378,13 +378,30 @@ def test_the_docs_state_the_limits_the_code_enforces():
         "one JSON document (manifest, model metadata)": size(limits.JSON_MAX_BYTES),
         "JSON nesting depth": f"{limits.JSON_MAX_DEPTH}",
         "digits of a JSON whole number": "19",
-        "ESF draws (`--esf-draws`, a manifest's `draws`)": f"1 to {limits.MAX_ESF_DRAWS}",
+        "ESF draws (`--esf-draws`, a manifest's `draws`, `EsfStep`, `DescriptorStep`)":
+            f"1 to {limits.MAX_ESF_DRAWS}",
         "models in one model set": f"{limits.MAX_MODELS:,}",
         "characters of an action name (`toolsub train`)": f"{limits.MAX_ACTION_CHARS}",
-        "random seeds (`--seed`)": f"0 to {2 ** 32 - 1:,}",
+        "random seeds (`--seed`, a manifest's `seed`, `esf`, `EsfStep`, `DescriptorStep`)":
+            f"0 to {limits.MAX_SEED:,}",
     }
     from toolsub.io.jsonfile import JSON_MAX_INT_DIGITS
     from toolsub.io.ply import _ASCII_CHUNK
 
     assert JSON_MAX_INT_DIGITS == 19 and _ASCII_CHUNK == limits.PLY_MAX_ASCII_LINE_BYTES
     assert {k: rows.get(k) for k in expected} == expected
+
+
+def test_seeds_and_draws_have_one_check():
+    assert limits.check_seed(0) == 0 and limits.check_seed(np.uint32(limits.MAX_SEED)) == \
+        limits.MAX_SEED
+    assert limits.check_draws(1) == 1 and limits.check_draws(limits.MAX_ESF_DRAWS) == 64
+    for bad, message in ((-1, r"--seed must be in \[0, 2\*\*32 - 1\], not -1"),
+                         (2 ** 32, "must be in"), (1.0, "must be a whole number"),
+                         ("7", "must be a whole number"), (True, "must be a whole number")):
+        with pytest.raises(ValueError, match=message):
+            limits.check_seed(bad, "--seed")
+    for bad, message in ((0, "draws must be from 1 to 64, not 0"), (65, "from 1 to 64"),
+                         (None, "draws must be a whole number")):
+        with pytest.raises(ValueError, match=message):
+            limits.check_draws(bad)

@@ -13,7 +13,7 @@ from sklearn.model_selection import GroupKFold, cross_val_score
 from toolsub.errors import ToolsubError
 from toolsub.features.steps import FeatureKindError, Features
 from toolsub.models import (MATERIAL_DUAL, SHAPE_DUAL, DualScorer, Schedule, SimpleScorer,
-                            SuperquadricScorer, load_scorer)
+                            SuperquadricNeighbourVoteScorer, load_scorer)
 from toolsub.models.config import (Schedules, UnknownScheduleError, config_from_dict,
                                    config_to_dict)
 from toolsub.models.simple import MulticlassScorer
@@ -69,7 +69,7 @@ def test_saved_config_records_its_class():
 
 @pytest.mark.parametrize("scorer", [DualScorer(TOY_DUAL, random_state=5),
                                     SimpleScorer(TOY_SIMPLE, random_state=2),
-                                    SuperquadricScorer(k=3),
+                                    SuperquadricNeighbourVoteScorer(k=3),
                                     MulticlassScorer("hit")])
 def test_get_params_set_params_and_clone(scorer):
     params = scorer.get_params()
@@ -83,16 +83,26 @@ def test_get_params_set_params_and_clone(scorer):
 
 def test_cross_validation_by_object_works(toy):
     X, y, groups, _, _ = toy
-    accuracies = cross_val_score(SuperquadricScorer(k=5), X, y, groups=groups,
-                                 cv=GroupKFold(n_splits=3))
+    accuracies = cross_val_score(SuperquadricNeighbourVoteScorer(k=5), X, y, groups=groups,
+                                 cv=GroupKFold(n_splits=3), scoring="accuracy")
     assert accuracies.shape == (3,) and (accuracies > 0.8).all()
-    auc = cross_val_score(SuperquadricScorer(k=5), X, y, groups=groups,
+    auc = cross_val_score(SuperquadricNeighbourVoteScorer(k=5), X, y, groups=groups,
                           cv=GroupKFold(n_splits=3), scoring="roc_auc")
     assert (auc > 0.8).all()
 
 
+def test_score_is_suitability_and_accuracy_is_its_own_method(toy):
+    X, y, _, X_test, _ = toy
+    scorer = SuperquadricNeighbourVoteScorer(k=3).fit(X, y)
+    np.testing.assert_array_equal(scorer.score(X_test), scorer.suitability(X_test))
+    assert scorer.accuracy(X, y) == np.mean(scorer.predict(X) == y)
+    assert scorer.accuracy(X, y, sample_weight=y) == np.mean(scorer.predict(X)[y == 1] == 1)
+    with pytest.raises(TypeError):
+        scorer.score(X, y)
+
+
 @pytest.mark.parametrize("unfitted", [DualScorer(TOY_DUAL), SimpleScorer(TOY_SIMPLE),
-                                      SuperquadricScorer(), MulticlassScorer("hit")])
+                                      SuperquadricNeighbourVoteScorer(), MulticlassScorer("hit")])
 def test_an_unfitted_scorer_has_no_classes(unfitted):
     # scikit-learn reads classes_ as a sign of a fitted estimator.
     assert not hasattr(unfitted, "classes_")
@@ -102,12 +112,12 @@ def test_an_unfitted_scorer_has_no_classes(unfitted):
 
 def test_fitting_and_loading_set_classes(toy, tmp_path):
     X, y, _, _, _ = toy
-    scorer = SuperquadricScorer(k=3).fit(X, y)
+    scorer = SuperquadricNeighbourVoteScorer(k=3).fit(X, y)
     np.testing.assert_array_equal(scorer.classes_, [0, 1])
     sklearn.utils.validation.check_is_fitted(scorer)
     scorer.save(tmp_path / "sq.npz")
     np.testing.assert_array_equal(load_scorer(tmp_path / "sq.npz").classes_, [0, 1])
-    refused = SuperquadricScorer()
+    refused = SuperquadricNeighbourVoteScorer()
     with pytest.raises(ValueError):
         refused.fit(X, y * 2)
     assert not hasattr(refused, "classes_")  # a refused fit leaves it unfitted
@@ -116,14 +126,14 @@ def test_fitting_and_loading_set_classes(toy, tmp_path):
 def test_y_is_suitability_for_every_scorer(toy):
     X, y, groups, _, _ = toy
     with pytest.raises(ValueError, match="0/1 suitability"):
-        SuperquadricScorer().fit(X, np.where(y == 1, "good", "bad"))
+        SuperquadricNeighbourVoteScorer().fit(X, np.where(y == 1, "good", "bad"))
     with pytest.raises(ValueError, match="0/1 suitability"):
         SimpleScorer(TOY_SIMPLE).fit(X, y * 2)
 
 
 def test_fitted_feature_kind_is_enforced_and_saved(toy, tmp_path):
     X, y, groups, X_test, _ = toy
-    scorer = SuperquadricScorer(k=3).fit(Features("superquadric", X), y)
+    scorer = SuperquadricNeighbourVoteScorer(k=3).fit(Features("superquadric", X), y)
     assert scorer.feature_kind_ == "superquadric"
     with pytest.raises(FeatureKindError):
         scorer.score(X_test)
@@ -132,7 +142,7 @@ def test_fitted_feature_kind_is_enforced_and_saved(toy, tmp_path):
     np.testing.assert_array_equal(again.score(Features("superquadric", X_test)),
                                   scorer.score(Features("superquadric", X_test)))
     with pytest.raises(FeatureKindError):
-        SuperquadricScorer(feature_kind="esf").fit(Features("superquadric", X), y)
+        SuperquadricNeighbourVoteScorer(feature_kind="esf").fit(Features("superquadric", X), y)
 
 
 # --- the training loop ---------------------------------------------------------------------

@@ -42,8 +42,9 @@ def test_no_notebook_spells_a_method_its_label_or_colour():
     to show by the registry's attributes."""
     quoted = {f'"{m.name}"' for m in methods.all_methods()} | \
         {f"'{m.name}'" for m in methods.all_methods()} | \
-        {f'"{s.name}"' for s in methods.sources()}
-    spelled = {m.label for m in methods.all_methods()} | {s.label for s in methods.sources()} | \
+        {f'"{s.name}"' for s in methods.sources(every=True)}
+    spelled = {m.label for m in methods.all_methods()} | \
+        {s.label for s in methods.sources(every=True)} | \
         {m.colour for m in methods.all_methods()}
     for name in figures.FIGURE_NOTEBOOKS:
         for source in code_cells(name):
@@ -81,7 +82,7 @@ def test_the_notebooks_execute_on_the_results_and_the_report_builds(quick_result
 
     quick, _ = quick_results
     results = tmp_path / "results"  # a copy: the figures are added to it, not to the fixture's
-    for part in ("exp1", "exp2", "exp3", "exp1_ablation"):
+    for part in ("exp1", "exp2", "exp3", "real_objects", "ablation"):
         shutil.copytree(quick / part, results / part)
     monkeypatch.setenv("TOOLSUB_NOTEBOOKS", str(NOTEBOOKS))
     assert figures.ready_notebooks(results) == (list(figures.FIGURE_NOTEBOOKS), {})
@@ -103,6 +104,7 @@ def test_the_notebooks_execute_on_the_results_and_the_report_builds(quick_result
     assert "296 of 348" in text and "QUICK" in report.readme
     assert "Dual NN, stable ESF + simulated views (toolsub)" in report.readme
     assert "### Training fidelity: the experiment-1 ablation" in text
+    assert "Computed on " in report.readme   # the machine: CPU, BLAS kernel, TensorFlow
     assert "| dropout at scoring | mean of 30 passes | 2 |" in text
     for name in KEY_FIGURES:  # every key figure drawn by a notebook, and linked
         assert f"![{name}](docs/figures/{name})" in report.readme

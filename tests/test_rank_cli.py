@@ -100,7 +100,7 @@ def test_esf_draws_are_averaged_when_asked_and_recorded(world, tmp_path, capsys)
     with pytest.raises(SystemExit) as exit_info:
         main(rank_args(world, "--esf-draws", "0"))
     assert exit_info.value.code == 2
-    assert "give 1 to 64 draws" in capsys.readouterr().err
+    assert "draws must be from 1 to 64, not 0" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -12,7 +12,7 @@ from factories import write_ply
 from toolsub.cli import main
 from toolsub.estimate import cross_validated_estimate
 from toolsub.features.steps import EsfStep, Features
-from toolsub.models import SuperquadricScorer
+from toolsub.models import SuperquadricNeighbourVoteScorer
 from toolsub.modelset import ModelSet
 from toolsub.substitution import TIE_LOGIT_TOLERANCE, logit, tie_groups
 from toolsub.toolmodel import ModalityModel, ToolModel
@@ -71,7 +71,7 @@ def scene(tmp_path_factory):
     X = Features("esf", step(clouds).values)
     y = np.array([1] * 4 + [0] * 4)
     names = [f"t{i}" for i in range(8)]
-    scorer = SuperquadricScorer(k=3).fit(X, y)
+    scorer = SuperquadricNeighbourVoteScorer(k=3).fit(X, y)
     estimate = cross_validated_estimate(scorer, X, y, names, seed=0)
     facts = {"source": "test", "estimate": estimate}
     ModelSet([ToolModel("stir", ModalityModel(scorer, step, facts))]).save(root / "models")

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from toolsub.errors import DataFormatError
-from toolsub.experiments import decomposition, selection
+from toolsub.studies.real_objects import criterion as selection, decomposition
 from toolsub.features.steps import Features
 from toolsub.features.views import ViewSettings, simulate_views
 from toolsub.fusion import Fusion, fit_platt, platt
@@ -189,12 +189,13 @@ def test_the_criterion_reads_only_clean_views_from_above():
 def test_selection_reads_the_criterion_of_the_declared_candidates_only():
     from toolsub.experiments import methods
 
-    candidates = [s for s in methods.sources() if s.candidate]
-    others = [s for s in methods.sources() if not s.candidate]
+    declared = methods.sources() + methods.sources("real-objects")   # as the study reads them
+    candidates = [s for s in declared if s.candidate]
+    others = [s for s in declared if not s.candidate]
     crit = pd.DataFrame({"method": [candidates[0].shape, candidates[1].shape, others[0].shape],
                          "hit@1": [0.4, 0.5, 0.9]})
     # The non-candidate's higher criterion does not count; no test number is read at all.
-    assert selection.select(crit) == candidates[1].name
+    assert selection.select(crit, declared) == candidates[1].name
 
 
 # --- the decomposition -----------------------------------------------------------------------

@@ -11,7 +11,7 @@ import pytest
 
 from toolsub import datasets
 from toolsub.errors import ToolsubError
-from toolsub.experiments import combined, methods
+from toolsub.experiments import exp3_sets as combined, methods
 from toolsub.experiments.fingerprint import code_fingerprint, modules_used
 
 
@@ -23,11 +23,28 @@ def test_every_method_and_source_is_one_consistent_entry():
         assert method.released or method.factory is not None
         for modality in method.configs:
             assert modality in method.modalities
-    for source in methods.sources():
+        if "shape" in method.modalities:   # every shape method says what it trains on
+            assert method.features is not None and method.features.to_meta()["kind"]
+    for source in methods.sources(every=True):
         assert "shape" in methods.get(source.shape).modalities
         assert "material" in methods.get(source.material).modalities
+        assert methods.get(source.shape).label in source.label   # derived, never retyped
     assert methods.paper_source().name in {s.name for s in methods.sources()}
     assert methods.label("dual") == "Dual NN, retrained"
+
+
+def test_the_paper_runs_the_papers_methods_and_the_studies_their_own():
+    paper = {m.name for m in methods.for_experiment("exp1")}
+    assert paper == {"dual", "published", "simple", "superquadric"}
+    assert all(m.paper and m.study is None for m in methods.for_experiment("exp1") +
+               methods.for_experiment("exp2"))
+    study = methods.for_experiment("exp1", study="real-objects")
+    assert study and not paper & {m.name for m in study}
+    assert {s.name for s in methods.sources()} == {"published", "retrained"}
+    # Hyperparameters are in the entries, not in the factories.
+    assert methods.get("superquadric").params == {"k": 5}
+    assert methods.get("neighbours+above").params == {"k": 3}
+    assert methods.get("chemometric").params["C"] == 1.0
 
 
 def test_unknown_names_list_the_known_ones():
@@ -37,16 +54,21 @@ def test_unknown_names_list_the_known_ones():
         methods.for_experiment("exp2", ("superquadric",))
     with pytest.raises(ToolsubError, match="registered already"):
         methods.register(methods.get("dual"))
-    with pytest.raises(ToolsubError, match="shape_input"):
+    with pytest.raises(ToolsubError, match="ShapeFeatures"):
         methods.Method("x", "X", "red", ("shape",), ("exp1",), seeded=False, paper=False,
-                       factory=lambda c, s, r: None, shape_input="voxels")
+                       factory=lambda c, s, r: None, features="voxels")
+    with pytest.raises(ToolsubError, match="only a shape method"):
+        methods.Method("x", "X", "red", ("material",), ("exp2",), seeded=False, paper=False,
+                       factory=lambda c, s, r: None, features=methods.get("dual").features)
 
 
 def test_a_method_builds_its_scorer_from_its_config():
     dual = methods.get("dual+views")
     scorer = dual.build("shape", dual.config("shape"), "fast", 3)
     assert type(scorer).__name__ == "DualScorer" and scorer.random_state == 3
-    assert dual.uses_views and dual.uses_stable_esf and dual.seeds((0, 1)) == (0, 1)
+    assert dual.features.name == "stable-esf+views" and dual.features.with_views
+    assert dual.seeds((0, 1)) == (0, 1)
+    assert methods.get("superquadric").build("shape", None, "fast", 0).k == 5
     assert methods.get("superquadric").seeds((0, 1, 2)) == (0,)
     with pytest.raises(ToolsubError, match="released"):
         methods.get("published").build("shape", None, "fast", 0)
@@ -66,8 +88,9 @@ def test_a_change_of_code_changes_exactly_the_fingerprints_it_reaches(tmp_path):
     scratch = tmp_path / "toolsub"
     shutil.copytree(Path(__import__("toolsub").__file__).parent, scratch,
                     ignore=shutil.ignore_patterns("__pycache__", "*.so"))
-    cells = {"exp1": "toolsub.experiments.shape", "exp2": "toolsub.experiments.material",
-             "ablation": "toolsub.experiments.ablation"}
+    cells = {"exp1": "toolsub.experiments.shape_cells",
+             "exp2": "toolsub.experiments.material_cells",
+             "ablation": "toolsub.studies.ablation.variants"}
 
     def prints():
         return {name: code_fingerprint(module, root=scratch) for name, module in cells.items()}
@@ -107,7 +130,7 @@ def test_committed_sets_are_the_seeded_draw():
 def test_the_experiments_command_lists_its_commands():
     out = subprocess.run([sys.executable, "-m", "toolsub.experiments", "--help"],
                          capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0 and "exp1-ablation" in out.stdout
+    assert out.returncode == 0 and "real-objects" in out.stdout and "ablation" in out.stdout
     out = subprocess.run([sys.executable, "-m", "toolsub.experiments", "exp9"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "usage" in out.stderr

@@ -11,7 +11,7 @@ from toolsub.errors import CloudError
 from toolsub.features.superquadrics import (FEATURE_NAMES, _signed_power, fit_superquadric,
                                             fit_tool, radial_distance)
 from toolsub.models import load_scorer
-from toolsub.models.superquadric import SuperquadricScorer
+from toolsub.models.superquadric import SuperquadricNeighbourVoteScorer
 
 
 def sample_sq(sizes, exponents, n, rng, noise=0.01):
@@ -124,7 +124,7 @@ def test_superquadric_scorer_votes_by_neighbours(tmp_path):
     rng = np.random.default_rng(0)
     X = np.vstack([rng.normal(0, 1, (30, 4)), rng.normal(4, 1, (30, 4))])
     y = np.repeat([1, 0], 30)
-    scorer = SuperquadricScorer(k=5).fit(X, y)
+    scorer = SuperquadricNeighbourVoteScorer(k=5).fit(X, y)
     scores = scorer.score(np.array([[0, 0, 0, 0], [4, 4, 4, 4.0]]))
     assert scores[0] == pytest.approx(5.5 / 6) and scores[1] == pytest.approx(0.5 / 6)
     scorer.save(tmp_path / "sq.npz")

@@ -9,8 +9,8 @@ from toolsub.errors import DataFormatError, ToolsubError, UnknownActionError
 from toolsub.features.esf import esf
 from toolsub.features.spectra import first_derivative
 from toolsub.features.steps import (SCIO_WAVELENGTHS, DerivativeStep, EsfStep,
-                                    FeatureKindError, Features)
-from toolsub.models import SuperquadricScorer
+                                    FeatureKindError, Features, MemoisedStep, with_esf_draws)
+from toolsub.models import SuperquadricNeighbourVoteScorer
 from toolsub.modelset import ModelSet
 from toolsub.toolmodel import Candidate, ModalityModel, ToolModel, fingerprint
 
@@ -31,11 +31,12 @@ def model():
     clouds = [box(rng, s) for s in sizes]
     y = np.array([1] * 6 + [0] * 6)
     shape_step = EsfStep(seed=3)
-    shape = SuperquadricScorer(k=3).fit(shape_step(clouds), y)
+    shape = SuperquadricNeighbourVoteScorer(k=3).fit(shape_step(clouds), y)
     spectra = np.array([spectrum(0.5, 0.2 if label else -0.2) + rng.normal(0, 1e-3, 331)
                         for label in y])
     material_step = DerivativeStep(SCIO_WAVELENGTHS)
-    material = SuperquadricScorer(k=3).fit(material_step(spectra, SCIO_WAVELENGTHS), y)
+    material = SuperquadricNeighbourVoteScorer(k=3).fit(
+        material_step(spectra, SCIO_WAVELENGTHS), y)
     return ToolModel("stir", ModalityModel(shape, shape_step, fingerprint(np.zeros((12, 2)), y)),
                      ModalityModel(material, material_step))
 
@@ -139,10 +140,27 @@ def test_esf_draws_average_seeded_descriptors():
     assert isinstance(step([cloud]), Features)
 
 
+def test_esf_redraw_keeps_the_seed_and_leaves_other_steps_alone(model):
+    assert with_esf_draws(EsfStep(seed=3, draws=1), 4) == EsfStep(seed=3, draws=4)
+    spectral = DerivativeStep(SCIO_WAVELENGTHS)
+    assert with_esf_draws(spectral, 4) is spectral
+    redrawn = model.with_esf_draws(2)
+    assert redrawn.shape.step == EsfStep(seed=3, draws=2)
+    assert redrawn.shape.scorer is model.shape.scorer and redrawn.material is model.material
+    assert ToolModel("stir", material=model.material).with_esf_draws(2).shape is None
+    memo = {}
+    memoised = model.with_shape_step(MemoisedStep(model.shape.step, memo))
+    cands = candidates(np.random.default_rng(3))
+    np.testing.assert_array_equal(memoised.score(cands).shape, model.score(cands).shape)
+    assert len(memo) == 3
+    with pytest.raises(ToolsubError, match="no shape model"):
+        ToolModel("stir", material=model.material).with_shape_step(EsfStep())
+
+
 def test_replacing_a_model_never_touches_the_files_the_old_manifest_names(model, tmp_path):
     folder = ModelSet([model]).save(tmp_path / "set")
     before = {p.name: p.read_bytes() for p in folder.glob("*.npz")}
-    other = SuperquadricScorer(k=1).fit(model.shape.scorer.examples_,
+    other = SuperquadricNeighbourVoteScorer(k=1).fit(model.shape.scorer.examples_,
                                         model.shape.scorer.labels_)
     other.feature_kind_ = "esf"
     ModelSet([ToolModel("stir", ModalityModel(other, model.shape.step), model.material)]

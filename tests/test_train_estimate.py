@@ -13,7 +13,7 @@ from factories import write_ply
 from toolsub.cli import main
 from toolsub.estimate import (MIN_PER_CLASS, auc, cross_validated_estimate, fold_of_rows,
                               summary_line, warning_line)
-from toolsub.models import SuperquadricScorer
+from toolsub.models import SuperquadricNeighbourVoteScorer
 
 
 def separable(rng, good=5, bad=12, width=6):
@@ -37,19 +37,20 @@ def test_folds_hold_out_both_classes_and_never_split_an_object():
 def test_the_estimate_of_a_good_scorer_is_high_and_repeats_with_its_seed(rng):
     X, y = separable(rng)
     names = [f"cloud{i}" for i in range(len(y))]
-    estimate = cross_validated_estimate(SuperquadricScorer(k=3), X, y, names, seed=1)
+    estimate = cross_validated_estimate(SuperquadricNeighbourVoteScorer(k=3), X, y, names, seed=1)
     assert estimate["status"] == "ok" and estimate["folds"] == 5
     assert estimate["auc"] == 1.0 and estimate["median_rank"] == 1.0
     assert estimate["ranked_first"] == 1.0 and not estimate["weak"]
     assert sum(estimate["held_out_negatives"]) == 12        # every unsuitable cloud once
-    assert cross_validated_estimate(SuperquadricScorer(k=3), X, y, names, seed=1) == estimate
+    assert cross_validated_estimate(SuperquadricNeighbourVoteScorer(k=3), X, y, names,
+                                    seed=1) == estimate
     json.dumps(estimate, allow_nan=False)                   # fit for the manifest
 
 
 def test_a_scorer_that_learns_nothing_is_called_weak(rng):
     X = rng.normal(size=(20, 4))
     y = np.array([1, 0] * 10)
-    estimate = cross_validated_estimate(SuperquadricScorer(k=3), X, y, seed=0)
+    estimate = cross_validated_estimate(SuperquadricNeighbourVoteScorer(k=3), X, y, seed=0)
     assert estimate["auc"] < 0.7 and estimate["weak"] and estimate["median_rank"] > 1
     line = warning_line(estimate, "shape", "ladle")
     assert line.startswith("the shape model of 'ladle' is weak: cross-validated AUC")
@@ -57,7 +58,7 @@ def test_a_scorer_that_learns_nothing_is_called_weak(rng):
 
 def test_too_few_objects_give_a_record_saying_so(rng):
     X, y = separable(rng, good=MIN_PER_CLASS - 1, bad=6)
-    estimate = cross_validated_estimate(SuperquadricScorer(k=1), X, y, seed=0)
+    estimate = cross_validated_estimate(SuperquadricNeighbourVoteScorer(k=1), X, y, seed=0)
     assert estimate["status"] == "too few examples"
     assert estimate["positives"] == 2 and estimate["negatives"] == 6
     assert "no estimate of quality: 2 suitable and 6 unsuitable" in summary_line(estimate,

@@ -16,11 +16,15 @@ from __future__ import annotations
 
 import csv
 import os
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 
+import numpy as np
+
 from toolsub.errors import DataFormatError, UnknownActionError
+from toolsub.io.text import uncommented_lines
 
 
 @dataclass(frozen=True)
@@ -39,6 +43,34 @@ class ActionTable:
                 f"unknown action {action!r}: the known actions are {', '.join(self.actions)}")
         return name
 
+    def suitable(self, action: str, material: str) -> bool:
+        """Whether ``material`` suits ``action`` (an unknown action is an UnknownActionError).
+
+        >>> default_table().suitable("hit", "wood")
+        True
+        """
+        return material in self.suits[self.check(action)]
+
+    def labels(self, action: str, materials: Iterable[str]) -> np.ndarray:
+        """The 0/1 suitability of each of ``materials`` for ``action``: the ``y`` a scorer of
+        ``action`` is fitted on (``labels(...).astype(bool)`` is a mask of the suitable ones).
+
+        >>> default_table().labels("hit", ["wood", "foam", "metal"])
+        array([1, 0, 1])
+        """
+        return suitability_labels(materials, self.suits[self.check(action)])
+
+
+def suitability_labels(materials: Iterable[str], suitable: Collection[str]) -> np.ndarray:
+    """1 for each of ``materials`` in ``suitable``, else 0 (ints). For an action of a table use
+    :meth:`ActionTable.labels`; this is for a set of suitable materials given directly
+    (``toolsub train --materials``).
+
+    >>> suitability_labels(["wood", "glass"], {"glass"})
+    array([0, 1])
+    """
+    return np.isin(np.asarray(list(materials), dtype=str), list(suitable)).astype(int)
+
 
 def load_action_table(path: str | os.PathLike | None = None) -> ActionTable:
     """Read an action x material table (CSV, ``#`` comment lines, 0/1 cells)."""
@@ -53,8 +85,7 @@ def load_action_table(path: str | os.PathLike | None = None) -> ActionTable:
         except OSError as exc:
             raise DataFormatError(source, f"cannot read the file ({exc.strerror or exc})") \
                 from None
-    lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1)
-             if line.strip() and not line.lstrip().startswith("#")]
+    lines = uncommented_lines(text)
     if not lines:
         raise DataFormatError(source, "the table is empty")
     header_line, header = lines[0]

@@ -24,7 +24,7 @@ import warnings
 from pathlib import Path
 
 from toolsub.errors import ToolsubError
-from toolsub.io.limits import MAX_ESF_DRAWS
+from toolsub.io.limits import check_draws, check_seed
 from toolsub.io.text import printable
 
 EXIT_BAD_INPUT = 2
@@ -186,25 +186,24 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _draws(text: str) -> int:
-    """An argparse type: a number of ESF draws, 1 to MAX_ESF_DRAWS."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 1 <= value <= MAX_ESF_DRAWS:
-        raise argparse.ArgumentTypeError(f"{value}: give 1 to {MAX_ESF_DRAWS} draws")
-    return value
+    """An argparse type: a number of ESF draws (:func:`toolsub.io.limits.check_draws`)."""
+    return _whole_number_argument(text, check_draws, "draws")
 
 
 def _seed(text: str) -> int:
-    """An argparse type: a random seed, 0 to 2**32 - 1."""
+    """An argparse type: a random seed (:func:`toolsub.io.limits.check_seed`)."""
+    return _whole_number_argument(text, check_seed, "seed")
+
+
+def _whole_number_argument(text: str, check, what: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 0 <= value < 2 ** 32:
-        raise argparse.ArgumentTypeError(f"{value}: give a seed from 0 to {2 ** 32 - 1}")
-    return value
+    try:
+        return check(value, what)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _load_models(spec: str):

@@ -19,7 +19,6 @@ ESF cached by cloud content); tables that are there are read as they are.
 
 from __future__ import annotations
 
-import csv
 import os
 import sys
 from contextlib import contextmanager
@@ -35,7 +34,7 @@ from toolsub.errors import DataFormatError, MissingDataError, UnknownActionError
 from toolsub.features.steps import EsfStep
 from toolsub.io.esf_csv import EsfTable, read_esf_csv
 from toolsub.io.scio import ScioReadings, read_scio
-from toolsub.io.text import csv_rows, read_bytes
+from toolsub.io.text import csv_rows, read_bytes, read_commented_csv
 
 from toolsub.actions import MODALITIES  # defined once, in the ground layer
 
@@ -472,8 +471,7 @@ class ReleasedModelFiles:
 @lru_cache(maxsize=1)
 def _released_table() -> dict[tuple[str, str], dict[str, str]]:
     text = resources.files("toolsub.resources").joinpath("released_models.csv").read_text()
-    rows = csv.DictReader(line for line in text.splitlines() if not line.startswith("#"))
-    return {(r["modality"], r["action"]): r for r in rows}
+    return {(r["modality"], r["action"]): r for r in read_commented_csv(text)}
 
 
 def released_model_files(modality: str, action: str) -> ReleasedModelFiles:

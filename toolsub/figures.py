@@ -158,15 +158,11 @@ def draw_views(points: np.ndarray, views, path: str | os.PathLike | None = None,
 
 # --- which methods a figure shows: the registry's attributes ----------------------------------
 
-#: The shape inputs that are ESF rows (the authors' or toolsub's), not superquadric parameters.
-ESF_INPUTS = tuple(i for i in registry.SHAPE_INPUTS if "esf" in i)
-
-
 def methods_where(experiment: str | None = None, **attributes) -> tuple[str, ...]:
     """The names of the registry's methods (of ``experiment``, when given) whose attributes
     match, in registry order: ``methods_where("exp2", paper=True)``,
-    ``methods_where("exp1", shape_input=ESF_INPUTS)`` (a tuple, list or set allows any of
-    its values)."""
+    ``methods_where("exp1", study="real-objects")`` (a tuple, list or set allows any of its
+    values)."""
     def matches(method, key, wanted):
         value = getattr(method, key)
         return value in wanted if isinstance(wanted, (tuple, list, set, frozenset)) \
@@ -175,6 +171,14 @@ def methods_where(experiment: str | None = None, **attributes) -> tuple[str, ...
     return tuple(m.name for m in registry.all_methods()
                  if (experiment is None or experiment in m.experiments)
                  and all(matches(m, k, v) for k, v in attributes.items()))
+
+
+def esf_methods(experiment: str = "exp1") -> tuple[str, ...]:
+    """The shape methods (the paper's and the studies') whose features are ESF rows (the
+    authors' or toolsub's), not superquadric parameters or descriptor blocks."""
+    return tuple(m.name for m in registry.all_methods()
+                 if experiment in m.experiments and m.features is not None
+                 and "esf" in m.features.name)
 
 
 def paper_methods(experiment: str | None = None) -> tuple[str, ...]:
@@ -195,7 +199,7 @@ def released_method(experiment: str = "exp1") -> str:
 
 def colour(name: str) -> str:
     """A method's colour, or for an experiment-3 source the colour of its shape method."""
-    if name in {s.name for s in registry.sources()}:
+    if name in {s.name for s in registry.sources(every=True)}:
         return registry.colour(registry.source(name).shape)
     return registry.colour(name)
 
@@ -205,18 +209,21 @@ source_label = registry.source_label
 
 
 def exp3_rows(summary=None) -> list[tuple[str, str]]:
-    """``(shape features, source)`` of experiment 3 as the report lists them (each source on
-    the features its shape scorer was trained on, the paper's on toolsub's ESF too), those
-    present in ``summary`` when given."""
+    """``(shape features, source)`` of experiment 3 as the report lists them (each source, the
+    paper's and the studies', on the features its shape scorer was trained on, the paper's
+    pipeline on toolsub's ESF too), those present in ``summary`` when given."""
     from toolsub.experiments.report import exp3_rows as rows
 
-    present = None if summary is None else set(zip(summary["protocol"], summary["method"]))
-    return [r for r in rows() if present is None or r in present]
+    present = None if summary is None else set(zip(summary["features"], summary["method"]))
+    return [r for r in rows(registry.sources(every=True))
+            if present is None or r in present]
 
 
-def source_protocol(name: str) -> str:
+def source_features(name: str) -> str:
     """The shape features of experiment 3 a source's shape scorer was trained on."""
-    return next(protocol for protocol, source in exp3_rows() if source == name)
+    from toolsub.experiments.exp3 import source_features as features
+
+    return features(registry.source(name))
 
 
 # --- the paper's figures --------------------------------------------------------------------
@@ -320,7 +327,7 @@ def material_shares(shares: pd.DataFrame, method: str, table=None):
     for i, action in enumerate(grid.index):
         for j, mat in enumerate(grid.columns):
             value = grid.iloc[i, j]
-            tick = " \u2713" if mat in table.suits[action] else ""
+            tick = " \u2713" if table.suitable(action, mat) else ""
             ax.text(j, i, f"{value:.2f}{tick}", ha="center", va="center", fontsize=8,
                     color="white" if value > 0.6 else "black")
     ax.set_xticks(range(grid.shape[1]), grid.columns)
@@ -331,12 +338,13 @@ def material_shares(shares: pd.DataFrame, method: str, table=None):
     return figure
 
 
-def table_one(summary: pd.DataFrame, protocol: str = "authors-esf") -> pd.DataFrame:
+def table_one(summary: pd.DataFrame, features: str = "authors-esf") -> pd.DataFrame:
     """Table I: per source and condition, rank / Hit@1 / Hit@5 of draw 0, the mean and SD over
-    the extra draws, and the paper's numbers (the paper's four conditions)."""
-    from toolsub.experiments.combined import PAPER_CONDITIONS
+    the extra draws, and the paper's numbers (the paper's four conditions), for the sources
+    scored on shape ``features``."""
+    from toolsub.experiments.exp3_sets import PAPER_CONDITIONS
 
-    part = summary[(summary["protocol"] == protocol) &
+    part = summary[(summary["features"] == features) &
                    summary["condition"].isin(PAPER_CONDITIONS)]
     out = pd.DataFrame({
         "source": [source_label(m) for m in part["method"]], "condition": part["condition"],
@@ -351,12 +359,12 @@ def table_one(summary: pd.DataFrame, protocol: str = "authors-esf") -> pd.DataFr
 
 
 def rankings(scores: pd.DataFrame, sets: pd.DataFrame, thumbnails, materials: dict,
-             actions=None, method: str | None = None, protocol: str = "authors-esf",
+             actions=None, method: str | None = None, features: str = "authors-esf",
              top: int = 3):
     """The top ``top`` objects (combined score) of the first set of each action of draw 0,
     as point-cloud thumbnails with their material; a tick marks the correct substitute."""
     method = method or registry.paper_source().name
-    part = scores[(scores["method"] == method) & (scores["protocol"] == protocol)]
+    part = scores[(scores["method"] == method) & (scores["features"] == features)]
     part = part[part["seed"] == part["seed"].min()]
     first = sets[(sets["draw"] == 0) & (sets["set"] == 0)]
     actions = list(actions or first["action"].drop_duplicates())
@@ -382,7 +390,7 @@ def rankings(scores: pd.DataFrame, sets: pd.DataFrame, thumbnails, materials: di
 def ablation_effects(table: pd.DataFrame, released: float | None = None):
     """The ablation at a glance: each variant's mean accuracy over seeds (dot) with its SD
     over seeds (bar), the baseline (dashed) and the released networks (purple line).
-    ``table`` is ``results/exp1_ablation/variants.csv``."""
+    ``table`` is ``results/ablation/variants.csv``."""
     figure = new_figure((6.5, 0.36 * len(table) + 1.2))
     ax = figure.add_subplot()
     y = np.arange(len(table))[::-1]
@@ -408,7 +416,7 @@ def ablation_effects(table: pd.DataFrame, released: float | None = None):
 
 def best_of_n_curve(best: pd.DataFrame, released: float | None = None):
     """The expected accuracy when each action keeps the best of N seeds on the test set
-    (``results/exp1_ablation/best_of_n.csv``, one line per variant), against the released
+    (``results/ablation/best_of_n.csv``, one line per variant), against the released
     networks."""
     figure = new_figure((4.5, 3.2))
     ax = figure.add_subplot()
@@ -429,23 +437,23 @@ def best_of_n_curve(best: pd.DataFrame, released: float | None = None):
 
 def hit_rates(summary: pd.DataFrame, rows=None, conditions=("combined", "shape")):
     """Experiment 3 side by side: Hit@1 and Hit@5 (draw 0, bars; the mean over the extra
-    draws, black ticks) for each ``(protocol, source)`` of ``rows`` (default: every row of
+    draws, black ticks) for each ``(features, source)`` of ``rows`` (default: every row of
     :func:`exp3_rows` in ``summary``), per condition. Bars are coloured by the source's shape
     method, solid on toolsub's stable ESF; a bar that would look like an earlier one is
-    hatched. ``summary`` is ``results/exp3/summary.csv``."""
+    hatched. ``summary`` is ``results/exp3/summary.csv`` or the real-object study's."""
     rows = list(rows) if rows is not None else exp3_rows(summary)
     legend_height = 0.17 * len(rows) + 0.15  # inches: one line per row, below the axes
     figure = new_figure((3.6 * len(conditions) + 1, 3.3 + legend_height))
     width = 0.8 / len(rows)
     styles, seen = [], set()
-    for protocol, method in rows:
-        look = (colour(method), protocol == "toolsub-esf-stable")
+    for features, method in rows:
+        look = (colour(method), features == "toolsub-esf-stable")
         styles.append((look[0], 0.35 + 0.65 * look[1], "//" if look in seen else None))
         seen.add(look)
     for k, condition in enumerate(conditions):
         ax = figure.add_subplot(1, len(conditions), k + 1)
-        for j, ((protocol, method), (fill, alpha, hatch)) in enumerate(zip(rows, styles)):
-            part = summary[(summary["protocol"] == protocol) & (summary["method"] == method) &
+        for j, ((features, method), (fill, alpha, hatch)) in enumerate(zip(rows, styles)):
+            part = summary[(summary["features"] == features) & (summary["method"] == method) &
                            (summary["condition"] == condition)]
             if not len(part):
                 continue
@@ -454,7 +462,7 @@ def hit_rates(summary: pd.DataFrame, rows=None, conditions=("combined", "shape")
             means = [part["hit@1_draws_mean"].iloc[0], part["hit@5_draws_mean"].iloc[0]]
             ax.bar(x, values, width * 0.9, color=fill, alpha=alpha, hatch=hatch,
                    edgecolor="white" if hatch else None,
-                   label=f"{source_label(method)} [{protocol}]" if k == 0 else None)
+                   label=f"{source_label(method)} [{features}]" if k == 0 else None)
             ax.scatter(x, means, marker="_", s=120, color="black", zorder=3)
         ax.set_xticks([0, 1], ["Hit@1", "Hit@5"])
         ax.set_ylim(0, 1.02)
@@ -553,7 +561,7 @@ def decomposition_bars(frame: pd.DataFrame, sources=None, metric: str = "hit@1")
 #: The notebooks ``make figures`` and the tests execute, in order.
 FIGURE_NOTEBOOKS = ("fig5_shape_accuracy", "fig6_hardest_easiest", "fig7_material_accuracy",
                     "fig8_material_shares", "table1_combined", "fig10_rankings",
-                    "robust_shape", "real_objects", "exp1_ablation", "superquadrics")
+                    "robust_shape", "real_objects", "ablation", "superquadrics")
 
 
 class NotebookInputs(NamedTuple):
@@ -573,10 +581,12 @@ NOTEBOOK_INPUTS = {
     "fig8_material_shares": NotebookInputs(("exp2/shares.csv",), "make exp2"),
     "table1_combined": NotebookInputs(("exp3/summary.csv",), "make exp3"),
     "fig10_rankings": NotebookInputs(("exp3/scores.csv", "exp3/thumbnails.npz"), "make exp3"),
-    "robust_shape": NotebookInputs(("exp1/scores.csv", "exp3/summary.csv"), "make exp1 exp3"),
-    "real_objects": NotebookInputs(("exp3/variants.csv", "exp3/decomposition.csv",
-                                    "exp3/scan_statistics.csv"), "make exp3"),
-    "exp1_ablation": NotebookInputs(("exp1_ablation/variants.csv",), "make exp1-ablation"),
+    "robust_shape": NotebookInputs(("exp1/scores.csv", "real_objects/shape/scores.csv",
+                                    "real_objects/summary.csv"), "make real-objects"),
+    "real_objects": NotebookInputs(("real_objects/variants.csv",
+                                    "real_objects/decomposition.csv",
+                                    "real_objects/scan_statistics.csv"), "make real-objects"),
+    "ablation": NotebookInputs(("ablation/variants.csv",), "make ablation"),
     "superquadrics": NotebookInputs((), "make data", data=("point_clouds",)),
 }
 

@@ -27,7 +27,7 @@ from toolsub.features.steps import step_from_meta
 from toolsub.fusion import Fusion
 from toolsub.io.files import sha256_file, write_atomically
 from toolsub.io.jsonfile import read_json
-from toolsub.io.limits import MAX_ESF_DRAWS, MAX_MODELS
+from toolsub.io.limits import MAX_MODELS
 from toolsub.io.npz_store import load_npz
 from toolsub.io.text import printable
 from toolsub.models.base import Scorer
@@ -152,12 +152,7 @@ class ModelSet:
                 raise DataFormatError(path, f"incomplete or corrupt scorer file "
                                             f"({type(exc).__name__}: {str(exc)[:120]})") from None
             try:
-                features = entry["features"]
-                if isinstance(features, dict) and isinstance(features.get("draws"), int) \
-                        and not 1 <= features["draws"] <= MAX_ESF_DRAWS:
-                    raise ValueError(f"{features['draws']} ESF draws asked for; a model may "
-                                     f"ask for 1 to {MAX_ESF_DRAWS}")
-                step = step_from_meta(features)
+                step = step_from_meta(entry["features"])   # checks seed and draws
                 if getattr(step, "modality", None) != entry["modality"]:
                     raise ValueError(f"a {entry['modality']} model needs a "
                                      f"{entry['modality']} feature step, not {step.kind!r}")

@@ -8,9 +8,10 @@ they are typed).
 
 from __future__ import annotations
 
-import csv
 from functools import lru_cache
 from importlib import resources
+
+from toolsub.io.text import read_commented_csv
 
 PAPER_FILE = "paper_numbers.csv"
 
@@ -18,9 +19,8 @@ PAPER_FILE = "paper_numbers.csv"
 @lru_cache(maxsize=1)
 def paper_numbers() -> dict[tuple[str, str, str], float]:
     """Every number: ``(experiment, what, metric) -> value``."""
-    with resources.files("toolsub.resources").joinpath(PAPER_FILE).open(encoding="utf-8") as fh:
-        rows = csv.DictReader(line for line in fh if not line.startswith("#"))
-        return {(r["experiment"], r["what"], r["metric"]): float(r["value"]) for r in rows}
+    rows = read_commented_csv(_text())
+    return {(r["experiment"], r["what"], r["metric"]): float(r["value"]) for r in rows}
 
 
 def paper_number(experiment: str, what: str, metric: str) -> float | None:
@@ -31,6 +31,8 @@ def paper_number(experiment: str, what: str, metric: str) -> float | None:
 @lru_cache(maxsize=1)
 def paper_names() -> dict[tuple[str, str], str]:
     """The paper's own name for each thing it gives a number for: ``(experiment, what)``."""
-    with resources.files("toolsub.resources").joinpath(PAPER_FILE).open(encoding="utf-8") as fh:
-        rows = csv.DictReader(line for line in fh if not line.startswith("#"))
-        return {(r["experiment"], r["what"]): r["name"] for r in rows}
+    return {(r["experiment"], r["what"]): r["name"] for r in read_commented_csv(_text())}
+
+
+def _text() -> str:
+    return resources.files("toolsub.resources").joinpath(PAPER_FILE).read_text(encoding="utf-8")

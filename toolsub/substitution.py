@@ -46,12 +46,12 @@ import numpy as np
 
 from toolsub import __version__
 from toolsub.errors import ToolsubError
-from toolsub.io.files import ply_files as cloud_files
+from toolsub.io.files import ply_files
 from toolsub.io.text import printable
 from toolsub.modelset import ModelSet
 from toolsub.toolmodel import Candidate, CandidateScores
 
-#: Version of the JSON that ``toolsub rank --format json`` writes (see the README's schema).
+#: Version of the JSON that ``toolsub rank --format json`` writes (its schema: docs/using.md).
 JSON_SCHEMA_VERSION = 1
 #: Neighbours in the ranking whose combined log-odds differ by less than this are tied (see
 #: the module's docstring for why 0.1).
@@ -78,7 +78,7 @@ def load_candidates(inputs: Sequence[str | os.PathLike], spectra: str | os.PathL
     from toolsub.io.ply import read_points
     from toolsub.io.scio import read_scio
 
-    files = cloud_files(inputs)
+    files = ply_files(inputs)
     seen: dict[str, Path] = {}
     for path in files:
         if path.stem in seen:

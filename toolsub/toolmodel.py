@@ -23,7 +23,7 @@ import numpy as np
 
 from toolsub.actions import MODALITIES
 from toolsub.errors import ToolsubError
-from toolsub.features.steps import DERIVATIVE_KIND, ESF_KIND, EsfStep, Features
+from toolsub.features.steps import DERIVATIVE_KIND, ESF_KIND, Features, with_esf_draws
 from toolsub.fusion import Fusion
 
 
@@ -136,10 +136,6 @@ class ToolModel:
         self.material = material
         self.fusion = fusion if fusion is not None else Fusion()
 
-    def with_fusion(self, fusion: Fusion) -> ToolModel:
-        """This model with another way of joining its scores."""
-        return ToolModel(self.action, self.shape, self.material, fusion)
-
     def __repr__(self) -> str:
         parts = [m for m in MODALITIES if getattr(self, m) is not None]
         return f"ToolModel({self.action!r}, {' + '.join(parts)})"
@@ -147,10 +143,16 @@ class ToolModel:
     def with_esf_draws(self, draws: int) -> ToolModel:
         """This model with its shape step averaging ``draws`` ESF draws (same seed): a score
         that depends less on the draw, for ``draws`` times the ESF time (``make
-        bench-stability`` measures both)."""
-        if self.shape is None or not isinstance(self.shape.step, EsfStep):
+        bench-stability`` measures both). Any other shape step is kept as it is."""
+        if self.shape is None:
             return self
-        step = EsfStep(seed=self.shape.step.seed, draws=draws)
+        return self.with_shape_step(with_esf_draws(self.shape.step, draws))
+
+    def with_shape_step(self, step) -> ToolModel:
+        """This model with its shape scorer fed by ``step`` (a step of the same kind: another
+        ESF draw count, a :class:`~toolsub.features.steps.MemoisedStep` around its own)."""
+        if self.shape is None:
+            raise ToolsubError(f"tool model {self.action!r} has no shape model")
         return ToolModel(self.action, ModalityModel(self.shape.scorer, step,
                                                     self.shape.training_data), self.material,
                          self.fusion)

@@ -29,15 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
-from toolsub.actions import default_table
+from toolsub.actions import default_table, suitability_labels
 from toolsub.errors import ToolsubError
 from toolsub.features.cache import cached_esf
-from toolsub.io.files import sha256_file
-from toolsub.io.limits import MAX_ACTION_CHARS, MAX_ESF_DRAWS
+from toolsub.io.files import ply_files, sha256_file
+from toolsub.io.limits import MAX_ACTION_CHARS, check_draws, check_seed
 from toolsub.io.text import printable
 from toolsub.features.steps import (SCIO_WAVELENGTHS, STABLE_ESF_DRAWS, DerivativeStep, EsfStep,
                                     Features)
-from toolsub.substitution import cloud_files
 from toolsub.modelset import MANIFEST, ModelSet
 from toolsub.toolmodel import ModalityModel, ToolModel, fingerprint
 
@@ -58,8 +57,8 @@ def suitable_materials_for(action: str, materials: Sequence[str] | None) -> froz
 
 
 #: ESF draws averaged per cloud by models that ``toolsub train`` makes, in training and when
-#: they score: a ranking that depends far less on the ESF seed (the README's ESF-stability
-#: table), for 8 times one ESF's time. ``esf_draws=1`` is the paper's single ESF.
+#: they score: a ranking that depends far less on the ESF seed (docs/benchmarks.md, block
+#: esf-stability), for 8 times one ESF's time. ``esf_draws=1`` is the paper's single ESF.
 DEFAULT_ESF_DRAWS = STABLE_ESF_DRAWS
 
 
@@ -89,12 +88,11 @@ def check_training_arguments(action: str, models: str | os.PathLike, schedule: s
     if schedule not in SHAPE_DUAL.schedules:
         raise ToolsubError(f"--schedule {printable(str(schedule))!r}: give "
                            f"{' or '.join(SHAPE_DUAL.schedules)}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) \
-            or not 0 <= seed < 2 ** 32:
-        raise ToolsubError(f"--seed {seed!r}: give a whole number from 0 to {2 ** 32 - 1}")
-    if isinstance(esf_draws, bool) or not isinstance(esf_draws, (int, np.integer)) \
-            or not 1 <= esf_draws <= MAX_ESF_DRAWS:
-        raise ToolsubError(f"--esf-draws {esf_draws!r}: give 1 to {MAX_ESF_DRAWS}")
+    try:
+        check_seed(seed, "--seed")
+        check_draws(esf_draws, "--esf-draws")
+    except ValueError as exc:
+        raise ToolsubError(str(exc)) from None
     if materials is not None and spectra is None:
         raise ToolsubError("--materials needs --spectra (the readings whose materials it "
                            "names); give both, or neither")
@@ -190,7 +188,7 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     manifest = models / MANIFEST
     existing = ModelSet.load(models) if manifest.exists() or manifest.is_symlink() else \
         ModelSet(name=models.name)
-    good, bad = cloud_files(suitable), cloud_files(unsuitable)
+    good, bad = ply_files(suitable), ply_files(unsuitable)
     if len(good) < 2 or len(bad) < 1:
         raise ToolsubError(f"training {action!r} needs at least 2 suitable and 1 unsuitable "
                            f"cloud; got {len(good)} and {len(bad)}")
@@ -229,7 +227,7 @@ def _material_input(action, spectra, materials):
     scans = read_scio(spectra)
     step = DerivativeStep(SCIO_WAVELENGTHS)
     step.check_grid(scans.wavelengths, f"{spectra}: the readings")
-    y = np.isin(scans.materials, list(suits)).astype(int)
+    y = suitability_labels(scans.materials, suits)
     if y.sum() < 2 or (y == 0).sum() < 1:
         raise ToolsubError(f"{spectra}: {int(y.sum())} readings of a suitable material "
                            f"({', '.join(sorted(suits))}) and {int((y == 0).sum())} of others; "

@@ -1,4 +1,4 @@
-"""``python -m toolsub.experiments NAME``: run an experiment, the report or the figures.
+"""``python -m toolsub.experiments NAME``: run an experiment, a study, the report or the figures.
 
 Settings come from the environment (:mod:`toolsub.experiments.settings`); ``make exp1`` and
 the other targets call this.
@@ -14,10 +14,14 @@ from toolsub.errors import ToolsubError
 #: Command -> the module whose ``main`` runs it (those of ARGUMENTS take the other arguments).
 COMMANDS = {"exp1": "toolsub.experiments.exp1", "exp2": "toolsub.experiments.exp2",
             "exp3": "toolsub.experiments.exp3",
-            "exp1-ablation": "toolsub.experiments.exp1_ablation",
+            "real-objects": "toolsub.studies.real_objects.run",
+            "ablation": "toolsub.studies.ablation.run",
+            "models": "toolsub.studies.real_objects.selected_models",
             "report": "toolsub.experiments.report", "figures": "toolsub.figures",
-            "models": "toolsub.experiments.ship"}
-ARGUMENTS = ("exp3", "report", "figures", "models")
+            "store-superquadric-fits": "toolsub.experiments.shape_features"}
+ARGUMENTS = ("exp3", "real-objects", "report", "figures", "models", "store-superquadric-fits")
+#: The function each command's module runs (``main`` unless named here).
+ENTRY = {"store-superquadric-fits": "store_superquadric_fits"}
 
 
 def main(argv=None) -> int:
@@ -27,12 +31,12 @@ def main(argv=None) -> int:
               f"{__doc__.splitlines()[2]}", file=sys.stderr if argv and argv[0] not in
               ("-h", "--help") else sys.stdout)
         return 0 if argv and argv[0] in ("-h", "--help") else 2
-    module = import_module(COMMANDS[argv[0]])
+    entry = getattr(import_module(COMMANDS[argv[0]]), ENTRY.get(argv[0], "main"))
     try:
         if argv[0] in ARGUMENTS:
-            module.main(argv=argv[1:])
+            entry(argv=argv[1:])
         else:
-            module.main()
+            entry()
     except ToolsubError as exc:
         print(f"{argv[0]}: {exc}", file=sys.stderr)
         return 2

@@ -8,10 +8,12 @@ Writes ``results/exp2/``: ``scores.csv`` (protocol, method, seed, action, item, 
 material), ``summary.csv``, ``shares.csv`` (per method and action, the share of each material
 predicted suitable: the paper's Fig. 8), ``anova.csv``, ``posthoc.csv``, ``tukey.csv``,
 ``significant.csv``, ``multiclass_decisions.csv``, ``models/`` (the fold-0 networks kept for
-experiment 3) and ``run.json``.
+experiment 3) and ``run.json``. It runs the paper's material methods (released networks, Dual
+NN and Simple NN retrained, the multi-class classifier); a study runs its own through
+:func:`run_material_methods`.
 
 The retrained networks train for ``MATERIAL_SEEDS`` seeds (default 2) on ``FOLDS`` folds by
-object (default 3); the protocol is described in :mod:`toolsub.experiments.material`.
+object (default 3); the protocol is described in :mod:`toolsub.experiments.material_cells`.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.actions import ACTIONS, default_table
-from toolsub.experiments import material, methods
+from toolsub.experiments import material_cells, methods
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.fingerprint import ExperimentCode, write_run
 from toolsub.experiments.runner import (Cell, Stopwatch, run_grid, run_record, with_model,
@@ -33,16 +35,17 @@ from toolsub.models.config import config_to_dict
 
 #: The code of the cells and the driver; bump ``version`` when a result's meaning changes
 #: without its code changing.
-CODE = ExperimentCode(cells_module="toolsub.experiments.material", driver_module=__name__,
+CODE = ExperimentCode(cells_module="toolsub.experiments.material_cells", driver_module=__name__,
                       version=2)
 #: Material seeds unless MATERIAL_SEEDS says otherwise (each is K fits per action).
 DEFAULT_MATERIAL_SEEDS = 2
 
 
-def grid(settings: Settings, chosen, data: str, out, code: str) -> list[Cell]:
-    protocol = material.protocol_name()
+def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str = "exp2"
+         ) -> list[Cell]:
+    protocol = material_cells.protocol_name()
     seeds, n_folds = settings.material_plan(DEFAULT_MATERIAL_SEEDS)
-    pool = material.training_pool().readings
+    pool = material_cells.training_pool().readings
     test = datasets.material_test()
     table = default_table()
     released = datasets.data_root() / "published" / "manifest.json"
@@ -55,7 +58,7 @@ def grid(settings: Settings, chosen, data: str, out, code: str) -> list[Cell]:
     cells = []
     for method in chosen:
         if method.released:
-            cells += [Cell("exp2", method.name, {**base, "action": a, "seed": 0,
+            cells += [Cell(experiment, method.name, {**base, "action": a, "seed": 0,
                                                  "released_sha": released_sha}, code=code)
                       for a in ACTIONS]
             continue
@@ -69,7 +72,7 @@ def grid(settings: Settings, chosen, data: str, out, code: str) -> list[Cell]:
                     params = {**trained, "seed": seed, "fold": fold}
                     if action is not None:
                         params["action"] = action
-                    cell = Cell("exp2", method.name, params, code=code)
+                    cell = Cell(experiment, method.name, params, code=code)
                     if method.saves_model and fold in (0, -1):
                         # A classifier's one fit serves every action: saved once, as "all".
                         cell = with_model(cell, out / "models",
@@ -87,28 +90,38 @@ def material_shares(scores: pd.DataFrame) -> pd.DataFrame:
         share=("predicted", "mean"), readings=("item", "nunique"))
 
 
-def main(settings: Settings | None = None) -> None:
-    settings = settings or Settings.from_env()
-    driver_code = CODE.driver()  # the code as it was when the run began
-    chosen = methods.for_experiment("exp2", settings.methods)
-    out = settings.results / "exp2"
+def run_material_methods(settings: Settings, chosen, out, code: str, stage: str,
+                         experiment: str = "exp2") -> tuple[pd.DataFrame, dict, Stopwatch]:
+    """Fits and tables of the material methods ``chosen`` into ``out``: ``(summary, run.json
+    fields, stopwatch)``. Experiment 2 runs the paper's methods; a study its own."""
     data = str(datasets.data_root().resolve())
     watch = Stopwatch()
     with watch("training and scoring"):
-        cells = grid(settings, chosen, data, out, CODE.cells())
-        frame = run_grid(cells, material.work, out / "cells", settings, stage="experiment 2")
+        cells = grid(settings, chosen, data, out, code, experiment)
+        frame = run_grid(cells, material_cells.work, out / "cells", settings, stage=stage)
         write_model_index(cells, out / "models")
     with watch("tables and statistics"):
         summary = write_tables(frame, out)
     seeds, folds = settings.material_plan(DEFAULT_MATERIAL_SEEDS)
     configs = {m.name: config_to_dict(network_config(m.config("material"), settings)[0])
                for m in chosen if "material" in m.configs}
-    write_run(run_record(settings, configs, watch.seconds, {
-        "experiment": 2, "cells": frame.attrs.get("cells"), "data": data,
-        "protocol": material.protocol_name(), "material_seeds": list(seeds), "folds": folds,
-        "methods": [m.name for m in chosen], "cell_code": CODE.cells(),
-        "training_note": material.training_pool().note}, code=driver_code),
-        out / "run.json")
+    fields = {"cells": frame.attrs.get("cells"), "data": data,
+              "protocol": material_cells.protocol_name(), "material_seeds": list(seeds),
+              "folds": folds, "methods": [m.name for m in chosen], "cell_code": code,
+              "training_note": material_cells.training_pool().note, "configs": configs}
+    return summary, fields, watch
+
+
+def main(settings: Settings | None = None) -> None:
+    settings = settings or Settings.from_env()
+    driver_code = CODE.driver()  # the code as it was when the run began
+    chosen = methods.for_experiment("exp2", settings.methods)
+    out = settings.results / "exp2"
+    summary, fields, watch = run_material_methods(settings, chosen, out, CODE.cells(),
+                                                  "experiment 2")
+    configs = fields.pop("configs")
+    write_run(run_record(settings, configs, watch.seconds, {"experiment": 2, **fields},
+                         code=driver_code), out / "run.json")
     print(summary[summary["action"] == "mean"].to_string(index=False))
     print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
 

@@ -1,7 +1,7 @@
 """Which code made a result: a fingerprint of the source an experiment runs.
 
->>> code_fingerprint("toolsub.experiments.shape")     # '3f1c...': 16 hex digits
->>> modules_used("toolsub.experiments.shape")         # the toolsub modules it reaches
+>>> code_fingerprint("toolsub.experiments.shape_cells")     # '3f1c...': 16 hex digits
+>>> modules_used("toolsub.experiments.shape_cells")         # the toolsub modules it reaches
 
 The fingerprint hashes every toolsub module that the given modules import, directly or through
 others (every ``import`` statement counts, those inside functions too), and the package's data
@@ -35,17 +35,21 @@ class ExperimentCode:
     """The code of one experiment: the module of its cells' work functions, its driver, and a
     version constant bumped when a result's meaning changes without its code doing so.
 
-    >>> CODE = ExperimentCode(cells="toolsub.experiments.shape", driver=__name__, version=2)
+    >>> CODE = ExperimentCode(cells_module="toolsub.experiments.shape_cells", driver_module=__name__, version=2)
     >>> CODE.cells()      # part of every cell's key
     >>> CODE.driver()     # recorded in run.json, checked by the report
     """
 
-    cells_module: str
+    #: The module of the cell functions, or several (a study's cells run the paper's cell
+    #: functions on methods and features its own modules define).
+    cells_module: str | tuple[str, ...]
     driver_module: str
     version: int
 
     def cells(self) -> str:
-        return code_fingerprint(self.cells_module, version=self.version)
+        modules = (self.cells_module,) if isinstance(self.cells_module, str) \
+            else tuple(self.cells_module)
+        return code_fingerprint(*modules, version=self.version)
 
     def driver(self) -> str:
         return code_fingerprint(self.driver_module, version=self.version)

@@ -141,7 +141,12 @@ def run_grid(cells: Sequence[Cell], work: Callable[[Cell], pd.DataFrame], cache:
     return frame
 
 
-def _call(work, cell, index):
+def _call(work, cell, index, modules=()):
+    # A worker process imports the modules that registered methods in the driver (a study's,
+    # or one's own named in TOOLSUB_METHODS) before its first cell.
+    from toolsub.experiments import methods
+
+    methods.load_modules(modules)
     return index, work(cell)
 
 
@@ -154,7 +159,10 @@ def _execute(cells, indices, work, settings: Settings):
         return
     from joblib import Parallel, delayed, parallel_config
 
-    tasks = (delayed(_call)(work, cell, i) for cell, i in zip(cells, indices))
+    from toolsub.experiments import methods
+
+    modules = methods.loaded_modules()
+    tasks = (delayed(_call)(work, cell, i, modules) for cell, i in zip(cells, indices))
     if settings.backend == "dask":
         client = _dask_client(settings)
         try:
@@ -206,8 +214,11 @@ def run_record(settings: Settings, configs: dict, stages: dict[str, float],
                 versions[name] = metadata.version(dist)
             except metadata.PackageNotFoundError:
                 pass
+    import toolsub.models.networks  # noqa: F401  (TensorFlow as the workers load it, quietly)
+    from toolsub.machine import machine_record
+
     return {"settings": settings.to_meta(), "configs": configs, "commit": _commit(),
-            "code": code,
+            "code": code, "machine": machine_record(tensorflow=True),
             "versions": versions, "seconds": {k: round(v, 2) for k, v in stages.items()},
             **(extra or {})}
 

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from toolsub.errors import ToolsubError
+from toolsub.io.limits import check_seed
 
 BACKENDS = ("loky", "dask")
 
@@ -56,9 +57,13 @@ class Settings:
     def __post_init__(self):
         if self.backend not in BACKENDS:
             raise ToolsubError(f"BACKEND={self.backend!r}: use loky (the default) or dask")
-        if not self.seeds or any(s < 0 for s in self.seeds):
-            raise ToolsubError(f"SEEDS: give a count or a list of seeds >= 0, not "
-                               f"{list(self.seeds)}")
+        if not self.seeds:
+            raise ToolsubError("SEEDS: give a count or a list of seeds, not none")
+        for seed in self.seeds:
+            try:
+                check_seed(seed, "SEEDS")
+            except ValueError as exc:
+                raise ToolsubError(str(exc)) from None
         for name in ("draws", "material_seeds", "folds"):
             value = getattr(self, name)
             if value is not None and value < (2 if name == "folds" else 0 if name == "draws"

@@ -40,7 +40,7 @@ import numpy as np
 from toolsub.errors import CloudError
 from toolsub.features.steps import EsfStep, Features, register_step
 from toolsub.io.esf_csv import ESF_LENGTH
-from toolsub.io.limits import MAX_ESF_DRAWS
+from toolsub.io.limits import check_draws, check_seed
 
 FAMILY = "descriptors"
 #: Version of the blocks' definitions and constants, saved with a step: a model trained on
@@ -345,16 +345,9 @@ class DescriptorStep:
                                  f"{', '.join(BLOCKS)}")
         if len(set(parts)) != len(parts):
             raise ValueError(f"descriptor parts repeat: {list(parts)}")
-        for name, value in (("seed", self.seed), ("draws", self.draws)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                raise ValueError(f"{name} must be a whole number, not {value!r}")
-        if not 0 <= self.seed <= 0xFFFFFFFF:
-            raise ValueError(f"seed must be in [0, 2**32 - 1], not {self.seed}")
-        if not 1 <= self.draws <= MAX_ESF_DRAWS:
-            raise ValueError(f"draws must be from 1 to {MAX_ESF_DRAWS}, not {self.draws}")
         object.__setattr__(self, "parts", tuple(p for p in BLOCKS if p in parts))
-        object.__setattr__(self, "seed", int(self.seed))
-        object.__setattr__(self, "draws", int(self.draws))
+        object.__setattr__(self, "seed", check_seed(self.seed))
+        object.__setattr__(self, "draws", check_draws(self.draws))
 
     @property
     def kind(self) -> str:

@@ -28,6 +28,7 @@ import numpy as np
 
 from toolsub.errors import CloudError
 from toolsub.io.esf_csv import ESF_LENGTH
+from toolsub.io.limits import MAX_SEED, check_seed
 
 # Below this ratio of the second to the first principal extent a cloud is taken to be a line.
 _COLLINEAR_RATIO = 1e-6
@@ -51,7 +52,7 @@ def esf(points: np.ndarray, seed: int | None = 0, *, name: str | None = None) ->
     the file) is used in error messages.
     """
     cloud = validate_cloud(points, name)
-    seed = _check_seed(seed)
+    seed = _seed_or_clock(seed)
     out = np.empty(ESF_LENGTH, dtype=np.float32)
     try:
         _native().seeded_into(cloud, seed, out)
@@ -82,7 +83,7 @@ def esf_many(clouds: Iterable[np.ndarray], seed: int | None = 0, n_jobs: int = 1
     jobs. ``on_done(i)`` is called as each cloud finishes (for progress bars).
     """
     clouds = list(clouds)
-    seed = _check_seed(seed)
+    seed = _seed_or_clock(seed)
     labels = list(names) if names is not None else [f"cloud {i}" for i in range(len(clouds))]
 
     def one(i: int) -> np.ndarray:
@@ -140,10 +141,6 @@ def _check_spread(cloud: np.ndarray, label: str) -> None:
                          f"collinear); ESF needs a surface")
 
 
-def _check_seed(seed: int | None) -> int:
-    if seed is None:
-        return int(time.time()) & 0xFFFFFFFF
-    if isinstance(seed, (bool, float)) or not isinstance(seed, (int, np.integer)) \
-            or not 0 <= int(seed) <= 0xFFFFFFFF:
-        raise ValueError(f"seed must be an integer in [0, 2**32 - 1] or None, not {seed!r}")
-    return int(seed)
+def _seed_or_clock(seed: int | None) -> int:
+    """``seed``, checked, or the current time in seconds when it is None (as stock PCL)."""
+    return int(time.time()) & MAX_SEED if seed is None else check_seed(seed)

@@ -1,5 +1,6 @@
 """ESF of PLY files in bulk: read, describe and write the authors' CSV layout.
 
+>>> from toolsub.io.files import ply_files
 >>> result = extract_files(ply_files(["data/point_clouds/CUT"]), seed=0, n_jobs=-1,
 ...                        output="cut.csv")
 >>> result.objects[:2], result.features.shape, result.failed
@@ -31,22 +32,6 @@ class Extraction:
     objects: list[str]                 # file names (the authors' Object column)
     features: np.ndarray               # (len(objects), 640) float32
     failed: list[tuple[str, str]] = field(default_factory=list)  # (path, problem)
-
-
-def ply_files(inputs) -> list[Path]:
-    """Expand files and folders (their ``*.ply``, sorted) into a list of files."""
-    files: list[Path] = []
-    for item in map(Path, inputs):
-        if item.is_dir():
-            found = sorted(item.glob("*.ply"))
-            if not found:
-                raise ToolsubError(f"{item}: no .ply files in this folder")
-            files.extend(found)
-        elif item.exists():
-            files.append(item)
-        else:
-            raise ToolsubError(f"{item}: no such file or folder")
-    return files
 
 
 def extract_files(files: list[Path], *, seed: int = 0, n_jobs: int = -1,

@@ -21,6 +21,7 @@ import numpy as np
 
 from toolsub.errors import ToolsubError
 from toolsub.io.esf_csv import ESF_LENGTH
+from toolsub.io.limits import MAX_SEED, check_draws, check_seed
 
 ESF_KIND = "esf"
 DERIVATIVE_KIND = "spectrum-derivative"
@@ -28,7 +29,7 @@ DERIVATIVE_KIND = "spectrum-derivative"
 SCIO_WAVELENGTHS = np.arange(740.0, 1071.0)
 #: ESF draws that toolsub's own shape models average per cloud (``toolsub train``, the robust
 #: experiment methods): where the spread of a score across seeds has fallen to about a third
-#: of one draw's, for 8 times one ESF's time (the README's ESF-stability table).
+#: of one draw's, for 8 times one ESF's time (docs/benchmarks.md, block esf-stability).
 STABLE_ESF_DRAWS = 8
 # ESF draws of one descriptor use seeds this far apart: glibc's srand(0) and srand(1) give the
 # same sequence, and no two seeds seed, seed + 7919 k can be exactly {0, 1}.
@@ -92,16 +93,11 @@ class EsfStep:
     modality = "shape"
 
     def __post_init__(self):
-        for name, value in (("seed", self.seed), ("draws", self.draws)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                raise ValueError(f"{name} must be a whole number, not {value!r}")
-        if not 0 <= self.seed <= 0xFFFFFFFF:
-            raise ValueError(f"seed must be in [0, 2**32 - 1], not {self.seed}")
-        if not 1 <= self.draws <= 1000:
-            raise ValueError(f"draws must be from 1 to 1000, not {self.draws}")
+        object.__setattr__(self, "seed", check_seed(self.seed))
+        object.__setattr__(self, "draws", check_draws(self.draws))
 
     def draw_seeds(self) -> list[int]:
-        return [(self.seed + _DRAW_STRIDE * k) & 0xFFFFFFFF for k in range(self.draws)]
+        return [(self.seed + _DRAW_STRIDE * k) & MAX_SEED for k in range(self.draws)]
 
     def __call__(self, clouds: Sequence[np.ndarray], names: Sequence[str] | None = None,
                  n_jobs: int = 1) -> Features:
@@ -118,6 +114,16 @@ class EsfStep:
 
     def to_meta(self) -> dict:
         return {"kind": ESF_KIND, "seed": int(self.seed), "draws": int(self.draws)}
+
+
+def with_esf_draws(step, draws: int):
+    """``step`` averaging ``draws`` ESF draws at its own seed when it is an :class:`EsfStep`;
+    any other step (descriptor blocks, a spectral step) as it is.
+
+    >>> with_esf_draws(EsfStep(seed=3, draws=1), 8)
+    EsfStep(seed=3, draws=8)
+    """
+    return EsfStep(seed=step.seed, draws=draws) if isinstance(step, EsfStep) else step
 
 
 @dataclass(frozen=True, eq=False)
@@ -244,10 +250,6 @@ class MemoisedStep:
     @property
     def modality(self) -> str:
         return self.step.modality
-
-    @property
-    def seed(self) -> int:
-        return self.step.seed
 
     def width(self) -> int:
         return self.step.width()

@@ -1,4 +1,4 @@
-"""Every limit toolsub puts on its inputs, in one place.
+"""Every limit toolsub puts on its inputs, in one place, and the one check of seeds and draws.
 
 docs/bad-input.md states these numbers (a test checks that it does); each
 reader names the limit in its error when a file passes it. The limits are chosen so that a
@@ -7,6 +7,8 @@ file that passes them is read in bounded time and memory (under 1 GB for any inp
 """
 
 from __future__ import annotations
+
+import numbers
 
 KiB, MiB = 1 << 10, 1 << 20
 
@@ -50,6 +52,10 @@ JSON_MAX_BYTES = 4 * MiB
 #: ... and nest arrays and objects at most this deep.
 JSON_MAX_DEPTH = 64
 
+# --- seeds ------------------------------------------------------------------------------------
+#: The largest random seed (``--seed``, a step's ``seed``): the ESF's generator takes 32 bits.
+MAX_SEED = 2 ** 32 - 1
+
 # --- what a model set may ask for --------------------------------------------------------------
 #: ESF draws a shape model may average per cloud (``--esf-draws``, a manifest's ``draws``).
 MAX_ESF_DRAWS = 64
@@ -57,3 +63,42 @@ MAX_ESF_DRAWS = 64
 MAX_MODELS = 1_000
 #: Characters of an action name (it becomes part of a file name).
 MAX_ACTION_CHARS = 64
+
+
+def check_seed(value, what: str = "seed") -> int:
+    """``value`` as an int if it is a whole number from 0 to :data:`MAX_SEED`, else a
+    ValueError naming ``what``.
+
+    >>> check_seed(7)
+    7
+    >>> check_seed(-1, "--seed")
+    Traceback (most recent call last):
+    ValueError: --seed must be in [0, 2**32 - 1], not -1
+    """
+    value = _whole_number(value, what)
+    if not 0 <= value <= MAX_SEED:
+        raise ValueError(f"{what} must be in [0, 2**32 - 1], not {value}")
+    return value
+
+
+def check_draws(value, what: str = "draws") -> int:
+    """``value`` as an int if it is a whole number of ESF draws from 1 to
+    :data:`MAX_ESF_DRAWS`, else a ValueError naming ``what``.
+
+    >>> check_draws(8)
+    8
+    >>> check_draws(65)
+    Traceback (most recent call last):
+    ValueError: draws must be from 1 to 64, not 65
+    """
+    value = _whole_number(value, what)
+    if not 1 <= value <= MAX_ESF_DRAWS:
+        raise ValueError(f"{what} must be from 1 to {MAX_ESF_DRAWS}, not {value}")
+    return value
+
+
+def _whole_number(value, what: str) -> int:
+    # bool is an int to Python, and a float or a string of digits is a slip: all refused.
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{what} must be a whole number, not {value!r}")
+    return int(value)

@@ -38,11 +38,6 @@ def save_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict)
         np.savez(fh, **payload)
 
 
-#: Kept for callers of the old name: a member announcing more than this once decompressed is
-#: refused before it is inflated (the limits are in :mod:`toolsub.io.limits`).
-MAX_MEMBER_BYTES = NPZ_MAX_MEMBER_BYTES
-
-
 def load_npz(path: str | os.PathLike, max_member_bytes: int = NPZ_MAX_MEMBER_BYTES
              ) -> tuple[dict[str, np.ndarray], dict]:
     """Read a file written by :func:`save_npz`: ``(arrays, meta)``. Never unpickles; refuses,

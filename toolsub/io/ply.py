@@ -43,8 +43,6 @@ _SCALAR_TYPES = {
 _FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
 # A line that is end_header (whitespace around it allowed), not one that mentions it.
 _END_HEADER = re.compile(rb"^[ \t\r\f\v]*end_header[ \t\r\f\v]*$", re.M)
-# Kept for callers of the old name.
-_MAX_HEADER_BYTES = PLY_MAX_HEADER_BYTES
 # A cloud farther from the origin than this many times its extent is centred before the cast
 # to float32 (float32 then still resolves its shape to 2**-16 of its size).
 _CENTRE_BEYOND = 256.0

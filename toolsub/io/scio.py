@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from toolsub.errors import DataFormatError
-from toolsub.io.text import csv_records, csv_rows
+from toolsub.io.text import csv_records
 
 OBJECT_COLUMNS = ("Object", "Object_name", "Object Name")
 SPECTRUM_KINDS = ("spectrum", "wr_raw", "sample_raw")
@@ -83,14 +83,6 @@ def read_scio(path: str | os.PathLike, *, kind: str = "spectrum",
     """
     path = os.fspath(path)
     return _parse_records(csv_records(path), path, kind=kind, expected_bands=expected_bands)
-
-
-def parse_scio(text: str, path: str | None = None, *, kind: str = "spectrum",
-               expected_bands: int | None = SCIO_BANDS) -> ScioReadings:
-    """Like :func:`read_scio`, for the text of an export; ``path`` names it in errors."""
-    rows = csv_rows(text, path)
-    return _parse_records(enumerate(rows, start=1), path, kind=kind,
-                          expected_bands=expected_bands)
 
 
 def _parse_records(records, path: str | None, *, kind: str,

@@ -1,9 +1,10 @@
 """Reading text tables safely: one place for the checks every CSV reader needs.
 
->>> text = read_text(path, encodings=("utf-8-sig",))
+>>> data = read_bytes(path)             # a regular file of at most TEXT_MAX_BYTES
 >>> rows = csv_rows(text, path)        # list of rows; csv errors become DataFormatError
 >>> for line, row in csv_records(path):  # a file row by row, in memory of one row
 ...     ...
+>>> read_commented_csv(text)           # toolsub's own tables: '#' lines are comments
 
 A path that is not a regular file (a folder, a device such as /dev/zero, a FIFO) is refused
 before it is opened for reading, so nothing blocks or reads without end; files larger than
@@ -25,8 +26,6 @@ from collections.abc import Iterator
 from toolsub.errors import DataFormatError
 from toolsub.io.limits import CSV_MAX_CELL_CHARS, CSV_MAX_COLUMNS, TEXT_MAX_BYTES
 
-#: Kept for callers of the old name.
-MAX_TEXT_BYTES = TEXT_MAX_BYTES
 csv.field_size_limit(CSV_MAX_CELL_CHARS)
 
 
@@ -93,6 +92,30 @@ def csv_records(path: str | os.PathLike, max_bytes: int = TEXT_MAX_BYTES,
         except OSError as exc:
             raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") \
                 from None
+
+
+def uncommented_lines(text: str) -> list[tuple[int, str]]:
+    """``(line number, line)`` of each line of ``text`` that is neither blank nor a comment
+    (a line whose first non-blank character is ``#``): the rule of toolsub's own tables."""
+    return [(n, line) for n, line in enumerate(text.splitlines(), start=1)
+            if line.strip() and not line.lstrip().startswith("#")]
+
+
+def read_commented_csv(text: str) -> list[dict[str, str]]:
+    """The rows of a CSV table whose ``#`` lines are comments, as dicts keyed by its header.
+
+    >>> read_commented_csv("# made by hand\\nname,value\\nx,1\\n")
+    [{'name': 'x', 'value': '1'}]
+    """
+    return list(csv.DictReader(line for _, line in uncommented_lines(text)))
+
+
+def read_commented_frame(text: str):
+    """:func:`read_commented_csv` as a pandas DataFrame, its columns typed as pandas reads
+    them (numbers as numbers)."""
+    import pandas as pd
+
+    return pd.read_csv(io.StringIO("\n".join(line for _, line in uncommented_lines(text))))
 
 
 class _Lines:

@@ -11,9 +11,10 @@ from toolsub.models.config import (DUAL_CONFIGS, MATERIAL_DUAL, MATERIAL_MULTICL
 from toolsub.models.dual import DualScorer
 from toolsub.models.neighbours import NeighbourScorer
 from toolsub.models.simple import MulticlassScorer, SimpleScorer
-from toolsub.models.superquadric import SuperquadricScorer
+from toolsub.models.superquadric import SuperquadricNeighbourVoteScorer
 
 __all__ = ["ChemometricScorer", "DUAL_CONFIGS", "DualConfig", "DualScorer", "MATERIAL_DUAL",
            "MATERIAL_MULTICLASS", "MATERIAL_SIMPLE", "MulticlassScorer", "NeighbourScorer",
            "NotFittedError", "SHAPE_DUAL", "SHAPE_SIMPLE", "SIMPLE_CONFIGS", "Schedule",
-           "Scorer", "SimpleConfig", "SimpleScorer", "SuperquadricScorer", "load_scorer"]
+           "Scorer", "SimpleConfig", "SimpleScorer", "SuperquadricNeighbourVoteScorer",
+           "load_scorer"]

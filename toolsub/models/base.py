@@ -9,6 +9,7 @@ randomness enters through ``random_state``::
 
     scorer = DualScorer(SHAPE_DUAL, random_state=0).fit(X, y, groups=objects)
     scorer.score(X_new)          # (n,) in [0, 1], numpy only
+    scorer.accuracy(X_new, y_new)  # the mean accuracy of predict() against y_new
     scorer.save("cut.npz"); load_scorer("cut.npz")
 
 ``X`` is a matrix, or a :class:`~toolsub.features.steps.Features` that names what it holds. A
@@ -125,11 +126,14 @@ class Scorer(Estimator):
         if cls.kind:
             _REGISTRY[cls.kind] = cls
 
-    def score(self, X, y=None, sample_weight=None):
-        """Suitability of each input, ``(n,)`` in [0, 1]. With ``y`` (as scikit-learn's model
-        selection calls it): the mean accuracy of :meth:`predict` against ``y``."""
-        if y is None:
-            return self.suitability(X)
+    def score(self, X) -> np.ndarray:
+        """Suitability of each input, ``(n,)`` in [0, 1] (:meth:`suitability`). For the
+        accuracy against labels use :meth:`accuracy` (and, in scikit-learn's model selection,
+        ``scoring="accuracy"`` or ``"roc_auc"``: its default would call ``score(X, y)``)."""
+        return self.suitability(X)
+
+    def accuracy(self, X, y, sample_weight=None) -> float:
+        """The mean accuracy of :meth:`predict` against the 0/1 suitability ``y``."""
         correct = np.asarray(self.predict(X)).astype(int) == np.asarray(y).astype(int)
         return float(np.average(correct, weights=sample_weight))
 

@@ -70,7 +70,7 @@ class ChemometricScorer(MaterialClassifierMixin, Scorer):
         if len(self.materials_) < 2:
             raise ValueError(f"a material classifier needs at least two materials, the "
                              f"training data holds {list(self.materials_)}")
-        self.suits_ = np.array([m in table.suits[self.action_] for m in self.materials_])
+        self.suits_ = table.labels(self.action_, self.materials_).astype(bool)
         self.scaler_ = fit_standardiser(X)
         codes = np.array([self.materials_.index(m) for m in materials])
         model = LogisticRegression(C=float(self.C), max_iter=_MAX_ITER,
@@ -137,7 +137,7 @@ def choose_chemometric(readings, materials, groups, chains=CHOICE_CHAINS, Cs=CHO
 
     ``readings`` has ``spectra`` and ``wavelengths`` (a :class:`~toolsub.io.scio.ScioReadings`);
     ``materials`` and ``groups`` (the object of each reading, e.g.
-    :func:`toolsub.experiments.material.reading_groups`) are row-aligned with it. Folds are
+    :func:`toolsub.experiments.material_cells.reading_groups`) are row-aligned with it. Folds are
     scikit-learn's ``StratifiedGroupKFold`` (shuffled with ``seed``): no object is on both
     sides, and each fold holds each material where there are enough objects of it; every
     candidate is scored on the same folds. ``table`` is a pandas DataFrame, one row per
@@ -195,9 +195,8 @@ def accuracies(predicted, materials, table: ActionTable | None = None) -> dict:
     out = {"material_accuracy": float(np.mean(predicted == materials))}
     per_action = {}
     for action in table.actions:
-        suitable = list(table.suits[action])
-        per_action[action] = float(np.mean(np.isin(predicted, suitable) ==
-                                           np.isin(materials, suitable)))
+        per_action[action] = float(np.mean(table.labels(action, predicted) ==
+                                           table.labels(action, materials)))
     out["suitability_accuracy"] = float(np.mean(list(per_action.values())))
     out.update({f"suitability_{a}": v for a, v in per_action.items()})
     return out

@@ -27,7 +27,7 @@ class MaterialClassifierMixin:
         table = self._table()
         self.action_ = table.check(self.action)
         materials = np.asarray(materials, dtype=str)
-        suits = np.isin(materials, list(table.suits[self.action_])).astype(int)
+        suits = table.labels(self.action_, materials)
         if y is not None and not np.array_equal(np.asarray(y).astype(int), suits):
             raise ValueError(f"y disagrees with the suitability of the materials for "
                              f"{self.action_!r} in the action table")
@@ -46,7 +46,7 @@ class MaterialClassifierMixin:
         other = copy.copy(self)
         other.action = action
         other.action_ = table.check(action)
-        other.suits_ = np.array([m in table.suits[other.action_] for m in self.materials_])
+        other.suits_ = table.labels(other.action_, self.materials_).astype(bool)
         return other
 
     def predict_material(self, X) -> list[str]:

@@ -134,7 +134,7 @@ class MulticlassScorer(MaterialClassifierMixin, _FeedForward):
             raise ValueError(f"the config has {self.config.classes} classes, the table "
                              f"{len(self.materials_)} materials")
         codes = np.array([self.materials_.index(m) for m in materials])
-        self.suits_ = np.array([m in table.suits[self.action_] for m in self.materials_])
+        self.suits_ = table.labels(self.action_, self.materials_).astype(bool)
         self._fit_network(X, codes, groups, stratify=codes)
         return self
 

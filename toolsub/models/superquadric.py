@@ -1,8 +1,8 @@
-"""The superquadric baseline's scorer: nearest neighbours in the space of two-part SQ models.
+"""The superquadric baseline's scorer: a vote of nearest neighbours among two-part SQ models.
 
 >>> from toolsub.features.superquadrics import fit_tool
 >>> X = np.stack([fit_tool(points).features for points in clouds])
->>> scorer = SuperquadricScorer().fit(X, y)
+>>> scorer = SuperquadricNeighbourVoteScorer().fit(X, y)
 >>> scorer.score(X_new)
 
 Why nearest neighbours: a few dozen to a few hundred tools per action, a 14-dimensional
@@ -22,7 +22,10 @@ from toolsub.models.base import Scorer
 from toolsub.models.scaler import fit_standardiser
 
 
-class SuperquadricScorer(Scorer):
+class SuperquadricNeighbourVoteScorer(Scorer):
+    """The smoothed vote of the ``k`` nearest training tools (standardised parameters):
+    ``(suitable neighbours + 1/2) / (k + 1)``. Saved as kind ``"superquadric"``."""
+
     kind = "superquadric"
 
     def __init__(self, k: int = 5, random_state: int = 0, feature_kind: str | None = None):
@@ -30,7 +33,7 @@ class SuperquadricScorer(Scorer):
         self.random_state = random_state  # unused: the vote is deterministic; kept for clones
         self.feature_kind = feature_kind
 
-    def fit(self, X, y, groups=None) -> SuperquadricScorer:
+    def fit(self, X, y, groups=None) -> SuperquadricNeighbourVoteScorer:
         X, y = self._training_data(X, y)
         self.scaler_ = fit_standardiser(X)
         self.examples_ = self.scaler_.transform(X)

@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from toolsub.actions import ACTIONS
+from toolsub.io.text import read_commented_frame
 from toolsub.metrics import SubstitutionSet, draw_sets, set_metrics
 
 #: The paper's conditions (its Table I, its statistics).
@@ -64,8 +65,8 @@ def sets_from_frame(frame: pd.DataFrame) -> list[SubstitutionSet]:
 
 def committed_sets() -> pd.DataFrame:
     """The project's Table I sets (draw 0), as committed."""
-    with resources.files("toolsub.resources").joinpath(SETS_FILE).open() as fh:
-        return pd.read_csv(fh, comment="#")
+    return read_commented_frame(resources.files("toolsub.resources").joinpath(SETS_FILE)
+                                .read_text())
 
 
 def evaluate_sets(sets: list[SubstitutionSet], index: int, object_scores: pd.DataFrame,

@@ -4,13 +4,14 @@
     python -m toolsub.experiments models              # seed: the first of SEEDS (0)
     python -m toolsub.experiments models --seed 2 --out my-models/
 
-The variant is the one experiment 3 selected on training-side data
-(``results/exp3/variants.csv``, :mod:`toolsub.experiments.selection`): its shape scorers as
-experiment 1 trained them (clean protocol: no experiment-1 test object in training), its
-material scorers as experiment 2 did, and its fusion with the Platt maps experiment 3 fitted.
-The set is exactly what experiment 3 measured at that seed; its manifest records the variant,
-the seed and the measured numbers (``training_data``), so a ranking says what made it. The
-released networks stay ``--models published``.
+The variant is the one the real-object study (``make real-objects``) selected on
+training-side data (``results/real_objects/variants.csv``,
+:mod:`toolsub.studies.real_objects.criterion`): its shape scorers as the study trained them
+(clean protocol: no experiment-1 test object in training), its material scorers, and its
+fusion with the Platt maps the study fitted. The set is exactly what the study measured at
+that seed; its manifest records the variant, the seed and the measured numbers
+(``training_data``), so a ranking says what made it. The released networks stay ``--models
+published``.
 """
 
 from __future__ import annotations
@@ -22,8 +23,11 @@ import pandas as pd
 
 from toolsub import datasets, published
 from toolsub.actions import ACTIONS
-from toolsub.errors import MissingDataError
-from toolsub.experiments import exp3, methods, selection
+from toolsub.errors import MissingDataError, ToolsubError
+from toolsub.io.limits import check_seed
+from toolsub.experiments import exp3, methods
+from toolsub.studies.real_objects import criterion
+from toolsub.studies.real_objects.run import FOLDER, study_indexes
 from toolsub.experiments.settings import Settings
 from toolsub.modelset import ModelSet
 from toolsub.toolmodel import ModalityModel, ToolModel
@@ -31,24 +35,24 @@ from toolsub.toolmodel import ModalityModel, ToolModel
 
 def selected_variant(results: Path) -> pd.Series:
     """The selected row of experiment 3's variants table."""
-    path = Path(results) / "exp3" / "variants.csv"
+    path = Path(results) / FOLDER / "variants.csv"
     if not path.is_file():
-        raise MissingDataError(f"{path} is missing: run `make exp3` first")
+        raise MissingDataError(f"{path} is missing: run `make real-objects` first")
     table = pd.read_csv(path)
     chosen = table[table["selected"]]
     if len(chosen) != 1:
         raise MissingDataError(f"{path} marks {len(chosen)} selected variants, not one: run "
-                               f"`make exp3` again")
+                               f"`make real-objects` again")
     return chosen.iloc[0]
 
 
 def seed_numbers(results: Path, row: pd.Series, seed: int) -> dict:
     """Experiment 3's numbers of this variant at this seed: rank, Hit@1 and Hit@5 under its
     fusion, mean over the extra draws (all draws where there are none)."""
-    metrics = pd.read_csv(Path(results) / "exp3" / "set_metrics.csv")
-    part = metrics[(metrics["protocol"] == row["features"]) &
+    metrics = pd.read_csv(Path(results) / FOLDER / "set_metrics.csv")
+    part = metrics[(metrics["features"] == row["features"]) &
                    (metrics["method"] == row["source"]) & (metrics["seed"] == seed) &
-                   (metrics["condition"] == selection.FUSION_CONDITIONS[row["fusion"]])]
+                   (metrics["condition"] == criterion.FUSION_CONDITIONS[row["fusion"]])]
     if (part["draw"] > 0).any():
         part = part[part["draw"] > 0]
     return {"seed": int(seed), "draws": int(part["draw"].nunique()),
@@ -62,14 +66,14 @@ def selected_model_set(settings: Settings, seed: int) -> ModelSet:
     shape_method = methods.get(source.shape)
     if not source.seeded:
         seed = 0
-    platt = pd.read_csv(settings.results / "exp3" / "platt.csv")
-    fusions = {a: selection.fusion_for(row["fusion"], platt, source.shape,
+    platt = pd.read_csv(settings.results / FOLDER / "platt.csv")
+    fusions = {a: criterion.fusion_for(row["fusion"], platt, source.shape,
                                        seed if shape_method.seeded else 0, a) for a in ACTIONS}
     models = exp3.source_model_set(source, seed, published.model_set(),
-                                   exp3.model_indexes(settings), settings.quick, fusions)
+                                   study_indexes(settings), fusions)
     if models is None:
         raise MissingDataError(f"the models of {source.name} seed {seed} are not all in "
-                               f"{settings.results}: run `make exp1 exp2` with that seed")
+                               f"{settings.results}: run `make real-objects` with that seed")
     provenance = {"variant": source.name, "label": source.label, "seed": int(seed),
                   "fusion": row["fusion"], "features": row["features"],
                   "selected_by": "training-side criterion (simulated-set shape Hit@1 on views "
@@ -93,7 +97,10 @@ def main(settings: Settings | None = None, argv=None) -> None:
                         help="the folder to write (default: data/toolsub-models)")
     args = parser.parse_args(argv)
     settings = settings or Settings.from_env()
-    seed = settings.seeds[0] if args.seed is None else args.seed
+    try:
+        seed = settings.seeds[0] if args.seed is None else check_seed(args.seed, "--seed")
+    except ValueError as exc:
+        raise ToolsubError(str(exc)) from None
     models = selected_model_set(settings, seed)
     folder = models.save(args.out or datasets.toolsub_models_dir())
     print(f"wrote {folder}: {models.name}, actions {', '.join(models.actions)}")

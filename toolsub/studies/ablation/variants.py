@@ -1,5 +1,5 @@
 """The training-fidelity ablation of experiment 1: which open factor moves a retrained shape
-network's accuracy, and by how much (``make exp1-ablation``).
+network's accuracy, and by how much (``make ablation``).
 
 Each :class:`Variant` changes one factor of the baseline (the project's default: the paper's
 pairing, 4000 pairs drawn once, head L2 lambda 1e-3, no dropout at scoring, the anchor from the
@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS
+from toolsub.actions import ACTIONS, suitability_labels
 from toolsub.experiments.common import QUICK_SCHEDULE, digest, release_tensorflow, score_rows
 from toolsub.experiments.runner import Cell
 from toolsub.experiments.summary import correctness
@@ -143,7 +143,7 @@ def training_cells(variants, seeds, data: str, quick: bool = False,
             train = datasets.shape_train(action, clean=first.protocol == "clean")
             anchors = datasets.shape_anchor_examples(action, clean=first.protocol == "clean")
             for seed in list(seeds)[:count]:
-                cells.append(Cell("exp1-ablation", "dual", {
+                cells.append(Cell("ablation", "dual", {
                     "action": action, "seed": int(seed), "protocol": first.protocol,
                     "data": data, "config": config_to_dict(config), "schedule": schedule,
                     "variants": [[v.name, v.scoring, v.anchor] for v in members],
@@ -184,7 +184,7 @@ def material_cells(variants, seeds, data: str, folds: int, quick: bool = False,
                    code: str = "") -> list[Cell]:
     """The material study's cells: per training signature, seed, fold and action."""
     from toolsub.actions import default_table
-    from toolsub.experiments import material
+    from toolsub.experiments import material_cells as material
     from toolsub.models.config import MATERIAL_DUAL
 
     pool = material.training_pool().readings
@@ -198,7 +198,7 @@ def material_cells(variants, seeds, data: str, folds: int, quick: bool = False,
         for seed in seeds:
             for fold in fold_numbers:
                 for action in ACTIONS:
-                    cells.append(Cell("exp1-ablation", "material", {
+                    cells.append(Cell("ablation", "material", {
                         "action": action, "seed": int(seed), "fold": fold, "folds": folds,
                         "protocol": protocol, "data": data,
                         "config": config_to_dict(config), "schedule": schedule,
@@ -212,7 +212,7 @@ def material_cells(variants, seeds, data: str, folds: int, quick: bool = False,
 
 def material_work(cell: Cell) -> pd.DataFrame:
     """Train one material dual network on a fold and score its held-out test readings."""
-    from toolsub.experiments import material
+    from toolsub.experiments import material_cells as material
     from toolsub.features.spectra import first_derivative
     from toolsub.models import DualScorer
 
@@ -222,8 +222,8 @@ def material_work(cell: Cell) -> pd.DataFrame:
         x_train = Features("spectrum-derivative",
                            first_derivative(train.spectra, train.wavelengths))
         x_test = Features("spectrum-derivative", first_derivative(test.spectra, test.wavelengths))
-        y_train = np.isin(train.materials, p["suits"]).astype(int)
-        y_test = np.isin(test.materials, p["suits"]).astype(int)
+        y_train = suitability_labels(train.materials, p["suits"])
+        y_test = suitability_labels(test.materials, p["suits"])
         start = time.perf_counter()
         scorer = DualScorer(config_from_dict(p["config"]), schedule=p["schedule"],
                             random_state=p["seed"])

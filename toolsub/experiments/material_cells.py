@@ -116,9 +116,10 @@ def work(cell) -> pd.DataFrame:
         if method.all_actions:
             return _classifier(method, p, train, test, x_train, x_test, table, start)
         action = p["action"]
-        y_train = np.isin(train.materials, list(table.suits[action])).astype(int)
-        y_test = np.isin(test.materials, list(table.suits[action])).astype(int)
-        scorer = method.build("material", _config(p), p.get("schedule", "fast"), p["seed"])
+        y_train = table.labels(action, train.materials)
+        y_test = table.labels(action, test.materials)
+        scorer = method.build("material", _config(p), p.get("schedule", "fast"), p["seed"],
+                              action=action)
         scorer.fit(x_train, y_train, groups=train.objects)
         fit_seconds = time.perf_counter() - start
         release_tensorflow()
@@ -158,7 +159,9 @@ def _config(p: dict):
 
 def _classifier(method, p, train, test, x_train, x_test, table, start) -> pd.DataFrame:
     frames = []
-    classifier = method.build("material", _config(p), p.get("schedule", "fast"), p["seed"])
+    # One fit for every action: it is built for the table's first, and read for each.
+    classifier = method.build("material", _config(p), p.get("schedule", "fast"), p["seed"],
+                              action=table.actions[0])
     classifier.fit(x_train, None, groups=train.objects, materials=train.materials)
     fit_seconds = time.perf_counter() - start
     release_tensorflow()
@@ -169,19 +172,18 @@ def _classifier(method, p, train, test, x_train, x_test, table, start) -> pd.Dat
     probabilities = classifier.probabilities(x_test)
     predicted = np.array(classifier.materials_)[probabilities.argmax(axis=1)]
     for action in ACTIONS:
-        suits = np.array([m in table.suits[action] for m in classifier.materials_])
+        suits = table.labels(action, classifier.materials_).astype(bool)
         # The classifier's decision is its most probable material; the score, the mass of
         # the suitable materials, ranks candidates (and agrees with the decision at 0.5 when
         # one material dominates).
         scores = probabilities[:, suits].sum(axis=1)
-        labels = np.isin(test.materials, list(table.suits[action])).astype(int)
+        labels = table.labels(action, test.materials)
         frames.append(score_rows(p["protocol"], method.name, p["seed"], action, _items(test),
                                  labels, scores, material=test.materials,
                                  fold=p.get("fold", -1), fit_seconds=fit_seconds,
                                  score_seconds_per_object=0.0,
                                  predicted_material=predicted,
-                                 decision=np.isin(predicted, list(table.suits[action]))
-                                 .astype(int)))
+                                 decision=table.labels(action, predicted)))
     return pd.concat(frames, ignore_index=True)
 
 
@@ -195,7 +197,7 @@ def _published(name: str, p) -> pd.DataFrame:
     start = time.perf_counter()
     scores = scorer.score(x)
     per_object = (time.perf_counter() - start) / len(test)
-    labels = np.isin(test.materials, list(table.suits[p["action"]])).astype(int)
+    labels = table.labels(p["action"], test.materials)
     return score_rows("released", name, 0, p["action"], _items(test), labels, scores,
                       material=test.materials, fold=-1, fit_seconds=0.0,
                       score_seconds_per_object=per_object)

@@ -30,7 +30,7 @@ import pandas as pd
 
 from toolsub.errors import MissingDataError
 from toolsub.experiments import methods
-from toolsub.experiments.shape import VIEW_INPUTS
+from toolsub.experiments.shape_cells import VIEW_INPUTS
 from toolsub.fusion import Fusion, fit_platt
 from toolsub.metrics import set_metrics
 
@@ -114,12 +114,12 @@ def fusion_for(kind: str, platt: pd.DataFrame | None, shape_method: str, seed: i
     return Fusion("calibrated", shape_platt=(float(row["a"].iloc[0]), float(row["b"].iloc[0])))
 
 
-def select(crit: pd.DataFrame) -> str:
+def select(crit: pd.DataFrame, sources) -> str:
     """The selected source: of the declared candidate sources, the one whose shape method has
     the highest criterion (ties: the first in the declared order). Reads the criterion only:
     it is made before any real object is read."""
     by_method = crit.set_index("method")["hit@1"] if len(crit) else pd.Series(dtype=float)
-    scored = [(by_method[s.shape], -i, s.name) for i, s in enumerate(methods.sources())
+    scored = [(by_method[s.shape], -i, s.name) for i, s in enumerate(sources)
               if s.candidate and s.shape in by_method.index]
     if not scored:
         raise MissingDataError("no candidate source has a criterion: run `make exp1` (its "
@@ -128,29 +128,30 @@ def select(crit: pd.DataFrame) -> str:
 
 
 def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str, str],
-                   chosen: str) -> pd.DataFrame:
+                   chosen: str, sources) -> pd.DataFrame:
     """Every declared source under every fusion: its criterion (training side) beside its
     experiment-3 numbers (mean over the extra draws and seeds; ``*_seed_sd``: the spread of
     the per-seed means over seeds), with the selected variant (``chosen``, by :func:`select`)
-    and the best in hindsight marked. ``metrics`` are experiment 3's set metrics;
-    ``features`` the protocol each source is read at."""
+    and the best in hindsight marked. ``sources``: the declared sources in order;
+    ``metrics`` are their set metrics;
+    ``features`` the shape features each source is read at."""
     extra = metrics[metrics["draw"] > 0] if (metrics["draw"] > 0).any() else metrics
-    per_seed = extra.groupby(["protocol", "method", "condition", "seed"], as_index=False)[
+    per_seed = extra.groupby(["features", "method", "condition", "seed"], as_index=False)[
         ["hit@1", "hit@5", "rank"]].mean()
     by_method = crit.set_index("method") if len(crit) else pd.DataFrame()
     rows = []
-    for order, source in enumerate(methods.sources()):
-        protocol = features.get(source.name)
+    for order, source in enumerate(sources):
+        read_at = features.get(source.name)
         c = by_method.loc[source.shape] if source.shape in by_method.index else None
         for fusion, condition in FUSION_CONDITIONS.items():
-            part = per_seed[(per_seed["protocol"] == protocol) &
+            part = per_seed[(per_seed["features"] == read_at) &
                             (per_seed["method"] == source.name) &
                             (per_seed["condition"] == condition)]
             if part.empty:
                 continue
             rows.append({
                 "order": order, "source": source.name, "shape": source.shape,
-                "material": source.material, "features": protocol, "fusion": fusion,
+                "material": source.material, "features": read_at, "fusion": fusion,
                 "candidate": source.candidate,
                 "criterion_hit@1": np.nan if c is None else float(c["hit@1"]),
                 "criterion_hit@5": np.nan if c is None else float(c["hit@5"]),

@@ -1,13 +1,13 @@
-"""The training-fidelity ablation of experiment 1 (``make exp1-ablation``).
+"""The training-fidelity ablation of experiment 1 (``make ablation``), a study beyond the paper.
 
-    python -m toolsub.experiments exp1-ablation                       # 10 seeds, every variant
-    SEEDS=20 VARIANTS=pairing=same-label,redraw python -m toolsub.experiments exp1-ablation
-    QUICK=1 python -m toolsub.experiments exp1-ablation               # code paths only
+    python -m toolsub.experiments ablation                       # 10 seeds, every variant
+    SEEDS=20 VARIANTS=pairing=same-label,redraw python -m toolsub.experiments ablation
+    QUICK=1 python -m toolsub.experiments ablation               # code paths only
 
 Each variant changes one factor of the baseline dual shape network (see
-:mod:`toolsub.experiments.ablation`); every variant trains ``SEEDS`` seeds (default 10) per
+:mod:`toolsub.studies.ablation.variants`); every variant trains ``SEEDS`` seeds (default 10) per
 action. The paper's schedule runs only when named (``VARIANTS=schedule=paper``): its 4000
-epochs cost 4-5 minutes per fit here. Writes ``results/exp1_ablation/``: ``scores.csv``
+epochs cost 4-5 minutes per fit here. Writes ``results/ablation/``: ``scores.csv``
 (``method`` = variant), ``variants.csv`` (mean, SD, min, max over seeds of the six-action
 accuracy, difference from the baseline and its paired p, per-action means, gap to the released
 networks), ``best_of_n.csv`` (the expected accuracy when each action keeps its best of N seeds on
@@ -25,7 +25,8 @@ import pandas as pd
 from toolsub import datasets, published
 from toolsub.actions import ACTIONS, default_table
 from toolsub.errors import ToolsubError
-from toolsub.experiments import ablation, shape
+from toolsub.experiments import shape_cells
+from toolsub.studies.ablation import variants as ablation
 from toolsub.experiments.common import SCORE_COLUMNS
 from toolsub.experiments.fingerprint import ExperimentCode, write_run
 from toolsub.experiments.runner import Stopwatch, run_grid, run_record, write_frame
@@ -37,7 +38,8 @@ from toolsub.metrics import grade
 
 #: The code of the cells and the driver; bump ``version`` when a result's meaning changes
 #: without its code changing.
-CODE = ExperimentCode(cells_module="toolsub.experiments.ablation", driver_module=__name__,
+FOLDER = "ablation"
+CODE = ExperimentCode(cells_module="toolsub.studies.ablation.variants", driver_module=__name__,
                       version=2)
 #: Seeds per variant unless SEEDS says otherwise.
 DEFAULT_SEEDS = 10
@@ -66,7 +68,7 @@ def released_material_accuracy() -> float:
     x = Features("spectrum-derivative", first_derivative(test.spectra, test.wavelengths))
     table = default_table()
     return float(np.mean([(grade(published.load("material", a).score(x)) ==
-                           np.isin(test.materials, list(table.suits[a]))).mean()
+                           table.labels(a, test.materials).astype(bool)).mean()
                           for a in ACTIONS]))
 
 
@@ -75,7 +77,7 @@ def released_accuracy() -> float:
     accuracies = []
     for action in ACTIONS:
         test = datasets.shape_test(action)
-        scores = shape.published_scorer(action, "paper").score(Features("esf", test.features))
+        scores = shape_cells.published_scorer(action, "paper").score(Features("esf", test.features))
         accuracies.append(float((grade(scores) == test.labels.astype(bool)).mean()))
     return float(np.mean(accuracies))
 
@@ -83,7 +85,7 @@ def released_accuracy() -> float:
 def main(settings: Settings | None = None) -> None:
     settings = (settings or Settings.from_env()).with_default_seeds(DEFAULT_SEEDS)
     driver_code = CODE.driver()  # the code as it was when the run began
-    out = settings.results / "exp1_ablation"
+    out = settings.results / FOLDER
     data = str(datasets.data_root().resolve())
     code = CODE.cells()
     watch = Stopwatch()
@@ -106,7 +108,7 @@ def main(settings: Settings | None = None) -> None:
                                                    material_variants, released,
                                                    released_material, out)
     write_run(run_record(settings, {}, watch.seconds, {
-        "experiment": "exp1-ablation", "cells": frame.attrs.get("cells"), "data": data,
+        "experiment": "ablation", "cells": frame.attrs.get("cells"), "data": data,
         "variants": [v.name for v in variants], "released_accuracy": released,
         "material_variants": [v.name for v in material_variants],
         "material_released_accuracy": released_material, "material_seeds": list(material_seeds),

@@ -1,20 +1,19 @@
 """Beyond the paper: the features of shape scorers trained for partial, noisy clouds.
 
-Methods of the registry (:mod:`toolsub.experiments.methods`) whose ``shape_input`` is
-``stable-esf`` train and score on toolsub's ESF of the clouds themselves, averaged over
+The study's shape methods (:mod:`toolsub.studies.real_objects.methods`) carry a
+:class:`BankFeatures` specification: toolsub's ESF of the clouds themselves, averaged over
 :data:`STABLE_DRAWS` seeded draws (:class:`~toolsub.features.steps.EsfStep`) so that a score no
-longer depends on one random draw of point triples; ``stable-esf+views`` adds, for every
-training object, :data:`VIEW_SETTINGS` simulated single views of it
-(:mod:`toolsub.features.views`), all rows of one object in one group, so the validation split
-never cuts an object's views. Both are tested on the stable ESF of the 30 complete test clouds
-(experiment 1; the simulated views of those clouds too) and of the 30 real single-view clouds
-(experiment 3). ``stable-esf+above`` trains on views taken as the real scans were
-(:data:`ABOVE_VIEW_SETTINGS`: cameras above the table, the real scans' range of point counts,
-their depth noise), and ``descriptors+above`` on toolsub's descriptor blocks
-(:mod:`toolsub.features.descriptors`: ESF, D2, pooled FPFH, extents) of the same views; one
-*above* bank holds every block of every cloud and view, and a method takes the columns of its
-blocks. The features are computed once, in cells of their own, into
-``results/exp1/features/*.npz``, keyed by each cloud's content and the settings.
+longer depends on one random draw of point triples, optionally with, for every training object,
+simulated single views of it (:mod:`toolsub.features.views`), all rows of one object in one
+group, so the validation split never cuts an object's views. Two banks of views exist: the
+*sphere* bank (:data:`VIEW_SETTINGS`: cameras anywhere on a sphere) and the *above* bank
+(:data:`ABOVE_VIEW_SETTINGS`: cameras above the table as the real scans were taken, the real
+scans' range of point counts, their depth noise), which holds toolsub's descriptor blocks
+(:mod:`toolsub.features.descriptors`: ESF, D2, pooled FPFH, extents) of every cloud and view; a
+method takes the columns of its blocks. The features are computed once, in cells of their own,
+into ``<study results>/shape/features/*.npz``, keyed by each cloud's content and the settings.
+Every method scores the test objects' views of the banks it can read (the criterion of
+:mod:`toolsub.studies.real_objects.criterion`).
 """
 
 from __future__ import annotations
@@ -23,12 +22,16 @@ import io
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
 from toolsub import datasets
+from toolsub.actions import ACTIONS
 from toolsub.experiments.runner import Cell
+from toolsub.experiments.shape_features import (FeaturePlan, ShapeFeatures, step_seconds,
+                                                feature_kind)
 from toolsub.features.steps import STABLE_ESF_DRAWS, EsfStep, Features
 from toolsub.features.views import ViewSettings, simulate_views
 from toolsub.io.files import sha256_file, write_atomically
@@ -84,7 +87,7 @@ def settings_meta(quick: bool = False) -> dict:
 
 
 def feature_cells(names, data: str, folder: Path, quick: bool = False,
-                  code: str = "", bank: str = "sphere") -> list[Cell]:
+                  code: str = "", bank: str = "sphere", experiment: str = "exp1") -> list[Cell]:
     """Cells that compute a bank's features of each named cloud and of its simulated views."""
     names = sorted(set(names))
     step, views = bank_settings(bank, quick)
@@ -94,10 +97,10 @@ def feature_cells(names, data: str, folder: Path, quick: bool = False,
         params = {"names": chunk, "data": data, "chunk": i // CHUNK,
                   "step": step, "views": views.to_meta(), "view_seed": VIEW_SEED,
                   "clouds_sha": [sha256_file(datasets.cloud_path(n)) for n in chunk]}
-        key = Cell("exp1", BANKS[bank], params, code=code).key
+        key = Cell(experiment, BANKS[bank], params, code=code).key
         path = Path(folder) / f"{BANKS[bank]}-{key}.npz"
-        cells.append(Cell("exp1", BANKS[bank], {**params, "file": str(path),
-                                                "outputs": [str(path)]}, code=code))
+        cells.append(Cell(experiment, BANKS[bank], {**params, "file": str(path),
+                                                    "outputs": [str(path)]}, code=code))
     return cells
 
 
@@ -198,31 +201,94 @@ def test_features(bank: FeatureBank, objects, kind: str = "esf") -> Features:
     return Features(kind, X)
 
 
-def method_bank(method, banks: dict, quick: bool = False) -> tuple[FeatureBank, str]:
-    """``(bank, feature kind)`` a shape method trains on: the sphere bank's ESF, or the above
-    bank's columns of its descriptor blocks (ESF alone for ``stable-esf+above``: the ESF of the
-    normalised cloud, exactly what :func:`shape_step` computes when it scores)."""
-    if method.views == "above":
-        parts = method.descriptors or ("esf",)
-        return banks["above"].columns(parts), descriptor_step(parts, quick).kind
-    return banks["sphere"], "esf"
+@feature_kind
+@dataclass(frozen=True)
+class BankFeatures(ShapeFeatures):
+    """A study method's features: the rows of one bank (``bank``: "sphere" or "above"), its
+    descriptor blocks ``parts`` (the above bank; the sphere bank holds ESF alone), with each
+    training object's simulated views (``with_views``) or its complete cloud only.
+
+    >>> BankFeatures("sphere")                              # stable ESF of the clouds
+    >>> BankFeatures("sphere", with_views=True)             # the same + simulated views
+    >>> BankFeatures("above", ("esf", "d2"), with_views=True)
+    """
+
+    bank: str = "sphere"
+    parts: tuple[str, ...] = ()
+    with_views: bool = False
+    kind: ClassVar[str] = "bank"
+    cell_functions: ClassVar[dict] = {"esf-views": None, "above-views": None}
+
+    def __post_init__(self):
+        if self.bank not in BANKS:
+            raise ValueError(f"bank must be one of {', '.join(BANKS)}, not {self.bank!r}")
+        parts = tuple(self.parts) or (("esf",) if self.bank == "above" else ())
+        if self.bank == "sphere" and parts:
+            raise ValueError("the sphere bank holds ESF alone: give no parts")
+        unknown = [p for p in parts if p not in DESCRIPTOR_PARTS]
+        if unknown:
+            raise ValueError(f"unknown descriptor blocks {unknown}; the blocks are "
+                             f"{', '.join(DESCRIPTOR_PARTS)}")
+        object.__setattr__(self, "parts", parts)
+        object.__setattr__(self, "with_views", bool(self.with_views))
+
+    @property
+    def name(self) -> str:
+        if self.bank == "above":
+            return "stable-esf+above" if self.parts == ("esf",) else "descriptors+above"
+        return "stable-esf+views" if self.with_views else "stable-esf"
+
+    @property
+    def view_banks(self) -> tuple[str, ...]:
+        # A method on ESF rows scores the ESF of either bank's views; one on the above bank's
+        # blocks scores that bank alone.
+        return ("above",) if self.bank == "above" else tuple(BANKS)
+
+    def prepare(self, plan: FeaturePlan) -> dict:
+        from toolsub.experiments.runner import run_grid
+
+        names = set(datasets.shape_test_objects().objects)
+        for action in ACTIONS:
+            names.update(datasets.shape_train(action).objects)
+        out = {"quick": plan.quick}
+        for bank in self.view_banks:
+            cells = feature_cells(names, plan.data, plan.out / "features", plan.quick,
+                                  code=plan.code, bank=bank, experiment=plan.experiment)
+            run_grid(cells, work_features, plan.cache(), plan.settings,
+                     stage=f"features: bank {bank}")
+            out[BANK_PARAMS[bank]] = [c.params["file"] for c in cells]
+        return out
+
+    def _bank(self, params: dict, bank: str) -> tuple[FeatureBank, str]:
+        """``(bank, feature kind)`` of these features' columns of ``bank``: the above bank's
+        columns of the blocks; the ESF of the sphere bank as it is (the above bank's ESF is
+        that of the normalised cloud, within about 1e-5 of the raw cloud's: ESF itself
+        normalises the distances)."""
+        rows = FeatureBank.read(params[BANK_PARAMS[bank]])
+        quick = params.get("quick", False)
+        if self.bank == "above":
+            return rows.columns(self.parts), descriptor_step(self.parts, quick).kind
+        return (rows.columns(("esf",)) if bank == "above" else rows), "esf"
+
+    def inputs(self, train, test, params: dict, seed: int):
+        bank, kind = self._bank(params, self.bank)
+        X, y, groups = training_data(bank, train, self.with_views, kind)
+        return X, y, groups, test_features(bank, test.objects, kind)
+
+    def view_features(self, bank: str, params: dict, objects):
+        rows, kind = self._bank(params, bank)
+        X, owner, views = rows.view_rows(list(objects))
+        return Features(kind, X), owner, views
+
+    def scoring_step(self, quick: bool = False):
+        if self.bank == "above":
+            return descriptor_step(self.parts, quick)
+        return QUICK_STEP if quick else STABLE_STEP
+
+    def seconds_per_object(self, plan: FeaturePlan, params: dict) -> float:
+        return step_seconds(self.scoring_step(plan.quick))
 
 
-def scoring_bank(method, banks: dict, bank_name: str, quick: bool = False
-                 ) -> tuple[FeatureBank, str]:
-    """``(bank, feature kind)`` of a method's features in bank ``bank_name``: a method trained
-    on the above bank scores its own columns of it; a method trained on ESF rows scores the
-    ESF of either bank (the above bank's ESF is that of the normalised cloud, within about
-    1e-5 of the raw cloud's: ESF itself normalises the distances)."""
-    if method.views == "above":
-        return method_bank(method, banks, quick)
-    bank = banks[bank_name]
-    return (bank.columns(("esf",)) if bank_name == "above" else bank), "esf"
-
-
-def shape_step(method, quick: bool = False):
-    """The feature step a toolsub-trained shape method's scorer takes (its scores in
-    experiment 3, the model set ``make models`` writes)."""
-    if method.views == "above":
-        return descriptor_step(method.descriptors or ("esf",), quick)
-    return QUICK_STEP if quick else STABLE_STEP
+#: The cell parameter holding each bank's files.
+BANK_PARAMS = {"sphere": "features", "above": "above_features"}
+BankFeatures.cell_functions = {name: work_features for name in BANKS.values()}

@@ -34,7 +34,7 @@ DECOMPOSITION = ("combined", "oracle-combined", "material", "oracle-material", "
 def suits(material: str, action: str, table=None) -> bool:
     """Whether ``material`` suits ``action`` by the action table."""
     table = table or default_table()
-    return material in table.suits[action]
+    return table.suitable(action, material)
 
 
 def ground_truth_materials(real, table=None) -> pd.DataFrame:
@@ -63,10 +63,10 @@ def decomposition(metrics: pd.DataFrame, features: dict[str, str]) -> tuple[pd.D
                                                                           pd.DataFrame]:
     """``(per source, per source and action)``: the conditions of :data:`DECOMPOSITION`,
     mean over the extra draws (all of them where there are none) and seeds, each source read at
-    the protocol ``features`` names."""
+    the shape features ``features`` names."""
     extra = metrics[metrics["draw"] > 0] if (metrics["draw"] > 0).any() else metrics
     keep = extra[extra["condition"].isin(DECOMPOSITION) &
-                 (extra["method"].map(features) == extra["protocol"])]
+                 (extra["method"].map(features) == extra["features"])]
     values = ["hit@1", "hit@5", "rank"]
     overall = keep.groupby(["method", "condition"], as_index=False)[values].mean()
     per_action = keep.groupby(["method", "action", "condition"], as_index=False)[values].mean()
@@ -100,18 +100,18 @@ def material_accuracy(scored: pd.DataFrame) -> pd.DataFrame:
 
 def object_failures(metrics: pd.DataFrame, scores: pd.DataFrame,
                     sources: list[tuple[str, str, str]]) -> pd.DataFrame:
-    """Per (protocol, source, condition of its fusion) of ``sources`` and per correct (object,
+    """Per (features, source, condition of its fusion) of ``sources`` and per correct (object,
     action): shape alone's and the fused score's Hit@1 over every set holding it (every draw
     and seed), its mean material score, whether its material suits by the table, and the
     channel that fails it ("shape": shape alone puts it first in fewer than half its sets;
     "material": shape does, and fusing with material loses at least a tenth of the sets;
     "both"; "none")."""
     rows = []
-    for protocol, source, fused in sources:
-        part = metrics[(metrics["protocol"] == protocol) & (metrics["method"] == source)]
+    for read_at, source, fused in sources:
+        part = metrics[(metrics["features"] == read_at) & (metrics["method"] == source)]
         hits = part[part["condition"].isin(["shape", fused])].groupby(
             ["action", "correct", "condition"])["hit@1"].mean().unstack("condition")
-        objects = scores[(scores["protocol"] == protocol) & (scores["method"] == source)]
+        objects = scores[(scores["features"] == read_at) & (scores["method"] == source)]
         material = objects.groupby(["action", "item"])["material"].mean()
         oracle = objects.groupby(["action", "item"])["oracle"].first()
         for (action, item), h in hits.iterrows():
@@ -119,7 +119,7 @@ def object_failures(metrics: pd.DataFrame, scores: pd.DataFrame,
             hurt = h[fused] <= h["shape"] - 0.1
             channel = "both" if not shape_ok and hurt else "shape" if not shape_ok else \
                 "material" if hurt else "none"
-            rows.append({"protocol": protocol, "source": source, "fusion": fused,
+            rows.append({"features": read_at, "source": source, "fusion": fused,
                          "action": action, "object": item, "shape_hit@1": float(h["shape"]),
                          "fused_hit@1": float(h[fused]),
                          "material_score": float(material.get((action, item), np.nan)),

@@ -1,0 +1,113 @@
+"""The real-object study as a user runs it (``make real-objects``, its QUICK form in the
+session's fixture): every declared variant, the selection on training-side data, the paper's
+methods on the simulated views, `make models` against `toolsub rank`, the robust sources, and
+its report; the features of its methods computed the same way for training and scoring."""
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import QUICK_SKIPS
+from toolsub import datasets
+from toolsub.experiments import methods
+from toolsub.experiments.settings import Settings
+from toolsub.studies.real_objects import criterion, decomposition, selected_models
+from toolsub.studies.real_objects import run as study
+from toolsub.studies.real_objects.methods import STUDY
+
+pytestmark = pytest.mark.slow
+
+
+def quick_settings(results: Path, **changes) -> Settings:
+    return replace(Settings(seeds=(0,), quick=True, jobs=2, results=results), **changes)
+
+
+@pytest.mark.data
+def test_the_study_reports_every_declared_variant_and_selects_one(quick_results):
+    """Every source the QUICK run has models for, under every fusion; one selected by the
+    training-side criterion alone (the best criterion among the candidates), one best in
+    hindsight; the decomposition and the material table are there."""
+    results, _ = quick_results
+    variants = pd.read_csv(results / "real_objects" / "variants.csv")
+    ran = {s.name for s in study.study_sources() if s.shape not in QUICK_SKIPS}
+    assert set(variants["source"]) == ran
+    assert variants.groupby("source")["fusion"].nunique().eq(4).all()
+    assert variants["selected"].sum() == 1 and variants["hindsight"].sum() == 1
+    chosen = variants[variants["selected"]].iloc[0]
+    candidates = variants[variants["candidate"]]
+    assert chosen["criterion_hit@1"] == candidates["criterion_hit@1"].max()
+    assert chosen["fusion"] == criterion.SELECTED_FUSION
+    views = pd.read_csv(results / "real_objects" / "shape" / "views_scores.csv")
+    assert set(views["input"]) == {"view", "view-above"}
+    # The paper's shape methods are scored on the views too, from experiment 1's models.
+    assert {"dual", "published", "simple"} <= set(views["method"])
+    decomposition_ = pd.read_csv(results / "real_objects" / "decomposition.csv")
+    assert set(decomposition_["condition"]) == set(decomposition.DECOMPOSITION)
+    # The oracle material alone is the same for every source (it reads no model).
+    oracle = decomposition_[decomposition_["condition"] == "oracle-material"]["hit@1"]
+    assert oracle.max() - oracle.min() < 1e-12
+    material = pd.read_csv(results / "real_objects" / "material_real.csv")
+    assert set(material["method"]) == {m.name for m in methods.for_experiment("exp2") +
+                                       methods.for_experiment("exp2", study=STUDY)}
+    assert material["suitability_accuracy"].between(0, 1).all()
+    truth = pd.read_csv(results / "real_objects" / "ground_truth_materials.csv").set_index("action")
+    assert truth["correct"].sum() == sum(len(a) for a in datasets.real_objects().actions)
+
+
+@pytest.mark.data
+def test_make_models_ships_what_the_study_measured(quick_results, tmp_path):
+    """`make models` writes the selected variant's model set; `toolsub rank --models` on it
+    gives the shape, material and combined scores the study wrote for that variant (its
+    fusion's column), per real object."""
+    results, _ = quick_results
+    selected_models.main(quick_settings(results), argv=["--out", str(tmp_path / "models")])
+    chosen = selected_models.selected_variant(results)
+    scores = pd.read_csv(results / "real_objects" / "scores.csv")
+    ours = scores[(scores["features"] == chosen["features"]) &
+                  (scores["method"] == chosen["source"]) & (scores["seed"] == 0)]
+    column = {"product": "score"}.get(chosen["fusion"], chosen["fusion"])
+    clouds = datasets.data_file("real_world_point_clouds/ICRA_2020_dataset")
+    spectra = datasets.data_file(
+        "real_world_point_clouds/ICRA_2020_materials_test_ground_truth.csv")
+    action = "hit"
+    out = subprocess.run([str(Path(sys.executable).parent / "toolsub"), "rank", "--action",
+                          action, str(clouds), "--spectra", str(spectra), "--models",
+                          str(tmp_path / "models"), "--format", "json"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    ranked = {c["name"]: c for c in json.loads(out.stdout)["candidates"]}
+    part = ours[ours["action"] == action]
+    assert set(part["item"]) == set(ranked)
+    for row in part.itertuples():
+        assert ranked[row.item]["shape"] == pytest.approx(row.shape, rel=1e-5, abs=1e-9)
+        assert ranked[row.item]["combined"] == pytest.approx(getattr(row, column), rel=1e-5,
+                                                             abs=1e-9)
+
+
+@pytest.mark.data
+def test_the_study_scores_the_robust_methods_on_stable_features(quick_results):
+    results, _ = quick_results
+    summary = pd.read_csv(results / "real_objects" / "summary.csv")
+    pairs = set(zip(summary["features"], summary["method"]))
+    stable = [s for s in methods.sources(STUDY) if s.shape not in QUICK_SKIPS and
+              methods.get(s.shape).features.name.startswith("stable-esf")]
+    for source in stable:
+        assert ("toolsub-esf-stable", source.name) in pairs
+    scores = pd.read_csv(results / "real_objects" / "scores.csv")
+    # Beside the released material networks: a robust source's material scores are theirs.
+    released = scores[scores["method"] == "published"].set_index(
+        ["features", "action", "item"])["material"]
+    views = scores[scores["method"] == "dual+views"].set_index(
+        ["features", "action", "item"])["material"]
+    np.testing.assert_allclose(views.to_numpy(), released.reindex(views.index).to_numpy())
+    compared = pd.read_csv(results / "real_objects" / "sources_posthoc.csv")
+    assert set(compared["condition"]) == {"combined", "shape"}
+    n = sum(s.compared for s in methods.sources(STUDY)) + 1   # and the paper's pipeline
+    assert len(compared) == 2 * 3 * n * (n - 1) // 2
+    assert compared["p_holm"].between(0, 1).all()

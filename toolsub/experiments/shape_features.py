@@ -1,0 +1,356 @@
+"""What a shape method trains and scores on: one object per method, its feature specification.
+
+>>> from toolsub.experiments.shape_features import AUTHORS_ESF, features_from_meta
+>>> spec = methods.get("dual").features         # AuthorsEsf(): the authors' ESF table rows
+>>> params = spec.prepare(plan)                 # its feature cells (cached), once per run
+>>> X, y, groups, x_test = spec.inputs(train, test, params, seed=0)
+>>> step = spec.scoring_step(quick=False)       # the step that computes the same from a cloud
+>>> features_from_meta(spec.to_meta()) == spec  # saved in each fitted model's manifest
+
+A registry entry (:mod:`toolsub.experiments.methods`) holds one of these in ``features``.
+The object says everything about a method's input, in one place:
+
+- ``prepare(plan)``: the feature cells it needs before any fit (superquadric fits, banks of
+  simulated views), run through the cached runner; it returns the JSON-ready parameters that
+  key the method's cells (file names, digests), so a change of features recomputes the fits.
+- ``inputs(train, test, params, seed)``: the training rows ``(X, y, groups)`` and test rows of
+  one fit, built from what ``prepare`` computed.
+- ``scoring_step(quick)``: the :mod:`~toolsub.features.steps` step that computes the same
+  features from a raw cloud; experiment 3 and ``toolsub rank`` score through it, read back from
+  the saved model's manifest (:func:`features_from_meta`), never re-derived from the registry.
+- ``view_banks`` / ``view_features``: simulated views of the test objects it scores besides
+  them (the studies' methods; none for the paper's).
+
+A new kind of input is one subclass, decorated with :func:`feature_kind`, in any module that
+the registry imports (a study's module, or one named in ``TOOLSUB_METHODS``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import pandas as pd
+
+from toolsub import datasets
+from toolsub.actions import ACTIONS
+from toolsub.errors import ToolsubError
+from toolsub.features.steps import EsfStep, Features
+from toolsub.io.text import read_commented_frame
+
+_KINDS: dict[str, type] = {}
+
+
+def feature_kind(cls):
+    """Class decorator: register a :class:`ShapeFeatures` subclass by its ``kind``, so a saved
+    manifest names it and :func:`features_from_meta` rebuilds it."""
+    if not cls.kind or cls.kind in _KINDS and _KINDS[cls.kind] is not cls:
+        raise ToolsubError(f"feature kind {cls.kind!r} is empty or registered twice")
+    _KINDS[cls.kind] = cls
+    return cls
+
+
+def features_from_meta(meta) -> ShapeFeatures:
+    """The feature specification a manifest records (the inverse of ``to_meta``)."""
+    if not isinstance(meta, dict) or meta.get("kind") not in _KINDS:
+        from toolsub.experiments import methods
+
+        methods.load_modules()  # a study's kinds live in its own modules
+    if not isinstance(meta, dict) or meta.get("kind") not in _KINDS:
+        raise ToolsubError(f"unknown shape features {meta!r}; the known kinds are "
+                           f"{', '.join(_KINDS)}")
+    cls = _KINDS[meta["kind"]]
+    values = {k: v for k, v in meta.items() if k != "kind"}
+    try:
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+    except TypeError as exc:
+        raise ToolsubError(f"shape features {meta!r}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class FeaturePlan:
+    """What a run's feature cells need: the settings, the data root, the experiment's folder,
+    the cell code, the cell function's experiment name and the seeds of the methods that use
+    these features."""
+
+    settings: object
+    data: str
+    out: Path
+    code: str
+    seeds: tuple[int, ...] = (0,)
+    experiment: str = "exp1"
+
+    @property
+    def quick(self) -> bool:
+        return bool(self.settings.quick)
+
+    def cache(self) -> Path:
+        return self.out / "cells"
+
+
+@dataclass(frozen=True)
+class ShapeFeatures:
+    """Base class of the feature specifications (see the module text)."""
+
+    kind: ClassVar[str] = ""
+    #: The cell functions of this kind's feature cells, by cell method name.
+    cell_functions: ClassVar[dict] = {}
+
+    @property
+    def name(self) -> str:
+        """What the results call this input (a column of experiment 3's tables)."""
+        return self.kind
+
+    def to_meta(self) -> dict:
+        return {"kind": self.kind, **{f.name: list(v) if isinstance(v, tuple) else v
+                                      for f, v in ((f, getattr(self, f.name))
+                                                   for f in fields(self))}}
+
+    def key(self) -> str:
+        return json.dumps(self.to_meta(), sort_keys=True)
+
+    def prepare(self, plan: FeaturePlan) -> dict:
+        """Run the feature cells these features need; the parameters of the method cells."""
+        return {}
+
+    def inputs(self, train, test, params: dict, seed: int):
+        """``(X, y, groups, x_test)`` of one fit on the training table ``train``."""
+        raise NotImplementedError
+
+    #: The banks of simulated views of the test objects these features score (none).
+    view_banks: ClassVar[tuple[str, ...]] = ()
+
+    def view_features(self, bank: str, params: dict, objects) -> tuple[Features, np.ndarray,
+                                                                       np.ndarray]:
+        """``(features, index into objects, view number)`` of the test objects' views."""
+        raise ToolsubError(f"{self.name} scores no simulated views")
+
+    def scoring_step(self, quick: bool = False):
+        """The feature step that computes these features from a cloud (None: there is none,
+        and a model on these features scores no raw cloud)."""
+        return None
+
+    def seconds_per_object(self, plan: FeaturePlan, params: dict) -> float:
+        """Seconds per test object to compute these features (experiment 1's timing table)."""
+        step = self.scoring_step(plan.quick)
+        return step_seconds(step) if step is not None else float("nan")
+
+
+def _test_clouds() -> list[np.ndarray]:
+    from toolsub.io.ply import read_points
+
+    return [read_points(datasets.cloud_path(n)) for n in datasets.shape_test_objects().objects]
+
+
+def step_seconds(step) -> float:
+    """One thread's seconds per cloud of ``step`` over the experiment-1 test clouds."""
+    clouds = _test_clouds()
+    start = time.perf_counter()
+    step(clouds)
+    return (time.perf_counter() - start) / len(clouds)
+
+
+@feature_kind
+@dataclass(frozen=True)
+class AuthorsEsf(ShapeFeatures):
+    """The authors' ESF table rows, as the paper's networks were trained and tested; a raw
+    cloud is scored on one ESF draw of it (seed 0), as the released pipeline does."""
+
+    kind: ClassVar[str] = "authors-esf"
+
+    def inputs(self, train, test, params: dict, seed: int):
+        return (Features("esf", train.features), train.labels, train.objects,
+                Features("esf", test.features))
+
+    def scoring_step(self, quick: bool = False):
+        return EsfStep(seed=0, draws=1)
+
+
+AUTHORS_ESF = AuthorsEsf()
+
+
+# --- superquadric fits ------------------------------------------------------------------------
+
+#: The committed fits: every released cloud's two-part SQ model (seed 0), keyed by the cloud's
+#: SHA-256, computed once on this project's machine by ``python -m toolsub.experiments
+#: store-superquadric-fits``. Least-squares fits follow the machine's BLAS kernels in their last
+#: bits and an iterative fit amplifies them, so stored fits give every machine the same
+#: experiment-1 numbers (and spare a fresh clone the fits); a cloud not in the file (another
+#: version of it, a data set of one's own) is fitted.
+SQ_STORE = "superquadric_fits.csv"
+SQ_CHUNK = 25
+#: The timed fits of the 30 test clouds, in chunks small enough to keep both workers busy.
+SQ_TIMING_CHUNK = 8
+#: QUICK=1: the SQ baseline is trained on this many (seeded) training objects per action.
+QUICK_SQ_OBJECTS = 12
+
+
+def stored_superquadric_fits() -> pd.DataFrame:
+    """The committed fits (an empty frame when the file is absent), indexed by ``sha256``."""
+    from importlib import resources
+
+    resource = resources.files("toolsub.resources").joinpath(SQ_STORE)
+    if not resource.is_file():
+        return pd.DataFrame(columns=["sha256", "name", "seconds", "residual"]).set_index(
+            "sha256")
+    table = read_commented_frame(resource.read_text())
+    return table.drop_duplicates("sha256").set_index("sha256")
+
+
+def sq_training_rows(objects, seed: int, quick: bool) -> np.ndarray:
+    """Rows of a training table the SQ baseline trains on: all, or a seeded few with QUICK."""
+    if not quick:
+        return np.arange(len(objects))
+    count = min(QUICK_SQ_OBJECTS, len(objects))
+    return np.sort(np.random.default_rng(seed).choice(len(objects), count, replace=False))
+
+
+def fit_rows(names) -> pd.DataFrame:
+    """Two-part SQ models of the named clouds (seed 0), with the seconds each fit took."""
+    from toolsub.features.superquadrics import fit_tool
+    from toolsub.io.files import sha256_file
+    from toolsub.io.ply import read_points
+
+    rows = []
+    for name in names:
+        path = datasets.cloud_path(name)
+        points = read_points(path)
+        start = time.perf_counter()
+        tool = fit_tool(points, seed=0)
+        rows.append({"name": name, "sha256": sha256_file(path),
+                     "seconds": time.perf_counter() - start, "residual": tool.residual,
+                     **{f"f{i}": v for i, v in enumerate(tool.features)}})
+    return pd.DataFrame(rows)
+
+
+def _fit_cell(cell) -> pd.DataFrame:
+    with datasets.using_data_root(cell.params["data"]):
+        return fit_rows(cell.params["names"])
+
+
+@feature_kind
+@dataclass(frozen=True)
+class SuperquadricFits(ShapeFeatures):
+    """Two-part superquadric parameters of the clouds (after Abelha et al.): the committed fit
+    of a cloud where :data:`SQ_STORE` has its content, else a fit of it here."""
+
+    kind: ClassVar[str] = "superquadric"
+    cell_functions: ClassVar[dict] = {"sq-features": _fit_cell, "sq-timing": _fit_cell}
+
+    def needed(self, plan: FeaturePlan) -> list[str]:
+        names = set(datasets.shape_test_objects().objects)
+        for action in ACTIONS:
+            for clean in (False, True):
+                objects = datasets.shape_train(action, clean=clean).objects
+                for seed in plan.seeds:
+                    names.update(objects[i] for i in sq_training_rows(objects, seed, plan.quick))
+        return sorted(names)
+
+    def prepare(self, plan: FeaturePlan) -> dict:
+        from toolsub.experiments.common import digest
+        from toolsub.experiments.runner import Cell, run_grid, write_frame
+        from toolsub.io.files import sha256_file
+
+        stored = stored_superquadric_fits()
+        names = self.needed(plan)
+        shas = {n: sha256_file(datasets.cloud_path(n)) for n in names}
+        missing = [n for n in names if shas[n] not in stored.index]
+        # Each cloud's content is part of the key: a cloud replaced is fitted again.
+        cells = [Cell(plan.experiment, "sq-features", {
+            "names": missing[i:i + SQ_CHUNK], "data": plan.data, "chunk": i // SQ_CHUNK,
+            "clouds_sha": digest(*(shas[n] for n in missing[i:i + SQ_CHUNK]))}, code=plan.code)
+            for i in range(0, len(missing), SQ_CHUNK)]
+        fitted = run_grid(cells, _work, plan.cache(), plan.settings, stage="superquadric fits")
+        # Two clouds of the same content (copies under two names) share one stored row.
+        known = stored.loc[[shas[n] for n in names if n not in missing]].reset_index()
+        known["name"] = [n for n in names if n not in missing]
+        table = pd.concat([known, fitted], ignore_index=True).sort_values("name")
+        path = plan.out / "superquadric_features.csv"
+        write_frame(table, path)
+        return {"sq_table": str(path), "sq_sha": digest(path.read_bytes()),
+                "quick": plan.quick, "sq_stored": len(names) - len(missing)}
+
+    def inputs(self, train, test, params: dict, seed: int):
+        table = pd.read_csv(params["sq_table"]).set_index("name")
+        columns = [c for c in table.columns if c.startswith("f") and c[1:].isdigit()]
+        keep = sq_training_rows(train.objects, seed, params.get("quick", False))
+        objects, labels = [train.objects[i] for i in keep], np.asarray(train.labels)[keep]
+        return (Features("superquadric", table.loc[objects, columns].to_numpy(float)), labels,
+                np.asarray(objects),
+                Features("superquadric", table.loc[list(test.objects), columns].to_numpy(float)))
+
+    def seconds_per_object(self, plan: FeaturePlan, params: dict) -> float:
+        """Fits of the 30 test clouds made here, timed (the stored fits' seconds were measured
+        where they were made); their parameters are compared with the stored ones in
+        :func:`timing_check`."""
+        from toolsub.experiments.runner import Cell, run_grid
+
+        names = sorted(datasets.shape_test_objects().objects)
+        chunk = SQ_TIMING_CHUNK
+        cells = [Cell(plan.experiment, "sq-timing", {"names": names[i:i + chunk],
+                                                     "data": plan.data, "chunk": i // chunk},
+                      code=plan.code) for i in range(0, len(names), chunk)]
+        fresh = run_grid(cells, _work, plan.cache(), plan.settings, stage="superquadric timing")
+        difference = timing_check(fresh, pd.read_csv(params["sq_table"]))
+        print(f"superquadric fits made here against the ones used: largest difference "
+              f"{difference:.3g}", flush=True)
+        return float(fresh["seconds"].mean())
+
+
+def timing_check(fresh: pd.DataFrame, table: pd.DataFrame) -> float:
+    """The largest difference between fits made here and the fits the run used (0 where the
+    stored fits reproduce exactly on this machine)."""
+    columns = [c for c in fresh.columns if c.startswith("f") and c[1:].isdigit()]
+    used = table.set_index("name").loc[fresh["name"], columns].to_numpy(float)
+    return float(np.max(np.abs(fresh[columns].to_numpy(float) - used))) if len(fresh) else 0.0
+
+
+def _work(cell) -> pd.DataFrame:
+    """The cell function of every feature cell (dispatch by the cell's method name)."""
+    return feature_cell_function(cell.method)(cell)
+
+
+def feature_cell_function(name: str):
+    """The function that computes feature cells called ``name`` (any registered kind's)."""
+    for cls in _KINDS.values():
+        if name in cls.cell_functions:
+            return cls.cell_functions[name]
+    from toolsub.experiments import methods
+
+    methods.load_modules()
+    for cls in _KINDS.values():
+        if name in cls.cell_functions:
+            return cls.cell_functions[name]
+    raise ToolsubError(f"no feature kind computes cells called {name!r}")
+
+
+def store_superquadric_fits(argv=None) -> Path:
+    """Fit every cloud experiment 1 uses and write :data:`SQ_STORE` into the package's
+    resources (``python -m toolsub.experiments store-superquadric-fits``; two processes)."""
+    import io
+
+    from joblib import Parallel, delayed
+
+    from toolsub.io.files import write_atomically
+
+    names = set(datasets.shape_test_objects().objects)
+    for action in ACTIONS:
+        names.update(datasets.shape_train(action).objects)
+    names = sorted(names)
+    chunks = [names[i:i + SQ_CHUNK] for i in range(0, len(names), SQ_CHUNK)]
+    table = pd.concat(Parallel(n_jobs=2)(delayed(fit_rows)(c) for c in chunks),
+                      ignore_index=True).sort_values("name")
+    target = Path(__file__).resolve().parent.parent / "resources" / SQ_STORE
+    header = ("# Two-part superquadric fits (seed 0) of the released clouds, keyed by each "
+              "cloud's SHA-256.\n# Written by `python -m toolsub.experiments "
+              "store-superquadric-fits` (toolsub.experiments.shape_features); do not edit.\n")
+    buffer = io.StringIO()
+    table.to_csv(buffer, index=False, float_format="%.17g")
+    write_atomically(target, (header + buffer.getvalue()).encode())
+    print(f"wrote {target}: {len(table)} clouds")
+    return target
+

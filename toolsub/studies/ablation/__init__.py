@@ -1,0 +1,2 @@
+"""The training-fidelity ablation study (``make ablation``): see
+:mod:`toolsub.studies.ablation.run`."""

@@ -1,0 +1,392 @@
+"""The real-object study's part of the report: its shape scorers on complete clouds and views,
+the declared variants, the selection, the decomposition, the material channel on real readings
+and the scans beside the simulated views.
+
+>>> available(Path("results"))                # whether `make real-objects` has run
+>>> print(goals_table(Path("results")))       # the selected variant against the goals
+>>> print(details(Path("results")))           # every table, for docs/experiments.md
+>>> headline_rows(Path("results"))            # its rows of the README's results table
+
+Everything here reads ``results/real_objects/`` (written by ``make real-objects``) and the
+paper runs' summaries beside it; nothing is typed by hand.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+from toolsub.experiments import methods
+from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_FUSION
+from toolsub.studies.real_objects.decomposition import DECOMPOSITION
+from toolsub.studies.real_objects.methods import STUDY
+from toolsub.studies.real_objects.run import FOLDER
+from toolsub.studies.real_objects.scans import scan_summary
+
+TITLE = "Beyond the paper: shape scorers for partial clouds and the variant for real objects"
+TARGET = "make real-objects"
+
+#: The goals for the variant selected for real objects (mean over the extra draws).
+GOALS = {("shape", "hit@1"): 0.60, ("shape", "hit@5"): 0.95, ("combined", "hit@1"): 0.60,
+         ("combined", "hit@5"): 0.95, ("combined", "rank"): 2.0}
+
+
+def _pct(value) -> str:
+    return "-" if value is None or pd.isna(value) else f"{100 * float(value):.1f} %"
+
+
+def available(results: Path) -> bool:
+    return (Path(results) / FOLDER / "variants.csv").is_file()
+
+
+def _read(results: Path, name: str) -> pd.DataFrame:
+    return pd.read_csv(Path(results) / FOLDER / name)
+
+
+def chosen_rows(results: Path) -> tuple[pd.Series, pd.Series]:
+    """``(selected, best in hindsight)`` rows of the variants table."""
+    table = _read(results, "variants.csv")
+    return table[table["selected"]].iloc[0], table[table["hindsight"]].iloc[0]
+
+
+def _measure(summary: pd.DataFrame, source: str, features: str, condition: str,
+             metric: str) -> float:
+    part = summary[(summary["method"] == source) & (summary["features"] == features) &
+                   (summary["condition"] == condition)]
+    return float(part.iloc[0][f"{metric}_draws_mean"]) if len(part) else float("nan")
+
+
+def goals_table(results: Path) -> str:
+    """The selected variant (and the best in hindsight) against :data:`GOALS`."""
+    summary = _read(results, "summary.csv")
+    selected, hindsight = chosen_rows(results)
+    lines = ["| variant | shape Hit@1 | shape Hit@5 | combined Hit@1 | combined Hit@5 | "
+             "combined avg rank |", "|---|---:|---:|---:|---:|---:|"]
+    goal = " | ".join(f"<= {v:.0f}" if m == "rank" else f">= {_pct(v)}"
+                      for (c, m), v in GOALS.items())
+    lines.append(f"| goal | {goal} |")
+    for what, row in (("selected (training-side criterion)", selected),
+                      ("best in hindsight (chosen on the real objects)", hindsight)):
+        combined = FUSION_CONDITIONS[row["fusion"]]
+        cells = []
+        for condition, metric in GOALS:
+            c = combined if condition == "combined" else condition
+            value = _measure(summary, row["source"], row["features"], c, metric)
+            cells.append(f"{value:.2f}" if metric == "rank" else _pct(value))
+        lines.append(f"| {what}: {methods.source_label(row['source'])}, fusion "
+                     f"`{row['fusion']}` | " + " | ".join(cells) + " |")
+    paper = _read(results, "variants.csv")
+    paper = paper[(paper["source"] == methods.paper_source().name) &
+                  (paper["fusion"] == "product")]
+    if len(paper):
+        gap = selected["hit@1"] - paper["hit@1"].iloc[0]
+        lines += ["", f"Against the paper's pipeline as measured here (released networks, "
+                  f"product, {_pct(paper['hit@1'].iloc[0])} combined Hit@1), the selected "
+                  f"variant's combined Hit@1 is {abs(100 * gap):.1f} points "
+                  f"{'higher' if gap > 0 else 'lower'}."]
+    lines += ["", f"Optimism of choosing on the test objects: "
+              f"{100 * (hindsight['hit@1'] - selected['hit@1']):+.1f} points of Hit@1 "
+              f"(best in hindsight {_pct(hindsight['hit@1'])} against the selected "
+              f"{_pct(selected['hit@1'])}). Combined = the variant's fusion; mean over the extra "
+              f"draws and seeds."]
+    return "\n".join(lines)
+
+
+def variants_markdown(results: Path) -> str:
+    """Every declared source under every fusion, the criterion beside experiment 3."""
+    table = _read(results, "variants.csv")
+    lines = ["| source | fusion | criterion: simulated-set shape Hit@1 | exp. 3 Hit@1 "
+             "(± SD over seeds, where several) | exp. 3 Hit@5 | exp. 3 avg rank | seeds | |",
+             "|---|---|---:|---:|---:|---:|---:|---|"]
+    for _, r in table.iterrows():
+        mark = " ".join(m for m, flag in (("**selected**", r["selected"]),
+                                          ("best in hindsight", r["hindsight"])) if flag)
+        candidate = "" if r["candidate"] else " (not a candidate)"
+        spread = f" ± {100 * r['hit@1_seed_sd']:.1f}" if r["seeds"] > 1 else ""
+        lines.append(f"| {r['source']}{candidate} | {r['fusion']} | "
+                     f"{_pct(r['criterion_hit@1'])} | {_pct(r['hit@1'])}{spread} | "
+                     f"{_pct(r['hit@5'])} | "
+                     f"{r['rank']:.2f} | {int(r['seeds'])} | {mark} |")
+    shape_only = table[table["candidate"] & (table["fusion"] == "shape")]
+    if len(shape_only) > 2:
+        agreement = shape_only["criterion_hit@1"].corr(shape_only["hit@1"], method="spearman")
+        lines += ["", f"How well the criterion foretells the real objects: Spearman's rank "
+                  f"correlation between the criterion and the real objects' shape-only Hit@1 "
+                  f"over the {len(shape_only)} candidates: {agreement:.2f}."]
+    lines += ["", f"The selected variant: the candidate whose shape method has the highest "
+              f"criterion, with the `{SELECTED_FUSION}` fusion (declared in advance; "
+              f"`toolsub/studies/real_objects/criterion.py` says why). `results/real_objects/variants.csv`."]
+    return "\n".join(lines)
+
+
+def decomposition_markdown(results: Path) -> str:
+    """Per source: the combined ranking taken apart (Hit@1 / Hit@5, mean over the extra
+    draws)."""
+    frame = _read(results, "decomposition.csv")
+    lines = ["| source | " + " | ".join(DECOMPOSITION) + " |",
+             "|---|" + "---:|" * len(DECOMPOSITION)]
+    for source, part in frame.groupby("method", sort=False):
+        by = part.set_index("condition")
+        cells = [f"{_pct(by.loc[c, 'hit@1'])} / {_pct(by.loc[c, 'hit@5'])}"
+                 if c in by.index else "-" for c in DECOMPOSITION]
+        lines.append(f"| {source} | " + " | ".join(cells) + " |")
+    lines += ["", "Hit@1 / Hit@5. combined: the paper's product as measured; oracle-combined: "
+              "shape x (1 where the object's true material suits the action by the action "
+              "table, else 0); material / oracle-material: the material score alone, measured "
+              "and perfect; random: chance. Per action: "
+              "`results/real_objects/decomposition_actions.csv`; per object, which channel fails it: "
+              "`results/real_objects/object_failures.csv`."]
+    return "\n".join(lines)
+
+
+def ground_truth_markdown(results: Path) -> str:
+    """Per action: correct and not-correct real objects with a suitable material."""
+    frame = _read(results, "ground_truth_materials.csv")
+    lines = ["| action | correct objects with a suitable material | not-correct objects with "
+             "a suitable material | correct objects the table calls unsuitable |",
+             "|---|---:|---:|---|"]
+    for _, r in frame.iterrows():
+        names = r["correct_unsuitable"] if isinstance(r["correct_unsuitable"], str) else ""
+        lines.append(f"| {r['action']} | {int(r['correct_suitable'])} of {int(r['correct'])} | "
+                     f"{int(r['incorrect_suitable'])} of {int(r['incorrect'])} | "
+                     f"{names.replace('_', ' ') or '-'} |")
+    return "\n".join(lines)
+
+
+def material_markdown(results: Path) -> str:
+    """Every material scorer on the 30 real readings."""
+    frame = _read(results, "material_real.csv")
+    actions = [c.removeprefix("suitability_") for c in frame.columns
+               if c.startswith("suitability_") and c != "suitability_accuracy"]
+    lines = ["| material method | suitability accuracy (± SD over seeds) | " +
+             " | ".join(actions) + " | material accuracy |",
+             "|---|---:|" + "---:|" * len(actions) + "---:|"]
+    for _, r in frame.iterrows():
+        material = _pct(r["material_accuracy"]) if "material_accuracy" in frame.columns \
+            else "-"
+        spread = f" ± {100 * r['sd']:.1f}" if r["seeds"] > 1 else ""
+        lines.append(f"| {methods.label(r['method'])} | {_pct(r['suitability_accuracy'])}"
+                     f"{spread} ({int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | " +
+                     " | ".join(_pct(r[f"suitability_{a}"]) for a in actions) +
+                     f" | {material} |")
+    lines += ["", "Suitability at 0.5 against the action table and each object's known "
+              "material, over the 180 (object, action) pairs; material accuracy for the "
+              "classifiers (their most probable material)."]
+    return "\n".join(lines)
+
+
+def scans_markdown(results: Path) -> str:
+    """The real scans beside the simulated views (median, quartiles in brackets)."""
+    summary = scan_summary(_read(results, "scan_statistics.csv"))
+    columns = {"points": "points", "middle_over_longest": "middle / longest extent",
+               "shortest_over_longest": "shortest / longest", "spacing_over_diagonal":
+               "point spacing / diagonal", "noise_over_diagonal": "noise / diagonal",
+               "held_share": "share of the object held"}
+    lines = ["| clouds | n | " + " | ".join(columns.values()) + " |",
+             "|---|---:|" + "---:|" * len(columns)]
+    for _, r in summary.iterrows():
+        cells = []
+        for c in columns:
+            if pd.isna(r[c]):
+                cells.append("-")
+            elif c == "points":
+                cells.append(f"{r[c]:.0f} ({r[c + '_q1']:.0f}-{r[c + '_q3']:.0f})")
+            else:
+                cells.append(f"{r[c]:.3g} ({r[c + '_q1']:.3g}-{r[c + '_q3']:.3g})")
+        lines.append(f"| {r['group']} | {int(r['clouds'])} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def shape_summaries(results: Path) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """``(accuracy on complete clouds, accuracy on simulated views)`` of every shape method:
+    the paper's (experiment 1) and the study's."""
+    folder = Path(results) / FOLDER / "shape"
+    complete = pd.concat([pd.read_csv(Path(results) / "exp1" / "summary.csv"),
+                          pd.read_csv(folder / "summary.csv")], ignore_index=True)
+    views = folder / "views_summary.csv"
+    return complete, pd.read_csv(views) if views.is_file() else None
+
+
+def shape_table(results: Path) -> str:
+    """Every shape method's experiment-1 accuracy on the complete test clouds and on their
+    simulated views (both banks)."""
+    complete, views = shape_summaries(results)
+    means = complete[complete["action"] == "mean"]
+    lines = ["| method | protocol | complete clouds (SD over seeds) | seeds | on simulated views "
+             "| on views from above |", "|---|---|---:|---:|---:|---:|"]
+    for method in methods.for_experiment("exp1") + methods.for_experiment("exp1", study=STUDY):
+        for _, r in means[means["method"] == method.name].iterrows():
+            on = {}
+            for kind in ("view", "view-above"):
+                v = views[(views["method"] == method.name) & (views["protocol"] == r["protocol"])
+                          & (views["action"] == "mean") & (views["input"] == kind)] \
+                    if views is not None else []
+                on[kind] = float(v["accuracy"].iloc[0]) if len(v) else float("nan")
+            lines.append(f"| {method.label} | {r['protocol']} | {_pct(r['accuracy'])} "
+                         f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | {_pct(on['view'])} | "
+                         f"{_pct(on['view-above'])} |")
+    run = json.loads((Path(results) / FOLDER / "run.json").read_text())
+    banks = run.get("banks") or {}
+    if banks.get("sphere"):
+        sphere, above = banks["sphere"], banks["above"]
+        lines += ["", f"Views: the scorers on toolsub's features (ESF: mean of "
+                  f"{sphere['step']['draws']} draws) of {sphere['views']['views']} simulated "
+                  f"single views of each of the 30 test objects: cameras anywhere on a sphere "
+                  f"(at most {sphere['views']['points']} points, depth noise "
+                  f"{sphere['views']['depth_noise']} of the diagonal), and from above a table "
+                  f"as the real scans were taken ({above['views']['views']} views, elevations "
+                  f"{above['views']['elevation']:g}-90 degrees, {above['views']['min_points']}-"
+                  f"{above['views']['points']} points, depth noise "
+                  f"{above['views']['depth_noise']}); "
+                  f"`results/real_objects/shape/views_summary.csv`. The superquadric baseline "
+                  f"is not run on them."]
+    return "\n".join(lines)
+
+
+#: The robust methods' goals: on the real-object sets, combined Hit@1 and Hit@5, shape-only
+#: Hit@5; the experiment-1 accuracy they may lose against the retrained Dual NN.
+ROBUST_GOALS = {"combined Hit@1": 0.60, "combined Hit@5": 0.95, "shape Hit@5": 0.90,
+                "exp. 1 loss": 0.03}
+
+
+def robust_goals(results: Path) -> str | None:
+    """Goal against reached for every source whose shape scorer trains on toolsub's stable ESF
+    of the clouds (draw 0 and the mean of the extra draws)."""
+    s1, _ = shape_summaries(results)
+    s3 = _read(results, "summary.csv")
+    stable = [src for src in methods.sources(STUDY)
+              if methods.get(src.shape).features.name.startswith("stable-esf")
+              and methods.get(src.shape).features.bank == "sphere"]
+    if not {src.name for src in stable} & set(s3["method"]):
+        return None
+    baseline = next(m.name for m in methods.for_experiment("exp1")
+                    if m.features == methods.get("dual").features and not m.released)
+
+    def hit(method, condition, metric, features="toolsub-esf-stable"):
+        part = s3[(s3["features"] == features) & (s3["method"] == method) &
+                  (s3["condition"] == condition)]
+        if not len(part):
+            return "-"
+        r = part.iloc[0]
+        return f"{_pct(r[metric])} ({_pct(r[metric + '_draws_mean'])})"
+
+    def exp1(method):
+        part = s1[(s1["protocol"] == "clean") & (s1["action"] == "mean")].set_index("method")
+        if method not in part.index or baseline not in part.index:
+            return "-"
+        return f"{100 * (part.loc[method, 'accuracy'] - part.loc[baseline, 'accuracy']):+.1f} pts"
+
+    g = ROBUST_GOALS
+    lines = [f"| source | combined "
+             f"Hit@1 (goal {_pct(g['combined Hit@1'])}) | combined Hit@5 (goal "
+             f"{_pct(g['combined Hit@5'])}) | shape Hit@5 (goal "
+             f"{_pct(g['shape Hit@5'])}) | exp. 1 clean accuracy vs {methods.label(baseline)} "
+             f"(goal no worse than -{100 * g['exp. 1 loss']:.0f} pts) |",
+             "|---|---:|---:|---:|---:|"]
+    paper = methods.paper_source()
+    rows = [(paper.name, "authors-esf", f"{paper.label}, authors' ESF (the paper's pipeline)"),
+            (paper.name, "toolsub-esf-stable", f"{paper.label}, toolsub's stable ESF")]
+    rows += [(src.name, "toolsub-esf-stable", src.label) for src in stable]
+    for name, features, label in rows:
+        shape_method = methods.source(name).shape
+        lines.append(f"| {label} | {hit(name, 'combined', 'hit@1', features)} | "
+                     f"{hit(name, 'combined', 'hit@5', features)} | "
+                     f"{hit(name, 'shape', 'hit@5', features)} | "
+                     f"{'-' if methods.get(shape_method).released else exp1(shape_method)} |")
+    lines += ["", "Hit rates: draw 0 of the real-object sets (the mean over the extra draws in "
+              "brackets), real single-view clouds."]
+    compared = Path(results) / FOLDER / "sources_posthoc.csv"
+    if compared.is_file() and compared.stat().st_size > 1:  # empty: fewer than 2 compared
+        lines += ["", *against_paper(pd.read_csv(compared))]
+    return "\n".join(lines)
+
+
+def against_paper(table: pd.DataFrame) -> list[str]:
+    """Each source's difference from the paper's pipeline (released networks, authors' ESF)
+    in Hit@1 and Hit@5, with its Holm-corrected p (``sources_posthoc.csv``)."""
+    paper = "authors-esf:" + methods.paper_source().name
+    columns = [(c, m) for c in ("combined", "shape") for m in ("hit@1", "hit@5")]
+    rows = {}
+    for r in table[(table["a"] == paper) | (table["b"] == paper)].itertuples():
+        if (r.condition, r.metric) not in columns:
+            continue
+        other, sign = (r.b, 1) if r.a == paper else (r.a, -1)
+        mark = "**" if r.p_holm < 0.01 else ""
+        rows.setdefault(other, {})[r.condition, r.metric] = \
+            f"{mark}{100 * sign * r.mean_b_minus_a:+.1f} pts{mark} (p {r.p_holm:.2g})"
+    lines = [f"Against the paper's pipeline, paired over the {int(table['n'].max())} sets of "
+             "all draws (Holm-corrected; bold: p < 0.01; "
+             "`results/real_objects/sources_posthoc.csv`):",
+             "", "| source (shape features) | " +
+             " | ".join(f"{c} {m.replace('hit', 'Hit')}" for c, m in columns) + " |",
+             "|---|" + "---:|" * len(columns)]
+    for other, cells in rows.items():
+        features, method = other.split(":")
+        lines.append(f"| {methods.source_label(method)} ({features}) | " +
+                     " | ".join(cells.get(c, "-") for c in columns) + " |")
+    return lines
+
+
+def headline_rows(results: Path) -> list[str]:
+    """The study's rows of the README's results table: its shape methods' clean accuracy,
+    its material methods' accuracy, and on the real objects the selected variant and the best
+    in hindsight (each under its own fusion)."""
+    folder = Path(results) / FOLDER
+    lines = []
+    for experiment, path in (("exp1", folder / "shape" / "summary.csv"),
+                             ("exp2", folder / "material" / "summary.csv")):
+        if not path.is_file():
+            continue
+        summary = pd.read_csv(path)
+        means = summary[summary["action"] == "mean"]
+        for method in methods.for_experiment(experiment, study=STUDY):
+            for _, r in means[means["method"] == method.name].iterrows():
+                if experiment == "exp1" and r["protocol"] != "clean":
+                    continue  # the clean protocol: no test object in training
+                lines.append(f"| {experiment[-1]} | {method.label} | accuracy ({r['protocol']}"
+                             f", {int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | "
+                             f"{_pct(r['accuracy'])} | - |")
+    summary = _read(results, "summary.csv")
+    selected, hindsight = chosen_rows(results)
+    for row, what in ((selected, "selected for real objects"), (hindsight, "best in hindsight")):
+        fused = FUSION_CONDITIONS[row["fusion"]]
+        for condition in dict.fromkeys((fused, "shape")):  # once, where it fuses by shape
+            part = summary[(summary["features"] == row["features"]) &
+                           (summary["method"] == row["source"]) &
+                           (summary["condition"] == condition)]
+            if not len(part):
+                continue
+            r = part.iloc[0]
+            shown = "combined" if condition == fused != "shape" else condition
+            lines.append(f"| 3 | {methods.source_label(row['source'])} [{row['features']}; "
+                         f"{what}, fusion {row['fusion']}] | {shown} Hit@1 / Hit@5 (mean of "
+                         f"{int(r['draws'])} draws) | {_pct(r['hit@1_draws_mean'])} / "
+                         f"{_pct(r['hit@5_draws_mean'])} | - |")
+    return lines
+
+
+def headline_after(results: Path) -> list[str]:
+    """What follows the README's table: the selected variant against the goals."""
+    return ["", "The real-object study (`make real-objects`): the variant for real objects "
+            "(selected on training-side data only) and the best in hindsight against the "
+            "goals:", "", goals_table(results)]
+
+
+def details(results: Path) -> str:
+    """Every table of the study, for docs/experiments.md."""
+    parts = [("Shape scorers on complete clouds and on simulated views", shape_table),
+             ("Robust shape scorers against their goals", robust_goals),
+             ("The variant for real objects against the goals", goals_table),
+             ("Every declared variant", variants_markdown),
+             ("What decides the ranking", decomposition_markdown),
+             ("The ground truth's materials", ground_truth_markdown),
+             ("Material scorers on the real readings", material_markdown),
+             ("Real scans beside the simulated views", scans_markdown)]
+    out = []
+    for title, make in parts:
+        text = make(results)
+        if text:
+            out += [f"#### {title}", "", text, ""]
+    return "\n".join(out)
