@@ -194,7 +194,8 @@ class NearestCentroid:
 def toy_method():
     toy = methods.register(methods.Method(
         "nearest-centroid", "Nearest centroid (toy)", "tab:olive", ("shape",), ("exp1",),
-        seeded=False, paper=False, factory=lambda config, schedule, seed: NearestCentroid()))
+        seeded=False, paper=False,
+        factory=lambda config, schedule, seed, action=None: NearestCentroid()))
     yield toy
     methods.unregister(toy.name)
 
@@ -242,6 +243,52 @@ def test_the_same_seed_gives_the_same_cell(tmp_path):
     np.testing.assert_array_equal(frames[0]["score"], frames[1]["score"])
 
 
+def test_a_method_with_features_of_its_own_is_trained_saved_reloaded_and_scored_alike(
+        tmp_path, monkeypatch):
+    """A user's module (named in TOOLSUB_METHODS) registers a method with a new feature
+    specification; with no other edit experiment 1 trains it in worker processes and saves
+    it with its features in the manifest; experiment 3's loader reads the features back from
+    the model, and scoring a raw cloud through that step gives the rows training used and the
+    scores experiment 1 wrote."""
+    from toolsub.experiments import exp3
+    from toolsub.experiments.runner import read_model_index
+    from toolsub.io.ply import read_points
+    from toolsub.toolmodel import Candidate, ToolModel
+
+    data = write_cloud_dataset(tmp_path / "mine", np.random.default_rng(2))
+    monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
+    monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv(methods.MODULES_VARIABLE, "toy_features")
+    methods.load_modules()
+    toy = methods.get("toy-extents")
+    results = tmp_path / "results"
+    try:
+        run_quietly(exp1.main, quick_settings(results, methods=("toy-extents",), jobs=2))
+    finally:
+        methods.unregister("toy-extents")
+    scores = pd.read_csv(results / "exp1" / "scores.csv")
+    assert set(scores["method"]) == {"toy-extents"} and len(scores) > 0
+    run = json.loads((results / "exp1" / "run.json").read_text())
+    assert run["features"]["toy-extents"] == {"kind": "toy-extents"}
+    index = read_model_index(results / "exp1" / "models")
+    action = "hit"
+    path = index[f"toy-extents-clean-{action}-seed0"]
+    step = exp3.shape_step(path)                   # from the model's own manifest
+    assert step == toy.features.scoring_step()
+    test = datasets.shape_test(action)
+    clouds = [read_points(datasets.cloud_path(n)) for n in test.objects]
+    _, _, _, x_test = toy.features.inputs(datasets.shape_train(action), test, {}, 0)
+    np.testing.assert_array_equal(step(clouds).values, x_test.values)   # the same features
+    from toolsub.models import load_scorer
+    from toolsub.toolmodel import ModalityModel
+
+    model = ToolModel(action, ModalityModel(load_scorer(path), step))
+    scored = model.score([Candidate(n, points=c) for n, c in zip(test.objects, clouds)])
+    ours = scores[(scores["protocol"] == "clean") & (scores["action"] == action)]
+    np.testing.assert_allclose(scored.shape, ours.set_index("item").loc[list(test.objects),
+                                                                        "score"], rtol=1e-5)
+
+
 # --- other data sets ------------------------------------------------------------------------
 
 def test_experiment1_runs_on_a_made_up_data_set(tmp_path, monkeypatch):
@@ -249,9 +296,9 @@ def test_experiment1_runs_on_a_made_up_data_set(tmp_path, monkeypatch):
     data = write_shape_dataset(tmp_path / "mine", np.random.default_rng(1))
     monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
     results = tmp_path / "results"
-    run_quietly(exp1.main, quick_settings(results, methods=("superquadric", "dual+views")))
+    run_quietly(exp1.main, quick_settings(results, methods=("superquadric", "simple")))
     scores = pd.read_csv(results / "exp1" / "scores.csv")
-    assert set(scores["method"]) == {"superquadric", "dual+views"}
+    assert set(scores["method"]) == {"superquadric", "simple"}
     assert set(scores["item"]) == set(pd.read_csv(data / "shape_synthetic_test.csv")["Object"])
     summary = pd.read_csv(results / "exp1" / "summary.csv")
     sq = summary[(summary["method"] == "superquadric") & (summary["action"] == "mean")]

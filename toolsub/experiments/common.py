@@ -10,7 +10,7 @@ import pandas as pd
 from toolsub.models.config import Schedule, Schedules
 
 #: QUICK=1: a few epochs, to run every code path in minutes (results are not meaningful).
-QUICK_SCHEDULE = Schedule(epochs=12, batch_size=100, learning_rate=1e-3)
+QUICK_SCHEDULE = Schedule(epochs=6, batch_size=100, learning_rate=1e-3)
 SCORE_COLUMNS = ["protocol", "method", "seed", "action", "item", "label", "score"]
 
 
@@ -25,13 +25,21 @@ def network_config(config, settings) -> tuple[object, str]:
 def release_tensorflow() -> None:
     """Free the graphs and models of a finished fit (a worker runs many): without this a
     worker's memory grows with every cell until joblib restarts it, and TensorFlow's import
-    (seconds) is paid again."""
+    (seconds) is paid again.
+
+    A full collection scans every object of the process, TensorFlow's and Keras' modules
+    included: about a second a cell. After the first one, everything still alive (the
+    imported libraries) is frozen out of the collector's view (``gc.freeze``), so later
+    collections scan only what the fits since made: milliseconds. Nothing a result depends on
+    changes, only when memory is given back."""
     import gc
     import sys
 
     if "keras" in sys.modules:
         sys.modules["keras"].backend.clear_session()
     gc.collect()
+    if not gc.get_freeze_count():
+        gc.freeze()
 
 
 def digest(*arrays) -> str:

@@ -71,14 +71,14 @@ def committed_sets() -> pd.DataFrame:
 
 def evaluate_sets(sets: list[SubstitutionSet], index: int, object_scores: pd.DataFrame,
                   ) -> pd.DataFrame:
-    """Metrics of every set under every condition, for each (protocol, method, seed) of
-    ``object_scores`` (columns protocol, method, seed, action, item, and the column of each
+    """Metrics of every set under every condition, for each (features, method, seed) of
+    ``object_scores`` (columns features, method, seed, action, item, and the column of each
     condition of :data:`CONDITION_COLUMNS` that is there; ``score`` is the tool model's
     combined score)."""
     rows = []
     conditions = [c for c, column in CONDITION_COLUMNS.items()
                   if column is None or column in object_scores.columns]
-    for (protocol, method, seed), part in object_scores.groupby(["protocol", "method", "seed"]):
+    for (features, method, seed), part in object_scores.groupby(["features", "method", "seed"]):
         where = {key: i for i, key in enumerate(zip(part["action"], part["item"]))}
         values = {c: part[CONDITION_COLUMNS[c]].to_numpy(float) for c in conditions
                   if CONDITION_COLUMNS[c] is not None}
@@ -90,7 +90,7 @@ def evaluate_sets(sets: list[SubstitutionSet], index: int, object_scores: pd.Dat
             for condition in conditions:
                 scores = drawn if CONDITION_COLUMNS[condition] is None else \
                     values[condition][picked]
-                rows.append({"draw": index, "protocol": protocol, "method": method,
+                rows.append({"draw": index, "features": features, "method": method,
                              "seed": int(seed), "action": s.action, "set": s.index,
                              "correct": s.correct, "condition": condition,
                              **set_metrics(scores, s.correct_position)})

@@ -409,10 +409,92 @@ def reproduction_page(results: Path, head: str) -> str:
               "accuracy on the same cells, so the gap to retrained networks lies in training; "
               "the material networks were trained on SMM50, which is not in the authors' "
               "release. " + ablation_sentence(results)]
+    lines += ["", *machines_section(results)]
     lines += ["", "The experiments' protocols are described in `toolsub/experiments/` and in "
               "[experiments.md](experiments.md); what toolsub found in the authors' data is in "
               "[authors-data.md](authors-data.md)."]
     return "\n".join(lines) + "\n"
+
+
+#: Numbers measured on two machines (a data file with its provenance).
+MACHINE_DIFFERENCES = "machine_differences.csv"
+
+
+def _current(results: Path, row: dict) -> float:
+    """This run's value of a row of :data:`MACHINE_DIFFERENCES` (NaN where not run)."""
+    folder = Path(results) / ("real_objects" if row["study"] else row["experiment"])
+    if row["experiment"] == "exp3":
+        path = folder / "summary.csv"
+        if not path.is_file():
+            return float("nan")
+        frame = pd.read_csv(path)
+        part = frame[(frame["method"] == row["method"]) & (frame["condition"] == row["protocol"])
+                     & (frame["features"] == "toolsub-esf-stable")]
+        return float(part[f"{row['measure']}_draws_mean"].iloc[0]) if len(part) else float("nan")
+    path = folder / "summary.csv"
+    if row["study"]:  # a study's own experiment-1 and -2 runs
+        path = folder / ("shape" if row["experiment"] == "exp1" else "material") / "summary.csv"
+    if not path.is_file():
+        return float("nan")
+    frame = pd.read_csv(path)
+    part = frame[(frame["method"] == row["method"]) & (frame["protocol"] == row["protocol"]) &
+                 (frame["action"] == "mean")]
+    return float(part["accuracy"].iloc[0]) if len(part) else float("nan")
+
+
+def stored_fits_machine() -> str:
+    """Where the committed superquadric fits were made (their file's header says)."""
+    from importlib import resources
+
+    from toolsub.experiments.shape_features import SQ_STORE
+
+    for line in resources.files("toolsub.resources").joinpath(SQ_STORE).read_text().splitlines():
+        if line.startswith("# Made on "):
+            return "made on " + line.removeprefix("# Made on ").rstrip(".")
+        if not line.startswith("#"):
+            break
+    return "where they were made is not recorded"
+
+
+def machines_section(results: Path) -> list[str]:
+    """Where each run was computed, which numbers are the same on every machine and which can
+    move, and the differences measured so far beside this run's values."""
+    from importlib import resources
+
+    from toolsub.io.text import read_commented_csv
+
+    lines = ["## Machines", "",
+             "Each machine is reproducible: the same seed gives the same results file, and a "
+             "cell recomputed in a new process is byte-identical. Two machines need not be: "
+             "BLAS kernels and TensorFlow's CPU kernels are chosen by the processor's "
+             "instruction sets, and a fit that iterates (a network's training with early "
+             "stopping, a least-squares fit) amplifies differences in the last bits. "
+             "`run.json` records each run's machine; these results were computed on:", ""]
+    for name in ("exp1", "exp2", "exp3", "real_objects", "ablation"):
+        path = Path(results) / name / "run.json"
+        if path.is_file():
+            record = json.loads(path.read_text()).get("machine") or {}
+            lines.append(f"- `{name}`: {machine_summary(record)}")
+    lines += ["", "The same on every x86-64 machine: the released networks' rows (scored in "
+              "numpy from the converted weights), everything computed on the authors' ESF "
+              "rows without training, toolsub's ESF (the C++ extension draws its point "
+              "triples from its own seeded generator), and the superquadric baseline (its "
+              "fits are committed, keyed by each cloud's content, and its vote is exact). "
+              "Can move: every retrained network's row (TensorFlow), and the studies' rows "
+              "whose features pass through floating-point linear algebra (simulated views, "
+              "descriptor blocks, FPFH). Differences measured so far:", "",
+              "| row | README at 14bb8e5 (machine not recorded) | AMD EPYC, OpenBLAS Haswell "
+              "(b1b091e) | this run |", "|---|---:|---:|---:|"]
+    rows = read_commented_csv(resources.files("toolsub.resources").joinpath(
+        MACHINE_DIFFERENCES).read_text())
+    for row in rows:
+        what = (f"{row['experiment']}{' (' + row['study'] + ')' if row['study'] else ''}: "
+                f"{methods.label(row['method'])}, {row['protocol']}, {row['measure']}")
+        lines.append(f"| {what} | {_pct(float(row['machine_a']))} | "
+                     f"{_pct(float(row['machine_b']))} | {_pct(_current(results, row))} |")
+    lines += ["", "The superquadric row moved with the machine until its fits were committed "
+              f"({stored_fits_machine()}); it now reads the same everywhere."]
+    return lines
 
 
 def fill_block(path: Path, body: str, name: str = "results") -> None:

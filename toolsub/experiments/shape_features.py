@@ -328,6 +328,16 @@ def feature_cell_function(name: str):
     raise ToolsubError(f"no feature kind computes cells called {name!r}")
 
 
+def store_header() -> str:
+    """The comment lines of :data:`SQ_STORE`: what it is, what wrote it, on which machine."""
+    from toolsub.machine import machine_record, machine_summary
+
+    return ("# Two-part superquadric fits (seed 0) of the released clouds, keyed by each "
+            "cloud's SHA-256.\n# Written by `python -m toolsub.experiments "
+            "store-superquadric-fits` (toolsub.experiments.shape_features); do not edit.\n"
+            f"# Made on {machine_summary(machine_record())}.\n")
+
+
 def store_superquadric_fits(argv=None) -> Path:
     """Fit every cloud experiment 1 uses and write :data:`SQ_STORE` into the package's
     resources (``python -m toolsub.experiments store-superquadric-fits``; two processes)."""
@@ -345,9 +355,7 @@ def store_superquadric_fits(argv=None) -> Path:
     table = pd.concat(Parallel(n_jobs=2)(delayed(fit_rows)(c) for c in chunks),
                       ignore_index=True).sort_values("name")
     target = Path(__file__).resolve().parent.parent / "resources" / SQ_STORE
-    header = ("# Two-part superquadric fits (seed 0) of the released clouds, keyed by each "
-              "cloud's SHA-256.\n# Written by `python -m toolsub.experiments "
-              "store-superquadric-fits` (toolsub.experiments.shape_features); do not edit.\n")
+    header = store_header()
     buffer = io.StringIO()
     table.to_csv(buffer, index=False, float_format="%.17g")
     write_atomically(target, (header + buffer.getvalue()).encode())

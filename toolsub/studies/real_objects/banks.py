@@ -34,6 +34,7 @@ from toolsub.experiments.shape_features import (FeaturePlan, ShapeFeatures, step
                                                 feature_kind)
 from toolsub.features.steps import STABLE_ESF_DRAWS, EsfStep, Features
 from toolsub.features.views import ViewSettings, simulate_views
+from toolsub.io.esf_csv import EsfTable
 from toolsub.io.files import sha256_file, write_atomically
 
 #: ESF draws averaged per descriptor (see ``make bench-stability`` for the choice).
@@ -55,6 +56,18 @@ DESCRIPTOR_PARTS = ("esf", "d2", "fpfh", "extent")
 QUICK_STEP = EsfStep(seed=0, draws=1)
 QUICK_VIEW_SETTINGS = ViewSettings(views=1, points=500)
 QUICK_ABOVE_SETTINGS = ViewSettings(views=1, points=500, camera="above")
+#: QUICK=1: training objects per label and action the banks hold and the methods train on.
+QUICK_OBJECTS_PER_LABEL = 6
+
+
+def quick_training_rows(table) -> np.ndarray:
+    """Rows of a training table a QUICK run trains on: a fixed (seed 0) few of each label,
+    so that every fit still sees both; the banks compute features for these objects only."""
+    labels = np.asarray(table.labels)
+    rng = np.random.default_rng(0)
+    rows = [rng.permutation(np.flatnonzero(labels == y))[:QUICK_OBJECTS_PER_LABEL]
+            for y in np.unique(labels)]
+    return np.sort(np.concatenate(rows)) if rows else np.array([], dtype=int)
 CHUNK = 16
 #: The two banks: cell name, file prefix.
 BANKS = {"sphere": "esf-views", "above": "above-views"}
@@ -249,7 +262,10 @@ class BankFeatures(ShapeFeatures):
 
         names = set(datasets.shape_test_objects().objects)
         for action in ACTIONS:
-            names.update(datasets.shape_train(action).objects)
+            for clean in (False, True):
+                train = datasets.shape_train(action, clean=clean)
+                rows = quick_training_rows(train) if plan.quick else range(len(train.objects))
+                names.update(train.objects[i] for i in rows)
         out = {"quick": plan.quick}
         for bank in self.view_banks:
             cells = feature_cells(names, plan.data, plan.out / "features", plan.quick,
@@ -272,6 +288,10 @@ class BankFeatures(ShapeFeatures):
 
     def inputs(self, train, test, params: dict, seed: int):
         bank, kind = self._bank(params, self.bank)
+        if params.get("quick", False):
+            rows = quick_training_rows(train)
+            train = EsfTable([train.objects[i] for i in rows], train.features[rows],
+                             np.asarray(train.labels)[rows])
         X, y, groups = training_data(bank, train, self.with_views, kind)
         return X, y, groups, test_features(bank, test.objects, kind)
 

@@ -1,0 +1,77 @@
+"""What the paper's command and the studies cost on this machine, cold: the seconds each run
+recorded in its ``run.json`` (``make bench-runs``; no run is started here).
+
+    make exp1 exp2 exp3 real-objects      # on a fresh clone: nothing cached
+    .venv/bin/python benchmarks/run_times.py
+
+Only a run that computed every one of its cells counts as cold; a run served (even partly)
+from the cache is refused with a line saying so, so the block in docs/benchmarks.md always
+shows what a fresh clone pays (setup and ``make data`` excluded: they are the same for every
+target). The machine of each run is named from its record (:mod:`toolsub.machine`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from readme_block import Report  # noqa: E402
+
+from toolsub.machine import machine_summary  # noqa: E402
+
+#: The runs, in the order of the paper's command and then the studies: folder, target.
+RUNS = (("exp1", "make exp1"), ("exp2", "make exp2"), ("exp3", "make exp3"),
+        ("real_objects", "make real-objects"))
+
+
+def cold(run: dict) -> bool:
+    """Whether a run computed every cell it has (experiment 3 has none: always cold)."""
+    cells = run.get("cells") or {}
+    parts = [cells] + [run.get(k, {}).get("cells") or {} for k in ("shape", "material")
+                       if isinstance(run.get(k), dict)]
+    return all(not p or p.get("computed") == p.get("total") for p in parts)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", type=Path, default=Path("results"))
+    args = parser.parse_args(argv)
+    rows, machines, total = [], set(), {"paper": 0.0, "all": 0.0}
+    for folder, target in RUNS:
+        path = args.results / folder / "run.json"
+        if not path.is_file():
+            print(f"{path} is missing: run `{target}` first", file=sys.stderr)
+            return 2
+        run = json.loads(path.read_text())
+        if not cold(run):
+            print(f"{path}: that run served cells from the cache; rerun `{target}` on a fresh "
+                  f"results folder (RESULTS=...) to time it cold", file=sys.stderr)
+            return 2
+        seconds = sum(run["seconds"].values())
+        machines.add(machine_summary(run.get("machine") or {}))
+        total["all"] += seconds
+        if folder != "real_objects":
+            total["paper"] += seconds
+        stages = ", ".join(f"{k} {v:.0f} s" for k, v in sorted(run["seconds"].items(),
+                                                                key=lambda kv: -kv[1])[:3])
+        rows.append(f"| `{target}` | {seconds / 60:.1f} | {stages} |")
+    report = Report("run-times")
+    report.line("Cold runs (every cell computed; setup and `make data` not included), "
+                f"{'; '.join(sorted(machines))}; 2 worker processes:")
+    report.line("")
+    report.line("| target | minutes | largest stages |")
+    report.line("|---|---:|---|")
+    for row in rows:
+        report.line(row)
+    report.line(f"| `make exp1 exp2 exp3` (the paper) | {total['paper'] / 60:.1f} | |")
+    report.line(f"| `make exp1 exp2 exp3 real-objects` (the paper and every study but the "
+                f"ablation) | {total['all'] / 60:.1f} | |")
+    report.write()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
