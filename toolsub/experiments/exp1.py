@@ -21,10 +21,10 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.actions import ACTIONS
-from toolsub.experiments import methods, shape_cells
+from toolsub.experiments import shape_cells
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
-from toolsub.experiments.fingerprint import ExperimentCode, write_run
-from toolsub.experiments.runner import (Cell, Stopwatch, run_grid, run_record, with_model,
+from toolsub.experiments.fingerprint import ExperimentCode
+from toolsub.experiments.runner import (Cell, Stopwatch, run_experiment, run_grid, with_model,
                                         write_frame, write_model_index)
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.shape_features import FeaturePlan
@@ -123,16 +123,7 @@ def run_shape_methods(settings: Settings, chosen, out, code: str, stage: str,
 
 def main(settings: Settings | None = None) -> None:
     settings = settings or Settings.from_env()
-    driver_code = CODE.driver()  # the code as it was when the run began
-    chosen = methods.for_experiment("exp1", settings.methods)
-    out = settings.results / "exp1"
-    summary, fields, watch = run_shape_methods(settings, chosen, out, CODE.cells(),
-                                               "experiment 1")
-    configs = fields.pop("configs")
-    write_run(run_record(settings, configs, watch.seconds, {"experiment": 1, **fields},
-                         code=driver_code), out / "run.json")
-    print(summary[summary["action"] == "mean"].to_string(index=False))
-    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
+    run_experiment(settings, CODE, "exp1", run_shape_methods, "experiment 1")
 
 
 def write_tables(frame: pd.DataFrame, out, seconds: dict[str, float]) -> pd.DataFrame:

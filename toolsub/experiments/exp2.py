@@ -22,10 +22,10 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.actions import ACTIONS, default_table
-from toolsub.experiments import material_cells, methods
+from toolsub.experiments import material_cells
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
-from toolsub.experiments.fingerprint import ExperimentCode, write_run
-from toolsub.experiments.runner import (Cell, Stopwatch, run_grid, run_record, with_model,
+from toolsub.experiments.fingerprint import ExperimentCode
+from toolsub.experiments.runner import (Cell, Stopwatch, run_experiment, run_grid, with_model,
                                         write_frame, write_model_index)
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary, correctness,
@@ -114,16 +114,7 @@ def run_material_methods(settings: Settings, chosen, out, code: str, stage: str,
 
 def main(settings: Settings | None = None) -> None:
     settings = settings or Settings.from_env()
-    driver_code = CODE.driver()  # the code as it was when the run began
-    chosen = methods.for_experiment("exp2", settings.methods)
-    out = settings.results / "exp2"
-    summary, fields, watch = run_material_methods(settings, chosen, out, CODE.cells(),
-                                                  "experiment 2")
-    configs = fields.pop("configs")
-    write_run(run_record(settings, configs, watch.seconds, {"experiment": 2, **fields},
-                         code=driver_code), out / "run.json")
-    print(summary[summary["action"] == "mean"].to_string(index=False))
-    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
+    run_experiment(settings, CODE, "exp2", run_material_methods, "experiment 2")
 
 
 def write_tables(frame: pd.DataFrame, out) -> pd.DataFrame:

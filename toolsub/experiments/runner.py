@@ -22,7 +22,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
 import platform
 import subprocess
 import time
@@ -221,6 +220,25 @@ def run_record(settings: Settings, configs: dict, stages: dict[str, float],
             "code": code, "machine": machine_record(tensorflow=True),
             "versions": versions, "seconds": {k: round(v, 2) for k, v in stages.items()},
             **(extra or {})}
+
+
+def run_experiment(settings: Settings, code, name: str, run_methods, stage: str) -> None:
+    """A paper driver's whole run: its methods of the registry (``METHODS`` may narrow them)
+    through ``run_methods(settings, chosen, out, cell code, stage)`` into
+    ``results/<name>/``, then its ``run.json`` and the mean accuracies on the terminal."""
+    from toolsub.experiments import methods
+    from toolsub.experiments.fingerprint import write_run
+
+    driver_code = code.driver()  # the code as it was when the run began
+    chosen = methods.for_experiment(name, settings.methods)
+    out = settings.results / name
+    summary, fields, watch = run_methods(settings, chosen, out, code.cells(), stage)
+    configs = fields.pop("configs")
+    write_run(run_record(settings, configs, watch.seconds,
+                         {"experiment": int(name[-1]), **fields}, code=driver_code),
+              out / "run.json")
+    print(summary[summary["action"] == "mean"].to_string(index=False))
+    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
 
 
 def _commit() -> str | None:

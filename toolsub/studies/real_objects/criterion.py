@@ -29,7 +29,6 @@ import numpy as np
 import pandas as pd
 
 from toolsub.errors import MissingDataError
-from toolsub.experiments import methods
 from toolsub.experiments.shape_cells import VIEW_INPUTS
 from toolsub.fusion import Fusion, fit_platt
 from toolsub.metrics import set_metrics
