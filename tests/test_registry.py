@@ -1,6 +1,7 @@
 """The registry, the settings of a run and the code fingerprints: fast checks that need no
 experiment run."""
 
+import inspect
 import shutil
 import subprocess
 import sys
@@ -20,7 +21,13 @@ def test_every_method_and_source_is_one_consistent_entry():
     assert len(names) == len(set(names))
     for method in methods.all_methods():
         assert method.label and method.colour and method.experiments
-        assert method.released or method.factory is not None
+        if not method.released:
+            # The entry holds everything its factory takes: its own hyperparameters bind to
+            # the factory's signature beside the config, schedule, seed and action.
+            inspect.signature(method.factory).bind(None, "fast", 0, action="cut",
+                                                    **method.params)
+        else:
+            assert not method.configs and not method.params and not method.seeded
         for modality in method.configs:
             assert modality in method.modalities
         if "shape" in method.modalities:   # every shape method says what it trains on

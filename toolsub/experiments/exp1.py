@@ -43,7 +43,7 @@ def grid(settings: Settings, chosen, data: str, out, params_of: dict, code: str,
          experiment: str = "exp1") -> list[Cell]:
     """Every method cell: protocol x action x method x the method's seeds (``params_of``:
     each method's feature parameters, from its features' ``prepare``)."""
-    released = datasets.data_root() / "published" / "manifest.json"
+    released = datasets.published_dir() / "manifest.json"
     released_sha = sha256_file(released) if released.is_file() else None
     cells = []
     for protocol in shape_cells.PROTOCOLS:

@@ -48,7 +48,7 @@ def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str 
     pool = material_cells.training_pool().readings
     test = datasets.material_test()
     table = default_table()
-    released = datasets.data_root() / "published" / "manifest.json"
+    released = datasets.published_dir() / "manifest.json"
     released_sha = sha256_file(released) if released.is_file() else None
     base = {"protocol": protocol, "data": data, "folds": n_folds,
             "data_sha": digest(pool.spectra, *pool.objects, *pool.materials),

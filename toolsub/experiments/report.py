@@ -293,6 +293,22 @@ def machine_sentence(runs: dict) -> str:
         "[docs/reproduction.md](docs/reproduction.md#machines)."
 
 
+def accuracy_rows(summary: pd.DataFrame, experiment: str, chosen) -> list[str]:
+    """The headline table's rows of experiment 1 or 2: each method of ``chosen`` with its
+    mean accuracy (experiment 1: the clean protocol, no test object in training) and the
+    paper's number where it gives one."""
+    means = summary[summary["action"] == "mean"]
+    lines = []
+    for method in chosen:
+        for _, r in means[means["method"] == method.name].iterrows():
+            if experiment == "exp1" and r["protocol"] != "clean":
+                continue
+            lines.append(f"| {experiment[-1]} | {method.label} | accuracy ({r['protocol']}, "
+                         f"{int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | "
+                         f"{_pct(r['accuracy'])} | {_pct(_paper(experiment, method.name))} |")
+    return lines
+
+
 def headline(results: Path) -> str:
     """The README's results at a glance: every paper method's mean accuracy in experiments 1
     and 2, experiment 3's hit rates (mean over the extra draws) for the paper's pipeline, the
@@ -303,14 +319,7 @@ def headline(results: Path) -> str:
     lines = ["| experiment | method or source | measure | toolsub | paper |",
              "|---|---|---|---:|---:|"]
     for experiment, summary in (("exp1", s1), ("exp2", s2)):
-        means = summary[summary["action"] == "mean"]
-        for method in methods.for_experiment(experiment):
-            for _, r in means[means["method"] == method.name].iterrows():
-                if experiment == "exp1" and r["protocol"] != "clean":
-                    continue  # the clean protocol: no test object in training
-                lines.append(f"| {experiment[-1]} | {method.label} | accuracy ({r['protocol']}"
-                             f", {int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | "
-                             f"{_pct(r['accuracy'])} | {_pct(_paper(experiment, method.name))} |")
+        lines += accuracy_rows(summary, experiment, methods.for_experiment(experiment))
     features, paper_source = "authors-esf", methods.paper_source().name
     for condition in ("combined", "shape"):
         part = s3[(s3["features"] == features) & (s3["method"] == paper_source) &

@@ -19,6 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from toolsub.experiments import methods
+from toolsub.experiments.report import accuracy_rows
 from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_FUSION
 from toolsub.studies.real_objects.decomposition import DECOMPOSITION
 from toolsub.studies.real_objects.methods import STUDY
@@ -339,15 +340,8 @@ def headline_rows(results: Path) -> list[str]:
                              ("exp2", folder / "material" / "summary.csv")):
         if not path.is_file():
             continue
-        summary = pd.read_csv(path)
-        means = summary[summary["action"] == "mean"]
-        for method in methods.for_experiment(experiment, study=STUDY):
-            for _, r in means[means["method"] == method.name].iterrows():
-                if experiment == "exp1" and r["protocol"] != "clean":
-                    continue  # the clean protocol: no test object in training
-                lines.append(f"| {experiment[-1]} | {method.label} | accuracy ({r['protocol']}"
-                             f", {int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | "
-                             f"{_pct(r['accuracy'])} | - |")
+        lines += accuracy_rows(pd.read_csv(path), experiment,
+                               methods.for_experiment(experiment, study=STUDY))
     summary = _read(results, "summary.csv")
     selected, hindsight = chosen_rows(results)
     for row, what in ((selected, "selected for real objects"), (hindsight, "best in hindsight")):

@@ -1,0 +1,154 @@
+"""The real-object study's modules on their own, on made-up arrays and tables (fast): the scan
+statistics, the feature banks and their specifications, and the study's report tables."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from toolsub.experiments import methods
+from toolsub.experiments.shape_features import features_from_meta
+from toolsub.studies.real_objects import banks, report, scans
+from toolsub.studies.real_objects.banks import BankFeatures, FeatureBank
+from toolsub.studies.real_objects.run import FOLDER
+
+
+# --- scans -------------------------------------------------------------------------------------
+
+def test_cloud_statistics_of_a_box_are_its_proportions(rng):
+    box = rng.uniform(size=(3000, 3)) * [4.0, 2.0, 1.0]
+    stats = scans.cloud_statistics(box, np.random.default_rng(0))
+    assert stats["points"] == 3000
+    assert stats["middle_over_longest"] == pytest.approx(0.5, abs=0.05)
+    assert stats["shortest_over_longest"] == pytest.approx(0.25, abs=0.05)
+    assert 0 < stats["spacing_over_diagonal"] < 0.05
+    # Scale-free: the same box ten times larger gives the same ratios.
+    again = scans.cloud_statistics(box * 10, np.random.default_rng(0))
+    assert again["middle_over_longest"] == pytest.approx(stats["middle_over_longest"])
+
+
+def test_a_view_holding_half_the_cloud_holds_about_half(rng):
+    cloud = rng.uniform(size=(4000, 3))
+    half = cloud[cloud[:, 0] < 0.5]
+    assert scans.held_share(cloud, cloud) == pytest.approx(1.0)
+    assert scans.held_share(cloud, half) == pytest.approx(0.5, abs=0.08)
+
+
+def test_scan_summary_gives_median_and_quartiles_per_group():
+    frame = pd.DataFrame({"group": [scans.GROUPS[0]] * 3 + [scans.GROUPS[1]] * 2,
+                          "cloud": list("abcde"), "points": [1, 2, 3, 10, 20]})
+    summary = scans.scan_summary(frame).set_index("group")
+    assert summary.loc[scans.GROUPS[0], "points"] == 2
+    assert summary.loc[scans.GROUPS[1], "clouds"] == 2
+    assert list(summary.index) == list(scans.GROUPS[:2])   # absent groups are left out
+
+
+# --- banks and their feature specifications ---------------------------------------------------
+
+def _bank() -> FeatureBank:
+    widths = [banks.descriptor_step((p,)).width() for p in banks.DESCRIPTOR_PARTS]
+    names = np.array(["a", "a", "a", "b", "b", "b"])
+    views = np.array([-1, 0, 1, -1, 0, 1])
+    features = np.arange(6 * sum(widths), dtype=float).reshape(6, sum(widths))
+    return FeatureBank(names, views, features)
+
+
+def test_a_bank_gives_each_object_its_rows_and_its_views():
+    bank = _bank()
+    X, owner = bank.rows(["b", "a"], with_views=False)
+    assert list(owner) == [0, 1] and np.array_equal(X, bank.features[[3, 0]])
+    X, owner = bank.rows(["a"], with_views=True)
+    assert list(owner) == [0, 0, 0]
+    X, owner, views = bank.view_rows(["b"])
+    assert list(views) == [0, 1] and list(owner) == [0, 0]
+    with pytest.raises(KeyError, match="c"):
+        bank.rows(["c"], with_views=False)
+
+
+def test_a_bank_keeps_the_columns_of_the_asked_blocks_in_order():
+    bank = _bank()
+    widths = dict(zip(banks.DESCRIPTOR_PARTS, (banks.descriptor_step((p,)).width()
+                                                for p in banks.DESCRIPTOR_PARTS)))
+    d2 = bank.columns(("d2",))
+    assert d2.features.shape[1] == widths["d2"]
+    assert d2.features[0, 0] == bank.features[0, widths["esf"]]
+    both = bank.columns(("esf", "extent"))
+    assert both.features.shape[1] == widths["esf"] + widths["extent"]
+
+
+def test_bank_features_are_checked_named_and_saved_whole():
+    assert BankFeatures("sphere").name == "stable-esf"
+    assert BankFeatures("sphere", with_views=True).name == "stable-esf+views"
+    assert BankFeatures("above").parts == ("esf",)
+    assert BankFeatures("above").name == "stable-esf+above"
+    assert BankFeatures("above", ("d2", "fpfh")).name == "descriptors+above"
+    assert BankFeatures("sphere").view_banks == ("sphere", "above")
+    assert BankFeatures("above").view_banks == ("above",)
+    for bad in (dict(bank="moon"), dict(bank="sphere", parts=("d2",)),
+                dict(bank="above", parts=("voxels",))):
+        with pytest.raises(ValueError):
+            BankFeatures(**bad)
+    for method in methods.for_experiment("exp1", study="real-objects"):
+        meta = json.loads(json.dumps(method.features.to_meta()))  # as a manifest holds it
+        assert features_from_meta(meta) == method.features
+
+
+def test_the_quick_rows_keep_both_labels():
+    class Table:
+        objects = [f"o{i}" for i in range(40)]
+        labels = np.array([1] * 5 + [0] * 35)
+
+    rows = banks.quick_training_rows(Table())
+    assert set(Table.labels[rows]) == {0, 1}
+    assert len(rows) <= 2 * banks.QUICK_OBJECTS_PER_LABEL
+
+
+# --- the study's report tables -------------------------------------------------------------
+
+def _write_results(root):
+    folder = root / FOLDER
+    folder.mkdir(parents=True)
+    variants = pd.DataFrame([
+        {"source": "dual+views", "shape": "dual+views", "material": "published",
+         "features": "toolsub-esf-stable", "fusion": f, "candidate": True,
+         "criterion_hit@1": 0.5, "criterion_hit@5": 0.9, "hit@1": h, "hit@5": 0.8, "rank": 3.0,
+         "seeds": 2, "hit@1_seed_sd": 0.01, "hit@5_seed_sd": 0.02,
+         "selected": f == "calibrated", "hindsight": f == "shape"}
+        for f, h in (("product", 0.3), ("shape", 0.4), ("soft", 0.31), ("calibrated", 0.32))]
+        + [{"source": "published", "shape": "published", "material": "published",
+            "features": "authors-esf", "fusion": "product", "candidate": False,
+            "criterion_hit@1": 0.3, "criterion_hit@5": 0.8, "hit@1": 0.29, "hit@5": 0.7,
+            "rank": 4.0, "seeds": 1, "hit@1_seed_sd": 0.0, "hit@5_seed_sd": 0.0,
+            "selected": False, "hindsight": False}])
+    variants.to_csv(folder / "variants.csv", index=False)
+    rows = []
+    for condition, value in (("combined", 0.3), ("shape", 0.4), ("calibrated", 0.32)):
+        rows.append({"features": "toolsub-esf-stable", "method": "dual+views",
+                     "condition": condition, "draws": 20, "hit@1_draws_mean": value,
+                     "hit@5_draws_mean": 0.8, "rank_draws_mean": 3.0})
+    pd.DataFrame(rows).to_csv(folder / "summary.csv", index=False)
+    return root
+
+
+def test_the_goals_table_shows_the_selected_and_the_hindsight_variant(tmp_path):
+    results = _write_results(tmp_path)
+    assert report.available(results)
+    text = report.goals_table(results)
+    assert "selected (training-side criterion)" in text and "fusion `calibrated`" in text
+    assert "best in hindsight" in text and "fusion `shape`" in text
+    assert "32.0 %" in text and "40.0 %" in text          # combined (its fusion), shape
+    assert "Optimism of choosing on the test objects: +8.0 points" in text
+    assert "3.0 points higher" in text                      # against the paper's pipeline
+    selected, hindsight = report.chosen_rows(results)
+    assert selected["fusion"] == "calibrated" and hindsight["fusion"] == "shape"
+
+
+def test_the_variants_table_lists_every_row_and_marks_the_choice(tmp_path):
+    text = report.variants_markdown(_write_results(tmp_path))
+    assert text.count("| dual+views |") == 4 and "(not a candidate)" in text
+    assert "**selected**" in text and "best in hindsight" in text
+
+
+def test_without_the_study_the_report_says_what_to_run(tmp_path):
+    assert not report.available(tmp_path)
