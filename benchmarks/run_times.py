@@ -27,17 +27,26 @@ RUNS = (("exp1", "make exp1"), ("exp2", "make exp2"), ("exp3", "make exp3"),
         ("real_objects", "make real-objects"))
 
 
-def cold(run: dict) -> bool:
-    """Whether a run computed every cell it has (experiment 3 has none: always cold)."""
-    cells = run.get("cells") or {}
-    parts = [cells] + [run.get(k, {}).get("cells") or {} for k in ("shape", "material")
-                       if isinstance(run.get(k), dict)]
-    return all(not p or p.get("computed") == p.get("total") for p in parts)
+def cold_seconds(run: dict) -> float | None:
+    """The seconds of the run that computed every cell of this one: this run's own when it
+    computed them all, else (a rerun served from the cache) those of the run that did
+    (``computed_by``, kept in run.json by the rerun); None when no run computed them all."""
+    parts = [run.get("cells") or {}] + [run[k].get("cells") or {}
+                                        for k in ("shape", "material", "paper_views")
+                                        if isinstance(run.get(k), dict)]
+    if all(not p or p.get("computed") == p.get("total") for p in parts):
+        return sum(run["seconds"].values())
+    by, cells = run.get("computed_by") or {}, run.get("cells") or {}
+    if by.get("cells") is not None and by.get("cells") == cells.get("total"):
+        return float(by["seconds"])
+    return None
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", type=Path, default=Path("results"))
+    parser.add_argument("--note", default="",
+                        help="a line on the conditions of the runs (another job beside them)")
     args = parser.parse_args(argv)
     rows, machines, total = [], set(), {"paper": 0.0, "all": 0.0}
     for folder, target in RUNS:
@@ -46,17 +55,19 @@ def main(argv=None) -> int:
             print(f"{path} is missing: run `{target}` first", file=sys.stderr)
             return 2
         run = json.loads(path.read_text())
-        if not cold(run):
-            print(f"{path}: that run served cells from the cache; rerun `{target}` on a fresh "
+        seconds = cold_seconds(run)
+        if seconds is None:
+            print(f"{path}: no run computed all its cells; rerun `{target}` on a fresh "
                   f"results folder (RESULTS=...) to time it cold", file=sys.stderr)
             return 2
-        seconds = sum(run["seconds"].values())
         machines.add(machine_summary(run.get("machine") or {}))
         total["all"] += seconds
         if folder != "real_objects":
             total["paper"] += seconds
         stages = ", ".join(f"{k} {v:.0f} s" for k, v in sorted(run["seconds"].items(),
-                                                                key=lambda kv: -kv[1])[:3])
+                                                                key=lambda kv: -kv[1])[:3]
+                           ) if seconds == sum(run["seconds"].values()) else \
+            "(the computing run's stages are not kept)"
         rows.append(f"| `{target}` | {seconds / 60:.1f} | {stages} |")
     report = Report("run-times")
     report.line("Cold runs (every cell computed; setup and `make data` not included), "

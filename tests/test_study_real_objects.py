@@ -111,3 +111,33 @@ def test_the_study_scores_the_robust_methods_on_stable_features(quick_results):
     n = sum(s.compared for s in methods.sources(STUDY)) + 1   # and the paper's pipeline
     assert len(compared) == 2 * 3 * n * (n - 1) // 2
     assert compared["p_holm"].between(0, 1).all()
+
+
+def test_the_study_features_train_on_the_rows_their_step_computes(tmp_path, monkeypatch):
+    """For every feature specification of the study, on a made-up data set: the rows a fit
+    trains and is tested on (from the feature banks the cells computed) are the rows the
+    specification's scoring step computes from the same clouds (what a saved model scores a
+    raw cloud with)."""
+    from factories import write_cloud_dataset
+    from toolsub.experiments.shape_features import FeaturePlan
+    from toolsub.io.ply import read_points
+
+    data = write_cloud_dataset(tmp_path / "mine", np.random.default_rng(5), per_class=4,
+                               tests=4)
+    monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
+    monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
+    settings = quick_settings(tmp_path / "results", jobs=1)
+    specs = {m.features for m in methods.for_experiment("exp1", study=STUDY)}
+    action = "cut"
+    train, test = datasets.shape_train(action, clean=True), datasets.shape_test(action)
+    clouds = [read_points(datasets.cloud_path(n)) for n in test.objects]
+    for spec in specs:
+        plan = FeaturePlan(settings, str(data), tmp_path / "results" / "shape", "test",
+                           experiment="real-objects")
+        params = spec.prepare(plan)
+        _, y, groups, x_test = spec.inputs(train, test, params, 0)
+        computed = spec.scoring_step(quick=True)(clouds)
+        assert x_test.kind == computed.kind, spec
+        np.testing.assert_allclose(x_test.values, computed.values, rtol=1e-6, atol=1e-9,
+                                   err_msg=spec.name)
+        assert set(y) == {0, 1} and len(set(groups)) > 1

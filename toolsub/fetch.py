@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from toolsub.io.text import uncommented_lines
 from toolsub.errors import DataFormatError, ToolsubError
 from toolsub.io.files import sha256_file, write_atomically
 from toolsub.io.ply import parse_header, parse_points
@@ -79,9 +80,7 @@ def read_manifest(path: str | os.PathLike | None = None) -> list[ManifestEntry]:
     else:
         text = Path(path).read_text()
     entries = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        if not line.strip() or line.startswith("#"):
-            continue
+    for lineno, line in uncommented_lines(text):
         cells = line.split("\t")
         if len(cells) != 3 or len(cells[1]) != 64:
             raise DataFormatError(path or "data_manifest.tsv", "expected path, sha256, "

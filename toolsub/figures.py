@@ -486,8 +486,8 @@ SCAN_PANELS = {"points": "points per cloud (log)", "middle_over_longest": "middl
 
 def scan_statistics(frame: pd.DataFrame):
     """The real scans beside the complete training clouds and their simulated views: one
-    panel per statistic, a box per group. ``frame`` is ``results/exp3/scan_statistics.csv``."""
-    from toolsub.experiments.scans import GROUPS
+    panel per statistic, a box per group. ``frame`` is ``results/real_objects/scan_statistics.csv``."""
+    from toolsub.studies.real_objects.scans import GROUPS
 
     groups = [g for g in GROUPS if g in set(frame["group"])]
     figure = new_figure((12, 6.2))
@@ -513,7 +513,7 @@ def scan_statistics(frame: pd.DataFrame):
 def criterion_against_test(variants: pd.DataFrame, fusion: str = "shape"):
     """Each source's training-side criterion (simulated-set shape Hit@1) against its
     experiment-3 Hit@1 under ``fusion``: whether choosing on training-side data picks what the
-    real objects reward. ``variants`` is ``results/exp3/variants.csv``."""
+    real objects reward. ``variants`` is ``results/real_objects/variants.csv``."""
     part = variants[variants["fusion"] == fusion].dropna(subset=["criterion_hit@1"])
     figure = new_figure((6.4, 4.8))
     ax = figure.add_subplot(1, 1, 1)
@@ -532,8 +532,8 @@ def criterion_against_test(variants: pd.DataFrame, fusion: str = "shape"):
 def decomposition_bars(frame: pd.DataFrame, sources=None, metric: str = "hit@1"):
     """Per source, ``metric`` under each condition of the decomposition (combined as measured,
     with the oracle material, material alone and its oracle, shape alone, chance).
-    ``frame`` is ``results/exp3/decomposition.csv``."""
-    from toolsub.experiments.decomposition import DECOMPOSITION
+    ``frame`` is ``results/real_objects/decomposition.csv``."""
+    from toolsub.studies.real_objects.decomposition import DECOMPOSITION
 
     sources = list(sources) if sources is not None else list(dict.fromkeys(frame["method"]))
     figure = new_figure((max(6.0, 1.1 * len(sources) + 2), 4.2))

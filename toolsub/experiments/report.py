@@ -23,6 +23,7 @@ import pandas as pd
 
 from toolsub.errors import ToolsubError
 from toolsub.experiments import methods
+from toolsub.experiments.exp3 import paper_pipeline
 from toolsub.experiments.exp3_sets import PAPER_CONDITIONS
 from toolsub.io.files import write_atomically
 from toolsub.machine import machine_differences, machine_record, machine_summary
@@ -205,7 +206,7 @@ def exp3_table(results: Path) -> str:
     chosen = summary[keyed.isin(rows) & ~random_rows].assign(
         _order=lambda f: [order[(p, m)] for p, m in zip(f["features"], f["method"])])
     chosen = chosen.sort_values("_order", kind="stable")
-    features, paper_source = "authors-esf", methods.paper_source().name
+    features, paper_source = paper_pipeline()
     paper_random = summary[random_rows & (summary["features"] == features) &
                            (summary["method"] == paper_source)]
     chosen = pd.concat([chosen, paper_random])
@@ -273,8 +274,11 @@ def build(results: Path, figures_link: str = "docs/figures", check: bool = True)
     pictures = " ".join(f"![{f}]({figures_link}/{f})" for f in figures)
     readme = "\n".join([head, "", headline(results), "", pictures])
     details = details + "\n" + " ".join(f"![{f}](figures/{f})" for f in figures)
+    # The docs pages sit beside reproduction.md; the README one folder up.
+    beside = head.replace("(docs/reproduction.md#machines)", "(reproduction.md#machines)")
+    details = details.replace(head, beside, 1)
     return Report(readme=readme, details=details,
-                  reproduction=reproduction_page(results, head))
+                  reproduction=reproduction_page(results, beside))
 
 
 def machine_sentence(runs: dict) -> str:
@@ -320,7 +324,7 @@ def headline(results: Path) -> str:
              "|---|---|---|---:|---:|"]
     for experiment, summary in (("exp1", s1), ("exp2", s2)):
         lines += accuracy_rows(summary, experiment, methods.for_experiment(experiment))
-    features, paper_source = "authors-esf", methods.paper_source().name
+    features, paper_source = paper_pipeline()
     for condition in ("combined", "shape"):
         part = s3[(s3["features"] == features) & (s3["method"] == paper_source) &
                   (s3["condition"] == condition)]
@@ -487,8 +491,9 @@ def machines_section(results: Path) -> list[str]:
     lines += ["", "The same on every x86-64 machine: the released networks' rows (scored in "
               "numpy from the converted weights), everything computed on the authors' ESF "
               "rows without training, toolsub's ESF (the C++ extension draws its point "
-              "triples from its own seeded generator), and the superquadric baseline (its "
-              "fits are committed, keyed by each cloud's content, and its vote is exact). "
+              "triples from its own seeded generator), and, as far as measured, the "
+              "superquadric baseline (its fits are committed, keyed by each cloud's content; "
+              "what remains is a nearest-neighbour vote on standardised parameters). "
               "Can move: every retrained network's row (TensorFlow), and the studies' rows "
               "whose features pass through floating-point linear algebra (simulated views, "
               "descriptor blocks, FPFH). Differences measured so far:", "",

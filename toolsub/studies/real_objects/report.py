@@ -19,6 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from toolsub.experiments import methods
+from toolsub.experiments.exp3 import paper_pipeline
 from toolsub.experiments.report import accuracy_rows
 from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_FUSION
 from toolsub.studies.real_objects.decomposition import DECOMPOSITION
@@ -29,7 +30,8 @@ from toolsub.studies.real_objects.scans import scan_summary
 TITLE = "Beyond the paper: shape scorers for partial clouds and the variant for real objects"
 TARGET = "make real-objects"
 
-#: The goals for the variant selected for real objects (mean over the extra draws).
+#: The study's goals on the real objects (mean over the extra draws): for the variant selected
+#: for real objects, and for the robust shape scorers (their table, :func:`robust_goals`).
 GOALS = {("shape", "hit@1"): 0.60, ("shape", "hit@5"): 0.95, ("combined", "hit@1"): 0.60,
          ("combined", "hit@5"): 0.95, ("combined", "rank"): 2.0}
 
@@ -246,10 +248,9 @@ def shape_table(results: Path) -> str:
     return "\n".join(lines)
 
 
-#: The robust methods' goals: on the real-object sets, combined Hit@1 and Hit@5, shape-only
-#: Hit@5; the experiment-1 accuracy they may lose against the retrained Dual NN.
-ROBUST_GOALS = {"combined Hit@1": 0.60, "combined Hit@5": 0.95, "shape Hit@5": 0.90,
-                "exp. 1 loss": 0.03}
+#: The experiment-1 accuracy the robust methods may lose against the retrained Dual NN (their
+#: real-object goals are :data:`GOALS`, the study's one goals table).
+EXP1_LOSS_GOAL = 0.03
 
 
 def robust_goals(results: Path) -> str | None:
@@ -279,12 +280,11 @@ def robust_goals(results: Path) -> str | None:
             return "-"
         return f"{100 * (part.loc[method, 'accuracy'] - part.loc[baseline, 'accuracy']):+.1f} pts"
 
-    g = ROBUST_GOALS
     lines = [f"| source | combined "
-             f"Hit@1 (goal {_pct(g['combined Hit@1'])}) | combined Hit@5 (goal "
-             f"{_pct(g['combined Hit@5'])}) | shape Hit@5 (goal "
-             f"{_pct(g['shape Hit@5'])}) | exp. 1 clean accuracy vs {methods.label(baseline)} "
-             f"(goal no worse than -{100 * g['exp. 1 loss']:.0f} pts) |",
+             f"Hit@1 (goal {_pct(GOALS['combined', 'hit@1'])}) | combined Hit@5 (goal "
+             f"{_pct(GOALS['combined', 'hit@5'])}) | shape Hit@5 (goal "
+             f"{_pct(GOALS['shape', 'hit@5'])}) | exp. 1 clean accuracy vs "
+             f"{methods.label(baseline)} (goal no worse than -{100 * EXP1_LOSS_GOAL:.0f} pts) |",
              "|---|---:|---:|---:|---:|"]
     paper = methods.paper_source()
     rows = [(paper.name, "authors-esf", f"{paper.label}, authors' ESF (the paper's pipeline)"),
@@ -307,7 +307,7 @@ def robust_goals(results: Path) -> str | None:
 def against_paper(table: pd.DataFrame) -> list[str]:
     """Each source's difference from the paper's pipeline (released networks, authors' ESF)
     in Hit@1 and Hit@5, with its Holm-corrected p (``sources_posthoc.csv``)."""
-    paper = "authors-esf:" + methods.paper_source().name
+    paper = ":".join(paper_pipeline())
     columns = [(c, m) for c in ("combined", "shape") for m in ("hit@1", "hit@5")]
     rows = {}
     for r in table[(table["a"] == paper) | (table["b"] == paper)].itertuples():
