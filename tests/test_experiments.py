@@ -105,7 +105,8 @@ def test_a_second_run_computes_no_cell(quick_results):
     before = (results / "exp1" / "scores.csv").read_bytes()
     run_quietly(exp1.main, quick_settings(results))
     run = json.loads((results / "exp1" / "run.json").read_text())
-    assert run["cells"]["computed"] == 0 and run["cells"]["total"] > 40
+    # QUICK: the networks on the clean protocol (6 + 6), released and superquadric on both.
+    assert run["cells"]["computed"] == 0 and run["cells"]["total"] == 36
     assert (results / "exp1" / "scores.csv").read_bytes() == before
 
 
