@@ -1,6 +1,6 @@
 """The pieces of the real-object work: fusions, the neighbour vote, views from above, the
 training-side selection and the decomposition (fast; the QUICK run's tables are checked in
-tests/test_experiments.py)."""
+tests/test_study_real_objects.py)."""
 
 from __future__ import annotations
 

@@ -18,6 +18,9 @@ import pytest
 from toolsub.models import SHAPE_DUAL, SHAPE_SIMPLE, DualScorer, Schedule, SimpleScorer
 from toolsub.models.base import History
 
+# It trains networks (and imports TensorFlow): the slow tier.
+pytestmark = pytest.mark.slow
+
 
 def reference_train(models, batch_loss, n_items, schedule, rng, val_loss=None, progress=None,
                     before_epoch=None) -> History:

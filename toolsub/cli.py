@@ -215,9 +215,9 @@ def _load_models(spec: str):
     if spec == "toolsub":
         folder = datasets.toolsub_models_dir()
         if not (folder / "manifest.json").is_file():
-            raise MissingDataError(f"{folder}: no model set there: run `make models` (after "
-                                   f"`make exp3`) to write the variant selected for real "
-                                   f"objects")
+            raise MissingDataError(f"{folder}: no model set there: run `make models` (it runs "
+                                   f"`make real-objects` first) to write the variant "
+                                   f"selected for real objects")
         return modelset.ModelSet.load(folder)
     return modelset.ModelSet.load(spec)
 

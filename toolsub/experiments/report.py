@@ -297,17 +297,17 @@ def machine_sentence(runs: dict) -> str:
         "[docs/reproduction.md](docs/reproduction.md#machines)."
 
 
-def accuracy_rows(summary: pd.DataFrame, experiment: str, chosen) -> list[str]:
+def accuracy_rows(summary: pd.DataFrame, experiment: str, chosen, where: str = "") -> list[str]:
     """The headline table's rows of experiment 1 or 2: each method of ``chosen`` with its
     mean accuracy (experiment 1: the clean protocol, no test object in training) and the
-    paper's number where it gives one."""
+    paper's number where it gives one; ``where`` names a study that ran them."""
     means = summary[summary["action"] == "mean"]
     lines = []
     for method in chosen:
         for _, r in means[means["method"] == method.name].iterrows():
             if experiment == "exp1" and r["protocol"] != "clean":
                 continue
-            lines.append(f"| {experiment[-1]} | {method.label} | accuracy ({r['protocol']}, "
+            lines.append(f"| {experiment[-1]}{where} | {method.label} | accuracy ({r['protocol']}, "
                          f"{int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | "
                          f"{_pct(r['accuracy'])} | {_pct(_paper(experiment, method.name))} |")
     return lines

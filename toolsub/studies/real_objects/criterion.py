@@ -1,12 +1,14 @@
 """Choosing the variant for real objects without looking at them: the training-side criterion,
 the calibration, and the table of every declared variant.
 
-The variants are the score sources of ``toolsub/resources/exp3_sources.csv`` (a shape method
-of experiment 1 beside a material method of experiment 2) under every fusion of
+The variants are the score sources of ``toolsub/resources/real_object_sources.csv`` (a shape method
+trained as experiment 1 does beside a material method trained as experiment 2 does) under
+every fusion of
 :mod:`toolsub.fusion`. Nothing here reads the 30 real objects. What it reads instead:
 
-- **The criterion** (:func:`simulated_sets`): experiment 1 scores, for every shape method and
-  seed, the simulated views *from above* of its 30 test objects (``views_scores.csv``, input
+- **The criterion** (:func:`simulated_sets`): the study scores, for every shape method (the
+  paper's and its own) and seed, the simulated views *from above* of experiment 1's 30 test
+  objects (``shape/views_scores.csv``, input
   ``view-above``; cameras as the real scans were taken, objects no method trained on). From
   them, sets like experiment 3's: for each action and each suitable test object, that object
   beside 9 unsuitable ones, each shown as one random view, :data:`CRITERION_DRAWS` times.
@@ -19,7 +21,7 @@ of experiment 1 beside a material method of experiment 2) under every fusion of
 The selected variant (:func:`select`) is the candidate source whose shape method has the
 highest criterion, with :data:`SELECTED_FUSION`, declared in advance: no training object has
 both a cloud and a reading, so no training-side data can rank the fusions; the calibrated
-product is the one whose parameters come from held-out training-side data. Experiment 3 then
+product is the one whose parameters come from held-out training-side data. The study then
 reports every variant, the selected one, the best in hindsight and the difference.
 """
 
@@ -51,7 +53,7 @@ def above_view_scores(views: pd.DataFrame) -> pd.DataFrame:
 
 def simulated_sets(views: pd.DataFrame, draws: int = CRITERION_DRAWS) -> pd.DataFrame:
     """Per shape method, seed, action and draw: rank, Hit@1 and Hit@5 over sets of simulated
-    views (see the module text), from experiment 1's ``views_scores.csv``."""
+    views (see the module text), from the study's ``shape/views_scores.csv``."""
     rows = []
     for (method, seed, action), part in above_view_scores(views).groupby(
             ["method", "seed", "action"]):

@@ -1,6 +1,6 @@
-"""What decides experiment 3's ranking: shape, material, or the ground truth itself.
+"""What decides the ranking of the real objects: shape, material, or the ground truth itself.
 
-Tables written into ``results/exp3/`` by experiment 3:
+Tables written into ``results/real_objects/`` by the real-object study:
 
 - ``ground_truth_materials.csv`` (:func:`ground_truth_materials`): per action, how many of the
   real objects marked correct, and of those marked not correct, have a material that the action

@@ -29,6 +29,8 @@ from toolsub.studies.real_objects.scans import scan_summary
 
 TITLE = "Beyond the paper: shape scorers for partial clouds and the variant for real objects"
 TARGET = "make real-objects"
+#: How the README's results table marks the study's rows (beside the experiment's number).
+WHERE = " (real-object study)"
 
 #: The study's goals on the real objects (mean over the extra draws): for the variant selected
 #: for real objects, and for the robust shape scorers (their table, :func:`robust_goals`).
@@ -341,7 +343,7 @@ def headline_rows(results: Path) -> list[str]:
         if not path.is_file():
             continue
         lines += accuracy_rows(pd.read_csv(path), experiment,
-                               methods.for_experiment(experiment, study=STUDY))
+                               methods.for_experiment(experiment, study=STUDY), WHERE)
     summary = _read(results, "summary.csv")
     selected, hindsight = chosen_rows(results)
     for row, what in ((selected, "selected for real objects"), (hindsight, "best in hindsight")):
@@ -354,7 +356,7 @@ def headline_rows(results: Path) -> list[str]:
                 continue
             r = part.iloc[0]
             shown = "combined" if condition == fused != "shape" else condition
-            lines.append(f"| 3 | {methods.source_label(row['source'])} [{row['features']}; "
+            lines.append(f"| 3{WHERE} | {methods.source_label(row['source'])} [{row['features']}; "
                          f"{what}, fusion {row['fusion']}] | {shown} Hit@1 / Hit@5 (mean of "
                          f"{int(r['draws'])} draws) | {_pct(r['hit@1_draws_mean'])} / "
                          f"{_pct(r['hit@5_draws_mean'])} | - |")

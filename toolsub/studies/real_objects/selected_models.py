@@ -34,7 +34,7 @@ from toolsub.toolmodel import ModalityModel, ToolModel
 
 
 def selected_variant(results: Path) -> pd.Series:
-    """The selected row of experiment 3's variants table."""
+    """The selected row of the study's variants table (``results/real_objects/variants.csv``)."""
     path = Path(results) / FOLDER / "variants.csv"
     if not path.is_file():
         raise MissingDataError(f"{path} is missing: run `make real-objects` first")
