@@ -20,6 +20,7 @@ import pandas as pd
 
 from toolsub.experiments import methods
 from toolsub.experiments.exp3 import paper_pipeline
+from toolsub.experiments.shape_features import AUTHORS_ESF
 from toolsub.experiments.report import accuracy_rows
 from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_FUSION
 from toolsub.studies.real_objects.decomposition import DECOMPOSITION
@@ -265,8 +266,9 @@ def robust_goals(results: Path) -> str | None:
               and methods.get(src.shape).features.bank == "sphere"]
     if not {src.name for src in stable} & set(s3["method"]):
         return None
+    # The paper's first trained method on the authors' ESF rows (the retrained Dual NN).
     baseline = next(m.name for m in methods.for_experiment("exp1")
-                    if m.features == methods.get("dual").features and not m.released)
+                    if m.features == AUTHORS_ESF and not m.released)
 
     def hit(method, condition, metric, features="toolsub-esf-stable"):
         part = s3[(s3["features"] == features) & (s3["method"] == method) &
