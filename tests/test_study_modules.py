@@ -150,5 +150,5 @@ def test_the_variants_table_lists_every_row_and_marks_the_choice(tmp_path):
     assert "**selected**" in text and "best in hindsight" in text
 
 
-def test_without_the_study_the_report_says_what_to_run(tmp_path):
+def test_the_study_is_not_available_without_its_results(tmp_path):
     assert not report.available(tmp_path)
