@@ -28,12 +28,17 @@ $(STAMP): pyproject.toml environment.txt CMakeLists.txt $(wildcard src/esf/*) sc
 data: $(STAMP) ## fetch the released data into data/, verify checksums, convert the models
 	$(VENV)/bin/toolsub data
 
+# Tests run on every core (pytest-xdist); tests that share a fixture stay on one worker
+# (tests/conftest.py). PYTEST_JOBS=0 runs them in this process.
+PYTEST_JOBS ?= auto
+PYTEST := $(PY) -m pytest -q -n $(PYTEST_JOBS)
+
 test: data ## run the whole test suite: the fast tier, then (if it passed) the slow tier
-	$(PY) -m pytest -q -m "not slow"
-	$(PY) -m pytest -q -m slow
+	$(PYTEST) -m "not slow"
+	$(PYTEST) -m slow
 
 test-fast: data ## the fast tier alone (units, readers, hostile input, contracts)
-	$(PY) -m pytest -q -m "not slow"
+	$(PYTEST) -m "not slow"
 
 # Experiments (the paper: exp1 exp2 exp3) and studies beyond it: settings from the environment (SEEDS=5, SCHEDULE=fast|paper, QUICK=1, JOBS=2,
 # BACKEND=loky|dask, SCHEDULER=host:port, RESULTS=results, METHODS, VARIANTS, DRAWS,

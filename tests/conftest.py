@@ -21,7 +21,55 @@ os.environ.setdefault("TOOLSUB_CACHE", str(ROOT / ".pytest_cache" / "toolsub"))
 from toolsub import datasets
 
 
+#: Fixtures shared beyond one test (module or session scope) are computed once per worker
+#: process. Under ``pytest -n 2`` (``make test``) the tests that share one, directly or through
+#: another test, form one group that one worker runs (none is computed twice, and no two
+#: workers write the QUICK run's folder at once). pytest-xdist's own ``--dist loadgroup``
+#: cannot do it here (it renames tests through an attribute pytest 9 no longer reads), so
+#: the workers write each test's group to a file and :func:`pytest_xdist_make_scheduler`
+#: schedules by it.
+SHARED_SCOPES = ("module", "package", "session")
+
+
+def _groups_file(controller_pid: int) -> Path:
+    import tempfile
+
+    return Path(tempfile.gettempdir()) / f"toolsub-test-groups-{controller_pid}.tsv"
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    if config.getvalue("dist") not in ("load", "loadgroup"):
+        return None                             # another mode asked for by name: xdist's
+    from xdist.scheduler import LoadScopeScheduling
+
+    class SharedFixtureScheduling(LoadScopeScheduling):
+        """xdist's scope scheduling with the groups of :func:`xdist_groups` as scopes (the
+        largest first), every other test a scope of its own."""
+
+        def _split_scope(self, nodeid):
+            if not hasattr(self, "_groups"):
+                path = _groups_file(os.getpid())
+                lines = path.read_text().splitlines() if path.exists() else []
+                self._groups = dict(line.split("\t", 1) for line in lines if "\t" in line)
+            return self._groups.get(nodeid, nodeid)
+
+    return SharedFixtureScheduling(config, log)
+
+
+def pytest_unconfigure(config):
+    if not hasattr(config, "workerinput"):      # the controller (or a run without workers)
+        _groups_file(os.getpid()).unlink(missing_ok=True)
+
+
 def pytest_collection_modifyitems(config, items):
+    if hasattr(config, "workerinput"):          # a pytest-xdist worker: say the groups
+        text = "".join(f"{item.nodeid}\t@{group}\n"
+                       for item, group in zip(items, xdist_groups(items)) if group)
+        path = _groups_file(os.getppid())
+        part = path.with_suffix(f".{os.getpid()}.part")
+        part.write_text(text)
+        part.replace(path)                      # every worker writes the same text
     if (datasets.data_root() / "shape_synthetic_test.csv").exists():
         return
     if os.environ.get("CI"):
@@ -30,6 +78,33 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "data" in item.keywords:
             item.add_marker(skip)
+
+
+def shared_fixtures(item) -> list[str]:
+    """The module or session fixtures (of the tests' own conftest and modules) ``item`` uses,
+    each named once per instance: ``module::name`` or, for a session one, ``name``."""
+    info = getattr(item, "_fixtureinfo", None)
+    out = []
+    for name, defs in (info.name2fixturedefs.items() if info else ()):
+        if defs and defs[-1].scope in SHARED_SCOPES and defs[-1].baseid:  # not pytest's own
+            out.append(name if defs[-1].scope == "session" else f"{item.module.__name__}::{name}")
+    return out
+
+
+def xdist_groups(items) -> list[str | None]:
+    """Per test, its worker group (tests linked by shared fixtures), or None: anywhere."""
+    parent: dict[str, str] = {}
+
+    def root(key):
+        while parent.setdefault(key, key) != key:
+            key = parent[key]
+        return key
+
+    keys = [shared_fixtures(item) for item in items]
+    for names in keys:
+        for other in names[1:]:
+            parent[root(other)] = root(names[0])
+    return [root(names[0]) if names else None for names in keys]
 
 
 @pytest.fixture

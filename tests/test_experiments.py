@@ -294,7 +294,10 @@ def test_a_method_with_features_of_its_own_is_trained_saved_reloaded_and_scored_
 
 def test_experiment1_runs_on_a_made_up_data_set(tmp_path, monkeypatch):
     """TOOLSUB_DATA_DIR points the experiments at another data set laid out like data/."""
-    data = write_shape_dataset(tmp_path / "mine", np.random.default_rng(1))
+    # Small (its superquadric fits are most of the test's time): 10 training and 4 test
+    # clouds per action.
+    data = write_shape_dataset(tmp_path / "mine", np.random.default_rng(1), per_class=5,
+                               tests=4)
     monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
     results = tmp_path / "results"
     run_quietly(exp1.main, quick_settings(results, methods=("superquadric", "simple")))
@@ -309,7 +312,8 @@ def test_experiment1_runs_on_a_made_up_data_set(tmp_path, monkeypatch):
 def test_experiment1_runs_on_clouds_and_a_labels_table(tmp_path, monkeypatch):
     """The smallest data set (docs: data/README.md): clouds and shape_labels.csv, no ESF
     tables; experiment 1 computes the ESF itself."""
-    data = write_cloud_dataset(tmp_path / "mine", np.random.default_rng(1))
+    data = write_cloud_dataset(tmp_path / "mine", np.random.default_rng(1), per_class=5,
+                               tests=4)
     monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
     monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
     results = tmp_path / "results"

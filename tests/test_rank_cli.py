@@ -53,8 +53,11 @@ def world(tmp_path_factory):
     models = root / "models"
     assert main(["train", "--action", "stir", "--suitable", str(root / "good"),
                  "--unsuitable", str(root / "bad"), "--spectra", str(root / "train_scans.csv"),
-                 "--materials", "metal", "-o", str(models), "--no-estimate"]) == 0
-    return root  # (the estimate is tested in test_train_estimate.py; here it costs 5 fits)
+                 "--materials", "metal", "-o", str(models), "--no-estimate",
+                 "--schedule", "quick"]) == 0
+    # The estimate is tested in test_train_estimate.py (here it would cost 5 fits); the quick
+    # schedule (a few epochs) learns sticks from cubes, which is all these tests ask of it.
+    return root
 
 
 def rank_args(world, *extra):
@@ -87,6 +90,11 @@ def test_json_is_the_documented_schema(world, tmp_path, capsys):
     assert first["combined"] == pytest.approx(first["shape"] * first["material"], rel=1e-4)
     assert data["provenance"]["shape"]["features"] == {"kind": "esf", "seed": 0, "draws": 8}
     assert data["provenance"]["material"]["training_data"]["materials"] == ["metal"]
+    # Trained with --schedule quick: recorded, and the ranking says not to rely on it.
+    assert data["provenance"]["shape"]["training_data"]["schedule"] == "quick"
+    assert [n["note"] for n in data["notes"]] == [
+        "the shape and material model of 'stir' trained with --schedule quick (a few epochs, "
+        "a check of the data): train again with the fast or paper schedule before relying on it"]
 
 
 @pytest.mark.slow
@@ -110,7 +118,7 @@ def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_pa
     # --esf-draws as the default (8): the same descriptors as the first training, cached.
     assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",
                  str(world / "good"), "-o", str(world / "models"), "--esf-draws", "8",
-                 "--no-estimate"]) == 0
+                 "--no-estimate", "--schedule", "quick"]) == 0
     assert len(list(cache.glob("*.npy"))) == before   # the same clouds: nothing recomputed
     manifest = json.loads((world / "models" / "manifest.json").read_text())
     assert {e["action"] for e in manifest["models"]} == {"stir", "roll"}

@@ -91,7 +91,7 @@ def test_train_records_prints_and_ranks_with_the_estimate(tmp_path, capsys):
     bad = clouds(tmp_path / "bad", "cube", 3, 1)
     cache = Path(os.environ["TOOLSUB_CACHE"]) / "esf"
     assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
-                 "-o", str(tmp_path / "m")]) == 0
+                 "-o", str(tmp_path / "m"), "--schedule", "quick"]) == 0
     out = capsys.readouterr().out
     assert "estimate: shape: cross-validated estimate (3 folds by object, seed 0): AUC" in out
     manifest = json.loads((tmp_path / "m" / "manifest.json").read_text())
@@ -103,7 +103,7 @@ def test_train_records_prints_and_ranks_with_the_estimate(tmp_path, capsys):
     # Too few suitable clouds for an estimate: trained, recorded and said; no fold refits.
     assert main(["train", "--action", "roll", "--suitable", str(good / "stick_0.ply"),
                  str(good / "stick_1.ply"), "--unsuitable", str(bad), "-o",
-                 str(tmp_path / "m")]) == 0
+                 str(tmp_path / "m"), "--schedule", "quick"]) == 0
     captured = capsys.readouterr()
     assert len(list(cache.glob("*.npy"))) == cached        # the ESF rows were reused
     assert "toolsub: warning: the shape model of 'roll' has too few training objects" \
@@ -121,7 +121,7 @@ def test_no_estimate_skips_it_and_says_so(tmp_path, capsys):
     good = clouds(tmp_path / "good", "stick", 3, 2)
     bad = clouds(tmp_path / "bad", "cube", 3, 3)
     assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
-                 "--no-estimate", "-o", str(tmp_path / "m")]) == 0
+                 "--no-estimate", "-o", str(tmp_path / "m"), "--schedule", "quick"]) == 0
     assert "skipped: trained with --no-estimate" in capsys.readouterr().out
     manifest = json.loads((tmp_path / "m" / "manifest.json").read_text())
     assert manifest["models"][0]["training_data"]["estimate"]["status"] == "skipped"

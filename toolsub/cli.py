@@ -170,7 +170,9 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--spectra", type=Path, help="SCiO export with a Material column")
     train.add_argument("--materials", help="comma-separated materials that suit the action "
                        "(default: its row of the action table)")
-    train.add_argument("--schedule", default="fast", help="fast (default) or paper")
+    train.add_argument("--schedule", default="fast", help="fast (default), paper, or quick "
+                       "(a few epochs: checks in seconds that the data goes through; not a "
+                       "model to rank with)")
     train.add_argument("--seed", type=_seed, default=0, help="random seed of the training "
                        "(0 to 2**32 - 1)")
     train.add_argument("--esf-draws", type=_draws, metavar="K", default=None,

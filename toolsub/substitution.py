@@ -396,6 +396,12 @@ def rank(models: ModelSet, action: str, loaded: LoadedCandidates, top: int | Non
     name = models_name or models.name
     if model.material is None and any(c.has_material for c in loaded.candidates):
         notes.append((name, f"no material model for {model.action!r}: readings are not used"))
+    quick = [m for m in ("shape", "material") if (part := getattr(model, m)) is not None
+             and part.training_data.get("schedule") == "quick"]
+    if quick:
+        notes.append((name, f"the {' and '.join(quick)} model of {model.action!r} trained with "
+                            f"--schedule quick (a few epochs, a check of the data): train "
+                            f"again with the fast or paper schedule before relying on it"))
     scores = model.score(loaded.candidates, n_jobs=n_jobs)
     unscored = [n for n, b in zip(scores.names, scores.basis) if b == "none"]
     if unscored:

@@ -85,9 +85,9 @@ def check_training_arguments(action: str, models: str | os.PathLike, schedule: s
     if len(action) > MAX_ACTION_CHARS:
         raise ToolsubError(f"action name of {len(action)} characters: at most "
                            f"{MAX_ACTION_CHARS} (it becomes part of file names)")
-    if schedule not in SHAPE_DUAL.schedules:
+    if schedule not in training_schedules():
         raise ToolsubError(f"--schedule {printable(str(schedule))!r}: give "
-                           f"{' or '.join(SHAPE_DUAL.schedules)}")
+                           f"{' or '.join(training_schedules())}")
     try:
         check_seed(seed, "--seed")
         check_draws(esf_draws, "--esf-draws")
@@ -105,6 +105,31 @@ def check_training_arguments(action: str, models: str | os.PathLike, schedule: s
                            f"model-set folder")
     _check_writable_folder(models)
     return action, models
+
+
+#: ``--schedule quick``: a few epochs, to check in seconds that a data set goes through
+#: training, saving and ranking (the experiments' QUICK schedule); not a model to rank with,
+#: which ``toolsub rank`` says beside its ranking.
+QUICK = "quick"
+
+
+def training_schedules() -> tuple[str, ...]:
+    """The schedules ``toolsub train`` accepts: the networks' own, and ``quick``."""
+    from toolsub.models import SHAPE_DUAL
+
+    return (*SHAPE_DUAL.schedules, QUICK)
+
+
+def with_schedule(config, schedule: str):
+    """``config`` able to train under ``schedule`` (``quick`` added to its schedules)."""
+    from dataclasses import replace
+
+    from toolsub.experiments.common import QUICK_SCHEDULE
+    from toolsub.models.config import Schedules
+
+    if schedule != QUICK:
+        return config
+    return replace(config, schedules=Schedules(config.schedules, quick=QUICK_SCHEDULE))
 
 
 def _check_writable_folder(folder: Path) -> None:
@@ -201,8 +226,9 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     X = Features("esf", cached_esf(files, step, progress=progress))
     y = np.array([1] * len(good) + [0] * len(bad))
     names = [str(f) for f in files]
-    shape = DualScorer(SHAPE_DUAL, schedule=schedule, random_state=seed).fit(X, y, groups=names)
-    facts = {"source": "toolsub train", **fingerprint(X, y, names)}
+    shape = DualScorer(with_schedule(SHAPE_DUAL, schedule), schedule=schedule,
+                       random_state=seed).fit(X, y, groups=names)
+    facts = {"source": "toolsub train", "schedule": schedule, **fingerprint(X, y, names)}
     parts = {"shape": ModalityModel(shape, step, with_estimate(
         facts, shape, X, y, names, seed, estimate, progress))}
     if material_input is not None:
@@ -240,9 +266,10 @@ def _material_model(material_input, schedule, seed, scorer_class, config):
 
     scans, y, suits, step = material_input
     X = Features("spectrum-derivative", first_derivative(scans.spectra, scans.wavelengths))
-    scorer = scorer_class(config, schedule=schedule, random_state=seed).fit(
-        X, y, groups=scans.objects)
-    return ModalityModel(scorer, step, {"source": "toolsub train", "materials": sorted(suits),
+    scorer = scorer_class(with_schedule(config, schedule), schedule=schedule,
+                          random_state=seed).fit(X, y, groups=scans.objects)
+    return ModalityModel(scorer, step, {"source": "toolsub train", "schedule": schedule,
+                                        "materials": sorted(suits),
                                         **fingerprint(X, y, scans.objects)})
 
 

@@ -119,6 +119,9 @@ def run_grid(cells: Sequence[Cell], work: Callable[[Cell], pd.DataFrame], cache:
             todo.append(i)
     print(f"{stage}: {len(cells)} cells, {len(cells) - len(todo)} cached, {len(todo)} to run "
           f"on {settings.jobs} {settings.backend} worker(s)", flush=True)
+    # The longest cells first, so that the last ones to finish are short and no worker waits
+    # long for another at the end (the results keep the order of ``cells``).
+    todo.sort(key=lambda i: expected_cost(cells[i]), reverse=True)
     start = time.perf_counter()
     commit = _commit() if todo else None
     for done, (i, frame) in enumerate(_execute([cells[i] for i in todo], todo, work, settings),
@@ -140,10 +143,30 @@ def run_grid(cells: Sequence[Cell], work: Callable[[Cell], pd.DataFrame], cache:
     return frame
 
 
+#: The order in which networks take longest to fit, by their config's class.
+NETWORK_COST = {"DualConfig": 2, "SimpleConfig": 1}
+
+
+def expected_cost(cell: Cell) -> tuple[int, int]:
+    """How long a cell is expected to run, for ordering only: cells that fit a dual network
+    first, then a Simple NN, then the rest (scoring, features), wider networks first."""
+    config = cell.params.get("config")
+    if not isinstance(config, dict):
+        return (0, 0)
+    return (NETWORK_COST.get(config.get("class"), 0), sum(config.get("hidden") or ()))
+
+
 def _call(work, cell, index, modules=()):
     # A worker process imports the modules that registered methods in the driver (a study's,
     # or one's own named in TOOLSUB_METHODS) before its first cell.
     from toolsub.experiments import methods
+
+    # And TensorFlow, before its first cell too: loky measures a worker's memory after its
+    # first task and replaces the worker once it has grown by 300 MB. A worker whose first
+    # cell computed features (no TensorFlow) grew by that much at its first fit, was replaced
+    # after it and its successor imported TensorFlow again (9 s a worker, at every stage that
+    # follows a feature stage).
+    import toolsub.models.networks  # noqa: F401
 
     methods.load_modules(modules)
     return index, work(cell)

@@ -291,6 +291,8 @@ class SuperquadricFits(ShapeFeatures):
 
         names = sorted(datasets.shape_test_objects().objects)
         chunk = SQ_TIMING_CHUNK
+        if plan.quick:  # QUICK times one chunk: the code path, not the number
+            names = names[:chunk]
         cells = [Cell(plan.experiment, "sq-timing", {"names": names[i:i + chunk],
                                                      "data": plan.data, "chunk": i // chunk},
                       code=plan.code) for i in range(0, len(names), chunk)]

@@ -39,14 +39,13 @@ def _chemometric(config, schedule: str, seed: int, action: str | None = None,
     return ChemometricScorer(action, C=C, random_state=seed)
 
 
-def _shape(name: str, label: str, colour: str, factory, features: BankFeatures,
-           protocols=("clean",)) -> Method:
+def _shape(name: str, label: str, colour: str, factory, features: BankFeatures) -> Method:
     """A study shape method (seeded when it trains a network; a neighbour vote is not)."""
     network = factory in (build_dual, build_simple)
     configs = {SHAPE: SHAPE_DUAL if factory is build_dual else SHAPE_SIMPLE} if network else {}
     return Method(name, label, colour, (SHAPE,), (EXP1,), seeded=network, paper=False,
                   factory=factory, configs=configs, params={} if network else {"k": 3},
-                  features=features, saves_model=True, protocols=protocols, study=STUDY)
+                  features=features, saves_model=True, protocols=("clean",), study=STUDY)
 
 
 STABLE = BankFeatures("sphere")
@@ -54,16 +53,18 @@ SPHERE_VIEWS = BankFeatures("sphere", with_views=True)
 ABOVE = BankFeatures("above", ("esf",), with_views=True)
 DESCRIPTORS = BankFeatures("above", ALL_BLOCKS, with_views=True)
 GEOMETRY = BankFeatures("above", ("d2", "fpfh", "extent"), with_views=True)
-BOTH = ("paper", "clean")
 
+# Every study method trains under the clean protocol only: the paper protocol's training
+# tables hold experiment-1 test objects, a leak the paper's own rows keep for fidelity and a
+# study beyond the paper has no reason to repeat (it also halved these three methods' fits).
 for _method in (
-    _shape("dual+stable", "Dual NN, stable ESF (toolsub)", "tab:cyan", build_dual, STABLE, BOTH),
+    _shape("dual+stable", "Dual NN, stable ESF (toolsub)", "tab:cyan", build_dual, STABLE),
     _shape("dual+views", "Dual NN, stable ESF + simulated views (toolsub)", "navy", build_dual,
-           SPHERE_VIEWS, BOTH),
+           SPHERE_VIEWS),
     _shape("simple+views", "Simple NN, stable ESF + simulated views (toolsub)", "tab:brown",
-           build_simple, SPHERE_VIEWS, BOTH),
+           build_simple, SPHERE_VIEWS),
     # For the real objects (declared before experiment 3 was run on them): views taken as
-    # the real scans were, descriptors beyond ESF, a neighbour vote. Clean protocol only.
+    # the real scans were, descriptors beyond ESF, a neighbour vote.
     _shape("dual+above", "Dual NN, stable ESF + views from above (toolsub)", "darkgreen",
            build_dual, ABOVE),
     _shape("simple+above", "Simple NN, stable ESF + views from above (toolsub)", "olive",
