@@ -199,3 +199,42 @@ def test_a_damaged_ledger_is_only_a_cost(tmp_path, release):
     assert fetch.fetch(dest, src, manifest=manifest).ok
     (dest / fetch.ORIGINALS_LEDGER).write_bytes(b"\xff\xfe not a ledger \x00" * 100)
     assert fetch.fetch(dest, src, manifest=manifest).ok
+
+
+@pytest.mark.parametrize("mine", ["shape_labels.csv", "point_clouds/TURN/screwdriver_1.ply"])
+def test_a_data_set_of_ones_own_is_never_written_into(tmp_path, release, mine):
+    src, manifest = release
+    dest = tmp_path / "mine"
+    (dest / mine).parent.mkdir(parents=True, exist_ok=True)
+    (dest / mine).write_text("my own\n")
+    # One of the user's clouds at a path of the release, different from the authors' copy:
+    (dest / "point_clouds" / "CUT").mkdir(parents=True, exist_ok=True)
+    (dest / "point_clouds" / "CUT" / "cut_1.ply").write_bytes(b"my cut_1")
+    before = sorted(p.relative_to(dest).as_posix() for p in dest.rglob("*"))
+    with pytest.raises(ToolsubError) as info:
+        fetch.fetch(dest, src, manifest=manifest)
+    assert "holds a data set of your own" in str(info.value) and mine in str(info.value)
+    assert "TOOLSUB_DATA_DIR" in str(info.value)
+    assert sorted(p.relative_to(dest).as_posix() for p in dest.rglob("*")) == before
+    assert (dest / "point_clouds" / "CUT" / "cut_1.ply").read_bytes() == b"my cut_1"
+
+
+def test_the_refusal_is_one_line_and_exit_2_from_the_cli(tmp_path, capsys):
+    from toolsub.cli import main
+
+    dest = tmp_path / "mine"
+    for i in range(7):
+        write_ply(dest / "point_clouds" / "WIPE" / f"sponge_{i}.ply",
+                  np.random.default_rng(i).normal(size=(20, 3)).astype(np.float32))
+    assert main(["data", "--dest", str(dest), "--source", str(tmp_path / "nowhere")]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(err) == 1 and "point_clouds/WIPE/sponge_0.ply" in err[0] and "2 more" in err[0]
+    assert not (dest / "LICENSE").exists()
+
+
+def test_a_complete_release_is_left_alone_beside_files_of_ones_own(tmp_path, release):
+    src, manifest = release
+    fetch.fetch(tmp_path / "data", src, manifest=manifest)
+    (tmp_path / "data" / "shape_labels.csv").write_text("name,action,split,label\n")
+    # Nothing to write: nothing refused (a valid release with a labels table beside it).
+    assert fetch.fetch(tmp_path / "data", src, manifest=manifest).ok

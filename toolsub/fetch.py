@@ -118,6 +118,7 @@ def fetch(dest: str | os.PathLike, source: str | os.PathLike | None = None, *,
             needed.append((entry, problem))
     if not needed:
         return report
+    check_not_a_users_data_set(dest, entries)
 
     source = os.fspath(source) if source is not None else default_source()
     report.source = source
@@ -151,6 +152,44 @@ def fetch(dest: str | os.PathLike, source: str | os.PathLike | None = None, *,
                 report.repaired.append((entry.local, problem))
     _write_ledger(dest, ledger)
     return report
+
+
+#: Files that only a data set of one's own holds (the release has none of them): a folder
+#: with one is a researcher's data set, which a fetch must not write into.
+USER_DATA_FILES = ("shape_labels.csv", "actions.csv", "material_labels.csv",
+                   "real_objects.csv")
+#: How many of a user's files the refusal names.
+NAMED_USER_FILES = 5
+
+
+def users_data_files(dest: Path, entries: list[ManifestEntry]) -> list[str]:
+    """The files in ``dest`` that make it a data set of one's own: labels tables, and clouds
+    at paths the release does not hold (relative paths, sorted)."""
+    dest = Path(dest)
+    if not dest.is_dir():
+        return []
+    released = {e.local for e in entries}
+    found = [name for name in USER_DATA_FILES if (dest / name).exists()]
+    found += sorted(rel for path in dest.rglob("*.ply") if path.is_file()
+                    and (rel := path.relative_to(dest).as_posix()) not in released)
+    return found
+
+
+def check_not_a_users_data_set(dest: Path, entries: list[ManifestEntry]) -> None:
+    """Refuse (a ToolsubError, before anything is written) to fetch the release into a folder
+    that holds a data set of one's own: a fetch would add the authors' files to it and replace
+    any of its clouds whose path is one of the release's."""
+    found = users_data_files(dest, entries)
+    if not found:
+        return
+    named = ", ".join(found[:NAMED_USER_FILES]) + (
+        f" and {len(found) - NAMED_USER_FILES} more" if len(found) > NAMED_USER_FILES else "")
+    raise ToolsubError(
+        f"{dest}: holds a data set of your own ({named}); the authors' release is not fetched "
+        f"into it, since that would mix their files with yours and replace any of your clouds "
+        f"at one of their paths. Fetch it into a folder of its own (`toolsub data --dest "
+        f"DIR`, or `make data` without TOOLSUB_DATA_DIR) and point TOOLSUB_DATA_DIR at your "
+        f"folder to run on your data")
 
 
 def _problem(path: Path, entry: ManifestEntry, ledger: dict[str, str]) -> str | None:

@@ -21,7 +21,6 @@ import pandas as pd
 from toolsub import datasets
 from toolsub.experiments import methods
 from toolsub.experiments.common import release_tensorflow, score_rows
-from toolsub.experiments.shape_features import feature_cell_function
 from toolsub.features.steps import Features
 
 PROTOCOLS = ("paper", "clean")
@@ -32,12 +31,10 @@ FEATURES_META = "shape_features"
 
 
 def work(cell) -> pd.DataFrame:
-    """Run one experiment-1 cell: a batch of feature computations, or one method's fit and
-    scores."""
+    """Run one experiment-1 cell: one method's fit and its scores of the test objects (the
+    feature cells run through their own functions, :mod:`~toolsub.experiments.shape_features`)."""
     p = cell.params
     with datasets.using_data_root(p["data"]):
-        if "protocol" not in p:
-            return feature_cell_function(cell.method)(cell)
         method = methods.get(cell.method)
         features = method.features
         train = datasets.shape_train(p["action"], clean=p["protocol"] == "clean")

@@ -97,8 +97,6 @@ class ShapeFeatures:
     """Base class of the feature specifications (see the module text)."""
 
     kind: ClassVar[str] = ""
-    #: The cell functions of this kind's feature cells, by cell method name.
-    cell_functions: ClassVar[dict] = {}
 
     @property
     def name(self) -> str:
@@ -239,7 +237,6 @@ class SuperquadricFits(ShapeFeatures):
     of a cloud where :data:`SQ_STORE` has its content, else a fit of it here."""
 
     kind: ClassVar[str] = "superquadric"
-    cell_functions: ClassVar[dict] = {"sq-features": _fit_cell, "sq-timing": _fit_cell}
 
     def needed(self, plan: FeaturePlan) -> list[str]:
         names = set(datasets.shape_test_objects().objects)
@@ -264,7 +261,7 @@ class SuperquadricFits(ShapeFeatures):
             "names": missing[i:i + SQ_CHUNK], "data": plan.data, "chunk": i // SQ_CHUNK,
             "clouds_sha": digest(*(shas[n] for n in missing[i:i + SQ_CHUNK]))}, code=plan.code)
             for i in range(0, len(missing), SQ_CHUNK)]
-        fitted = run_grid(cells, _work, plan.cache(), plan.settings, stage="superquadric fits")
+        fitted = run_grid(cells, _fit_cell, plan.cache(), plan.settings, stage="superquadric fits")
         # Two clouds of the same content (copies under two names) share one stored row.
         known = stored.loc[[shas[n] for n in names if n not in missing]].reset_index()
         known["name"] = [n for n in names if n not in missing]
@@ -296,7 +293,8 @@ class SuperquadricFits(ShapeFeatures):
         cells = [Cell(plan.experiment, "sq-timing", {"names": names[i:i + chunk],
                                                      "data": plan.data, "chunk": i // chunk},
                       code=plan.code) for i in range(0, len(names), chunk)]
-        fresh = run_grid(cells, _work, plan.cache(), plan.settings, stage="superquadric timing")
+        fresh = run_grid(cells, _fit_cell, plan.cache(), plan.settings,
+                         stage="superquadric timing")
         difference = timing_check(fresh, pd.read_csv(params["sq_table"]))
         print(f"superquadric fits made here against the ones used: largest difference "
               f"{difference:.3g}", flush=True)
@@ -309,25 +307,6 @@ def timing_check(fresh: pd.DataFrame, table: pd.DataFrame) -> float:
     columns = [c for c in fresh.columns if c.startswith("f") and c[1:].isdigit()]
     used = table.set_index("name").loc[fresh["name"], columns].to_numpy(float)
     return float(np.max(np.abs(fresh[columns].to_numpy(float) - used))) if len(fresh) else 0.0
-
-
-def _work(cell) -> pd.DataFrame:
-    """The cell function of every feature cell (dispatch by the cell's method name)."""
-    return feature_cell_function(cell.method)(cell)
-
-
-def feature_cell_function(name: str):
-    """The function that computes feature cells called ``name`` (any registered kind's)."""
-    for cls in _KINDS.values():
-        if name in cls.cell_functions:
-            return cls.cell_functions[name]
-    from toolsub.experiments import methods
-
-    methods.load_modules()
-    for cls in _KINDS.values():
-        if name in cls.cell_functions:
-            return cls.cell_functions[name]
-    raise ToolsubError(f"no feature kind computes cells called {name!r}")
 
 
 def store_header() -> str:

@@ -230,7 +230,6 @@ class BankFeatures(ShapeFeatures):
     parts: tuple[str, ...] = ()
     with_views: bool = False
     kind: ClassVar[str] = "bank"
-    cell_functions: ClassVar[dict] = {"esf-views": None, "above-views": None}
 
     def __post_init__(self):
         if self.bank not in BANKS:
@@ -268,11 +267,18 @@ class BankFeatures(ShapeFeatures):
                 names.update(train.objects[i] for i in rows)
         out = {"quick": plan.quick}
         for bank in self.view_banks:
-            cells = feature_cells(names, plan.data, plan.out / "features", plan.quick,
-                                  code=plan.code, bank=bank, experiment=plan.experiment)
-            run_grid(cells, work_features, plan.cache(), plan.settings,
-                     stage=f"features: bank {bank}")
-            out[BANK_PARAMS[bank]] = [c.params["file"] for c in cells]
+            # Each bank once per run: the five specifications share two banks, and building a
+            # bank's cells hashes every cloud.
+            key = (bank, str(plan.out), plan.data, plan.quick, plan.code, plan.experiment,
+                   tuple(sorted(names)))
+            files = _PREPARED.get(key)
+            if files is None or not all(Path(f).is_file() for f in files):
+                cells = feature_cells(names, plan.data, plan.out / "features", plan.quick,
+                                      code=plan.code, bank=bank, experiment=plan.experiment)
+                run_grid(cells, work_features, plan.cache(), plan.settings,
+                         stage=f"features: bank {bank}")
+                _PREPARED[key] = [c.params["file"] for c in cells]
+            out[BANK_PARAMS[bank]] = _PREPARED[key]
         return out
 
     def _bank(self, params: dict, bank: str) -> tuple[FeatureBank, str]:
@@ -309,6 +315,7 @@ class BankFeatures(ShapeFeatures):
         return step_seconds(self.scoring_step(plan.quick))
 
 
+#: The files of each bank a run has prepared (this process), by bank and run.
+_PREPARED: dict[tuple, list[str]] = {}
 #: The cell parameter holding each bank's files.
 BANK_PARAMS = {"sphere": "features", "above": "above_features"}
-BankFeatures.cell_functions = {name: work_features for name in BANKS.values()}
