@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
 .PHONY: help setup data test test-fast exp1 exp2 exp3 real-objects models ablation figures notebooks report bench-esf bench-train bench-sq bench-descriptors bench-chemometric \
-	bench-toolmodel bench-rank bench-stability bench-runs bench-train-loop fuzz clean
+	bench-toolmodel bench-rank bench-stability bench-runs bench-tests bench-train-loop fuzz clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -111,6 +111,9 @@ bench-train-loop: data ## the training loop against the earlier one: seconds per
 
 bench-runs: $(STAMP) ## what the paper's command and the studies cost cold, from their run.json (run them first)
 	$(PY) benchmarks/run_times.py
+
+bench-tests: data ## what make test costs cold (empty cache, QUICK recomputed): runs the suite, writes docs/benchmarks.md
+	$(PY) benchmarks/test_times.py
 
 fuzz: $(STAMP) ## ten minutes of the fuzz harness on every reader and command (found cases -> tests/fuzz_corpus)
 	$(PY) tests/fuzz.py --seconds $${FUZZ_SECONDS:-600}

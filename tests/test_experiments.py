@@ -317,8 +317,9 @@ def test_experiment1_runs_on_clouds_and_a_labels_table(tmp_path, monkeypatch):
     monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
     monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
     results = tmp_path / "results"
-    run_quietly(exp1.main, quick_settings(results, methods=("superquadric", "dual")))
+    # The dual network alone (superquadrics on one's own clouds: the test above).
+    run_quietly(exp1.main, quick_settings(results, methods=("dual",)))
     scores = pd.read_csv(results / "exp1" / "scores.csv")
-    assert set(scores["method"]) == {"superquadric", "dual"}
+    assert set(scores["method"]) == {"dual"}
     assert set(scores["item"]) == set(datasets.shape_test_objects().objects)
     assert not (data / "shape_data").exists()

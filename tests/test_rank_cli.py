@@ -30,6 +30,10 @@ def world(tmp_path_factory):
     """Folders of long sticks (suit "stir") and cubes (do not), candidate clouds, and a SCiO
     export of the candidates (sticks are metal, cubes foam) and of training readings."""
     root = tmp_path_factory.mktemp("world")
+    # The module's ESF cache of its own (a test counts its files; other modules' tests run
+    # beside these), kept for the module's tests.
+    patch = pytest.MonkeyPatch()
+    patch.setenv("TOOLSUB_CACHE", str(root / "cache"))
     rng = np.random.default_rng(0)
     for i in range(6):
         write_ply(root / "good" / f"stick_{i}.ply", box(rng, (4, 0.4, 0.4)))
@@ -57,7 +61,8 @@ def world(tmp_path_factory):
                  "--schedule", "quick"]) == 0
     # The estimate is tested in test_train_estimate.py (here it would cost 5 fits); the quick
     # schedule (a few epochs) learns sticks from cubes, which is all these tests ask of it.
-    return root
+    yield root
+    patch.undo()
 
 
 def rank_args(world, *extra):
@@ -113,7 +118,7 @@ def test_esf_draws_are_averaged_when_asked_and_recorded(world, tmp_path, capsys)
 
 @pytest.mark.slow
 def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_path):
-    cache = Path(os.environ.get("TOOLSUB_CACHE", Path.home() / ".cache" / "toolsub")) / "esf"
+    cache = world / "cache" / "esf"
     before = len(list(cache.glob("*.npy")))
     # --esf-draws as the default (8): the same descriptors as the first training, cached.
     assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",

@@ -3,7 +3,6 @@ and `toolsub train` recording and printing it (the training tests are slow: they
 networks)."""
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -86,10 +85,12 @@ def clouds(folder: Path, kind: str, count: int, seed: int) -> Path:
 
 
 @pytest.mark.slow
-def test_train_records_prints_and_ranks_with_the_estimate(tmp_path, capsys):
+def test_train_records_prints_and_ranks_with_the_estimate(tmp_path, capsys, monkeypatch):
     good = clouds(tmp_path / "good", "stick", 3, 0)
     bad = clouds(tmp_path / "bad", "cube", 3, 1)
-    cache = Path(os.environ["TOOLSUB_CACHE"]) / "esf"
+    # A cache of its own: the files are counted, and other tests run beside this one.
+    monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
+    cache = tmp_path / "cache" / "esf"
     assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
                  "-o", str(tmp_path / "m"), "--schedule", "quick"]) == 0
     out = capsys.readouterr().out
