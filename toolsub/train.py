@@ -75,8 +75,6 @@ def check_training_arguments(action: str, models: str | os.PathLike, schedule: s
                              esf_draws: int, spectra, materials) -> tuple[str, Path]:
     """The action name (normalised) and the model-set folder, or a ToolsubError for the first
     argument that cannot be used; nothing expensive has run yet."""
-    from toolsub.models import SHAPE_DUAL
-
     action = str(action).strip().lower()
     if not action or not action.replace("-", "").replace("_", "").isalnum() \
             or not action.isascii():
