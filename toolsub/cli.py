@@ -1,6 +1,7 @@
 """The ``toolsub`` command.
 
     toolsub data [--source DIR_OR_URL] [--dest DIR]   fetch, verify and convert the released data
+    toolsub data check [DIR]                         every problem of a data folder, at once
     toolsub esf FILE_OR_DIR... [--seed N] [--jobs N] -o OUT.csv
                                                      ESF descriptors of PLY clouds, as a CSV
     toolsub rank --action A CLOUD_OR_DIR... [--spectra SCANS.csv] [--models published|DIR]
@@ -115,9 +116,17 @@ def _parser() -> argparse.ArgumentParser:
                                      "and material reasoning (dual neural networks).")
     commands = parser.add_subparsers(title="commands", metavar="COMMAND")
 
-    data = commands.add_parser("data", help="fetch, verify and convert the released data",
+    data = commands.add_parser("data", help="fetch, verify and convert the released data; "
+                               "`data check DIR`: every problem of a data folder",
                                description="Fill the data folder from a source and verify every "
-                               "file's checksum; convert the released models to .npz.")
+                               "file's checksum; convert the released models to .npz. `toolsub "
+                               "data check [DIR]` instead reads a data folder (yours or the "
+                               "authors') as the experiments would and lists every problem, "
+                               "with file, line and field; exit 2 if there is any.")
+    data.add_argument("task", nargs="?", choices=["check"],
+                      help="check: list every problem of the data folder, write nothing")
+    data.add_argument("folder", nargs="?", type=Path,
+                      help="with check: the data folder (default: $TOOLSUB_DATA_DIR or data/)")
     data.add_argument("--source", help="folder or archive URL of the release (default: "
                       "$TOOLSUB_DATA_SOURCE, ../shared/toolsub-data, else the authors' repository)")
     data.add_argument("--dest", type=Path, help="data folder (default: $TOOLSUB_DATA_DIR or data/)")
@@ -376,6 +385,14 @@ def _utf8(name: str) -> bool:
 
 def _run_data(args) -> int:
     from toolsub import datasets
+
+    if args.task == "check":
+        from toolsub.datacheck import check_data_folder
+
+        report = check_data_folder(args.folder or args.dest or datasets.data_root())
+        for line in report.text().splitlines():
+            _out(printable(line))
+        return 0 if report.ok else EXIT_BAD_INPUT
 
     if args.dest is not None and args.dest.exists() and not args.dest.is_dir():
         raise ToolsubError(f"--dest {args.dest}: is a file, not a folder")

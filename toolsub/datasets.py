@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from toolsub.actions import check_action
-from toolsub.errors import DataFormatError, MissingDataError, UnknownActionError
+from toolsub.errors import DataFormatError, DataProblems, MissingDataError, UnknownActionError
 from toolsub.features.steps import EsfStep
 from toolsub.io.esf_csv import EsfTable, read_esf_csv
 from toolsub.io.scio import ScioReadings, read_scio
@@ -176,58 +176,79 @@ class ShapeLabel:
 
 
 def shape_labels() -> list[ShapeLabel]:
-    """The rows of the data set's ``shape_labels.csv``, checked (DataFormatError otherwise).
+    """The rows of the data set's ``shape_labels.csv``, checked: a :class:`~toolsub.errors.
+    DataProblems` lists every problem of the table at once (see :func:`read_shape_labels`)."""
+    labels, problems = read_shape_labels(data_file(SHAPE_LABELS))
+    if problems:
+        raise DataProblems(problems)
+    return labels
+
+
+def read_shape_labels(path: Path) -> tuple[list[ShapeLabel], list[DataFormatError]]:
+    """``(rows, problems)`` of a ``shape_labels.csv``: the rows that are right and every
+    problem of the others, each a DataFormatError naming its line and column (none for a
+    table that is right; no rows when the file itself cannot be read as a table).
 
     Columns (any order, more allowed): ``name`` (a cloud's file name, ``cut_1.ply``),
     ``action``, ``split`` (``train``, ``test`` or ``anchor``) and ``label`` (0 or 1). Every
     test object must be labelled for every action that has test rows.
     """
-    path = data_file(SHAPE_LABELS)
     raw = read_bytes(path)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise DataFormatError(path, f"not UTF-8 text ({exc.reason} at byte {exc.start})") \
-            from None
-    rows = csv_rows(text, str(path))
+        return [], [DataFormatError(path, f"not UTF-8 text ({exc.reason} at byte "
+                                          f"{exc.start}): save it as UTF-8")]
+    try:
+        rows = csv_rows(text, str(path))
+    except DataFormatError as exc:
+        return [], [exc]
     header = [c.strip().lower() for c in rows[0]] if rows else []
     needed = ("name", "action", "split", "label")
     absent = [c for c in needed if c not in header]
     if absent:
-        raise DataFormatError(path, f"the header needs the columns {','.join(needed)}; "
-                                    f"{', '.join(absent)} missing", line=1)
+        return [], [DataFormatError(path, f"the header needs the columns {','.join(needed)}; "
+                                          f"{', '.join(absent)} missing", line=1)]
     column = {c: header.index(c) for c in needed}
-    labels, seen = [], {}
+    labels, seen, problems = [], {}, []
     for lineno, row in enumerate(rows[1:], start=2):
         if not any(cell.strip() for cell in row):
             continue
         if len(row) != len(header):
-            raise DataFormatError(path, f"the row has {len(row)} columns, the header "
-                                        f"{len(header)}", line=lineno)
+            problems.append(DataFormatError(path, f"the row has {len(row)} columns, the "
+                                                  f"header {len(header)}", line=lineno))
+            continue
+        row_problems = []
         name, action, split, label = (row[column[c]].strip() for c in needed)
         if not name.lower().endswith(".ply") or "/" in name or "\\" in name:
-            raise DataFormatError(path, f"{name!r} is not a cloud's file name (like cut_1.ply, "
-                                        f"in point_clouds/<FOLDER>/)", line=lineno,
-                                  field="name")
+            row_problems.append(DataFormatError(
+                path, f"{name!r} is not a cloud's file name (like cut_1.ply, in "
+                      f"point_clouds/<FOLDER>/)", line=lineno, field="name"))
         try:
             action = check_action(action)
         except UnknownActionError as exc:
-            raise DataFormatError(path, str(exc), line=lineno, field="action") from None
+            row_problems.append(DataFormatError(path, str(exc), line=lineno, field="action"))
         split = split.lower()
         if split not in SPLITS:
-            raise DataFormatError(path, f"split must be one of {', '.join(SPLITS)}, not "
-                                        f"{split!r}", line=lineno, field="split")
+            row_problems.append(DataFormatError(
+                path, f"split must be one of {', '.join(SPLITS)}, not {split!r}", line=lineno,
+                field="split"))
         if label not in ("0", "1"):
-            raise DataFormatError(path, f"label must be 0 or 1, not {label!r}", line=lineno,
-                                  field="label")
+            row_problems.append(DataFormatError(path, f"label must be 0 or 1, not {label!r}",
+                                                line=lineno, field="label"))
+        if row_problems:
+            problems += row_problems
+            continue
         key = (name, action, split)
         if key in seen:
-            raise DataFormatError(path, f"{name} is a {split} object for {action} twice (also "
-                                        f"line {seen[key]})", line=lineno)
+            problems.append(DataFormatError(path, f"{name} is a {split} object for {action} "
+                                                  f"twice (also line {seen[key]})",
+                                            line=lineno))
+            continue
         seen[key] = lineno
         labels.append(ShapeLabel(name, action, split, int(label), lineno))
-    if not labels:
-        raise DataFormatError(path, "the table has no rows")
+    if not labels and not problems:
+        problems.append(DataFormatError(path, "the table has no rows"))
     tests = {}
     for r in labels:
         if r.split == "test":
@@ -235,11 +256,11 @@ def shape_labels() -> list[ShapeLabel]:
     every = set().union(*tests.values())
     for action, names in tests.items():
         if names != every:
-            raise DataFormatError(path, f"test objects {', '.join(sorted(every - names))} have "
-                                        f"no row for action {action}: every test object needs "
-                                        f"a label for every action (the actions are tested on "
-                                        f"the same objects)")
-    return labels
+            problems.append(DataFormatError(
+                path, f"test objects {', '.join(sorted(every - names))} have no row for "
+                      f"action {action}: every test object needs a label for every action (the "
+                      f"actions are tested on the same objects)"))
+    return labels, problems
 
 
 def shape_table_from_clouds(split: str, action: str | None = None) -> EsfTable:
@@ -291,12 +312,12 @@ def _esf_of_clouds(names: list[str], lines: dict[str, int]) -> np.ndarray:
 
     paths, missing = [], []
     for name in names:
-        found = _find_cloud(name)
+        found = find_cloud(name)
         paths.append(found)
         if found is None:
             missing.append(name)
     if missing:
-        shown = "; ".join(f"{data_root() / _prefix_cloud(n)} (line {lines[n]})"
+        shown = "; ".join(f"{data_root() / expected_cloud_path(n)} (line {lines[n]})"
                           for n in missing[:5])
         more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
         count = f"{len(missing)} clouds" if len(missing) > 1 else "a cloud"
@@ -308,15 +329,17 @@ def _esf_of_clouds(names: list[str], lines: dict[str, int]) -> np.ndarray:
     return cached_esf(paths, CLOUD_ESF, progress=sys.stderr.isatty())
 
 
-def _prefix_cloud(name: str) -> str:
+def expected_cloud_path(name: str) -> str:
+    """Where the authors' layout puts cloud ``name``: ``point_clouds/<PREFIX>/<name>``."""
     return f"point_clouds/{name.split('_')[0].upper()}/{name}"
 
 
-def _find_cloud(name: str) -> Path | None:
+def find_cloud(name: str) -> Path | None:
     """``point_clouds/<PREFIX>/<name>`` (the authors' rule), else the one folder of
-    ``point_clouds/`` that holds ``name``; None when none does."""
+    ``point_clouds/`` that holds ``name``; None when none does (a DataFormatError when two
+    folders do)."""
     root = data_root()
-    first = root / _prefix_cloud(name)
+    first = root / expected_cloud_path(name)
     if first.is_file():
         return first
     folders = root / "point_clouds"
@@ -332,8 +355,8 @@ def cloud_path(name: str) -> Path:
     """Path of a synthetic tool's cloud by file name, e.g. ``cut_1.ply`` (training or test):
     ``point_clouds/<PREFIX>/<name>`` (the prefix before ``_``, in capitals), else the one
     folder of ``point_clouds/`` that holds it."""
-    found = _find_cloud(name)
-    return found if found is not None else data_file(_prefix_cloud(name))
+    found = find_cloud(name)
+    return found if found is not None else data_file(expected_cloud_path(name))
 
 
 def training_cloud_paths(action: str | None = None) -> list[Path]:

@@ -32,7 +32,29 @@ class DataFormatError(ToolsubError, ValueError):
             where += f", line {line}"
         if field is not None:
             where += f", field {field!r}"
+        #: The file, line and field of the problem, as the message names them.
+        self.where = where
         super().__init__(f"{where}: {problem}")
+
+
+class DataProblems(DataFormatError):
+    """Every problem a reader found in a data set's files, not only the first, so that one run
+    lists all there is to fix: ``errors`` holds each as a :class:`DataFormatError`. With more
+    than one, ``problems`` lists them as ``(where, problem)`` (the command line prints one line
+    each) and the message counts them; with one, it is that problem's error."""
+
+    def __init__(self, errors):
+        errors = list(errors)
+        if not errors:
+            raise ValueError("DataProblems needs at least one problem")
+        first = errors[0]
+        super().__init__(first.path, first.problem, line=first.line, field=first.field)
+        self.errors = errors
+        self.problems = [(e.where, e.problem) for e in errors] if len(errors) > 1 else []
+        if len(errors) > 1:
+            files = sorted({e.path or "<input>" for e in errors})
+            self.args = (f"{len(errors)} problems in {', '.join(files)}: fix them all "
+                         f"(each is listed above) and run again",)
 
 
 class UnknownActionError(ToolsubError, ValueError):

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from toolsub import datasets, published, stats
+from toolsub import datacheck, datasets, published, stats
 from toolsub.actions import ACTIONS
 from toolsub.errors import MissingDataError
 from toolsub.experiments import exp3_sets, methods
@@ -325,6 +325,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
     if parser.parse_args(argv).write_sets:
         return write_sets()
     settings = settings or Settings.from_env()
+    datacheck.require("exp3")    # every problem of the data it reads, before any work
     driver_code = CODE.driver()  # the code as it was when the run began
     draws = settings.extra_draws()
     out = settings.results / "exp3"

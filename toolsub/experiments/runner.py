@@ -249,9 +249,11 @@ def run_experiment(settings: Settings, code, name: str, run_methods, stage: str)
     """A paper driver's whole run: its methods of the registry (``METHODS`` may narrow them)
     through ``run_methods(settings, chosen, out, cell code, stage)`` into
     ``results/<name>/``, then its ``run.json`` and the mean accuracies on the terminal."""
+    from toolsub import datacheck
     from toolsub.experiments import methods
     from toolsub.experiments.fingerprint import write_run
 
+    datacheck.require(name)      # every problem of the data it reads, before any work
     driver_code = code.driver()  # the code as it was when the run began
     chosen = methods.for_experiment(name, settings.methods)
     out = settings.results / name

@@ -1,0 +1,225 @@
+"""Read a data folder as the experiments would and list every problem at once (``toolsub data
+check DIR``).
+
+>>> report = check_data_folder("data")        # or a data set of one's own
+>>> report.ok, report.problems                # each problem a DataFormatError (file, line, field)
+>>> print(report.text())
+
+What is read, per experiment (a part the folder does not hold at all is *not available*, not a
+problem: a data set of clouds alone runs experiment 1 only):
+
+- **Experiment 1, shape**: the authors' ESF tables (``shape_synthetic_test.csv`` and
+  ``shape_data/<action>/``), each read whole; or, for a data set of one's own clouds,
+  ``shape_labels.csv`` (every line checked: columns, names, actions, splits, labels, repeats,
+  test objects labelled for every action) and every cloud it names (found under
+  ``point_clouds/<FOLDER>/``, readable as PLY, at least 3 finite points).
+- **Experiment 2, material**: the 58 test readings and the training readings.
+- **Experiment 3, real objects**: the ground-truth readings and the real clouds' ESF table.
+
+A problem names its file, and its line and field where it has them, and says what to fix. The
+check computes no feature (no ESF), so it takes seconds where an experiment takes minutes.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from toolsub import datasets
+from toolsub.actions import default_table
+from toolsub.errors import CloudError, DataFormatError, DataProblems, MissingDataError
+
+#: The experiments the check reads for, in order, with what each reads.
+PARTS = (("exp1", "experiment 1 (shape)"), ("exp2", "experiment 2 (material)"),
+         ("exp3", "experiment 3 (real objects)"))
+
+
+@dataclass
+class PartReport:
+    """What the check found for one experiment: ``found`` (lines saying what was read),
+    ``problems`` (each a DataFormatError), ``missing`` (why the part is not available)."""
+
+    name: str
+    label: str
+    found: list[str] = field(default_factory=list)
+    problems: list[DataFormatError] = field(default_factory=list)
+    missing: str | None = None
+
+    @property
+    def status(self) -> str:
+        if self.problems:
+            return f"{len(self.problems)} problem{'s' if len(self.problems) > 1 else ''}"
+        return "not available" if self.missing else "ready"
+
+
+@dataclass
+class CheckReport:
+    """The check of a data folder: one :class:`PartReport` per experiment."""
+
+    root: Path
+    parts: list[PartReport]
+
+    @property
+    def problems(self) -> list[DataFormatError]:
+        return [p for part in self.parts for p in part.problems]
+
+    @property
+    def ok(self) -> bool:
+        """No problem in any file the folder holds (a part it does not hold is no problem)."""
+        return not self.problems
+
+    def text(self) -> str:
+        """The report as the command line prints it: per experiment, its status, what was
+        read, and every problem on a line of its own."""
+        lines = [f"data folder {self.root}:"]
+        for part in self.parts:
+            lines.append(f"  {part.label}: {part.status}")
+            lines += [f"    {line}" for line in part.found]
+            if part.missing and not part.problems:
+                lines.append(f"    {part.missing}")
+            lines += [f"    {problem}" for problem in part.problems]
+        count = len(self.problems)
+        lines.append("no problems found" if not count else
+                     f"{count} problem{'s' if count > 1 else ''} found: fix each and run "
+                     f"`toolsub data check` again")
+        return "\n".join(lines)
+
+
+def check_data_folder(root: str | os.PathLike) -> CheckReport:
+    """Check the data folder ``root`` (see the module text)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise MissingDataError(f"{root}: no such folder; give the data folder to check "
+                               f"(default: $TOOLSUB_DATA_DIR or data/)")
+    with datasets.using_data_root(root):
+        parts = [PartReport(name, label) for name, label in PARTS]
+        for part in parts:
+            CHECKS[part.name](part)
+            # In file order: a file's problems together, by line.
+            part.problems.sort(key=lambda e: (e.path or "", e.line or 0))
+    return CheckReport(root, parts)
+
+
+def require(experiment: str) -> None:
+    """Check what ``experiment`` (``exp1``, ``exp2``, ``exp3``) reads from the data folder and
+    raise a :class:`~toolsub.errors.DataProblems` listing every problem found (the experiments
+    call this first, so that a data set is fixed in one pass, not one error per run)."""
+    part = PartReport(experiment, dict(PARTS)[experiment])
+    CHECKS[experiment](part)
+    if part.problems:
+        raise DataProblems(part.problems)
+
+
+def _check_shape(part: PartReport) -> None:
+    root = datasets.data_root()
+    if (root / "shape_synthetic_test.csv").exists():
+        _check_shape_tables(part)
+    elif (root / datasets.SHAPE_LABELS).exists():
+        _check_labels_and_clouds(part)
+    else:
+        part.missing = (f"neither the authors' ESF tables (shape_synthetic_test.csv, "
+                        f"shape_data/) nor {datasets.SHAPE_LABELS}: run `make data` for the "
+                        f"authors' data, or write {datasets.SHAPE_LABELS} beside point_clouds/ "
+                        f"(data/README.md)")
+
+
+def _check_shape_tables(part: PartReport) -> None:
+    """The authors' layout: every table of every action, each read whole."""
+    actions = default_table().actions
+    read = 0
+    for action in actions:
+        for reader in (datasets.shape_train, datasets.shape_test):
+            if _collect(part, lambda: reader(action)) is not None:
+                read += 1
+    objects = _collect(part, datasets.shape_test_objects)
+    if objects is not None:
+        part.found.append(f"the authors' ESF tables: {read} of {2 * len(actions)} read, "
+                          f"{len(objects.objects)} test objects")
+
+
+def _check_labels_and_clouds(part: PartReport) -> None:
+    """A data set of one's own clouds: the labels table line by line, then each cloud."""
+    from toolsub.features.esf import validate_cloud
+    from toolsub.io.ply import read_points
+
+    path = datasets.data_root() / datasets.SHAPE_LABELS
+    labels, problems = datasets.read_shape_labels(path)
+    part.problems += problems
+    first_line: dict[str, int] = {}
+    for row in labels:
+        first_line.setdefault(row.name, row.line)
+    ok = 0
+    for name, line in first_line.items():
+        try:
+            found = datasets.find_cloud(name)
+        except DataFormatError as exc:
+            part.problems.append(exc)
+            continue
+        if found is None:
+            part.problems.append(DataFormatError(
+                path, f"{name}: no such cloud in any folder of point_clouds/: add it, or "
+                      f"remove its rows", line=line, field="name"))
+            continue
+        try:
+            validate_cloud(read_points(found), str(found))
+        except CloudError as exc:
+            part.problems.append(DataFormatError(found, _without_prefix(str(exc), found)))
+            continue
+        except DataFormatError as exc:
+            part.problems.append(exc)
+            continue
+        ok += 1
+    actions = sorted({r.action for r in labels})
+    splits = {s: len({r.name for r in labels if r.split == s}) for s in datasets.SPLITS}
+    part.found.append(f"{datasets.SHAPE_LABELS}: {len(labels)} rows read, actions "
+                      f"{', '.join(actions) or 'none'}; objects: "
+                      + ", ".join(f"{n} {s}" for s, n in splits.items() if n))
+    part.found.append(f"clouds: {ok} of {len(first_line)} read and fit for ESF")
+
+
+def _check_materials(part: PartReport) -> None:
+    test = _collect(part, datasets.material_test, missing_ok=True)
+    train = _collect(part, datasets.everyday_materials, missing_ok=True)
+    if test is None and train is None and not part.problems:
+        part.missing = ("no readings (material_synthetic_test.csv, material_data/): run "
+                        "`make data` for the authors' readings")
+        return
+    for readings, what in ((test, "test readings"), (train, "training readings")):
+        if readings is not None:
+            part.found.append(f"{what}: {len(readings.objects)} readings of "
+                              f"{len(set(readings.materials))} materials")
+
+
+def _check_real_objects(part: PartReport) -> None:
+    real = _collect(part, datasets.real_objects, missing_ok=True)
+    if real is not None:
+        part.found.append(f"real objects: {len(real.names)} with readings and ESF rows")
+    elif not part.problems:
+        part.missing = ("no real objects (real_world_point_clouds/, shape_real_world_test.csv):"
+                        " run `make data` for the authors' 30 objects")
+
+
+def _collect(part: PartReport, read, missing_ok: bool = False):
+    """``read()``, or None with its problem recorded (a missing file, when ``missing_ok``, only
+    makes the part unavailable)."""
+    try:
+        return read()
+    except DataProblems as exc:
+        part.problems += exc.errors
+    except DataFormatError as exc:
+        part.problems.append(exc)
+    except MissingDataError as exc:
+        if not missing_ok:
+            part.problems.append(DataFormatError(None, str(exc)))
+    return None
+
+
+def _without_prefix(message: str, path: Path) -> str:
+    """A CloudError's text without the file name it starts with (the problem names it)."""
+    prefix = f"{path}: "
+    return message[len(prefix):] if message.startswith(prefix) else message
+
+
+#: The check of each experiment's part.
+CHECKS = {"exp1": _check_shape, "exp2": _check_materials, "exp3": _check_real_objects}
