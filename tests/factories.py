@@ -255,3 +255,35 @@ def write_cloud_dataset(root: Path, rng: np.random.Generator, per_class: int = 8
     shutil.rmtree(root / "shape_data")
     (root / "shape_synthetic_test.csv").unlink()
     return root
+
+
+def write_own_actions_dataset(root: Path, rng: np.random.Generator, per_class: int = 4,
+                              tests: int = 2) -> Path:
+    """A data set that brings its own actions and materials: ``actions.csv`` with "turn"
+    (screwdriver-like: long thin rods, of metal or plastic) and "wipe" (flat slabs, of foam or
+    fabric); clouds under ``point_clouds/<ACTION>/`` and ``shape_labels.csv``. The two actions'
+    test objects are the same clouds (both are tested on every test object)."""
+    shapes = {"turn": (4.0, 0.3, 0.3), "wipe": (2.0, 2.0, 0.2)}
+    (root).mkdir(parents=True, exist_ok=True)
+    (root / "actions.csv").write_text("# A lab's own actions (the format of action_materials.csv)\n"
+                                      "action,metal,plastic,foam,fabric\n"
+                                      "turn,1,1,0,0\nwipe,0,0,1,1\n")
+    lines, test_names = ["name,action,split,label"], []
+
+    def cloud(folder: str, name: str, size) -> str:
+        points = rng.uniform(-0.5, 0.5, (300, 3)) * np.array(size) * rng.uniform(0.9, 1.1, 3)
+        write_ply(root / "point_clouds" / folder / name, points.astype(np.float32), fmt="ascii")
+        return name
+
+    for action, size in shapes.items():
+        other = shapes["wipe" if action == "turn" else "turn"]
+        for i in range(per_class):
+            lines.append(f"{cloud(action.upper(), f'{action}_{i}.ply', size)},{action},train,1")
+            lines.append(f"{cloud(action.upper(), f'{action}_not_{i}.ply', other)},{action},"
+                         f"train,0")
+        for i in range(tests):
+            test_names.append((cloud("TEST", f"{action}_t{i}.ply", size), action))
+    for action in shapes:
+        lines += [f"{name},{action},test,{int(kind == action)}" for name, kind in test_names]
+    (root / "shape_labels.csv").write_text("\n".join(lines) + "\n")
+    return root

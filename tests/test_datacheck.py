@@ -108,3 +108,33 @@ def test_the_authors_data_is_ready_for_every_experiment():
 
     report = datacheck.check_data_folder(datasets.data_root())
     assert report.ok and all(part.status == "ready" for part in report.parts)
+
+
+def test_a_data_set_brings_its_own_actions(tmp_path, monkeypatch):
+    from factories import write_own_actions_dataset
+    from toolsub import datasets
+
+    root = write_own_actions_dataset(tmp_path / "lab", np.random.default_rng(0))
+    report = datacheck.check_data_folder(root)
+    assert report.ok, report.text()
+    assert "actions.csv: actions turn, wipe; materials metal, plastic, foam, fabric" in \
+        report.text()
+    monkeypatch.setenv("TOOLSUB_DATA_DIR", str(root))
+    assert datasets.action_table().actions == ("turn", "wipe")
+    assert datasets.check_action("Wipe") == "wipe"
+    assert len(datasets.shape_train("turn").objects) == 8
+    # An action of the paper's table is not one of this data set's:
+    with open(root / "shape_labels.csv", "a") as labels:
+        labels.write("turn_0.ply,cut,train,1\n")
+    problems = datacheck.check_data_folder(root).problems
+    assert len(problems) == 1 and "unknown action 'cut': the known actions are turn, wipe" in \
+        str(problems[0]) and problems[0].field == "action"
+
+
+def test_a_malformed_actions_table_is_the_one_problem_said_first(tmp_path):
+    from factories import write_own_actions_dataset
+
+    root = write_own_actions_dataset(tmp_path / "lab", np.random.default_rng(0))
+    (root / "actions.csv").write_text("action,metal\nturn,2\n")
+    problems = datacheck.check_data_folder(root).problems
+    assert [p.line for p in problems] == [2] and "cells must be 0 or 1" in str(problems[0])

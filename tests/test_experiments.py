@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from conftest import run_quietly
-from factories import write_cloud_dataset, write_shape_dataset
+from factories import write_cloud_dataset, write_own_actions_dataset, write_shape_dataset
 from toolsub import datasets
 from toolsub.errors import ToolsubError
 from toolsub.experiments import exp1, exp3_sets, methods
@@ -307,6 +307,22 @@ def test_experiment1_runs_on_a_made_up_data_set(tmp_path, monkeypatch):
     summary = pd.read_csv(results / "exp1" / "summary.csv")
     sq = summary[(summary["method"] == "superquadric") & (summary["action"] == "mean")]
     assert sq["accuracy"].min() >= 0.8   # boxes against cubes: easy for a shape model
+
+
+def test_experiment1_runs_on_a_data_set_with_actions_of_its_own(tmp_path, monkeypatch):
+    """actions.csv in the data folder: experiment 1 trains and tests the data set's actions
+    (two the paper does not have), and its tables list them in the data set's order."""
+    data = write_own_actions_dataset(tmp_path / "lab", np.random.default_rng(2))
+    (data / "actions.csv").write_text("action,metal,plastic,foam,fabric\n"
+                                      "wipe,0,0,1,1\nturn,1,1,0,0\n")   # wipe first
+    monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
+    monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
+    results = tmp_path / "results"
+    run_quietly(exp1.main, quick_settings(results, methods=("simple",), jobs=1))
+    scores = pd.read_csv(results / "exp1" / "scores.csv")
+    assert set(scores["action"]) == {"turn", "wipe"} and len(scores) == 2 * 4
+    summary = pd.read_csv(results / "exp1" / "summary.csv")
+    assert [a for a in summary["action"].drop_duplicates() if a != "mean"] == ["wipe", "turn"]
 
 
 def test_experiment1_runs_on_clouds_and_a_labels_table(tmp_path, monkeypatch):

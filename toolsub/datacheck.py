@@ -8,6 +8,7 @@ check DIR``).
 What is read, per experiment (a part the folder does not hold at all is *not available*, not a
 problem: a data set of clouds alone runs experiment 1 only):
 
+- **Actions**: the data set's own ``actions.csv`` where it has one (else the paper's table).
 - **Experiment 1, shape**: the authors' ESF tables (``shape_synthetic_test.csv`` and
   ``shape_data/<action>/``), each read whole; or, for a data set of one's own clouds,
   ``shape_labels.csv`` (every line checked: columns, names, actions, splits, labels, repeats,
@@ -27,7 +28,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from toolsub import datasets
-from toolsub.actions import default_table
 from toolsub.errors import CloudError, DataFormatError, DataProblems, MissingDataError
 
 #: The experiments the check reads for, in order, with what each reads.
@@ -113,6 +113,12 @@ def require(experiment: str) -> None:
 
 def _check_shape(part: PartReport) -> None:
     root = datasets.data_root()
+    if (root / datasets.ACTIONS_FILE).exists():
+        table = _collect(part, datasets.action_table)
+        if table is None:       # the actions decide what the rest means: fix them first
+            return
+        part.found.append(f"{datasets.ACTIONS_FILE}: actions {', '.join(table.actions)}; "
+                          f"materials {', '.join(table.materials)}")
     if (root / "shape_synthetic_test.csv").exists():
         _check_shape_tables(part)
     elif (root / datasets.SHAPE_LABELS).exists():
@@ -126,7 +132,7 @@ def _check_shape(part: PartReport) -> None:
 
 def _check_shape_tables(part: PartReport) -> None:
     """The authors' layout: every table of every action, each read whole."""
-    actions = default_table().actions
+    actions = datasets.action_table().actions
     read = 0
     for action in actions:
         for reader in (datasets.shape_train, datasets.shape_test):

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from toolsub.actions import check_action
+from toolsub.actions import ActionTable, default_table, load_action_table
 from toolsub.errors import DataFormatError, DataProblems, MissingDataError, UnknownActionError
 from toolsub.features.steps import EsfStep
 from toolsub.io.esf_csv import EsfTable, read_esf_csv
@@ -77,6 +77,37 @@ def data_file(relative: str | os.PathLike) -> Path:
         raise MissingDataError(f"{path} is missing: run `make data` (or `toolsub data`) to "
                                f"fetch the released data into {data_root()}")
     return path
+
+
+# --- actions ----------------------------------------------------------------------------------
+
+#: A data set's own actions and materials (optional; the format of the package's
+#: ``action_materials.csv``): where present it replaces the paper's table for everything run
+#: on the folder.
+ACTIONS_FILE = "actions.csv"
+
+
+def action_table() -> ActionTable:
+    """The action x material table of the data set: its ``actions.csv`` when it has one, else
+    the paper's (:func:`toolsub.actions.default_table`). Experiments, their statistics and
+    tables iterate over its actions, in its order."""
+    path = data_root() / ACTIONS_FILE
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        return default_table()
+    return _action_table(str(path), stamp)
+
+
+@lru_cache(maxsize=8)
+def _action_table(path: str, stamp: int) -> ActionTable:
+    # Cached per file and modification time: read once, read again when edited.
+    return load_action_table(path)
+
+
+def check_action(action: str) -> str:
+    """``action`` normalised, or an UnknownActionError naming the data set's actions."""
+    return action_table().check(action)
 
 
 # --- shapes (experiment 1) ---------------------------------------------------------------------
@@ -499,7 +530,8 @@ def _released_table() -> dict[tuple[str, str], dict[str, str]]:
 
 def released_model_files(modality: str, action: str) -> ReleasedModelFiles:
     """The released files of the ``modality`` ("shape" or "material") model for ``action``."""
-    row = _released_table()[(check_modality(modality), check_action(action))]
+    # The release holds networks for the paper's actions, whatever the data set's are.
+    row = _released_table()[(check_modality(modality), default_table().check(action))]
     return ReleasedModelFiles(*(data_file(row[k]) for k in ("weights", "scaler", "anchors")))
 
 

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from toolsub.actions import default_table, suitability_labels
+from toolsub.actions import suitability_labels
 from toolsub.errors import ToolsubError
 from toolsub.features.cache import cached_esf
 from toolsub.io.files import ply_files, sha256_file
@@ -42,7 +42,11 @@ from toolsub.toolmodel import ModalityModel, ToolModel, fingerprint
 
 
 def suitable_materials_for(action: str, materials: Sequence[str] | None) -> frozenset[str]:
-    table = default_table()
+    """``--materials`` checked against the data set's action table (its ``actions.csv``, else
+    the paper's), or, without them, the materials the table says suit ``action``."""
+    from toolsub.datasets import action_table
+
+    table = action_table()
     if materials:
         chosen = frozenset(m.strip().lower() for m in materials if m.strip())
         unknown = sorted(chosen - set(table.materials))
@@ -75,8 +79,6 @@ def check_training_arguments(action: str, models: str | os.PathLike, schedule: s
                              esf_draws: int, spectra, materials) -> tuple[str, Path]:
     """The action name (normalised) and the model-set folder, or a ToolsubError for the first
     argument that cannot be used; nothing expensive has run yet."""
-    from toolsub.models import SHAPE_DUAL
-
     action = str(action).strip().lower()
     if not action or not action.replace("-", "").replace("_", "").isalnum() \
             or not action.isascii():

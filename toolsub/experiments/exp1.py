@@ -20,7 +20,6 @@ from __future__ import annotations
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS
 from toolsub.experiments import shape_cells
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.fingerprint import ExperimentCode
@@ -47,7 +46,7 @@ def grid(settings: Settings, chosen, data: str, out, params_of: dict, code: str,
     released_sha = sha256_file(released) if released.is_file() else None
     cells = []
     for protocol in shape_cells.PROTOCOLS:
-        for action in ACTIONS:
+        for action in datasets.action_table().actions:
             train = datasets.shape_train(action, clean=protocol == "clean")
             test = datasets.shape_test(action)
             base = {"protocol": protocol, "action": action, "data": data,

@@ -21,7 +21,6 @@ from __future__ import annotations
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS, default_table
 from toolsub.experiments import material_cells
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.fingerprint import ExperimentCode
@@ -47,7 +46,7 @@ def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str 
     seeds, n_folds = settings.material_plan(DEFAULT_MATERIAL_SEEDS)
     pool = material_cells.training_pool().readings
     test = datasets.material_test()
-    table = default_table()
+    table = datasets.action_table()
     released = datasets.published_dir() / "manifest.json"
     released_sha = sha256_file(released) if released.is_file() else None
     base = {"protocol": protocol, "data": data, "folds": n_folds,
@@ -60,7 +59,7 @@ def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str 
         if method.released:
             cells += [Cell(experiment, method.name, {**base, "action": a, "seed": 0,
                                                  "released_sha": released_sha}, code=code)
-                      for a in ACTIONS]
+                      for a in datasets.action_table().actions]
             continue
         trained = dict(base)
         if "material" in method.configs:  # a network (the chemometric classifier has none)
@@ -68,7 +67,7 @@ def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str 
             trained.update(config=config_to_dict(config), schedule=schedule)
         for seed in method.seeds(seeds):
             for fold in folds:
-                for action in ((None,) if method.all_actions else ACTIONS):
+                for action in ((None,) if method.all_actions else datasets.action_table().actions):
                     params = {**trained, "seed": seed, "fold": fold}
                     if action is not None:
                         params["action"] = action

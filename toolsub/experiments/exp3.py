@@ -33,7 +33,6 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datacheck, datasets, published, stats
-from toolsub.actions import ACTIONS
 from toolsub.errors import MissingDataError
 from toolsub.experiments import exp3_sets, methods
 from toolsub.experiments.fingerprint import ExperimentCode, write_run
@@ -106,7 +105,7 @@ def source_model_set(source: methods.Source, seed: int, released: ModelSet, inde
     with the feature step its manifest records; ``fusions`` per action (the paper's product by
     default)."""
     models = []
-    for action in ACTIONS:
+    for action in datasets.action_table().actions:
         shape = load_modality(methods.get(source.shape), "shape", action, seed, released,
                               indexes["exp1"])
         material = load_modality(methods.get(source.material), "material", action, seed,

@@ -23,7 +23,7 @@ from importlib import resources
 import numpy as np
 import pandas as pd
 
-from toolsub.actions import ACTIONS
+from toolsub import datasets
 from toolsub.io.text import read_commented_frame
 from toolsub.metrics import SubstitutionSet, draw_sets, set_metrics
 
@@ -41,7 +41,7 @@ SETS_FILE = "exp3_sets.csv"
 def draw(names, actions_of, index: int) -> list[SubstitutionSet]:
     """Draw ``index``: 6 sets per action from one generator seeded by (SETS_SEED, index)."""
     rng = np.random.default_rng([SETS_SEED, index])
-    return [s for action in ACTIONS for s in draw_sets(names, actions_of, action, rng)]
+    return [s for action in datasets.action_table().actions for s in draw_sets(names, actions_of, action, rng)]
 
 
 def sets_frame(sets: list[SubstitutionSet], index: int) -> pd.DataFrame:
@@ -59,7 +59,7 @@ def sets_from_frame(frame: pd.DataFrame) -> list[SubstitutionSet]:
             raise ValueError(f"set {action}/{index} has {len(correct)} correct objects")
         out.append(SubstitutionSet(action, int(index), str(correct.iloc[0]),
                                    tuple(part["object"].astype(str))))
-    order = {a: i for i, a in enumerate(ACTIONS)}
+    order = {a: i for i, a in enumerate(datasets.action_table().actions)}
     return sorted(out, key=lambda s: (order.get(s.action, 99), s.index))
 
 
@@ -84,7 +84,7 @@ def evaluate_sets(sets: list[SubstitutionSet], index: int, object_scores: pd.Dat
                   if CONDITION_COLUMNS[c] is not None}
         for s in sets:
             picked = [where[(s.action, m)] for m in s.members]
-            rng = np.random.default_rng([SETS_SEED, index, ACTIONS.index(s.action), s.index,
+            rng = np.random.default_rng([SETS_SEED, index, datasets.action_table().actions.index(s.action), s.index,
                                          int(seed)])
             drawn = rng.uniform(size=len(s.members))
             for condition in conditions:

@@ -23,7 +23,6 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS, default_table
 from toolsub.experiments import methods
 from toolsub.experiments.common import release_tensorflow, score_rows
 from toolsub.features.spectra import first_derivative
@@ -111,7 +110,7 @@ def work(cell) -> pd.DataFrame:
         step = material_step(method, train.wavelengths)
         x_train = step(train.spectra, train.wavelengths)
         x_test = step(test.spectra, test.wavelengths)
-        table = default_table()
+        table = datasets.action_table()
         start = time.perf_counter()
         if method.all_actions:
             return _classifier(method, p, train, test, x_train, x_test, table, start)
@@ -171,7 +170,7 @@ def _classifier(method, p, train, test, x_train, x_test, table, start) -> pd.Dat
                                           "protocol": p["protocol"], "fold": p.get("fold")})
     probabilities = classifier.probabilities(x_test)
     predicted = np.array(classifier.materials_)[probabilities.argmax(axis=1)]
-    for action in ACTIONS:
+    for action in datasets.action_table().actions:
         suits = table.labels(action, classifier.materials_).astype(bool)
         # The classifier's decision is its most probable material; the score, the mass of
         # the suitable materials, ranks candidates (and agrees with the decision at 0.5 when
@@ -192,7 +191,7 @@ def _published(name: str, p) -> pd.DataFrame:
 
     test = datasets.material_test()
     x = Features("spectrum-derivative", first_derivative(test.spectra, test.wavelengths))
-    table = default_table()
+    table = datasets.action_table()
     scorer = published.load("material", p["action"])
     start = time.perf_counter()
     scores = scorer.score(x)

@@ -37,7 +37,6 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS
 from toolsub.errors import ToolsubError
 from toolsub.features.steps import EsfStep, Features
 from toolsub.io.text import read_commented_frame
@@ -240,7 +239,7 @@ class SuperquadricFits(ShapeFeatures):
 
     def needed(self, plan: FeaturePlan) -> list[str]:
         names = set(datasets.shape_test_objects().objects)
-        for action in ACTIONS:
+        for action in datasets.action_table().actions:
             for clean in (False, True):
                 objects = datasets.shape_train(action, clean=clean).objects
                 for seed in plan.seeds:
@@ -329,7 +328,7 @@ def store_superquadric_fits(argv=None) -> Path:
     from toolsub.io.files import write_atomically
 
     names = set(datasets.shape_test_objects().objects)
-    for action in ACTIONS:
+    for action in datasets.action_table().actions:
         names.update(datasets.shape_train(action).objects)
     names = sorted(names)
     chunks = [names[i:i + SQ_CHUNK] for i in range(0, len(names), SQ_CHUNK)]

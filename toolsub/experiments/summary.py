@@ -38,7 +38,19 @@ def accuracy_summary(scores: pd.DataFrame) -> pd.DataFrame:
     summary = both.groupby(["protocol", "method", "action"], as_index=False).agg(
         accuracy=("correct", "mean"), sd=("correct", "std"), seeds=("seed", "nunique"))
     summary["sd"] = summary["sd"].fillna(0.0)
-    return summary.sort_values(["protocol", "method", "action"]).reset_index(drop=True)
+    return summary.iloc[np.lexsort((summary["action"].map(action_order(summary["action"])),
+                                    summary["method"], summary["protocol"]))
+                        ].reset_index(drop=True)
+
+
+def action_order(actions) -> dict[str, int]:
+    """The position of each action in a table: the data set's order (its ``actions.csv``, else
+    the paper's), ``mean`` after them, any other name after those, alphabetically."""
+    from toolsub.datasets import action_table
+
+    known = action_table().actions
+    others = sorted(set(actions) - set(known) - {"mean"})
+    return {a: i for i, a in enumerate([*known, "mean", *others])}
 
 
 def accuracy_statistics(scores: pd.DataFrame, methods=None) -> dict[str, pd.DataFrame]:

@@ -23,7 +23,6 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datasets, published
-from toolsub.actions import ACTIONS, default_table
 from toolsub.errors import ToolsubError
 from toolsub.experiments import shape_cells
 from toolsub.studies.ablation import variants as ablation
@@ -66,16 +65,16 @@ def released_material_accuracy() -> float:
     """The released material networks' mean accuracy on the 58 readings (numpy only)."""
     test = datasets.material_test()
     x = Features("spectrum-derivative", first_derivative(test.spectra, test.wavelengths))
-    table = default_table()
+    table = datasets.action_table()
     return float(np.mean([(grade(published.load("material", a).score(x)) ==
                            table.labels(a, test.materials).astype(bool)).mean()
-                          for a in ACTIONS]))
+                          for a in datasets.action_table().actions]))
 
 
 def released_accuracy() -> float:
     """The released shape networks' mean accuracy on the released tables (numpy only)."""
     accuracies = []
-    for action in ACTIONS:
+    for action in datasets.action_table().actions:
         test = datasets.shape_test(action)
         scores = shape_cells.published_scorer(action, "paper").score(Features("esf", test.features))
         accuracies.append(float((grade(scores) == test.labels.astype(bool)).mean()))

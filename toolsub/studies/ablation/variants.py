@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS, suitability_labels
+from toolsub.actions import suitability_labels
 from toolsub.experiments.common import QUICK_SCHEDULE, digest, release_tensorflow, score_rows
 from toolsub.experiments.runner import Cell
 from toolsub.experiments.summary import correctness
@@ -139,7 +139,7 @@ def training_cells(variants, seeds, data: str, quick: bool = False,
     for members, config, schedule in _fits(variants, SHAPE_DUAL, quick):
         first = members[0]
         count = min(v.seeds or len(seeds) for v in members)
-        for action in ACTIONS:
+        for action in datasets.action_table().actions:
             train = datasets.shape_train(action, clean=first.protocol == "clean")
             anchors = datasets.shape_anchor_examples(action, clean=first.protocol == "clean")
             for seed in list(seeds)[:count]:
@@ -183,13 +183,12 @@ def work(cell: Cell) -> pd.DataFrame:
 def material_cells(variants, seeds, data: str, folds: int, quick: bool = False,
                    code: str = "") -> list[Cell]:
     """The material study's cells: per training signature, seed, fold and action."""
-    from toolsub.actions import default_table
     from toolsub.experiments import material_cells as material
     from toolsub.models.config import MATERIAL_DUAL
 
     pool = material.training_pool().readings
     test = datasets.material_test()
-    table = default_table()
+    table = datasets.action_table()
     protocol = material.protocol_name()
     # With SMM50 there is one split (train on it, test on the 58); without it, K folds.
     fold_numbers = range(folds) if protocol == "pooled-kfold" else [-1]
@@ -197,7 +196,7 @@ def material_cells(variants, seeds, data: str, folds: int, quick: bool = False,
     for members, config, schedule in _fits(variants, MATERIAL_DUAL, quick):
         for seed in seeds:
             for fold in fold_numbers:
-                for action in ACTIONS:
+                for action in datasets.action_table().actions:
                     cells.append(Cell("ablation", "material", {
                         "action": action, "seed": int(seed), "fold": fold, "folds": folds,
                         "protocol": protocol, "data": data,
@@ -283,7 +282,7 @@ def variant_table(scores: pd.DataFrame, variants=SHAPE_VARIANTS,
             row["p_paired"] = scipy_stats.ttest_rel(m.loc[shared], base.loc[shared]).pvalue \
                 if len(shared) > 2 else np.nan
         row["gap_to_released"] = np.nan if released is None else released - m.mean()
-        rows.append({**row, **{a: per_action.loc[v.name].get(a, np.nan) for a in ACTIONS}})
+        rows.append({**row, **{a: per_action.loc[v.name].get(a, np.nan) for a in datasets.action_table().actions}})
     return pd.DataFrame(rows)
 
 

@@ -28,7 +28,6 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS
 from toolsub.experiments.runner import Cell
 from toolsub.experiments.shape_features import (FeaturePlan, ShapeFeatures, step_seconds,
                                                 feature_kind)
@@ -260,7 +259,7 @@ class BankFeatures(ShapeFeatures):
         from toolsub.experiments.runner import run_grid
 
         names = set(datasets.shape_test_objects().objects)
-        for action in ACTIONS:
+        for action in datasets.action_table().actions:
             for clean in (False, True):
                 train = datasets.shape_train(action, clean=clean)
                 rows = quick_training_rows(train) if plan.quick else range(len(train.objects))

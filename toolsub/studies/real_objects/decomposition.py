@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from toolsub.actions import ACTIONS, default_table
+from toolsub import datasets
 from toolsub.metrics import THRESHOLD
 
 #: The conditions of the decomposition, in the order shown.
@@ -33,7 +33,7 @@ DECOMPOSITION = ("combined", "oracle-combined", "material", "oracle-material", "
 
 def suits(material: str, action: str, table=None) -> bool:
     """Whether ``material`` suits ``action`` by the action table."""
-    table = table or default_table()
+    table = table or datasets.action_table()
     return table.suitable(action, material)
 
 
@@ -41,7 +41,7 @@ def ground_truth_materials(real, table=None) -> pd.DataFrame:
     """Per action: correct and not-correct real objects, and how many of each have a suitable
     material."""
     rows = []
-    for action in ACTIONS:
+    for action in datasets.action_table().actions:
         correct = [action in acts for acts in real.actions]
         suitable = [suits(m, action, table) for m in real.materials]
         c = np.array(correct)

@@ -15,7 +15,6 @@ from pathlib import Path
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS
 from toolsub.experiments import exp1, methods, shape_cells
 from toolsub.experiments.runner import Cell, read_model_index, run_grid
 from toolsub.experiments.shape_features import AUTHORS_ESF, FeaturePlan
@@ -47,7 +46,7 @@ def cells(settings, data: str, params: dict, index: dict[str, Path], code: str) 
         if method.features != AUTHORS_ESF:
             continue
         for protocol in shape_cells.PROTOCOLS:
-            for action in ACTIONS:
+            for action in datasets.action_table().actions:
                 for seed in method.seeds(settings.seeds):
                     stem = f"{method.name}-{protocol}-{action}-seed{seed}"
                     if not method.released and stem not in index:

@@ -33,7 +33,6 @@ from __future__ import annotations
 import pandas as pd
 
 from toolsub import datasets, published, stats
-from toolsub.actions import ACTIONS
 from toolsub.experiments import exp1, exp2, exp3, methods
 from toolsub.experiments.fingerprint import ExperimentCode, write_run
 from toolsub.experiments.runner import Stopwatch, read_model_index, run_record, write_frame
@@ -96,7 +95,7 @@ def material_scores(real, settings: Settings, indexes: dict) -> pd.DataFrame:
     frames = []
     for method in methods.for_experiment("exp2") + methods.for_experiment("exp2", study=STUDY):
         for seed in method.seeds(settings.seeds):
-            for action in ACTIONS:
+            for action in datasets.action_table().actions:
                 part = exp3.load_modality(method, "material", action, seed, released,
                                           indexes["exp2"])
                 if part is None:

@@ -20,7 +20,6 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.actions import ACTIONS
 from toolsub.studies.real_objects import banks
 from toolsub.features.views import simulate_views
 from toolsub.io.ply import read_points
@@ -68,7 +67,7 @@ def held_share(complete: np.ndarray, view: np.ndarray) -> float:
 
 def sample_names(quick: bool = False) -> list[str]:
     """The fixed sample of training clouds."""
-    names = sorted({n for action in ACTIONS for n in datasets.shape_train(action).objects})
+    names = sorted({n for action in datasets.action_table().actions for n in datasets.shape_train(action).objects})
     count = QUICK_SAMPLE if quick else SAMPLE
     return names[::max(1, len(names) // count)][:count]
 

@@ -22,7 +22,6 @@ from pathlib import Path
 import pandas as pd
 
 from toolsub import datasets, published
-from toolsub.actions import ACTIONS
 from toolsub.errors import MissingDataError, ToolsubError
 from toolsub.io.limits import check_seed
 from toolsub.experiments import exp3, methods
@@ -68,7 +67,7 @@ def selected_model_set(settings: Settings, seed: int) -> ModelSet:
         seed = 0
     platt = pd.read_csv(settings.results / FOLDER / "platt.csv")
     fusions = {a: criterion.fusion_for(row["fusion"], platt, source.shape,
-                                       seed if shape_method.seeded else 0, a) for a in ACTIONS}
+                                       seed if shape_method.seeded else 0, a) for a in datasets.action_table().actions}
     models = exp3.source_model_set(source, seed, published.model_set(),
                                    study_indexes(settings), fusions)
     if models is None:
