@@ -32,8 +32,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from toolsub import datasets, published, stats
-from toolsub.actions import ACTIONS
+from toolsub import datacheck, datasets, published, stats
 from toolsub.errors import MissingDataError
 from toolsub.experiments import exp3_sets, methods
 from toolsub.experiments.fingerprint import ExperimentCode, write_run
@@ -106,7 +105,7 @@ def source_model_set(source: methods.Source, seed: int, released: ModelSet, inde
     with the feature step its manifest records; ``fusions`` per action (the paper's product by
     default)."""
     models = []
-    for action in ACTIONS:
+    for action in datasets.action_table().actions:
         shape = load_modality(methods.get(source.shape), "shape", action, seed, released,
                               indexes["exp1"])
         material = load_modality(methods.get(source.material), "material", action, seed,
@@ -325,6 +324,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
     if parser.parse_args(argv).write_sets:
         return write_sets()
     settings = settings or Settings.from_env()
+    datacheck.require("exp3")    # every problem of the data it reads, before any work
     driver_code = CODE.driver()  # the code as it was when the run began
     draws = settings.extra_draws()
     out = settings.results / "exp3"
