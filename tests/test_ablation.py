@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from toolsub.actions import ACTIONS
 from toolsub.studies.ablation import variants as ablation
 from toolsub.studies.ablation.variants import BASELINE, Variant
 
@@ -60,7 +61,7 @@ def test_variant_table_pairs_seeds_and_reports_the_gap():
     rows = []
     for variant, shift in (("baseline", 0.0), ("redraw", 0.2)):
         for seed in range(4):
-            for action in ablation.ACTIONS:
+            for action in ACTIONS:
                 labels = rng.integers(0, 2, 30)
                 noise = rng.uniform(0, 1, 30)
                 score = np.where(noise < 0.6 + shift, labels, 1 - labels).astype(float)
@@ -101,7 +102,7 @@ def test_a_baseline_only_table_has_every_column():
     table must still carry the columns the driver prints (this was a KeyError)."""
     rows = [{"protocol": "p", "method": "baseline", "seed": s, "action": a, "item": i,
              "label": i % 2, "score": (i * 7 + s) % 10 / 10}
-            for s in range(3) for a in ablation.ACTIONS for i in range(10)]
+            for s in range(3) for a in ACTIONS for i in range(10)]
     table = ablation.variant_table(pd.DataFrame(rows), (BASELINE,), 0.85)
     for column in ("variant", "seeds", "accuracy", "sd", "difference", "p_paired",
                    "gap_to_released"):
