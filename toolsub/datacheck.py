@@ -186,7 +186,7 @@ def _check_labels_and_clouds(part: PartReport) -> None:
 
 def _check_materials(part: PartReport) -> None:
     test = _collect(part, datasets.material_test, missing_ok=True)
-    train = _collect(part, datasets.everyday_materials, missing_ok=True)
+    train = _collect(part, _training_readings, missing_ok=True)
     if test is None and train is None and not part.problems:
         part.missing = ("no readings (material_synthetic_test.csv, material_data/): run "
                         "`make data` for the authors' readings")
@@ -195,6 +195,16 @@ def _check_materials(part: PartReport) -> None:
         if readings is not None:
             part.found.append(f"{what}: {len(readings.objects)} readings of "
                               f"{len(set(readings.materials))} materials")
+
+
+def _training_readings():
+    # What experiment 2 trains on (SMM50's recipe, or the readings here pooled), without the
+    # warning that says which: the check reads the files, it does not choose.
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", datasets.MaterialDataWarning)
+        return datasets.material_training_set().readings
 
 
 def _check_real_objects(part: PartReport) -> None:

@@ -123,15 +123,10 @@ def training_schedules() -> tuple[str, ...]:
 
 
 def with_schedule(config, schedule: str):
-    """``config`` able to train under ``schedule`` (``quick`` added to its schedules)."""
-    from dataclasses import replace
+    """``config`` able to train under ``schedule`` (for ``quick``, the quick schedule's)."""
+    from toolsub.models.config import quick_config
 
-    from toolsub.experiments.common import QUICK_SCHEDULE
-    from toolsub.models.config import Schedules
-
-    if schedule != QUICK:
-        return config
-    return replace(config, schedules=Schedules(config.schedules, quick=QUICK_SCHEDULE))
+    return quick_config(config) if schedule == QUICK else config
 
 
 def _check_writable_folder(folder: Path) -> None:

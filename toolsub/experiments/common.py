@@ -2,22 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pandas as pd
 
-from toolsub.models.config import Schedule, Schedules
+from toolsub.models.config import quick_config
 
-#: QUICK=1: a few epochs, to run every code path in minutes (results are not meaningful).
-QUICK_SCHEDULE = Schedule(epochs=6, batch_size=100, learning_rate=1e-3)
 SCORE_COLUMNS = ["protocol", "method", "seed", "action", "item", "label", "score"]
 
 
 def network_config(config, settings) -> tuple[object, str]:
     """``(config, schedule name)`` for a run: the asked schedule, or the quick one."""
     if settings.quick:
-        return replace(config, schedules=Schedules(quick=QUICK_SCHEDULE)), "quick"
+        return quick_config(config), "quick"
     config.schedules[settings.schedule]  # an unknown name fails here, listing the known ones
     return config, settings.schedule
 

@@ -209,5 +209,17 @@ MATERIAL_MULTICLASS = SimpleConfig(
                                         validation_fraction=0.2, patience=40)),
 )
 
+#: ``quick``: a few epochs, to run every code path in seconds (QUICK=1 experiments, ``toolsub
+#: train --schedule quick``); its results mean nothing.
+QUICK_SCHEDULE = Schedule(epochs=6, batch_size=100, learning_rate=1e-3)
+
+
+def quick_config(config):
+    """``config`` with the quick schedule as its only one (train it with schedule "quick")."""
+    from dataclasses import replace
+
+    return replace(config, schedules=Schedules(quick=QUICK_SCHEDULE))
+
+
 DUAL_CONFIGS = {"shape": SHAPE_DUAL, "material": MATERIAL_DUAL}
 SIMPLE_CONFIGS = {"shape": SHAPE_SIMPLE, "material": MATERIAL_SIMPLE}

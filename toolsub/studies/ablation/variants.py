@@ -26,11 +26,11 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.actions import suitability_labels
-from toolsub.experiments.common import QUICK_SCHEDULE, digest, release_tensorflow, score_rows
+from toolsub.experiments.common import digest, release_tensorflow, score_rows
 from toolsub.experiments.runner import Cell
 from toolsub.experiments.summary import correctness
 from toolsub.features.steps import Features
-from toolsub.models.config import SHAPE_DUAL, Schedules, config_from_dict, config_to_dict
+from toolsub.models.config import SHAPE_DUAL, config_from_dict, config_to_dict, quick_config
 
 #: Monte-Carlo dropout at scoring: passes averaged per object.
 DROPOUT_PASSES = 30
@@ -127,7 +127,7 @@ def _fits(variants, base_config, quick: bool):
         config = replace(base_config, **first.config)
         schedule = first.schedule
         if quick:
-            config, schedule = replace(config, schedules=Schedules(quick=QUICK_SCHEDULE)), "quick"
+            config, schedule = quick_config(config), "quick"
         config.schedules[schedule]  # an unknown schedule fails here, listing the known ones
         yield members, config, schedule
 

@@ -266,18 +266,11 @@ class BankFeatures(ShapeFeatures):
                 names.update(train.objects[i] for i in rows)
         out = {"quick": plan.quick}
         for bank in self.view_banks:
-            # Each bank once per run: the five specifications share two banks, and building a
-            # bank's cells hashes every cloud.
-            key = (bank, str(plan.out), plan.data, plan.quick, plan.code, plan.experiment,
-                   tuple(sorted(names)))
-            files = _PREPARED.get(key)
-            if files is None or not all(Path(f).is_file() for f in files):
-                cells = feature_cells(names, plan.data, plan.out / "features", plan.quick,
-                                      code=plan.code, bank=bank, experiment=plan.experiment)
-                run_grid(cells, work_features, plan.cache(), plan.settings,
-                         stage=f"features: bank {bank}")
-                _PREPARED[key] = [c.params["file"] for c in cells]
-            out[BANK_PARAMS[bank]] = _PREPARED[key]
+            cells = feature_cells(names, plan.data, plan.out / "features", plan.quick,
+                                  code=plan.code, bank=bank, experiment=plan.experiment)
+            run_grid(cells, work_features, plan.cache(), plan.settings,
+                     stage=f"features: bank {bank}")
+            out[BANK_PARAMS[bank]] = [c.params["file"] for c in cells]
         return out
 
     def _bank(self, params: dict, bank: str) -> tuple[FeatureBank, str]:
@@ -314,7 +307,5 @@ class BankFeatures(ShapeFeatures):
         return step_seconds(self.scoring_step(plan.quick))
 
 
-#: The files of each bank a run has prepared (this process), by bank and run.
-_PREPARED: dict[tuple, list[str]] = {}
 #: The cell parameter holding each bank's files.
 BANK_PARAMS = {"sphere": "features", "above": "above_features"}
