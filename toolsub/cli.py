@@ -2,6 +2,7 @@
 
     toolsub data [--source DIR_OR_URL] [--dest DIR]   fetch, verify and convert the released data
     toolsub data check [DIR]                         every problem of a data folder, at once
+    toolsub data example DIR                         write a small made-up data set of one's own
     toolsub esf FILE_OR_DIR... [--seed N] [--jobs N] -o OUT.csv
                                                      ESF descriptors of PLY clouds, as a CSV
     toolsub rank --action A CLOUD_OR_DIR... [--spectra SCANS.csv] [--models published|DIR]
@@ -123,10 +124,13 @@ def _parser() -> argparse.ArgumentParser:
                                "data check [DIR]` instead reads a data folder (yours or the "
                                "authors') as the experiments would and lists every problem, "
                                "with file, line and field; exit 2 if there is any.")
-    data.add_argument("task", nargs="?", choices=["check"],
-                      help="check: list every problem of the data folder, write nothing")
+    data.add_argument("task", nargs="?", choices=["check", "example"],
+                      help="check: list every problem of the data folder, write nothing; "
+                      "example: write a small made-up data set (two new actions, four "
+                      "materials: docs/own-data.md) into a new folder")
     data.add_argument("folder", nargs="?", type=Path,
-                      help="with check: the data folder (default: $TOOLSUB_DATA_DIR or data/)")
+                      help="with check: the data folder (default: $TOOLSUB_DATA_DIR or data/); "
+                      "with example: the new folder")
     data.add_argument("--source", help="folder or archive URL of the release (default: "
                       "$TOOLSUB_DATA_SOURCE, ../shared/toolsub-data, else the authors' repository)")
     data.add_argument("--dest", type=Path, help="data folder (default: $TOOLSUB_DATA_DIR or data/)")
@@ -393,6 +397,16 @@ def _run_data(args) -> int:
         for line in report.text().splitlines():
             _out(printable(line))
         return 0 if report.ok else EXIT_BAD_INPUT
+    if args.task == "example":
+        from toolsub.example_dataset import write_example_dataset
+
+        if args.folder is None:
+            raise ToolsubError("toolsub data example: name the new folder to write the example "
+                               "data set into (toolsub data example mine)")
+        root = write_example_dataset(args.folder)
+        _out(f"wrote the example data set into {printable(str(root))}; check it with "
+             f"`toolsub data check {printable(str(root))}` (docs/own-data.md)")
+        return 0
 
     if args.dest is not None and args.dest.exists() and not args.dest.is_dir():
         raise ToolsubError(f"--dest {args.dest}: is a file, not a folder")

@@ -14,8 +14,13 @@ problem: a data set of clouds alone runs experiment 1 only):
   ``shape_labels.csv`` (every line checked: columns, names, actions, splits, labels, repeats,
   test objects labelled for every action) and every cloud it names (found under
   ``point_clouds/<FOLDER>/``, readable as PLY, at least 3 finite points).
-- **Experiment 2, material**: the 58 test readings and the training readings.
-- **Experiment 3, real objects**: the ground-truth readings and the real clouds' ESF table.
+- **Experiment 2, material**: the 58 test readings and the training readings; or a data
+  set's own ``spectra.csv`` and ``material_labels.csv`` (every row checked: wavelengths,
+  finite numbers, lengths, names, materials of the action table, splits by object).
+- **Experiment 3, real objects**: the ground-truth readings and the real clouds' ESF table; or
+  a data set's own ``real_objects.csv`` (every row: its cloud a readable PLY in the folder,
+  its reading in the spectra table and not a training reading, its actions known) and
+  whether each action has objects enough for the sets (``SETS``, ``SET_SIZE``).
 
 A problem names its file, and its line and field where it has them, and says what to fix. The
 check computes no feature (no ESF), so it takes seconds where an experiment takes minutes.
@@ -146,9 +151,6 @@ def _check_shape_tables(part: PartReport) -> None:
 
 def _check_labels_and_clouds(part: PartReport) -> None:
     """A data set of one's own clouds: the labels table line by line, then each cloud."""
-    from toolsub.features.esf import validate_cloud
-    from toolsub.io.ply import read_points
-
     path = datasets.data_root() / datasets.SHAPE_LABELS
     labels, problems = datasets.read_shape_labels(path)
     part.problems += problems
@@ -167,15 +169,7 @@ def _check_labels_and_clouds(part: PartReport) -> None:
                 path, f"{name}: no such cloud in any folder of point_clouds/: add it, or "
                       f"remove its rows", line=line, field="name"))
             continue
-        try:
-            validate_cloud(read_points(found), str(found))
-        except CloudError as exc:
-            part.problems.append(DataFormatError(found, _without_prefix(str(exc), found)))
-            continue
-        except DataFormatError as exc:
-            part.problems.append(exc)
-            continue
-        ok += 1
+        ok += _cloud_fits(part, found)
     actions = sorted({r.action for r in labels})
     splits = {s: len({r.name for r in labels if r.split == s}) for s in datasets.SPLITS}
     part.found.append(f"{datasets.SHAPE_LABELS}: {len(labels)} rows read, actions "
@@ -185,16 +179,43 @@ def _check_labels_and_clouds(part: PartReport) -> None:
 
 
 def _check_materials(part: PartReport) -> None:
+    if datasets.has_own_readings():
+        return _check_own_readings(part)
     test = _collect(part, datasets.material_test, missing_ok=True)
     train = _collect(part, _training_readings, missing_ok=True)
     if test is None and train is None and not part.problems:
-        part.missing = ("no readings (material_synthetic_test.csv, material_data/): run "
-                        "`make data` for the authors' readings")
+        part.missing = (f"no readings (material_synthetic_test.csv, material_data/, or "
+                        f"{datasets.MATERIAL_LABELS} and {datasets.SPECTRA_TABLE}): run `make "
+                        f"data` for the authors' readings, or write the two tables "
+                        f"(docs/own-data.md)")
         return
     for readings, what in ((test, "test readings"), (train, "training readings")):
         if readings is not None:
             part.found.append(f"{what}: {len(readings.objects)} readings of "
                               f"{len(set(readings.materials))} materials")
+
+
+def _check_own_readings(part: PartReport) -> None:
+    """A data set's own readings: the spectra table and the labels table, line by line."""
+    _spectra(part)
+    labels = _collect(part, lambda: _rows_or_problems(datasets.read_own_material_labels()))
+    if labels is None:
+        return
+    for split in ("train", "test"):
+        rows = [r for r in labels if r.split == split]
+        part.found.append(f"{datasets.MATERIAL_LABELS}: {len(rows)} {split} readings of "
+                          f"{len({r.object for r in rows})} objects, materials "
+                          f"{', '.join(sorted({r.material for r in rows})) or 'none'}")
+
+
+def _spectra(part: PartReport):
+    """The spectra table, its problems recorded and a line saying what it holds."""
+    table = _collect(part, datasets.own_spectra)
+    if table is not None:
+        w = table.wavelengths
+        part.found.append(f"{datasets.SPECTRA_TABLE}: {len(table.names)} readings, "
+                          f"{len(w)} bands, {w[0]:g}-{w[-1]:g} nm")
+    return table
 
 
 def _training_readings():
@@ -208,12 +229,61 @@ def _training_readings():
 
 
 def _check_real_objects(part: PartReport) -> None:
+    if (datasets.data_root() / datasets.REAL_OBJECTS).exists():
+        return _check_own_real_objects(part)
     real = _collect(part, datasets.real_objects, missing_ok=True)
     if real is not None:
         part.found.append(f"real objects: {len(real.names)} with readings and ESF rows")
     elif not part.problems:
-        part.missing = ("no real objects (real_world_point_clouds/, shape_real_world_test.csv):"
-                        " run `make data` for the authors' 30 objects")
+        part.missing = (f"no real objects (real_world_point_clouds/, shape_real_world_test.csv,"
+                        f" or {datasets.REAL_OBJECTS}): run `make data` for the authors' 30 "
+                        f"objects, or write {datasets.REAL_OBJECTS} (docs/own-data.md)")
+
+
+def _check_own_real_objects(part: PartReport) -> None:
+    """A data set's own real objects: the table line by line, each cloud, and whether every
+    action has objects enough for experiment 3's sets (SETS, SET_SIZE)."""
+    from toolsub.experiments.exp3_sets import set_shortfalls
+    from toolsub.experiments.settings import Settings
+
+    path = datasets.data_root() / datasets.REAL_OBJECTS
+    _spectra(part)
+    rows = _collect(part, lambda: _rows_or_problems(datasets.read_own_real_objects()))
+    if rows is None:
+        return
+    ok = sum(_cloud_fits(part, row.cloud) for row in rows)
+    n_sets, size = Settings.from_env().set_plan()
+    for line in set_shortfalls([r.name for r in rows], [r.actions for r in rows], n_sets, size):
+        part.problems.append(DataFormatError(path, line))
+    counts = ", ".join(f"{a} {sum(a in r.actions for r in rows)}"
+                       for a in datasets.action_table().actions)
+    part.found.append(f"{datasets.REAL_OBJECTS}: {len(rows)} objects; correct substitutes per "
+                      f"action: {counts}; sets: {n_sets} of {size} per action")
+    part.found.append(f"clouds: {ok} of {len(rows)} read and fit for features")
+
+
+def _rows_or_problems(result):
+    rows, problems = result
+    if problems:
+        raise DataProblems(problems)
+    return rows
+
+
+def _cloud_fits(part: PartReport, path: Path) -> bool:
+    """Whether the cloud at ``path`` reads as a PLY with at least 3 finite points (else its
+    problem is recorded)."""
+    from toolsub.features.esf import validate_cloud
+    from toolsub.io.ply import read_points
+
+    try:
+        validate_cloud(read_points(path), str(path))
+    except CloudError as exc:
+        part.problems.append(DataFormatError(path, _without_prefix(str(exc), path)))
+        return False
+    except DataFormatError as exc:
+        part.problems.append(exc)
+        return False
+    return True
 
 
 def _collect(part: PartReport, read, missing_ok: bool = False):

@@ -34,7 +34,8 @@ from toolsub.errors import DataFormatError, DataProblems, MissingDataError, Unkn
 from toolsub.features.steps import EsfStep
 from toolsub.io.esf_csv import EsfTable, read_esf_csv
 from toolsub.io.scio import ScioReadings, read_scio
-from toolsub.io.text import csv_rows, read_bytes, read_commented_csv
+from toolsub.io.records import read_records
+from toolsub.io.text import read_commented_csv
 
 from toolsub.actions import MODALITIES  # defined once, in the ground layer
 
@@ -224,33 +225,13 @@ def read_shape_labels(path: Path) -> tuple[list[ShapeLabel], list[DataFormatErro
     ``action``, ``split`` (``train``, ``test`` or ``anchor``) and ``label`` (0 or 1). Every
     test object must be labelled for every action that has test rows.
     """
-    raw = read_bytes(path)
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        return [], [DataFormatError(path, f"not UTF-8 text ({exc.reason} at byte "
-                                          f"{exc.start}): save it as UTF-8")]
-    try:
-        rows = csv_rows(text, str(path))
-    except DataFormatError as exc:
-        return [], [exc]
-    header = [c.strip().lower() for c in rows[0]] if rows else []
     needed = ("name", "action", "split", "label")
-    absent = [c for c in needed if c not in header]
-    if absent:
-        return [], [DataFormatError(path, f"the header needs the columns {','.join(needed)}; "
-                                          f"{', '.join(absent)} missing", line=1)]
-    column = {c: header.index(c) for c in needed}
-    labels, seen, problems = [], {}, []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if not any(cell.strip() for cell in row):
-            continue
-        if len(row) != len(header):
-            problems.append(DataFormatError(path, f"the row has {len(row)} columns, the "
-                                                  f"header {len(header)}", line=lineno))
-            continue
+    records, problems = read_records(path, needed)
+    labels, seen = [], {}
+    for record in records:
+        lineno = record.line
         row_problems = []
-        name, action, split, label = (row[column[c]].strip() for c in needed)
+        name, action, split, label = (record[c] for c in needed)
         if not name.lower().endswith(".ply") or "/" in name or "\\" in name:
             row_problems.append(DataFormatError(
                 path, f"{name!r} is not a cloud's file name (like cut_1.ply, in "
@@ -278,8 +259,6 @@ def read_shape_labels(path: Path) -> tuple[list[ShapeLabel], list[DataFormatErro
             continue
         seen[key] = lineno
         labels.append(ShapeLabel(name, action, split, int(label), lineno))
-    if not labels and not problems:
-        problems.append(DataFormatError(path, "the table has no rows"))
     tests = {}
     for r in labels:
         if r.split == "test":
@@ -403,8 +382,89 @@ def _cloud_folders() -> list[str]:
 
 # --- materials (experiment 2) ------------------------------------------------------------------
 
+# A data set holds its readings either as the authors' SCiO exports or as two plain tables of
+# its own: ``spectra.csv`` (a row per reading, a column per wavelength) and
+# ``material_labels.csv`` (each reading's material and split). Where the labels table is there,
+# experiment 2 trains on its train readings and tests on its test readings.
+
+#: The data set's own spectra (``reading,<nm>,<nm>,...``; :mod:`toolsub.io.spectra_table`):
+#: the readings of ``material_labels.csv`` and ``real_objects.csv``.
+SPECTRA_TABLE = "spectra.csv"
+#: The data set's own material labels (``reading,material,split[,object]``;
+#: :mod:`toolsub.own_tables`).
+MATERIAL_LABELS = "material_labels.csv"
+#: The data set's own real objects (``name,cloud,reading,actions[,material]``).
+REAL_OBJECTS = "real_objects.csv"
+
+
+def has_own_readings() -> bool:
+    """Whether the data set labels readings of its own (``material_labels.csv``)."""
+    return (data_root() / MATERIAL_LABELS).exists()
+
+
+def own_spectra():
+    """The data set's ``spectra.csv`` as a :class:`~toolsub.io.spectra_table.SpectraTable`
+    (every problem of the file at once in a :class:`~toolsub.errors.DataProblems`)."""
+    table, problems = read_own_spectra()
+    if problems:
+        raise DataProblems(problems)
+    return table
+
+
+def read_own_spectra():
+    """``(table, problems)`` of the data set's ``spectra.csv`` (read once per modification)."""
+    path = data_root() / SPECTRA_TABLE
+    if not path.exists():
+        raise MissingDataError(f"{path} is missing: {MATERIAL_LABELS} and {REAL_OBJECTS} name "
+                               f"readings of it; write it (a row per reading: reading,<nm>,"
+                               f"<nm>,...; docs/own-data.md)")
+    return _spectra_table(str(path), path.stat().st_mtime_ns)
+
+
+@lru_cache(maxsize=4)
+def _spectra_table(path: str, stamp: int):
+    from toolsub.io.spectra_table import read_spectra_table
+
+    return read_spectra_table(path)
+
+
+def material_labels():
+    """The rows of the data set's ``material_labels.csv``, checked against ``spectra.csv`` and
+    the action table (a DataProblems lists every problem of both files)."""
+    spectra_problems = read_own_spectra()[1]
+    labels, problems = read_own_material_labels()
+    if spectra_problems or problems:
+        raise DataProblems(spectra_problems + problems)
+    return labels
+
+
+def read_own_material_labels():
+    """``(rows, problems)`` of ``material_labels.csv`` alone (the spectra table's own problems
+    are :func:`read_own_spectra`'s)."""
+    from toolsub.own_tables import read_material_labels
+
+    spectra = read_own_spectra()[0]
+    return read_material_labels(data_file(MATERIAL_LABELS), spectra, action_table())
+
+
+def own_readings(split: str) -> ScioReadings:
+    """The data set's own ``split`` readings (``train`` or ``test``), in the labels table's
+    order. ``objects`` names what a split must keep whole: the object of each training reading
+    (grouped in fits), the reading itself for a test reading (one scored item each)."""
+    rows = [r for r in material_labels() if r.split == split]
+    spectra = own_spectra()
+    where = spectra.index()
+    return ScioReadings(objects=[r.object if split == "train" else r.reading for r in rows],
+                        materials=[r.material for r in rows],
+                        spectra=spectra.spectra[[where[r.reading] for r in rows]],
+                        wavelengths=spectra.wavelengths)
+
+
 def material_test() -> ScioReadings:
-    """The 58 SCiO readings of unseen objects used in experiment 2."""
+    """The test readings of experiment 2: the data set's own (``material_labels.csv``), else
+    the authors' 58 SCiO readings of unseen objects."""
+    if has_own_readings():
+        return own_readings("test")
     return read_scio(data_file("material_synthetic_test.csv"))
 
 
@@ -429,7 +489,9 @@ SMM50_MISSING = (
 @dataclass(frozen=True)
 class MaterialTrainingSet:
     readings: ScioReadings
-    source: str     # "smm50" (the paper's recipe) or "released-readings" (the fallback)
+    #: "smm50" (the paper's recipe), "own" (a data set's train readings) or
+    #: "released-readings" (the fallback: the readings released here, pooled)
+    source: str
     note: str
 
 
@@ -443,7 +505,8 @@ def smm50() -> ScioReadings | None:
 def material_training_set() -> MaterialTrainingSet:
     """The readings to train material scorers on.
 
-    With SMM50 in ``data/smm50/``: the paper's recipe (SMM50 without fabric, plus the 14 foam
+    With ``material_labels.csv``: the data set's own train readings. With SMM50 in
+    ``data/smm50/``: the paper's recipe (SMM50 without fabric, plus the 14 foam
     objects of the everyday-objects export, at most 50 readings per object). Without it: a
     :class:`MaterialDataWarning` says so, and the readings released here are pooled (foam and
     plastic of the everyday objects, the 58 experiment-2 readings) for an object-level split
@@ -453,6 +516,9 @@ def material_training_set() -> MaterialTrainingSet:
 
     from toolsub.io.smm50 import paper_material_recipe
 
+    if has_own_readings():
+        return MaterialTrainingSet(own_readings("train"), "own",
+                                   f"the data set's train readings ({MATERIAL_LABELS})")
     everyday = everyday_materials()
     found = smm50()
     if found is not None:
@@ -475,11 +541,11 @@ class RealObjects:
     cloud is ``cloud_paths[i]`` with the authors' ESF ``esf[i]``."""
 
     names: list[str]
-    materials: list[str]
+    materials: list[str]       # "" where a data set's own table gives none
     actions: list[tuple[str, ...]]
     spectra: np.ndarray        # (30, 331)
     wavelengths: np.ndarray    # (331,)
-    esf: np.ndarray            # (30, 640), the authors' ESF of the clouds
+    esf: np.ndarray | None     # (30, 640), the authors' ESF of the clouds; None for one's own
     cloud_paths: list[Path]
 
     def correct_for(self, action: str) -> list[str]:
@@ -489,7 +555,11 @@ class RealObjects:
 
 
 def real_objects() -> RealObjects:
-    """The 30 real objects with their ground truth, spectra, ESF rows and cloud paths."""
+    """The real objects of experiment 3: the data set's own (``real_objects.csv``; no ESF
+    rows, toolsub computes the clouds' features), else the authors' 30 with their ground
+    truth, spectra, ESF rows and cloud paths."""
+    if (data_root() / REAL_OBJECTS).exists():
+        return own_real_objects()
     truth = read_scio(
         data_file("real_world_point_clouds/ICRA_2020_materials_test_ground_truth.csv"))
     shapes = read_esf_csv(data_file("shape_real_world_test.csv"))
@@ -511,6 +581,34 @@ def real_objects() -> RealObjects:
         cloud_paths=[data_file(f"real_world_point_clouds/ICRA_2020_dataset/{n}.ply")
                      for n in truth.objects],
     )
+
+
+def read_own_real_objects():
+    """``(rows, problems)`` of the data set's ``real_objects.csv`` alone, checked against
+    ``spectra.csv``, the action table and the training readings (a real object is held out;
+    the spectra table's own problems are :func:`read_own_spectra`'s)."""
+    from toolsub.own_tables import read_real_objects
+
+    spectra = read_own_spectra()[0]
+    training = frozenset(r.reading for r in read_own_material_labels()[0]
+                         if r.split == "train") if has_own_readings() else frozenset()
+    return read_real_objects(data_file(REAL_OBJECTS), spectra, action_table(), data_root(),
+                             training)
+
+
+def own_real_objects() -> RealObjects:
+    """The data set's own real objects (``real_objects.csv``, readings in ``spectra.csv``)."""
+    spectra_problems = read_own_spectra()[1]
+    rows, problems = read_own_real_objects()
+    if spectra_problems or problems:
+        raise DataProblems(spectra_problems + problems)
+    spectra = own_spectra()
+    where = spectra.index()
+    return RealObjects(names=[r.name for r in rows], materials=[r.material for r in rows],
+                       actions=[r.actions for r in rows],
+                       spectra=spectra.spectra[[where[r.reading] for r in rows]],
+                       wavelengths=spectra.wavelengths, esf=None,
+                       cloud_paths=[r.cloud for r in rows])
 
 
 # --- the authors' released models --------------------------------------------------------------
@@ -538,6 +636,13 @@ def released_model_files(modality: str, action: str) -> ReleasedModelFiles:
 def published_dir() -> Path:
     """The model set of the released networks that ``make data`` writes (pickle-free)."""
     return data_root() / "published"
+
+
+def has_release() -> bool:
+    """Whether the released networks apply to this data set: ``published/`` is there (``make
+    data``) and every action of the data set is one of the paper's (the networks it holds)."""
+    return (published_dir() / "manifest.json").is_file() and \
+        set(action_table().actions) <= set(default_table().actions)
 
 
 def toolsub_models_dir() -> Path:

@@ -72,20 +72,33 @@ def source_features(source: methods.Source) -> str:
         else "toolsub-esf-stable"
 
 
-def feature_variants(source: methods.Source) -> dict[str, int | None]:
+def feature_variants(source: methods.Source, real=None) -> dict[str, int | None]:
     """The features a source is scored at: all of :data:`FEATURE_VARIANTS` for a scorer of
-    ESF rows (the authors' or the stable ESF of the clouds), its own features alone for any
-    other (descriptor blocks)."""
+    ESF rows (the authors' or the stable ESF of the clouds; the authors' only where ``real``
+    has their rows), its own features alone for any other (descriptor blocks)."""
     step = methods.get(source.shape).features.scoring_step()
-    return FEATURE_VARIANTS if isinstance(step, EsfStep) else {"toolsub-esf-stable": None}
+    if not isinstance(step, EsfStep):
+        return {"toolsub-esf-stable": None}
+    if real is not None and real.esf is None:   # a data set's own objects: no authors' rows
+        return {k: v for k, v in FEATURE_VARIANTS.items() if k != "authors-esf"}
+    return FEATURE_VARIANTS
+
+
+def needs_release(source: methods.Source) -> bool:
+    """Whether a source scores through the authors' released networks."""
+    return methods.get(source.shape).released or methods.get(source.material).released
 
 
 def model_sets(sources, settings: Settings, indexes: dict[str, dict]) -> dict[tuple[str, int],
                                                                              ModelSet]:
     """Per (source, seed), the source's model set; sources whose models are not all there
-    (a method left out by METHODS) are skipped. ``indexes``: the model index of each
-    experiment kind ("exp1", "exp2") per method (:func:`model_indexes`)."""
-    released = published.model_set()
+    (a method left out by METHODS) are skipped, and so are those of the released networks
+    where the data set has no release for them (:func:`toolsub.datasets.has_release`).
+    ``indexes``: the model index of each experiment kind ("exp1", "exp2") per method
+    (:func:`model_indexes`)."""
+    if not datasets.has_release():
+        sources = [s for s in sources if not needs_release(s)]
+    released = published.model_set() if any(needs_release(s) for s in sources) else None
     out = {}
     for source in sources:
         for seed in (settings.seeds if source.seeded else (0,)):
@@ -142,6 +155,13 @@ def shape_step(path: Path):
     return step
 
 
+def training_wavelengths():
+    """The wavelength grid the material scorers were trained on: the data set's own spectra
+    table's, else the SCiO's (the authors' readings and SMM50)."""
+    return datasets.own_spectra().wavelengths if datasets.has_own_readings() \
+        else SCIO_WAVELENGTHS
+
+
 def load_modality(method: methods.Method, modality: str, action: str, seed: int,
                   released: ModelSet, index: dict) -> ModalityModel | None:
     """One fitted model of ``method`` with its feature step (None where it was not saved)."""
@@ -154,7 +174,7 @@ def load_modality(method: methods.Method, modality: str, action: str, seed: int,
     if path is None or not path.is_file():
         return None
     step = shape_step(path) if modality == "shape" else \
-        material_step(method, SCIO_WAVELENGTHS)
+        material_step(method, training_wavelengths())
     scorer = load_scorer(path)
     return ModalityModel(scorer.for_action(action) if method.all_actions else scorer, step)
 
@@ -187,12 +207,13 @@ def object_scores(real, sets: dict[tuple[str, int], ModelSet], quick: bool = Fal
     seed and action, each from ``ToolModel.score``. ``extra(frame, source, seed, action)``
     may add columns (a study's other fusions)."""
     frames, memo = [], {}
-    pools = {v: candidates(real, v) for v in FEATURE_VARIANTS}
+    pools = {v: candidates(real, v) for v in FEATURE_VARIANTS
+             if v != "authors-esf" or real.esf is not None}
     for (name, seed), models in sets.items():
         source = methods.source(name)
         for action in models.actions:
             labels = [int(action in acts) for acts in real.actions]
-            for variant, draws in feature_variants(source).items():
+            for variant, draws in feature_variants(source, real).items():
                 scored = variant_model(models[action], draws, quick, memo).score(
                     pools[variant], n_jobs=-1)
                 frame = pd.DataFrame({
@@ -205,11 +226,14 @@ def object_scores(real, sets: dict[tuple[str, int], ModelSet], quick: bool = Fal
 
 # --- tables ---------------------------------------------------------------------------------
 
-def set_metrics_of(real, scores: pd.DataFrame, draws: int) -> tuple[list, pd.DataFrame, str]:
+def set_metrics_of(real, scores: pd.DataFrame, draws: int,
+                   plan: tuple[int, int] = (exp3_sets.SETS_PER_ACTION, exp3_sets.SET_SIZE)
+                   ) -> tuple[list, pd.DataFrame, str]:
     """``(set frames per draw, metrics, where draw 0 came from)`` over draw 0 and ``draws``
-    extra draws."""
-    first, sets_source = table_sets(real)
-    frames = [first] + [exp3_sets.sets_frame(exp3_sets.draw(real.names, real.actions, d), d)
+    extra draws, each of ``plan`` = (sets per action, objects per set)."""
+    first, sets_source = table_sets(real, plan)
+    frames = [first] + [exp3_sets.sets_frame(exp3_sets.draw(real.names, real.actions, d,
+                                                            *plan), d)
                         for d in range(1, draws + 1)]
     metrics = pd.concat([exp3_sets.evaluate_sets(exp3_sets.sets_from_frame(f),
                                                  int(f["draw"].iloc[0]), scores)
@@ -281,10 +305,13 @@ def thumbnails(real, path: Path) -> None:
     write_atomically(path, buffer.getvalue())
 
 
-def table_sets(real) -> tuple[pd.DataFrame, str]:
-    """Draw 0: the committed file when it fits these objects, else drawn afresh (a user's own
-    data set), and which one was used."""
-    fresh = exp3_sets.sets_frame(exp3_sets.draw(real.names, real.actions, 0), 0)
+def table_sets(real, plan: tuple[int, int] = (exp3_sets.SETS_PER_ACTION, exp3_sets.SET_SIZE)
+               ) -> tuple[pd.DataFrame, str]:
+    """Draw 0: the committed file when it fits these objects and the paper's set plan, else
+    drawn afresh (a user's own data set, other SETS or SET_SIZE), and which one was used."""
+    fresh = exp3_sets.sets_frame(exp3_sets.draw(real.names, real.actions, 0, *plan), 0)
+    if plan != (exp3_sets.SETS_PER_ACTION, exp3_sets.SET_SIZE):
+        return fresh, f"drawn ({plan[0]} sets of {plan[1]} per action)"
     try:
         committed = exp3_sets.committed_sets()
     except FileNotFoundError:
@@ -335,7 +362,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
         scores = object_scores(real, sources, settings.quick)
         write_frame(scores, out / "scores.csv")
     with watch("sets and metrics"):
-        frames, metrics, sets_source = set_metrics_of(real, scores, draws)
+        frames, metrics, sets_source = set_metrics_of(real, scores, draws, settings.set_plan())
         write_frame(pd.concat(frames, ignore_index=True), out / "sets.csv")
         write_frame(metrics, out / "set_metrics.csv")
         summary = table_one(metrics)
@@ -348,6 +375,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
                     out / "objects.csv")
     write_run(run_record(settings, {}, watch.seconds, {
         "experiment": 3, "draws": draws, "sets": sets_source,
+        "set_plan": list(settings.set_plan()),
         "sets_seed": exp3_sets.SETS_SEED, "inputs_code": inputs_code(settings.results),
         "sources": sorted(f"{name} seed {seed}" for name, seed in sources)},
         code=driver_code), out / "run.json")

@@ -36,12 +36,31 @@ CONDITION_COLUMNS = {"combined": "score", "shape": "shape", "material": "materia
 CONDITIONS = tuple(CONDITION_COLUMNS)
 SETS_SEED = 2020
 SETS_FILE = "exp3_sets.csv"
+#: The paper's draw: 6 sets per action, 10 objects a set (SETS and SET_SIZE change them).
+SETS_PER_ACTION, SET_SIZE = 6, 10
 
 
-def draw(names, actions_of, index: int) -> list[SubstitutionSet]:
-    """Draw ``index``: 6 sets per action from one generator seeded by (SETS_SEED, index)."""
+def draw(names, actions_of, index: int, n_sets: int = SETS_PER_ACTION, size: int = SET_SIZE
+         ) -> list[SubstitutionSet]:
+    """Draw ``index``: ``n_sets`` sets of ``size`` per action from one generator seeded by
+    (SETS_SEED, index)."""
     rng = np.random.default_rng([SETS_SEED, index])
-    return [s for action in datasets.action_table().actions for s in draw_sets(names, actions_of, action, rng)]
+    return [s for action in datasets.action_table().actions
+            for s in draw_sets(names, actions_of, action, rng, n_sets=n_sets, size=size)]
+
+
+def set_shortfalls(names, actions_of, n_sets: int, size: int) -> list[str]:
+    """Per action that has too few objects for ``n_sets`` sets of ``size``, a line saying what
+    it has and what the sets need (none: every action can be drawn)."""
+    out = []
+    for action in datasets.action_table().actions:
+        correct = sum(action in acts for acts in actions_of)
+        other = len(names) - correct
+        if correct < n_sets or other < size - 1:
+            out.append(f"action {action}: {correct} correct and {other} other objects; "
+                       f"{n_sets} sets of {size} need {n_sets} correct and {size - 1} others "
+                       f"(add objects, or set SETS and SET_SIZE lower)")
+    return out
 
 
 def sets_frame(sets: list[SubstitutionSet], index: int) -> pd.DataFrame:

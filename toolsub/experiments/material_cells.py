@@ -5,7 +5,8 @@ network per action, a classifier for all actions scored through the action table
 authors' released networks.
 
 Protocols. With SMM50 in ``data/smm50/``, ``paper``: train on the paper's recipe, test on the
-58 readings. Without it (as here), ``pooled-kfold``: the readings that are here (the everyday
+58 readings. A data set of one's own readings (``material_labels.csv``), ``declared-split``:
+train on its train readings, test on its test readings (split by object, as the table says). Without it (as here), ``pooled-kfold``: the readings that are here (the everyday
 objects' foam and plastic scans and the 58 readings) are pooled and split *by object* into K
 folds, stratified by material; each of the 58 readings is scored by the model of the fold that
 held its object out (objects that share a byte-identical reading count as one object). No
@@ -29,9 +30,16 @@ from toolsub.features.spectra import first_derivative
 from toolsub.features.steps import Features
 
 
+#: The protocol of each source of training readings (``MaterialTrainingSet.source``).
+PROTOCOLS = {"smm50": "paper", "own": "declared-split", "released-readings": "pooled-kfold"}
+
+
 def protocol_name() -> str:
-    """``paper`` when SMM50 is present, else ``pooled-kfold``."""
-    return "paper" if datasets.smm50() is not None else "pooled-kfold"
+    """``declared-split`` for a data set's own readings (``material_labels.csv``), ``paper``
+    when SMM50 is present, else ``pooled-kfold``."""
+    if datasets.has_own_readings():
+        return PROTOCOLS["own"]
+    return PROTOCOLS["smm50"] if datasets.smm50() is not None else PROTOCOLS["released-readings"]
 
 
 def training_pool():
@@ -88,8 +96,8 @@ def split(p: dict):
     """``(train, test)`` readings of a cell: test = the 58 readings held out by its fold."""
     pool = training_pool().readings
     test = datasets.material_test()
-    if p["protocol"] == "paper":
-        return pool, test
+    if p["protocol"] != PROTOCOLS["released-readings"]:
+        return pool, test   # the paper's recipe, or a data set's declared split
     groups = reading_groups(pool)
     group_of = dict(zip(pool.objects, groups))
     folds = object_folds(groups, pool.materials, p["folds"], p["seed"])

@@ -273,6 +273,24 @@ def for_experiment(experiment: str, names=(), study: str | None = None) -> tuple
     return tuple(m for m in here if m.name in names)
 
 
+def runnable(chosen, named=()) -> tuple[Method, ...]:
+    """``chosen`` as the data set can run them: the released networks are left out (with a
+    line saying so) where it has no release for them (:func:`toolsub.datasets.has_release`:
+    a data set of one's own, other actions); where ``named`` (METHODS) asks for one, a
+    ToolsubError says why it cannot run."""
+    from toolsub import datasets
+
+    dropped = [m.name for m in chosen if m.released]
+    if not dropped or datasets.has_release():
+        return tuple(chosen)
+    why = (f"the released networks ({', '.join(dropped)}) need the authors' release in "
+           f"{datasets.published_dir()} (`make data`) and the paper's actions")
+    if any(name in dropped for name in named):
+        raise ToolsubError(f"METHODS: {why}; leave them out of METHODS for this data set")
+    print(f"left out: {why}")
+    return tuple(m for m in chosen if not m.released)
+
+
 def label(name: str) -> str:
     """A method's or a source's label (the name itself for anything unregistered)."""
     load_modules()

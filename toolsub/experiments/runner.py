@@ -255,7 +255,7 @@ def run_experiment(settings: Settings, code, name: str, run_methods, stage: str)
 
     datacheck.require(name)      # every problem of the data it reads, before any work
     driver_code = code.driver()  # the code as it was when the run began
-    chosen = methods.for_experiment(name, settings.methods)
+    chosen = methods.runnable(methods.for_experiment(name, settings.methods), settings.methods)
     out = settings.results / name
     summary, fields, watch = run_methods(settings, chosen, out, code.cells(), stage)
     configs = fields.pop("configs")

@@ -19,6 +19,8 @@ read them):
 ``DRAWS``           experiment 3: extra draws of sets for the spread (default 20, 2 QUICK)
 ``MATERIAL_SEEDS``  material networks: seeds (default: the experiment's own count)
 ``FOLDS``           material networks: folds by object (default 3, 2 QUICK)
+``SETS``            experiment 3: sets per action in a draw (default 6, the paper's)
+``SET_SIZE``        experiment 3: objects per set, one correct (default 10, the paper's)
 ==================  ========================================================================
 """
 
@@ -51,6 +53,8 @@ class Settings:
     draws: int | None = None
     material_seeds: int | None = None
     folds: int | None = None
+    sets: int | None = None
+    set_size: int | None = None
     #: Whether ``seeds`` was asked for (SEEDS) or is the default (the ablation has its own).
     seeds_given: bool = field(default=False, compare=False)
 
@@ -64,12 +68,11 @@ class Settings:
                 check_seed(seed, "SEEDS")
             except ValueError as exc:
                 raise ToolsubError(str(exc)) from None
-        for name in ("draws", "material_seeds", "folds"):
+        for name, least in (("draws", 0), ("material_seeds", 1), ("folds", 2), ("sets", 1),
+                            ("set_size", 2)):
             value = getattr(self, name)
-            if value is not None and value < (2 if name == "folds" else 0 if name == "draws"
-                                              else 1):
-                raise ToolsubError(f"{name.upper()}={value}: too small "
-                                   f"(FOLDS >= 2, MATERIAL_SEEDS >= 1, DRAWS >= 0)")
+            if value is not None and value < least:
+                raise ToolsubError(f"{name.upper()}={value}: too small (at least {least})")
 
     @classmethod
     def from_env(cls, environ: Mapping[str, str] | None = None) -> Settings:
@@ -86,7 +89,8 @@ class Settings:
                    variants=_names(env.get("VARIANTS", "")),
                    draws=_number(env, "DRAWS", None),
                    material_seeds=_number(env, "MATERIAL_SEEDS", None),
-                   folds=_number(env, "FOLDS", None), seeds_given=bool(seeds_text))
+                   folds=_number(env, "FOLDS", None), sets=_number(env, "SETS", None),
+                   set_size=_number(env, "SET_SIZE", None), seeds_given=bool(seeds_text))
 
     def with_default_seeds(self, count: int) -> Settings:
         """These settings with ``count`` seeds unless SEEDS named them or QUICK is set (the
@@ -108,12 +112,20 @@ class Settings:
         """Experiment 3's extra draws of sets (beside draw 0)."""
         return self.draws if self.draws is not None else (2 if self.quick else 20)
 
+    def set_plan(self) -> tuple[int, int]:
+        """Experiment 3's ``(sets per action, objects per set)``: SETS and SET_SIZE, else the
+        paper's 6 sets of 10."""
+        from toolsub.experiments.exp3_sets import SET_SIZE, SETS_PER_ACTION
+
+        return self.sets or SETS_PER_ACTION, self.set_size or SET_SIZE
+
     def to_meta(self) -> dict:
         return {"seeds": list(self.seeds), "schedule": self.schedule, "quick": self.quick,
                 "jobs": self.jobs, "backend": self.backend, "scheduler": self.scheduler,
                 "results": str(self.results), "methods": list(self.methods),
                 "variants": list(self.variants), "draws": self.draws,
-                "material_seeds": self.material_seeds, "folds": self.folds}
+                "material_seeds": self.material_seeds, "folds": self.folds, "sets": self.sets,
+                "set_size": self.set_size}
 
 
 def _seeds(text: str) -> tuple[int, ...]:

@@ -65,8 +65,13 @@ def read_bytes(path: str | os.PathLike, max_bytes: int = TEXT_MAX_BYTES) -> byte
 
 def csv_rows(text: str, path: str | None) -> list[list[str]]:
     """Rows of CSV ``text``; a malformed file raises DataFormatError with the line."""
-    return [row for _, row in _records(io.StringIO(text, newline=""), path,
-                                       mac="\r" in text and "\n" not in text)]
+    return [row for _, row in csv_numbered_rows(text, path)]
+
+
+def csv_numbered_rows(text: str, path: str | None) -> list[tuple[int, list[str]]]:
+    """``(line, row)`` of each row of CSV ``text`` (``line``: where the row begins)."""
+    return list(_records(io.StringIO(text, newline=""), path,
+                         mac="\r" in text and "\n" not in text))
 
 
 def csv_records(path: str | os.PathLike, max_bytes: int = TEXT_MAX_BYTES,

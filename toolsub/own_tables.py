@@ -1,0 +1,173 @@
+"""A data set's own tables for experiments 2 and 3: which reading is which material, and the
+real objects. :mod:`toolsub.datasets` finds the files; this module reads and checks them.
+
+>>> spectra, _ = read_spectra_table(root / "spectra.csv")
+>>> rows, problems = read_material_labels(root / "material_labels.csv", spectra, table)
+>>> objects, problems = read_real_objects(root / "real_objects.csv", spectra, table, root)
+
+``material_labels.csv`` (experiment 2): one row per reading, columns ``reading`` (a row of
+``spectra.csv``), ``material`` (one of the action table's materials), ``split`` (``train`` or
+``test``) and optionally ``object`` (the object the reading was taken of; default: the reading
+itself). Splits are by object: an object's readings are all train or all test.
+
+``real_objects.csv`` (experiment 3): one row per object, columns ``name``, ``cloud`` (the
+object's point cloud, a path inside the data folder), ``reading`` (its reading, a row of
+``spectra.csv``), ``actions`` (those it is a correct substitute for, separated by spaces or
+``;``, none for an object that suits no action) and optionally ``material``. A real object is
+held out: its reading may not be a training reading.
+
+Each reader returns the rows that are right and every problem of the others, as
+:class:`~toolsub.errors.DataFormatError` s naming file, line and column.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath
+
+from toolsub.actions import ActionTable
+from toolsub.errors import DataFormatError, UnknownActionError
+from toolsub.io.records import read_records
+from toolsub.io.spectra_table import SpectraTable
+
+READING_SPLITS = ("train", "test")
+
+
+@dataclass(frozen=True)
+class MaterialLabel:
+    """One row of ``material_labels.csv``."""
+
+    reading: str
+    object: str
+    material: str
+    split: str
+    line: int
+
+
+@dataclass(frozen=True)
+class RealObjectRow:
+    """One row of ``real_objects.csv``: ``cloud`` resolved inside the data folder."""
+
+    name: str
+    cloud: Path
+    reading: str
+    actions: tuple[str, ...]
+    material: str
+    line: int
+
+
+def read_material_labels(path: Path, spectra: SpectraTable | None, table: ActionTable
+                         ) -> tuple[list[MaterialLabel], list[DataFormatError]]:
+    """``(rows, problems)`` of a ``material_labels.csv`` (see the module text); readings are
+    looked up in ``spectra`` (None: the spectra table could not be read, so not checked)."""
+    records, problems = read_records(path, ("reading", "material", "split"), ("object",))
+    known = set(spectra.names) if spectra is not None else None
+    rows, first_line = [], {}
+    for record in records:
+        line, found = record.line, []
+        reading, material = record["reading"], record["material"].lower()
+        split, obj = record["split"].lower(), record.get("object") or record["reading"]
+        if not reading:
+            found.append(DataFormatError(path, "the row names no reading", line=line,
+                                         field="reading"))
+        elif known is not None and reading not in known:
+            found.append(DataFormatError(path, f"reading {reading} is not in spectra.csv: add "
+                                               f"its spectrum there, or remove the row",
+                                         line=line, field="reading"))
+        elif reading in first_line:
+            found.append(DataFormatError(path, f"reading {reading} is labelled twice (also "
+                                               f"line {first_line[reading]})", line=line,
+                                         field="reading"))
+        if material not in table.materials:
+            found.append(DataFormatError(
+                path, f"material {material!r} is not in the action table ({', '.join(table.materials)}): "
+                      f"add it as a column of actions.csv, or fix the name", line=line,
+                field="material"))
+        if split not in READING_SPLITS:
+            found.append(DataFormatError(path, f"split must be train or test, not {split!r}",
+                                         line=line, field="split"))
+        if found:
+            problems += found
+            continue
+        first_line[reading] = line
+        rows.append(MaterialLabel(reading, obj, material, split, line))
+    splits_of: dict[str, dict[str, int]] = {}
+    for row in rows:
+        splits_of.setdefault(row.object, {}).setdefault(row.split, row.line)
+    for obj, where in splits_of.items():
+        if len(where) > 1:
+            problems.append(DataFormatError(
+                path, f"object {obj} has train readings (line {where['train']}) and test "
+                      f"readings (line {where['test']}): splits are by object, give all its "
+                      f"readings one split", line=max(where.values()), field="split"))
+    for split in READING_SPLITS:
+        if rows and not any(r.split == split for r in rows):
+            problems.append(DataFormatError(path, f"no {split} readings: experiment 2 trains "
+                                                  f"on the train readings and tests on the "
+                                                  f"test readings"))
+    return rows, problems
+
+
+def action_list(text: str) -> list[str]:
+    """The actions of a cell such as ``"scoop hit"``, ``"scoop;hit"`` or ``"[scoop, hit]"``."""
+    return [a for a in re.split(r"[\s;,|\[\]]+", text) if a]
+
+
+def read_real_objects(path: Path, spectra: SpectraTable | None, table: ActionTable,
+                      root: Path, training_readings=frozenset()
+                      ) -> tuple[list[RealObjectRow], list[DataFormatError]]:
+    """``(rows, problems)`` of a ``real_objects.csv`` (see the module text): each cloud must be
+    a file inside ``root``; ``training_readings`` are refused (a real object is held out)."""
+    records, problems = read_records(path, ("name", "cloud", "reading", "actions"),
+                                     ("material",))
+    known = set(spectra.names) if spectra is not None else None
+    rows, first_line = [], {}
+    for record in records:
+        line, found = record.line, []
+        name, reading = record["name"], record["reading"]
+        if not name:
+            found.append(DataFormatError(path, "the row names no object", line=line,
+                                         field="name"))
+        elif name in first_line:
+            found.append(DataFormatError(path, f"object {name} is here twice (also line "
+                                               f"{first_line[name]})", line=line, field="name"))
+        cloud, problem = _cloud_inside(record["cloud"], root)
+        if problem:
+            found.append(DataFormatError(path, problem, line=line, field="cloud"))
+        if known is not None and reading not in known:
+            found.append(DataFormatError(path, f"reading {reading!r} is not in spectra.csv: add "
+                                               f"the object's spectrum there", line=line,
+                                         field="reading"))
+        elif reading in training_readings:
+            found.append(DataFormatError(
+                path, f"reading {reading} is a training reading of material_labels.csv: a real "
+                      f"object is held out, give it a reading of its own", line=line,
+                field="reading"))
+        actions = []
+        for action in action_list(record["actions"]):
+            try:
+                actions.append(table.check(action))
+            except UnknownActionError as exc:
+                found.append(DataFormatError(path, str(exc), line=line, field="actions"))
+        if found:
+            problems += found
+            continue
+        first_line[name] = line
+        rows.append(RealObjectRow(name, cloud, reading, tuple(dict.fromkeys(actions)),
+                                  record.get("material").lower(), line))
+    return rows, problems
+
+
+def _cloud_inside(text: str, root: Path) -> tuple[Path | None, str | None]:
+    """The cloud path of a row inside the data folder, or why it is not one."""
+    if not text:
+        return None, "the row names no cloud (a .ply file inside the data folder)"
+    relative = PurePosixPath(text.replace("\\", "/"))
+    if relative.is_absolute() or ".." in relative.parts:
+        return None, (f"{text!r}: give the cloud's path inside the data folder (like "
+                      f"real_clouds/bowl.ply), not an absolute path or one that leaves it")
+    path = Path(root, *relative.parts)
+    if not path.is_file():
+        return None, f"{text}: no such file in the data folder ({path})"
+    return path, None
