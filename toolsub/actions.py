@@ -60,6 +60,17 @@ class ActionTable:
         """
         return suitability_labels(materials, self.suits[self.check(action)])
 
+    def to_meta(self) -> dict:
+        """The table as JSON-ready values (a fitted classifier's manifest keeps its table)."""
+        return {"actions": list(self.actions), "materials": list(self.materials),
+                "suits": {a: sorted(self.suits[a]) for a in self.actions}}
+
+    @classmethod
+    def from_meta(cls, meta: dict) -> ActionTable:
+        """The table :meth:`to_meta` wrote."""
+        return cls(actions=tuple(meta["actions"]), materials=tuple(meta["materials"]),
+                   suits={a: frozenset(meta["suits"][a]) for a in meta["actions"]})
+
 
 def suitability_labels(materials: Iterable[str], suitable: Collection[str]) -> np.ndarray:
     """1 for each of ``materials`` in ``suitable``, else 0 (ints). For an action of a table use

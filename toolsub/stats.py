@@ -42,10 +42,17 @@ def rm_anova(frame: pd.DataFrame, value: str, subject: str, within: str) -> pd.D
 
 
 def tukey_hsd(frame: pd.DataFrame, value: str, group: str) -> pd.DataFrame:
-    """Tukey's honestly significant difference between every pair of groups (statsmodels)."""
+    """Tukey's honestly significant difference between every pair of groups (statsmodels).
+    Where the groups do not vary at all (every seed scoring 100 %, a small data set) the
+    statistic is undefined: its rows are NaN, without statsmodels' division warning."""
+    import warnings
+
     from statsmodels.stats.multicomp import pairwise_tukeyhsd
 
-    result = pairwise_tukeyhsd(frame[value].to_numpy(float), frame[group].astype(str).to_numpy())
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "invalid value encountered in divide", RuntimeWarning)
+        result = pairwise_tukeyhsd(frame[value].to_numpy(float),
+                                   frame[group].astype(str).to_numpy())
     table = pd.DataFrame(result.summary().data[1:], columns=result.summary().data[0])
     return table.rename(columns={"group1": "a", "group2": "b", "meandiff": "mean_b_minus_a",
                                  "p-adj": "p_adj"})

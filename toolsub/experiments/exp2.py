@@ -63,7 +63,8 @@ def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str 
             continue
         trained = dict(base)
         if "material" in method.configs:  # a network (the chemometric classifier has none)
-            config, schedule = network_config(method.config("material"), settings)
+            config, schedule = network_config(
+                material_cells.config_for_table(method.config("material")), settings)
             trained.update(config=config_to_dict(config), schedule=schedule)
         for seed in method.seeds(seeds):
             for fold in folds:

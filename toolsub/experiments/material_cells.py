@@ -92,6 +92,17 @@ def object_folds(objects, materials, k: int, seed: int) -> dict[str, int]:
     return folds
 
 
+def config_for_table(config):
+    """``config`` as the data set's action table needs it: a classifier's ``classes`` are the
+    table's materials (5 in the paper's table; a data set may bring others)."""
+    from dataclasses import replace
+
+    classes = len(datasets.action_table().materials)
+    if getattr(config, "classes", 1) > 1 and config.classes != classes:  # 1: a binary scorer
+        return replace(config, classes=classes)
+    return config
+
+
 def split(p: dict):
     """``(train, test)`` readings of a cell: test = the 58 readings held out by its fold."""
     pool = training_pool().readings

@@ -174,9 +174,12 @@ def build_simple(config, schedule: str, seed: int, action: str | None = None):
 
 
 def _multiclass(config, schedule: str, seed: int, action: str | None = None):
+    from toolsub import datasets
     from toolsub.models.simple import MulticlassScorer
 
-    return MulticlassScorer(action, config, schedule=schedule, random_state=seed)
+    # The data set's table: its materials are the classes, its actions what a fit scores.
+    return MulticlassScorer(action, config, schedule=schedule, random_state=seed,
+                            table=datasets.action_table())
 
 
 def _superquadric(config, schedule: str, seed: int, action: str | None = None, k: int = 5):

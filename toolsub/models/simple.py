@@ -144,10 +144,12 @@ class MulticlassScorer(MaterialClassifierMixin, _FeedForward):
 
     def _extra_meta(self) -> dict:
         return {"action_": self.action_, "materials": list(self.materials_),
-                "suits": self.suits_.tolist()}
+                "suits": self.suits_.tolist(), "table": self._table().to_meta()}
 
     def _restore(self, arrays, meta) -> None:
         super()._restore(arrays, meta)
         self.action_ = meta["action_"]
         self.materials_ = tuple(meta["materials"])
         self.suits_ = np.array(meta["suits"], dtype=bool)
+        if "table" in meta:   # the table it was fitted under: for_action retargets within it
+            self.table = ActionTable.from_meta(meta["table"])
