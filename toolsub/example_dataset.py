@@ -76,10 +76,11 @@ def write_example_dataset(root: str | os.PathLike, seed: int = 0) -> Path:
 
 
 def _cloud(rng: np.random.Generator, kind: str, from_above: bool = False) -> np.ndarray:
-    """A cloud of a kind of shape: its extents jittered by 10 %, points on its surface,
-    turned about the vertical axis; ``from_above``: only the half a camera above it sees."""
+    """A cloud of a kind of shape: its extents jittered by a quarter, points on its surface
+    with sensor noise, turned about the vertical axis; ``from_above``: only the half a camera
+    above it sees."""
     size, form, _ = KINDS[kind]
-    size = np.array(size) * rng.uniform(0.9, 1.1, 3)
+    size = np.array(size) * rng.uniform(0.75, 1.25, 3)
     if form == "ellipsoid":
         direction = rng.normal(size=(POINTS, 3))
         points = direction / np.linalg.norm(direction, axis=1, keepdims=True) * size / 2
@@ -88,6 +89,7 @@ def _cloud(rng: np.random.Generator, kind: str, from_above: bool = False) -> np.
         face = rng.integers(0, 3, POINTS)        # push each point onto one face of the box
         points[np.arange(POINTS), face] = np.sign(points[np.arange(POINTS), face]) * 0.5
         points *= size
+    points += rng.normal(0, 0.03, points.shape)
     angle = rng.uniform(0, 2 * np.pi)
     c, s = np.cos(angle), np.sin(angle)
     points = points @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T
@@ -121,8 +123,8 @@ def _spectrum(rng: np.random.Generator, material: str, offset: float) -> np.ndar
     x = (WAVELENGTHS - WAVELENGTHS[0]) / (WAVELENGTHS[-1] - WAVELENGTHS[0])
     curve = level + offset + slope * x
     for centre in bands:
-        curve -= 0.12 * np.exp(-0.5 * ((WAVELENGTHS - centre) / 40.0) ** 2)
-    return curve + rng.normal(0, 0.004, len(WAVELENGTHS))
+        curve -= 0.08 * np.exp(-0.5 * ((WAVELENGTHS - centre) / 40.0) ** 2)
+    return curve + rng.normal(0, 0.006, len(WAVELENGTHS))
 
 
 def _write_readings(root: Path, rng: np.random.Generator) -> dict[str, np.ndarray]:
@@ -131,7 +133,7 @@ def _write_readings(root: Path, rng: np.random.Generator) -> dict[str, np.ndarra
         for k in range(OBJECTS_PER_MATERIAL):
             obj = f"{material}_{k}"
             split = "test" if k < TEST_OBJECTS_PER_MATERIAL else "train"
-            offset = rng.normal(0, 0.03)     # each object its own brightness
+            offset = rng.normal(0, 0.04)     # each object its own brightness
             for r in range(READINGS_PER_OBJECT):
                 spectra[f"{obj}_r{r}"] = _spectrum(rng, material, offset)
                 lines.append(f"{obj}_r{r},{obj},{material},{split}")
@@ -144,7 +146,7 @@ def _write_real_objects(root: Path, rng: np.random.Generator,
     lines = ["name,cloud,reading,actions,material"]
     for name, kind, material in REAL_OBJECTS:
         _write_ply(root / "real_clouds" / f"{name}.ply", _cloud(rng, kind, from_above=True))
-        spectra[f"real_{name}"] = _spectrum(rng, material, rng.normal(0, 0.03))
+        spectra[f"real_{name}"] = _spectrum(rng, material, rng.normal(0, 0.04))
         action = KINDS[kind][2]     # what its shape suits; correct if its material does too
         correct = action if action is not None and material in SUITS[action] else ""
         lines.append(f"{name},real_clouds/{name}.ply,real_{name},{correct},{material}")

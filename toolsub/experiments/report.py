@@ -552,5 +552,14 @@ def main(argv=None) -> None:
                                      description="write the README results block and "
                                                  "docs/reproduction.md from results/")
     parser.add_argument("--root", default=".", help="the repository root (default: here)")
+    parser.add_argument("--out", type=Path,
+                        help="instead, write a results page of RESULTS (any data set: tables "
+                             "and figures, no paper numbers) to this markdown file")
     args = parser.parse_args(argv)
-    write_report(Settings.from_env().results, Path(args.root))
+    results = Settings.from_env().results
+    if args.out is not None:
+        from toolsub.experiments.results_page import write_results_page
+
+        print(f"wrote {write_results_page(results, args.out)}")
+        return
+    write_report(results, Path(args.root))
