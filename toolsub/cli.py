@@ -157,7 +157,9 @@ def _parser() -> argparse.ArgumentParser:
     rank.add_argument("inputs", nargs="+", type=Path, metavar="CLOUD_OR_DIR",
                       help="PLY files, or folders whose *.ply files are taken")
     rank.add_argument("--action", required=True, help="the action to substitute a tool for")
-    rank.add_argument("--spectra", type=Path, help="SCiO CSV export, one reading per candidate")
+    rank.add_argument("--spectra", type=Path, help="SCiO CSV export or a plain spectra table "
+                      "(reading,<nm>,...: docs/own-data.md), one reading per candidate, "
+                      "matched by name to the clouds' file stems")
     rank.add_argument("--models", default="published", help="'published' (the authors' "
                       "networks, from make data), 'toolsub' (the variant selected for real "
                       "objects, from make models) or a model-set folder from toolsub train")
@@ -176,10 +178,15 @@ def _parser() -> argparse.ArgumentParser:
         "--unsuitable folders (ESF cached on disk) and, with --spectra, the material network "
         "on the export's readings; add the action to the model set MODELS.")
     train.add_argument("--action", required=True, help="name of the action (new or known)")
-    train.add_argument("--suitable", nargs="+", type=Path, required=True, metavar="DIR",
+    train.add_argument("--suitable", nargs="+", type=Path, metavar="DIR",
                        help="clouds (folders or files) of tools that suit the action")
-    train.add_argument("--unsuitable", nargs="+", type=Path, required=True, metavar="DIR",
+    train.add_argument("--unsuitable", nargs="+", type=Path, metavar="DIR",
                        help="clouds of tools that do not")
+    train.add_argument("--data", type=Path, metavar="DIR",
+                       help="instead of --suitable, --unsuitable and --spectra: train from a "
+                       "data set of one's own (its shape_labels.csv training rows for the "
+                       "action, its material_labels.csv train readings, its actions.csv; "
+                       "docs/own-data.md)")
     train.add_argument("--spectra", type=Path, help="SCiO export with a Material column")
     train.add_argument("--materials", help="comma-separated materials that suit the action "
                        "(default: its row of the action table)")
@@ -289,11 +296,29 @@ def _model_files(spec: str) -> list[Path]:
 def _run_train(args) -> int:
     from toolsub.train import train_action
 
+    from toolsub import datasets
+    from toolsub.train import data_set_inputs
+
     materials = args.materials.split(",") if args.materials is not None else None
-    model = train_action(args.action, args.suitable, args.unsuitable, args.output,
-                         spectra=args.spectra, materials=materials, schedule=args.schedule,
-                         seed=args.seed, progress=sys.stderr.isatty(), estimate=args.estimate,
-                         **({"esf_draws": args.esf_draws} if args.esf_draws else {}))
+    options = dict(materials=materials, schedule=args.schedule, seed=args.seed,
+                   progress=sys.stderr.isatty(), estimate=args.estimate,
+                   **({"esf_draws": args.esf_draws} if args.esf_draws else {}))
+    if args.data is not None:
+        if args.suitable or args.unsuitable or args.spectra:
+            raise ToolsubError("--data takes the clouds and readings from the data set: give "
+                               "it without --suitable, --unsuitable and --spectra")
+        if not args.data.is_dir():
+            raise ToolsubError(f"--data {printable(str(args.data))}: no such folder")
+        with datasets.using_data_root(args.data):
+            suitable, unsuitable, more = data_set_inputs(args.action)
+            model = train_action(args.action, suitable, unsuitable, args.output, **more,
+                                 **options)
+    else:
+        if not args.suitable or not args.unsuitable:
+            raise ToolsubError("give --suitable and --unsuitable (folders of clouds), or "
+                               "--data DIR (a data set of one's own)")
+        model = train_action(args.action, args.suitable, args.unsuitable, args.output,
+                             spectra=args.spectra, **options)
     parts = " and ".join(m for m in ("shape", "material") if getattr(model, m) is not None)
     _out(f"trained {model.action!r} ({parts}); model set {printable(str(args.output))} now has "
          f"{', '.join(_load_models(str(args.output)).actions)}")

@@ -146,10 +146,11 @@ def _write_real_objects(root: Path, rng: np.random.Generator,
     lines = ["name,cloud,reading,actions,material"]
     for name, kind, material in REAL_OBJECTS:
         _write_ply(root / "real_clouds" / f"{name}.ply", _cloud(rng, kind, from_above=True))
-        spectra[f"real_{name}"] = _spectrum(rng, material, rng.normal(0, 0.04))
+        # Named as the cloud's file stem: `toolsub rank --spectra` matches them by name.
+        spectra[name] = _spectrum(rng, material, rng.normal(0, 0.04))
         action = KINDS[kind][2]     # what its shape suits; correct if its material does too
         correct = action if action is not None and material in SUITS[action] else ""
-        lines.append(f"{name},real_clouds/{name}.ply,real_{name},{correct},{material}")
+        lines.append(f"{name},real_clouds/{name}.ply,{name},{correct},{material}")
     (root / "real_objects.csv").write_text("\n".join(lines) + "\n")
 
 

@@ -73,10 +73,11 @@ class LoadedCandidates:
 
 def load_candidates(inputs: Sequence[str | os.PathLike], spectra: str | os.PathLike | None = None
                     ) -> LoadedCandidates:
-    """Read the clouds (and the SCiO export) into candidates named by file stem."""
+    """Read the clouds (and the readings: a SCiO export or a plain spectra table, matched by
+    name to the clouds' file stems) into candidates named by file stem."""
     from toolsub.features.esf import validate_cloud
     from toolsub.io.ply import read_points
-    from toolsub.io.scio import read_scio
+    from toolsub.io.readings import read_readings
 
     files = ply_files(inputs)
     seen: dict[str, Path] = {}
@@ -89,7 +90,7 @@ def load_candidates(inputs: Sequence[str | os.PathLike], spectra: str | os.PathL
     readings: dict[str, np.ndarray] = {}
     wavelengths = None
     if spectra is not None:
-        scans = read_scio(spectra)
+        scans = read_readings(spectra)   # a SCiO export or a plain spectra table
         wavelengths = scans.wavelengths
         for name, spectrum in zip(scans.objects, scans.spectra):
             if name in readings:

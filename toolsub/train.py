@@ -4,6 +4,8 @@
 >>> train_action("ladle", suitable=["clouds/good"], unsuitable=["clouds/bad"],
 ...              models="my_models")               # adds "ladle" to the model set my_models/
 >>> train_action("ladle", ..., spectra="scans.csv", materials=["metal", "wood"])
+>>> with datasets.using_data_root("mine"):             # a data set of one's own (--data)
+...     train_action("turn", *data_set_inputs("turn"), models="my_models")
 
 Shape: a dual network (the paper's SHAPE_DUAL) on the ESF of every cloud (cached on disk),
 one object per cloud, labelled by its folder. Material, when a SCiO export is given: a dual
@@ -73,6 +75,25 @@ class TrainingInputError(ToolsubError):
     def __init__(self, problems: list[tuple[str, str]], message: str):
         super().__init__(message)
         self.problems = problems
+
+
+def data_set_inputs(action: str) -> tuple[list[Path], list[Path], dict]:
+    """``(suitable clouds, unsuitable clouds, {"readings": ...})`` of ``action`` in the data
+    folder (``toolsub train --data DIR``): its training rows of ``shape_labels.csv`` (label 1,
+    label 0) and, where the data set labels readings of its own, its train readings
+    (``material_labels.csv``). Call it within :func:`toolsub.datasets.using_data_root`."""
+    from toolsub import datasets
+
+    if not (datasets.data_root() / datasets.SHAPE_LABELS).exists():
+        raise ToolsubError(f"--data {datasets.data_root()}: no {datasets.SHAPE_LABELS}; "
+                           f"--data trains from a data set of one's own clouds "
+                           f"(docs/own-data.md), else give --suitable and --unsuitable")
+    action = datasets.check_action(action)
+    rows = [r for r in datasets.shape_labels() if r.action == action and r.split == "train"]
+    suitable = [datasets.cloud_path(r.name) for r in rows if r.label == 1]
+    unsuitable = [datasets.cloud_path(r.name) for r in rows if r.label == 0]
+    readings = datasets.own_readings("train") if datasets.has_own_readings() else None
+    return suitable, unsuitable, {"readings": readings}
 
 
 def check_training_arguments(action: str, models: str | os.PathLike, schedule: str, seed: int,
@@ -195,9 +216,13 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                  spectra: str | os.PathLike | None = None,
                  materials: Sequence[str] | None = None, schedule: str = "fast",
                  seed: int = 0, esf_draws: int = DEFAULT_ESF_DRAWS,
-                 progress: bool = False, estimate: bool = True) -> ToolModel:
+                 progress: bool = False, estimate: bool = True,
+                 readings=None) -> ToolModel:
     """Fit and save the tool model of ``action``; returns it. The shape network trains on,
-    and later scores, ESF averaged over ``esf_draws`` seeded draws per cloud. With
+    and later scores, ESF averaged over ``esf_draws`` seeded draws per cloud. The material
+    network trains on the readings of ``spectra`` (a SCiO export with a Material column) or
+    on ``readings`` (:class:`~toolsub.io.scio.ScioReadings` with materials, on any wavelength
+    grid: a data set's own, :func:`data_set_inputs`). With
     ``estimate`` (the default), the shape model's ``training_data["estimate"]`` holds its
     cross-validated estimate (see :func:`with_estimate`).
 
@@ -206,7 +231,8 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     from toolsub.models import MATERIAL_DUAL, SHAPE_DUAL, DualScorer
 
     action, models = check_training_arguments(action, models, schedule, seed, esf_draws,
-                                              spectra, materials)
+                                              spectra if readings is None else readings,
+                                              materials)
     manifest = models / MANIFEST
     existing = ModelSet.load(models) if manifest.exists() or manifest.is_symlink() else \
         ModelSet(name=models.name)
@@ -216,8 +242,8 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                            f"cloud; got {len(good)} and {len(bad)}")
     check_clouds(good, bad)
     material_input = None
-    if spectra is not None:
-        material_input = _material_input(action, spectra, materials)
+    if spectra is not None or readings is not None:
+        material_input = _material_input(action, spectra, materials, readings)
     files = good + bad
     step = EsfStep(seed=0, draws=esf_draws)
     X = Features("esf", cached_esf(files, step, progress=progress))
@@ -242,17 +268,22 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     return model
 
 
-def _material_input(action, spectra, materials):
-    """The readings, their labels and the suitable materials, checked (before any ESF)."""
+def _material_input(action, spectra, materials, readings=None):
+    """The readings, their labels and the suitable materials, checked (before any ESF): a SCiO
+    export on the SCiO's grid, or given ``readings`` on their own grid."""
     from toolsub.io.scio import read_scio
 
     suits = suitable_materials_for(action, materials)
-    scans = read_scio(spectra)
-    step = DerivativeStep(SCIO_WAVELENGTHS)
-    step.check_grid(scans.wavelengths, f"{spectra}: the readings")
+    if readings is None:
+        scans = read_scio(spectra)
+        step = DerivativeStep(SCIO_WAVELENGTHS)
+        step.check_grid(scans.wavelengths, f"{spectra}: the readings")
+        source = spectra
+    else:
+        scans, step, source = readings, DerivativeStep(readings.wavelengths), "the readings"
     y = suitability_labels(scans.materials, suits)
     if y.sum() < 2 or (y == 0).sum() < 1:
-        raise ToolsubError(f"{spectra}: {int(y.sum())} readings of a suitable material "
+        raise ToolsubError(f"{source}: {int(y.sum())} readings of a suitable material "
                            f"({', '.join(sorted(suits))}) and {int((y == 0).sum())} of others; "
                            f"a material model needs at least 2 and 1")
     return scans, y, suits, step

@@ -20,11 +20,11 @@ from __future__ import annotations
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.experiments import shape_cells
+from toolsub.experiments import methods, shape_cells
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.fingerprint import ExperimentCode
-from toolsub.experiments.runner import (Cell, Stopwatch, run_experiment, run_grid, with_model,
-                                        write_frame, write_model_index)
+from toolsub.experiments.runner import (Cell, Sharing, Stopwatch, run_experiment, run_grid,
+                                        with_model, write_frame, write_model_index)
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.shape_features import FeaturePlan
 from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary,
@@ -45,7 +45,9 @@ def grid(settings: Settings, chosen, data: str, out, params_of: dict, code: str,
     released = datasets.published_dir() / "manifest.json"
     released_sha = sha256_file(released) if released.is_file() else None
     cells = []
-    for protocol in shape_cells.PROTOCOLS:
+    # The clean protocol first: where the paper protocol's fit is the same, the clean cell
+    # runs and serves both (PROTOCOL_SHARING).
+    for protocol in sorted(shape_cells.PROTOCOLS, key=lambda p: p != "clean"):
         for action in datasets.action_table().actions:
             train = datasets.shape_train(action, clean=protocol == "clean")
             test = datasets.shape_test(action)
@@ -77,6 +79,17 @@ def grid(settings: Settings, chosen, data: str, out, params_of: dict, code: str,
     return cells
 
 
+#: A trained method's paper-protocol cell fits what its clean cell fits wherever the two
+#: protocols' training tables are the same (every action whose released table holds no
+#: experiment-1 test object: all but ``hit`` in the authors' data): it does not run, the clean
+#: cell's rows and model serve it. Same numbers, half of experiment 1's fits. The released
+#: networks (loaded, not fitted) are left as they are.
+PROTOCOL_SHARING = Sharing(
+    key=lambda cell: None if methods.get(cell.method).released
+    else Sharing.params_key(cell, drop=("protocol",)),
+    relabel=lambda rows, cell: rows.assign(protocol=cell.params["protocol"]))
+
+
 def prepare_features(settings: Settings, chosen, data: str, out, code: str, watch: Stopwatch,
                      experiment: str = "exp1") -> tuple[dict, dict]:
     """Each distinct feature specification of ``chosen`` prepared once: ``(params per method,
@@ -105,8 +118,9 @@ def run_shape_methods(settings: Settings, chosen, out, code: str, stage: str,
     params_of, seconds = prepare_features(settings, chosen, data, out, code, watch, experiment)
     with watch("training and scoring"):
         cells = grid(settings, chosen, data, out, params_of, code, experiment)
-        frame = run_grid(cells, shape_cells.work, out / "cells", settings, stage=stage)
-        write_model_index(cells, out / "models")
+        frame = run_grid(cells, shape_cells.work, out / "cells", settings, stage=stage,
+                         sharing=PROTOCOL_SHARING)
+        write_model_index(cells, out / "models", frame.attrs.get("twins"))
     with watch("tables and statistics"):
         summary = write_tables(frame, out, seconds)
     configs = {m.name: config_to_dict(network_config(m.config("shape"), settings)[0])

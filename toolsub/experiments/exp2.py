@@ -24,8 +24,9 @@ from toolsub import datasets
 from toolsub.experiments import material_cells
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.fingerprint import ExperimentCode
-from toolsub.experiments.runner import (Cell, Stopwatch, run_experiment, run_grid, with_model,
-                                        write_frame, write_model_index)
+from toolsub.experiments import methods
+from toolsub.experiments.runner import (Cell, Sharing, Stopwatch, run_experiment, run_grid,
+                                        with_model, write_frame, write_model_index)
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary, correctness,
                                          write_statistics)
@@ -81,6 +82,22 @@ def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str 
     return cells
 
 
+def _suits_key(cell: Cell):
+    if methods.get(cell.method).released or "action" not in cell.params:
+        return None
+    suits = cell.params["table"][cell.params["action"]]
+    return Sharing.params_key(cell, drop=("action",), extra=suits)
+
+
+#: A network of one action fits what the network of another fits where the two actions'
+#: suitable materials are the same (the same labels on the same readings, the same seed and
+#: fold): flip, hit and rake share one fit in the paper's table, cut and scoop another. It
+#: runs once, for the first of them; the others get its rows (their action's name on them)
+#: and its model. Same numbers, half of experiment 2's fits.
+ACTION_SHARING = Sharing(key=_suits_key,
+                         relabel=lambda rows, cell: rows.assign(action=cell.params["action"]))
+
+
 def material_shares(scores: pd.DataFrame) -> pd.DataFrame:
     """Per method and action, the share of each material's readings predicted suitable (the
     method's decision: score >= 0.5, or the multi-class classifier's material), over seeds."""
@@ -98,8 +115,9 @@ def run_material_methods(settings: Settings, chosen, out, code: str, stage: str,
     watch = Stopwatch()
     with watch("training and scoring"):
         cells = grid(settings, chosen, data, out, code, experiment)
-        frame = run_grid(cells, material_cells.work, out / "cells", settings, stage=stage)
-        write_model_index(cells, out / "models")
+        frame = run_grid(cells, material_cells.work, out / "cells", settings, stage=stage,
+                         sharing=ACTION_SHARING)
+        write_model_index(cells, out / "models", frame.attrs.get("twins"))
     with watch("tables and statistics"):
         summary = write_tables(frame, out)
     seeds, folds = settings.material_plan(DEFAULT_MATERIAL_SEEDS)

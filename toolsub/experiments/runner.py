@@ -79,11 +79,47 @@ def with_model(cell: Cell, folder: Path, stem: str) -> Cell:
                 code=cell.code)
 
 
-def write_model_index(cells: Sequence[Cell], folder: Path) -> dict[str, str]:
+@dataclass(frozen=True)
+class Sharing:
+    """Cells of a grid that compute the same thing under different labels (the same fit
+    reported for two protocols, or for two actions whose labels are the same): ``key(cell)``
+    names what a cell computes (None: nothing it shares); of the cells of one key only the
+    first runs, and each other one's rows are ``relabel(rows of the first, cell)``."""
+
+    key: Callable[[Cell], object]
+    relabel: Callable[[pd.DataFrame, Cell], pd.DataFrame]
+
+    @staticmethod
+    def params_key(cell: Cell, drop: Sequence[str] = (), extra=None) -> str:
+        """What a cell computes, as text: its method and parameters without ``drop`` (the
+        labels it is reported under) and without where it saves its model, plus ``extra``."""
+        ignored = set(drop) | {"model", "model_stem", "outputs"}
+        return json.dumps({"experiment": cell.experiment, "method": cell.method, "extra": extra,
+                           "params": {k: v for k, v in cell.params.items() if k not in ignored}},
+                          sort_keys=True, default=str)
+
+    def twins(self, cells: Sequence[Cell]) -> dict[int, int]:
+        """``{index of a cell that does not run: index of the cell that runs for it}``."""
+        first, twins = {}, {}
+        for i, cell in enumerate(cells):
+            key = self.key(cell)
+            if key is None:
+                continue
+            if key in first:
+                twins[i] = first[key]
+            else:
+                first[key] = i
+        return twins
+
+
+def write_model_index(cells: Sequence[Cell], folder: Path,
+                      twins: dict[int, int] | None = None) -> dict[str, str]:
     """``folder/index.json``: for each model stem of this run, the file that holds it (what
-    experiment 3 reads)."""
-    index = {c.params["model_stem"]: Path(c.params["model"]).name
-             for c in cells if "model_stem" in c.params}
+    experiment 3 reads); the stem of a cell that shared another's fit (``twins``, from
+    :func:`run_grid`'s ``frame.attrs["twins"]``) names the other's file."""
+    twins = twins or {}
+    index = {c.params["model_stem"]: Path(cells[twins.get(i, i)].params["model"]).name
+             for i, c in enumerate(cells) if "model_stem" in c.params}
     write_json(index, Path(folder) / "index.json")
     return index
 
@@ -100,10 +136,36 @@ def read_model_index(folder: Path) -> dict[str, Path]:
 
 
 def run_grid(cells: Sequence[Cell], work: Callable[[Cell], pd.DataFrame], cache: Path,
-             settings: Settings, stage: str = "cells") -> pd.DataFrame:
+             settings: Settings, stage: str = "cells", sharing: Sharing | None = None
+             ) -> pd.DataFrame:
     """Results of every cell, concatenated in the order of ``cells`` (cached ones read back,
-    missing ones computed in parallel and cached as they finish)."""
-    cache = Path(cache)
+    missing ones computed in parallel and cached as they finish). With ``sharing``, a cell
+    that computes what an earlier one does is not run: its rows are the earlier one's,
+    relabelled (``frame.attrs["twins"]`` says which served which)."""
+    twins = sharing.twins(cells) if sharing is not None else {}
+    if twins:
+        print(f"{stage}: {len(twins)} cells share the fit of another (the same training data "
+              f"and seed)", flush=True)
+    cells, everything = [c for i, c in enumerate(cells) if i not in twins], cells
+    position = [i for i in range(len(everything)) if i not in twins]
+    ran, computed = _run_cells(cells, work, Path(cache), settings, stage)
+    parts = dict(zip(position, ran))
+    for i, first in twins.items():
+        parts[i] = sharing.relabel(parts[first], everything[i])
+    frame = pd.concat([parts[i] for i in range(len(everything))], ignore_index=True) \
+        if everything else pd.DataFrame()
+    # How much of the result this run computed (run.json reports it beside the seconds).
+    frame.attrs["cells"] = {"total": len(cells), "computed": computed,
+                            **({"shared": len(twins)} if twins else {})}
+    if twins:
+        frame.attrs["twins"] = twins
+    return frame
+
+
+def _run_cells(cells: Sequence[Cell], work, cache: Path, settings: Settings, stage: str
+               ) -> tuple[list[pd.DataFrame], int]:
+    """``(rows of each cell, how many were computed)``: cached ones read back, missing ones
+    computed in parallel and cached as they finish."""
     unversioned = [c.label for c in cells if not c.code]
     if unversioned:
         raise ToolsubError(f"{stage}: {len(unversioned)} cell(s) carry no code fingerprint "
@@ -136,11 +198,7 @@ def run_grid(cells: Sequence[Cell], work: Callable[[Cell], pd.DataFrame], cache:
         results[i] = frame
         print(f"  [{done}/{len(todo)}] {cells[i].label}  {time.perf_counter() - start:.0f} s",
               flush=True)
-    frame = pd.concat([results[i] for i in range(len(cells))], ignore_index=True) \
-        if cells else pd.DataFrame()
-    # How much of the result this run computed (run.json reports it beside the seconds).
-    frame.attrs["cells"] = {"total": len(cells), "computed": len(todo)}
-    return frame
+    return [results[i] for i in range(len(cells))], len(todo)
 
 
 #: The order in which networks take longest to fit, by their config's class.
