@@ -6,7 +6,8 @@ import pandas as pd
 import pytest
 
 from toolsub.errors import ToolsubError
-from toolsub.experiments.runner import Cell, run_grid, run_record, write_frame
+from toolsub.experiments.runner import (Cell, Sharing, read_model_index, run_grid, run_record,
+                                        with_model, write_frame, write_model_index)
 from toolsub.experiments.settings import Settings
 
 CALLS = []
@@ -35,6 +36,39 @@ def test_cells_are_cached_and_a_rerun_computes_nothing(tmp_path):
     # Another parameter is another cell.
     run_grid(cells(2, variant="b"), square, tmp_path, settings)
     assert CALLS == [0, 1]
+
+
+def test_cells_that_compute_the_same_run_once_and_keep_their_labels(tmp_path):
+    # Two "protocols" of the same x compute the same square: the first runs, the second is
+    # served its rows under its own label, in the order of the cells, and its model stem
+    # names the first one's file.
+    grid = [with_model(Cell("toy", "square", {"x": x, "label": label}, code="c0"),
+                       tmp_path / "models", f"sq-{label}-{x}")
+            for label in ("a", "b") for x in (2, 3)]
+    sharing = Sharing(key=lambda c: Sharing.params_key(c, drop=("label",)),
+                      relabel=lambda rows, c: rows.assign(label=c.params["label"]))
+    CALLS.clear()
+
+    def square_with_label(cell):
+        (tmp_path / "models").mkdir(exist_ok=True)
+        open(cell.params["model"], "w").close()
+        return square(cell).assign(label=cell.params["label"])
+
+    frame = run_grid(grid, square_with_label, tmp_path / "cache", Settings(jobs=1),
+                     sharing=sharing)
+    assert CALLS == [2, 3]
+    assert list(frame["label"]) == ["a", "a", "b", "b"] and list(frame["y"]) == [4, 9, 4, 9]
+    assert frame.attrs["cells"] == {"total": 2, "computed": 2, "shared": 2}
+    assert frame.attrs["twins"] == {2: 0, 3: 1}
+    write_model_index(grid, tmp_path / "models", frame.attrs["twins"])
+    index = read_model_index(tmp_path / "models")
+    assert index["sq-b-2"] == index["sq-a-2"] != index["sq-a-3"]
+    # Cells that differ in what they compute are not shared.
+    CALLS.clear()
+    other = run_grid([Cell("toy", "square", {"x": 5, "label": "a"}, code="c0"),
+                      Cell("toy", "square", {"x": 6, "label": "b"}, code="c0")],
+                     square, tmp_path / "cache", Settings(jobs=1), sharing=sharing)
+    assert CALLS == [5, 6] and "twins" not in other.attrs
 
 
 def test_an_interrupted_run_resumes(tmp_path):

@@ -1,0 +1,253 @@
+"""A data set of one's own for experiments 2 and 3, as a researcher brings it: the plain
+spectra table, the material labels, the real objects, the example data set, and the problems
+docs/own-data.md promises the check names."""
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from toolsub import datacheck, datasets
+from toolsub.cli import main
+from toolsub.errors import DataProblems, ToolsubError
+from toolsub.example_dataset import write_example_dataset
+from toolsub.experiments import exp3_sets
+from toolsub.experiments.material_cells import protocol_name
+from toolsub.experiments.settings import Settings
+from toolsub.io.readings import read_readings
+from toolsub.io.spectra_table import read_spectra_table
+from toolsub.own_tables import action_list
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def example(tmp_path_factory):
+    return write_example_dataset(tmp_path_factory.mktemp("own") / "mine")
+
+
+@pytest.fixture
+def mine(example, tmp_path):
+    """A copy of the example data set to spoil."""
+    return Path(shutil.copytree(example, tmp_path / "mine"))
+
+
+def problems_of(root, monkeypatch=None) -> list[str]:
+    return [str(p) for p in datacheck.check_data_folder(root).problems]
+
+
+# --- the example data set --------------------------------------------------------------------
+
+def test_the_example_is_the_same_for_the_same_seed_and_is_refused_over_files(example, tmp_path):
+    again = write_example_dataset(tmp_path / "again")
+    for path in example.rglob("*"):
+        if path.is_file():
+            assert (again / path.relative_to(example)).read_bytes() == path.read_bytes(), path
+    with pytest.raises(ToolsubError, match="not an empty folder"):
+        write_example_dataset(again)
+
+
+def test_the_example_is_ready_for_every_experiment_with_smaller_sets(example, monkeypatch):
+    monkeypatch.setenv("SETS", "3")
+    monkeypatch.setenv("SET_SIZE", "5")
+    report = datacheck.check_data_folder(example)
+    assert report.ok, report.text()
+    assert {p.name: p.status for p in report.parts} == {"exp1": "ready", "exp2": "ready",
+                                                        "exp3": "ready"}
+    text = report.text()
+    assert "spectra.csv: 85 readings, 81 bands, 900-1700 nm" in text
+    assert "material_labels.csv: 48 train readings of 16 objects" in text
+    assert "real_objects.csv: 13 objects; correct substitutes per action: turn 4, wipe 4" in text
+
+
+def test_the_paper_sets_need_more_objects_than_the_example_has(example):
+    messages = problems_of(example)
+    assert len(messages) == 2
+    assert all("6 sets of 10 need 6 correct and 9 others" in m for m in messages)
+    assert any("action turn: 4 correct and 9 other objects" in m for m in messages)
+
+
+def test_the_readings_are_read_as_experiment_2_splits_them(example):
+    with datasets.using_data_root(example):
+        assert datasets.has_own_readings() and protocol_name() == "declared-split"
+        train, test = datasets.material_training_set(), datasets.material_test()
+        real = datasets.real_objects()
+        assert train.source == "own" and len(train.readings) == 48
+        assert len(set(train.readings.objects)) == 16      # grouped by object in fits
+        assert len(test) == 24 and len(set(test.objects)) == 24   # one item per test reading
+        assert not set(train.readings.objects) & {o.rsplit("_r", 1)[0] for o in test.objects}
+        assert train.readings.spectra.shape == (48, 81)
+        assert real.esf is None and len(real.names) == 13
+        assert real.correct_for("turn") == ["steel_driver", "hex_key", "plastic_driver",
+                                            "nylon_rod"]
+        assert "foam_stick" not in real.correct_for("turn")       # the right shape, not material
+        assert not datasets.has_release()                          # new actions: no release
+
+
+def test_sets_of_a_chosen_size(example):
+    with datasets.using_data_root(example):
+        real = datasets.real_objects()
+        sets = exp3_sets.draw(real.names, real.actions, 0, n_sets=3, size=5)
+        assert len(sets) == 6 and all(len(s.members) == 5 for s in sets)
+        for s in sets:
+            assert s.correct in real.correct_for(s.action)
+            assert sum(m in real.correct_for(s.action) for m in s.members) == 1
+        assert exp3_sets.set_shortfalls(real.names, real.actions, 3, 5) == []
+        assert len(exp3_sets.set_shortfalls(real.names, real.actions, 5, 5)) == 2
+
+
+def test_sets_and_set_size_settings():
+    settings = Settings.from_env({"SETS": "3", "SET_SIZE": "5"})
+    assert settings.set_plan() == (3, 5)
+    assert Settings.from_env({}).set_plan() == (6, 10)
+    with pytest.raises(ToolsubError, match="SET_SIZE=1: too small"):
+        Settings.from_env({"SET_SIZE": "1"})
+
+
+# --- the plain spectra table -------------------------------------------------------------------
+
+def test_a_spectra_table_is_read_with_its_grid(tmp_path):
+    path = tmp_path / "spectra.csv"
+    path.write_text("# made here\nreading,900,905.5,911\na,0.1,0.2,0.3\nb,1,2,3\n")
+    table, problems = read_spectra_table(path)
+    assert problems == []
+    assert table.names == ["a", "b"] and table.lines == [3, 4]
+    assert table.wavelengths.tolist() == [900.0, 905.5, 911.0]
+    assert table.spectra.tolist() == [[0.1, 0.2, 0.3], [1.0, 2.0, 3.0]]
+    scans = read_readings(path)      # what toolsub rank --spectra reads
+    assert scans.objects == ["a", "b"] and scans.spectra.shape == (2, 3)
+
+
+@pytest.mark.parametrize("text, where, what", [
+    ("name,900,910\na,1,2\n", "line 1", "the first column must be 'reading'"),
+    ("reading,900,nm\na,1,2\n", "line 1", "these are not numbers: 'nm'"),
+    ("reading,910,900\na,1,2\n", "line 1", "must increase from column to column (910 nm, then 900"),
+    ("reading,900\na,1\n", "line 1", "at least two wavelengths"),
+    ("reading,900,910\na,1\n", "line 2", "the row has 2 columns, the header 3"),
+    ("reading,900,910\na,1,nan\n", "line 2", "not finite numbers (910 nm: 'nan')"),
+    ("reading,900,910\na,1,x\nb,1,1e999\n", "line 3", "(910 nm: '1e999')"),
+    ("reading,900,910\na,1,2\na,3,4\n", "line 3", "reading a is here twice (also line 2)"),
+    ("reading,900,910\n,1,2\n", "line 2, field 'reading'", "the reading has no name"),
+])
+def test_every_problem_of_a_spectra_table_names_its_line(tmp_path, text, where, what):
+    path = tmp_path / "spectra.csv"
+    path.write_text(text)
+    _, problems = read_spectra_table(path)
+    assert any(f"{path}, {where}: " in str(p) and what in str(p) for p in problems), \
+        [str(p) for p in problems]
+
+
+def test_action_lists_in_any_of_the_usual_spellings():
+    assert action_list("scoop hit") == action_list("scoop;hit") == \
+        action_list("[scoop, hit]") == ["scoop", "hit"]
+    assert action_list("") == []
+
+
+# --- the problems docs/own-data.md promises ------------------------------------------------------
+
+def edit(path: Path, line: int, change):
+    lines = path.read_text().splitlines()
+    lines[line - 1] = change(lines[line - 1])
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_every_problem_of_the_docs_is_found_at_once(mine):
+    spectra, labels, real = (mine / n for n in ("spectra.csv", "material_labels.csv",
+                                                "real_objects.csv"))
+    edit(spectra, 14, lambda row: ",".join(row.split(",")[:13] + ["nan"] +
+                                           row.split(",")[14:]))
+    edit(labels, 9, lambda row: row.replace(",metal,", ",steel,"))
+    # plastic_4's first reading is train; its last made test.
+    plastic_4 = [i for i, r in enumerate(labels.read_text().splitlines(), start=1)
+                 if r.startswith("plastic_4_")]
+    edit(labels, plastic_4[-1], lambda row: row.replace(",train", ",test"))
+    edit(real, 6, lambda row: row.replace("cloth_pad.ply", "mug.ply"))
+    messages = problems_of(mine)
+    expected = [
+        (f"{spectra}, line 14", "cells that are not finite numbers (1020 nm: 'nan')"),
+        (f"{labels}, line 9, field 'material'", "material 'steel' is not in the action table"),
+        (f"{labels}, line {plastic_4[-1]}, field 'split'",
+         f"object plastic_4 has train readings (line {plastic_4[0]}) and test readings"),
+        (f"{real}, line 6, field 'cloud'", "real_clouds/mug.ply: no such file"),
+        (f"{real}", "action wipe: 3 correct and 9 other objects"),
+    ]
+    for where, what in expected:
+        assert any(m.startswith(where + ": ") and what in m for m in messages), (where, messages)
+    # The docs' example lines are the same messages (the folder named "mine").
+    docs = (ROOT / "docs" / "own-data.md").read_text()
+    for _, what in expected[:4]:
+        assert what.split(" (line")[0] in docs
+
+
+def test_a_real_object_is_held_out_and_its_cloud_inside_the_folder(mine):
+    real = mine / "real_objects.csv"
+    edit(real, 2, lambda row: row.replace(",steel_driver,turn", ",metal_3_r0,turn"))
+    edit(real, 3, lambda row: row.replace("real_clouds/hex_key.ply", "../hex_key.ply"))
+    edit(real, 4, lambda row: row.replace(",turn,", ",screw,"))
+    messages = problems_of(mine)
+    assert any("line 2, field 'reading'" in m and "metal_3_r0 is a training reading" in m
+               for m in messages)
+    assert any("line 3, field 'cloud'" in m and "not an absolute path or one that leaves it" in m
+               for m in messages)
+    assert any("line 4, field 'actions'" in m and "unknown action 'screw'" in m
+               for m in messages)
+
+
+def test_the_experiments_refuse_a_spoiled_data_set_with_every_problem(mine, monkeypatch):
+    edit(mine / "material_labels.csv", 3, lambda row: row.replace(",test", ",tset"))
+    edit(mine / "material_labels.csv", 4, lambda row: "nowhere," + row.split(",", 1)[1])
+    with datasets.using_data_root(mine):
+        with pytest.raises(DataProblems) as caught:
+            datacheck.require("exp2")
+    text = [str(e) for e in caught.value.errors]
+    assert len(text) == 2
+    assert "split must be train or test, not 'tset'" in text[0]
+    assert "reading nowhere is not in spectra.csv" in text[1]
+
+
+def test_the_command_line_check_exits_2_and_names_the_fix(mine, capsys):
+    assert main(["data", "check", str(mine)]) == 2
+    out = capsys.readouterr().out
+    assert "set SETS and SET_SIZE lower" in out and "2 problems found" in out
+
+
+def test_train_from_a_data_set_refuses_a_folder_without_labels(tmp_path, capsys):
+    assert main(["train", "--data", str(tmp_path), "--action", "turn", "-o",
+                 str(tmp_path / "m")]) == 2
+    assert "no shape_labels.csv" in capsys.readouterr().err
+    assert main(["train", "--action", "turn", "-o", str(tmp_path / "m")]) == 2
+    assert "give --suitable and --unsuitable" in capsys.readouterr().err
+
+
+# --- end to end ----------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_the_walkthrough_of_own_data_runs_as_written(tmp_path):
+    text = (ROOT / "docs" / "own-data.md").read_text()
+    block = re.search(r"<!-- walkthrough -->\s*```sh\n(.*?)```", text, re.S).group(1)
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("TOOLSUB_DATA_DIR", "RESULTS", "SEEDS", "SETS", "SET_SIZE", "QUICK")}
+    env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env['PATH']}"
+    out = subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:] + out.stdout[-3000:]
+    assert "no problems found" in out.stdout
+    assert "left out: the released networks (published)" in out.stdout
+    results = tmp_path / "mine-results"
+    page = (results / "report.md").read_text()
+    assert "| method | protocol | turn | wipe |" in page
+    for name in ("exp1", "exp2", "exp3"):
+        assert (results / f"report_{name}.png").stat().st_size > 1000
+    summary = (results / "exp2" / "summary.csv").read_text()
+    assert "declared-split,multiclass,turn" in summary
+    sets = (results / "exp3" / "sets.csv").read_text().splitlines()
+    assert len(sets) - 1 == 21 * 2 * 3 * 5        # 21 draws x 2 actions x 3 sets x 5 objects
+    ranked = re.findall(r"^\s+\d+\s+(\S+)", out.stdout.split("rank  object")[-1], re.M)
+    assert len(ranked) == 5
+    # The ranking of turn puts the metal and plastic rods first.
+    assert set(ranked[:2]) <= {"steel_driver", "hex_key", "plastic_driver", "nylon_rod"}
