@@ -131,7 +131,8 @@ def test_a_spectra_table_is_read_with_its_grid(tmp_path):
     ("reading,900,910\na,1\n", "line 2", "the row has 2 columns, the header 3"),
     ("reading,900,910\na,1,nan\n", "line 2", "not finite numbers (910 nm: 'nan')"),
     ("reading,900,910\na,1,x\nb,1,1e999\n", "line 3", "(910 nm: '1e999')"),
-    ("reading,900,910\na,1,2\na,3,4\n", "line 3", "reading a is here twice (also line 2)"),
+    ("reading,900,910\na,1,2\na,3,4\n", "line 3, field 'reading'",
+     "reading a is here twice (also line 2)"),
     ("reading,900,910\n,1,2\n", "line 2, field 'reading'", "the reading has no name"),
 ])
 def test_every_problem_of_a_spectra_table_names_its_line(tmp_path, text, where, what):
@@ -231,7 +232,8 @@ def test_the_walkthrough_of_own_data_runs_as_written(tmp_path):
     text = (ROOT / "docs" / "own-data.md").read_text()
     block = re.search(r"<!-- walkthrough -->\s*```sh\n(.*?)```", text, re.S).group(1)
     env = {k: v for k, v in os.environ.items()
-           if k not in ("TOOLSUB_DATA_DIR", "RESULTS", "SEEDS", "SETS", "SET_SIZE", "QUICK")}
+           if k not in ("TOOLSUB_DATA_DIR", "RESULTS", "SEEDS", "MATERIAL_SEEDS", "SETS",
+                        "SET_SIZE", "QUICK")}
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env['PATH']}"
     out = subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=900)

@@ -198,7 +198,7 @@ def _check_materials(part: PartReport) -> None:
 def _check_own_readings(part: PartReport) -> None:
     """A data set's own readings: the spectra table and the labels table, line by line."""
     _spectra(part)
-    labels = _collect(part, lambda: _rows_or_problems(datasets.read_own_material_labels()))
+    labels = _rows_and_problems(part, datasets.read_own_material_labels)
     if labels is None:
         return
     for split in ("train", "test"):
@@ -248,7 +248,7 @@ def _check_own_real_objects(part: PartReport) -> None:
 
     path = datasets.data_root() / datasets.REAL_OBJECTS
     _spectra(part)
-    rows = _collect(part, lambda: _rows_or_problems(datasets.read_own_real_objects()))
+    rows = _rows_and_problems(part, datasets.read_own_real_objects)
     if rows is None:
         return
     ok = sum(_cloud_fits(part, row.cloud) for row in rows)
@@ -262,10 +262,14 @@ def _check_own_real_objects(part: PartReport) -> None:
     part.found.append(f"clouds: {ok} of {len(rows)} read and fit for features")
 
 
-def _rows_or_problems(result):
+def _rows_and_problems(part: PartReport, read):
+    """The rows ``read()`` found right, its problems recorded (None if the file could not be
+    read at all): what follows checks the rows that are right, so every problem shows."""
+    result = _collect(part, read)
+    if result is None:
+        return None
     rows, problems = result
-    if problems:
-        raise DataProblems(problems)
+    part.problems += problems
     return rows
 
 
