@@ -70,6 +70,26 @@ def set_metrics(scores, correct: int, ks: Sequence[int] = (1, 5)) -> dict[str, f
     return out
 
 
+def set_metrics_of_sets(scores, correct, ks: Sequence[int] = (1, 5)) -> dict[str, np.ndarray]:
+    """:func:`set_metrics` of many sets of one size at once: ``scores`` ``(sets, size)``,
+    ``correct`` the position of each set's correct candidate; each metric an array over the
+    sets, equal to :func:`set_metrics` of each row (the same counts and formulas)."""
+    scores = np.asarray(scores, dtype=float)
+    correct = np.asarray(correct, dtype=np.int64)
+    if scores.ndim != 2 or correct.shape != (len(scores),):
+        raise ValueError(f"scores {scores.shape} must be (sets, size), correct one per set")
+    if len(scores) and not ((0 <= correct) & (correct < scores.shape[1])).all():
+        raise IndexError(f"a correct index outside a set of {scores.shape[1]}")
+    if np.isnan(scores).any():
+        raise ValueError("scores hold NaN")
+    target = scores[np.arange(len(scores)), correct][:, None]
+    higher = (scores > target).sum(axis=1)
+    tied = (scores == target).sum(axis=1) - 1      # the correct candidate itself is not tied
+    out = {"rank": 1.0 + higher + tied / 2.0}
+    out.update({f"hit@{k}": np.clip((k - higher) / (tied + 1), 0.0, 1.0) for k in ks})
+    return out
+
+
 @dataclass(frozen=True)
 class SubstitutionSet:
     """One experiment-3 set: ``members`` (object names, shuffled) of which ``correct`` is the

@@ -25,7 +25,7 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.io.text import read_commented_frame
-from toolsub.metrics import SubstitutionSet, draw_sets, set_metrics
+from toolsub.metrics import SubstitutionSet, draw_sets, set_metrics_of_sets
 
 #: The paper's conditions (its Table I, its statistics).
 PAPER_CONDITIONS = ("combined", "shape", "material", "random")
@@ -93,24 +93,48 @@ def evaluate_sets(sets: list[SubstitutionSet], index: int, object_scores: pd.Dat
     """Metrics of every set under every condition, for each (features, method, seed) of
     ``object_scores`` (columns features, method, seed, action, item, and the column of each
     condition of :data:`CONDITION_COLUMNS` that is there; ``score`` is the tool model's
-    combined score)."""
-    rows = []
+    combined score).
+
+    Each metric is :func:`toolsub.metrics.set_metrics` of a set, computed for every set of a
+    source at once (the same counts and formulas, so the same numbers), in the order of the
+    rows: source, then set, then condition."""
     conditions = [c for c, column in CONDITION_COLUMNS.items()
                   if column is None or column in object_scores.columns]
+    actions = datasets.action_table().actions
+    correct = np.array([s.correct_position for s in sets])
+    size = max((len(s.members) for s in sets), default=0)
+    if any(len(s.members) != size for s in sets):
+        raise ValueError("the sets of one draw must have one size")
+    drawn_of: dict[int, np.ndarray] = {}
+
+    def drawn(seed: int) -> np.ndarray:
+        # The random condition's scores: one generator per set, as many as the set's members
+        # (the same for every source of a seed).
+        if seed not in drawn_of:
+            drawn_of[seed] = np.array([
+                np.random.default_rng([SETS_SEED, index, actions.index(s.action), s.index,
+                                       seed]).uniform(size=size) for s in sets]).reshape(
+                len(sets), size)
+        return drawn_of[seed]
+
+    frames = []
     for (features, method, seed), part in object_scores.groupby(["features", "method", "seed"]):
         where = {key: i for i, key in enumerate(zip(part["action"], part["item"]))}
-        values = {c: part[CONDITION_COLUMNS[c]].to_numpy(float) for c in conditions
-                  if CONDITION_COLUMNS[c] is not None}
-        for s in sets:
-            picked = [where[(s.action, m)] for m in s.members]
-            rng = np.random.default_rng([SETS_SEED, index, datasets.action_table().actions.index(s.action), s.index,
-                                         int(seed)])
-            drawn = rng.uniform(size=len(s.members))
-            for condition in conditions:
-                scores = drawn if CONDITION_COLUMNS[condition] is None else \
-                    values[condition][picked]
-                rows.append({"draw": index, "features": features, "method": method,
-                             "seed": int(seed), "action": s.action, "set": s.index,
-                             "correct": s.correct, "condition": condition,
-                             **set_metrics(scores, s.correct_position)})
-    return pd.DataFrame(rows)
+        picked = np.array([[where[(s.action, m)] for m in s.members] for s in sets],
+                          dtype=np.int64).reshape(len(sets), size)
+        columns = {}
+        for condition in conditions:
+            column = CONDITION_COLUMNS[condition]
+            scores = drawn(int(seed)) if column is None else \
+                part[column].to_numpy(float)[picked]
+            columns[condition] = set_metrics_of_sets(scores, correct)
+        n = len(sets)
+        frames.append(pd.DataFrame({
+            "draw": index, "features": features, "method": method, "seed": int(seed),
+            "action": np.repeat([s.action for s in sets], len(conditions)),
+            "set": np.repeat([s.index for s in sets], len(conditions)),
+            "correct": np.repeat([s.correct for s in sets], len(conditions)),
+            "condition": np.tile(conditions, n),
+            **{metric: np.stack([columns[c][metric] for c in conditions], axis=1).ravel()
+               for metric in ("rank", "hit@1", "hit@5")}}))
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
