@@ -182,7 +182,8 @@ def main(settings: Settings | None = None, argv=None) -> None:
                                     extra=fusion_columns(platt, materials_of))
         write_frame(scores, out / "scores.csv")
     with watch("sets and metrics"):
-        frames, metrics, sets_source = exp3.set_metrics_of(real, scores, draws)
+        frames, metrics, sets_source = exp3.set_metrics_of(real, scores, draws,
+                                                            settings.set_plan())
         write_frame(pd.concat(frames, ignore_index=True), out / "sets.csv")
         write_frame(metrics, out / "set_metrics.csv")
         write_frame(exp3.table_one(metrics), out / "summary.csv")
