@@ -107,7 +107,7 @@ def test_a_second_run_computes_no_cell(quick_results):
     run = json.loads((results / "exp1" / "run.json").read_text())
     # QUICK: the networks on the clean protocol (6 + 6), the released ones on both (12), the
     # superquadric vote on both, its paper cells sharing the clean fits but hit's (7 + 5).
-    assert run["cells"] == {"total": 31, "computed": 0, "shared": 5}
+    assert run["cells"] == {"total": 36, "computed": 0, "shared": 5}
     assert (results / "exp1" / "scores.csv").read_bytes() == before
 
 

@@ -199,6 +199,53 @@ def test_a_real_object_is_held_out_and_its_cloud_inside_the_folder(mine):
                for m in messages)
 
 
+def test_copies_links_and_too_few_readings_are_refused(mine, tmp_path):
+    spectra, labels, real = (mine / n for n in ("spectra.csv", "material_labels.csv",
+                                                "real_objects.csv"))
+    rows = spectra.read_text().splitlines()
+    names = [r.split(",")[0] for r in rows]
+    # A test reading that is a training reading's spectrum under another name.
+    copy = rows[names.index("metal_2_r0")].split(",")
+    rows[names.index("metal_0_r0")] = ",".join(["metal_0_r0"] + copy[1:])
+    # A real object whose reading is a training reading's spectrum.
+    rows[names.index("hex_key")] = ",".join(["hex_key"] + copy[1:])
+    spectra.write_text("\n".join(rows) + "\n")
+    outside = tmp_path / "elsewhere.ply"
+    shutil.copy(mine / "real_clouds" / "nylon_rod.ply", outside)
+    (mine / "real_clouds" / "nylon_rod.ply").unlink()
+    (mine / "real_clouds" / "nylon_rod.ply").symlink_to(outside)
+    edit(real, 7, lambda row: row.replace("lens_cloth.ply", "cloth_pad.ply"))   # a shared cloud
+    # No training reading of sponge: wipe keeps microfibre only, 2 objects x 3 readings.
+    kept = [r for r in labels.read_text().splitlines()
+            if not (r.startswith("sponge_") and r.endswith(",train"))]
+    labels.write_text("\n".join(kept) + "\n")
+    messages = problems_of(mine)
+    assert any("field 'reading'" in m and "test reading metal_0_r0 has the spectrum of "
+               "training reading metal_2_r0" in m for m in messages), messages
+    assert any("line 3, field 'reading'" in m and "(or has the spectrum of) a training reading"
+               in m for m in messages), messages
+    assert any("line 5, field 'cloud'" in m and "a link to a file outside the data folder" in m
+               for m in messages), messages
+    assert any("line 7, field 'cloud'" in m and "the cloud of object cloth_pad (line 6) too" in m
+               for m in messages), messages
+    # 12 train readings of microfibre (4 objects x 3): enough; the check counts per action.
+    assert not any("its material network needs" in m for m in messages)
+    kept = [r for r in labels.read_text().splitlines()
+            if not (r.startswith("microfibre_") and r.endswith(",train"))]
+    labels.write_text("\n".join(kept) + "\n")
+    messages = problems_of(mine)
+    assert any("action wipe: 0 train readings of a suitable material (microfibre, sponge) and "
+               "24 of others; its material network needs 2 and 1" in m for m in messages)
+
+
+def test_a_stray_carriage_return_in_a_labels_table_is_named(mine):
+    labels = mine / "material_labels.csv"
+    text = labels.read_text().replace("metal_1_r0,", "metal_1\r_r0,", 1)
+    labels.write_text("# a comment line first\n" + text)
+    messages = problems_of(mine)
+    assert any(f"{labels}, line 6: a stray carriage return" in m for m in messages), messages
+
+
 def test_the_experiments_refuse_a_spoiled_data_set_with_every_problem(mine, monkeypatch):
     edit(mine / "material_labels.csv", 3, lambda row: row.replace(",test", ",tset"))
     edit(mine / "material_labels.csv", 4, lambda row: "nowhere," + row.split(",", 1)[1])

@@ -58,7 +58,7 @@ def test_cells_that_compute_the_same_run_once_and_keep_their_labels(tmp_path):
                      sharing=sharing)
     assert CALLS == [2, 3]
     assert list(frame["label"]) == ["a", "a", "b", "b"] and list(frame["y"]) == [4, 9, 4, 9]
-    assert frame.attrs["cells"] == {"total": 2, "computed": 2, "shared": 2}
+    assert frame.attrs["cells"] == {"total": 4, "computed": 2, "shared": 2}
     assert frame.attrs["twins"] == {2: 0, 3: 1}
     write_model_index(grid, tmp_path / "models", frame.attrs["twins"])
     index = read_model_index(tmp_path / "models")

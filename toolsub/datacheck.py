@@ -229,7 +229,7 @@ def _training_readings():
 
 
 def _check_real_objects(part: PartReport) -> None:
-    if (datasets.data_root() / datasets.REAL_OBJECTS).exists():
+    if datasets.has_own_real_objects():
         return _check_own_real_objects(part)
     real = _collect(part, datasets.real_objects, missing_ok=True)
     if real is not None:
@@ -247,7 +247,19 @@ def _check_own_real_objects(part: PartReport) -> None:
     from toolsub.experiments.settings import Settings
 
     path = datasets.data_root() / datasets.REAL_OBJECTS
-    _spectra(part)
+    spectra = _spectra(part)
+    if spectra is not None and not datasets.has_own_readings():
+        # Scored by material networks trained on the authors' SCiO readings: their grid.
+        from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, FeatureKindError
+
+        try:
+            DerivativeStep(SCIO_WAVELENGTHS).check_grid(spectra.wavelengths,
+                                                        "the readings of spectra.csv")
+        except FeatureKindError as exc:
+            part.problems.append(DataFormatError(
+                datasets.data_root() / datasets.SPECTRA_TABLE,
+                f"{exc}: without readings of its own (material_labels.csv) the material "
+                f"networks are trained on the authors' SCiO readings"))
     rows = _rows_and_problems(part, datasets.read_own_real_objects)
     if rows is None:
         return

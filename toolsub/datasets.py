@@ -402,6 +402,11 @@ def has_own_readings() -> bool:
     return (data_root() / MATERIAL_LABELS).exists()
 
 
+def has_own_real_objects() -> bool:
+    """Whether the data set brings real objects of its own (``real_objects.csv``)."""
+    return (data_root() / REAL_OBJECTS).exists()
+
+
 def own_spectra():
     """The data set's ``spectra.csv`` as a :class:`~toolsub.io.spectra_table.SpectraTable`
     (every problem of the file at once in a :class:`~toolsub.errors.DataProblems`)."""
@@ -412,13 +417,22 @@ def own_spectra():
 
 
 def read_own_spectra():
-    """``(table, problems)`` of the data set's ``spectra.csv`` (read once per modification)."""
+    """``(table, problems)`` of the data set's ``spectra.csv`` (read once per modification;
+    no table, and the problem that says so, when the file is missing)."""
     path = data_root() / SPECTRA_TABLE
     if not path.exists():
-        raise MissingDataError(f"{path} is missing: {MATERIAL_LABELS} and {REAL_OBJECTS} name "
-                               f"readings of it; write it (a row per reading: reading,<nm>,"
-                               f"<nm>,...; docs/own-data.md)")
+        return None, [DataFormatError(path, f"missing: {MATERIAL_LABELS} and {REAL_OBJECTS} "
+                                            f"name readings of it; write it (a row per reading: "
+                                            f"reading,<nm>,<nm>,...; docs/own-data.md)")]
     return _spectra_table(str(path), path.stat().st_mtime_ns)
+
+
+def _with_spectra(rows, problems):
+    """``rows``, or a DataProblems of the spectra table's problems and ``problems``."""
+    spectra_problems = read_own_spectra()[1]
+    if spectra_problems or problems:
+        raise DataProblems(spectra_problems + problems)
+    return rows
 
 
 @lru_cache(maxsize=4)
@@ -431,11 +445,7 @@ def _spectra_table(path: str, stamp: int):
 def material_labels():
     """The rows of the data set's ``material_labels.csv``, checked against ``spectra.csv`` and
     the action table (a DataProblems lists every problem of both files)."""
-    spectra_problems = read_own_spectra()[1]
-    labels, problems = read_own_material_labels()
-    if spectra_problems or problems:
-        raise DataProblems(spectra_problems + problems)
-    return labels
+    return _with_spectra(*read_own_material_labels())
 
 
 def read_own_material_labels():
@@ -453,10 +463,9 @@ def own_readings(split: str) -> ScioReadings:
     (grouped in fits), the reading itself for a test reading (one scored item each)."""
     rows = [r for r in material_labels() if r.split == split]
     spectra = own_spectra()
-    where = spectra.index()
     return ScioReadings(objects=[r.object if split == "train" else r.reading for r in rows],
                         materials=[r.material for r in rows],
-                        spectra=spectra.spectra[[where[r.reading] for r in rows]],
+                        spectra=spectra.rows([r.reading for r in rows]),
                         wavelengths=spectra.wavelengths)
 
 
@@ -558,7 +567,7 @@ def real_objects() -> RealObjects:
     """The real objects of experiment 3: the data set's own (``real_objects.csv``; no ESF
     rows, toolsub computes the clouds' features), else the authors' 30 with their ground
     truth, spectra, ESF rows and cloud paths."""
-    if (data_root() / REAL_OBJECTS).exists():
+    if has_own_real_objects():
         return own_real_objects()
     truth = read_scio(
         data_file("real_world_point_clouds/ICRA_2020_materials_test_ground_truth.csv"))
@@ -598,15 +607,11 @@ def read_own_real_objects():
 
 def own_real_objects() -> RealObjects:
     """The data set's own real objects (``real_objects.csv``, readings in ``spectra.csv``)."""
-    spectra_problems = read_own_spectra()[1]
-    rows, problems = read_own_real_objects()
-    if spectra_problems or problems:
-        raise DataProblems(spectra_problems + problems)
+    rows = _with_spectra(*read_own_real_objects())
     spectra = own_spectra()
-    where = spectra.index()
     return RealObjects(names=[r.name for r in rows], materials=[r.material for r in rows],
                        actions=[r.actions for r in rows],
-                       spectra=spectra.spectra[[where[r.reading] for r in rows]],
+                       spectra=spectra.rows([r.reading for r in rows]),
                        wavelengths=spectra.wavelengths, esf=None,
                        cloud_paths=[r.cloud for r in rows])
 
@@ -638,9 +643,13 @@ def published_dir() -> Path:
     return data_root() / "published"
 
 
-def has_release() -> bool:
+def has_release(readings: bool = False) -> bool:
     """Whether the released networks apply to this data set: ``published/`` is there (``make
-    data``) and every action of the data set is one of the paper's (the networks it holds)."""
+    data``) and every action of the data set is one of the paper's (the networks it holds);
+    with ``readings`` (experiments 2 and 3), also that its readings are the SCiO's of the
+    authors' layout, not readings of its own on another grid."""
+    if readings and (has_own_readings() or has_own_real_objects()):
+        return False
     return (published_dir() / "manifest.json").is_file() and \
         set(action_table().actions) <= set(default_table().actions)
 

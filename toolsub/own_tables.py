@@ -32,6 +32,9 @@ from toolsub.io.records import read_records
 from toolsub.io.spectra_table import SpectraTable
 
 READING_SPLITS = ("train", "test")
+#: Training readings a material network of an action needs: of a suitable material, and of
+#: others (``toolsub train`` asks the same).
+MIN_SUITABLE_READINGS, MIN_OTHER_READINGS = 2, 1
 
 
 @dataclass(frozen=True)
@@ -106,7 +109,50 @@ def read_material_labels(path: Path, spectra: SpectraTable | None, table: Action
             problems.append(DataFormatError(path, f"no {split} readings: experiment 2 trains "
                                                   f"on the train readings and tests on the "
                                                   f"test readings"))
+    train = [r for r in rows if r.split == "train"]
+    if train:
+        problems += [DataFormatError(path, line) for line in
+                     reading_shortfalls([r.material for r in train], table)]
+    if spectra is not None:
+        problems += _copied_readings(path, rows, spectra)
     return rows, problems
+
+
+def reading_shortfalls(materials, table: ActionTable) -> list[str]:
+    """Per action whose training readings (of ``materials``) are too few for its material
+    network, a line saying what it has and needs."""
+    out = []
+    for action in table.actions:
+        suitable = sum(m in table.suits[action] for m in materials)
+        other = len(materials) - suitable
+        if suitable < MIN_SUITABLE_READINGS or other < MIN_OTHER_READINGS:
+            out.append(f"action {action}: {suitable} train readings of a suitable material "
+                       f"({', '.join(sorted(table.suits[action])) or 'none'}) and {other} of "
+                       f"others; its material network needs {MIN_SUITABLE_READINGS} and "
+                       f"{MIN_OTHER_READINGS}")
+    return out
+
+
+def _copied_readings(path: Path, rows: list[MaterialLabel], spectra: SpectraTable
+                     ) -> list[DataFormatError]:
+    """A test reading whose spectrum is byte for byte a training reading's (a copy under
+    another name would test on what was trained on)."""
+    where = spectra.index()
+    trained = {}
+    for r in rows:
+        if r.split == "train":
+            trained.setdefault(spectra.spectra[where[r.reading]].tobytes(), r)
+    out = []
+    for r in rows:
+        twin = trained.get(spectra.spectra[where[r.reading]].tobytes()) \
+            if r.split == "test" else None
+        if twin is not None:
+            out.append(DataFormatError(path, f"test reading {r.reading} has the spectrum of "
+                                             f"training reading {twin.reading} (line "
+                                             f"{twin.line}) byte for byte: a copy would test on "
+                                             f"what was trained on", line=r.line,
+                                       field="reading"))
+    return out
 
 
 def action_list(text: str) -> list[str]:
@@ -118,7 +164,13 @@ def read_real_objects(path: Path, spectra: SpectraTable | None, table: ActionTab
                       root: Path, training_readings=frozenset()
                       ) -> tuple[list[RealObjectRow], list[DataFormatError]]:
     """``(rows, problems)`` of a ``real_objects.csv`` (see the module text): each cloud must be
-    a file inside ``root``; ``training_readings`` are refused (a real object is held out)."""
+    a file inside ``root``; ``training_readings`` are refused, by name and by content (a real
+    object is held out); two objects may not share a reading or a cloud."""
+    trained = set()
+    if spectra is not None:
+        where = spectra.index()
+        trained = {spectra.spectra[where[r]].tobytes() for r in training_readings if r in where}
+    used: dict[tuple[str, object], tuple[str, int]] = {}
     records, problems = read_records(path, ("name", "cloud", "reading", "actions"),
                                      ("material",))
     known = set(spectra.names) if spectra is not None else None
@@ -139,11 +191,18 @@ def read_real_objects(path: Path, spectra: SpectraTable | None, table: ActionTab
             found.append(DataFormatError(path, f"reading {reading!r} is not in spectra.csv: add "
                                                f"the object's spectrum there", line=line,
                                          field="reading"))
-        elif reading in training_readings:
+        elif reading in training_readings or (
+                spectra is not None and spectra.spectra[where[reading]].tobytes() in trained):
             found.append(DataFormatError(
-                path, f"reading {reading} is a training reading of material_labels.csv: a real "
-                      f"object is held out, give it a reading of its own", line=line,
-                field="reading"))
+                path, f"reading {reading} is (or has the spectrum of) a training reading of "
+                      f"material_labels.csv: a real object is held out, give it a reading of "
+                      f"its own", line=line, field="reading"))
+        for kind, value in (("reading", reading), ("cloud", cloud)):
+            other = used.get((kind, value)) if value else None
+            if other is not None:
+                found.append(DataFormatError(path, f"the {kind} of object {other[0]} (line "
+                                                   f"{other[1]}) too: each object needs its "
+                                                   f"own", line=line, field=kind))
         actions = []
         for action in action_list(record["actions"]):
             try:
@@ -154,6 +213,7 @@ def read_real_objects(path: Path, spectra: SpectraTable | None, table: ActionTab
             problems += found
             continue
         first_line[name] = line
+        used["reading", reading] = used["cloud", cloud] = (name, line)
         rows.append(RealObjectRow(name, cloud, reading, tuple(dict.fromkeys(actions)),
                                   record.get("material").lower(), line))
     return rows, problems
@@ -170,4 +230,7 @@ def _cloud_inside(text: str, root: Path) -> tuple[Path | None, str | None]:
     path = Path(root, *relative.parts)
     if not path.is_file():
         return None, f"{text}: no such file in the data folder ({path})"
+    if not path.resolve().is_relative_to(Path(root).resolve()):
+        return None, (f"{text}: a link to a file outside the data folder "
+                      f"({path.resolve()}); put the cloud itself in the folder")
     return path, None

@@ -117,8 +117,8 @@ def check_training_arguments(action: str, models: str | os.PathLike, schedule: s
     except ValueError as exc:
         raise ToolsubError(str(exc)) from None
     if materials is not None and spectra is None:
-        raise ToolsubError("--materials needs --spectra (the readings whose materials it "
-                           "names); give both, or neither")
+        raise ToolsubError("--materials needs readings whose materials it names: --spectra, "
+                           "or --data with a material_labels.csv; give both, or neither")
     text = os.fspath(models)
     if not str(text).strip():
         raise ToolsubError("the model-set folder name is empty; give one with -o")
@@ -281,11 +281,14 @@ def _material_input(action, spectra, materials, readings=None):
         source = spectra
     else:
         scans, step, source = readings, DerivativeStep(readings.wavelengths), "the readings"
+    from toolsub.own_tables import MIN_OTHER_READINGS, MIN_SUITABLE_READINGS
+
     y = suitability_labels(scans.materials, suits)
-    if y.sum() < 2 or (y == 0).sum() < 1:
+    if y.sum() < MIN_SUITABLE_READINGS or (y == 0).sum() < MIN_OTHER_READINGS:
         raise ToolsubError(f"{source}: {int(y.sum())} readings of a suitable material "
                            f"({', '.join(sorted(suits))}) and {int((y == 0).sum())} of others; "
-                           f"a material model needs at least 2 and 1")
+                           f"a material model needs at least {MIN_SUITABLE_READINGS} and "
+                           f"{MIN_OTHER_READINGS}")
     return scans, y, suits, step
 
 

@@ -82,11 +82,12 @@ def grid(settings: Settings, chosen, data: str, out, params_of: dict, code: str,
 #: A trained method's paper-protocol cell fits what its clean cell fits wherever the two
 #: protocols' training tables are the same (every action whose released table holds no
 #: experiment-1 test object: all but ``hit`` in the authors' data): it does not run, the clean
-#: cell's rows and model serve it. Same numbers, half of experiment 1's fits. The released
-#: networks (loaded, not fitted) are left as they are.
+#: cell's rows and model serve it. Same numbers, half of experiment 1's fits. Only methods
+#: whose fit ignores the protocol's name share (``Method.shares_fits``; the released
+#: networks are loaded, not fitted).
 PROTOCOL_SHARING = Sharing(
-    key=lambda cell: None if methods.get(cell.method).released
-    else Sharing.params_key(cell, drop=("protocol",)),
+    key=lambda cell: Sharing.params_key(cell, drop=("protocol",))
+    if methods.get(cell.method).shares_fits else None,
     relabel=lambda rows, cell: rows.assign(protocol=cell.params["protocol"]))
 
 

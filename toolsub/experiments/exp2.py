@@ -83,7 +83,7 @@ def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str 
 
 
 def _suits_key(cell: Cell):
-    if methods.get(cell.method).released or "action" not in cell.params:
+    if not methods.get(cell.method).shares_fits or "action" not in cell.params:
         return None
     suits = cell.params["table"][cell.params["action"]]
     return Sharing.params_key(cell, drop=("action",), extra=suits)

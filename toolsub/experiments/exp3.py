@@ -96,7 +96,11 @@ def model_sets(sources, settings: Settings, indexes: dict[str, dict]) -> dict[tu
     where the data set has no release for them (:func:`toolsub.datasets.has_release`).
     ``indexes``: the model index of each experiment kind ("exp1", "exp2") per method
     (:func:`model_indexes`)."""
-    if not datasets.has_release():
+    if not datasets.has_release(readings=True):
+        dropped = [s.name for s in sources if needs_release(s)]
+        if dropped:
+            print(f"left out: the sources of the released networks ({', '.join(dropped)}): "
+                  f"they need the authors' data layout with its release")
         sources = [s for s in sources if not needs_release(s)]
     released = published.model_set() if any(needs_release(s) for s in sources) else None
     out = {}

@@ -104,7 +104,9 @@ def config_for_table(config):
 
 
 def split(p: dict):
-    """``(train, test)`` readings of a cell: test = the 58 readings held out by its fold."""
+    """``(train, test)`` readings of a cell: the training readings and the test readings
+    (``paper``, ``declared-split``), or under ``pooled-kfold`` the pool without the cell's
+    fold and the 58 readings that fold holds out."""
     pool = training_pool().readings
     test = datasets.material_test()
     if p["protocol"] != PROTOCOLS["released-readings"]:

@@ -86,6 +86,11 @@ class Method:
     material_step: Mapping | None = None
     #: The experiment-1 protocols it runs under (the real-object methods: the clean one).
     protocols: tuple[str, ...] = ("paper", "clean")
+    #: Its fit depends only on the training rows, their labels and the seed, not on the name
+    #: of the protocol or action it is fitted for: cells that would fit the same rows share one
+    #: fit (``exp1.PROTOCOL_SHARING``, ``exp2.ACTION_SHARING``). A method whose factory or
+    #: features read the action or protocol leaves it False.
+    shares_fits: bool = False
     study: str | None = None
 
     def __post_init__(self):
@@ -276,18 +281,20 @@ def for_experiment(experiment: str, names=(), study: str | None = None) -> tuple
     return tuple(m for m in here if m.name in names)
 
 
-def runnable(chosen, named=()) -> tuple[Method, ...]:
+def runnable(chosen, named=(), readings: bool = False) -> tuple[Method, ...]:
     """``chosen`` as the data set can run them: the released networks are left out (with a
     line saying so) where it has no release for them (:func:`toolsub.datasets.has_release`:
-    a data set of one's own, other actions); where ``named`` (METHODS) asks for one, a
-    ToolsubError says why it cannot run."""
+    a data set of one's own, other actions; ``readings``: a material experiment, which also
+    needs the authors' readings); where ``named`` (METHODS) asks for one, a ToolsubError says
+    why it cannot run."""
     from toolsub import datasets
 
     dropped = [m.name for m in chosen if m.released]
-    if not dropped or datasets.has_release():
+    if not dropped or datasets.has_release(readings):
         return tuple(chosen)
-    why = (f"the released networks ({', '.join(dropped)}) need the authors' release in "
-           f"{datasets.published_dir()} (`make data`) and the paper's actions")
+    why = (f"the released networks ({', '.join(dropped)}) need the authors' data layout with "
+           f"its release ({datasets.published_dir()}, from `make data`): the paper's actions"
+           + (" and the SCiO's readings" if readings else ""))
     if any(name in dropped for name in named):
         raise ToolsubError(f"METHODS: {why}; leave them out of METHODS for this data set")
     print(f"left out: {why}")
@@ -335,15 +342,17 @@ def paper_source() -> Source:
 for _method in (
     Method("dual", "Dual NN, retrained", "tab:blue", (SHAPE, MATERIAL), (EXP1, EXP2),
            seeded=True, paper=True, factory=build_dual,
-           configs={SHAPE: SHAPE_DUAL, MATERIAL: MATERIAL_DUAL}, saves_model=True),
+           configs={SHAPE: SHAPE_DUAL, MATERIAL: MATERIAL_DUAL}, saves_model=True,
+           shares_fits=True),
     Method("published", "Dual NN, released weights", "tab:purple", (SHAPE, MATERIAL),
            (EXP1, EXP2), seeded=False, paper=True, paper_as="dual"),
     Method("simple", "Simple NN", "tab:orange", (SHAPE, MATERIAL), (EXP1, EXP2), seeded=True,
            paper=True, factory=build_simple,
-           configs={SHAPE: SHAPE_SIMPLE, MATERIAL: MATERIAL_SIMPLE}, saves_model=True),
+           configs={SHAPE: SHAPE_SIMPLE, MATERIAL: MATERIAL_SIMPLE}, saves_model=True,
+           shares_fits=True),
     Method("superquadric", "Superquadrics (Abelha et al.)", "tab:green", (SHAPE,), (EXP1,),
            seeded=False, paper=True, factory=_superquadric, params={"k": 5},
-           features=SuperquadricFits()),
+           features=SuperquadricFits(), shares_fits=True),
     Method("multiclass", "Multi-class classifier (Erickson et al.)", "tab:red", (MATERIAL,),
            (EXP2,), seeded=True, paper=True, factory=_multiclass,
            configs={MATERIAL: MATERIAL_MULTICLASS}, all_actions=True, saves_model=True),

@@ -155,7 +155,7 @@ def run_grid(cells: Sequence[Cell], work: Callable[[Cell], pd.DataFrame], cache:
     frame = pd.concat([parts[i] for i in range(len(everything))], ignore_index=True) \
         if everything else pd.DataFrame()
     # How much of the result this run computed (run.json reports it beside the seconds).
-    frame.attrs["cells"] = {"total": len(cells), "computed": computed,
+    frame.attrs["cells"] = {"total": len(everything), "computed": computed,
                             **({"shared": len(twins)} if twins else {})}
     if twins:
         frame.attrs["twins"] = twins
@@ -313,7 +313,8 @@ def run_experiment(settings: Settings, code, name: str, run_methods, stage: str)
 
     datacheck.require(name)      # every problem of the data it reads, before any work
     driver_code = code.driver()  # the code as it was when the run began
-    chosen = methods.runnable(methods.for_experiment(name, settings.methods), settings.methods)
+    chosen = methods.runnable(methods.for_experiment(name, settings.methods), settings.methods,
+                              readings=name != "exp1")
     out = settings.results / name
     summary, fields, watch = run_methods(settings, chosen, out, code.cells(), stage)
     configs = fields.pop("configs")

@@ -16,10 +16,15 @@ or too few cells), each naming the file and line. The readers of ``shape_labels.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 
 from toolsub.errors import DataFormatError
 from toolsub.io.text import csv_numbered_rows, read_bytes
+
+
+#: A comment line: blanks, then ``#`` and the rest of the line (not its line break).
+COMMENT_LINE = re.compile(r"(?m)^[ \t]*#[^\r\n]*")
 
 
 @dataclass(frozen=True)
@@ -47,9 +52,9 @@ def decode_table(path: str | os.PathLike
     except UnicodeDecodeError as exc:
         return [], [DataFormatError(path, f"not UTF-8 text ({exc.reason} at byte "
                                           f"{exc.start}): save it as UTF-8")]
-    # Comment lines are blanked, not dropped, so that line numbers stay the file's.
-    text = "\n".join("" if line.lstrip().startswith("#") else line
-                     for line in text.splitlines())
+    # Comment lines are blanked in place (their line breaks kept, whatever they are), so that
+    # line numbers stay the file's and the CSV reader still sees every stray carriage return.
+    text = COMMENT_LINE.sub("", text)
     try:
         rows = csv_numbered_rows(text, os.fspath(path))
     except DataFormatError as exc:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolsub.errors import DataFormatError
-from toolsub.io.records import decode_table
+from toolsub.io.text import csv_records
 
 NAME_COLUMN = "reading"
 #: Bad cells named per row before the rest are counted (a row of 331 bands may be all wrong).
@@ -47,58 +47,82 @@ class SpectraTable:
         """Row of each reading by name."""
         return {name: i for i, name in enumerate(self.names)}
 
+    def rows(self, names) -> np.ndarray:
+        """The spectra of the readings ``names``, in that order."""
+        where = self.index()
+        return self.spectra[[where[n] for n in names]].reshape(len(names), len(self.wavelengths))
+
+
+def _rows(path):
+    """``(line, cells)`` of each row that is not blank or a comment, read a row at a time
+    (the memory of the numbers, not of the text)."""
+    for line, row in csv_records(path):
+        if any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
+            yield line, row
+
 
 def read_spectra_table(path: str | os.PathLike) -> tuple[SpectraTable | None,
                                                          list[DataFormatError]]:
     """``(table, problems)`` of the spectra table at ``path`` (see the module text); ``table``
     is None when the header itself is wrong."""
-    rows, problems = decode_table(path)
-    if problems:
-        return None, problems
-    if not rows:
+    rows = _rows(path)
+    try:
+        header_line, header = next(rows)
+    except StopIteration:
         return None, [DataFormatError(path, f"the table is empty: it needs a header "
                                             f"{NAME_COLUMN},<wavelength>,... and a row per "
                                             f"reading")]
-    header_line, header = rows[0]
+    except DataFormatError as exc:
+        return None, [exc]
     wavelengths, problems = _wavelengths(path, header_line, header)
     if wavelengths is None:
         return None, problems
     names, spectra, lines, first_line = [], [], [], {}
-    for line, row in rows[1:]:
-        if len(row) != len(header):
-            problems.append(DataFormatError(
-                path, f"the row has {len(row)} columns, the header {len(header)} (a name and "
-                      f"{len(wavelengths)} bands)", line=line))
-            continue
-        name = row[0].strip()
-        values, bad = _numbers(row[1:])
-        if not name:
-            problems.append(DataFormatError(path, "the reading has no name", line=line,
-                                            field=NAME_COLUMN))
-        elif name in first_line:
-            problems.append(DataFormatError(path, f"reading {name} is here twice (also line "
-                                                  f"{first_line[name]}): names must be unique",
-                                            line=line, field=NAME_COLUMN))
-        if bad:
-            shown = ", ".join(f"{header[i + 1].strip()} nm: {row[i + 1].strip()!r}"
-                              for i in bad[:SHOWN_CELLS])
-            more = f" and {len(bad) - SHOWN_CELLS} more" if len(bad) > SHOWN_CELLS else ""
-            problems.append(DataFormatError(path, f"reading {name or '(unnamed)'}: cells that "
-                                                  f"are not finite numbers ({shown}{more})",
-                                            line=line))
-        if not name or name in first_line or bad:
-            continue
-        first_line[name] = line
-        names.append(name)
-        spectra.append(values)
-        lines.append(line)
+    try:
+        for line, row in rows:
+            _read_row(path, line, row, header, wavelengths, problems, names, spectra, lines,
+                      first_line)
+    except DataFormatError as exc:     # the file stops being CSV: what came before stands
+        problems.append(exc)
     if not names and not problems:
         problems.append(DataFormatError(path, "the table has no readings"))
     table = SpectraTable(names, wavelengths,
-                         np.array(spectra, dtype=np.float64).reshape(len(names),
-                                                                     len(wavelengths)),
+                         np.vstack(spectra) if spectra else np.empty((0, len(wavelengths))),
                          lines)
     return table, problems
+
+
+def _read_row(path, line, row, header, wavelengths, problems, names, spectra, lines,
+              first_line) -> None:
+    """One reading's row: appended to ``names``, ``spectra``, ``lines`` if right, else its
+    problems to ``problems``."""
+    if len(row) != len(header):
+        problems.append(DataFormatError(
+            path, f"the row has {len(row)} columns, the header {len(header)} (a name and "
+                  f"{len(wavelengths)} bands)", line=line))
+        return
+    name = row[0].strip()
+    values, bad = _numbers(row[1:])
+    if not name:
+        problems.append(DataFormatError(path, "the reading has no name", line=line,
+                                        field=NAME_COLUMN))
+    elif name in first_line:
+        problems.append(DataFormatError(path, f"reading {name} is here twice (also line "
+                                              f"{first_line[name]}): names must be unique",
+                                        line=line, field=NAME_COLUMN))
+    if bad:
+        shown = ", ".join(f"{header[i + 1].strip()} nm: {row[i + 1].strip()!r}"
+                          for i in bad[:SHOWN_CELLS])
+        more = f" and {len(bad) - SHOWN_CELLS} more" if len(bad) > SHOWN_CELLS else ""
+        problems.append(DataFormatError(path, f"reading {name or '(unnamed)'}: cells that "
+                                              f"are not finite numbers ({shown}{more})",
+                                        line=line))
+    if not name or name in first_line or bad:
+        return
+    first_line[name] = line
+    names.append(name)
+    spectra.append(np.array(values, dtype=np.float64))   # 8 bytes a number, not a float object
+    lines.append(line)
 
 
 def _wavelengths(path, line: int, header: list[str]):
