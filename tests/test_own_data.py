@@ -191,7 +191,7 @@ def test_a_real_object_is_held_out_and_its_cloud_inside_the_folder(mine):
     edit(real, 3, lambda row: row.replace("real_clouds/hex_key.ply", "../hex_key.ply"))
     edit(real, 4, lambda row: row.replace(",turn,", ",screw,"))
     messages = problems_of(mine)
-    assert any("line 2, field 'reading'" in m and "metal_3_r0 is a training reading" in m
+    assert any("line 2, field 'reading'" in m and "metal_3_r0 is (or has the spectrum of) a training reading" in m
                for m in messages)
     assert any("line 3, field 'cloud'" in m and "not an absolute path or one that leaves it" in m
                for m in messages)
