@@ -60,8 +60,8 @@ def test_the_example_is_ready_for_every_experiment_with_smaller_sets(example, mo
     assert {p.name: p.status for p in report.parts} == {"exp1": "ready", "exp2": "ready",
                                                         "exp3": "ready"}
     text = report.text()
-    assert "spectra.csv: 85 readings, 81 bands, 900-1700 nm" in text
-    assert "material_labels.csv: 48 train readings of 16 objects" in text
+    assert "spectra.csv: 73 readings, 81 bands, 900-1700 nm" in text
+    assert "material_labels.csv: 36 train readings of 12 objects" in text
     assert "real_objects.csv: 13 objects; correct substitutes per action: turn 4, wipe 4" in text
 
 
@@ -77,11 +77,11 @@ def test_the_readings_are_read_as_experiment_2_splits_them(example):
         assert datasets.has_own_readings() and protocol_name() == "declared-split"
         train, test = datasets.material_training_set(), datasets.material_test()
         real = datasets.real_objects()
-        assert train.source == "own" and len(train.readings) == 48
-        assert len(set(train.readings.objects)) == 16      # grouped by object in fits
+        assert train.source == "own" and len(train.readings) == 36
+        assert len(set(train.readings.objects)) == 12      # grouped by object in fits
         assert len(test) == 24 and len(set(test.objects)) == 24   # one item per test reading
         assert not set(train.readings.objects) & {o.rsplit("_r", 1)[0] for o in test.objects}
-        assert train.readings.spectra.shape == (48, 81)
+        assert train.readings.spectra.shape == (36, 81)
         assert real.esf is None and len(real.names) == 13
         assert real.correct_for("turn") == ["steel_driver", "hex_key", "plastic_driver",
                                             "nylon_rod"]
@@ -228,14 +228,14 @@ def test_copies_links_and_too_few_readings_are_refused(mine, tmp_path):
                for m in messages), messages
     assert any("line 7, field 'cloud'" in m and "the cloud of object cloth_pad (line 6) too" in m
                for m in messages), messages
-    # 12 train readings of microfibre (4 objects x 3): enough; the check counts per action.
+    # 9 train readings of microfibre (3 objects x 3): enough; the check counts per action.
     assert not any("its material network needs" in m for m in messages)
     kept = [r for r in labels.read_text().splitlines()
             if not (r.startswith("microfibre_") and r.endswith(",train"))]
     labels.write_text("\n".join(kept) + "\n")
     messages = problems_of(mine)
     assert any("action wipe: 0 train readings of a suitable material (microfibre, sponge) and "
-               "24 of others; its material network needs 2 and 1" in m for m in messages)
+               "18 of others; its material network needs 2 and 1" in m for m in messages)
 
 
 def test_a_stray_carriage_return_in_a_labels_table_is_named(mine):
@@ -279,7 +279,7 @@ def test_the_walkthrough_of_own_data_runs_as_written(tmp_path):
     text = (ROOT / "docs" / "own-data.md").read_text()
     block = re.search(r"<!-- walkthrough -->\s*```sh\n(.*?)```", text, re.S).group(1)
     env = {k: v for k, v in os.environ.items()
-           if k not in ("TOOLSUB_DATA_DIR", "RESULTS", "SEEDS", "MATERIAL_SEEDS", "SETS",
+           if k not in ("TOOLSUB_DATA_DIR", "RESULTS", "SEEDS", "MATERIAL_SEEDS", "SETS", "JOBS",
                         "SET_SIZE", "QUICK")}
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env['PATH']}"
     out = subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, env=env,

@@ -199,7 +199,7 @@ def _check_own_readings(part: PartReport) -> None:
     """A data set's own readings: the spectra table and the labels table, line by line."""
     _spectra(part)
     labels = _rows_and_problems(part, datasets.read_own_material_labels)
-    if labels is None:
+    if not labels:       # unreadable, or no row right: its problems say why
         return
     for split in ("train", "test"):
         rows = [r for r in labels if r.split == split]

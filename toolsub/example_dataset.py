@@ -8,10 +8,11 @@ It holds every file a data set of one's own can bring, in the formats of docs/ow
 
 - ``actions.csv``: ``turn`` (a screwdriver's job: long rods of metal or plastic) and ``wipe``
   (flat pads of microfibre or sponge);
-- ``point_clouds/<KIND>/*.ply`` and ``shape_labels.csv``: rods, pads, balls and blocks, 6 of
+- ``point_clouds/<KIND>/*.ply`` and ``shape_labels.csv``: rods, pads, balls and blocks, 4 of
   each for training and 2 of each for testing, labelled for both actions;
-- ``spectra.csv`` and ``material_labels.csv``: 3 readings each of 6 objects per material, on a
-  grid of 81 bands (900-1700 nm, another spectrometer than the SCiO), split by object;
+- ``spectra.csv`` and ``material_labels.csv``: 3 readings each of 5 objects per material (2 of
+  them test objects), on a grid of 81 bands (900-1700 nm, another spectrometer than the
+  SCiO), split by object;
 - ``real_objects.csv`` and ``real_clouds/``: 13 objects seen from above (the upper half of each
   cloud), with readings of their own; some have the right shape and the wrong material (a
   foam stick, a steel plate), so that only shape and material together find the substitute.
@@ -39,8 +40,8 @@ WAVELENGTHS = np.arange(900.0, 1701.0, 10.0)
 #: Per material: reflectance level, slope, and the centres (nm) of its absorption bands.
 SPECTRA = {"metal": (0.62, 0.08, (1000.0,)), "plastic": (0.45, -0.05, (1200.0, 1400.0)),
            "microfibre": (0.55, 0.02, (1150.0, 1500.0)), "sponge": (0.35, 0.10, (1300.0,))}
-TRAIN_PER_KIND, TEST_PER_KIND = 6, 2
-OBJECTS_PER_MATERIAL, READINGS_PER_OBJECT, TEST_OBJECTS_PER_MATERIAL = 6, 3, 2
+TRAIN_PER_KIND, TEST_PER_KIND = 4, 2
+OBJECTS_PER_MATERIAL, READINGS_PER_OBJECT, TEST_OBJECTS_PER_MATERIAL = 5, 3, 2
 POINTS = 500
 #: The real objects: name, kind of shape, material.
 REAL_OBJECTS = (("steel_driver", "rod", "metal"), ("hex_key", "rod", "metal"),
