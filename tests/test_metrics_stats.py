@@ -21,6 +21,21 @@ def test_rank_and_hits_without_ties():
     assert metrics.expected_rank(scores, 1) == 1.0
 
 
+def test_the_metrics_of_many_sets_at_once_are_those_of_each_set():
+    # Scores drawn from a few values, so that most sets hold ties, some at the correct one.
+    rng = np.random.default_rng(5)
+    scores = rng.integers(0, 4, size=(300, 10)) / 4.0
+    correct = rng.integers(0, 10, size=300)
+    together = metrics.set_metrics_of_sets(scores, correct)
+    for i in range(len(scores)):
+        alone = metrics.set_metrics(scores[i], int(correct[i]))
+        assert {k: float(v[i]) for k, v in together.items()} == alone     # exactly equal
+    with pytest.raises(ValueError, match="NaN"):
+        metrics.set_metrics_of_sets([[0.1, np.nan]], [0])
+    with pytest.raises(IndexError):
+        metrics.set_metrics_of_sets([[0.1, 0.2]], [2])
+
+
 def test_ties_count_as_their_expectation():
     # The correct tool (index 0) ties with two others and one is higher: positions 2, 3 or 4.
     scores = [0.5, 0.5, 0.9, 0.5, 0.1]

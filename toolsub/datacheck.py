@@ -249,12 +249,12 @@ def _check_own_real_objects(part: PartReport) -> None:
     path = datasets.data_root() / datasets.REAL_OBJECTS
     spectra = _spectra(part)
     if spectra is not None and not datasets.has_own_readings():
-        # Scored by material networks trained on the authors' SCiO readings: their grid.
-        from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, FeatureKindError
+        # Scored by material networks trained on the authors' SCiO readings: on their grid.
+        from toolsub.features.steps import DerivativeStep, FeatureKindError
 
         try:
-            DerivativeStep(SCIO_WAVELENGTHS).check_grid(spectra.wavelengths,
-                                                        "the readings of spectra.csv")
+            DerivativeStep(datasets.material_grid()).check_grid(
+                spectra.wavelengths, "the readings of spectra.csv")
         except FeatureKindError as exc:
             part.problems.append(DataFormatError(
                 datasets.data_root() / datasets.SPECTRA_TABLE,

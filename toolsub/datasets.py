@@ -469,6 +469,15 @@ def own_readings(split: str) -> ScioReadings:
                         wavelengths=spectra.wavelengths)
 
 
+def material_grid() -> np.ndarray:
+    """The wavelength grid experiment 2's material scorers train on, so the grid the readings
+    they score must have: the data set's own spectra table's, else the SCiO's (the authors'
+    readings and SMM50)."""
+    from toolsub.features.steps import SCIO_WAVELENGTHS
+
+    return own_spectra().wavelengths if has_own_readings() else SCIO_WAVELENGTHS
+
+
 def material_test() -> ScioReadings:
     """The test readings of experiment 2: the data set's own (``material_labels.csv``), else
     the authors' 58 SCiO readings of unseen objects."""

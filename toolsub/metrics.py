@@ -90,6 +90,15 @@ def set_metrics_of_sets(scores, correct, ks: Sequence[int] = (1, 5)) -> dict[str
     return out
 
 
+def set_shortfall(correct: int, other: int, n_sets: int, size: int) -> str | None:
+    """Why ``correct`` correct and ``other`` other objects of an action cannot make ``n_sets``
+    sets of ``size`` (each one correct, distinct across the sets), or None when they can."""
+    if correct >= n_sets and other >= size - 1:
+        return None
+    return (f"{correct} correct and {other} other objects; {n_sets} sets of {size} need "
+            f"{n_sets} correct and {size - 1} others")
+
+
 @dataclass(frozen=True)
 class SubstitutionSet:
     """One experiment-3 set: ``members`` (object names, shuffled) of which ``correct`` is the
@@ -113,9 +122,9 @@ def draw_sets(names: Sequence[str], actions_of: Sequence[Sequence[str]], action:
     names = list(names)
     correct = [n for n, acts in zip(names, actions_of) if action in acts]
     wrong = [n for n, acts in zip(names, actions_of) if action not in acts]
-    if len(correct) < n_sets or len(wrong) < size - 1:
-        raise ToolsubError(f"{action}: {len(correct)} correct and {len(wrong)} other objects; "
-                           f"{n_sets} sets of {size} need {n_sets} and {size - 1}")
+    short = set_shortfall(len(correct), len(wrong), n_sets, size)
+    if short:
+        raise ToolsubError(f"{action}: {short}")
     chosen = rng.choice(len(correct), n_sets, replace=False)
     sets = []
     for index, c in enumerate(chosen):

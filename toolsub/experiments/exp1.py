@@ -85,10 +85,8 @@ def grid(settings: Settings, chosen, data: str, out, params_of: dict, code: str,
 #: cell's rows and model serve it. Same numbers, half of experiment 1's fits. Only methods
 #: whose fit ignores the protocol's name share (``Method.shares_fits``; the released
 #: networks are loaded, not fitted).
-PROTOCOL_SHARING = Sharing(
-    key=lambda cell: Sharing.params_key(cell, drop=("protocol",))
-    if methods.get(cell.method).shares_fits else None,
-    relabel=lambda rows, cell: rows.assign(protocol=cell.params["protocol"]))
+PROTOCOL_SHARING = Sharing.across("protocol",
+                                  shares=lambda cell: methods.get(cell.method).shares_fits)
 
 
 def prepare_features(settings: Settings, chosen, data: str, out, code: str, watch: Stopwatch,

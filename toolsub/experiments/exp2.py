@@ -82,20 +82,14 @@ def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str 
     return cells
 
 
-def _suits_key(cell: Cell):
-    if not methods.get(cell.method).shares_fits or "action" not in cell.params:
-        return None
-    suits = cell.params["table"][cell.params["action"]]
-    return Sharing.params_key(cell, drop=("action",), extra=suits)
-
-
 #: A network of one action fits what the network of another fits where the two actions'
 #: suitable materials are the same (the same labels on the same readings, the same seed and
 #: fold): flip, hit and rake share one fit in the paper's table, cut and scoop another. It
 #: runs once, for the first of them; the others get its rows (their action's name on them)
 #: and its model. Same numbers, half of experiment 2's fits.
-ACTION_SHARING = Sharing(key=_suits_key,
-                         relabel=lambda rows, cell: rows.assign(action=cell.params["action"]))
+ACTION_SHARING = Sharing.across(
+    "action", shares=lambda cell: methods.get(cell.method).shares_fits and "action" in cell.params,
+    extra=lambda cell: cell.params["table"][cell.params["action"]])   # its suitable materials
 
 
 def material_shares(scores: pd.DataFrame) -> pd.DataFrame:

@@ -42,7 +42,7 @@ from toolsub.experiments.settings import Settings
 from toolsub.experiments.shape_cells import FEATURES_META
 from toolsub.experiments.shape_features import AUTHORS_ESF, features_from_meta
 from toolsub.experiments.summary import write_statistics
-from toolsub.features.steps import (SCIO_WAVELENGTHS, STABLE_ESF_DRAWS, EsfStep, MemoisedStep,
+from toolsub.features.steps import (STABLE_ESF_DRAWS, EsfStep, MemoisedStep,
                                    with_esf_draws)
 from toolsub.io.files import write_atomically
 from toolsub.io.npz_store import load_npz
@@ -159,13 +159,6 @@ def shape_step(path: Path):
     return step
 
 
-def training_wavelengths():
-    """The wavelength grid the material scorers were trained on: the data set's own spectra
-    table's, else the SCiO's (the authors' readings and SMM50)."""
-    return datasets.own_spectra().wavelengths if datasets.has_own_readings() \
-        else SCIO_WAVELENGTHS
-
-
 def load_modality(method: methods.Method, modality: str, action: str, seed: int,
                   released: ModelSet, index: dict) -> ModalityModel | None:
     """One fitted model of ``method`` with its feature step (None where it was not saved)."""
@@ -178,7 +171,7 @@ def load_modality(method: methods.Method, modality: str, action: str, seed: int,
     if path is None or not path.is_file():
         return None
     step = shape_step(path) if modality == "shape" else \
-        material_step(method, training_wavelengths())
+        material_step(method, datasets.material_grid())
     scorer = load_scorer(path)
     return ModalityModel(scorer.for_action(action) if method.all_actions else scorer, step)
 
@@ -210,14 +203,14 @@ def object_scores(real, sets: dict[tuple[str, int], ModelSet], quick: bool = Fal
     """Shape, material and combined score of every real object, per feature variant, source,
     seed and action, each from ``ToolModel.score``. ``extra(frame, source, seed, action)``
     may add columns (a study's other fusions)."""
-    frames, memo = [], {}
-    pools = {v: candidates(real, v) for v in FEATURE_VARIANTS
-             if v != "authors-esf" or real.esf is not None}
+    frames, memo, pools = [], {}, {}
     for (name, seed), models in sets.items():
         source = methods.source(name)
         for action in models.actions:
             labels = [int(action in acts) for acts in real.actions]
             for variant, draws in feature_variants(source, real).items():
+                if variant not in pools:   # each variant's candidates read once
+                    pools[variant] = candidates(real, variant)
                 scored = variant_model(models[action], draws, quick, memo).score(
                     pools[variant], n_jobs=-1)
                 frame = pd.DataFrame({
@@ -231,7 +224,7 @@ def object_scores(real, sets: dict[tuple[str, int], ModelSet], quick: bool = Fal
 # --- tables ---------------------------------------------------------------------------------
 
 def set_metrics_of(real, scores: pd.DataFrame, draws: int,
-                   plan: tuple[int, int] = (exp3_sets.SETS_PER_ACTION, exp3_sets.SET_SIZE)
+                   plan: tuple[int, int] = exp3_sets.PAPER_PLAN
                    ) -> tuple[list, pd.DataFrame, str]:
     """``(set frames per draw, metrics, where draw 0 came from)`` over draw 0 and ``draws``
     extra draws, each of ``plan`` = (sets per action, objects per set)."""
@@ -309,12 +302,12 @@ def thumbnails(real, path: Path) -> None:
     write_atomically(path, buffer.getvalue())
 
 
-def table_sets(real, plan: tuple[int, int] = (exp3_sets.SETS_PER_ACTION, exp3_sets.SET_SIZE)
+def table_sets(real, plan: tuple[int, int] = exp3_sets.PAPER_PLAN
                ) -> tuple[pd.DataFrame, str]:
     """Draw 0: the committed file when it fits these objects and the paper's set plan, else
     drawn afresh (a user's own data set, other SETS or SET_SIZE), and which one was used."""
     fresh = exp3_sets.sets_frame(exp3_sets.draw(real.names, real.actions, 0, *plan), 0)
-    if plan != (exp3_sets.SETS_PER_ACTION, exp3_sets.SET_SIZE):
+    if plan != exp3_sets.PAPER_PLAN:
         return fresh, f"drawn ({plan[0]} sets of {plan[1]} per action)"
     try:
         committed = exp3_sets.committed_sets()

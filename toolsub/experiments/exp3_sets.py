@@ -25,7 +25,7 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.io.text import read_commented_frame
-from toolsub.metrics import SubstitutionSet, draw_sets, set_metrics_of_sets
+from toolsub.metrics import SubstitutionSet, draw_sets, set_metrics_of_sets, set_shortfall
 
 #: The paper's conditions (its Table I, its statistics).
 PAPER_CONDITIONS = ("combined", "shape", "material", "random")
@@ -38,6 +38,7 @@ SETS_SEED = 2020
 SETS_FILE = "exp3_sets.csv"
 #: The paper's draw: 6 sets per action, 10 objects a set (SETS and SET_SIZE change them).
 SETS_PER_ACTION, SET_SIZE = 6, 10
+PAPER_PLAN = (SETS_PER_ACTION, SET_SIZE)
 
 
 def draw(names, actions_of, index: int, n_sets: int = SETS_PER_ACTION, size: int = SET_SIZE
@@ -55,11 +56,9 @@ def set_shortfalls(names, actions_of, n_sets: int, size: int) -> list[str]:
     out = []
     for action in datasets.action_table().actions:
         correct = sum(action in acts for acts in actions_of)
-        other = len(names) - correct
-        if correct < n_sets or other < size - 1:
-            out.append(f"action {action}: {correct} correct and {other} other objects; "
-                       f"{n_sets} sets of {size} need {n_sets} correct and {size - 1} others "
-                       f"(add objects, or set SETS and SET_SIZE lower)")
+        line = set_shortfall(correct, len(names) - correct, n_sets, size)
+        if line:
+            out.append(f"action {action}: {line} (add objects, or set SETS and SET_SIZE lower)")
     return out
 
 

@@ -6,7 +6,8 @@ authors' released networks.
 
 Protocols. With SMM50 in ``data/smm50/``, ``paper``: train on the paper's recipe, test on the
 58 readings. A data set of one's own readings (``material_labels.csv``), ``declared-split``:
-train on its train readings, test on its test readings (split by object, as the table says). Without it (as here), ``pooled-kfold``: the readings that are here (the everyday
+train on its train readings, test on its test readings (split by object, as the table says).
+Without it (as here), ``pooled-kfold``: the readings that are here (the everyday
 objects' foam and plastic scans and the 58 readings) are pooled and split *by object* into K
 folds, stratified by material; each of the 58 readings is scored by the model of the fold that
 held its object out (objects that share a byte-identical reading count as one object). No

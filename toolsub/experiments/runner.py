@@ -98,6 +98,16 @@ class Sharing:
                            "params": {k: v for k, v in cell.params.items() if k not in ignored}},
                           sort_keys=True, default=str)
 
+    @classmethod
+    def across(cls, label: str, shares: Callable[[Cell], bool],
+               extra: Callable[[Cell], object] = lambda cell: None) -> Sharing:
+        """Cells that differ only in the parameter ``label`` (and in ``extra(cell)``, what
+        else decides the fit) compute the same where ``shares(cell)``; each keeps its own
+        ``label`` on its rows."""
+        return cls(key=lambda c: cls.params_key(c, drop=(label,), extra=extra(c))
+                   if shares(c) else None,
+                   relabel=lambda rows, c: rows.assign(**{label: c.params[label]}))
+
     def twins(self, cells: Sequence[Cell]) -> dict[int, int]:
         """``{index of a cell that does not run: index of the cell that runs for it}``."""
         first, twins = {}, {}

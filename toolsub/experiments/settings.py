@@ -115,9 +115,9 @@ class Settings:
     def set_plan(self) -> tuple[int, int]:
         """Experiment 3's ``(sets per action, objects per set)``: SETS and SET_SIZE, else the
         paper's 6 sets of 10."""
-        from toolsub.experiments.exp3_sets import SET_SIZE, SETS_PER_ACTION
+        from toolsub.experiments.exp3_sets import PAPER_PLAN
 
-        return self.sets or SETS_PER_ACTION, self.set_size or SET_SIZE
+        return self.sets or PAPER_PLAN[0], self.set_size or PAPER_PLAN[1]
 
     def to_meta(self) -> dict:
         return {"seeds": list(self.seeds), "schedule": self.schedule, "quick": self.quick,
