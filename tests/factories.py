@@ -287,3 +287,37 @@ def write_own_actions_dataset(root: Path, rng: np.random.Generator, per_class: i
         lines += [f"{name},{action},test,{int(kind == action)}" for name, kind in test_names]
     (root / "shape_labels.csv").write_text("\n".join(lines) + "\n")
     return root
+
+
+def write_large_ascii_cloud(path: Path, n: int, *, blank_line: bool = False) -> Path:
+    """An ASCII PLY of ``n`` random vertices (7 decimals, about 31 bytes a vertex), written fast:
+    one block of 100,000 vertices repeated (``np.savetxt`` of the whole would take ~8 s for
+    100 MB); ``blank_line`` puts an empty line after the header (off the reader's fast path)."""
+    import io
+
+    block_rows = 100_000
+    buffer = io.StringIO()
+    np.savetxt(buffer, np.random.default_rng(0).normal(size=(block_rows, 3)), fmt="%.7f")
+    block = buffer.getvalue()
+    with open(path, "w") as fh:
+        fh.write(f"ply\nformat ascii 1.0\nelement vertex {n}\nproperty float x\n"
+                 "property float y\nproperty float z\nend_header\n" + ("\n" if blank_line else ""))
+        full, rest = divmod(n, block_rows)
+        for _ in range(full):
+            fh.write(block)
+        if rest:
+            fh.write("".join(block.splitlines(keepends=True)[:rest]))
+    return path
+
+
+def peak_memory_kb(code: str) -> tuple[str, int]:
+    """Run ``code`` in a new Python process: ``(its stdout, its peak resident memory in KB)``."""
+    import subprocess
+
+    # VmHWM is this process's own peak (ru_maxrss would carry the parent's over exec).
+    wrapped = code + "\nimport re\nprint('PEAK', re.search(r'VmHWM:\\s+(\\d+)', " \
+                     "open('/proc/self/status').read()).group(1))\n"
+    out = subprocess.run([sys.executable, "-c", wrapped], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out.stdout, int(out.stdout.rsplit("PEAK", 1)[1])

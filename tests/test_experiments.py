@@ -294,20 +294,20 @@ def test_a_method_with_features_of_its_own_is_trained_saved_reloaded_and_scored_
 # --- other data sets ------------------------------------------------------------------------
 
 def test_experiment1_runs_on_a_made_up_data_set(tmp_path, monkeypatch):
-    """TOOLSUB_DATA_DIR points the experiments at another data set laid out like data/."""
-    # Small (its superquadric fits are most of the test's time): 10 training and 4 test
-    # clouds per action.
+    """TOOLSUB_DATA_DIR points the experiments at another data set laid out like data/
+    (superquadrics on a data set of one's own: the walkthrough of docs/own-data.md, whose
+    test checks that they learn its shapes)."""
     data = write_shape_dataset(tmp_path / "mine", np.random.default_rng(1), per_class=5,
                                tests=4)
     monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
     results = tmp_path / "results"
-    run_quietly(exp1.main, quick_settings(results, methods=("superquadric", "simple")))
+    run_quietly(exp1.main, quick_settings(results, methods=("simple",)))
     scores = pd.read_csv(results / "exp1" / "scores.csv")
-    assert set(scores["method"]) == {"superquadric", "simple"}
+    assert set(scores["method"]) == {"simple"}
     assert set(scores["item"]) == set(pd.read_csv(data / "shape_synthetic_test.csv")["Object"])
     summary = pd.read_csv(results / "exp1" / "summary.csv")
-    sq = summary[(summary["method"] == "superquadric") & (summary["action"] == "mean")]
-    assert sq["accuracy"].min() >= 0.8   # boxes against cubes: easy for a shape model
+    simple = summary[(summary["method"] == "simple") & (summary["action"] == "mean")]
+    assert simple["accuracy"].min() >= 0.8   # boxes against cubes: easy for a shape model
 
 
 def test_experiment1_runs_on_a_data_set_with_actions_of_its_own(tmp_path, monkeypatch):

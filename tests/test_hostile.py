@@ -3,8 +3,6 @@ naming the file, no other exception, nothing written half-way, memory and time b
 
 import os
 import pickle
-import subprocess
-import sys
 import time
 import zipfile
 from pathlib import Path
@@ -12,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from factories import scio_text, write_ply
+from factories import peak_memory_kb, scio_text, write_large_ascii_cloud, write_ply
 from toolsub.cli import main
 from toolsub.errors import DataFormatError, ToolsubError
 from toolsub.io.esf_csv import read_esf_csv
@@ -105,31 +103,13 @@ def test_devices_pipes_and_folders_are_refused_at_once(tmp_path, special):
             reader(special)
 
 
-def run_measured(code: str) -> tuple[str, int]:
-    """Run ``code`` in a new process; its stdout and its peak memory (KB)."""
-    # VmHWM is this process's own peak (ru_maxrss would carry the parent's over exec).
-    wrapped = code + "\nimport re\nprint('PEAK', re.search(r'VmHWM:\\s+(\\d+)', " \
-                     "open('/proc/self/status').read()).group(1))\n"
-    out = subprocess.run([sys.executable, "-c", wrapped], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 0, out.stderr[-2000:]
-    peak = int(out.stdout.rsplit("PEAK", 1)[1])
-    return out.stdout, peak
-
-
 @pytest.mark.slow
 def test_a_100_mb_ascii_cloud_reads_in_under_1_gb(tmp_path):
-    path = tmp_path / "big.ply"
     n = 3_300_000
-    rng = np.random.default_rng(0)
-    with open(path, "w") as fh:
-        fh.write(f"ply\nformat ascii 1.0\nelement vertex {n}\nproperty float x\n"
-                 "property float y\nproperty float z\nend_header\n")
-        for start in range(0, n, 500_000):
-            np.savetxt(fh, rng.normal(size=(min(500_000, n - start), 3)), fmt="%.7f")
+    path = write_large_ascii_cloud(tmp_path / "big.ply", n)
     assert path.stat().st_size > 100_000_000
-    out, peak = run_measured(f"from toolsub.io.ply import read_points\n"
-                             f"print(read_points({str(path)!r}).shape)")
+    out, peak = peak_memory_kb(f"from toolsub.io.ply import read_points\n"
+                               f"print(read_points({str(path)!r}).shape)")
     assert f"({n}, 3)" in out and peak < 1_000_000
 
 
@@ -224,7 +204,7 @@ def test_a_tiny_pickle_announcing_a_huge_array_allocates_nothing(tmp_path):
     payload = payload.replace(b"J\x00\x00\x00\x00\x85", b"J\x00\x27\xb9\x29\x85")
     path = tmp_path / "p.pkl"
     path.write_bytes(payload + b".")
-    out, peak = run_measured(
+    out, peak = peak_memory_kb(
         "from toolsub.io.legacy import read_legacy_pickle\n"
         "from toolsub.errors import DataFormatError\n"
         f"try:\n    read_legacy_pickle({str(path)!r})\nexcept DataFormatError as e:\n"
@@ -273,15 +253,18 @@ def test_malformed_scorer_files_are_format_errors(tmp_path, saved_scorer, change
 
 
 @pytest.mark.slow
-def test_an_npz_member_that_inflates_to_gigabytes_is_refused_unread(tmp_path):
+def test_an_npz_member_that_inflates_past_the_limit_is_refused_unread(tmp_path):
+    # 600 MB of zeros in a file of under a megabyte, over twice the limit of a member
+    # (limits.NPZ_MAX_MEMBER_BYTES): a bomb of gigabytes is refused by the same test of the
+    # member's declared size, and took 20 s to write.
     path = tmp_path / "bomb.npz"
     header = b"\x93NUMPY\x01\x00v\x00{'descr': '<f8', 'fortran_order': False, " \
-             b"'shape': (375000000,), }" + b" " * 46 + b"\n"
+             b"'shape': (75000000,), }" + b" " * 47 + b"\n"
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
         with archive.open("kernel.npy", "w", force_zip64=True) as member:
             member.write(header)
             zeros = bytes(1 << 24)
-            for _ in range(3_000_000_000 // len(zeros)):
+            for _ in range(600_000_000 // len(zeros)):
                 member.write(zeros)
     assert path.stat().st_size < 10_000_000
     start = time.perf_counter()

@@ -2,15 +2,13 @@
 reach. One test (or a few) per class; the fuzz harness has a generator for each class."""
 
 import os
-import subprocess
-import sys
 import time
 import warnings
 
 import numpy as np
 import pytest
 
-from factories import write_ply
+from factories import peak_memory_kb, write_large_ascii_cloud, write_ply
 from toolsub.errors import DataFormatError
 from toolsub.io import limits
 from toolsub.io.ply import PrecisionWarning, read_points
@@ -160,7 +158,7 @@ def test_a_100_mb_esf_table_is_read_in_memory_of_its_numbers(tmp_path):
         for _ in range(16):
             fh.write(block)
     assert path.stat().st_size > 90_000_000
-    out, peak = peak_kb(f"from toolsub.io.esf_csv import read_esf_csv\n"
+    out, peak = peak_memory_kb(f"from toolsub.io.esf_csv import read_esf_csv\n"
                         f"print(read_esf_csv({str(path)!r}).features.shape)")
     assert "(16000, 640)" in out and peak < 500_000      # was 1.3 GB
 
@@ -183,31 +181,17 @@ def test_a_sparse_ascii_file_is_refused_without_reading_it(tmp_path):
     assert time.perf_counter() - start < 1
 
 
-def peak_kb(code: str) -> tuple[str, int]:
-    wrapped = code + "\nimport re\nprint('PEAK', re.search(r'VmHWM:\\s+(\\d+)', " \
-                     "open('/proc/self/status').read()).group(1))\n"
-    out = subprocess.run([sys.executable, "-c", wrapped], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 0, out.stderr[-2000:]
-    return out.stdout, int(out.stdout.rsplit("PEAK", 1)[1])
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("damage", ["blank line", "bad last token"])
 def test_a_100_mb_ascii_cloud_off_the_fast_path_stays_under_1_gb(tmp_path, damage):
-    path = tmp_path / "big.ply"
     n = 3_300_000
-    rng = np.random.default_rng(0)
-    with open(path, "w") as fh:
-        fh.write("ply\nformat ascii 1.0\n" + VERTEX.format(n=n) + "end_header\n\n")
-        for start in range(0, n, 500_000):
-            np.savetxt(fh, rng.normal(size=(min(500_000, n - start), 3)), fmt="%.7f")
+    path = write_large_ascii_cloud(tmp_path / "big.ply", n, blank_line=True)
     if damage == "bad last token":
         with open(path, "r+b") as fh:
             fh.seek(-3, os.SEEK_END)
             fh.write(b"x\n")
     assert path.stat().st_size > 100_000_000
-    out, peak = peak_kb(f"from toolsub.io.ply import read_points\n"
+    out, peak = peak_memory_kb(f"from toolsub.io.ply import read_points\n"
                         f"try:\n    print(read_points({str(path)!r}).shape)\n"
                         f"except ValueError as e:\n    print(e)\n")
     expected = f"({n}, 3)" if damage == "blank line" else "not a number"
@@ -272,7 +256,7 @@ def test_a_large_export_is_read_in_memory_of_its_numbers(tmp_path):
             fh.write(body.replace(",o", f",k{k}o"))
     size = path.stat().st_size
     assert size > 100_000_000
-    out, peak = peak_kb(f"from toolsub.io.scio import read_scio\n"
+    out, peak = peak_memory_kb(f"from toolsub.io.scio import read_scio\n"
                         f"print(len(read_scio({str(path)!r})))")
     assert "6000" in out and peak < 300_000          # ~3x less than the file
 

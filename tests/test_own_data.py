@@ -9,7 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
+import pandas as pd
 import pytest
 
 from toolsub import datacheck, datasets
@@ -292,6 +292,11 @@ def test_the_walkthrough_of_own_data_runs_as_written(tmp_path):
     assert "| method | protocol | turn | wipe |" in page
     for name in ("exp1", "exp2", "exp3"):
         assert (results / f"report_{name}.png").stat().st_size > 1000
+    shape = pd.read_csv(results / "exp1" / "summary.csv")
+    means = shape[shape["action"] == "mean"].set_index(["protocol", "method"])["accuracy"]
+    # Every method of the paper but the released networks, and each learns the made-up shapes.
+    assert {m for _, m in means.index} == {"dual", "simple", "superquadric"}
+    assert means.min() >= 0.7
     summary = (results / "exp2" / "summary.csv").read_text()
     assert "declared-split,multiclass,turn" in summary
     sets = (results / "exp3" / "sets.csv").read_text().splitlines()

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from toolsub.features.views import (View, ViewError, ViewSettings, random_directions,
-                                    simulate_views, visible_points)
+from toolsub.features.views import (View, ViewError, ViewSettings, directions_above,
+                                    random_directions, simulate_views, spread_directions,
+                                    spread_directions_above, visible_points)
 
 
 def sphere(n=4000, seed=0):
@@ -60,6 +61,50 @@ def test_directions_are_unit_and_spread():
     d = random_directions(5000, np.random.default_rng(0))
     np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
     assert np.abs(d.mean(axis=0)).max() < 0.05
+
+
+def test_spread_directions_keep_apart_and_are_still_uniform():
+    # Four independent directions often crowd (two within 45 degrees in about a third of the
+    # draws); four spread ones never come within 60 degrees.
+    def closest(d):
+        return np.max(np.triu(d @ d.T, 1))
+
+    spread = [closest(spread_directions(4, np.random.default_rng(s))) for s in range(200)]
+    drawn = [closest(random_directions(4, np.random.default_rng(s))) for s in range(200)]
+    assert max(spread) < np.cos(np.radians(60))
+    assert np.mean(np.array(drawn) > np.cos(np.radians(45))) > 0.2
+    pooled = np.vstack([spread_directions(4, np.random.default_rng(s)) for s in range(2000)])
+    np.testing.assert_allclose(np.linalg.norm(pooled, axis=1), 1.0)
+    assert np.abs(pooled.mean(axis=0)).max() < 0.03
+
+
+def test_spread_views_from_above_go_round_the_object_both_ways_up():
+    points = np.random.default_rng(2).normal(size=(3000, 3)) * [4.0, 2.0, 0.5]
+    centred = points - points.mean(axis=0)
+    axes = np.linalg.eigh(centred.T @ centred)[1]        # the table's up: the smallest axis
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        d = spread_directions_above(points, 4, 30.0, rng)
+        up = d @ axes[:, 0]
+        assert sorted(np.sign(up)) == [-1, -1, 1, 1]                 # two each way up
+        assert (np.degrees(np.arcsin(np.abs(up))) >= 30.0 - 1e-9).all()
+        azimuth = np.sort(np.degrees(np.arctan2(d @ axes[:, 1], d @ axes[:, 2])) % 360)
+        gaps = np.diff(np.concatenate([azimuth, azimuth[:1] + 360]))
+        np.testing.assert_allclose(gaps, 90.0, atol=1e-6)          # a quarter turn apart
+    # Elevations: one in each quarter of [30, 90] degrees.
+    heights = np.degrees(np.arcsin(np.abs(spread_directions_above(points, 4, 30.0,
+                                                                  rng) @ axes[:, 0])))
+    assert sorted(((heights - 30) // 15).astype(int)) == [0, 1, 2, 3]
+    # Independent draws are what the setting's default still gives.
+    plain = directions_above(points, 4, 30.0, np.random.default_rng(0))
+    views = simulate_views(points, ViewSettings(views=4, camera="above", points=0), seed=0)
+    assert len(views) == 4 and plain.shape == (4, 3)
+
+
+def test_spread_is_saved_only_when_set():
+    assert "spread" not in ViewSettings().to_meta()
+    meta = ViewSettings(views=4, spread=True).to_meta()
+    assert meta["spread"] is True and ViewSettings(**meta) == ViewSettings(views=4, spread=True)
 
 
 @pytest.mark.parametrize("points, message", [

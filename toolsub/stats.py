@@ -14,6 +14,7 @@ t-tests, or Wilcoxon signed-rank tests) with Holm's correction and an effect siz
 
 from __future__ import annotations
 
+import functools
 import itertools
 
 import numpy as np
@@ -41,15 +42,37 @@ def rm_anova(frame: pd.DataFrame, value: str, subject: str, within: str) -> pd.D
     return table
 
 
+def _tukey_critical_q(k, df, alpha=0.05):
+    """statsmodels' critical studentized range (``get_tukeyQcrit2``: the distribution's
+    quantile, found by numerical inversion, about 0.17 s a call), remembered: it depends only on
+    the number of groups, the degrees of freedom and alpha, which an experiment's many tables
+    share. Array arguments are passed through unremembered."""
+    if np.size(k) == 1 and np.size(df) == 1 and np.size(alpha) == 1:
+        return _critical_q_of(int(k), float(df), float(alpha))
+    from scipy.stats import studentized_range
+
+    return studentized_range.ppf(1 - alpha, k, df)
+
+
+@functools.lru_cache(maxsize=256)
+def _critical_q_of(k: int, df: float, alpha: float) -> float:
+    from scipy.stats import studentized_range
+
+    return studentized_range.ppf(1 - alpha, k, df)
+
+
 def tukey_hsd(frame: pd.DataFrame, value: str, group: str) -> pd.DataFrame:
     """Tukey's honestly significant difference between every pair of groups (statsmodels).
     Where the groups do not vary at all (every seed scoring 100 %, a small data set) the
     statistic is undefined: its rows are NaN, without statsmodels' division warning."""
     import warnings
+    from unittest import mock
 
+    from statsmodels.sandbox.stats import multicomp
     from statsmodels.stats.multicomp import pairwise_tukeyhsd
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), \
+            mock.patch.object(multicomp, "get_tukeyQcrit2", _tukey_critical_q):
         warnings.filterwarnings("ignore", "invalid value encountered in divide", RuntimeWarning)
         result = pairwise_tukeyhsd(frame[value].to_numpy(float),
                                    frame[group].astype(str).to_numpy())

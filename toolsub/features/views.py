@@ -16,8 +16,9 @@ azimuth. The camera keeps the points it sees (hidden-point removal, Katz, Tal an
 SIGGRAPH 2007), optionally moves each point along its viewing ray by Gaussian depth noise (a
 fraction of the diagonal), and keeps at most ``points`` of them (a uniform, seeded subset: real single-view
 clouds hold a few thousand points); with ``min_points`` set, each view's count is drawn
-log-uniformly between ``min_points`` and ``points`` instead. The same cloud, settings and seed
-give the same views.
+log-uniformly between ``min_points`` and ``points`` instead. With ``spread=True`` the
+directions of a cloud's views are spread evenly instead of drawn one by one (a few views then
+see every side). The same cloud, settings and seed give the same views.
 """
 
 from __future__ import annotations
@@ -54,6 +55,10 @@ class ViewSettings:
     #: 0: every view keeps ``points``; else each view's count is drawn log-uniformly between
     #: ``min_points`` and ``points``.
     min_points: int = 0
+    #: False: each camera direction drawn independently; True: the ``views`` directions spread
+    #: evenly, at a seeded random orientation (see :func:`spread_directions` and
+    #: :func:`spread_directions_above`), so that a few views see every side of the cloud.
+    spread: bool = False
 
     def __post_init__(self):
         if not 1 <= self.views <= 1000:
@@ -65,7 +70,12 @@ class ViewSettings:
             raise ValueError(f"invalid view settings {self}")
 
     def to_meta(self) -> dict:
-        return asdict(self)
+        """The settings as saved; ``spread`` only when set, so that the meta of settings made
+        before it existed (and the cells keyed by it) is unchanged."""
+        meta = asdict(self)
+        if not self.spread:
+            del meta["spread"]
+        return meta
 
 
 @dataclass(frozen=True)
@@ -124,6 +134,43 @@ def directions_above(points: np.ndarray, count: int, elevation: float,
     return out
 
 
+def spread_directions(count: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` unit vectors spread evenly over the sphere (a Fibonacci lattice: equal areas
+    around each, for any count), turned by a uniformly random rotation: every direction is
+    still uniform over the sphere, and no two crowd each other as independent draws may."""
+    from scipy.spatial.transform import Rotation
+
+    k = np.arange(count) + 0.5
+    height = 1.0 - 2.0 * k / count
+    ring = np.sqrt(1.0 - height ** 2)
+    angle = np.pi * (1.0 + np.sqrt(5.0)) * k
+    lattice = np.column_stack([ring * np.cos(angle), ring * np.sin(angle), height])
+    return Rotation.random(random_state=rng).apply(lattice)
+
+
+def spread_directions_above(points: np.ndarray, count: int, elevation: float,
+                            rng: np.random.Generator) -> np.ndarray:
+    """Like :func:`directions_above`, with the ``count`` views spread: azimuths evenly around
+    the object from a random start, elevations stratified (one uniform draw in each of
+    ``count`` equal bands between ``elevation`` and 90 degrees, in a random order), and the two
+    ways up alternating from a random first."""
+    centred = points - points.mean(axis=0)
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    long_axis, mid_axis, up = vectors[:, 2], vectors[:, 1], vectors[:, 0]
+    first = 0 if rng.random() < 0.5 else 1
+    start = rng.uniform(0.0, 2 * np.pi)
+    bands = rng.permutation(count)
+    out = np.empty((count, 3))
+    for i in range(count):
+        sign = 1.0 if (i + first) % 2 == 0 else -1.0
+        lower = elevation + (90.0 - elevation) * bands[i] / count
+        height = np.radians(rng.uniform(lower, lower + (90.0 - elevation) / count))
+        azimuth = start + 2 * np.pi * i / count
+        flat = np.cos(azimuth) * long_axis + np.sin(azimuth) * mid_axis
+        out[i] = np.cos(height) * flat + np.sin(height) * sign * up
+    return out
+
+
 def simulate_views(points: np.ndarray, settings: ViewSettings = ViewSettings(), seed: int = 0
                    ) -> list[View]:
     """``settings.views`` simulated single views of a complete cloud (see the module text)."""
@@ -138,8 +185,12 @@ def simulate_views(points: np.ndarray, settings: ViewSettings = ViewSettings(), 
     if diagonal == 0:
         raise ViewError("every point of the cloud is the same point")
     views = []
-    directions = random_directions(settings.views, rng) if settings.camera == "sphere" else \
-        directions_above(points, settings.views, settings.elevation, rng)
+    if settings.camera == "sphere":
+        directions = (spread_directions if settings.spread else random_directions)(
+            settings.views, rng)
+    else:
+        directions = (spread_directions_above if settings.spread else directions_above)(
+            points, settings.views, settings.elevation, rng)
     for direction in directions:
         camera = centre + direction * settings.distance * diagonal
         seen = points[visible_points(points, camera, settings.radius_factor)]

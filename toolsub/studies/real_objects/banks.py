@@ -39,7 +39,13 @@ from toolsub.io.files import sha256_file, write_atomically
 #: ESF draws averaged per descriptor (see ``make bench-stability`` for the choice).
 STABLE_DRAWS = STABLE_ESF_DRAWS
 STABLE_STEP = EsfStep(seed=0, draws=STABLE_DRAWS)
-VIEW_SETTINGS = ViewSettings()
+#: Views per cloud in each bank: four, spread evenly round the cloud (was: eight drawn one by
+#: one). Half the views for half the banks' time (the ESF of the views is most of the study's
+#: feature time, and the Simple NN's epochs grow with the rows), spread so that four views
+#: still see every side of a cloud, where four independent draws often crowd two cameras
+#: together (``make real-objects`` before and after: docs/experiments.md).
+BANK_VIEWS = 4
+VIEW_SETTINGS = ViewSettings(views=BANK_VIEWS, spread=True)
 #: Base of the per-cloud view seeds (each cloud's seed also mixes in its name).
 VIEW_SEED = 0
 #: Views as the real scans were taken: a camera above the table (elevations 30-90 degrees),
@@ -47,8 +53,9 @@ VIEW_SEED = 0
 #: 109-10,852, median 2,432: their one use in training, a label-free statistic, as the
 #: scan-statistics table of experiment 3 shows side by side), depth noise of 0.4 % of the
 #: diagonal (the real scans' local plane residual is about twice the 0.2 % views').
-ABOVE_VIEW_SETTINGS = ViewSettings(views=8, points=10000, min_points=600, depth_noise=0.004,
-                                   camera="above", elevation=30.0)
+ABOVE_VIEW_SETTINGS = ViewSettings(views=BANK_VIEWS, points=10000, min_points=600,
+                                   depth_noise=0.004, camera="above", elevation=30.0,
+                                   spread=True)
 #: The blocks of the above bank (every descriptor method takes a subset of its columns).
 DESCRIPTOR_PARTS = ("esf", "d2", "fpfh", "extent")
 #: QUICK=1: few draws and views, small views (every code path in seconds, no meaning).

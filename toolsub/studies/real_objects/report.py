@@ -238,11 +238,13 @@ def shape_table(results: Path) -> str:
     if banks.get("sphere"):
         sphere, above = banks["sphere"], banks["above"]
         lines += ["", f"Views: the scorers on toolsub's features (ESF: mean of "
-                  f"{sphere['step']['draws']} draws) of {sphere['views']['views']} simulated "
+                  f"{sphere['step']['draws']} draws) of {sphere['views']['views']}"
+                  f"{' spread' if sphere['views'].get('spread') else ''} simulated "
                   f"single views of each of the 30 test objects: cameras anywhere on a sphere "
                   f"(at most {sphere['views']['points']} points, depth noise "
                   f"{sphere['views']['depth_noise']} of the diagonal), and from above a table "
-                  f"as the real scans were taken ({above['views']['views']} views, elevations "
+                  f"as the real scans were taken ({above['views']['views']}"
+                  f"{' spread' if above['views'].get('spread') else ''} views, elevations "
                   f"{above['views']['elevation']:g}-90 degrees, {above['views']['min_points']}-"
                   f"{above['views']['points']} points, depth noise "
                   f"{above['views']['depth_noise']}); "
