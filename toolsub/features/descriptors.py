@@ -17,6 +17,8 @@ Each block is a function ``block(points, seed) -> (width,) float64`` listed in :
   deviation, over the points, of each of the 33 bins; 66 values.
 * ``extent``: eight global numbers from the principal axes (ratios of extents and of spreads,
   the skewness along the main axis, and a width profile along it).
+* ``cues``: the functional cues of :mod:`toolsub.features.cues` (what holds, what is flat,
+  thin, long, pointed, edged, compact, tined; :data:`~toolsub.features.cues.CUE_NAMES`).
 
 Training clouds come in arbitrary units (extents from 0.2 to 17000) and real scans in metres,
 so every block first normalises the cloud (:func:`normalise`: centred on its centroid, divided
@@ -38,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolsub.errors import CloudError
+from toolsub.features.cues import CUE_NAMES, cue_row
 from toolsub.features.steps import EsfStep, Features, register_step
 from toolsub.io.esf_csv import ESF_LENGTH
 from toolsub.io.limits import check_draws, check_seed
@@ -301,6 +304,11 @@ def extent_block(points: np.ndarray, seed: int = 0) -> np.ndarray:
                      ratio(float(widths @ offsets), float(widths.sum()))])
 
 
+def cues_block(points: np.ndarray, seed: int = 0) -> np.ndarray:
+    """The functional cues (:func:`toolsub.features.cues.cue_row`), len(CUE_NAMES) values."""
+    return cue_row(points, seed)
+
+
 @dataclass(frozen=True)
 class Block:
     """A descriptor block: its function ``(points, seed) -> row`` and its width."""
@@ -312,7 +320,8 @@ class Block:
 #: The blocks, in the canonical order of a step's parts and columns.
 BLOCKS = {"esf": Block(esf_block, ESF_LENGTH), "d2": Block(d2_block, D2_BINS),
           "fpfh": Block(fpfh_block, 2 * FPFH_BINS),
-          "extent": Block(extent_block, len(EXTENT_NAMES))}
+          "extent": Block(extent_block, len(EXTENT_NAMES)),
+          "cues": Block(cues_block, len(CUE_NAMES))}
 
 
 # --- the step ---------------------------------------------------------------------------------
@@ -363,7 +372,8 @@ class DescriptorStep:
         order."""
         names = []
         for part in self.parts:
-            labels = EXTENT_NAMES if part == "extent" else range(BLOCKS[part].width)
+            labels = {"extent": EXTENT_NAMES, "cues": CUE_NAMES}.get(part,
+                                                                   range(BLOCKS[part].width))
             names += [f"{part}_{label}" for label in labels]
         return names
 

@@ -9,12 +9,14 @@ from toolsub.models.config import (DUAL_CONFIGS, MATERIAL_DUAL, MATERIAL_MULTICL
                                    MATERIAL_SIMPLE, SHAPE_DUAL, SHAPE_SIMPLE, SIMPLE_CONFIGS,
                                    DualConfig, Schedule, SimpleConfig)
 from toolsub.models.dual import DualScorer
+from toolsub.models.linear import LinearScorer
 from toolsub.models.neighbours import NeighbourScorer
 from toolsub.models.simple import MulticlassScorer, SimpleScorer
 from toolsub.models.superquadric import SuperquadricNeighbourVoteScorer
 
 __all__ = ["ChemometricScorer", "DUAL_CONFIGS", "DualConfig", "DualScorer", "MATERIAL_DUAL",
-           "MATERIAL_MULTICLASS", "MATERIAL_SIMPLE", "MulticlassScorer", "NeighbourScorer",
+           "LinearScorer", "MATERIAL_MULTICLASS", "MATERIAL_SIMPLE", "MulticlassScorer",
+           "NeighbourScorer",
            "NotFittedError", "SHAPE_DUAL", "SHAPE_SIMPLE", "SIMPLE_CONFIGS", "Schedule",
            "Scorer", "SimpleConfig", "SimpleScorer", "SuperquadricNeighbourVoteScorer",
            "load_scorer"]

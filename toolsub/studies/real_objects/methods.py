@@ -32,6 +32,12 @@ def _neighbours(config, schedule: str, seed: int, action: str | None = None, k: 
     return NeighbourScorer(k=k)
 
 
+def _linear(config, schedule: str, seed: int, action: str | None = None, C: float = 1.0):
+    from toolsub.models.linear import LinearScorer
+
+    return LinearScorer(C=C)
+
+
 def _chemometric(config, schedule: str, seed: int, action: str | None = None,
                  C: float = CHEMOMETRIC_C):
     from toolsub.models import ChemometricScorer
@@ -39,12 +45,20 @@ def _chemometric(config, schedule: str, seed: int, action: str | None = None,
     return ChemometricScorer(action, C=C, random_state=seed)
 
 
-def _shape(name: str, label: str, colour: str, factory, features: BankFeatures) -> Method:
-    """A study shape method (seeded when it trains a network; a neighbour vote is not)."""
+#: The hyperparameters of the study's scorers that are not networks (fixed before any run).
+NEIGHBOURS = {"k": 3}
+LINEAR = {"C": 1.0}
+
+
+def _shape(name: str, label: str, colour: str, factory, features: BankFeatures,
+           params: dict | None = None) -> Method:
+    """A study shape method (seeded when it trains a network; a neighbour vote or a linear
+    model is not: their fits are deterministic)."""
     network = factory in (build_dual, build_simple)
     configs = {SHAPE: SHAPE_DUAL if factory is build_dual else SHAPE_SIMPLE} if network else {}
     return Method(name, label, colour, (SHAPE,), (EXP1,), seeded=network, paper=False,
-                  factory=factory, configs=configs, params={} if network else {"k": 3},
+                  factory=factory, configs=configs,
+                  params={} if network else dict(params or NEIGHBOURS),
                   features=features, saves_model=True, protocols=("clean",), study=STUDY)
 
 
@@ -53,6 +67,11 @@ SPHERE_VIEWS = BankFeatures("sphere", with_views=True)
 ABOVE = BankFeatures("above", ("esf",), with_views=True)
 DESCRIPTORS = BankFeatures("above", ALL_BLOCKS, with_views=True)
 GEOMETRY = BankFeatures("above", ("d2", "fpfh", "extent"), with_views=True)
+#: The functional cues (toolsub.features.cues) of views from above: alone, and beside the
+#: descriptor blocks other than ESF (whose eight draws per cloud would cost the study's time
+#: budget more than a linear model gains from 640 more columns).
+CUES = BankFeatures("above", ("cues",), with_views=True)
+GEOMETRY_CUES = BankFeatures("above", ("d2", "fpfh", "extent", "cues"), with_views=True)
 
 # Every study method trains under the clean protocol only: the paper protocol's training
 # tables hold experiment-1 test objects, a leak the paper's own rows keep for fidelity and a
@@ -77,6 +96,13 @@ for _method in (
            "above (toolsub)", "tab:gray", _neighbours, DESCRIPTORS),
     _shape("simple+geometry", "Simple NN, D2 + FPFH + extents (no ESF), views from above "
            "(toolsub)", "gold", build_simple, GEOMETRY),
+    # Functional cues (declared in docs/experiments.md before experiment 3 was run on them).
+    _shape("linear+cues", "Linear model, functional cues, views from above (toolsub)",
+           "crimson", _linear, CUES, LINEAR),
+    _shape("neighbours+cues", "Neighbour vote, functional cues, views from above (toolsub)",
+           "salmon", _neighbours, CUES),
+    _shape("linear+geometry+cues", "Linear model, D2 + FPFH + extents + functional cues, views "
+           "from above (toolsub)", "darkorange", _linear, GEOMETRY_CUES, LINEAR),
     Method("chemometric", "Chemometric classifier: SNV + Savitzky-Golay, logistic regression "
            "(toolsub)", "tab:cyan", (MATERIAL,), (EXP2,), seeded=False, paper=False,
            factory=_chemometric, params={"C": CHEMOMETRIC_C}, all_actions=True,

@@ -23,6 +23,7 @@ from toolsub.experiments.exp3 import paper_pipeline
 from toolsub.experiments.shape_features import AUTHORS_ESF
 from toolsub.experiments.report import accuracy_rows
 from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_FUSION
+from toolsub.studies.real_objects.cue_weights import cue_weights_markdown
 from toolsub.studies.real_objects.decomposition import DECOMPOSITION
 from toolsub.studies.real_objects.methods import STUDY
 from toolsub.studies.real_objects.run import FOLDER
@@ -145,6 +146,12 @@ def decomposition_markdown(results: Path) -> str:
               "`results/real_objects/decomposition_actions.csv`; per object, which channel fails it: "
               "`results/real_objects/object_failures.csv`."]
     return "\n".join(lines)
+
+
+def cue_markdown(results: Path) -> str:
+    """The linear cue model's weights per action (empty before the cues were run)."""
+    path = Path(results) / FOLDER / "cue_weights.csv"
+    return cue_weights_markdown(pd.read_csv(path)) if path.is_file() else ""
 
 
 def ground_truth_markdown(results: Path) -> str:
@@ -381,6 +388,7 @@ def details(results: Path) -> str:
              ("The variant for real objects against the goals", goals_table),
              ("Every declared variant", variants_markdown),
              ("What decides the ranking", decomposition_markdown),
+             ("Which functional cue speaks for which action", cue_markdown),
              ("The ground truth's materials", ground_truth_markdown),
              ("Material scorers on the real readings", material_markdown),
              ("Real scans beside the simulated views", scans_markdown)]

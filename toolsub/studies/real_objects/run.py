@@ -39,6 +39,7 @@ from toolsub.experiments.runner import Stopwatch, read_model_index, run_record, 
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import write_statistics
 from toolsub.studies.real_objects import (banks, criterion, decomposition, paper_views, scans)
+from toolsub.studies.real_objects.cue_weights import cue_weights
 from toolsub.studies.real_objects.methods import STUDY
 from toolsub.toolmodel import Candidate, ToolModel
 
@@ -192,6 +193,8 @@ def main(settings: Settings | None = None, argv=None) -> None:
         variants = criterion.variants_table(metrics, crit, features, chosen_source,
                                             study_sources())
         write_frame(variants, out / "variants.csv")
+        write_frame(cue_weights(read_model_index(out / "shape" / "models"),
+                                datasets.action_table().actions), out / "cue_weights.csv")
         overall, per_action = decomposition.decomposition(metrics, features)
         write_frame(overall, out / "decomposition.csv")
         write_frame(per_action, out / "decomposition_actions.csv")
