@@ -34,10 +34,13 @@ def cold_seconds(run: dict) -> float | None:
     parts = [run.get("cells") or {}] + [run[k].get("cells") or {}
                                         for k in ("shape", "material", "paper_views")
                                         if isinstance(run.get(k), dict)]
-    if all(not p or p.get("computed") == p.get("total") for p in parts):
+    # A cell that shared another's fit (runner.Sharing) was served by a cell computed in the
+    # same run: cold means every cell was computed or shared.
+    if all(not p or p.get("computed", 0) + p.get("shared", 0) == p.get("total") for p in parts):
         return sum(run["seconds"].values())
     by, cells = run.get("computed_by") or {}, run.get("cells") or {}
-    if by.get("cells") is not None and by.get("cells") == cells.get("total"):
+    if by.get("cells") is not None and \
+            by.get("cells") == (cells.get("total") or 0) - cells.get("shared", 0):
         return float(by["seconds"])
     return None
 

@@ -324,19 +324,3 @@ def test_experiment1_runs_on_a_data_set_with_actions_of_its_own(tmp_path, monkey
     assert set(scores["action"]) == {"turn", "wipe"} and len(scores) == 2 * 4
     summary = pd.read_csv(results / "exp1" / "summary.csv")
     assert [a for a in summary["action"].drop_duplicates() if a != "mean"] == ["wipe", "turn"]
-
-
-def test_experiment1_runs_on_clouds_and_a_labels_table(tmp_path, monkeypatch):
-    """The smallest data set (docs: data/README.md): clouds and shape_labels.csv, no ESF
-    tables; experiment 1 computes the ESF itself."""
-    data = write_cloud_dataset(tmp_path / "mine", np.random.default_rng(1), per_class=5,
-                               tests=4)
-    monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
-    monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
-    results = tmp_path / "results"
-    # The dual network alone (superquadrics on one's own clouds: the test above).
-    run_quietly(exp1.main, quick_settings(results, methods=("dual",)))
-    scores = pd.read_csv(results / "exp1" / "scores.csv")
-    assert set(scores["method"]) == {"dual"}
-    assert set(scores["item"]) == set(datasets.shape_test_objects().objects)
-    assert not (data / "shape_data").exists()

@@ -292,6 +292,13 @@ def test_the_walkthrough_of_own_data_runs_as_written(tmp_path):
     assert "| method | protocol | turn | wipe |" in page
     for name in ("exp1", "exp2", "exp3"):
         assert (results / f"report_{name}.png").stat().st_size > 1000
+    # The example is the smallest layout (clouds and shape_labels.csv, no ESF tables):
+    # experiment 1 computed the ESF itself, scored every test cloud of the labels table, and
+    # wrote nothing into the data folder.
+    labels = pd.read_csv(tmp_path / "mine" / "shape_labels.csv")
+    scores = pd.read_csv(results / "exp1" / "scores.csv")
+    assert set(scores["item"]) == set(labels.loc[labels["split"] == "test", "name"])
+    assert not (tmp_path / "mine" / "shape_data").exists()
     shape = pd.read_csv(results / "exp1" / "summary.csv")
     means = shape[shape["action"] == "mean"].set_index(["protocol", "method"])["accuracy"]
     # Every method of the paper but the released networks, and each learns the made-up shapes.

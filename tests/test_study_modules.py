@@ -152,3 +152,26 @@ def test_the_variants_table_lists_every_row_and_marks_the_choice(tmp_path):
 
 def test_the_study_is_not_available_without_its_results(tmp_path):
     assert not report.available(tmp_path)
+
+
+# --- cue weights -------------------------------------------------------------------------------
+
+def test_the_cue_weights_name_each_actions_cue_and_mark_its_largest(tmp_path, rng):
+    from toolsub.features.cues import CUE_NAMES
+    from toolsub.models.linear import LinearScorer
+    from toolsub.studies.real_objects.cue_weights import cue_weights, cue_weights_markdown
+
+    index = {}
+    for k, action in enumerate(("scoop", "rake")):
+        X = rng.normal(size=(80, len(CUE_NAMES)))
+        y = (X[:, k] > 0).astype(int)              # scoop by the first cue, rake the second
+        path = tmp_path / f"{action}.npz"
+        LinearScorer().fit(X, y).save(path)
+        index[f"linear+cues-clean-{action}-seed0"] = path
+    frame = cue_weights(index, ["scoop", "hit", "rake"])    # no model for hit: left out
+    assert list(dict.fromkeys(frame["action"])) == ["scoop", "rake"]
+    best = frame.loc[frame.groupby("action")["weight"].idxmax()].set_index("action")["cue"]
+    assert best.to_dict() == {"scoop": CUE_NAMES[0], "rake": CUE_NAMES[1]}
+    table = cue_weights_markdown(frame)
+    assert table.splitlines()[0] == "| cue | scoop | rake |"
+    assert f"| `{CUE_NAMES[0]}` | **+" in table and cue_weights_markdown(frame.iloc[:0]) == ""

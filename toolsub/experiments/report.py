@@ -507,7 +507,11 @@ def machines_section(results: Path) -> list[str]:
         lines.append(f"| {what} | {_pct(float(row['machine_a']))} | "
                      f"{_pct(float(row['machine_b']))} | {_pct(_current(results, row))} |")
     lines += ["", "The superquadric row moved with the machine until its fits were committed "
-              f"({stored_fits_machine()}); it now reads the same everywhere."]
+              f"({stored_fits_machine()}); it now reads the same everywhere. The study's "
+              "rows also move by design when its features change: in this run its banks hold "
+              "four views per cloud spread evenly round it, where the two earlier columns' "
+              "runs held eight drawn one by one (docs/experiments.md), which moves the views "
+              "rows and the real-object row above on any machine."]
     return lines
 
 
