@@ -128,6 +128,16 @@ def _write_results(root):
                      "condition": condition, "draws": 20, "hit@1_draws_mean": value,
                      "hit@5_draws_mean": 0.8, "rank_draws_mean": 3.0})
     pd.DataFrame(rows).to_csv(folder / "summary.csv", index=False)
+    rng = np.random.default_rng(0)
+    pd.DataFrame([{"draw": draw, "features": features, "method": method, "seed": 0,
+                   "action": action, "set": k, "correct": f"{action}_{k}",
+                   "condition": condition, "rank": 2.0, "hit@1": int(rng.random() < 0.35),
+                   "hit@5": 1}
+                  for features, method in (("toolsub-esf-stable", "dual+views"),
+                                           ("authors-esf", "published"))
+                  for condition in ("combined", "shape", "soft", "calibrated")
+                  for action in ("cut", "scoop") for k in range(5) for draw in (1, 2)]
+                 ).to_csv(folder / "set_metrics.csv", index=False)
     return root
 
 
@@ -140,6 +150,7 @@ def test_the_goals_table_shows_the_selected_and_the_hindsight_variant(tmp_path):
     assert "32.0 %" in text and "40.0 %" in text          # combined (its fusion), shape
     assert "Optimism of choosing on the test objects: +8.0 points" in text
     assert "3.0 points higher" in text                      # against the paper's pipeline
+    assert text.count("95 % interval of the difference") == 2 and "bootstrap" in text
     selected, hindsight = report.chosen_rows(results)
     assert selected["fusion"] == "calibrated" and hindsight["fusion"] == "shape"
 
@@ -148,6 +159,7 @@ def test_the_variants_table_lists_every_row_and_marks_the_choice(tmp_path):
     text = report.variants_markdown(_write_results(tmp_path))
     assert text.count("| dual+views |") == 4 and "(not a candidate)" in text
     assert "**selected**" in text and "best in hindsight" in text
+    assert "| 95 % interval |" in text and " % - " in text
 
 
 def test_the_study_is_not_available_without_its_results(tmp_path):
@@ -175,3 +187,42 @@ def test_the_cue_weights_name_each_actions_cue_and_mark_its_largest(tmp_path, rn
     table = cue_weights_markdown(frame)
     assert table.splitlines()[0] == "| cue | scoop | rake |"
     assert f"| `{CUE_NAMES[0]}` | **+" in table and cue_weights_markdown(frame.iloc[:0]) == ""
+
+
+# --- intervals ---------------------------------------------------------------------------------
+
+def _metrics(values: dict[str, list[int]], actions=("cut", "scoop"), objects=6):
+    """Set metrics of made-up variants: each object's Hit@1 in two draws, from ``values``."""
+    return pd.DataFrame([{"draw": draw, "features": "f", "method": method, "seed": 0,
+                          "action": action, "set": k, "correct": f"{action}_{k}",
+                          "condition": "shape", "hit@1": hits[(i * objects + k) % len(hits)]}
+                         for method, hits in values.items()
+                         for i, action in enumerate(actions) for k in range(objects)
+                         for draw in (1, 2)])
+
+
+def test_intervals_hold_the_estimate_and_shrink_to_it_without_spread():
+    from toolsub.studies.real_objects import intervals
+
+    metrics = _metrics({"always": [1], "never": [0], "half": [1, 0]})
+    variants = [("f", m, "shape") for m in ("always", "never", "half")]
+    table = intervals.hit_intervals(metrics, variants).set_index("method")
+    assert table.loc["always", "hit@1_low"] == table.loc["always", "hit@1_high"] == 1.0
+    assert table.loc["never", "hit@1_high"] == 0.0
+    half = table.loc["half"]
+    assert half["hit@1"] == 0.5 and 0.1 < half["hit@1_low"] < 0.5 < half["hit@1_high"] < 0.9
+    same = intervals.difference_interval(metrics, variants[2], variants[2])
+    assert same == (0.0, 0.0, 0.0)                      # paired: the same objects for both
+    gap, low, high = intervals.difference_interval(metrics, variants[0], variants[1])
+    assert gap == low == high == 1.0
+
+
+def test_each_action_keeps_its_number_of_objects_in_a_resample():
+    from toolsub.studies.real_objects import intervals
+
+    units = pd.DataFrame({"action": ["cut"] * 3 + ["scoop"] * 5,
+                          "unit": [f"u{i}" for i in range(8)]})
+    weights = intervals.resample_weights(units, resamples=50, seed=1)
+    assert (weights[:, :3].sum(axis=1) == 3).all() and (weights[:, 3:].sum(axis=1) == 5).all()
+    again = intervals.resample_weights(units, resamples=50, seed=1)
+    assert np.array_equal(weights, again)

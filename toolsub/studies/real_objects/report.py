@@ -25,6 +25,8 @@ from toolsub.experiments.report import accuracy_rows
 from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_FUSION
 from toolsub.studies.real_objects.cue_weights import cue_weights_markdown
 from toolsub.studies.real_objects.decomposition import DECOMPOSITION
+from toolsub.studies.real_objects.intervals import (LEVEL, RESAMPLES, difference_interval,
+                                                    hit_intervals)
 from toolsub.studies.real_objects.methods import STUDY
 from toolsub.studies.real_objects.run import FOLDER
 from toolsub.studies.real_objects.scans import scan_summary
@@ -84,6 +86,7 @@ def goals_table(results: Path) -> str:
             cells.append(f"{value:.2f}" if metric == "rank" else _pct(value))
         lines.append(f"| {what}: {methods.source_label(row['source'])}, fusion "
                      f"`{row['fusion']}` | " + " | ".join(cells) + " |")
+    metrics = _read(results, "set_metrics.csv")
     paper = _read(results, "variants.csv")
     paper = paper[(paper["source"] == methods.paper_source().name) &
                   (paper["fusion"] == "product")]
@@ -92,28 +95,52 @@ def goals_table(results: Path) -> str:
         lines += ["", f"Against the paper's pipeline as measured here (released networks, "
                   f"product, {_pct(paper['hit@1'].iloc[0])} combined Hit@1), the selected "
                   f"variant's combined Hit@1 is {abs(100 * gap):.1f} points "
-                  f"{'higher' if gap > 0 else 'lower'}."]
+                  f"{'higher' if gap > 0 else 'lower'} "
+                  f"({_difference(metrics, selected, paper.iloc[0])})."]
     lines += ["", f"Optimism of choosing on the test objects: "
               f"{100 * (hindsight['hit@1'] - selected['hit@1']):+.1f} points of Hit@1 "
               f"(best in hindsight {_pct(hindsight['hit@1'])} against the selected "
-              f"{_pct(selected['hit@1'])}). Combined = the variant's fusion; mean over the extra "
-              f"draws and seeds."]
+              f"{_pct(selected['hit@1'])}; {_difference(metrics, hindsight, selected)}). "
+              f"Combined = the variant's fusion; mean over the extra draws and seeds. "
+              f"{INTERVALS}"]
     return "\n".join(lines)
+
+
+#: How the intervals were made, said under every table that shows them.
+INTERVALS = (f"Intervals: {100 * LEVEL:.0f} % bootstrap over the real objects ({RESAMPLES} "
+             f"resamples of each action's correct objects; "
+             f"`toolsub/studies/real_objects/intervals.py`); a difference whose interval "
+             f"holds 0 is within the noise of 30 objects.")
+
+
+def _variant(row) -> tuple[str, str, str]:
+    return row["features"], row["source"], FUSION_CONDITIONS[row["fusion"]]
+
+
+def _difference(metrics: pd.DataFrame, a, b) -> str:
+    """The paired interval of ``a - b`` in Hit@1 points, as text."""
+    _, low, high = difference_interval(metrics, _variant(a), _variant(b))
+    return f"{100 * LEVEL:.0f} % interval of the difference {100 * low:+.1f} to " \
+           f"{100 * high:+.1f} points"
 
 
 def variants_markdown(results: Path) -> str:
     """Every declared source under every fusion, the criterion beside experiment 3."""
     table = _read(results, "variants.csv")
+    intervals = hit_intervals(_read(results, "set_metrics.csv"),
+                              [_variant(r) for _, r in table.iterrows()])
     lines = ["| source | fusion | criterion: simulated-set shape Hit@1 | exp. 3 Hit@1 "
-             "(± SD over seeds, where several) | exp. 3 Hit@5 | exp. 3 avg rank | seeds | |",
-             "|---|---|---:|---:|---:|---:|---:|---|"]
-    for _, r in table.iterrows():
+             "(± SD over seeds, where several) | 95 % interval | exp. 3 Hit@5 | "
+             "exp. 3 avg rank | seeds | |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---|"]
+    for (_, r), (_, ci) in zip(table.iterrows(), intervals.iterrows()):
         mark = " ".join(m for m, flag in (("**selected**", r["selected"]),
                                           ("best in hindsight", r["hindsight"])) if flag)
         candidate = "" if r["candidate"] else " (not a candidate)"
         spread = f" ± {100 * r['hit@1_seed_sd']:.1f}" if r["seeds"] > 1 else ""
         lines.append(f"| {r['source']}{candidate} | {r['fusion']} | "
                      f"{_pct(r['criterion_hit@1'])} | {_pct(r['hit@1'])}{spread} | "
+                     f"{_pct(ci['hit@1_low'])} - {_pct(ci['hit@1_high'])} | "
                      f"{_pct(r['hit@5'])} | "
                      f"{r['rank']:.2f} | {int(r['seeds'])} | {mark} |")
     shape_only = table[table["candidate"] & (table["fusion"] == "shape")]
@@ -122,6 +149,7 @@ def variants_markdown(results: Path) -> str:
         lines += ["", f"How well the criterion foretells the real objects: Spearman's rank "
                   f"correlation between the criterion and the real objects' shape-only Hit@1 "
                   f"over the {len(shape_only)} candidates: {agreement:.2f}."]
+    lines += ["", INTERVALS]
     lines += ["", f"The selected variant: the candidate whose shape method has the highest "
               f"criterion, with the `{SELECTED_FUSION}` fusion (declared in advance; "
               f"`toolsub/studies/real_objects/criterion.py` says why). `results/real_objects/variants.csv`."]

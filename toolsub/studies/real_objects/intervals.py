@@ -1,0 +1,93 @@
+"""Bootstrap confidence intervals over the real objects for experiment 3's Hit@1, and for the
+differences between variants, so that a reader sees which gaps are beyond noise.
+
+>>> table = hit_intervals(metrics, variants)      # variant rows with hit@1_low, hit@1_high
+>>> low, high = difference_interval(metrics, a, b)
+
+The unit is a correct object of an action (every set of experiment 3 has one): the objects of
+each action are resampled with replacement (the action keeps its number of objects), every
+row of a resampled object (its sets over the extra draws and seeds) counting as often as it is
+drawn. A variant's Hit@1 is the mean over its rows, as in the variants table; a difference is
+taken on the same resampled objects for both variants (paired). :data:`RESAMPLES` draws from
+:data:`SEED`; the interval is the 2.5th to 97.5th percentile.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+RESAMPLES = 2000
+SEED = 0
+LEVEL = 0.95
+#: A variant: (shape features it is read at, source, condition of its fusion).
+Variant = tuple[str, str, str]
+
+
+def _extra(metrics: pd.DataFrame) -> pd.DataFrame:
+    return metrics[metrics["draw"] > 0] if (metrics["draw"] > 0).any() else metrics
+
+
+def unit_table(metrics: pd.DataFrame, variants: list[Variant], metric: str = "hit@1"
+               ) -> tuple[pd.DataFrame, np.ndarray, np.ndarray]:
+    """``(units, sums, counts)``: the (action, correct object) units, and per unit and
+    variant the sum of ``metric`` over its rows and their number."""
+    rows = _extra(metrics)
+    rows = rows.assign(unit=rows["action"] + "\t" + rows["correct"].astype(str))
+    units = rows[["action", "unit"]].drop_duplicates().sort_values("unit")
+    position = {u: i for i, u in enumerate(units["unit"])}
+    sums = np.zeros((len(units), len(variants)))
+    counts = np.zeros((len(units), len(variants)))
+    for k, (features, method, condition) in enumerate(variants):
+        part = rows[(rows["features"] == features) & (rows["method"] == method) &
+                    (rows["condition"] == condition)]
+        grouped = part.groupby("unit")[metric].agg(["sum", "count"])
+        where = [position[u] for u in grouped.index]
+        sums[where, k] = grouped["sum"].to_numpy()
+        counts[where, k] = grouped["count"].to_numpy()
+    return units.reset_index(drop=True), sums, counts
+
+
+def resample_weights(units: pd.DataFrame, resamples: int = RESAMPLES, seed: int = SEED
+                     ) -> np.ndarray:
+    """``(resamples, units)``: how often each unit is drawn, its action's units resampled
+    with replacement."""
+    rng = np.random.default_rng(seed)
+    weights = np.zeros((resamples, len(units)))
+    for _, index in units.groupby("action", sort=True).indices.items():
+        drawn = rng.integers(0, len(index), size=(resamples, len(index)))
+        for column in range(len(index)):
+            np.add.at(weights, (np.arange(resamples), index[drawn[:, column]]), 1.0)
+    return weights
+
+
+def _bounds(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    tail = 100 * (1 - LEVEL) / 2
+    return np.nanpercentile(values, tail, axis=0), np.nanpercentile(values, 100 - tail, axis=0)
+
+
+def hit_intervals(metrics: pd.DataFrame, variants: list[Variant], metric: str = "hit@1"
+                  ) -> pd.DataFrame:
+    """Per variant: ``features, method, condition``, the estimate and its interval."""
+    units, sums, counts = unit_table(metrics, variants, metric)
+    weights = resample_weights(units)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        boot = (weights @ sums) / (weights @ counts)
+        estimate = sums.sum(axis=0) / counts.sum(axis=0)
+    low, high = _bounds(boot)
+    return pd.DataFrame([{"features": f, "method": m, "condition": c, metric: estimate[k],
+                          f"{metric}_low": low[k], f"{metric}_high": high[k]}
+                         for k, (f, m, c) in enumerate(variants)])
+
+
+def difference_interval(metrics: pd.DataFrame, a: Variant, b: Variant, metric: str = "hit@1"
+                        ) -> tuple[float, float, float]:
+    """``(a - b, low, high)``: the difference of the two variants' ``metric`` and its paired
+    interval (the same resampled objects for both)."""
+    units, sums, counts = unit_table(metrics, [a, b], metric)
+    weights = resample_weights(units)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        boot = (weights @ sums) / (weights @ counts)
+        estimate = sums.sum(axis=0) / counts.sum(axis=0)
+    low, high = _bounds(boot[:, 0] - boot[:, 1])
+    return float(estimate[0] - estimate[1]), float(low), float(high)
