@@ -126,3 +126,50 @@ def test_no_estimate_skips_it_and_says_so(tmp_path, capsys):
     assert "skipped: trained with --no-estimate" in capsys.readouterr().out
     manifest = json.loads((tmp_path / "m" / "manifest.json").read_text())
     assert manifest["models"][0]["training_data"]["estimate"]["status"] == "skipped"
+
+
+# --- toolsub train --method --------------------------------------------------------------------
+
+def test_train_method_trains_a_registered_method_on_views_and_scores_with_its_step(
+        tmp_path, capsys):
+    """A study method that trains on views from above (the cue model): trained on a small
+    folder in seconds, saved with its step, and the saved step computes on a cloud the very
+    row the training used for it."""
+    from toolsub.io.ply import read_points
+    from toolsub.modelset import ModelSet
+    from toolsub.studies.real_objects.banks import BANK_VIEWS
+    from toolsub.train import method_rows, shape_method
+
+    good = clouds(tmp_path / "good", "stick", 4, 5)
+    bad = clouds(tmp_path / "bad", "cube", 4, 6)
+    assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
+                 "--method", "linear+cues", "-o", str(tmp_path / "m")]) == 0
+    assert "estimate: shape: cross-validated estimate" in capsys.readouterr().out
+    model = ModelSet.load(tmp_path / "m")["stir"]
+    assert model.shape.training_data["method"] == "linear+cues"
+    assert model.shape.step.kind == "descriptors:cues"
+    files = sorted(good.glob("*.ply")) + sorted(bad.glob("*.ply"))
+    X, owner, step = method_rows(shape_method("linear+cues"), files)
+    assert len(X.values) == len(files) * (1 + BANK_VIEWS)           # each cloud and its views
+    first = np.flatnonzero(owner == 0)[0]
+    np.testing.assert_array_equal(model.shape.step([read_points(files[0])]).values[0],
+                                  X.values[first])
+    assert main(["rank", "--action", "stir", "--models", str(tmp_path / "m"), str(good),
+                 str(bad), "--format", "json"]) == 0
+    ranked = json.loads(capsys.readouterr().out)["candidates"]
+    assert {c["name"] for c in ranked[:4]} == {f"stick_{i}" for i in range(4)}
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--method", "published"], "not a shape method that trains on clouds; give one of"),
+    (["--method", "nonesuch"], "linear+cues"),
+    (["--method", "linear+cues", "--esf-draws", "4"], "give one or the other"),
+])
+def test_train_method_refuses_what_it_cannot_train(tmp_path, capsys, args, message):
+    good = clouds(tmp_path / "good", "stick", 3, 7)
+    bad = clouds(tmp_path / "bad", "cube", 3, 8)
+    assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
+                 *args, "-o", str(tmp_path / "m")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "m").exists()

@@ -9,7 +9,8 @@
                  [--top K] [--format table|json|html] [-o OUT]
                                                      rank candidate objects for an action
     toolsub train --action A --suitable DIR... --unsuitable DIR... [--spectra SCANS.csv
-                  --materials m1,m2] [--schedule fast|paper] [--no-estimate] -o MODELS
+                  --materials m1,m2] [--schedule fast|paper] [--method NAME] [--no-estimate]
+                  -o MODELS
                                                      add an action's tool model to a model set,
                                                      with a cross-validated estimate of it
 
@@ -198,6 +199,11 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--esf-draws", type=_draws, metavar="K", default=None,
                        help="average K seeded ESF draws per cloud, in training and when the "
                        "model scores (default: toolsub.train.DEFAULT_ESF_DRAWS)")
+    train.add_argument("--method", metavar="NAME",
+                       help="train a registered shape method instead of the paper's dual "
+                       "network on stable ESF: its scorer, features and views (for example "
+                       "simple+descriptors, the variant make models ships, or linear+cues); "
+                       "an unknown name lists the methods that can be trained")
     train.add_argument("--no-estimate", dest="estimate", action="store_false",
                        help="skip the cross-validated estimate of the new shape model (up to 5 "
                        "more fits, each as long as the training's)")
@@ -300,8 +306,11 @@ def _run_train(args) -> int:
     from toolsub.train import data_set_inputs
 
     materials = args.materials.split(",") if args.materials is not None else None
+    if args.method is not None and args.esf_draws:
+        raise ToolsubError("--esf-draws sets the dual network's ESF; a --method computes its "
+                           "own features: give one or the other")
     options = dict(materials=materials, schedule=args.schedule, seed=args.seed,
-                   progress=sys.stderr.isatty(), estimate=args.estimate,
+                   progress=sys.stderr.isatty(), estimate=args.estimate, method=args.method,
                    **({"esf_draws": args.esf_draws} if args.esf_draws else {}))
     if args.data is not None:
         if args.suitable or args.unsuitable or args.spectra:

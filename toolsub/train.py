@@ -217,14 +217,18 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                  materials: Sequence[str] | None = None, schedule: str = "fast",
                  seed: int = 0, esf_draws: int = DEFAULT_ESF_DRAWS,
                  progress: bool = False, estimate: bool = True,
-                 readings=None) -> ToolModel:
+                 readings=None, method: str | None = None) -> ToolModel:
     """Fit and save the tool model of ``action``; returns it. The shape network trains on,
     and later scores, ESF averaged over ``esf_draws`` seeded draws per cloud. The material
     network trains on the readings of ``spectra`` (a SCiO export with a Material column) or
     on ``readings`` (:class:`~toolsub.io.scio.ScioReadings` with materials, on any wavelength
     grid: a data set's own, :func:`data_set_inputs`). With
     ``estimate`` (the default), the shape model's ``training_data["estimate"]`` holds its
-    cross-validated estimate (see :func:`with_estimate`).
+    cross-validated estimate (see :func:`with_estimate`). ``method`` names a registered shape
+    method (``toolsub.experiments.methods``; for example the real-object study's
+    ``simple+descriptors`` or ``linear+cues``) to train instead: its own scorer, hyperparameters
+    and feature specification, with each cloud's simulated views where the method trains on
+    them (:func:`method_rows`); ``esf_draws`` is then the method's own.
 
     Every argument and every input (each cloud read, the export read and its materials
     counted, the model-set folder tried) is checked before the first ESF is computed."""
@@ -245,13 +249,24 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     if spectra is not None or readings is not None:
         material_input = _material_input(action, spectra, materials, readings)
     files = good + bad
-    step = EsfStep(seed=0, draws=esf_draws)
-    X = Features("esf", cached_esf(files, step, progress=progress))
-    y = np.array([1] * len(good) + [0] * len(bad))
-    names = [str(f) for f in files]
-    shape = DualScorer(with_schedule(SHAPE_DUAL, schedule), schedule=schedule,
-                       random_state=seed).fit(X, y, groups=names)
-    facts = {"source": "toolsub train", "schedule": schedule, **fingerprint(X, y, names)}
+    labels = np.array([1] * len(good) + [0] * len(bad))
+    if method is None:
+        step = EsfStep(seed=0, draws=esf_draws)
+        X = Features("esf", cached_esf(files, step, progress=progress))
+        y, names = labels, [str(f) for f in files]
+        shape = DualScorer(with_schedule(SHAPE_DUAL, schedule), schedule=schedule,
+                           random_state=seed)
+        extra = {}
+    else:
+        entry = shape_method(method)
+        X, owner, step = method_rows(entry, files)
+        y, names = labels[owner], [str(files[k]) for k in owner]
+        shape = entry.build(SHAPE, with_schedule(entry.configs[SHAPE], schedule)
+                            if SHAPE in entry.configs else None, schedule, seed, action)
+        extra = {"method": entry.name}
+    shape.fit(X, y, groups=names)
+    facts = {"source": "toolsub train", "schedule": schedule, **extra,
+             **fingerprint(X, y, names)}
     parts = {"shape": ModalityModel(shape, step, with_estimate(
         facts, shape, X, y, names, seed, estimate, progress))}
     if material_input is not None:
@@ -266,6 +281,56 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                            f"({exc.strerror or exc}); the trained model is lost: make the "
                            f"folder writable and train again") from None
     return model
+
+
+SHAPE = "shape"
+
+
+def shape_method(name: str):
+    """The registered shape method ``name`` that ``toolsub train --method`` can train on
+    clouds: not released (loaded, not trained), with a feature step that computes its features
+    from a cloud. Anything else is refused with the names that can be given."""
+    from toolsub.experiments import methods
+
+    def trainable(m) -> bool:
+        return SHAPE in m.modalities and not m.released and \
+            m.features.scoring_step() is not None
+
+    choices = [m.name for m in methods.all_methods() if trainable(m)]
+    try:
+        entry = methods.get(name)
+    except ToolsubError:
+        entry = None
+    if entry is None or not trainable(entry):
+        raise ToolsubError(f"--method {printable(name)!r}: not a shape method that trains on "
+                           f"clouds; give one of {', '.join(choices)}")
+    return entry
+
+
+def method_rows(entry, files) -> tuple[Features, np.ndarray, object]:
+    """``(X, owner, step)`` of a registered shape method on cloud files: its scoring step's
+    features of each cloud and, where the method trains on simulated views (the real-object
+    study's banks), of the cloud's views (the bank's view settings, seeded by the file's name,
+    as the study seeds them); ``owner`` gives each row's file (index into ``files``); the
+    step is what the saved model scores clouds with."""
+    from toolsub.features.views import simulate_views
+    from toolsub.io.ply import read_points
+
+    step = entry.features.scoring_step()
+    views = getattr(entry.features, "with_views", False)
+    rows, owner = [], []
+    for k, path in enumerate(files):
+        cloud = read_points(path)
+        clouds = [cloud]
+        if views:
+            from toolsub.studies.real_objects.banks import bank_settings, view_seed
+
+            _, settings = bank_settings(entry.features.bank)
+            clouds += [v.points for v in simulate_views(cloud, settings,
+                                                        view_seed(Path(path).name))]
+        rows.append(step(clouds, names=[str(path)] * len(clouds)).values)
+        owner += [k] * len(clouds)
+    return Features(step.kind, np.vstack(rows)), np.array(owner), step
 
 
 def _material_input(action, spectra, materials, readings=None):
