@@ -103,6 +103,9 @@ def test_tines_are_counted_and_a_solid_blade_has_none():
 def test_an_edge_is_a_side_thinner_than_the_middle():
     assert cues(blade(edge=True))["edge_thinness"] > 0.5
     assert cues(blade(edge=False))["edge_thinness"] < 0.2
+    flat = plate()
+    flat[:, 2] = 0.0                                  # no thickness at all: no edge either
+    assert cues(flat)["edge_thinness"] == 0.0
 
 
 def test_a_turned_moved_and_scaled_cloud_gives_the_same_cues():

@@ -30,10 +30,16 @@ def test_it_learns_which_feature_speaks_for_the_action(rng):
 def test_objects_weigh_alike_however_many_views_they_have(rng):
     X, y, groups = toy(rng, objects=20, views=1)
     once = LinearScorer().fit(X, y, groups=groups)
-    # The same objects with every row repeated five times: the same model.
-    repeated = LinearScorer().fit(np.repeat(X, 5, axis=0), np.repeat(y, 5),
-                                  groups=np.repeat(groups, 5))
-    np.testing.assert_allclose(repeated.coef_, once.coef_, rtol=1e-4, atol=1e-6)
+    # Some objects given many more rows (the same row repeated): the same model, because an
+    # object's rows share its weight (in the fit and in the standardisation).
+    repeats = np.where(np.arange(len(X)) % 3 == 0, 7, 1)
+    more = LinearScorer().fit(np.repeat(X, repeats, axis=0), np.repeat(y, repeats),
+                              groups=np.repeat(groups, repeats))
+    np.testing.assert_allclose(more.coef_, once.coef_, rtol=1e-4, atol=1e-6)
+    np.testing.assert_allclose(more.score(X), once.score(X), rtol=1e-4, atol=1e-6)
+    # Without the groups each row is an object of its own, and the repeated ones count more.
+    rows = LinearScorer().fit(np.repeat(X, repeats, axis=0), np.repeat(y, repeats))
+    assert not np.allclose(rows.coef_, once.coef_, rtol=1e-3)
 
 
 def test_it_round_trips_and_refuses_a_corrupt_file(rng, tmp_path):

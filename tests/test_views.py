@@ -95,10 +95,15 @@ def test_spread_views_from_above_go_round_the_object_both_ways_up():
     heights = np.degrees(np.arcsin(np.abs(spread_directions_above(points, 4, 30.0,
                                                                   rng) @ axes[:, 0])))
     assert sorted(((heights - 30) // 15).astype(int)) == [0, 1, 2, 3]
-    # Independent draws are what the setting's default still gives.
+    # Independent draws are what the setting's default still gives: the default's cameras
+    # lie along directions_above's draws from the same generator.
     plain = directions_above(points, 4, 30.0, np.random.default_rng(0))
-    views = simulate_views(points, ViewSettings(views=4, camera="above", points=0), seed=0)
-    assert len(views) == 4 and plain.shape == (4, 3)
+    views = simulate_views(points, ViewSettings(views=4, camera="above", points=0,
+                                                depth_noise=0.0), seed=0)
+    centre = (points.min(axis=0) + points.max(axis=0)) / 2
+    cameras = np.array([v.camera for v in views]) - centre
+    np.testing.assert_allclose(cameras / np.linalg.norm(cameras, axis=1, keepdims=True), plain,
+                               atol=1e-12)
 
 
 def test_spread_is_saved_only_when_set():
@@ -125,7 +130,8 @@ def test_flat_clouds_fail_with_a_view_error_not_a_qhull_trace():
 
 
 @pytest.mark.parametrize("kwargs", [{"views": 0}, {"points": -1}, {"depth_noise": -0.1},
-                                    {"distance": 0.1}, {"radius_factor": 1.0}])
+                                    {"distance": 0.1}, {"radius_factor": 1.0},
+                                    {"spread": "yes"}])
 def test_bad_view_settings_are_refused(kwargs):
     with pytest.raises(ValueError):
         ViewSettings(**kwargs)

@@ -69,15 +69,19 @@ def fold_of_rows(y, groups, seed: int, max_folds: int = MAX_FOLDS) -> np.ndarray
 
 
 def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
-                             progress: Callable[[str], None] | None = None) -> dict:
+                             progress: Callable[[str], None] | None = None,
+                             measured=None) -> dict:
     """The estimate (a JSON-safe dict) of how ``scorer``'s class and parameters rank unseen
     objects, refitting a copy per fold on ``X`` (a ``Features`` matrix or an array), ``y``
     (0/1) and ``groups`` (the object of each row; default: every row its own). ``scorer`` may
     be fitted or not: only its class and ``get_params()`` are used. ``progress`` gets a line
-    per fold."""
+    per fold. ``measured`` (a boolean per row; default every row): the held-out rows that are
+    scored, the others only train (an object's simulated views: the estimate then ranks
+    the held-out objects themselves, one row each, as the default model's does)."""
     y = np.asarray(y).astype(int)
     groups = np.arange(len(y)) if groups is None else np.asarray(groups)
     fold = fold_of_rows(y, groups, seed)
+    measured = np.ones(len(y), dtype=bool) if measured is None else np.asarray(measured, bool)
     counts = _group_counts(y, groups)
     if fold is None:
         return {"status": "too few examples", "method": METHOD, **counts,
@@ -86,7 +90,7 @@ def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
     params = scorer.get_params(deep=False)
     aucs, ranks, negatives = [], [], []
     for k in range(int(fold.max()) + 1):
-        held, kept = np.flatnonzero(fold == k), np.flatnonzero(fold != k)
+        held, kept = np.flatnonzero((fold == k) & measured), np.flatnonzero(fold != k)
         if progress is not None:
             progress(f"estimate: fold {k + 1} of {int(fold.max()) + 1}")
         model = type(scorer)(**params).fit(_rows(X, kept), y[kept], groups=groups[kept])

@@ -14,6 +14,10 @@ its material is one of ``materials`` (or the action table's row for a known acti
 result joins the model set at ``models`` (created if absent; an earlier model of the same
 action is replaced), which ``toolsub rank --models`` reads.
 
+``method="NAME"`` (``toolsub train --method``) trains a registered shape method instead: its
+scorer, hyperparameters and feature step (:func:`method_rows`), with each cloud's simulated
+views where the method trains on them.
+
 After the shape network's final fit, unless ``estimate=False``, a grouped cross-validated
 estimate of how it ranks unseen clouds (:mod:`toolsub.estimate`: up to 5 more fits on the same
 ESF rows) is stored in its ``training_data["estimate"]``, so in the manifest. The material
@@ -256,11 +260,13 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
         y, names = labels, [str(f) for f in files]
         shape = DualScorer(with_schedule(SHAPE_DUAL, schedule), schedule=schedule,
                            random_state=seed)
-        extra = {}
+        extra, measured = {}, None
     else:
         entry = shape_method(method)
         X, owner, step = method_rows(entry, files)
         y, names = labels[owner], [str(files[k]) for k in owner]
+        # The first row of each file is its complete cloud: the estimate scores those.
+        measured = np.r_[True, owner[1:] != owner[:-1]]
         shape = entry.build(SHAPE, with_schedule(entry.configs[SHAPE], schedule)
                             if SHAPE in entry.configs else None, schedule, seed, action)
         extra = {"method": entry.name}
@@ -268,7 +274,7 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     facts = {"source": "toolsub train", "schedule": schedule, **extra,
              **fingerprint(X, y, names)}
     parts = {"shape": ModalityModel(shape, step, with_estimate(
-        facts, shape, X, y, names, seed, estimate, progress))}
+        facts, shape, X, y, names, seed, estimate, progress, measured))}
     if material_input is not None:
         parts["material"] = _material_model(material_input, schedule, seed, DualScorer,
                                             MATERIAL_DUAL)
@@ -313,21 +319,18 @@ def method_rows(entry, files) -> tuple[Features, np.ndarray, object]:
     study's banks), of the cloud's views (the bank's view settings, seeded by the file's name,
     as the study seeds them); ``owner`` gives each row's file (index into ``files``); the
     step is what the saved model scores clouds with."""
-    from toolsub.features.views import simulate_views
     from toolsub.io.ply import read_points
 
     step = entry.features.scoring_step()
     views = getattr(entry.features, "with_views", False)
     rows, owner = [], []
     for k, path in enumerate(files):
-        cloud = read_points(path)
-        clouds = [cloud]
+        clouds = [read_points(path)]
         if views:
-            from toolsub.studies.real_objects.banks import bank_settings, view_seed
+            from toolsub.studies.real_objects.banks import bank_settings, cloud_and_views
 
-            _, settings = bank_settings(entry.features.bank)
-            clouds += [v.points for v in simulate_views(cloud, settings,
-                                                        view_seed(Path(path).name))]
+            clouds = cloud_and_views(clouds[0], bank_settings(entry.features.bank)[1],
+                                     Path(path).name)
         rows.append(step(clouds, names=[str(path)] * len(clouds)).values)
         owner += [k] * len(clouds)
     return Features(step.kind, np.vstack(rows)), np.array(owner), step
@@ -370,7 +373,7 @@ def _material_model(material_input, schedule, seed, scorer_class, config):
 
 
 def with_estimate(facts: dict, scorer, X, y, groups, seed: int, estimate: bool = True,
-                  progress: bool = False) -> dict:
+                  progress: bool = False, measured=None) -> dict:
     """``facts`` (a model's training_data) with the cross-validated estimate of ``scorer``
     on the rows it was fitted on (``X``: the features of the final fit, reused, so no ESF is
     recomputed) under ``"estimate"``; with ``estimate=False``, a record that it was skipped."""
@@ -381,4 +384,5 @@ def with_estimate(facts: dict, scorer, X, y, groups, seed: int, estimate: bool =
     report = (lambda line: print(f"toolsub: {line}", file=sys.stderr, flush=True)) \
         if progress else None
     return {**facts, ESTIMATE_KEY: cross_validated_estimate(scorer, X, y, groups, seed=seed,
-                                                            progress=report)}
+                                                            progress=report,
+                                                            measured=measured)}

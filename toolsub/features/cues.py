@@ -15,7 +15,9 @@ Every cue works on the normalised cloud (centred, unit RMS radius) in its princi
 object lies on, and the depth of a bowl seen from above; either sign: an object may lie either
 way up, and the larger cue of the two signs counts where the sign matters). Extents are
 robust (the 2nd to 98th percentile of the projections), so a stray point of a scan moves
-nothing. The same cloud gives the same row; a rotated or scaled copy the same up to rounding.
+nothing. The same cloud gives the same row; a scaled or moved copy the same up to rounding,
+a rotated one nearly the same (the height map's grid turns with the principal axes, which
+are ill-defined where two spreads are nearly equal).
 
 The cues (:data:`CUE_NAMES`):
 
@@ -30,7 +32,8 @@ The cues (:data:`CUE_NAMES`):
 * ``thinness``: 1 - up extent / mid extent (a sheet: about 1; a ball: about 0).
 * ``elongation``: 1 - mid extent / long extent (a pen, a knife, a rake: towards 1).
 * ``tip_taper``: 1 - the narrower end's width over the widest slice's (:data:`SLICES` slices
-  along the long axis; width the robust extent along ``mid``): a pointed tip: towards 1.
+  along the long axis; width the robust extent along ``mid``; a slice of fewer than two
+  points is left out): a pointed tip: towards 1.
 * ``edge_thinness``: 1 - the thinner long side's thickness (along ``up``, of the outer fifth
   of the points across ``mid``) over the middle's thickness: a blade thins to its edge.
 * ``hull_fill``: the convex hull's volume over the box of the robust extents (a compact, solid
@@ -159,15 +162,13 @@ def flood_fill_levels(heights: np.ndarray, footprint: np.ndarray) -> np.ndarray:
     level = np.where(inside, np.inf, -np.inf)
     heap = []
     done = ~inside
-    # The outside drains at the level of the lowest footprint cell (the table).
-    floor = float(heights[footprint].min()) if footprint.any() else 0.0
     for r, c in zip(*np.nonzero(~inside)):
         for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
             rr, cc = r + dr, c + dc
             if 0 <= rr < rows + 2 and 0 <= cc < cols + 2 and inside[rr, cc] and \
                     not done[rr, cc]:
                 done[rr, cc] = True
-                level[rr, cc] = max(padded[rr, cc], floor)
+                level[rr, cc] = padded[rr, cc]      # a rim cell drains to the outside
                 heapq.heappush(heap, (level[rr, cc], rr, cc))
     while heap:
         height, r, c = heapq.heappop(heap)
@@ -234,13 +235,13 @@ def flat_patch(frame: np.ndarray, seed: int = 0) -> tuple[float, float]:
 # --- profile along the long axis --------------------------------------------------------------
 
 def slice_widths(frame: np.ndarray) -> np.ndarray:
-    """The robust extent along ``mid`` of each of SLICES slices along ``long`` (0 where a
-    slice holds fewer than two points)."""
+    """The robust extent along ``mid`` of each of SLICES slices along ``long`` (NaN where a
+    slice holds fewer than two points: a gap in the cloud is no narrow part of it)."""
     along = frame[:, 0]
     lo, hi = np.percentile(along, EXTENT_PERCENTILES)
     edges = np.linspace(lo, hi, SLICES + 1)
     which = np.clip(np.searchsorted(edges, along, side="right") - 1, 0, SLICES - 1)
-    widths = np.zeros(SLICES)
+    widths = np.full(SLICES, np.nan)
     for k in range(SLICES):
         across = frame[which == k, 1]
         if len(across) >= 2:
@@ -261,6 +262,8 @@ def edge_thinness(frame: np.ndarray) -> float:
     if len(middle) < 3 or min(len(s) for s in sides) < 3:
         return 0.0
     thickness = robust_extent(middle)
+    if thickness <= 1e-9:
+        return 0.0          # a flat cloud: no side is thinner than its middle
     return float(np.clip(1.0 - _ratio(min(robust_extent(s) for s in sides), thickness),
                          0.0, 1.0))
 
@@ -339,8 +342,9 @@ def cue_row(points, seed: int = 0, name: str | None = None) -> np.ndarray:
     held, depth = containment(frame)
     share, area = flat_patch(frame, seed)
     widths = slice_widths(frame)
-    widest = float(widths.max())
-    ends = min(widths[0], widths[-1])
+    measured = widths[np.isfinite(widths)]
+    widest = float(measured.max()) if len(measured) else 0.0
+    ends = min(measured[0], measured[-1]) if len(measured) else 0.0     # the outermost slices
     count, gaps = tines(frame)
     return np.array([
         held, depth, share, area,
@@ -349,7 +353,8 @@ def cue_row(points, seed: int = 0, name: str | None = None) -> np.ndarray:
         float(np.clip(1.0 - _ratio(ends, widest), 0.0, 1.0)),
         edge_thinness(frame),
         hull_fill(frame),
-        float(np.clip(1.0 - _ratio(float(np.median(widths)), widest), 0.0, 1.0)),
+        float(np.clip(1.0 - _ratio(float(np.median(measured)) if len(measured) else 0.0,
+                                   widest), 0.0, 1.0)),
         count, gaps,
     ])
 

@@ -66,7 +66,8 @@ class ViewSettings:
         if self.points < 0 or self.depth_noise < 0 or self.distance <= 0.5 or \
                 self.radius_factor <= 1 or self.camera not in CAMERAS or \
                 not 0 <= self.elevation <= 90 or \
-                not (self.min_points == 0 or 10 <= self.min_points <= self.points):
+                not (self.min_points == 0 or 10 <= self.min_points <= self.points) or \
+                not isinstance(self.spread, bool):
             raise ValueError(f"invalid view settings {self}")
 
     def to_meta(self) -> dict:
@@ -110,6 +111,14 @@ def visible_points(points: np.ndarray, camera: np.ndarray, radius_factor: float 
     return np.sort(vertices[vertices < len(rel)])
 
 
+def table_axes(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(long, mid, up)``: the principal axes of a cloud resting on a table by its flattest
+    side (up: the smallest axis, the table's normal)."""
+    centred = points - points.mean(axis=0)
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    return vectors[:, 2], vectors[:, 1], vectors[:, 0]
+
+
 def random_directions(count: int, rng: np.random.Generator) -> np.ndarray:
     """``count`` unit vectors, uniform over the sphere."""
     v = rng.normal(size=(count, 3))
@@ -121,9 +130,7 @@ def directions_above(points: np.ndarray, count: int, elevation: float,
     """``count`` camera directions from above a table the cloud rests on by its flattest side:
     the table's normal is the cloud's smallest principal axis (its sign drawn per view: a tool
     may lie either way up), elevations uniform in ``[elevation, 90]`` degrees, any azimuth."""
-    centred = points - points.mean(axis=0)
-    _, vectors = np.linalg.eigh(centred.T @ centred)
-    long_axis, mid_axis, up = vectors[:, 2], vectors[:, 1], vectors[:, 0]
+    long_axis, mid_axis, up = table_axes(points)
     out = np.empty((count, 3))
     for i in range(count):
         sign = 1.0 if rng.random() < 0.5 else -1.0
@@ -135,8 +142,8 @@ def directions_above(points: np.ndarray, count: int, elevation: float,
 
 
 def spread_directions(count: int, rng: np.random.Generator) -> np.ndarray:
-    """``count`` unit vectors spread evenly over the sphere (a Fibonacci lattice: equal areas
-    around each, for any count), turned by a uniformly random rotation: every direction is
+    """``count`` unit vectors spread nearly evenly over the sphere (a Fibonacci lattice: about
+    equal areas around each, for any count), turned by a uniformly random rotation: every direction is
     still uniform over the sphere, and no two crowd each other as independent draws may."""
     from scipy.spatial.transform import Rotation
 
@@ -154,9 +161,7 @@ def spread_directions_above(points: np.ndarray, count: int, elevation: float,
     the object from a random start, elevations stratified (one uniform draw in each of
     ``count`` equal bands between ``elevation`` and 90 degrees, in a random order), and the two
     ways up alternating from a random first."""
-    centred = points - points.mean(axis=0)
-    _, vectors = np.linalg.eigh(centred.T @ centred)
-    long_axis, mid_axis, up = vectors[:, 2], vectors[:, 1], vectors[:, 0]
+    long_axis, mid_axis, up = table_axes(points)
     first = 0 if rng.random() < 0.5 else 1
     start = rng.uniform(0.0, 2 * np.pi)
     bands = rng.permutation(count)

@@ -1,14 +1,16 @@
 """A linear scorer: L2-regularised logistic regression on standardised features.
 
 >>> scorer = LinearScorer(C=1.0).fit(X, y, groups=objects)   # rows of objects and their views
->>> scorer.score(X_new)                                      # (n,) in (0, 1)
+>>> scorer.score(X_new)                                      # (n,) in [0, 1]
 >>> scorer.weights()                                         # {feature index: weight}
 
 Meant for a few interpretable features (the functional cues of
-:mod:`toolsub.features.cues`): its weights say which cue speaks for an action. Every training
-object weighs the same, however many rows (views) it has, and the two labels weigh the same
-(an action's suitable tools are a minority). Fitted by scikit-learn (lbfgs, deterministic);
-saved as its coefficients, so no pickle.
+:mod:`toolsub.features.cues`): its weights say which cue speaks for an action. The objects of
+a label weigh alike, however many rows (views) each has, and the two labels weigh the same in
+all (an action's suitable tools are a minority, so each of them weighs more than an
+unsuitable one); the standardisation uses the same weights, so an object's number of views
+moves nothing. Fitted by scikit-learn (lbfgs, deterministic); saved as its coefficients, so
+no pickle.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolsub.models.base import Scorer
-from toolsub.models.scaler import fit_standardiser
+from toolsub.models.scaler import Standardiser
 
 
 class LinearScorer(Scorer):
@@ -38,11 +40,15 @@ class LinearScorer(Scorer):
         if len(groups) != len(X):
             raise ValueError(f"{len(groups)} groups for {len(X)} rows")
         _, owner, rows_of = np.unique(groups, return_inverse=True, return_counts=True)
-        # Each object weighs 1 (its rows share it), each label half of the total.
+        # Each object's rows share its weight, the objects of a label weigh alike, and each
+        # label holds half of the total.
         weight = 1.0 / rows_of[owner]
         for label in (0, 1):
             weight[y == label] /= weight[y == label].sum()
-        self.scaler_ = fit_standardiser(X)
+        mean = weight @ X / weight.sum()
+        scale = np.sqrt(weight @ (X - mean) ** 2 / weight.sum())
+        scale[scale == 0] = 1.0
+        self.scaler_ = Standardiser(mean=mean, scale=scale)
         model = LogisticRegression(C=float(self.C), max_iter=1000)
         # The weights sum to the number of objects, so that C means the same whatever the
         # number of views (a row repeated counts once).
@@ -54,8 +60,9 @@ class LinearScorer(Scorer):
     def suitability(self, X) -> np.ndarray:
         X = self.scaler_.transform(self._check_input(X))
         # A sum per row, not a matrix product: the same row scores the same in any batch.
-        logits = (X * self.coef_).sum(axis=1) + self.intercept_
-        return 1.0 / (1.0 + np.exp(-logits))
+        from scipy.special import expit
+
+        return expit((X * self.coef_).sum(axis=1) + self.intercept_)
 
     def weights(self) -> dict[int, float]:
         """The weight of each (standardised) feature, by column index."""

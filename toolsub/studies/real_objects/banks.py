@@ -128,6 +128,14 @@ def view_seed(name: str) -> int:
     return (VIEW_SEED * 1_000_003 + zlib.crc32(name.encode())) & 0xFFFFFFFF
 
 
+def cloud_and_views(points: np.ndarray, settings: ViewSettings, name: str
+                    ) -> list[np.ndarray]:
+    """A cloud and its simulated views (``settings``, seeded by the cloud's file ``name``), in
+    the order of a bank's rows: the complete cloud first (view -1), then views 0..V-1. The
+    banks and ``toolsub train --method`` make their rows with it."""
+    return [points] + [v.points for v in simulate_views(points, settings, view_seed(name))]
+
+
 def work_features(cell: Cell) -> pd.DataFrame:
     """A bank's features of each cloud (view -1) and of its views (0..V-1), one .npz."""
     from toolsub.features.steps import step_from_meta
@@ -139,9 +147,7 @@ def work_features(cell: Cell) -> pd.DataFrame:
     names, views, counts, rows = [], [], [], []
     with datasets.using_data_root(p["data"]):
         for name in p["names"]:
-            points = read_points(datasets.cloud_path(name))
-            clouds = [points] + [v.points for v in simulate_views(points, settings,
-                                                                   view_seed(name))]
+            clouds = cloud_and_views(read_points(datasets.cloud_path(name)), settings, name)
             rows.append(step(clouds, names=[name] * len(clouds)).values)
             names += [name] * len(clouds)
             views += list(range(-1, len(clouds) - 1))

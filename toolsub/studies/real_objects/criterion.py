@@ -128,6 +128,12 @@ def select(crit: pd.DataFrame, sources) -> str:
     return max(scored)[2]
 
 
+def extra_draws(metrics: pd.DataFrame) -> pd.DataFrame:
+    """The set metrics of the extra draws (draw 0, the paper's committed sets, left out),
+    or all of them where there are none."""
+    return metrics[metrics["draw"] > 0] if (metrics["draw"] > 0).any() else metrics
+
+
 def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str, str],
                    chosen: str, sources) -> pd.DataFrame:
     """Every declared source under every fusion: its criterion (training side) beside its
@@ -136,8 +142,7 @@ def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str
     and the best in hindsight marked. ``sources``: the declared sources in order;
     ``metrics`` are their set metrics;
     ``features`` the shape features each source is read at."""
-    extra = metrics[metrics["draw"] > 0] if (metrics["draw"] > 0).any() else metrics
-    per_seed = extra.groupby(["features", "method", "condition", "seed"], as_index=False)[
+    per_seed = extra_draws(metrics).groupby(["features", "method", "condition", "seed"], as_index=False)[
         ["hit@1", "hit@5", "rank"]].mean()
     by_method = crit.set_index("method") if len(crit) else pd.DataFrame()
     rows = []

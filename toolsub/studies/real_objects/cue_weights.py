@@ -1,7 +1,7 @@
 """Which functional cue speaks for which action: the weights of the study's linear model on
 the cues (``linear+cues``), one per action, as trained on the training side.
 
->>> frame = cue_weights(model_index)          # action, cue, weight
+>>> frame = cue_weights(model_index, ["scoop", "hit"])   # action, cue, weight
 >>> print(cue_weights_markdown(frame))
 
 A weight is the change of the log-odds of suitability per standard deviation of the cue (the
@@ -52,7 +52,8 @@ def cue_weights_markdown(frame: pd.DataFrame) -> str:
         cells = [(f"**{row[a]:+.2f}**" if best[a] == cue else f"{row[a]:+.2f}") for a in actions]
         lines.append(f"| `{cue}` | " + " | ".join(cells) + " |")
     lines += ["", f"Weights of `{METHOD}` (logistic regression on the standardised cues of each "
-              "training object and its views from above, every object weighing the same): the "
+              "training object and its views from above, the objects of a label weighing alike "
+              "and the two labels the same): the "
               "change of the log-odds of suitability per standard deviation of a cue; bold: "
               "the action's largest. `results/real_objects/cue_weights.csv`."]
     return "\n".join(lines)

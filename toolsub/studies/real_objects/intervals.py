@@ -14,8 +14,12 @@ taken on the same resampled objects for both variants (paired). :data:`RESAMPLES
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pandas as pd
+
+from toolsub.studies.real_objects.criterion import extra_draws
 
 RESAMPLES = 2000
 SEED = 0
@@ -24,15 +28,11 @@ LEVEL = 0.95
 Variant = tuple[str, str, str]
 
 
-def _extra(metrics: pd.DataFrame) -> pd.DataFrame:
-    return metrics[metrics["draw"] > 0] if (metrics["draw"] > 0).any() else metrics
-
-
 def unit_table(metrics: pd.DataFrame, variants: list[Variant], metric: str = "hit@1"
                ) -> tuple[pd.DataFrame, np.ndarray, np.ndarray]:
     """``(units, sums, counts)``: the (action, correct object) units, and per unit and
     variant the sum of ``metric`` over its rows and their number."""
-    rows = _extra(metrics)
+    rows = extra_draws(metrics)
     rows = rows.assign(unit=rows["action"] + "\t" + rows["correct"].astype(str))
     units = rows[["action", "unit"]].drop_duplicates().sort_values("unit")
     position = {u: i for i, u in enumerate(units["unit"])}
@@ -63,17 +63,27 @@ def resample_weights(units: pd.DataFrame, resamples: int = RESAMPLES, seed: int 
 
 def _bounds(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     tail = 100 * (1 - LEVEL) / 2
-    return np.nanpercentile(values, tail, axis=0), np.nanpercentile(values, 100 - tail, axis=0)
+    with warnings.catch_warnings():
+        # A variant without rows has no interval: NaN, without numpy's all-NaN warning.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return (np.nanpercentile(values, tail, axis=0),
+                np.nanpercentile(values, 100 - tail, axis=0))
+
+
+def _resampled(metrics: pd.DataFrame, variants: list[Variant], metric: str
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """``(estimate per variant, (RESAMPLES, variants) resampled estimates)``, every variant
+    on the same resampled objects."""
+    units, sums, counts = unit_table(metrics, variants, metric)
+    weights = resample_weights(units)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return sums.sum(axis=0) / counts.sum(axis=0), (weights @ sums) / (weights @ counts)
 
 
 def hit_intervals(metrics: pd.DataFrame, variants: list[Variant], metric: str = "hit@1"
                   ) -> pd.DataFrame:
     """Per variant: ``features, method, condition``, the estimate and its interval."""
-    units, sums, counts = unit_table(metrics, variants, metric)
-    weights = resample_weights(units)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        boot = (weights @ sums) / (weights @ counts)
-        estimate = sums.sum(axis=0) / counts.sum(axis=0)
+    estimate, boot = _resampled(metrics, variants, metric)
     low, high = _bounds(boot)
     return pd.DataFrame([{"features": f, "method": m, "condition": c, metric: estimate[k],
                           f"{metric}_low": low[k], f"{metric}_high": high[k]}
@@ -84,10 +94,6 @@ def difference_interval(metrics: pd.DataFrame, a: Variant, b: Variant, metric: s
                         ) -> tuple[float, float, float]:
     """``(a - b, low, high)``: the difference of the two variants' ``metric`` and its paired
     interval (the same resampled objects for both)."""
-    units, sums, counts = unit_table(metrics, [a, b], metric)
-    weights = resample_weights(units)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        boot = (weights @ sums) / (weights @ counts)
-        estimate = sums.sum(axis=0) / counts.sum(axis=0)
+    estimate, boot = _resampled(metrics, [a, b], metric)
     low, high = _bounds(boot[:, 0] - boot[:, 1])
     return float(estimate[0] - estimate[1]), float(low), float(high)

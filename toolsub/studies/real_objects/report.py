@@ -110,7 +110,7 @@ def goals_table(results: Path) -> str:
 INTERVALS = (f"Intervals: {100 * LEVEL:.0f} % bootstrap over the real objects ({RESAMPLES} "
              f"resamples of each action's correct objects; "
              f"`toolsub/studies/real_objects/intervals.py`); a difference whose interval "
-             f"holds 0 is within the noise of 30 objects.")
+             f"holds 0 is within the noise of the real objects.")
 
 
 def _variant(row) -> tuple[str, str, str]:
