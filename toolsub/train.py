@@ -262,6 +262,8 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                            random_state=seed)
         extra, measured = {}, None
     else:
+        from toolsub.experiments.methods import SHAPE
+
         entry = shape_method(method)
         X, owner, step = method_rows(entry, files)
         y, names = labels[owner], [str(files[k]) for k in owner]
@@ -289,9 +291,6 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     return model
 
 
-SHAPE = "shape"
-
-
 def shape_method(name: str):
     """The registered shape method ``name`` that ``toolsub train --method`` can train on
     clouds: not released (loaded, not trained), with a feature step that computes its features
@@ -299,7 +298,7 @@ def shape_method(name: str):
     from toolsub.experiments import methods
 
     def trainable(m) -> bool:
-        return SHAPE in m.modalities and not m.released and \
+        return methods.SHAPE in m.modalities and not m.released and \
             m.features.scoring_step() is not None
 
     choices = [m.name for m in methods.all_methods() if trainable(m)]

@@ -507,12 +507,27 @@ def machines_section(results: Path) -> list[str]:
         lines.append(f"| {what} | {_pct(float(row['machine_a']))} | "
                      f"{_pct(float(row['machine_b']))} | {_pct(_current(results, row))} |")
     lines += ["", "The superquadric row moved with the machine until its fits were committed "
-              f"({stored_fits_machine()}); it now reads the same everywhere. The study's "
-              "rows also move by design when its features change: in this run its banks hold "
-              "four views per cloud spread evenly round it, where the two earlier columns' "
-              "runs held eight drawn one by one (docs/experiments.md), which moves the views "
-              "rows and the real-object row above on any machine."]
+              f"({stored_fits_machine()}); it now reads the same everywhere."]
+    views = _study_views(results)
+    if views and views != (8, False):
+        # The two earlier columns' runs (14bb8e5, b1b091e) simulated 8 views drawn one by one.
+        lines[-1] += (f" The study's rows also move by design when its features change: in "
+                      f"this run its banks hold {views[0]} views per cloud"
+                      f"{', spread evenly round it' if views[1] else ''}, where the two "
+                      f"earlier columns' runs held 8 drawn one by one (docs/experiments.md), "
+                      f"which moves the views rows and the real-object row above on any "
+                      f"machine.")
     return lines
+
+
+def _study_views(results: Path) -> tuple[int, bool] | None:
+    """``(views per cloud, spread)`` of the real-object study's sphere bank in this run, from
+    its run.json (None without one)."""
+    path = Path(results) / "real_objects" / "run.json"
+    if not path.is_file():
+        return None
+    views = ((json.loads(path.read_text()).get("banks") or {}).get("sphere") or {}).get("views")
+    return (int(views["views"]), bool(views.get("spread", False))) if views else None
 
 
 def fill_block(path: Path, body: str, name: str = "results") -> None:

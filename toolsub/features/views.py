@@ -143,8 +143,9 @@ def directions_above(points: np.ndarray, count: int, elevation: float,
 
 def spread_directions(count: int, rng: np.random.Generator) -> np.ndarray:
     """``count`` unit vectors spread nearly evenly over the sphere (a Fibonacci lattice: about
-    equal areas around each, for any count), turned by a uniformly random rotation: every direction is
-    still uniform over the sphere, and no two crowd each other as independent draws may."""
+    equal areas around each, for any count), turned by a uniformly random rotation: every
+    direction is still uniform over the sphere, and no two crowd each other as independent
+    draws may."""
     from scipy.spatial.transform import Rotation
 
     k = np.arange(count) + 0.5

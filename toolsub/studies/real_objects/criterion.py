@@ -142,8 +142,8 @@ def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str
     and the best in hindsight marked. ``sources``: the declared sources in order;
     ``metrics`` are their set metrics;
     ``features`` the shape features each source is read at."""
-    per_seed = extra_draws(metrics).groupby(["features", "method", "condition", "seed"], as_index=False)[
-        ["hit@1", "hit@5", "rank"]].mean()
+    per_seed = extra_draws(metrics).groupby(["features", "method", "condition", "seed"],
+                                            as_index=False)[["hit@1", "hit@5", "rank"]].mean()
     by_method = crit.set_index("method") if len(crit) else pd.DataFrame()
     rows = []
     for order, source in enumerate(sources):

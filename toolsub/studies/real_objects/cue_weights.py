@@ -5,7 +5,8 @@ the cues (``linear+cues``), one per action, as trained on the training side.
 >>> print(cue_weights_markdown(frame))
 
 A weight is the change of the log-odds of suitability per standard deviation of the cue (the
-cues are standardised on the action's training rows), so weights compare within an action;
+cues are standardised on the action's training rows, weighted as the fit weighs them:
+:mod:`toolsub.models.linear`), so weights compare within an action;
 a positive one speaks for the action. The model is deterministic (one fit per action).
 """
 
