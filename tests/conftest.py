@@ -63,6 +63,7 @@ def pytest_unconfigure(config):
 
 
 def pytest_collection_modifyitems(config, items):
+    long_tests_first(items)
     if hasattr(config, "workerinput"):          # a pytest-xdist worker: say the groups
         text = "".join(f"{item.nodeid}\t@{group}\n"
                        for item, group in zip(items, xdist_groups(items)) if group)
@@ -78,6 +79,14 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "data" in item.keywords:
             item.add_marker(skip)
+
+
+def long_tests_first(items) -> None:
+    """Reorder ``items`` in place: the tests marked ``long`` first, the rest as collected (a
+    stable sort, so every worker collects the same order). The scheduler hands out the largest
+    group, then the tests in this order, each worker two ahead: a walkthrough of minutes
+    picked up last would leave the other worker idle for its length."""
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)
 
 
 def shared_fixtures(item) -> list[str]:

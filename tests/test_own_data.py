@@ -275,6 +275,7 @@ def test_train_from_a_data_set_refuses_a_folder_without_labels(tmp_path, capsys)
 # --- end to end ----------------------------------------------------------------------------------
 
 @pytest.mark.slow
+@pytest.mark.long
 def test_the_walkthrough_of_own_data_runs_as_written(tmp_path):
     text = (ROOT / "docs" / "own-data.md").read_text()
     block = re.search(r"<!-- walkthrough -->\s*```sh\n(.*?)```", text, re.S).group(1)

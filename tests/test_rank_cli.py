@@ -221,6 +221,7 @@ def test_html_report_in_headless_chromium(world, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.long
 @pytest.mark.data
 def test_the_walkthrough_of_the_docs_runs(tmp_path):
     text = (ROOT / "docs" / "using.md").read_text()

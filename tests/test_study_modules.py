@@ -226,3 +226,91 @@ def test_each_action_keeps_its_number_of_objects_in_a_resample():
     assert (weights[:, :3].sum(axis=1) == 3).all() and (weights[:, 3:].sum(axis=1) == 5).all()
     again = intervals.resample_weights(units, resamples=50, seed=1)
     assert np.array_equal(weights, again)
+
+
+# --- the cross-validated criterion -------------------------------------------------------------
+
+def _fold_scores(rng, methods_quality: dict[str, float], folds=3, good=4, bad=12, views=2):
+    """Held-out view scores as the CV cells write them: per method, fold and action, ``good``
+    suitable and ``bad`` unsuitable objects, each with ``views`` views; a method's scores
+    are its label with weight ``quality`` plus noise."""
+    rows = []
+    for method, quality in methods_quality.items():
+        for fold in range(folds):
+            for action in ("cut", "scoop"):
+                for k in range(good + bad):
+                    label = int(k < good)
+                    for view in range(views):
+                        rows.append({"protocol": "clean", "method": method, "seed": 0,
+                                     "action": action, "item": f"{action}_{fold}_{k}",
+                                     "label": label, "input": "view-above", "view": view,
+                                     "fold": fold,
+                                     "score": quality * label + rng.normal(0, 0.3)})
+    return pd.DataFrame(rows)
+
+
+def test_the_cv_criterion_ranks_a_method_that_separates_above_one_that_guesses(rng):
+    from toolsub.studies.real_objects.cross_validation import criterion_cv, fold_sets
+
+    scores = _fold_scores(rng, {"sharp": 3.0, "blind": 0.0})
+    sets = fold_sets(scores)
+    assert set(sets["fold"]) == {0, 1, 2} and set(sets["set_size"]) == {10}
+    table = criterion_cv(scores).set_index("method")
+    assert table.loc["sharp", "cv_hit@1"] > 0.95 and table.loc["blind", "cv_hit@1"] < 0.4
+    assert (table["folds"] == 3).all() and (table["cv_hit@1_sd"] >= 0).all()
+    # A fold with fewer unsuitable objects than a set needs: sets of what there is.
+    small = _fold_scores(rng, {"sharp": 3.0}, folds=2, good=2, bad=3)
+    assert set(fold_sets(small)["set_size"]) == {4}
+    assert criterion_cv(small.iloc[:0]).empty
+
+
+def test_cv_cells_are_the_grid_at_one_seed_times_the_folds_and_save_no_model(monkeypatch,
+                                                                             tmp_path):
+    from toolsub.experiments.runner import Cell
+    from toolsub.experiments.settings import Settings
+    from toolsub.studies.real_objects import cross_validation as cv
+
+    asked = {}
+
+    def grid(settings, chosen, data, out, params_of, code, experiment):
+        """exp1.grid's cells for two methods and two actions (made up: no data read)."""
+        asked["seeds"] = settings.seeds
+        return [Cell(experiment, m, {"action": a, "seed": settings.seeds[0],
+                                     "model": "x.npz", "outputs": ["x.npz"]}, code=code)
+                for m in ("linear+cues", "simple+above") for a in ("cut", "scoop")]
+
+    monkeypatch.setattr(cv.exp1, "grid", grid)
+    cells = cv.cells(Settings(seeds=(3, 4, 5), results=tmp_path), [], "data", "out", {}, "code")
+    assert asked["seeds"] == (3,)
+    assert len(cells) == 2 * 2 * cv.FOLDS
+    assert all("model" not in c.params and "outputs" not in c.params for c in cells)
+    assert sorted({c.params["fold"] for c in cells}) == list(range(cv.FOLDS))
+    assert len({c.key for c in cells}) == len(cells)
+
+
+def test_the_variants_table_shows_the_cv_criterion_and_how_each_foretells(tmp_path):
+    results = _write_results(tmp_path)
+    variants = pd.read_csv(results / FOLDER / "variants.csv")
+    variants["cv_criterion_hit@1"] = np.where(variants["candidate"], 0.6, np.nan)
+    variants["cv_criterion_sd"] = 0.05
+    extra = variants[variants["source"] == "dual+views"].assign(
+        source="neighbours+above", shape="neighbours+above", **{"cv_criterion_hit@1": 0.7,
+                                                                "criterion_hit@1": 0.4})
+    extra["hit@1"] = extra["hit@1"] + 0.1
+    third = extra.assign(source="linear+cues", shape="linear+cues",
+                         **{"cv_criterion_hit@1": 0.5, "criterion_hit@1": 0.6})
+    third["hit@1"] = third["hit@1"] - 0.2
+    pd.concat([variants, extra, third]).to_csv(results / FOLDER / "variants.csv", index=False)
+    pd.DataFrame({"method": ["dual+views"], "cv_hit@1": [0.6], "folds": [3]}).to_csv(
+        results / FOLDER / "criterion_cv.csv", index=False)
+    metrics = pd.read_csv(results / FOLDER / "set_metrics.csv")
+    pd.concat([metrics] + [metrics[metrics["method"] == "dual+views"].assign(method=m)
+                           for m in ("neighbours+above", "linear+cues")]).to_csv(
+        results / FOLDER / "set_metrics.csv", index=False)
+    text = report.variants_markdown(results)
+    assert "CV criterion (± SD over folds)" in text and "60.0 % ± 5.0" in text
+    assert "the cross-validated criterion (every labelled training tool, 3 folds" in text
+    # Over the three candidates' shape rows the CV criterion orders them as the real objects
+    # do (Spearman 1); the first criterion the other way round (-1).
+    assert "over the 3 candidates: -1.00" in text and ": 1.00 over 3" in text
+    assert "Its highest candidate, neighbours+above (70.0 %)" in text

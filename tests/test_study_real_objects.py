@@ -17,7 +17,8 @@ from conftest import QUICK_SKIPS
 from toolsub import datasets
 from toolsub.experiments import methods
 from toolsub.experiments.settings import Settings
-from toolsub.studies.real_objects import criterion, decomposition, selected_models
+from toolsub.studies.real_objects import (criterion, cross_validation, decomposition,
+                                          selected_models)
 from toolsub.studies.real_objects import run as study
 from toolsub.studies.real_objects.methods import STUDY
 
@@ -43,6 +44,13 @@ def test_the_study_reports_every_declared_variant_and_selects_one(quick_results)
     candidates = variants[variants["candidate"]]
     assert chosen["criterion_hit@1"] == candidates["criterion_hit@1"].max()
     assert chosen["fusion"] == criterion.SELECTED_FUSION
+    # The second criterion: every CV method a candidate's, each with its folds; the variants
+    # table carries it beside the first (QUICK: two folds of the first action).
+    crit_cv = pd.read_csv(results / "real_objects" / "criterion_cv.csv")
+    assert set(crit_cv["method"]) <= set(candidates["shape"]) and len(crit_cv) >= 2
+    assert (crit_cv["folds"] == cross_validation.QUICK_FOLDS).all()
+    assert crit_cv["cv_hit@1"].between(0, 1).all()
+    assert candidates["cv_criterion_hit@1"].notna().any()
     views = pd.read_csv(results / "real_objects" / "shape" / "views_scores.csv")
     assert set(views["input"]) == {"view", "view-above"}
     # The paper's shape methods are scored on the views too, from experiment 1's models.
@@ -61,13 +69,17 @@ def test_the_study_reports_every_declared_variant_and_selects_one(quick_results)
 
 
 @pytest.mark.data
-def test_make_models_ships_what_the_study_measured(quick_results, tmp_path):
+def test_make_models_ships_what_the_study_measured(quick_results, tmp_path, monkeypatch):
     """`make models` writes the selected variant's model set; `toolsub rank --models` on it
     gives the shape, material and combined scores the study wrote for that variant (its
-    fusion's column), per real object."""
+    fusion's column), per real object; `toolsub train --method shipped` names its method."""
+    from toolsub import train
+
     results, _ = quick_results
     selected_models.main(quick_settings(results), argv=["--out", str(tmp_path / "models")])
     chosen = selected_models.selected_variant(results)
+    monkeypatch.setattr(datasets, "toolsub_models_dir", lambda: tmp_path / "models")
+    assert train.shape_method("shipped").name == methods.source(chosen["source"]).shape
     scores = pd.read_csv(results / "real_objects" / "scores.csv")
     ours = scores[(scores["features"] == chosen["features"]) &
                   (scores["method"] == chosen["source"]) & (scores["seed"] == 0)]

@@ -10,8 +10,8 @@ import pytest
 
 from factories import write_ply
 from toolsub.cli import main
-from toolsub.estimate import (MIN_PER_CLASS, auc, cross_validated_estimate, fold_of_rows,
-                              summary_line, warning_line)
+from toolsub.estimate import (MIN_PER_CLASS, POOL_SET_SIZE, auc, cross_validated_estimate,
+                              fold_of_rows, pool_measures, summary_line, warning_line)
 from toolsub.models import SuperquadricNeighbourVoteScorer
 
 
@@ -73,6 +73,41 @@ def test_auc_counts_ties_half():
     assert auc(good, bad) == pytest.approx(expected)
 
 
+def test_the_pool_measures_are_the_chances_of_a_set_drawn_from_the_pool():
+    from itertools import combinations
+    from math import comb
+
+    # Above every pool shape: first in every set; beaten by 3 of 12: first only when the
+    # nine others drawn are the 9 below it, one set in C(12, 9).
+    measures = pool_measures(np.array([0, 3]), 12)
+    assert measures["set_size"] == POOL_SET_SIZE and measures["median_rank"] == 2.5
+    assert measures["hit@1"] == pytest.approx(round((1 + 1 / comb(12, 9)) / 2, 4))
+    # Hit@5, counted over every set of nine drawn from a pool of 12 with 6 above the object.
+    above = set(range(6))
+    top5 = [len(above & set(s)) <= 4 for s in combinations(range(12), 9)]
+    assert pool_measures(np.array([6]), 12)["hit@5"] == pytest.approx(np.mean(top5), abs=1e-4)
+    # A pool smaller than a set: the set is the pool.
+    assert pool_measures(np.array([0]), 4)["set_size"] == 5
+
+
+def test_a_pool_like_the_suitable_shapes_makes_the_estimate_say_it_will_rank_poorly(rng):
+    X, y = separable(rng)
+    names = [f"cloud{i}" for i in range(len(y))]
+    scorer = SuperquadricNeighbourVoteScorer(k=3)
+    far = cross_validated_estimate(scorer, X, y, names, seed=1, pool=rng.normal(-2, 0.3, (30, 6)),
+                                   pool_source="cubes")
+    assert far["pool"]["hit@1"] == 1.0 and far["pool"]["objects"] == 30 and not far["weak"]
+    assert "among 30 other shapes (cubes)" in summary_line(far, "shape")
+    assert warning_line(far, "shape", "ladle") is None
+    # Other shapes as the suitable ones are: AUC 1 against the negatives given, and yet a
+    # held-out suitable object seldom comes first among the pool.
+    near = cross_validated_estimate(scorer, X, y, names, seed=1, pool=rng.normal(2, 0.3, (30, 6)))
+    assert near["auc"] == 1.0 and near["pool"]["hit@1"] < 0.5 and near["weak"]
+    assert "will rank poorly among shapes it was not shown" in warning_line(near, "shape",
+                                                                             "ladle")
+    json.dumps(near, allow_nan=False)
+
+
 # --- toolsub train -----------------------------------------------------------------------------
 
 def clouds(folder: Path, kind: str, count: int, seed: int) -> Path:
@@ -92,8 +127,9 @@ def test_train_records_prints_and_ranks_with_the_estimate(tmp_path, capsys, monk
     monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
     cache = tmp_path / "cache" / "esf"
     assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
-                 "-o", str(tmp_path / "m"), "--schedule", "quick"]) == 0
+                 "-o", str(tmp_path / "m"), "--schedule", "quick", "--no-pool"]) == 0
     out = capsys.readouterr().out
+    assert "other shapes" not in out
     assert "estimate: shape: cross-validated estimate (3 folds by object, seed 0): AUC" in out
     manifest = json.loads((tmp_path / "m" / "manifest.json").read_text())
     estimate = manifest["models"][0]["training_data"]["estimate"]
@@ -142,11 +178,16 @@ def test_train_method_trains_a_registered_method_on_views_and_scores_with_its_st
 
     good = clouds(tmp_path / "good", "stick", 4, 5)
     bad = clouds(tmp_path / "bad", "cube", 4, 6)
+    pool = clouds(tmp_path / "pool", "stick", 6, 9)      # other shapes, like the suitable
     assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
-                 "--method", "linear+cues", "-o", str(tmp_path / "m")]) == 0
-    assert "estimate: shape: cross-validated estimate" in capsys.readouterr().out
+                 "--method", "linear+cues", "--pool", str(pool), "-o", str(tmp_path / "m")]) == 0
+    captured = capsys.readouterr()
+    assert "estimate: shape: cross-validated estimate" in captured.out
+    assert "among 6 other shapes (the 6 --pool clouds)" in captured.out
+    assert "will rank poorly among shapes it was not shown" in captured.err
     model = ModelSet.load(tmp_path / "m")["stir"]
     assert model.shape.training_data["method"] == "linear+cues"
+    assert model.shape.training_data["estimate"]["pool"]["objects"] == 6
     assert model.shape.step.kind == "descriptors:cues"
     files = sorted(good.glob("*.ply")) + sorted(bad.glob("*.ply"))
     X, owner, step = method_rows(shape_method("linear+cues"), files)
@@ -160,14 +201,34 @@ def test_train_method_trains_a_registered_method_on_views_and_scores_with_its_st
     assert {c["name"] for c in ranked[:4]} == {f"stick_{i}" for i in range(4)}
 
 
+def test_train_method_shipped_without_a_shipped_set_says_to_make_it(tmp_path, capsys,
+                                                                    monkeypatch):
+    from toolsub import datasets
+
+    monkeypatch.setattr(datasets, "toolsub_models_dir", lambda: tmp_path / "none")
+    good = clouds(tmp_path / "good", "stick", 3, 7)
+    bad = clouds(tmp_path / "bad", "cube", 3, 8)
+    assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
+                 "--method", "shipped", "-o", str(tmp_path / "m")]) == 2
+    err = capsys.readouterr().err
+    assert "--method shipped: no model set in" in err and "run `make models` first" in err
+    assert not (tmp_path / "m").exists()
+
+
 @pytest.mark.parametrize("args, message", [
     (["--method", "published"], "not a shape method that trains on clouds; give one of"),
     (["--method", "nonesuch"], "linear+cues"),
     (["--method", "linear+cues", "--esf-draws", "4"], "give one or the other"),
+    (["--pool", "POOL", "--no-pool"], "give one or the other"),
+    (["--pool", "POOL", "--no-estimate"], "give one or the other"),
+    (["--method", "linear+cues", "--pool", "MISSING"], "no such file or folder"),
 ])
 def test_train_method_refuses_what_it_cannot_train(tmp_path, capsys, args, message):
     good = clouds(tmp_path / "good", "stick", 3, 7)
     bad = clouds(tmp_path / "bad", "cube", 3, 8)
+    pool = clouds(tmp_path / "pool", "cube", 2, 9)
+    args = [str(pool) if a == "POOL" else str(tmp_path / "missing") if a == "MISSING" else a
+            for a in args]
     assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
                  *args, "-o", str(tmp_path / "m")]) == 2
     err = capsys.readouterr().err

@@ -10,7 +10,7 @@
                                                      rank candidate objects for an action
     toolsub train --action A --suitable DIR... --unsuitable DIR... [--spectra SCANS.csv
                   --materials m1,m2] [--schedule fast|paper] [--method NAME] [--no-estimate]
-                  -o MODELS
+                  [--pool DIR... | --no-pool] -o MODELS
                                                      add an action's tool model to a model set,
                                                      with a cross-validated estimate of it
 
@@ -202,11 +202,16 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--method", metavar="NAME",
                        help="train a registered shape method instead of the paper's dual "
                        "network on stable ESF: its scorer, features and views (for example "
-                       "simple+descriptors, the variant make models ships, or linear+cues); "
-                       "an unknown name lists the methods that can be trained")
+                       "linear+cues, or shipped: the method of the variant make models "
+                       "ships); an unknown name lists the methods that can be trained")
     train.add_argument("--no-estimate", dest="estimate", action="store_false",
                        help="skip the cross-validated estimate of the new shape model (up to 5 "
                        "more fits, each as long as the training's)")
+    train.add_argument("--pool", nargs="+", type=Path, metavar="DIR",
+                       help="other shapes the estimate ranks held-out suitable clouds among "
+                       "(folders or files; default: the data set's training clouds not given)")
+    train.add_argument("--no-pool", dest="no_pool", action="store_true",
+                       help="estimate against the given unsuitable clouds only")
     train.add_argument("-o", "--output", required=True, metavar="MODELS",
                        help="model-set folder (created, or extended)")
     train.set_defaults(run=_run_train)
@@ -300,7 +305,7 @@ def _model_files(spec: str) -> list[Path]:
 
 
 def _run_train(args) -> int:
-    from toolsub.train import train_action
+    from toolsub.train import DATA_SET_POOL, train_action
 
     from toolsub import datasets
     from toolsub.train import data_set_inputs
@@ -309,7 +314,14 @@ def _run_train(args) -> int:
     if args.method is not None and args.esf_draws:
         raise ToolsubError("--esf-draws sets the dual network's ESF; a --method computes its "
                            "own features: give one or the other")
-    options = dict(materials=materials, schedule=args.schedule, seed=args.seed,
+    if args.no_pool and args.pool:
+        raise ToolsubError("--pool names the other shapes and --no-pool asks for none: give "
+                           "one or the other")
+    if args.pool and not args.estimate:
+        raise ToolsubError("--pool is the estimate's, and --no-estimate skips it: give one or "
+                           "the other")
+    pool = None if args.no_pool else args.pool if args.pool else DATA_SET_POOL
+    options = dict(materials=materials, schedule=args.schedule, seed=args.seed, pool=pool,
                    progress=sys.stderr.isatty(), estimate=args.estimate, method=args.method,
                    **({"esf_draws": args.esf_draws} if args.esf_draws else {}))
     if args.data is not None:

@@ -25,6 +25,15 @@ The procedure, chosen to be cheap (a few fits) and honest about few examples:
   held-out suitable row's *rank among the held-out unsuitable rows* (1 + the number of them
   scoring at least as high: 1 means above all of them). The record keeps the mean AUC over
   the folds, the median rank, and the fraction of held-out suitable rows ranked first.
+- **Against a pool of other shapes** (``pool``: for ``toolsub train``, every training cloud of
+  the data set that was not given, :func:`toolsub.train.default_pool`). The negatives a user
+  gives are the shapes they thought of; a robot meets others. Each fold's model also scores
+  the pool, and each held-out suitable row is placed among it: its rank in the whole pool, and
+  the chance that it would rank first (Hit@1) and in the top 5 (Hit@5) in a set of
+  :data:`POOL_SET_SIZE` objects drawn from the pool beside it, as experiment 3's sets are
+  (exact, from the hypergeometric law; a pool shape scoring as high counts as above it). The
+  pool may hold shapes that do suit the action: the numbers are then a floor. A pool Hit@1
+  below :data:`WEAK_POOL_HIT` is reported as weak.
 
 Same inputs and seed, same numbers (the scorers are seeded, the folds too).
 """
@@ -45,6 +54,12 @@ MIN_PER_CLASS = 3
 #: A mean held-out AUC below this is reported as weak.
 WEAK_AUC = 0.7
 METHOD = "grouped stratified cross-validation"
+#: The size of the sets the pool measures imagine: the suitable object and nine pool shapes,
+#: as experiment 3's sets of 10.
+POOL_SET_SIZE = 10
+#: A pool Hit@1 below this is reported as weak: in half the sets of ten a robot meets, a
+#: suitable object would not come first.
+WEAK_POOL_HIT = 0.5
 
 
 def fold_of_rows(y, groups, seed: int, max_folds: int = MAX_FOLDS) -> np.ndarray | None:
@@ -70,14 +85,16 @@ def fold_of_rows(y, groups, seed: int, max_folds: int = MAX_FOLDS) -> np.ndarray
 
 def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
                              progress: Callable[[str], None] | None = None,
-                             measured=None) -> dict:
+                             measured=None, pool=None, pool_source: str = "") -> dict:
     """The estimate (a JSON-safe dict) of how ``scorer``'s class and parameters rank unseen
     objects, refitting a copy per fold on ``X`` (a ``Features`` matrix or an array), ``y``
     (0/1) and ``groups`` (the object of each row; default: every row its own). ``scorer`` may
     be fitted or not: only its class and ``get_params()`` are used. ``progress`` gets a line
     per fold. ``measured`` (a boolean per row; default every row): the held-out rows that are
     scored, the others only train (an object's simulated views: the estimate then ranks
-    the held-out objects themselves, one row each, as the default model's does)."""
+    the held-out objects themselves, one row each, as the default model's does). ``pool``
+    (rows of other shapes, one per object, or None) adds the measures against a pool,
+    ``pool_source`` saying in words where it came from."""
     y = np.asarray(y).astype(int)
     groups = np.arange(len(y)) if groups is None else np.asarray(groups)
     fold = fold_of_rows(y, groups, seed)
@@ -88,7 +105,8 @@ def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
                 "needs": f"at least {MIN_PER_CLASS} suitable and {MIN_PER_CLASS} unsuitable "
                          f"objects"}
     params = scorer.get_params(deep=False)
-    aucs, ranks, negatives = [], [], []
+    aucs, ranks, negatives, beaten = [], [], [], []
+    pool_rows = None if pool is None or len(pool) == 0 else pool
     for k in range(int(fold.max()) + 1):
         held, kept = np.flatnonzero((fold == k) & measured), np.flatnonzero(fold != k)
         if progress is not None:
@@ -99,14 +117,40 @@ def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
         aucs.append(auc(good, bad))
         ranks.extend(int(1 + (bad >= s).sum()) for s in good)
         negatives.append(int(len(bad)))
+        if pool_rows is not None:
+            pool_scores = np.asarray(model.score(pool_rows), dtype=np.float64)
+            beaten.extend(int((pool_scores >= s).sum()) for s in good)
     ranks = np.array(ranks)
     auc_mean = float(np.mean(aucs))
-    return {"status": "ok", "method": METHOD, **counts, "folds": len(aucs), "seed": int(seed),
-            "auc": round(auc_mean, 4), "fold_auc": [round(float(a), 4) for a in aucs],
-            "median_rank": float(np.median(ranks)),
-            "ranked_first": round(float(np.mean(ranks == 1)), 4),
-            "held_out_negatives": negatives, "weak_below_auc": WEAK_AUC,
-            "weak": bool(auc_mean < WEAK_AUC)}
+    record = {"status": "ok", "method": METHOD, **counts, "folds": len(aucs),
+              "seed": int(seed), "auc": round(auc_mean, 4),
+              "fold_auc": [round(float(a), 4) for a in aucs],
+              "median_rank": float(np.median(ranks)),
+              "ranked_first": round(float(np.mean(ranks == 1)), 4),
+              "held_out_negatives": negatives, "weak_below_auc": WEAK_AUC,
+              "weak": bool(auc_mean < WEAK_AUC)}
+    if pool_rows is not None:
+        record["pool"] = pool_measures(np.array(beaten), len(pool_rows), pool_source)
+        record["weak"] = record["weak"] or record["pool"]["weak"]
+    return record
+
+
+def pool_measures(beaten: np.ndarray, size: int, source: str = "") -> dict:
+    """The pool part of an estimate from, per held-out suitable row, how many of the ``size``
+    pool shapes scored at least as high (``beaten``): its median rank in the pool and its
+    expected Hit@1 and Hit@5 in sets of :data:`POOL_SET_SIZE` drawn from the pool."""
+    from scipy.stats import hypergeom
+
+    others = min(POOL_SET_SIZE - 1, size)
+    # Of `others` pool shapes drawn without replacement, how many score at least as high:
+    # hypergeometric with `beaten` such shapes among `size`.
+    law = hypergeom(size, beaten, others)
+    hit1 = float(np.mean(law.pmf(0))) if len(beaten) else float("nan")
+    hit5 = float(np.mean(law.cdf(4))) if len(beaten) else float("nan")
+    return {"objects": int(size), "source": source, "set_size": others + 1,
+            "median_rank": float(np.median(1 + beaten)) if len(beaten) else float("nan"),
+            "hit@1": round(hit1, 4), "hit@5": round(hit5, 4),
+            "weak_below_hit@1": WEAK_POOL_HIT, "weak": bool(hit1 < WEAK_POOL_HIT)}
 
 
 def auc(good: np.ndarray, bad: np.ndarray) -> float:
@@ -146,11 +190,19 @@ def summary_line(estimate: dict | None, modality: str) -> str | None:
     negatives = estimate.get("held_out_negatives") or []
     shown = f"{min(negatives)}" if negatives and min(negatives) == max(negatives) else \
         f"{min(negatives)}-{max(negatives)}" if negatives else "?"
-    return (f"{modality}: cross-validated estimate ({estimate.get('folds')} folds by object, "
+    line = (f"{modality}: cross-validated estimate ({estimate.get('folds')} folds by object, "
             f"seed {estimate.get('seed')}): AUC {_number(estimate.get('auc'), 2)}; a held-out "
             f"suitable object ranks {_number(estimate.get('median_rank'), 1)} (median) among "
             f"{shown} held-out unsuitable {'one' if shown == '1' else 'ones'} (1: above them "
             f"all), first in {_percent(estimate.get('ranked_first'))}")
+    pool = estimate.get("pool")
+    if isinstance(pool, dict):
+        line += (f"; among {pool.get('objects')} other shapes ({pool.get('source') or 'a pool'})"
+                 f" it ranks {_number(pool.get('median_rank'), 0)} (median), and in a set of "
+                 f"{pool.get('set_size')} drawn from them it would come first in "
+                 f"{_percent(pool.get('hit@1'))} and in the top 5 in "
+                 f"{_percent(pool.get('hit@5'))}")
+    return line
 
 
 def warning_line(estimate: dict | None, modality: str, action: str) -> str | None:
@@ -161,10 +213,19 @@ def warning_line(estimate: dict | None, modality: str, action: str) -> str | Non
         return (f"the {modality} model of {action!r} has too few training objects to estimate "
                 f"how well it ranks (at least {MIN_PER_CLASS} suitable and {MIN_PER_CLASS} "
                 f"unsuitable): its ranking may be no better than chance")
-    if estimate.get("weak"):
+    pool = estimate.get("pool") if isinstance(estimate.get("pool"), dict) else {}
+    if isinstance(estimate.get("auc"), (int, float)) and \
+            estimate["auc"] < estimate.get("weak_below_auc", WEAK_AUC):
         return (f"the {modality} model of {action!r} is weak: cross-validated AUC "
                 f"{_number(estimate.get('auc'), 2)} (below {estimate.get('weak_below_auc')}); "
                 f"give it more, or more varied, examples")
+    if pool.get("weak"):
+        return (f"the {modality} model of {action!r} will rank poorly among shapes it was not "
+                f"shown: a held-out suitable object would come first in only "
+                f"{_percent(pool.get('hit@1'))} of sets of {pool.get('set_size')} drawn from "
+                f"{pool.get('objects')} other shapes (below "
+                f"{_percent(pool.get('weak_below_hit@1'))}); give it unsuitable examples like "
+                f"the shapes it will meet, or more suitable ones")
     return None
 
 

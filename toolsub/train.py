@@ -20,7 +20,9 @@ views where the method trains on them.
 
 After the shape network's final fit, unless ``estimate=False``, a grouped cross-validated
 estimate of how it ranks unseen clouds (:mod:`toolsub.estimate`: up to 5 more fits on the same
-ESF rows) is stored in its ``training_data["estimate"]``, so in the manifest. The material
+ESF rows), also against a pool of other shapes (``pool``: by default the data set's training
+clouds that were not given, :func:`default_pool`), is stored in its
+``training_data["estimate"]``, so in the manifest. The material
 network, trained on an export's labelled readings rather than on the action's few example
 clouds, gets none.
 """
@@ -64,6 +66,14 @@ def suitable_materials_for(action: str, materials: Sequence[str] | None) -> froz
         return table.suits[action]
     raise ToolsubError(f"{action!r} is not in the action table: say which materials suit it "
                        f"with --materials (from {', '.join(table.materials)})")
+
+
+#: ``pool=DATA_SET_POOL`` (the default): the estimate's pool of other shapes is the data set's
+#: training clouds (:func:`default_pool`).
+DATA_SET_POOL = "data set"
+#: At most this many pool clouds (every k-th of the sorted list): enough for the chance of
+#: coming first among nine of them, and a few seconds of features on a fresh machine.
+MAX_POOL = 100
 
 
 #: ESF draws averaged per cloud by models that ``toolsub train`` makes, in training and when
@@ -221,7 +231,8 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                  materials: Sequence[str] | None = None, schedule: str = "fast",
                  seed: int = 0, esf_draws: int = DEFAULT_ESF_DRAWS,
                  progress: bool = False, estimate: bool = True,
-                 readings=None, method: str | None = None) -> ToolModel:
+                 readings=None, method: str | None = None,
+                 pool: Sequence[str | os.PathLike] | str | None = DATA_SET_POOL) -> ToolModel:
     """Fit and save the tool model of ``action``; returns it. The shape network trains on,
     and later scores, ESF averaged over ``esf_draws`` seeded draws per cloud. The material
     network trains on the readings of ``spectra`` (a SCiO export with a Material column) or
@@ -232,7 +243,9 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     method (``toolsub.experiments.methods``; for example the real-object study's
     ``simple+descriptors`` or ``linear+cues``) to train instead: its own scorer, hyperparameters
     and feature specification, with each cloud's simulated views where the method trains on
-    them (:func:`method_rows`); ``esf_draws`` is then the method's own.
+    them (:func:`method_rows`); ``esf_draws`` is then the method's own. ``pool``: the other
+    shapes the estimate ranks held-out suitable clouds among (folders or files; the default,
+    :data:`DATA_SET_POOL`, takes :func:`default_pool`; None: no pool).
 
     Every argument and every input (each cloud read, the export read and its materials
     counted, the model-set folder tried) is checked before the first ESF is computed."""
@@ -249,6 +262,7 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
         raise ToolsubError(f"training {action!r} needs at least 2 suitable and 1 unsuitable "
                            f"cloud; got {len(good)} and {len(bad)}")
     check_clouds(good, bad)
+    pool_files = pool_clouds(pool, good + bad) if estimate else []
     material_input = None
     if spectra is not None or readings is not None:
         material_input = _material_input(action, spectra, materials, readings)
@@ -275,8 +289,14 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     shape.fit(X, y, groups=names)
     facts = {"source": "toolsub train", "schedule": schedule, **extra,
              **fingerprint(X, y, names)}
+    # The pool's features only where folds can be made (the estimate says so otherwise).
+    from toolsub.estimate import fold_of_rows
+
+    others = pool_rows(step, pool_files, progress) \
+        if pool_files and fold_of_rows(y, names, seed) is not None else None
     parts = {"shape": ModalityModel(shape, step, with_estimate(
-        facts, shape, X, y, names, seed, estimate, progress, measured))}
+        facts, shape, X, y, names, seed, estimate, progress, measured,
+        pool=others, pool_source=pool_words(pool, len(pool_files))))}
     if material_input is not None:
         parts["material"] = _material_model(material_input, schedule, seed, DualScorer,
                                             MATERIAL_DUAL)
@@ -291,11 +311,36 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     return model
 
 
+#: ``--method shipped``: the shape method of the model set ``make models`` wrote.
+SHIPPED = "shipped"
+
+
+def shipped_method() -> str:
+    """The shape method of the shipped model set (``make models``, in
+    ``data/toolsub-models/``): its manifest names the variant, the variant its method."""
+    from toolsub import datasets
+    from toolsub.experiments import methods
+
+    folder = datasets.toolsub_models_dir()
+    if not (folder / MANIFEST).is_file():
+        raise ToolsubError(f"--method {SHIPPED}: no model set in {folder}: run `make models` "
+                           f"first, or name a method")
+    models = ModelSet.load(folder)
+    variant = models[models.actions[0]].shape.training_data.get("provenance", {}).get("variant")
+    if not variant:
+        raise ToolsubError(f"{folder}: its manifest names no variant; run `make models` again")
+    return methods.source(variant).shape
+
+
 def shape_method(name: str):
     """The registered shape method ``name`` that ``toolsub train --method`` can train on
     clouds: not released (loaded, not trained), with a feature step that computes its features
-    from a cloud. Anything else is refused with the names that can be given."""
+    from a cloud (``shipped``: the method of the model set ``make models`` wrote). Anything
+    else is refused with the names that can be given."""
     from toolsub.experiments import methods
+
+    if name == SHIPPED:
+        name = shipped_method()
 
     def trainable(m) -> bool:
         return methods.SHAPE in m.modalities and not m.released and \
@@ -308,7 +353,8 @@ def shape_method(name: str):
         entry = None
     if entry is None or not trainable(entry):
         raise ToolsubError(f"--method {printable(name)!r}: not a shape method that trains on "
-                           f"clouds; give one of {', '.join(choices)}")
+                           f"clouds; give one of {', '.join(choices)}, or {SHIPPED} (the "
+                           f"method of the model set `make models` wrote)")
     return entry
 
 
@@ -333,6 +379,55 @@ def method_rows(entry, files) -> tuple[Features, np.ndarray, object]:
         rows.append(step(clouds, names=[str(path)] * len(clouds)).values)
         owner += [k] * len(clouds)
     return Features(step.kind, np.vstack(rows)), np.array(owner), step
+
+
+def default_pool() -> list[Path]:
+    """The data set's training clouds: its ``shape_labels.csv`` train rows (a data set of
+    one's own), else every cloud under ``point_clouds/`` (the authors'); none where neither
+    is there."""
+    from toolsub import datasets
+
+    if (datasets.data_root() / datasets.SHAPE_LABELS).exists():
+        return sorted({datasets.cloud_path(r.name) for r in datasets.shape_labels()
+                       if r.split == "train"})
+    if (datasets.data_root() / "point_clouds").is_dir():
+        return datasets.training_cloud_paths()
+    return []
+
+
+def pool_clouds(pool, given: Sequence[Path]) -> list[Path]:
+    """The pool's clouds (``pool`` as :func:`train_action` takes it) without those given as
+    suitable or unsuitable (by content), at most :data:`MAX_POOL` (every k-th), each read and
+    checked (a TrainingInputError lists the ones that cannot be used)."""
+    if pool is None:
+        return []
+    files = default_pool() if isinstance(pool, str) and pool == DATA_SET_POOL else \
+        ply_files([pool] if isinstance(pool, (str, os.PathLike)) else pool)
+    taken = {sha256_file(path) for path in given}
+    files = [f for f in files if sha256_file(f) not in taken]
+    if len(files) > MAX_POOL:
+        files = [files[int(i)] for i in np.linspace(0, len(files) - 1, MAX_POOL)]
+    if files and not (isinstance(pool, str) and pool == DATA_SET_POOL):
+        check_clouds(files, [])
+    return files
+
+
+def pool_rows(step, files: Sequence[Path], progress: bool = False) -> Features:
+    """The features of each pool cloud, complete (no views): the ESF cache for an ESF step,
+    else the step on each cloud."""
+    if isinstance(step, EsfStep):
+        return Features("esf", cached_esf(files, step, progress=progress))
+    from toolsub.io.ply import read_points
+
+    rows = [step([read_points(path)], names=[str(path)]).values for path in files]
+    return Features(step.kind, np.vstack(rows))
+
+
+def pool_words(pool, count: int) -> str:
+    """Where the estimate's pool came from, in words."""
+    if isinstance(pool, str) and pool == DATA_SET_POOL:
+        return "the data set's training clouds not given"
+    return f"the {count} --pool clouds"
 
 
 def _material_input(action, spectra, materials, readings=None):
@@ -372,7 +467,8 @@ def _material_model(material_input, schedule, seed, scorer_class, config):
 
 
 def with_estimate(facts: dict, scorer, X, y, groups, seed: int, estimate: bool = True,
-                  progress: bool = False, measured=None) -> dict:
+                  progress: bool = False, measured=None, pool=None,
+                  pool_source: str = "") -> dict:
     """``facts`` (a model's training_data) with the cross-validated estimate of ``scorer``
     on the rows it was fitted on (``X``: the features of the final fit, reused, so no ESF is
     recomputed) under ``"estimate"``; with ``estimate=False``, a record that it was skipped."""
@@ -384,4 +480,5 @@ def with_estimate(facts: dict, scorer, X, y, groups, seed: int, estimate: bool =
         if progress else None
     return {**facts, ESTIMATE_KEY: cross_validated_estimate(scorer, X, y, groups, seed=seed,
                                                             progress=report,
-                                                            measured=measured)}
+                                                            measured=measured, pool=pool,
+                                                            pool_source=pool_source)}

@@ -58,3 +58,10 @@ def score_rows(protocol: str, method: str, seed: int, action: str, items, labels
     for key, value in extra.items():
         frame[key] = value
     return frame
+
+
+def cell_config(p: dict):
+    """The network config a cell's parameters carry (None for a scorer without one)."""
+    from toolsub.models.config import config_from_dict
+
+    return config_from_dict(p["config"]) if "config" in p else None

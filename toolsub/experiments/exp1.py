@@ -109,12 +109,16 @@ def prepare_features(settings: Settings, chosen, data: str, out, code: str, watc
 
 
 def run_shape_methods(settings: Settings, chosen, out, code: str, stage: str,
-                      experiment: str = "exp1") -> tuple[pd.DataFrame, dict, Stopwatch]:
+                      experiment: str = "exp1", prepared: tuple[dict, dict] | None = None
+                      ) -> tuple[pd.DataFrame, dict, Stopwatch]:
     """Features, fits and tables of the shape methods ``chosen`` into ``out``: ``(summary,
-    run.json fields, stopwatch)``. Experiment 1 runs the paper's methods; a study its own."""
+    run.json fields, stopwatch)``. Experiment 1 runs the paper's methods; a study its own.
+    ``prepared``: what :func:`prepare_features` returned for ``chosen``, where the caller
+    prepared the features itself (to use them for more than these fits)."""
     data = str(datasets.data_root().resolve())
     watch = Stopwatch()
-    params_of, seconds = prepare_features(settings, chosen, data, out, code, watch, experiment)
+    params_of, seconds = prepared if prepared is not None else \
+        prepare_features(settings, chosen, data, out, code, watch, experiment)
     with watch("training and scoring"):
         cells = grid(settings, chosen, data, out, params_of, code, experiment)
         frame = run_grid(cells, shape_cells.work, out / "cells", settings, stage=stage,

@@ -26,7 +26,7 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.experiments import methods
-from toolsub.experiments.common import release_tensorflow, score_rows
+from toolsub.experiments.common import cell_config, release_tensorflow, score_rows
 from toolsub.features.spectra import first_derivative
 from toolsub.features.steps import Features
 
@@ -139,7 +139,7 @@ def work(cell) -> pd.DataFrame:
         action = p["action"]
         y_train = table.labels(action, train.materials)
         y_test = table.labels(action, test.materials)
-        scorer = method.build("material", _config(p), p.get("schedule", "fast"), p["seed"],
+        scorer = method.build("material", cell_config(p), p.get("schedule", "fast"), p["seed"],
                               action=action)
         scorer.fit(x_train, y_train, groups=train.objects)
         fit_seconds = time.perf_counter() - start
@@ -172,16 +172,10 @@ def _items(readings) -> list[str]:
     return list(readings.objects)
 
 
-def _config(p: dict):
-    from toolsub.models.config import config_from_dict
-
-    return config_from_dict(p["config"]) if "config" in p else None
-
-
 def _classifier(method, p, train, test, x_train, x_test, table, start) -> pd.DataFrame:
     frames = []
     # One fit for every action: it is built for the table's first, and read for each.
-    classifier = method.build("material", _config(p), p.get("schedule", "fast"), p["seed"],
+    classifier = method.build("material", cell_config(p), p.get("schedule", "fast"), p["seed"],
                               action=table.actions[0])
     classifier.fit(x_train, None, groups=train.objects, materials=train.materials)
     fit_seconds = time.perf_counter() - start

@@ -20,7 +20,7 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.experiments import methods
-from toolsub.experiments.common import release_tensorflow, score_rows
+from toolsub.experiments.common import cell_config, release_tensorflow, score_rows
 from toolsub.features.steps import Features
 
 PROTOCOLS = ("paper", "clean")
@@ -44,7 +44,7 @@ def work(cell) -> pd.DataFrame:
         if method.released:
             scorer = published_scorer(p["action"], p["protocol"])
         else:
-            scorer = method.build("shape", _config(p), p.get("schedule", "fast"), p["seed"],
+            scorer = method.build("shape", cell_config(p), p.get("schedule", "fast"), p["seed"],
                                   action=p["action"])
             scorer.fit(X, y, groups=groups)
         fit_seconds = time.perf_counter() - start
@@ -64,12 +64,6 @@ def work(cell) -> pd.DataFrame:
         views = [view_rows(p, method.name, features, scorer, test, bank)
                  for bank in features.view_banks]
     return pd.concat([frame] + views, ignore_index=True)
-
-
-def _config(p: dict):
-    from toolsub.models.config import config_from_dict
-
-    return config_from_dict(p["config"]) if "config" in p else None
 
 
 def view_rows(p: dict, name: str, features, scorer, test, bank: str) -> pd.DataFrame:

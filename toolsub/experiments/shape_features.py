@@ -134,7 +134,7 @@ class ShapeFeatures:
     def seconds_per_object(self, plan: FeaturePlan, params: dict) -> float:
         """Seconds per test object to compute these features (experiment 1's timing table)."""
         step = self.scoring_step(plan.quick)
-        return step_seconds(step) if step is not None else float("nan")
+        return step_seconds(step, plan.quick) if step is not None else float("nan")
 
 
 def _test_clouds() -> list[np.ndarray]:
@@ -143,9 +143,14 @@ def _test_clouds() -> list[np.ndarray]:
     return [read_points(datasets.cloud_path(n)) for n in datasets.shape_test_objects().objects]
 
 
-def step_seconds(step) -> float:
-    """One thread's seconds per cloud of ``step`` over the experiment-1 test clouds."""
-    clouds = _test_clouds()
+#: QUICK=1 times a feature step on this many test clouds (its timings mean nothing there).
+QUICK_TIMED_CLOUDS = 3
+
+
+def step_seconds(step, quick: bool = False) -> float:
+    """One thread's seconds per cloud of ``step`` over the experiment-1 test clouds (QUICK:
+    the first :data:`QUICK_TIMED_CLOUDS`)."""
+    clouds = _test_clouds()[:QUICK_TIMED_CLOUDS] if quick else _test_clouds()
     start = time.perf_counter()
     step(clouds)
     return (time.perf_counter() - start) / len(clouds)

@@ -7,9 +7,7 @@
 Meant for a few interpretable features (the functional cues of
 :mod:`toolsub.features.cues`): its weights say which cue speaks for an action. The objects of
 a label weigh alike, however many rows (views) each has, and the two labels weigh the same in
-all (an action's suitable tools are a minority, so each of them weighs more than an
-unsuitable one); the standardisation uses the same weights, so an object's number of views
-moves nothing. Fitted by scikit-learn (lbfgs, deterministic); saved as its coefficients, so
+all; the standardisation uses the same weights (:mod:`toolsub.models.weights`). Fitted by scikit-learn (lbfgs, deterministic); saved as its coefficients, so
 no pickle.
 """
 
@@ -18,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolsub.models.base import Scorer
-from toolsub.models.scaler import Standardiser
+from toolsub.models.weights import object_weights, weighted_standardiser
 
 
 class LinearScorer(Scorer):
@@ -36,23 +34,12 @@ class LinearScorer(Scorer):
         X, y = self._training_data(X, y)
         if len(set(y)) < 2:
             raise ValueError("a linear scorer needs suitable and unsuitable examples")
-        groups = np.arange(len(X)) if groups is None else np.asarray(groups).astype(str)
-        if len(groups) != len(X):
-            raise ValueError(f"{len(groups)} groups for {len(X)} rows")
-        _, owner, rows_of = np.unique(groups, return_inverse=True, return_counts=True)
-        # Each object's rows share its weight, the objects of a label weigh alike, and each
-        # label holds half of the total.
-        weight = 1.0 / rows_of[owner]
-        for label in (0, 1):
-            weight[y == label] /= weight[y == label].sum()
-        mean = weight @ X / weight.sum()
-        scale = np.sqrt(weight @ (X - mean) ** 2 / weight.sum())
-        scale[scale == 0] = 1.0
-        self.scaler_ = Standardiser(mean=mean, scale=scale)
+        weight, objects = object_weights(y, groups, len(X))
+        self.scaler_ = weighted_standardiser(X, weight)
         model = LogisticRegression(C=float(self.C), max_iter=1000)
         # The weights sum to the number of objects, so that C means the same whatever the
         # number of views (a row repeated counts once).
-        model.fit(self.scaler_.transform(X), y, sample_weight=weight * len(rows_of) / 2)
+        model.fit(self.scaler_.transform(X), y, sample_weight=weight * objects / 2)
         self.coef_ = model.coef_[0].astype(np.float64)
         self.intercept_ = float(model.intercept_[0])
         return self

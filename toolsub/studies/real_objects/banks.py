@@ -317,7 +317,7 @@ class BankFeatures(ShapeFeatures):
         return QUICK_STEP if quick else STABLE_STEP
 
     def seconds_per_object(self, plan: FeaturePlan, params: dict) -> float:
-        return step_seconds(self.scoring_step(plan.quick))
+        return step_seconds(self.scoring_step(plan.quick), plan.quick)
 
 
 #: The cell parameter holding each bank's files.

@@ -51,9 +51,11 @@ def above_view_scores(views: pd.DataFrame) -> pd.DataFrame:
     return views[(views["input"] == VIEW_INPUT) & (views["protocol"] == "clean")]
 
 
-def simulated_sets(views: pd.DataFrame, draws: int = CRITERION_DRAWS) -> pd.DataFrame:
+def simulated_sets(views: pd.DataFrame, draws: int = CRITERION_DRAWS,
+                   set_size: int = SET_SIZE) -> pd.DataFrame:
     """Per shape method, seed, action and draw: rank, Hit@1 and Hit@5 over sets of simulated
-    views (see the module text), from the study's ``shape/views_scores.csv``."""
+    views (see the module text), from the study's ``shape/views_scores.csv``; sets of
+    ``set_size`` objects."""
     rows = []
     for (method, seed, action), part in above_view_scores(views).groupby(
             ["method", "seed", "action"]):
@@ -61,14 +63,14 @@ def simulated_sets(views: pd.DataFrame, draws: int = CRITERION_DRAWS) -> pd.Data
         labels = part.groupby("item")["label"].first()
         good = sorted(labels.index[labels == 1])
         bad = sorted(labels.index[labels == 0])
-        if not good or len(bad) < SET_SIZE - 1:
+        if not good or len(bad) < set_size - 1:
             continue
         for draw in range(draws):
             # The same sets and views for every method and seed: compared on equal terms.
             rng = np.random.default_rng([CRITERION_SEED, draw, sum(map(ord, action))])
             metrics = []
             for correct in good:
-                members = [correct] + list(rng.choice(bad, SET_SIZE - 1, replace=False))
+                members = [correct] + list(rng.choice(bad, set_size - 1, replace=False))
                 scores = [by_item[m][rng.integers(len(by_item[m]))] for m in members]
                 metrics.append(set_metrics(np.asarray(scores), 0))
             rows.append({"method": method, "seed": int(seed), "action": action,
@@ -135,20 +137,25 @@ def extra_draws(metrics: pd.DataFrame) -> pd.DataFrame:
 
 
 def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str, str],
-                   chosen: str, sources) -> pd.DataFrame:
+                   chosen: str, sources, crit_cv: pd.DataFrame | None = None) -> pd.DataFrame:
     """Every declared source under every fusion: its criterion (training side) beside its
     experiment-3 numbers (mean over the extra draws and seeds; ``*_seed_sd``: the spread of
     the per-seed means over seeds), with the selected variant (``chosen``, by :func:`select`)
     and the best in hindsight marked. ``sources``: the declared sources in order;
     ``metrics`` are their set metrics;
-    ``features`` the shape features each source is read at."""
+    ``features`` the shape features each source is read at; ``crit_cv``: the
+    cross-validated criterion (:mod:`~toolsub.studies.real_objects.cross_validation`), shown
+    beside the first where given, never used to choose."""
     per_seed = extra_draws(metrics).groupby(["features", "method", "condition", "seed"],
                                             as_index=False)[["hit@1", "hit@5", "rank"]].mean()
     by_method = crit.set_index("method") if len(crit) else pd.DataFrame()
+    by_cv = crit_cv.set_index("method") if crit_cv is not None and len(crit_cv) else \
+        pd.DataFrame()
     rows = []
     for order, source in enumerate(sources):
         read_at = features.get(source.name)
         c = by_method.loc[source.shape] if source.shape in by_method.index else None
+        cv = by_cv.loc[source.shape] if source.shape in by_cv.index else None
         for fusion, condition in FUSION_CONDITIONS.items():
             part = per_seed[(per_seed["features"] == read_at) &
                             (per_seed["method"] == source.name) &
@@ -161,6 +168,8 @@ def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str
                 "candidate": source.candidate,
                 "criterion_hit@1": np.nan if c is None else float(c["hit@1"]),
                 "criterion_hit@5": np.nan if c is None else float(c["hit@5"]),
+                "cv_criterion_hit@1": np.nan if cv is None else float(cv["cv_hit@1"]),
+                "cv_criterion_sd": np.nan if cv is None else float(cv["cv_hit@1_sd"]),
                 "hit@1": float(part["hit@1"].mean()), "hit@5": float(part["hit@5"].mean()),
                 "rank": float(part["rank"].mean()), "seeds": int(len(part)),
                 "hit@1_seed_sd": float(part["hit@1"].std(ddof=1)) if len(part) > 1 else 0.0,

@@ -38,6 +38,12 @@ def _linear(config, schedule: str, seed: int, action: str | None = None, C: floa
     return LinearScorer(C=C)
 
 
+def _boosted(config, schedule: str, seed: int, action: str | None = None, **params):
+    from toolsub.models.boosted import BoostedScorer
+
+    return BoostedScorer(**params)
+
+
 def _chemometric(config, schedule: str, seed: int, action: str | None = None,
                  C: float = CHEMOMETRIC_C):
     from toolsub.models import ChemometricScorer
@@ -48,6 +54,9 @@ def _chemometric(config, schedule: str, seed: int, action: str | None = None,
 #: The hyperparameters of the study's scorers that are not networks (fixed before any run).
 NEIGHBOURS = {"k": 3}
 LINEAR = {"C": 1.0}
+#: Gradient-boosted trees over the cues: scikit-learn's usual learning rate and leaf count,
+#: 200 trees, leaves of at least 20 rows (a few objects' views), fixed before any run.
+BOOSTED = {"trees": 200, "learning_rate": 0.1, "leaves": 15, "min_leaf": 20, "l2": 1.0}
 
 
 def _shape(name: str, label: str, colour: str, factory, features: BankFeatures,
@@ -103,6 +112,11 @@ for _method in (
            "salmon", _neighbours, CUES),
     _shape("linear+geometry+cues", "Linear model, D2 + FPFH + extents + functional cues, views "
            "from above (toolsub)", "darkorange", _linear, GEOMETRY_CUES, LINEAR),
+    # Either-or rules over the cues (declared before experiment 3 was run on them).
+    _shape("boosted+cues", "Boosted trees, functional cues, views from above (toolsub)",
+           "darkred", _boosted, CUES, BOOSTED),
+    _shape("boosted+geometry+cues", "Boosted trees, D2 + FPFH + extents + functional cues, "
+           "views from above (toolsub)", "peru", _boosted, GEOMETRY_CUES, BOOSTED),
     Method("chemometric", "Chemometric classifier: SNV + Savitzky-Golay, logistic regression "
            "(toolsub)", "tab:cyan", (MATERIAL,), (EXP2,), seeded=False, paper=False,
            factory=_chemometric, params={"C": CHEMOMETRIC_C}, all_actions=True,

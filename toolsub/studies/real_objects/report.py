@@ -129,31 +129,53 @@ def variants_markdown(results: Path) -> str:
     table = _read(results, "variants.csv")
     intervals = hit_intervals(_read(results, "set_metrics.csv"),
                               [_variant(r) for _, r in table.iterrows()])
-    lines = ["| source | fusion | criterion: simulated-set shape Hit@1 | exp. 3 Hit@1 "
-             "(± SD over seeds, where several) | 95 % interval | exp. 3 Hit@5 | "
+    has_cv = "cv_criterion_hit@1" in table and table["cv_criterion_hit@1"].notna().any()
+    cv_head, cv_rule = (" CV criterion (± SD over folds) |", "---:|") if has_cv else ("", "")
+    lines = ["| source | fusion | criterion: simulated-set shape Hit@1 |" + cv_head +
+             " exp. 3 Hit@1 (± SD over seeds, where several) | 95 % interval | exp. 3 Hit@5 | "
              "exp. 3 avg rank | seeds | |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---|"]
+             "|---|---|---:|" + cv_rule + "---:|---:|---:|---:|---:|---|"]
     for (_, r), (_, ci) in zip(table.iterrows(), intervals.iterrows()):
         mark = " ".join(m for m, flag in (("**selected**", r["selected"]),
                                           ("best in hindsight", r["hindsight"])) if flag)
         candidate = "" if r["candidate"] else " (not a candidate)"
         spread = f" ± {100 * r['hit@1_seed_sd']:.1f}" if r["seeds"] > 1 else ""
+        cv = (f" {_pct(r['cv_criterion_hit@1'])} ± {100 * r['cv_criterion_sd']:.1f} |"
+              if pd.notna(r['cv_criterion_hit@1']) else " - |") if has_cv else ""
         lines.append(f"| {r['source']}{candidate} | {r['fusion']} | "
-                     f"{_pct(r['criterion_hit@1'])} | {_pct(r['hit@1'])}{spread} | "
+                     f"{_pct(r['criterion_hit@1'])} |{cv} {_pct(r['hit@1'])}{spread} | "
                      f"{_pct(ci['hit@1_low'])} - {_pct(ci['hit@1_high'])} | "
                      f"{_pct(r['hit@5'])} | "
                      f"{r['rank']:.2f} | {int(r['seeds'])} | {mark} |")
     shape_only = table[table["candidate"] & (table["fusion"] == "shape")]
     if len(shape_only) > 2:
-        agreement = shape_only["criterion_hit@1"].corr(shape_only["hit@1"], method="spearman")
-        lines += ["", f"How well the criterion foretells the real objects: Spearman's rank "
-                  f"correlation between the criterion and the real objects' shape-only Hit@1 "
-                  f"over the {len(shape_only)} candidates: {agreement:.2f}."]
+        folds = int(_read(results, "criterion_cv.csv")["folds"].max()) if has_cv else 0
+        lines += ["", foretelling(shape_only, folds)]
     lines += ["", INTERVALS]
     lines += ["", f"The selected variant: the candidate whose shape method has the highest "
               f"criterion, with the `{SELECTED_FUSION}` fusion (declared in advance; "
               f"`toolsub/studies/real_objects/criterion.py` says why). `results/real_objects/variants.csv`."]
     return "\n".join(lines)
+
+
+def foretelling(shape_only: pd.DataFrame, folds: int) -> str:
+    """How well each training-side criterion foretells the real objects (Spearman over the
+    candidates' shape-only rows), and what the second criterion (of ``folds`` folds; 0: not
+    run) would have chosen."""
+    first = shape_only["criterion_hit@1"].corr(shape_only["hit@1"], method="spearman")
+    text = (f"How well the criterion foretells the real objects: Spearman's rank correlation "
+            f"between the criterion and the real objects' shape-only Hit@1 over the "
+            f"{len(shape_only)} candidates: {first:.2f}")
+    if not folds:
+        return text + "."
+    scored = shape_only.dropna(subset=["cv_criterion_hit@1"])
+    second = scored["cv_criterion_hit@1"].corr(scored["hit@1"], method="spearman")
+    top = scored.loc[scored["cv_criterion_hit@1"].idxmax()]
+    return (text + f"; the cross-validated criterion (every labelled training tool, "
+            f"{folds} folds by object, one seed; measured, not used to choose): {second:.2f} "
+            f"over {len(scored)}. Its highest candidate, {top['source']} "
+            f"({_pct(top['cv_criterion_hit@1'])}), has shape-only Hit@1 {_pct(top['hit@1'])} on "
+            f"the real objects. `results/real_objects/criterion_cv.csv`.")
 
 
 def decomposition_markdown(results: Path) -> str:

@@ -15,13 +15,16 @@ needs them (the released and retrained networks beside its own scorers). In orde
    ``results/real_objects/material/``.
 3. **The training-side criterion** (:mod:`~toolsub.studies.real_objects.criterion`): every
    shape method's Hit@1 over sets of simulated views from above, the Platt maps, and the
-   selected variant, written before any real object is read.
+   selected variant, written before any real object is read; then the second criterion,
+   grouped cross-validation over every labelled training tool (reported, not used to choose).
 4. **The real objects**: every source (the paper's and the study's) scored through
    ``ToolModel.score`` as experiment 3 does, under every fusion, with the oracle material;
    Table I per source, the variants table (selected, best in hindsight), the decomposition,
    the material channel on real readings, the scans beside the simulated views, statistics.
 
-Writes ``results/real_objects/``: ``criterion.csv``, ``platt.csv``, ``selected.csv``,
+Writes ``results/real_objects/``: ``criterion.csv``, ``criterion_cv.csv`` (the second,
+cross-validated criterion: :mod:`~toolsub.studies.real_objects.cross_validation`),
+``platt.csv``, ``selected.csv``,
 ``scores.csv``, ``sets.csv``, ``set_metrics.csv``, ``summary.csv``, ``variants.csv``,
 ``decomposition.csv``, ``decomposition_actions.csv``, ``ground_truth_materials.csv``,
 ``material_real.csv``, ``object_failures.csv``, ``scan_statistics.csv``, ``anova.csv``,
@@ -38,7 +41,8 @@ from toolsub.experiments.fingerprint import ExperimentCode, write_run
 from toolsub.experiments.runner import Stopwatch, read_model_index, run_record, write_frame
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import write_statistics
-from toolsub.studies.real_objects import (banks, criterion, decomposition, paper_views, scans)
+from toolsub.studies.real_objects import (banks, criterion, cross_validation, decomposition,
+                                          paper_views, scans)
 from toolsub.studies.real_objects.cue_weights import cue_weights
 from toolsub.studies.real_objects.methods import STUDY
 from toolsub.toolmodel import Candidate, ToolModel
@@ -54,6 +58,9 @@ MATERIAL_CODE = ExperimentCode(cells_module=("toolsub.experiments.material_cells
                                              "toolsub.studies.real_objects.methods"),
                                driver_module=__name__, version=1)
 CODE = ExperimentCode(cells_module=__name__, driver_module=__name__, version=1)
+CV_CODE = ExperimentCode(cells_module=("toolsub.studies.real_objects.cross_validation",
+                                       "toolsub.studies.real_objects.methods"),
+                         driver_module=__name__, version=1)
 
 
 def study_indexes(settings: Settings) -> dict[str, dict]:
@@ -144,15 +151,21 @@ def run_scorers(settings: Settings, out) -> dict:
     """Steps 1 and 2: the study's shape and material methods, and the paper's shape methods
     on the simulated views. Returns the run.json fields of each."""
     shape_methods = methods.for_experiment("exp1", settings.methods, study=STUDY)
+    features_watch = Stopwatch()
+    prepared = exp1.prepare_features(settings, shape_methods,
+                                     str(datasets.data_root().resolve()), out / "shape",
+                                     SHAPE_CODE.cells(), features_watch, "real-objects")
     _, shape_fields, shape_watch = exp1.run_shape_methods(
         settings, shape_methods, out / "shape", SHAPE_CODE.cells(), "real objects: shape",
-        experiment="real-objects")
+        experiment="real-objects", prepared=prepared)
     views = paper_views.run(settings, out / "shape", SHAPE_CODE.cells())
     _, material_fields, material_watch = exp2.run_material_methods(
         settings, methods.for_experiment("exp2", study=STUDY), out / "material",
         MATERIAL_CODE.cells(), "real objects: material", experiment="real-objects")
     return {"shape": shape_fields, "paper_views": views, "material": material_fields,
-            "seconds": {**{f"shape: {k}": v for k, v in shape_watch.seconds.items()},
+            "features": prepared[0],
+            "seconds": {**{f"shape: {k}": v for k, v in features_watch.seconds.items()},
+                        **{f"shape: {k}": v for k, v in shape_watch.seconds.items()},
                         **{f"material: {k}": v for k, v in material_watch.seconds.items()}}}
 
 
@@ -162,6 +175,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
     draws = settings.extra_draws()
     out = settings.results / FOLDER
     scorers = run_scorers(settings, out)
+    features_of = scorers.pop("features")
     watch = Stopwatch()
     real = datasets.real_objects()
     with watch("the training-side criterion"):
@@ -175,6 +189,11 @@ def main(settings: Settings | None = None, argv=None) -> None:
         write_frame(pd.DataFrame([{"source": chosen_source,
                                    "fusion": criterion.SELECTED_FUSION}]),
                     out / "selected.csv")
+    with watch("the cross-validated criterion"):
+        # Training objects only, like the first; reported beside it, never used to choose.
+        crit_cv = cross_validation.criterion_cv(cross_validation.run(
+            settings, methods.sources(STUDY), out, features_of, CV_CODE.cells()))
+        write_frame(crit_cv, out / "criterion_cv.csv")
     with watch("features and scores"):
         indexes = study_indexes(settings)
         sets = exp3.model_sets(study_sources(), settings, indexes)
@@ -191,7 +210,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
     with watch("variants and decomposition"):
         features = {s.name: exp3.source_features(s) for s in study_sources()}
         variants = criterion.variants_table(metrics, crit, features, chosen_source,
-                                            study_sources())
+                                            study_sources(), crit_cv)
         write_frame(variants, out / "variants.csv")
         write_frame(cue_weights(read_model_index(out / "shape" / "models"),
                                 datasets.action_table().actions), out / "cue_weights.csv")
