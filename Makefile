@@ -31,7 +31,10 @@ data: $(STAMP) ## fetch the released data into data/, verify checksums, convert 
 # Tests run on every core (pytest-xdist); tests that share a fixture stay on one worker
 # (tests/conftest.py). PYTEST_JOBS=0 runs them in this process.
 PYTEST_JOBS ?= auto
-PYTEST := $(PY) -m pytest -q -n $(PYTEST_JOBS)
+# Bytecode is written during the tests even where the environment says not to (a container's
+# PYTHONDONTWRITEBYTECODE=1): else every worker, and every command a test runs, compiles the
+# package again, and pytest rewrites every test module in every worker (seconds each time).
+PYTEST := PYTHONDONTWRITEBYTECODE= $(PY) -m pytest -q -n $(PYTEST_JOBS)
 
 test: data ## run the whole test suite: the fast tier, then (if it passed) the slow tier
 	$(PYTEST) -m "not slow"

@@ -6,7 +6,8 @@ the suite takes, and writes the block ``test-times`` of docs/benchmarks.md).
     .venv/bin/python benchmarks/test_times.py --jobs 0   # in one process, for comparison
 
 "Cold" here is what a fresh clone has after `make setup` and `make data`: no ESF cache
-(``TOOLSUB_CACHE`` points at an empty folder) and no QUICK results (``TOOLSUB_FRESH_QUICK=1``).
+(``TOOLSUB_CACHE`` points at an empty folder), no QUICK results (``TOOLSUB_FRESH_QUICK=1``)
+and no compiled bytecode of the package or the tests (their ``__pycache__`` folders removed).
 Setup and `make data` are not counted. A tier that fails is reported as failed, not timed.
 """
 
@@ -15,6 +16,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -32,7 +34,9 @@ TIERS = (("fast tier", "not slow"), ("slow tier", "slow"))
 
 def run_tier(marker: str, jobs: str, cache: Path) -> tuple[float, str, int]:
     """``(seconds, pytest's last line, exit code)`` of one tier, run cold."""
-    env = {**os.environ, "TOOLSUB_CACHE": str(cache), "TOOLSUB_FRESH_QUICK": "1"}
+    # As `make test` runs it: bytecode may be written (the Makefile says why).
+    env = {**os.environ, "TOOLSUB_CACHE": str(cache), "TOOLSUB_FRESH_QUICK": "1",
+           "PYTHONDONTWRITEBYTECODE": ""}
     command = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-m", marker]
     if jobs != "0":
         command += ["-n", jobs]
@@ -50,6 +54,9 @@ def main(argv=None) -> int:
                         help="pytest-xdist workers (auto: one per core; 0: one process)")
     args = parser.parse_args(argv)
     rows, total, failed = [], 0.0, False
+    for folder in ("toolsub", "tests", "benchmarks"):
+        for cache in (ROOT / folder).rglob("__pycache__"):
+            shutil.rmtree(cache, ignore_errors=True)
     with tempfile.TemporaryDirectory(prefix="toolsub-bench-tests-") as cache:
         for name, marker in TIERS:
             print(f"running the {name} cold ...", file=sys.stderr, flush=True)

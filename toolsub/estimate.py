@@ -222,8 +222,8 @@ def warning_line(estimate: dict | None, modality: str, action: str) -> str | Non
     if pool.get("weak"):
         return (f"the {modality} model of {action!r} will rank poorly among shapes it was not "
                 f"shown: a held-out suitable object would come first in only "
-                f"{_percent(pool.get('hit@1'))} of sets of {pool.get('set_size')} drawn from "
-                f"{pool.get('objects')} other shapes (below "
+                f"{_percent(pool.get('hit@1'), 1)} of sets of {pool.get('set_size')} drawn "
+                f"from {pool.get('objects')} other shapes (below "
                 f"{_percent(pool.get('weak_below_hit@1'))}); give it unsuitable examples like "
                 f"the shapes it will meet, or more suitable ones")
     return None
@@ -233,5 +233,5 @@ def _number(value, digits: int) -> str:
     return f"{value:.{digits}f}" if isinstance(value, (int, float)) else "?"
 
 
-def _percent(value) -> str:
-    return f"{100 * value:.0f} %" if isinstance(value, (int, float)) else "?"
+def _percent(value, digits: int = 0) -> str:
+    return f"{100 * value:.{digits}f} %" if isinstance(value, (int, float)) else "?"
