@@ -80,8 +80,12 @@ def test_it_round_trips_and_refuses_corrupt_trees(rng, tmp_path):
     assert isinstance(again, BoostedScorer) and again.trees == 15 and again.leaves == 5
     np.testing.assert_array_equal(again.score(X), scorer.score(X))
     arrays, meta = load_npz(tmp_path / "scoop.npz")
+    leaf = arrays["tree_leaf"].astype(bool)
     for name, change in (("tree_left", lambda a: np.zeros_like(a)),       # a loop back to the root
                          ("tree_feature", lambda a: a + 99),               # beyond the scaler
+                         ("tree_feature", lambda a: np.where(leaf, 99, a)),  # a leaf's, too
+                         ("tree_left", lambda a: a.astype(float)),         # not whole numbers
+                         ("tree_value", lambda a: a[:, None]),             # not flat
                          ("tree_value", lambda a: a[:-1])):                # lengths differ
         bad = {**arrays, name: change(arrays[name])}
         save_npz(tmp_path / "bad.npz", bad, meta)

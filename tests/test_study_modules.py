@@ -264,6 +264,33 @@ def test_the_cv_criterion_ranks_a_method_that_separates_above_one_that_guesses(r
     assert criterion_cv(small.iloc[:0]).empty
 
 
+def test_cv_folds_keep_two_names_of_one_cloud_on_one_side(tmp_path, monkeypatch, rng):
+    """The authors' data holds byte-identical clouds under two names: a fold that trains on
+    one and tests on the other would test a model on its own training cloud."""
+    from factories import write_ply
+    from toolsub import datasets
+    from toolsub.io.esf_csv import EsfTable
+    from toolsub.studies.real_objects import cross_validation as cv
+
+    names, labels = [], []
+    for k in range(18):
+        names.append(f"tool_{k}.ply")
+        labels.append(int(k % 3 == 0))
+        write_ply(tmp_path / names[-1], rng.normal(size=(50, 3)).astype(np.float32))
+    for original, copy in ((0, 18), (1, 19), (4, 20)):          # copies under other names
+        names.append(f"tool_{copy}.ply")
+        labels.append(labels[original])
+        (tmp_path / names[-1]).write_bytes((tmp_path / names[original]).read_bytes())
+    monkeypatch.setattr(datasets, "cloud_path", lambda name: tmp_path / name)
+    table = EsfTable(names, np.zeros((len(names), 3)), np.array(labels))
+    fold = cv.object_folds(table, 3)
+    assert fold.max() + 1 == 3
+    for original, copy in ((0, 18), (1, 19), (4, 20)):
+        assert fold[original] == fold[copy]
+    for k in range(3):
+        assert set(np.asarray(labels)[fold == k]) == {0, 1}
+
+
 def test_cv_cells_are_the_grid_at_one_seed_times_the_folds_and_save_no_model(monkeypatch,
                                                                              tmp_path):
     from toolsub.experiments.runner import Cell

@@ -73,21 +73,34 @@ def test_auc_counts_ties_half():
     assert auc(good, bad) == pytest.approx(expected)
 
 
-def test_the_pool_measures_are_the_chances_of_a_set_drawn_from_the_pool():
+def _enumerated(higher, tied, size):
+    """Hit@1 and Hit@5 of an object over every set of nine drawn from a pool of ``size``
+    (``higher`` above it, ``tied`` as high), each counted as experiment 3 counts a set."""
     from itertools import combinations
-    from math import comb
 
-    # Above every pool shape: first in every set; beaten by 3 of 12: first only when the
-    # nine others drawn are the 9 below it, one set in C(12, 9).
-    measures = pool_measures(np.array([0, 3]), 12)
-    assert measures["set_size"] == POOL_SET_SIZE and measures["median_rank"] == 2.5
-    assert measures["hit@1"] == pytest.approx(round((1 + 1 / comb(12, 9)) / 2, 4))
-    # Hit@5, counted over every set of nine drawn from a pool of 12 with 6 above the object.
-    above = set(range(6))
-    top5 = [len(above & set(s)) <= 4 for s in combinations(range(12), 9)]
-    assert pool_measures(np.array([6]), 12)["hit@5"] == pytest.approx(np.mean(top5), abs=1e-4)
-    # A pool smaller than a set: the set is the pool.
-    assert pool_measures(np.array([0]), 4)["set_size"] == 5
+    from toolsub.metrics import set_metrics
+
+    pool = [2.0] * higher + [1.0] * tied + [0.0] * (size - higher - tied)
+    sets = [set_metrics(np.array([1.0] + [pool[i] for i in drawn]), 0)
+            for drawn in combinations(range(size), POOL_SET_SIZE - 1)]
+    return np.mean([s["hit@1"] for s in sets]), np.mean([s["hit@5"] for s in sets])
+
+
+@pytest.mark.parametrize("higher, tied", [(0, 0), (3, 0), (6, 0), (2, 3), (0, 12), (12, 0)])
+def test_the_pool_measures_are_the_chances_of_a_set_drawn_from_the_pool(higher, tied):
+    measures = pool_measures(np.array([higher]), np.array([tied]), 12)
+    hit1, hit5 = _enumerated(higher, tied, 12)
+    assert measures["set_size"] == POOL_SET_SIZE
+    assert measures["hit@1"] == pytest.approx(hit1, abs=1e-4)
+    assert measures["hit@5"] == pytest.approx(hit5, abs=1e-4)
+    assert measures["median_rank"] == 1 + higher + tied / 2
+
+
+def test_the_pool_measures_average_the_held_out_objects_and_fit_a_small_pool():
+    both = pool_measures(np.array([0, 3]), np.array([0, 0]), 12)
+    assert both["hit@1"] == pytest.approx((1 + _enumerated(3, 0, 12)[0]) / 2, abs=1e-4)
+    assert both["median_rank"] == 2.5
+    assert pool_measures(np.array([0]), np.array([0]), 4)["set_size"] == 5  # the set is the pool
 
 
 def test_a_pool_like_the_suitable_shapes_makes_the_estimate_say_it_will_rank_poorly(rng):
@@ -222,15 +235,41 @@ def test_train_method_shipped_without_a_shipped_set_says_to_make_it(tmp_path, ca
     (["--pool", "POOL", "--no-pool"], "give one or the other"),
     (["--pool", "POOL", "--no-estimate"], "give one or the other"),
     (["--method", "linear+cues", "--pool", "MISSING"], "no such file or folder"),
+    (["--method", "linear+cues", "--pool", "BADPOOL"], "cannot be used"),
 ])
 def test_train_method_refuses_what_it_cannot_train(tmp_path, capsys, args, message):
     good = clouds(tmp_path / "good", "stick", 3, 7)
     bad = clouds(tmp_path / "bad", "cube", 3, 8)
     pool = clouds(tmp_path / "pool", "cube", 2, 9)
-    args = [str(pool) if a == "POOL" else str(tmp_path / "missing") if a == "MISSING" else a
-            for a in args]
+    bad_pool = clouds(tmp_path / "badpool", "cube", 2, 10)
+    (bad_pool / "torn.ply").write_bytes(b"ply\nformat ascii 1.0\nelement vertex 5\n")
+    named = {"POOL": pool, "MISSING": tmp_path / "missing", "BADPOOL": bad_pool}
+    args = [str(named[a]) if a in named else a for a in args]
     assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
                  *args, "-o", str(tmp_path / "m")]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not (tmp_path / "m").exists()
+
+
+def test_train_data_with_the_shipped_method_reads_the_repositorys_shipped_set(tmp_path, capsys,
+                                                                            monkeypatch):
+    """With --data, the data set is the training data; the shipped set stays the
+    repository's (data/toolsub-models), not one inside the data set's folder."""
+    from toolsub import datasets, train
+
+    roots = []
+
+    def shipped():
+        roots.append(datasets.data_root())
+        return "linear+cues"
+
+    monkeypatch.setattr(train, "shipped_method", shipped)
+    assert main(["data", "example", str(tmp_path / "mine")]) == 0
+    assert main(["train", "--data", str(tmp_path / "mine"), "--action", "turn", "--method",
+                 "shipped", "--no-estimate", "-o", str(tmp_path / "m")]) == 0
+    capsys.readouterr()
+    assert roots and roots[0].resolve() != (tmp_path / "mine").resolve()
+    from toolsub.modelset import ModelSet
+
+    assert ModelSet.load(tmp_path / "m")["turn"].shape.training_data["method"] == "linear+cues"

@@ -305,7 +305,7 @@ def _model_files(spec: str) -> list[Path]:
 
 
 def _run_train(args) -> int:
-    from toolsub.train import DATA_SET_POOL, train_action
+    from toolsub.train import DATA_SET_POOL, SHIPPED, shipped_method, train_action
 
     from toolsub import datasets
     from toolsub.train import data_set_inputs
@@ -321,6 +321,9 @@ def _run_train(args) -> int:
         raise ToolsubError("--pool is the estimate's, and --no-estimate skips it: give one or "
                            "the other")
     pool = None if args.no_pool else args.pool if args.pool else DATA_SET_POOL
+    if args.method == SHIPPED:
+        # The shipped set is the repository's (data/toolsub-models), not a --data set's.
+        args.method = shipped_method()
     options = dict(materials=materials, schedule=args.schedule, seed=args.seed, pool=pool,
                    progress=sys.stderr.isatty(), estimate=args.estimate, method=args.method,
                    **({"esf_draws": args.esf_draws} if args.esf_draws else {}))

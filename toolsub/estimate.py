@@ -31,7 +31,8 @@ The procedure, chosen to be cheap (a few fits) and honest about few examples:
   the pool, and each held-out suitable row is placed among it: its rank in the whole pool, and
   the chance that it would rank first (Hit@1) and in the top 5 (Hit@5) in a set of
   :data:`POOL_SET_SIZE` objects drawn from the pool beside it, as experiment 3's sets are
-  (exact, from the hypergeometric law; a pool shape scoring as high counts as above it). The
+  (exact, from the hypergeometric law, with ties counted as experiment 3 counts them: a share
+  of the places they share, :func:`toolsub.metrics.set_metrics_of_sets`). The
   pool may hold shapes that do suit the action: the numbers are then a floor. A pool Hit@1
   below :data:`WEAK_POOL_HIT` is reported as weak.
 
@@ -105,7 +106,7 @@ def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
                 "needs": f"at least {MIN_PER_CLASS} suitable and {MIN_PER_CLASS} unsuitable "
                          f"objects"}
     params = scorer.get_params(deep=False)
-    aucs, ranks, negatives, beaten = [], [], [], []
+    aucs, ranks, negatives, higher, tied = [], [], [], [], []
     pool_rows = None if pool is None or len(pool) == 0 else pool
     for k in range(int(fold.max()) + 1):
         held, kept = np.flatnonzero((fold == k) & measured), np.flatnonzero(fold != k)
@@ -119,7 +120,8 @@ def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
         negatives.append(int(len(bad)))
         if pool_rows is not None:
             pool_scores = np.asarray(model.score(pool_rows), dtype=np.float64)
-            beaten.extend(int((pool_scores >= s).sum()) for s in good)
+            higher.extend(int((pool_scores > s).sum()) for s in good)
+            tied.extend(int((pool_scores == s).sum()) for s in good)
     ranks = np.array(ranks)
     auc_mean = float(np.mean(aucs))
     record = {"status": "ok", "method": METHOD, **counts, "folds": len(aucs),
@@ -130,27 +132,51 @@ def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
               "held_out_negatives": negatives, "weak_below_auc": WEAK_AUC,
               "weak": bool(auc_mean < WEAK_AUC)}
     if pool_rows is not None:
-        record["pool"] = pool_measures(np.array(beaten), len(pool_rows), pool_source)
+        record["pool"] = pool_measures(np.array(higher), np.array(tied), len(pool_rows),
+                                       pool_source)
         record["weak"] = record["weak"] or record["pool"]["weak"]
     return record
 
 
-def pool_measures(beaten: np.ndarray, size: int, source: str = "") -> dict:
+def pool_measures(higher: np.ndarray, tied: np.ndarray, size: int, source: str = "") -> dict:
     """The pool part of an estimate from, per held-out suitable row, how many of the ``size``
-    pool shapes scored at least as high (``beaten``): its median rank in the pool and its
-    expected Hit@1 and Hit@5 in sets of :data:`POOL_SET_SIZE` drawn from the pool."""
-    from scipy.stats import hypergeom
-
+    pool shapes scored above it (``higher``) and as high (``tied``): its median rank in the
+    pool (1 + higher + tied / 2, experiment 3's rank) and its expected Hit@1 and Hit@5 in sets
+    of :data:`POOL_SET_SIZE` drawn from the pool."""
+    higher, tied = np.asarray(higher, dtype=int), np.asarray(tied, dtype=int)
     others = min(POOL_SET_SIZE - 1, size)
-    # Of `others` pool shapes drawn without replacement, how many score at least as high:
-    # hypergeometric with `beaten` such shapes among `size`.
-    law = hypergeom(size, beaten, others)
-    hit1 = float(np.mean(law.pmf(0))) if len(beaten) else float("nan")
-    hit5 = float(np.mean(law.cdf(4))) if len(beaten) else float("nan")
+    hits = np.array([_expected_hits(h, t, size, others) for h, t in zip(higher, tied)])
+    if len(hits) == 0:
+        hits = np.full((1, 2), np.nan)
+    hit1, hit5 = (float(np.mean(hits[:, 0])), float(np.mean(hits[:, 1])))
     return {"objects": int(size), "source": source, "set_size": others + 1,
-            "median_rank": float(np.median(1 + beaten)) if len(beaten) else float("nan"),
+            "median_rank": float(np.median(1 + higher + tied / 2)) if len(higher)
+            else float("nan"),
             "hit@1": round(hit1, 4), "hit@5": round(hit5, 4),
             "weak_below_hit@1": WEAK_POOL_HIT, "weak": bool(hit1 < WEAK_POOL_HIT)}
+
+
+def _expected_hits(higher: int, tied: int, size: int, others: int) -> tuple[float, float]:
+    """The expected Hit@1 and Hit@5 of an object when ``others`` of ``size`` pool shapes are
+    drawn beside it, ``higher`` of them scoring above it and ``tied`` as high: over every
+    count ``h`` above and ``t`` tied among those drawn (hypergeometric: first the ``h`` of the
+    higher ones, then the ``t`` of the tied among the rest), experiment 3's
+    ``clip((k - h) / (t + 1), 0, 1)``."""
+    from scipy.stats import hypergeom
+
+    h = np.arange(others + 1)
+    p_h = hypergeom(size, higher, others).pmf(h)
+    out = np.zeros(2)
+    for count, p in zip(h, p_h):
+        if p == 0:
+            continue
+        t = np.arange(others - count + 1)
+        # None left to draw: no tied one among them for sure (scipy's law of no draws is NaN).
+        p_t = hypergeom(size - higher, tied, others - count).pmf(t) if others > count else \
+            np.ones(1)
+        for i, k in enumerate((1, 5)):
+            out[i] += p * float(np.sum(p_t * np.clip((k - count) / (t + 1), 0.0, 1.0)))
+    return float(out[0]), float(out[1])
 
 
 def auc(good: np.ndarray, bad: np.ndarray) -> float:

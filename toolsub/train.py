@@ -396,20 +396,30 @@ def default_pool() -> list[Path]:
 
 
 def pool_clouds(pool, given: Sequence[Path]) -> list[Path]:
-    """The pool's clouds (``pool`` as :func:`train_action` takes it) without those given as
-    suitable or unsuitable (by content), at most :data:`MAX_POOL` (every k-th), each read and
-    checked (a TrainingInputError lists the ones that cannot be used)."""
+    """The pool's clouds (``pool`` as :func:`train_action` takes it), each content once and
+    none of those given as suitable or unsuitable, at most :data:`MAX_POOL` (every k-th), each
+    read and checked (a TrainingInputError lists the ones that cannot be used; the clouds of
+    ``--pool`` are read before anything else is done with them, the data set's after the
+    choice of at most :data:`MAX_POOL`)."""
     if pool is None:
         return []
-    files = default_pool() if isinstance(pool, str) and pool == DATA_SET_POOL else \
+    from_data_set = isinstance(pool, str) and pool == DATA_SET_POOL
+    files = default_pool() if from_data_set else \
         ply_files([pool] if isinstance(pool, (str, os.PathLike)) else pool)
-    taken = {sha256_file(path) for path in given}
-    files = [f for f in files if sha256_file(f) not in taken]
-    if len(files) > MAX_POOL:
-        files = [files[int(i)] for i in np.linspace(0, len(files) - 1, MAX_POOL)]
-    if files and not (isinstance(pool, str) and pool == DATA_SET_POOL):
+    if files and not from_data_set:
         check_clouds(files, [])
-    return files
+    seen = {sha256_file(path) for path in given}
+    unique = []
+    for path in files:
+        digest = sha256_file(path)
+        if digest not in seen:
+            seen.add(digest)
+            unique.append(path)
+    if len(unique) > MAX_POOL:
+        unique = [unique[int(i)] for i in np.linspace(0, len(unique) - 1, MAX_POOL)]
+    if unique and from_data_set:
+        check_clouds(unique, [])
+    return unique
 
 
 def pool_rows(step, files: Sequence[Path], progress: bool = False) -> Features:

@@ -143,6 +143,12 @@ def _export_trees(model) -> dict:
 def _check_trees(trees: dict, width: int) -> None:
     """Stored trees that the walk can follow: equal lengths, features within the scaler's
     width, children within the nodes and below none of their parents (so the walk ends)."""
+    floats = ("tree_threshold", "tree_value")
+    for name in TREE_ARRAYS:
+        array = trees[name]
+        if array.ndim != 1 or array.dtype.kind not in ("f" if name in floats else "iu"):
+            raise ValueError(f"the stored {name} is not a flat array of "
+                             f"{'numbers' if name in floats else 'whole numbers'}")
     n = len(trees["tree_feature"])
     if any(len(trees[k]) != n for k in TREE_ARRAYS if k != "tree_start"):
         raise ValueError("the stored tree arrays differ in length")
@@ -151,8 +157,9 @@ def _check_trees(trees: dict, width: int) -> None:
     inner = ~leaf
     if len(starts) and ((starts < 0).any() or (starts >= n).any()):
         raise ValueError("a stored tree starts outside the nodes")
-    if (trees["tree_feature"][inner] < 0).any() or (trees["tree_feature"][inner] >= width).any():
-        raise ValueError("a stored split names a feature the scaler does not have")
+    # Every node's feature is read by the walk (a leaf's too, before it is masked).
+    if (trees["tree_feature"] < 0).any() or (trees["tree_feature"] >= width).any():
+        raise ValueError("a stored node names a feature the scaler does not have")
     for side in ("tree_left", "tree_right"):
         child = trees[side][inner]
         if (child <= index[inner]).any() or (child >= n).any():

@@ -2,11 +2,12 @@
 
 The criterion of :mod:`~toolsub.studies.real_objects.criterion` rests on experiment 1's 30 test
 objects (a handful of suitable ones per action), so a few objects move it by several points.
-This one uses every labelled training tool of the clean protocol (about 480 per action):
+This one uses every labelled training tool of the clean protocol (69 to 234 per action):
 
 - **Folds by object**: per action, :data:`FOLDS` stratified folds of the training objects
   (:func:`toolsub.estimate.fold_of_rows`, seeded by :data:`FOLD_SEED`); an object and all its
-  views are on one side of a fold.
+  views are on one side of a fold, and so are objects whose clouds are the same file content
+  under two names (the authors' data holds such copies: :func:`object_folds`).
 - **Fits**: every candidate source's shape method, at the first of its seeds, refitted on each
   fold's training objects (and their views, where it trains on them) as experiment 1 fits it.
 - **Scores**: each held-out object's simulated views from above (the bank the real scans are
@@ -94,6 +95,16 @@ def subset(table: EsfTable, rows) -> EsfTable:
                     np.asarray(table.labels)[rows])
 
 
+def object_folds(table: EsfTable, folds: int, seed: int = FOLD_SEED) -> np.ndarray | None:
+    """The fold of each object of ``table``, grouped by its cloud's content (a copy of a
+    cloud under another name is the same object: it must not train the model that is tested
+    on it); None when there are too few objects for folds."""
+    from toolsub.io.files import sha256_file
+
+    content = [sha256_file(datasets.cloud_path(name)) for name in table.objects]
+    return fold_of_rows(table.labels, content, seed, folds)
+
+
 def work(cell: Cell) -> pd.DataFrame:
     """One fold of one method and action: fit on the fold's training objects, score the
     held-out objects' views from above (rows as experiment 1's view rows, with ``fold``)."""
@@ -101,7 +112,7 @@ def work(cell: Cell) -> pd.DataFrame:
     with datasets.using_data_root(p["data"]):
         method = methods.get(cell.method)
         table = training_objects(p["action"], p.get("quick", False))
-        fold = fold_of_rows(table.labels, table.objects, p["fold_seed"], p["folds"])
+        fold = object_folds(table, p["folds"], p["fold_seed"])
         if fold is None or p["fold"] > fold.max():
             return pd.DataFrame()
         kept, held = subset(table, fold != p["fold"]), subset(table, fold == p["fold"])
