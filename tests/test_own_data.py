@@ -277,12 +277,18 @@ def test_train_from_a_data_set_refuses_a_folder_without_labels(tmp_path, capsys)
 @pytest.mark.slow
 @pytest.mark.long
 def test_the_walkthrough_of_own_data_runs_as_written(tmp_path):
+    """Every command of the block as written, with QUICK=1 as the experiments' QUICK runs
+    have it (a few epochs a network, 2 extra draws of sets, and ``toolsub train``'s quick
+    schedule): the made-up shapes and materials are easy enough that the networks still learn
+    them, which the test checks; what the fast schedule adds (validation split, early stopping)
+    is checked in tests/test_training_loop.py and tests/test_models.py."""
     text = (ROOT / "docs" / "own-data.md").read_text()
     block = re.search(r"<!-- walkthrough -->\s*```sh\n(.*?)```", text, re.S).group(1)
     env = {k: v for k, v in os.environ.items()
            if k not in ("TOOLSUB_DATA_DIR", "RESULTS", "SEEDS", "MATERIAL_SEEDS", "SETS", "JOBS",
-                        "SET_SIZE", "QUICK")}
+                        "SET_SIZE", "DRAWS")}
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env['PATH']}"
+    env["QUICK"] = "1"
     out = subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:] + out.stdout[-3000:]
@@ -308,7 +314,8 @@ def test_the_walkthrough_of_own_data_runs_as_written(tmp_path):
     summary = (results / "exp2" / "summary.csv").read_text()
     assert "declared-split,multiclass,turn" in summary
     sets = (results / "exp3" / "sets.csv").read_text().splitlines()
-    assert len(sets) - 1 == 21 * 2 * 3 * 5        # 21 draws x 2 actions x 3 sets x 5 objects
+    draws = 1 + Settings.from_env({"QUICK": "1"}).extra_draws()     # draw 0 and QUICK's extra
+    assert len(sets) - 1 == draws * 2 * 3 * 5     # draws x 2 actions x 3 sets x 5 objects
     ranked = re.findall(r"^\s+\d+\s+(\S+)", out.stdout.split("rank  object")[-1], re.M)
     assert len(ranked) == 5
     # The ranking of turn puts the metal and plastic rods first.

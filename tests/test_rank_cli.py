@@ -131,6 +131,26 @@ def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_pa
                if e["modality"] == "shape")
 
 
+def test_quick_in_the_environment_is_train_s_default_schedule_and_is_said(world, tmp_path,
+                                                                          capsys, monkeypatch):
+    from toolsub.train import default_schedule
+
+    monkeypatch.setenv("QUICK", "0")
+    assert default_schedule() == "fast"
+    monkeypatch.setenv("QUICK", "1")
+    assert default_schedule() == "quick"
+    assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",
+                 str(world / "good"), "-o", str(tmp_path / "m"), "--no-estimate"]) == 0
+    assert "QUICK is set: trained with the quick schedule" in capsys.readouterr().err
+    manifest = json.loads((tmp_path / "m" / "manifest.json").read_text())
+    assert manifest["models"][0]["training_data"]["schedule"] == "quick"
+    # Asked for by name (--schedule wins over QUICK), it is not remarked on.
+    assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",
+                 str(world / "good"), "-o", str(tmp_path / "m"), "--no-estimate",
+                 "--schedule", "quick"]) == 0
+    assert "QUICK is set" not in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_candidates_without_readings_and_bad_clouds(world, tmp_path, capsys):
     folder = tmp_path / "cands"
@@ -224,14 +244,23 @@ def test_html_report_in_headless_chromium(world, tmp_path):
 @pytest.mark.long
 @pytest.mark.data
 def test_the_walkthrough_of_the_docs_runs(tmp_path):
+    """Every command of the block as written, with QUICK=1 as the experiments' QUICK runs
+    have it: ``toolsub train`` takes the quick schedule (a few epochs a fit, and says so), so
+    the test checks the commands, their options and their outputs, not a minute and a half of
+    fits; training on the real schedule is checked end to end by the own-data walkthrough
+    (tests/test_own_data.py) and in tests/test_train_estimate.py."""
     text = (ROOT / "docs" / "using.md").read_text()
     block = re.search(r"<!-- walkthrough -->\s*```sh\n(.*?)```", text, re.S).group(1)
     (tmp_path / "data").symlink_to(ROOT / "data")
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}"
+    env = {**os.environ, "QUICK": "1", "PATH": f"{Path(sys.executable).parent}{os.pathsep}"
            f"{os.environ['PATH']}"}
     out = subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
+    assert "QUICK is set: trained with the quick schedule" in out.stderr
+    trained = json.loads((tmp_path / "my-models" / "manifest.json").read_text())["models"]
+    assert {m["modality"]: m["training_data"]["schedule"] for m in trained} == \
+        {"shape": "quick", "material": "quick"}
     assert "ladle" in json.loads((tmp_path / "my-models" / "manifest.json").read_text()
                                  )["models"][0]["action"]
     ranked = re.findall(r"^\s+\d+\s+(\S+)", out.stdout, re.M)

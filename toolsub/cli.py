@@ -191,9 +191,9 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--spectra", type=Path, help="SCiO export with a Material column")
     train.add_argument("--materials", help="comma-separated materials that suit the action "
                        "(default: its row of the action table)")
-    train.add_argument("--schedule", default="fast", help="fast (default), paper, or quick "
+    train.add_argument("--schedule", default=None, help="fast (default), paper, or quick "
                        "(a few epochs: checks in seconds that the data goes through; not a "
-                       "model to rank with)")
+                       "model to rank with; the default with QUICK=1, as the experiments')")
     train.add_argument("--seed", type=_seed, default=0, help="random seed of the training "
                        "(0 to 2**32 - 1)")
     train.add_argument("--esf-draws", type=_draws, metavar="K", default=None,
@@ -305,7 +305,8 @@ def _model_files(spec: str) -> list[Path]:
 
 
 def _run_train(args) -> int:
-    from toolsub.train import DATA_SET_POOL, SHIPPED, shipped_method, train_action
+    from toolsub.train import (DATA_SET_POOL, QUICK, SHIPPED, default_schedule, shipped_method,
+                               train_action)
 
     from toolsub import datasets
     from toolsub.train import data_set_inputs
@@ -324,7 +325,8 @@ def _run_train(args) -> int:
     if args.method == SHIPPED:
         # The shipped set is the repository's (data/toolsub-models), not a --data set's.
         args.method = shipped_method()
-    options = dict(materials=materials, schedule=args.schedule, seed=args.seed, pool=pool,
+    schedule = default_schedule() if args.schedule is None else args.schedule
+    options = dict(materials=materials, schedule=schedule, seed=args.seed, pool=pool,
                    progress=sys.stderr.isatty(), estimate=args.estimate, method=args.method,
                    **({"esf_draws": args.esf_draws} if args.esf_draws else {}))
     if args.data is not None:
@@ -343,6 +345,9 @@ def _run_train(args) -> int:
                                "--data DIR (a data set of one's own)")
         model = train_action(args.action, args.suitable, args.unsuitable, args.output,
                              spectra=args.spectra, **options)
+    if schedule == QUICK and args.schedule is None:
+        _err("toolsub: note: QUICK is set: trained with the quick schedule (a few epochs, not a "
+             "model to rank with); unset QUICK or give --schedule fast for one")
     parts = " and ".join(m for m in ("shape", "material") if getattr(model, m) is not None)
     _out(f"trained {model.action!r} ({parts}); model set {printable(str(args.output))} now has "
          f"{', '.join(_load_models(str(args.output)).actions)}")

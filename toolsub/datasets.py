@@ -40,8 +40,10 @@ from toolsub.io.text import read_commented_csv
 from toolsub.actions import MODALITIES  # defined once, in the ground layer
 
 
+@lru_cache(maxsize=1)
 def project_root() -> Path | None:
-    """The source checkout this package runs from, or None for an installed copy."""
+    """The source checkout this package runs from, or None for an installed copy (looked up
+    once: :func:`data_root` asks on every read, thousands of times a run)."""
     root = Path(__file__).resolve().parent.parent
     return root if (root / "pyproject.toml").is_file() else None
 
@@ -180,12 +182,27 @@ def _without_test_objects(table: EsfTable) -> EsfTable:
                     labels=None if table.labels is None else table.labels[keep])
 
 
+def read_esf_table(path: Path) -> EsfTable:
+    """The ESF table file at ``path``, parsed once per version of the file (its size and
+    modification time) and handed out as a copy: a study reads each action's training table
+    once per method and fold (over a hundred parses of the same files, seconds each run)."""
+    stat = path.stat()
+    table = _parsed_esf_table(str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+    return EsfTable(objects=list(table.objects), features=table.features.copy(),
+                    labels=None if table.labels is None else table.labels.copy())
+
+
+@lru_cache(maxsize=64)
+def _parsed_esf_table(path: str, mtime_ns: int, size: int) -> EsfTable:
+    return read_esf_csv(path)
+
+
 def _shape_table(relative: str, split: str, action: str | None) -> EsfTable:
     """The ESF table file ``relative`` when the data set has it; else, when it has a labels
     table, the same table computed from the clouds; else a MissingDataError saying both ways."""
     root = data_root()
     if (root / relative).exists():
-        return read_esf_csv(root / relative)
+        return read_esf_table(root / relative)
     if (root / SHAPE_LABELS).exists():
         return shape_table_from_clouds(split, action)
     raise MissingDataError(

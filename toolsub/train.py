@@ -150,6 +150,14 @@ def check_training_arguments(action: str, models: str | os.PathLike, schedule: s
 QUICK = "quick"
 
 
+def default_schedule() -> str:
+    """``toolsub train``'s schedule when none is given: ``fast``, or :data:`QUICK` where the
+    environment sets ``QUICK`` (as the experiments read it: every code path in seconds)."""
+    from toolsub.experiments.settings import quick_requested
+
+    return QUICK if quick_requested() else "fast"
+
+
 def training_schedules() -> tuple[str, ...]:
     """The schedules ``toolsub train`` accepts: the networks' own, and ``quick``."""
     from toolsub.models import SHAPE_DUAL

@@ -159,7 +159,14 @@ def _module_file(name: str, root: Path) -> Path | None:
 
 def _imports(name: str, root: Path) -> list[str]:
     path = _module_file(name, root)
-    tree = _parsed(path, *_file_stamp(path))
+    return list(_imports_of(name, path, *_file_stamp(path)))
+
+
+@lru_cache(maxsize=1024)
+def _imports_of(name: str, path: Path, mtime_ns: int, size: int) -> tuple[str, ...]:
+    """The modules ``name`` (its file ``path``) imports, walked once per version of the file:
+    a driver fingerprints several module sets that share most of their modules."""
+    tree = _parsed(path, mtime_ns, size)
     is_package = path.name == "__init__.py"
     found = []
     for node in ast.walk(tree):
@@ -173,7 +180,7 @@ def _imports(name: str, root: Path) -> list[str]:
             # ``from toolsub import datasets`` imports a module; ``from x import func`` not:
             # a name that is no module resolves to nothing and is skipped.
             found += [f"{base}.{alias.name}" for alias in node.names]
-    return found
+    return tuple(found)
 
 
 def _absolute(node: ast.ImportFrom, importer: str, is_package: bool) -> str | None:

@@ -37,6 +37,13 @@ from toolsub.io.limits import check_seed
 BACKENDS = ("loky", "dask")
 
 
+def quick_requested(environ: Mapping[str, str] | None = None) -> bool:
+    """Whether ``QUICK`` asks for quick runs (``os.environ`` unless given): set and not ``0``.
+    The experiments and ``toolsub train`` (its default schedule) read it here."""
+    env = os.environ if environ is None else environ
+    return env.get("QUICK", "") not in ("", "0")
+
+
 @dataclass(frozen=True)
 class Settings:
     """Resolved settings of a run (frozen: a cell can never change them)."""
@@ -78,7 +85,7 @@ class Settings:
     def from_env(cls, environ: Mapping[str, str] | None = None) -> Settings:
         """Settings from environment variables (``os.environ`` unless given)."""
         env = os.environ if environ is None else environ
-        quick = env.get("QUICK", "") not in ("", "0")
+        quick = quick_requested(env)
         seeds_text = env.get("SEEDS", "").strip()
         seeds = _seeds(seeds_text) if seeds_text else ((0,) if quick else cls.seeds)
         return cls(seeds=seeds, schedule=env.get("SCHEDULE", "fast"), quick=quick,

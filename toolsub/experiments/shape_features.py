@@ -137,20 +137,23 @@ class ShapeFeatures:
         return step_seconds(step, plan.quick) if step is not None else float("nan")
 
 
-def _test_clouds() -> list[np.ndarray]:
+def _test_clouds(count: int | None = None) -> list[np.ndarray]:
+    """The experiment-1 test clouds (the first ``count`` of them)."""
     from toolsub.io.ply import read_points
 
-    return [read_points(datasets.cloud_path(n)) for n in datasets.shape_test_objects().objects]
+    names = datasets.shape_test_objects().objects
+    return [read_points(datasets.cloud_path(n)) for n in names[:count]]
 
 
-#: QUICK=1 times a feature step on this many test clouds (its timings mean nothing there).
-QUICK_TIMED_CLOUDS = 3
+#: QUICK=1 times a feature step, and the superquadric fits, on this many test clouds: the
+#: code path, not the number (its timings mean nothing there).
+QUICK_TIMED_CLOUDS = 1
 
 
 def step_seconds(step, quick: bool = False) -> float:
     """One thread's seconds per cloud of ``step`` over the experiment-1 test clouds (QUICK:
     the first :data:`QUICK_TIMED_CLOUDS`)."""
-    clouds = _test_clouds()[:QUICK_TIMED_CLOUDS] if quick else _test_clouds()
+    clouds = _test_clouds(QUICK_TIMED_CLOUDS if quick else None)
     start = time.perf_counter()
     step(clouds)
     return (time.perf_counter() - start) / len(clouds)
@@ -292,8 +295,8 @@ class SuperquadricFits(ShapeFeatures):
 
         names = sorted(datasets.shape_test_objects().objects)
         chunk = SQ_TIMING_CHUNK
-        if plan.quick:  # QUICK times one chunk: the code path, not the number
-            names = names[:chunk]
+        if plan.quick:  # QUICK: the code path, not the number
+            names = names[:QUICK_TIMED_CLOUDS]
         cells = [Cell(plan.experiment, "sq-timing", {"names": names[i:i + chunk],
                                                      "data": plan.data, "chunk": i // chunk},
                       code=plan.code) for i in range(0, len(names), chunk)]
