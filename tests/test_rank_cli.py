@@ -58,9 +58,11 @@ def world(tmp_path_factory):
     assert main(["train", "--action", "stir", "--suitable", str(root / "good"),
                  "--unsuitable", str(root / "bad"), "--spectra", str(root / "train_scans.csv"),
                  "--materials", "metal", "-o", str(models), "--no-estimate",
-                 "--schedule", "quick"]) == 0
-    # The estimate is tested in test_train_estimate.py (here it would cost 5 fits); the quick
-    # schedule (a few epochs) learns sticks from cubes, which is all these tests ask of it.
+                 "--method", "paper", "--schedule", "quick"]) == 0
+    # The paper's network on ESF (the ranking tests below were written on its scores; the
+    # default method is trained in test_train_estimate.py, and so is the estimate, which here
+    # would cost 5 fits); the quick schedule (a few epochs) learns sticks from cubes, which is
+    # all these tests ask of it.
     yield root
     patch.undo()
 
@@ -122,8 +124,8 @@ def test_a_second_training_reuses_the_esf_cache_and_adds_an_action(world, tmp_pa
     before = len(list(cache.glob("*.npy")))
     # --esf-draws as the default (8): the same descriptors as the first training, cached.
     assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",
-                 str(world / "good"), "-o", str(world / "models"), "--esf-draws", "8",
-                 "--no-estimate", "--schedule", "quick"]) == 0
+                 str(world / "good"), "-o", str(world / "models"), "--method", "paper",
+                 "--esf-draws", "8", "--no-estimate", "--schedule", "quick"]) == 0
     assert len(list(cache.glob("*.npy"))) == before   # the same clouds: nothing recomputed
     manifest = json.loads((world / "models" / "manifest.json").read_text())
     assert {e["action"] for e in manifest["models"]} == {"stir", "roll"}
@@ -140,14 +142,15 @@ def test_quick_in_the_environment_is_train_s_default_schedule_and_is_said(world,
     monkeypatch.setenv("QUICK", "1")
     assert default_schedule() == "quick"
     assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",
-                 str(world / "good"), "-o", str(tmp_path / "m"), "--no-estimate"]) == 0
+                 str(world / "good"), "-o", str(tmp_path / "m"), "--no-estimate",
+                 "--method", "paper"]) == 0
     assert "QUICK is set: trained with the quick schedule" in capsys.readouterr().err
     manifest = json.loads((tmp_path / "m" / "manifest.json").read_text())
     assert manifest["models"][0]["training_data"]["schedule"] == "quick"
     # Asked for by name (--schedule wins over QUICK), it is not remarked on.
     assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",
                  str(world / "good"), "-o", str(tmp_path / "m"), "--no-estimate",
-                 "--schedule", "quick"]) == 0
+                 "--method", "paper", "--schedule", "quick"]) == 0
     assert "QUICK is set" not in capsys.readouterr().err
 
 

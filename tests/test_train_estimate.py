@@ -140,7 +140,8 @@ def test_train_records_prints_and_ranks_with_the_estimate(tmp_path, capsys, monk
     monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
     cache = tmp_path / "cache" / "esf"
     assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
-                 "-o", str(tmp_path / "m"), "--schedule", "quick", "--no-pool"]) == 0
+                 "-o", str(tmp_path / "m"), "--method", "paper", "--schedule", "quick",
+                 "--no-pool"]) == 0
     out = capsys.readouterr().out
     assert "other shapes" not in out
     assert "estimate: shape: cross-validated estimate (3 folds by object, seed 0): AUC" in out
@@ -153,7 +154,7 @@ def test_train_records_prints_and_ranks_with_the_estimate(tmp_path, capsys, monk
     # Too few suitable clouds for an estimate: trained, recorded and said; no fold refits.
     assert main(["train", "--action", "roll", "--suitable", str(good / "stick_0.ply"),
                  str(good / "stick_1.ply"), "--unsuitable", str(bad), "-o",
-                 str(tmp_path / "m"), "--schedule", "quick"]) == 0
+                 str(tmp_path / "m"), "--method", "paper", "--schedule", "quick"]) == 0
     captured = capsys.readouterr()
     assert len(list(cache.glob("*.npy"))) == cached        # the ESF rows were reused
     assert "toolsub: warning: the shape model of 'roll' has too few training objects" \
@@ -231,7 +232,8 @@ def test_train_method_shipped_without_a_shipped_set_says_to_make_it(tmp_path, ca
 @pytest.mark.parametrize("args, message", [
     (["--method", "published"], "not a shape method that trains on clouds; give one of"),
     (["--method", "nonesuch"], "linear+cues"),
-    (["--method", "linear+cues", "--esf-draws", "4"], "give one or the other"),
+    (["--method", "linear+cues", "--esf-draws", "4"], "add --method paper"),
+    (["--esf-draws", "4"], "sets the ESF of --method paper"),
     (["--pool", "POOL", "--no-pool"], "give one or the other"),
     (["--pool", "POOL", "--no-estimate"], "give one or the other"),
     (["--method", "linear+cues", "--pool", "MISSING"], "no such file or folder"),
@@ -273,3 +275,67 @@ def test_train_data_with_the_shipped_method_reads_the_repositorys_shipped_set(tm
     from toolsub.modelset import ModelSet
 
     assert ModelSet.load(tmp_path / "m")["turn"].shape.training_data["method"] == "linear+cues"
+
+
+# --- the default method: the one make models ships ---------------------------------------------
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_the_default_method_is_that_of_the_variant_make_models_ships():
+    """``toolsub.train.DEFAULT_METHOD`` follows the real-object study's selection as the
+    repository's results hold it (a study that selects another variant fails here until the
+    default follows it)."""
+    from toolsub.experiments import methods
+    from toolsub.studies.real_objects.selected_models import selected_variant
+    from toolsub.train import DEFAULT_METHOD
+
+    assert methods.source(selected_variant(ROOT / "results")["source"]).shape == DEFAULT_METHOD
+
+
+@pytest.mark.slow
+def test_train_without_a_method_trains_the_default_and_ranks_with_it(tmp_path, capsys):
+    from toolsub.experiments import methods
+    from toolsub.modelset import ModelSet
+    from toolsub.train import DEFAULT_METHOD
+
+    good = clouds(tmp_path / "good", "stick", 4, 11)
+    bad = clouds(tmp_path / "bad", "cube", 4, 12)
+    assert main(["train", "--action", "stir", "--suitable", str(good), "--unsuitable", str(bad),
+                 "--no-pool", "-o", str(tmp_path / "m")]) == 0
+    assert "estimate: shape: cross-validated estimate (4 folds by object" in \
+        capsys.readouterr().out
+    model = ModelSet.load(tmp_path / "m")["stir"]
+    assert model.shape.training_data["method"] == DEFAULT_METHOD
+    assert model.shape.step == methods.get(DEFAULT_METHOD).features.scoring_step()
+    assert main(["rank", "--action", "stir", "--models", str(tmp_path / "m"), str(good),
+                 str(bad), "--format", "json"]) == 0
+    ranked = json.loads(capsys.readouterr().out)["candidates"]
+    assert {c["name"] for c in ranked[:4]} == {f"stick_{i}" for i in range(4)}
+
+
+@pytest.mark.slow
+def test_train_makes_a_cloud_s_rows_as_the_study_s_banks_do(tmp_path):
+    """``make models`` ships fits the study trained on its banks' rows; ``toolsub train``
+    builds its rows with the same function (``cloud_and_views``: the bank's view settings,
+    views seeded by the file's name) and the method's scoring step, and its scorer with the
+    same registry entry: a cloud's rows agree, its views' too."""
+    from factories import write_shape_dataset
+    from toolsub import datasets
+    from toolsub.studies.real_objects import banks
+    from toolsub.train import DEFAULT_METHOD, method_rows, shape_method
+
+    data = write_shape_dataset(tmp_path / "mine", np.random.default_rng(3), per_class=1,
+                               tests=0)
+    with datasets.using_data_root(data):
+        names = ["cut_0.ply", "cut_1.ply"]
+        files = [datasets.cloud_path(n) for n in names]
+        cell = banks.feature_cells(names, str(data), tmp_path / "bank", bank="above")[0]
+    banks.work_features(cell)
+    entry = shape_method(DEFAULT_METHOD)
+    bank = banks.FeatureBank.read([cell.params["file"]]).columns(entry.features.parts)
+    X, owner, _ = method_rows(entry, files)
+    for k, name in enumerate(names):
+        np.testing.assert_allclose(X.values[owner == k], bank.features[bank.names == name],
+                                   rtol=1e-9, atol=1e-12, err_msg=name)
+    assert (owner == 0).sum() == 1 + banks.BANK_VIEWS

@@ -9,7 +9,8 @@
                  [--top K] [--format table|json|html] [-o OUT]
                                                      rank candidate objects for an action
     toolsub train --action A --suitable DIR... --unsuitable DIR... [--spectra SCANS.csv
-                  --materials m1,m2] [--schedule fast|paper] [--method NAME] [--no-estimate]
+                  --materials m1,m2] [--schedule fast|paper|quick] [--method NAME]
+                  [--esf-draws K (with --method paper)] [--no-estimate]
                   [--pool DIR... | --no-pool] -o MODELS
                                                      add an action's tool model to a model set,
                                                      with a cross-validated estimate of it
@@ -197,13 +198,15 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=_seed, default=0, help="random seed of the training "
                        "(0 to 2**32 - 1)")
     train.add_argument("--esf-draws", type=_draws, metavar="K", default=None,
-                       help="average K seeded ESF draws per cloud, in training and when the "
-                       "model scores (default: toolsub.train.DEFAULT_ESF_DRAWS)")
+                       help="with --method paper: average K seeded ESF draws per cloud, in "
+                       "training and when the model scores (default: "
+                       "toolsub.train.DEFAULT_ESF_DRAWS)")
     train.add_argument("--method", metavar="NAME",
-                       help="train a registered shape method instead of the paper's dual "
-                       "network on stable ESF: its scorer, features and views (for example "
-                       "linear+cues, or shipped: the method of the variant make models "
-                       "ships); an unknown name lists the methods that can be trained")
+                       help="the registered shape method to train: its scorer, features and "
+                       "views (default: toolsub.train.DEFAULT_METHOD, the method of the "
+                       "variant make models ships; paper: the paper's dual network on ESF; "
+                       "shipped: the method of the model set make models wrote; for example "
+                       "linear+cues); an unknown name lists the methods that can be trained")
     train.add_argument("--no-estimate", dest="estimate", action="store_false",
                        help="skip the cross-validated estimate of the new shape model (up to 5 "
                        "more fits, each as long as the training's)")
@@ -305,16 +308,17 @@ def _model_files(spec: str) -> list[Path]:
 
 
 def _run_train(args) -> int:
-    from toolsub.train import (DATA_SET_POOL, QUICK, SHIPPED, default_schedule, shipped_method,
-                               train_action)
+    from toolsub.train import (DATA_SET_POOL, DEFAULT_METHOD, PAPER_METHOD, QUICK, SHIPPED,
+                               default_schedule, shipped_method, train_action)
 
     from toolsub import datasets
     from toolsub.train import data_set_inputs
 
     materials = args.materials.split(",") if args.materials is not None else None
-    if args.method is not None and args.esf_draws:
-        raise ToolsubError("--esf-draws sets the dual network's ESF; a --method computes its "
-                           "own features: give one or the other")
+    if args.method != PAPER_METHOD and args.esf_draws:
+        raise ToolsubError("--esf-draws sets the ESF of --method paper (the paper's dual "
+                           "network); the other methods compute their own features: add "
+                           "--method paper, or leave --esf-draws out")
     if args.no_pool and args.pool:
         raise ToolsubError("--pool names the other shapes and --no-pool asks for none: give "
                            "one or the other")
@@ -322,7 +326,9 @@ def _run_train(args) -> int:
         raise ToolsubError("--pool is the estimate's, and --no-estimate skips it: give one or "
                            "the other")
     pool = None if args.no_pool else args.pool if args.pool else DATA_SET_POOL
-    if args.method == SHIPPED:
+    if args.method is None:
+        args.method = DEFAULT_METHOD
+    elif args.method == SHIPPED:
         # The shipped set is the repository's (data/toolsub-models), not a --data set's.
         args.method = shipped_method()
     schedule = default_schedule() if args.schedule is None else args.schedule

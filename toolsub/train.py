@@ -7,20 +7,24 @@
 >>> with datasets.using_data_root("mine"):             # a data set of one's own (--data)
 ...     train_action("turn", *data_set_inputs("turn"), models="my_models")
 
-Shape: a dual network (the paper's SHAPE_DUAL) on the ESF of every cloud (cached on disk),
-one object per cloud, labelled by its folder. Material, when a SCiO export is given: a dual
+Shape: by default :data:`DEFAULT_METHOD`, the shape method of the variant ``make models``
+ships (the real-object study's selection: gradient-boosted trees over descriptor blocks and the
+functional cues of each cloud and of its simulated views from above), so that an action
+trained here is scored as the shipped ones are; ``method=PAPER_METHOD`` (``--method paper``)
+trains the paper's dual network (SHAPE_DUAL) on the ESF of every cloud (cached on disk)
+instead. One object per cloud, labelled by its folder. Material, when a SCiO export is given: a dual
 network (MATERIAL_DUAL) on the authors' derivative of its readings, a reading suitable when
 its material is one of ``materials`` (or the action table's row for a known action). The
 result joins the model set at ``models`` (created if absent; an earlier model of the same
 action is replaced), which ``toolsub rank --models`` reads.
 
-``method="NAME"`` (``toolsub train --method``) trains a registered shape method instead: its
-scorer, hyperparameters and feature step (:func:`method_rows`), with each cloud's simulated
+``method="NAME"`` (``toolsub train --method``) names the registered shape method to train:
+its scorer, hyperparameters and feature step (:func:`method_rows`), with each cloud's simulated
 views where the method trains on them.
 
-After the shape network's final fit, unless ``estimate=False``, a grouped cross-validated
+After the shape model's final fit, unless ``estimate=False``, a grouped cross-validated
 estimate of how it ranks unseen clouds (:mod:`toolsub.estimate`: up to 5 more fits on the same
-ESF rows), also against a pool of other shapes (``pool``: by default the data set's training
+rows), also against a pool of other shapes (``pool``: by default the data set's training
 clouds that were not given, :func:`default_pool`), is stored in its
 ``training_data["estimate"]``, so in the manifest. The material
 network, trained on an export's labelled readings rather than on the action's few example
@@ -66,6 +70,16 @@ def suitable_materials_for(action: str, materials: Sequence[str] | None) -> froz
         return table.suits[action]
     raise ToolsubError(f"{action!r} is not in the action table: say which materials suit it "
                        f"with --materials (from {', '.join(table.materials)})")
+
+
+#: ``method=PAPER_METHOD`` (``--method paper``): the paper's dual network on ESF averaged over
+#: ``esf_draws`` draws (what ``toolsub train`` trained before it trained the shipped method).
+PAPER_METHOD = "paper"
+#: The shape method ``toolsub train`` trains unless told otherwise: that of the variant the
+#: real-object study selected on training-side data and ``make models`` ships
+#: (``results/real_objects/variants.csv``; tests/test_train_estimate.py checks that the two
+#: agree, so a study that selects another variant fails the test until this follows it).
+DEFAULT_METHOD = "boosted+geometry+cues"
 
 
 #: ``pool=DATA_SET_POOL`` (the default): the estimate's pool of other shapes is the data set's
@@ -239,19 +253,20 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                  materials: Sequence[str] | None = None, schedule: str = "fast",
                  seed: int = 0, esf_draws: int = DEFAULT_ESF_DRAWS,
                  progress: bool = False, estimate: bool = True,
-                 readings=None, method: str | None = None,
+                 readings=None, method: str | None = DEFAULT_METHOD,
                  pool: Sequence[str | os.PathLike] | str | None = DATA_SET_POOL) -> ToolModel:
-    """Fit and save the tool model of ``action``; returns it. The shape network trains on,
-    and later scores, ESF averaged over ``esf_draws`` seeded draws per cloud. The material
+    """Fit and save the tool model of ``action``; returns it. ``method`` names the registered
+    shape method to train (default :data:`DEFAULT_METHOD`, the shipped one; for example the
+    real-object study's ``simple+descriptors`` or ``linear+cues``): its own scorer,
+    hyperparameters and feature specification, with each cloud's simulated views where the
+    method trains on them (:func:`method_rows`). ``PAPER_METHOD`` (or None) trains the paper's
+    dual network on, and later scores with, ESF averaged over ``esf_draws`` seeded draws per
+    cloud (``esf_draws`` is ignored by the other methods, which have their own). The material
     network trains on the readings of ``spectra`` (a SCiO export with a Material column) or
     on ``readings`` (:class:`~toolsub.io.scio.ScioReadings` with materials, on any wavelength
     grid: a data set's own, :func:`data_set_inputs`). With
     ``estimate`` (the default), the shape model's ``training_data["estimate"]`` holds its
-    cross-validated estimate (see :func:`with_estimate`). ``method`` names a registered shape
-    method (``toolsub.experiments.methods``; for example the real-object study's
-    ``simple+descriptors`` or ``linear+cues``) to train instead: its own scorer, hyperparameters
-    and feature specification, with each cloud's simulated views where the method trains on
-    them (:func:`method_rows`); ``esf_draws`` is then the method's own. ``pool``: the other
+    cross-validated estimate (see :func:`with_estimate`). ``pool``: the other
     shapes the estimate ranks held-out suitable clouds among (folders or files; the default,
     :data:`DATA_SET_POOL`, takes :func:`default_pool`; None: no pool).
 
@@ -262,6 +277,8 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     action, models = check_training_arguments(action, models, schedule, seed, esf_draws,
                                               spectra if readings is None else readings,
                                               materials)
+    paper = method in (None, PAPER_METHOD)
+    entry = None if paper else shape_method(method)      # an unknown name, before any read
     manifest = models / MANIFEST
     existing = ModelSet.load(models) if manifest.exists() or manifest.is_symlink() else \
         ModelSet(name=models.name)
@@ -276,17 +293,16 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
         material_input = _material_input(action, spectra, materials, readings)
     files = good + bad
     labels = np.array([1] * len(good) + [0] * len(bad))
-    if method is None:
+    if paper:
         step = EsfStep(seed=0, draws=esf_draws)
         X = Features("esf", cached_esf(files, step, progress=progress))
         y, names = labels, [str(f) for f in files]
         shape = DualScorer(with_schedule(SHAPE_DUAL, schedule), schedule=schedule,
                            random_state=seed)
-        extra, measured = {}, None
+        extra, measured = {"method": PAPER_METHOD}, None
     else:
         from toolsub.experiments.methods import SHAPE
 
-        entry = shape_method(method)
         X, owner, step = method_rows(entry, files)
         y, names = labels[owner], [str(files[k]) for k in owner]
         # The first row of each file is its complete cloud: the estimate scores those.
@@ -361,8 +377,9 @@ def shape_method(name: str):
         entry = None
     if entry is None or not trainable(entry):
         raise ToolsubError(f"--method {printable(name)!r}: not a shape method that trains on "
-                           f"clouds; give one of {', '.join(choices)}, or {SHIPPED} (the "
-                           f"method of the model set `make models` wrote)")
+                           f"clouds; give one of {', '.join(choices)}, {PAPER_METHOD} (the "
+                           f"paper's dual network on ESF), or {SHIPPED} (the method of the "
+                           f"model set `make models` wrote; the default is {DEFAULT_METHOD})")
     return entry
 
 
