@@ -283,14 +283,22 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_the_default_method_is_that_of_the_variant_make_models_ships():
-    """``toolsub.train.DEFAULT_METHOD`` follows the real-object study's selection as the
-    repository's results hold it (a study that selects another variant fails here until the
-    default follows it)."""
+    """``toolsub.train.DEFAULT_METHOD`` follows the real-object study's selection: as the
+    README's results (``make report``, committed) name it, and as results/ holds it where a
+    study has run here (a study that selects another variant fails here until the default
+    follows it)."""
     from toolsub.experiments import methods
     from toolsub.studies.real_objects.selected_models import selected_variant
     from toolsub.train import DEFAULT_METHOD
 
-    assert methods.source(selected_variant(ROOT / "results")["source"]).shape == DEFAULT_METHOD
+    lead = "| selected (training-side criterion): "
+    rows = [line for line in (ROOT / "README.md").read_text().splitlines()
+            if line.startswith(lead)]
+    assert len(rows) == 1
+    assert rows[0].startswith(f"{lead}{methods.get(DEFAULT_METHOD).label}, beside ")
+    if (ROOT / "results" / "real_objects" / "variants.csv").is_file():
+        chosen = selected_variant(ROOT / "results")["source"]
+        assert methods.source(chosen).shape == DEFAULT_METHOD
 
 
 @pytest.mark.slow
