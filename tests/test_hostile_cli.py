@@ -207,7 +207,7 @@ def test_train_reports_a_save_that_fails_in_one_line(tmp_path, capsys, monkeypat
     monkeypatch.setattr(ModelSet, "save", read_only)
     assert main(["train", "--action", "ladle", "--suitable", str(tmp_path / "good"),
                  "--unsuitable", str(tmp_path / "bad"), "-o", str(tmp_path / "m"),
-                 "--no-estimate", "--schedule", "quick"]) == 2   # the save is what fails; the estimate's 3 fits not
+                 "--no-estimate", "--schedule", "quick"]) == 2   # the save is what fails
     err = one_line(capsys.readouterr().err)
     assert len(err) == 1 and "Read-only file system" in err[0]
 

@@ -144,7 +144,8 @@ def test_quick_in_the_environment_is_train_s_default_schedule_and_is_said(world,
     assert main(["train", "--action", "roll", "--suitable", str(world / "bad"), "--unsuitable",
                  str(world / "good"), "-o", str(tmp_path / "m"), "--no-estimate",
                  "--method", "paper"]) == 0
-    assert "QUICK is set: trained with the quick schedule" in capsys.readouterr().err
+    assert "QUICK is set: the shape network trained with the quick schedule" in \
+        capsys.readouterr().err
     manifest = json.loads((tmp_path / "m" / "manifest.json").read_text())
     assert manifest["models"][0]["training_data"]["schedule"] == "quick"
     # Asked for by name (--schedule wins over QUICK), it is not remarked on.
@@ -250,8 +251,8 @@ def test_the_walkthrough_of_the_docs_runs(tmp_path):
     """Every command of the block as written, with QUICK=1 as the experiments' QUICK runs
     have it: ``toolsub train`` takes the quick schedule (a few epochs a fit, and says so), so
     the test checks the commands, their options and their outputs, not a minute and a half of
-    fits; training on the real schedule is checked end to end by the own-data walkthrough
-    (tests/test_own_data.py) and in tests/test_train_estimate.py."""
+    fits; the fast schedule's own paths (validation split, early stopping) are tested in
+    tests/test_training_loop.py and tests/test_models.py."""
     text = (ROOT / "docs" / "using.md").read_text()
     block = re.search(r"<!-- walkthrough -->\s*```sh\n(.*?)```", text, re.S).group(1)
     (tmp_path / "data").symlink_to(ROOT / "data")
@@ -260,10 +261,11 @@ def test_the_walkthrough_of_the_docs_runs(tmp_path):
     out = subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
-    assert "QUICK is set: trained with the quick schedule" in out.stderr
+    # The default shape method is no network: only the material network took the schedule.
+    assert "QUICK is set: the material network trained with the quick schedule" in out.stderr
     trained = json.loads((tmp_path / "my-models" / "manifest.json").read_text())["models"]
-    assert {m["modality"]: m["training_data"]["schedule"] for m in trained} == \
-        {"shape": "quick", "material": "quick"}
+    assert {m["modality"]: m["training_data"].get("schedule") for m in trained} == \
+        {"shape": None, "material": "quick"}
     assert "ladle" in json.loads((tmp_path / "my-models" / "manifest.json").read_text()
                                  )["models"][0]["action"]
     ranked = re.findall(r"^\s+\d+\s+(\S+)", out.stdout, re.M)

@@ -234,6 +234,7 @@ def test_train_method_shipped_without_a_shipped_set_says_to_make_it(tmp_path, ca
     (["--method", "nonesuch"], "linear+cues"),
     (["--method", "linear+cues", "--esf-draws", "4"], "add --method paper"),
     (["--esf-draws", "4"], "sets the ESF of --method paper"),
+    (["--method", "shipped", "--esf-draws", "4"], "add --method paper"),
     (["--pool", "POOL", "--no-pool"], "give one or the other"),
     (["--pool", "POOL", "--no-estimate"], "give one or the other"),
     (["--method", "linear+cues", "--pool", "MISSING"], "no such file or folder"),
@@ -320,6 +321,23 @@ def test_train_without_a_method_trains_the_default_and_ranks_with_it(tmp_path, c
                  str(bad), "--format", "json"]) == 0
     ranked = json.loads(capsys.readouterr().out)["candidates"]
     assert {c["name"] for c in ranked[:4]} == {f"stick_{i}" for i in range(4)}
+    # From Python, no method is the default too; the trees are no network: no schedule.
+    from toolsub.train import train_action
+
+    again = train_action("roll", [good], [bad], tmp_path / "m2", estimate=False)
+    assert again.shape.training_data["method"] == DEFAULT_METHOD
+    assert "schedule" not in again.shape.training_data
+
+
+def test_esf_draws_are_refused_for_a_method_with_features_of_its_own(tmp_path, capsys):
+    from toolsub.errors import ToolsubError
+    from toolsub.train import DEFAULT_METHOD, train_action
+
+    with pytest.raises(ToolsubError, match="add --method paper"):
+        train_action("stir", [tmp_path], [tmp_path], tmp_path / "m", esf_draws=4)
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    assert DEFAULT_METHOD in capsys.readouterr().out        # the help names the default
 
 
 @pytest.mark.slow

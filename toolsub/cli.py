@@ -9,7 +9,7 @@
                  [--top K] [--format table|json|html] [-o OUT]
                                                      rank candidate objects for an action
     toolsub train --action A --suitable DIR... --unsuitable DIR... [--spectra SCANS.csv
-                  --materials m1,m2] [--schedule fast|paper|quick] [--method NAME]
+                  --materials m1,m2] [--schedule fast|paper|scaled|quick] [--method NAME]
                   [--esf-draws K (with --method paper)] [--no-estimate]
                   [--pool DIR... | --no-pool] -o MODELS
                                                      add an action's tool model to a model set,
@@ -176,9 +176,11 @@ def _parser() -> argparse.ArgumentParser:
 
     train = commands.add_parser(
         "train", help="train an action's tool model from folders of clouds",
-        description="Fit the shape dual network of ACTION on the clouds of the --suitable and "
-        "--unsuitable folders (ESF cached on disk) and, with --spectra, the material network "
-        "on the export's readings; add the action to the model set MODELS.")
+        description="Fit the shape model of ACTION on the clouds of the --suitable and "
+        "--unsuitable folders (by default the shape method of the variant make models ships; "
+        "--method paper: the paper's dual network on ESF, cached on disk) and, with --spectra, "
+        "the material network on the export's readings; add the action to the model set "
+        "MODELS.")
     train.add_argument("--action", required=True, help="name of the action (new or known)")
     train.add_argument("--suitable", nargs="+", type=Path, metavar="DIR",
                        help="clouds (folders or files) of tools that suit the action")
@@ -192,9 +194,11 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--spectra", type=Path, help="SCiO export with a Material column")
     train.add_argument("--materials", help="comma-separated materials that suit the action "
                        "(default: its row of the action table)")
-    train.add_argument("--schedule", default=None, help="fast (default), paper, or quick "
-                       "(a few epochs: checks in seconds that the data goes through; not a "
-                       "model to rank with; the default with QUICK=1, as the experiments')")
+    train.add_argument("--schedule", default=None, help="the networks' schedule (the shape "
+                       "network of --method paper and the material network): fast (default), "
+                       "paper, scaled, or quick (a few epochs: checks in seconds that the data "
+                       "goes through; not a model to rank with; the default when the "
+                       "environment sets QUICK=1)")
     train.add_argument("--seed", type=_seed, default=0, help="random seed of the training "
                        "(0 to 2**32 - 1)")
     train.add_argument("--esf-draws", type=_draws, metavar="K", default=None,
@@ -203,8 +207,9 @@ def _parser() -> argparse.ArgumentParser:
                        "toolsub.train.DEFAULT_ESF_DRAWS)")
     train.add_argument("--method", metavar="NAME",
                        help="the registered shape method to train: its scorer, features and "
-                       "views (default: toolsub.train.DEFAULT_METHOD, the method of the "
-                       "variant make models ships; paper: the paper's dual network on ESF; "
+                       "views (default: boosted+geometry+cues, toolsub.train.DEFAULT_METHOD, "
+                       "the method of the variant make models ships; paper: the paper's dual "
+                       "network on ESF; "
                        "shipped: the method of the model set make models wrote; for example "
                        "linear+cues); an unknown name lists the methods that can be trained")
     train.add_argument("--no-estimate", dest="estimate", action="store_false",
@@ -351,9 +356,12 @@ def _run_train(args) -> int:
                                "--data DIR (a data set of one's own)")
         model = train_action(args.action, args.suitable, args.unsuitable, args.output,
                              spectra=args.spectra, **options)
-    if schedule == QUICK and args.schedule is None:
-        _err("toolsub: note: QUICK is set: trained with the quick schedule (a few epochs, not a "
-             "model to rank with); unset QUICK or give --schedule fast for one")
+    quick = [m for m in ("shape", "material") if getattr(model, m) is not None and
+             getattr(model, m).training_data.get("schedule") == QUICK]
+    if quick and args.schedule is None:
+        _err(f"toolsub: note: QUICK is set: the {' and '.join(quick)} network trained with the "
+             f"quick schedule (a few epochs, not a model to rank with); unset QUICK or give "
+             f"--schedule fast for one")
     parts = " and ".join(m for m in ("shape", "material") if getattr(model, m) is not None)
     _out(f"trained {model.action!r} ({parts}); model set {printable(str(args.output))} now has "
          f"{', '.join(_load_models(str(args.output)).actions)}")

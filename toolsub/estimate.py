@@ -5,7 +5,7 @@
 >>> estimate["auc"], estimate["median_rank"]
 >>> print(summary_line(estimate, "shape")); warning_line(estimate, "shape", "ladle")
 
-``toolsub train`` calls it after the final fit, on the features that fit used (no ESF is
+``toolsub train`` calls it after the final fit, on the features that fit used (no feature is
 recomputed), and stores the result in the model's ``training_data`` under
 :data:`ESTIMATE_KEY`, which the model set's manifest already carries; ``toolsub rank`` shows
 it for the action it ranks.

@@ -90,8 +90,8 @@ DATA_SET_POOL = "data set"
 MAX_POOL = 100
 
 
-#: ESF draws averaged per cloud by models that ``toolsub train`` makes, in training and when
-#: they score: a ranking that depends far less on the ESF seed (docs/benchmarks.md, block
+#: ESF draws averaged per cloud by models that ``toolsub train --method paper`` makes, in
+#: training and when they score: a ranking that depends far less on the ESF seed (docs/benchmarks.md, block
 #: esf-stability), for 8 times one ESF's time. ``esf_draws=1`` is the paper's single ESF.
 DEFAULT_ESF_DRAWS = STABLE_ESF_DRAWS
 
@@ -251,17 +251,19 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                  unsuitable: Sequence[str | os.PathLike], models: str | os.PathLike, *,
                  spectra: str | os.PathLike | None = None,
                  materials: Sequence[str] | None = None, schedule: str = "fast",
-                 seed: int = 0, esf_draws: int = DEFAULT_ESF_DRAWS,
+                 seed: int = 0, esf_draws: int | None = None,
                  progress: bool = False, estimate: bool = True,
-                 readings=None, method: str | None = DEFAULT_METHOD,
+                 readings=None, method: str | None = None,
                  pool: Sequence[str | os.PathLike] | str | None = DATA_SET_POOL) -> ToolModel:
     """Fit and save the tool model of ``action``; returns it. ``method`` names the registered
-    shape method to train (default :data:`DEFAULT_METHOD`, the shipped one; for example the
+    shape method to train (None: :data:`DEFAULT_METHOD`, the shipped one; for example the
     real-object study's ``simple+descriptors`` or ``linear+cues``): its own scorer,
     hyperparameters and feature specification, with each cloud's simulated views where the
-    method trains on them (:func:`method_rows`). ``PAPER_METHOD`` (or None) trains the paper's
+    method trains on them (:func:`method_rows`). :data:`PAPER_METHOD` trains the paper's
     dual network on, and later scores with, ESF averaged over ``esf_draws`` seeded draws per
-    cloud (``esf_draws`` is ignored by the other methods, which have their own). The material
+    cloud (default :data:`DEFAULT_ESF_DRAWS`; the other methods have their own features and
+    refuse ``esf_draws``). ``schedule`` is the networks' (a scorer that is no network ignores
+    it, and its record carries none). The material
     network trains on the readings of ``spectra`` (a SCiO export with a Material column) or
     on ``readings`` (:class:`~toolsub.io.scio.ScioReadings` with materials, on any wavelength
     grid: a data set's own, :func:`data_set_inputs`). With
@@ -274,10 +276,16 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     counted, the model-set folder tried) is checked before the first ESF is computed."""
     from toolsub.models import MATERIAL_DUAL, SHAPE_DUAL, DualScorer
 
+    method = DEFAULT_METHOD if method is None else method
+    paper = method == PAPER_METHOD
+    if esf_draws is not None and not paper:
+        raise ToolsubError(f"--esf-draws sets the ESF of --method {PAPER_METHOD} (the paper's "
+                           f"dual network); {method} computes its own features: add --method "
+                           f"{PAPER_METHOD}, or leave --esf-draws out")
+    esf_draws = DEFAULT_ESF_DRAWS if esf_draws is None else esf_draws
     action, models = check_training_arguments(action, models, schedule, seed, esf_draws,
                                               spectra if readings is None else readings,
                                               materials)
-    paper = method in (None, PAPER_METHOD)
     entry = None if paper else shape_method(method)      # an unknown name, before any read
     manifest = models / MANIFEST
     existing = ModelSet.load(models) if manifest.exists() or manifest.is_symlink() else \
@@ -299,7 +307,7 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
         y, names = labels, [str(f) for f in files]
         shape = DualScorer(with_schedule(SHAPE_DUAL, schedule), schedule=schedule,
                            random_state=seed)
-        extra, measured = {"method": PAPER_METHOD}, None
+        extra, measured = {"method": PAPER_METHOD, "schedule": schedule}, None
     else:
         from toolsub.experiments.methods import SHAPE
 
@@ -309,10 +317,11 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
         measured = np.r_[True, owner[1:] != owner[:-1]]
         shape = entry.build(SHAPE, with_schedule(entry.configs[SHAPE], schedule)
                             if SHAPE in entry.configs else None, schedule, seed, action)
-        extra = {"method": entry.name}
+        # The schedule is a network's: a scorer that is no network is not "quick" or "paper".
+        extra = {"method": entry.name,
+                 **({"schedule": schedule} if SHAPE in entry.configs else {})}
     shape.fit(X, y, groups=names)
-    facts = {"source": "toolsub train", "schedule": schedule, **extra,
-             **fingerprint(X, y, names)}
+    facts = {"source": "toolsub train", **extra, **fingerprint(X, y, names)}
     # The pool's features only where folds can be made (the estimate says so otherwise).
     from toolsub.estimate import fold_of_rows
 
