@@ -365,3 +365,19 @@ def test_train_makes_a_cloud_s_rows_as_the_study_s_banks_do(tmp_path):
         np.testing.assert_allclose(X.values[owner == k], bank.features[bank.names == name],
                                    rtol=1e-9, atol=1e-12, err_msg=name)
     assert (owner == 0).sum() == 1 + banks.BANK_VIEWS
+
+
+def test_the_given_clouds_and_the_pool_are_each_hashed_once(tmp_path, monkeypatch):
+    from toolsub import train
+
+    good = clouds(tmp_path / "good", "stick", 3, 13)
+    bad = clouds(tmp_path / "bad", "cube", 3, 14)
+    pool = clouds(tmp_path / "pool", "cube", 4, 15)
+    (pool / "twin.ply").write_bytes((good / "stick_0.ply").read_bytes())   # a given cloud
+    hashed = []
+    real = train.sha256_file
+    monkeypatch.setattr(train, "sha256_file", lambda path: hashed.append(path) or real(path))
+    given = train.check_clouds(sorted(good.glob("*.ply")), sorted(bad.glob("*.ply")))
+    chosen = train.pool_clouds([pool], given)
+    assert sorted(p.name for p in chosen) == [f"cube_{i}.ply" for i in range(4)]
+    assert len(hashed) == len(set(hashed)) == 6 + 5

@@ -313,17 +313,16 @@ def _model_files(spec: str) -> list[Path]:
 
 
 def _run_train(args) -> int:
-    from toolsub.train import (DATA_SET_POOL, DEFAULT_METHOD, PAPER_METHOD, QUICK, SHIPPED,
-                               default_schedule, shipped_method, train_action)
+    from toolsub.train import (DATA_SET_POOL, DEFAULT_METHOD, QUICK, SHIPPED,
+                               check_esf_draws_for, default_schedule, shipped_method,
+                               train_action)
 
     from toolsub import datasets
     from toolsub.train import data_set_inputs
 
     materials = args.materials.split(",") if args.materials is not None else None
-    if args.method != PAPER_METHOD and args.esf_draws:
-        raise ToolsubError("--esf-draws sets the ESF of --method paper (the paper's dual "
-                           "network); the other methods compute their own features: add "
-                           "--method paper, or leave --esf-draws out")
+    # Before --method shipped is read: a refusal that does not need the shipped set.
+    check_esf_draws_for(args.method or DEFAULT_METHOD, args.esf_draws)
     if args.no_pool and args.pool:
         raise ToolsubError("--pool names the other shapes and --no-pool asks for none: give "
                            "one or the other")
@@ -331,15 +330,13 @@ def _run_train(args) -> int:
         raise ToolsubError("--pool is the estimate's, and --no-estimate skips it: give one or "
                            "the other")
     pool = None if args.no_pool else args.pool if args.pool else DATA_SET_POOL
-    if args.method is None:
-        args.method = DEFAULT_METHOD
-    elif args.method == SHIPPED:
+    if args.method == SHIPPED:
         # The shipped set is the repository's (data/toolsub-models), not a --data set's.
         args.method = shipped_method()
     schedule = default_schedule() if args.schedule is None else args.schedule
     options = dict(materials=materials, schedule=schedule, seed=args.seed, pool=pool,
                    progress=sys.stderr.isatty(), estimate=args.estimate, method=args.method,
-                   **({"esf_draws": args.esf_draws} if args.esf_draws else {}))
+                   esf_draws=args.esf_draws)
     if args.data is not None:
         if args.suitable or args.unsuitable or args.spectra:
             raise ToolsubError("--data takes the clouds and readings from the data set: give "

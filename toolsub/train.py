@@ -124,6 +124,15 @@ def data_set_inputs(action: str) -> tuple[list[Path], list[Path], dict]:
     return suitable, unsuitable, {"readings": readings}
 
 
+def check_esf_draws_for(method: str, esf_draws: int | None) -> None:
+    """``esf_draws`` sets the ESF of :data:`PAPER_METHOD` only (every other method has its own
+    features): refused, with the fix, when given with another ``method``."""
+    if esf_draws is not None and method != PAPER_METHOD:
+        raise ToolsubError(f"--esf-draws sets the ESF of --method {PAPER_METHOD} (the paper's "
+                           f"dual network); {method} computes its own features: add --method "
+                           f"{PAPER_METHOD}, or leave --esf-draws out")
+
+
 def check_training_arguments(action: str, models: str | os.PathLike, schedule: str, seed: int,
                              esf_draws: int, spectra, materials) -> tuple[str, Path]:
     """The action name (normalised) and the model-set folder, or a ToolsubError for the first
@@ -213,10 +222,12 @@ def _check_writable_folder(folder: Path) -> None:
             from None
 
 
-def check_clouds(good: list[Path], bad: list[Path]) -> None:
+def check_clouds(good: list[Path], bad: list[Path],
+                 digests: dict[Path, str] | None = None) -> dict[Path, str]:
     """Read every cloud once (nothing is hashed or described before all of them are known
     to be clouds) and refuse a cloud given as both suitable and unsuitable (the same file,
-    a link to it, or a copy); a TrainingInputError lists every problem."""
+    a link to it, or a copy); a TrainingInputError lists every problem. Returns each
+    cloud's SHA-256 (``digests``: ones already known, not hashed again)."""
     from toolsub.features.esf import validate_cloud
     from toolsub.io.ply import read_points
     from toolsub.substitution import problem_text
@@ -233,11 +244,15 @@ def check_clouds(good: list[Path], bad: list[Path]) -> None:
         raise TrainingInputError(problems, f"{len(problems)} of {len(good) + len(bad)} clouds "
                                            f"cannot be used (listed above); nothing was "
                                            f"trained: fix or remove them")
-    digests = {}
+    known = dict(digests or {})
+    for path in good + bad:
+        if path not in known:
+            known[path] = sha256_file(path)
+    first = {}
     for path in good:
-        digests.setdefault(sha256_file(path), path)
+        first.setdefault(known[path], path)
     for path in bad:
-        twin = digests.get(sha256_file(path))
+        twin = first.get(known[path])
         if twin is not None:
             problems.append((str(path), f"the same cloud as the suitable {twin} (a copy or a "
                                         f"link): a cloud cannot be both suitable and "
@@ -245,6 +260,7 @@ def check_clouds(good: list[Path], bad: list[Path]) -> None:
     if problems:
         raise TrainingInputError(problems, f"{len(problems)} unsuitable clouds are also given "
                                            f"as suitable (listed above); nothing was trained")
+    return known
 
 
 def train_action(action: str, suitable: Sequence[str | os.PathLike],
@@ -278,10 +294,7 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
 
     method = DEFAULT_METHOD if method is None else method
     paper = method == PAPER_METHOD
-    if esf_draws is not None and not paper:
-        raise ToolsubError(f"--esf-draws sets the ESF of --method {PAPER_METHOD} (the paper's "
-                           f"dual network); {method} computes its own features: add --method "
-                           f"{PAPER_METHOD}, or leave --esf-draws out")
+    check_esf_draws_for(method, esf_draws)
     esf_draws = DEFAULT_ESF_DRAWS if esf_draws is None else esf_draws
     action, models = check_training_arguments(action, models, schedule, seed, esf_draws,
                                               spectra if readings is None else readings,
@@ -294,8 +307,8 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
     if len(good) < 2 or len(bad) < 1:
         raise ToolsubError(f"training {action!r} needs at least 2 suitable and 1 unsuitable "
                            f"cloud; got {len(good)} and {len(bad)}")
-    check_clouds(good, bad)
-    pool_files = pool_clouds(pool, good + bad) if estimate else []
+    given = check_clouds(good, bad)
+    pool_files = pool_clouds(pool, given) if estimate else []
     material_input = None
     if spectra is not None or readings is not None:
         material_input = _material_input(action, spectra, materials, readings)
@@ -429,30 +442,31 @@ def default_pool() -> list[Path]:
     return []
 
 
-def pool_clouds(pool, given: Sequence[Path]) -> list[Path]:
+def pool_clouds(pool, given: dict[Path, str]) -> list[Path]:
     """The pool's clouds (``pool`` as :func:`train_action` takes it), each content once and
-    none of those given as suitable or unsuitable, at most :data:`MAX_POOL` (every k-th), each
-    read and checked (a TrainingInputError lists the ones that cannot be used; the clouds of
-    ``--pool`` are read before anything else is done with them, the data set's after the
-    choice of at most :data:`MAX_POOL`)."""
+    none of those given as suitable or unsuitable (``given``: their SHA-256, from
+    :func:`check_clouds`), at most :data:`MAX_POOL` (every k-th), each read and checked (a
+    TrainingInputError lists the ones that cannot be used; the clouds of ``--pool`` are read
+    before anything else is done with them, the data set's after the choice of at most
+    :data:`MAX_POOL`). Every file is hashed once."""
     if pool is None:
         return []
     from_data_set = isinstance(pool, str) and pool == DATA_SET_POOL
     files = default_pool() if from_data_set else \
         ply_files([pool] if isinstance(pool, (str, os.PathLike)) else pool)
-    if files and not from_data_set:
-        check_clouds(files, [])
-    seen = {sha256_file(path) for path in given}
+    digests = check_clouds(files, []) if files and not from_data_set else {}
+    seen = set(given.values())
     unique = []
     for path in files:
-        digest = sha256_file(path)
-        if digest not in seen:
-            seen.add(digest)
+        if path not in digests:
+            digests[path] = sha256_file(path)
+        if digests[path] not in seen:
+            seen.add(digests[path])
             unique.append(path)
     if len(unique) > MAX_POOL:
         unique = [unique[int(i)] for i in np.linspace(0, len(unique) - 1, MAX_POOL)]
     if unique and from_data_set:
-        check_clouds(unique, [])
+        check_clouds(unique, [], digests)
     return unique
 
 
