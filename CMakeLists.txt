@@ -20,7 +20,7 @@ find_library(PCL_COMMON_LIBRARY NAMES pcl_common REQUIRED)
 find_library(PCL_FEATURES_LIBRARY NAMES pcl_features REQUIRED)
 message(STATUS "PCL: ${PCL_INCLUDE_DIR}, ${PCL_FEATURES_LIBRARY}")
 
-nanobind_add_module(_esf NB_STATIC
+nanobind_add_module(_esf NB_STATIC NOMINSIZE
   src/esf/module.cpp
   src/esf/seeded_esf.cpp
   src/esf/stock_esf.cpp)

@@ -98,21 +98,17 @@ void bresenham(const VoxelGrid& grid, std::ptrdiff_t& at, int steps, const int i
   const std::ptrdiff_t step_a = inc[A] * VoxelGrid::kStride[A];
   const std::ptrdiff_t step_b = inc[B] * VoxelGrid::kStride[B];
   const std::ptrdiff_t step_major = inc[Major] * VoxelGrid::kStride[Major];
+  // Which way each step goes depends on the data and is hard to predict: the updates are
+  // selects rather than branches (the same integer arithmetic as PCL's ifs).
+  const int major = twice[Major];
   for (int i = 1; i < steps; ++i) {
-    ++voxelcount;
     voxel_in += grid.occupied(at);
-    if (err_1 > 0) {
-      at += step_a;
-      err_1 -= twice[Major];
-    }
-    if (err_2 > 0) {
-      at += step_b;
-      err_2 -= twice[Major];
-    }
-    err_1 += twice[A];
-    err_2 += twice[B];
-    at += step_major;
+    const bool move_a = err_1 > 0, move_b = err_2 > 0;
+    at += (move_a ? step_a : 0) + (move_b ? step_b : 0) + step_major;
+    err_1 += twice[A] - (move_a ? major : 0);
+    err_2 += twice[B] - (move_b ? major : 0);
   }
+  if (steps > 1) voxelcount += steps - 1;
 }
 
 // PCL's lci: walk the voxels on the line between two voxels and classify the line as inside

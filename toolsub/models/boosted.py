@@ -64,7 +64,9 @@ class BoostedScorer(Scorer):
         # fit; the trees are the same for any number of threads.
         from threadpoolctl import threadpool_limits
 
-        with threadpool_limits(limits=1, user_api="openmp"):
+        from toolsub.models.binning import fast_weighted_binning
+
+        with threadpool_limits(limits=1, user_api="openmp"), fast_weighted_binning():
             # As in the linear scorer: the weights sum to the number of objects.
             model.fit(Z, y, sample_weight=weight * objects / 2)
             theirs = model.decision_function(Z)
