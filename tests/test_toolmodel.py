@@ -9,7 +9,8 @@ from toolsub.errors import DataFormatError, ToolsubError, UnknownActionError
 from toolsub.features.esf import esf
 from toolsub.features.spectra import first_derivative
 from toolsub.features.steps import (SCIO_WAVELENGTHS, DerivativeStep, EsfStep,
-                                    FeatureKindError, Features, MemoisedStep, with_esf_draws)
+                                    FeatureKindError, Features, MemoisedSpectralStep,
+                                    MemoisedStep, with_esf_draws)
 from toolsub.models import SuperquadricNeighbourVoteScorer
 from toolsub.modelset import ModelSet
 from toolsub.toolmodel import Candidate, ModalityModel, ToolModel, fingerprint
@@ -155,6 +156,30 @@ def test_esf_redraw_keeps_the_seed_and_leaves_other_steps_alone(model):
     assert len(memo) == 3
     with pytest.raises(ToolsubError, match="no shape model"):
         ToolModel("stir", material=model.material).with_shape_step(EsfStep())
+
+
+def test_a_remembered_material_step_computes_each_reading_once(model):
+    memo = {}
+    calls = []
+
+    class Counting(DerivativeStep):
+        def __call__(self, spectra, wavelengths, source="the spectra"):
+            calls.append(source)
+            return super().__call__(spectra, wavelengths, source)
+
+    counting = Counting(model.material.step.wavelengths)
+    remembered = model.with_material_step(MemoisedSpectralStep(counting, memo))
+    assert remembered.shape is model.shape
+    cands = candidates(np.random.default_rng(3))
+    first = remembered.score(cands).material
+    np.testing.assert_array_equal(first, model.score(cands).material)
+    again = model.with_material_step(MemoisedSpectralStep(counting, memo)).score(cands)
+    np.testing.assert_array_equal(again.material, first)
+    assert len(calls) == 2    # two readings, each computed once: the second model read the memo
+    with pytest.raises(FeatureKindError, match="bands"):
+        MemoisedSpectralStep(counting, memo)(np.ones(10), np.arange(10.0))
+    with pytest.raises(ToolsubError, match="no material model"):
+        ToolModel("stir", shape=model.shape).with_material_step(counting)
 
 
 def test_replacing_a_model_never_touches_the_files_the_old_manifest_names(model, tmp_path):

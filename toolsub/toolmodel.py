@@ -157,6 +157,14 @@ class ToolModel:
                                                     self.shape.training_data), self.material,
                          self.fusion)
 
+    def with_material_step(self, step) -> ToolModel:
+        """This model with its material scorer fed by ``step`` (a step of the same kind: a
+        :class:`~toolsub.features.steps.MemoisedSpectralStep` around its own)."""
+        if self.material is None:
+            raise ToolsubError(f"tool model {self.action!r} has no material model")
+        return ToolModel(self.action, self.shape, ModalityModel(
+            self.material.scorer, step, self.material.training_data), self.fusion)
+
     def score(self, candidates: Sequence[Candidate], n_jobs: int = 1) -> CandidateScores:
         """Shape, material and combined scores of ``candidates`` (ESF on ``n_jobs`` threads)."""
         candidates = list(candidates)

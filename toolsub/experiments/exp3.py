@@ -42,8 +42,8 @@ from toolsub.experiments.settings import Settings
 from toolsub.experiments.shape_cells import FEATURES_META
 from toolsub.experiments.shape_features import AUTHORS_ESF, features_from_meta
 from toolsub.experiments.summary import write_statistics
-from toolsub.features.steps import (STABLE_ESF_DRAWS, EsfStep, MemoisedStep,
-                                   with_esf_draws)
+from toolsub.features.steps import (STABLE_ESF_DRAWS, EsfStep, MemoisedSpectralStep,
+                                   MemoisedStep, with_esf_draws)
 from toolsub.io.files import write_atomically
 from toolsub.io.npz_store import load_npz
 from toolsub.io.ply import read_points
@@ -192,6 +192,9 @@ def variant_model(model: ToolModel, draws: int | None, quick: bool, memo: dict) 
     """``model`` with its shape step set for a feature variant (rows remembered in ``memo``
     across the many models that score the same clouds): an ESF scorer's ESF at the variant's
     draws; any other step (descriptor blocks) as the scorer was trained on it."""
+    if model.material is not None:
+        # The same readings for every model: each material row computed once.
+        model = model.with_material_step(MemoisedSpectralStep(model.material.step, memo))
     if draws == 0:
         return model  # the candidates carry the authors' ESF rows: no step runs
     step = with_esf_draws(model.shape.step, draws or STABLE_DRAWS[quick])

@@ -33,7 +33,7 @@ import pandas as pd
 from toolsub.errors import MissingDataError
 from toolsub.experiments.shape_cells import VIEW_INPUTS
 from toolsub.fusion import Fusion, fit_platt
-from toolsub.metrics import set_metrics
+from toolsub.metrics import set_metrics_of_sets
 
 CRITERION_DRAWS = 20
 CRITERION_SEED = 2026
@@ -68,13 +68,14 @@ def simulated_sets(views: pd.DataFrame, draws: int = CRITERION_DRAWS,
         for draw in range(draws):
             # The same sets and views for every method and seed: compared on equal terms.
             rng = np.random.default_rng([CRITERION_SEED, draw, sum(map(ord, action))])
-            metrics = []
-            for correct in good:
+            scores = np.empty((len(good), set_size))
+            for row, correct in enumerate(good):
                 members = [correct] + list(rng.choice(bad, set_size - 1, replace=False))
-                scores = [by_item[m][rng.integers(len(by_item[m]))] for m in members]
-                metrics.append(set_metrics(np.asarray(scores), 0))
+                scores[row] = [by_item[m][rng.integers(len(by_item[m]))] for m in members]
+            # Every set of the draw at once (the correct object first in each).
+            metrics = set_metrics_of_sets(scores, np.zeros(len(good), dtype=np.int64))
             rows.append({"method": method, "seed": int(seed), "action": action,
-                         "draw": draw, **pd.DataFrame(metrics).mean().to_dict()})
+                         "draw": draw, **{k: float(np.mean(v)) for k, v in metrics.items()}})
     return pd.DataFrame(rows)
 
 

@@ -48,8 +48,10 @@ def cloud_statistics(points: np.ndarray, rng: np.random.Generator) -> dict[str, 
     spacing, _ = tree.query(points, k=2)
     sample = rng.choice(len(points), min(NOISE_POINTS, len(points)), replace=False)
     _, patches = tree.query(points[sample], k=min(PATCH, len(points)))
-    residual = [np.linalg.svd(points[i] - points[i].mean(axis=0), compute_uv=False)[-1]
-                / np.sqrt(len(i)) for i in patches]
+    # Every patch at once (the same per-patch means and singular values as one call each).
+    patch_points = points[patches]
+    centred_patches = patch_points - patch_points.mean(axis=1, keepdims=True)
+    residual = np.linalg.svd(centred_patches, compute_uv=False)[:, -1] / np.sqrt(patches.shape[1])
     return {"points": len(points), "middle_over_longest": extent[1] / extent[0],
             "shortest_over_longest": extent[2] / extent[0],
             "spacing_over_diagonal": float(np.median(spacing[:, 1])) / diagonal,
