@@ -45,6 +45,17 @@ def cold_seconds(run: dict) -> float | None:
     return None
 
 
+def largest_stages(run: dict, seconds: float) -> str:
+    """The three longest stages of the run that computed every cell (this one, or the one
+    its ``computed_by`` names)."""
+    stages = run["seconds"] if seconds == sum(run["seconds"].values()) else \
+        (run.get("computed_by") or {}).get("stages")
+    if not stages:
+        return "(the computing run's stages are not kept)"
+    return ", ".join(f"{k} {v:.0f} s" for k, v in sorted(stages.items(),
+                                                         key=lambda kv: -kv[1])[:3])
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", type=Path, default=Path("results"))
@@ -67,10 +78,7 @@ def main(argv=None) -> int:
         total["all"] += seconds
         if folder != "real_objects":
             total["paper"] += seconds
-        stages = ", ".join(f"{k} {v:.0f} s" for k, v in sorted(run["seconds"].items(),
-                                                                key=lambda kv: -kv[1])[:3]
-                           ) if seconds == sum(run["seconds"].values()) else \
-            "(the computing run's stages are not kept)"
+        stages = largest_stages(run, seconds)
         rows.append(f"| `{target}` | {seconds / 60:.1f} | {stages} |")
     report = Report("run-times")
     report.line("Cold runs (every cell computed; setup and `make data` not included), "

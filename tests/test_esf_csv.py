@@ -106,3 +106,16 @@ def test_write_round_trips_float32_exactly(tmp_path, features):
     np.testing.assert_array_equal(table.features.astype(np.float32), values)
     np.testing.assert_array_equal(table.labels, [1, 0, 0, 1])
     assert not list(tmp_path.glob("*.part"))
+
+
+def test_a_subset_keeps_the_rows_asked_for_in_their_order():
+    from toolsub.io.esf_csv import EsfTable
+
+    table = EsfTable(["a", "b", "c"], np.arange(9.0).reshape(3, 3), np.array([1, 0, 1]))
+    picked = table.subset([2, 0])
+    assert picked.objects == ["c", "a"] and picked.labels.tolist() == [1, 1]
+    np.testing.assert_array_equal(picked.features, [[6, 7, 8], [0, 1, 2]])
+    masked = table.subset(np.array([False, True, True]))
+    assert masked.objects == ["b", "c"]
+    assert EsfTable(["a"], np.zeros((1, 3))).subset([0]).labels is None
+    assert len(table.subset([])) == 0

@@ -152,8 +152,9 @@ def test_a_cached_rerun_keeps_the_record_of_the_run_that_computed(tmp_path):
     computing = {"cell_code": "c1", "commit": "abc", "cells": {"total": 4, "computed": 4},
                  "seconds": {"fit": 800.0, "tables": 2.0}}
     write_run(computing, path)
-    assert json.loads(path.read_text())["computed_by"] == {"commit": "abc", "cells": 4,
-                                                           "seconds": 802.0}
+    assert json.loads(path.read_text())["computed_by"] == {
+        "commit": "abc", "cells": 4, "seconds": 802.0,
+        "stages": {"fit": 800.0, "tables": 2.0}}
     cached = {**computing, "commit": "def", "cells": {"total": 4, "computed": 0},
               "seconds": {"fit": 1.0}}
     write_run(cached, path)
@@ -168,3 +169,46 @@ def test_a_cached_rerun_keeps_the_record_of_the_run_that_computed(tmp_path):
     path.write_text(json.dumps(old))
     write_run(cached, path)
     assert json.loads(path.read_text())["computed_by"]["seconds"] == 802.0
+
+
+def test_the_run_times_benchmark_times_a_cached_rerun_by_the_run_that_computed(tmp_path):
+    """A study reruns from the cache (``make models`` runs ``make real-objects`` again): its
+    record keeps the computing run's seconds and stages, and the benchmark reports those."""
+    import importlib.util
+    import json
+
+    from toolsub.experiments.fingerprint import write_run
+    from toolsub.experiments.runner import cell_totals
+
+    spec = importlib.util.spec_from_file_location(
+        "run_times", Path(__file__).resolve().parents[1] / "benchmarks" / "run_times.py")
+    run_times = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(run_times)
+    grids = [{"total": 10, "computed": 10}, {"total": 4, "computed": 2, "shared": 2}, None]
+    assert cell_totals(*grids) == {"total": 14, "computed": 12, "shared": 2}
+    path = tmp_path / "run.json"
+    cold = {"cell_code": "c", "commit": "a", "cells": cell_totals(*grids),
+            "seconds": {"shape": 600.0, "criterion": 300.0, "tables": 1.0, "sets": 9.0}}
+    write_run(cold, path)
+    assert run_times.cold_seconds(json.loads(path.read_text())) == 910.0
+    write_run({**cold, "commit": "b", "cells": {"total": 14, "computed": 0, "shared": 2},
+               "seconds": {"shape": 20.0}}, path)
+    rerun = json.loads(path.read_text())
+    assert run_times.cold_seconds(rerun) == 910.0
+    assert run_times.largest_stages(rerun, 910.0) == "shape 600 s, criterion 300 s, sets 9 s"
+    write_run({**cold, "cells": {"total": 14, "computed": 3}}, path)   # partly cached
+    assert run_times.cold_seconds(json.loads(path.read_text())) is None
+
+
+def test_a_feature_grid_prepared_twice_counts_the_call_that_computed_it():
+    import pandas as pd
+
+    from toolsub.experiments.shape_features import FeaturePlan
+
+    plan = FeaturePlan(settings=None, data="", out=Path("."), code="c")
+    first, again = pd.DataFrame(), pd.DataFrame()
+    first.attrs["cells"] = {"total": 32, "computed": 32}
+    again.attrs["cells"] = {"total": 32, "computed": 0}
+    plan.count("features: bank above", first)
+    plan.count("features: bank above", again)
+    assert plan.tally == {"features: bank above": {"total": 32, "computed": 32}}

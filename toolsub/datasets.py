@@ -178,22 +178,24 @@ def shape_test_objects() -> EsfTable:
 
 def _without_test_objects(table: EsfTable) -> EsfTable:
     keep = [i for i, name in enumerate(table.objects) if name not in test_object_names()]
-    return EsfTable(objects=[table.objects[i] for i in keep], features=table.features[keep],
-                    labels=None if table.labels is None else table.labels[keep])
+    return table.subset(keep)
 
 
 def read_esf_table(path: Path) -> EsfTable:
-    """The ESF table file at ``path``, parsed once per version of the file (its size and
-    modification time) and handed out as a copy: a study reads each action's training table
-    once per method and fold (over a hundred parses of the same files, seconds each run)."""
+    """The ESF table file at ``path``, parsed once per version of the file (its inode, size,
+    and modification and change times) and handed out as a copy: a study reads each action's
+    training table once per method and fold (over a hundred parses of the same files,
+    seconds each run)."""
     stat = path.stat()
-    table = _parsed_esf_table(str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+    table = _parsed_esf_table(str(path.resolve()), stat.st_ino, stat.st_size, stat.st_mtime_ns,
+                              stat.st_ctime_ns)
     return EsfTable(objects=list(table.objects), features=table.features.copy(),
                     labels=None if table.labels is None else table.labels.copy())
 
 
 @lru_cache(maxsize=64)
-def _parsed_esf_table(path: str, mtime_ns: int, size: int) -> EsfTable:
+def _parsed_esf_table(path: str, inode: int, size: int, mtime_ns: int, ctime_ns: int
+                      ) -> EsfTable:
     return read_esf_csv(path)
 
 

@@ -90,16 +90,18 @@ PROTOCOL_SHARING = Sharing.across("protocol",
 
 
 def prepare_features(settings: Settings, chosen, data: str, out, code: str, watch: Stopwatch,
-                     experiment: str = "exp1") -> tuple[dict, dict]:
+                     experiment: str = "exp1", tally: dict | None = None) -> tuple[dict, dict]:
     """Each distinct feature specification of ``chosen`` prepared once: ``(params per method,
-    seconds per object per method)``."""
+    seconds per object per method)``. ``tally``, where given, receives the feature grids'
+    cell counts per stage (:meth:`FeaturePlan.count`)."""
     prepared, seconds, params_of, seconds_of = {}, {}, {}, {}
+    tally = {} if tally is None else tally
     for method in chosen:
         spec = method.features
         if spec.key() not in prepared:
             plan = FeaturePlan(settings, data, out, code, experiment=experiment, seeds=tuple(
                 sorted({s for m in chosen if m.features == spec
-                        for s in m.seeds(settings.seeds)})))
+                        for s in m.seeds(settings.seeds)})), tally=tally)
             with watch(f"features: {spec.name}"):
                 prepared[spec.key()] = spec.prepare(plan)
                 seconds[spec.key()] = spec.seconds_per_object(plan, prepared[spec.key()])

@@ -57,8 +57,8 @@ class ExperimentCode:
 
 def write_run(record: dict, path: Path) -> None:
     """Write ``run.json``. A rerun that computed no cell (all served from the cache, the same
-    cell code) keeps, from the file it replaces, ``computed_by``: the commit, seconds and cell
-    count of the run that computed them, so the report says what the results cost, not what
+    cell code) keeps, from the file it replaces, ``computed_by``: the commit, seconds (in all and
+    per stage) and cell count of the run that computed them, so the report says what the results cost, not what
     reading them back did."""
     import json
 
@@ -87,7 +87,8 @@ def _computing(record: dict) -> dict | None:
     if cells.get("total") and not cells.get("computed"):
         return None
     return {"commit": record.get("commit"), "cells": cells.get("computed"),
-            "seconds": round(sum(record.get("seconds", {}).values()), 1)}
+            "seconds": round(sum(record.get("seconds", {}).values()), 1),
+            "stages": dict(record.get("seconds", {}))}
 
 
 def package_root() -> Path:

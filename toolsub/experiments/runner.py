@@ -211,6 +211,16 @@ def _run_cells(cells: Sequence[Cell], work, cache: Path, settings: Settings, sta
     return [results[i] for i in range(len(cells))], len(todo)
 
 
+def cell_totals(*grids: dict | None) -> dict:
+    """Several grids' cell counts (each ``run_grid``'s ``frame.attrs["cells"]``) added up:
+    ``{"total", "computed"}``, and ``"shared"`` where any grid shared fits."""
+    out = {"total": 0, "computed": 0}
+    for cells in grids:
+        for key, value in (cells or {}).items():
+            out[key] = out.get(key, 0) + int(value)
+    return out
+
+
 #: The order in which networks take longest to fit, by their config's class.
 NETWORK_COST = {"DualConfig": 2, "SimpleConfig": 1}
 

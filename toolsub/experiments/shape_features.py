@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import ClassVar
 
@@ -82,10 +82,23 @@ class FeaturePlan:
     code: str
     seeds: tuple[int, ...] = (0,)
     experiment: str = "exp1"
+    #: The feature grids' cell counts, per stage (shared by a run's plans: see :meth:`count`).
+    tally: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def quick(self) -> bool:
         return bool(self.settings.quick)
+
+    def count(self, stage: str, frame) -> None:
+        """Record the cells a feature grid of ``stage`` held and computed (``run_grid``'s
+        ``frame.attrs["cells"]``). Several methods prepare the same grid, and only the first
+        computes it: a stage keeps the most cells any call computed, so a run's record says
+        whether its features were computed or read from the cache."""
+        cells = frame.attrs.get("cells") or {}
+        before = self.tally.get(stage, {})
+        self.tally[stage] = {"total": int(cells.get("total", 0)),
+                             "computed": max(int(cells.get("computed", 0)),
+                                             int(before.get("computed", 0)))}
 
     def cache(self) -> Path:
         return self.out / "cells"
@@ -150,13 +163,23 @@ def _test_clouds(count: int | None = None) -> list[np.ndarray]:
 QUICK_TIMED_CLOUDS = 1
 
 
+#: Seconds per cloud of each step already timed in this process, by step, data and QUICK.
+_STEP_SECONDS: dict[tuple[str, str, bool], float] = {}
+
+
 def step_seconds(step, quick: bool = False) -> float:
     """One thread's seconds per cloud of ``step`` over the experiment-1 test clouds (QUICK:
-    the first :data:`QUICK_TIMED_CLOUDS`)."""
-    clouds = _test_clouds(QUICK_TIMED_CLOUDS if quick else None)
-    start = time.perf_counter()
-    step(clouds)
-    return (time.perf_counter() - start) / len(clouds)
+    the first :data:`QUICK_TIMED_CLOUDS`). A step is timed once per process and data set:
+    methods that share a step (the study's stable ESF with and without views) share its
+    time, which the driver would otherwise measure again while the workers wait."""
+    key = (json.dumps(step.to_meta(), sort_keys=True), str(datasets.data_root().resolve()),
+           bool(quick))
+    if key not in _STEP_SECONDS:
+        clouds = _test_clouds(QUICK_TIMED_CLOUDS if quick else None)
+        start = time.perf_counter()
+        step(clouds)
+        _STEP_SECONDS[key] = (time.perf_counter() - start) / len(clouds)
+    return _STEP_SECONDS[key]
 
 
 @feature_kind

@@ -27,8 +27,8 @@ ESF_KIND = "esf"
 DERIVATIVE_KIND = "spectrum-derivative"
 #: The SCiO's grid: 331 bands, 740-1070 nm, 1 nm apart (what the released networks expect).
 SCIO_WAVELENGTHS = np.arange(740.0, 1071.0)
-#: ESF draws that toolsub's own shape models average per cloud (``toolsub train``, the robust
-#: experiment methods): where the spread of a score across seeds has fallen to about a third
+#: ESF draws that toolsub's own shape models average per cloud (``toolsub train --method
+#: paper``, the real-object study's methods, ESF blocks among the descriptors): where the spread of a score across seeds has fallen to about a third
 #: of one draw's, for 8 times one ESF's time (docs/benchmarks.md, block esf-stability).
 STABLE_ESF_DRAWS = 8
 # ESF draws of one descriptor use seeds this far apart: glibc's srand(0) and srand(1) give the
@@ -303,94 +303,3 @@ class MemoisedSpectralStep(_RememberingStep):
         if key not in self.memo:
             self.memo[key] = self.step(spectra, wavelengths, source=source).values
         return Features(self.kind, self.memo[key])
-
-
-#: Step families defined in modules of their own, imported when a manifest names them: the
-#: family is the part of a step's kind before any ``:`` ("descriptors:esf+d2" is of the
-#: "descriptors" family).
-STEP_MODULES = {"descriptors": "toolsub.features.descriptors",
-                "spectrum-chemometric": "toolsub.features.chemometrics"}
-_STEP_TYPES: dict[str, type] = {}
-
-
-def register_step(family: str):
-    """Class decorator: steps of ``family`` are read back by the class's ``from_meta``.
-
-    A step is a frozen value with ``kind`` (its family, or ``family:detail``), ``modality``
-    ("shape": called as ``step(clouds, names=None, n_jobs=1)``; "material": called as
-    ``step(spectra, wavelengths, source=...)``), ``width()`` (features per input), and
-    ``to_meta()`` / ``from_meta(meta)`` (a JSON object with ``kind``; ``from_meta`` raises
-    ValueError on anything it cannot use)."""
-    def decorate(cls):
-        _STEP_TYPES[family] = cls
-        return cls
-    return decorate
-
-
-def step_from_meta(meta: dict):
-    """The step a manifest entry describes (the inverse of ``to_meta``)."""
-    if not isinstance(meta, dict):
-        raise ValueError(f"a feature step is described by an object, not {type(meta).__name__}")
-    kind = meta.get("kind")
-    family = kind.split(":", 1)[0] if isinstance(kind, str) else None
-    if family in STEP_MODULES:
-        import importlib
-
-        importlib.import_module(STEP_MODULES[family])
-        return _STEP_TYPES[family].from_meta(meta)
-    if kind == ESF_KIND:
-        return EsfStep(seed=meta.get("seed"), draws=meta.get("draws"))
-    if kind == DERIVATIVE_KIND:
-        try:
-            wavelengths = np.asarray(meta["wavelengths"], dtype=np.float64)
-        except (KeyError, TypeError, ValueError):
-            raise ValueError("the derivative step has no usable wavelength list") from None
-        return DerivativeStep(wavelengths, scheme=meta.get("scheme"))
-    raise ValueError(f"unknown feature step {kind!r}")
-
-
-@dataclass(frozen=True, eq=False)
-class MemoisedStep:
-    """A shape step that remembers each cloud's row (keyed by the cloud's bytes and the step),
-    for scoring the same clouds with many models: experiment 3 scores 30 clouds with dozens
-    of model sets, and each row is computed once, by the wrapped step itself.
-
-    >>> memo = {}
-    >>> step = MemoisedStep(EsfStep(seed=0, draws=8), memo)
-    """
-
-    step: object
-    memo: dict = field(default_factory=dict, repr=False)
-
-    @property
-    def kind(self) -> str:
-        return self.step.kind
-
-    @property
-    def modality(self) -> str:
-        return self.step.modality
-
-    def width(self) -> int:
-        return self.step.width()
-
-    def to_meta(self) -> dict:
-        return self.step.to_meta()
-
-    def __call__(self, clouds: Sequence[np.ndarray], names: Sequence[str] | None = None,
-                 n_jobs: int = 1) -> Features:
-        import hashlib
-        import json
-
-        clouds = list(clouds)
-        step_key = json.dumps(self.step.to_meta(), sort_keys=True)
-        keys = [(step_key, hashlib.sha256(np.ascontiguousarray(c).tobytes()).hexdigest() +
-                 str(c.shape)) for c in clouds]
-        todo = [i for i, key in enumerate(keys) if key not in self.memo]
-        if todo:
-            rows = self.step([clouds[i] for i in todo],
-                             names=[names[i] for i in todo] if names else None,
-                             n_jobs=n_jobs).values
-            for i, row in zip(todo, rows):
-                self.memo[keys[i]] = row
-        return Features(self.kind, np.stack([self.memo[k] for k in keys]) if keys
-                        else np.empty((0, self.width())))

@@ -44,6 +44,15 @@ class EsfTable:
     def __len__(self) -> int:
         return len(self.objects)
 
+    def subset(self, rows) -> EsfTable:
+        """The table of ``rows`` only (positions, or a mask over the rows), in their order."""
+        rows = np.asarray(rows)
+        if rows.dtype == bool:
+            rows = np.flatnonzero(rows)
+        rows = rows.astype(np.int64)
+        return EsfTable([self.objects[i] for i in rows], self.features[rows],
+                        None if self.labels is None else np.asarray(self.labels)[rows])
+
 
 def read_esf_csv(path: str | os.PathLike, *, encoding: str = "auto",
                  n_features: int | None = ESF_LENGTH) -> EsfTable:

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import stat
@@ -130,6 +131,20 @@ def ply_files(inputs: Iterable[str | os.PathLike]) -> list[Path]:
 def write_atomically(path: str | os.PathLike, data: bytes) -> None:
     with atomic_writer(path) as fh:
         fh.write(data)
+
+
+def file_digest(path: str | os.PathLike) -> str:
+    """:func:`sha256_file` of ``path``, computed once per version of the file (its inode,
+    size, and modification and change times) in this process: a study keys hundreds of cells
+    by the content of the same few hundred clouds."""
+    stat = os.stat(path)
+    return _file_digest(os.path.realpath(path), stat.st_ino, stat.st_size, stat.st_mtime_ns,
+                        stat.st_ctime_ns)
+
+
+@functools.lru_cache(maxsize=8192)
+def _file_digest(path: str, inode: int, size: int, mtime_ns: int, ctime_ns: int) -> str:
+    return sha256_file(path)
 
 
 def sha256_file(path: str | os.PathLike) -> str:

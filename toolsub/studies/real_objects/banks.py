@@ -33,8 +33,7 @@ from toolsub.experiments.shape_features import (FeaturePlan, ShapeFeatures, step
                                                 feature_kind)
 from toolsub.features.steps import STABLE_ESF_DRAWS, EsfStep, Features
 from toolsub.features.views import ViewSettings, simulate_views
-from toolsub.io.esf_csv import EsfTable
-from toolsub.io.files import sha256_file, write_atomically
+from toolsub.io.files import file_digest, write_atomically
 
 #: ESF draws averaged per descriptor (see ``make bench-stability`` for the choice).
 STABLE_DRAWS = STABLE_ESF_DRAWS
@@ -115,7 +114,7 @@ def feature_cells(names, data: str, folder: Path, quick: bool = False,
         chunk = names[i:i + CHUNK]
         params = {"names": chunk, "data": data, "chunk": i // CHUNK,
                   "step": step, "views": views.to_meta(), "view_seed": VIEW_SEED,
-                  "clouds_sha": [sha256_file(datasets.cloud_path(n)) for n in chunk]}
+                  "clouds_sha": [file_digest(datasets.cloud_path(n)) for n in chunk]}
         key = Cell(experiment, BANKS[bank], params, code=code).key
         path = Path(folder) / f"{BANKS[bank]}-{key}.npz"
         cells.append(Cell(experiment, BANKS[bank], {**params, "file": str(path),
@@ -281,8 +280,9 @@ class BankFeatures(ShapeFeatures):
         for bank in self.view_banks:
             cells = feature_cells(names, plan.data, plan.out / "features", plan.quick,
                                   code=plan.code, bank=bank, experiment=plan.experiment)
-            run_grid(cells, work_features, plan.cache(), plan.settings,
-                     stage=f"features: bank {bank}")
+            stage = f"features: bank {bank}"
+            plan.count(stage, run_grid(cells, work_features, plan.cache(), plan.settings,
+                                       stage=stage))
             out[BANK_PARAMS[bank]] = [c.params["file"] for c in cells]
         return out
 
@@ -301,8 +301,7 @@ class BankFeatures(ShapeFeatures):
         bank, kind = self._bank(params, self.bank)
         if params.get("quick", False):
             rows = quick_training_rows(train)
-            train = EsfTable([train.objects[i] for i in rows], train.features[rows],
-                             np.asarray(train.labels)[rows])
+            train = train.subset(rows)
         X, y, groups = training_data(bank, train, self.with_views, kind)
         return X, y, groups, test_features(bank, test.objects, kind)
 

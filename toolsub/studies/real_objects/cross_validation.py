@@ -82,26 +82,16 @@ def training_objects(action: str, quick: bool) -> EsfTable:
     """The clean protocol's training table of ``action`` (QUICK: the few objects the banks
     hold)."""
     table = datasets.shape_train(action, clean=True)
-    if quick:
-        table = subset(table, quick_training_rows(table))
-    return table
-
-
-def subset(table: EsfTable, rows) -> EsfTable:
-    rows = np.asarray(rows)
-    if rows.dtype == bool:
-        rows = np.flatnonzero(rows)
-    return EsfTable([table.objects[i] for i in rows], table.features[rows],
-                    np.asarray(table.labels)[rows])
+    return table.subset(quick_training_rows(table)) if quick else table
 
 
 def object_folds(table: EsfTable, folds: int, seed: int = FOLD_SEED) -> np.ndarray | None:
     """The fold of each object of ``table``, grouped by its cloud's content (a copy of a
     cloud under another name is the same object: it must not train the model that is tested
     on it); None when there are too few objects for folds."""
-    from toolsub.io.files import sha256_file
+    from toolsub.io.files import file_digest
 
-    content = [sha256_file(datasets.cloud_path(name)) for name in table.objects]
+    content = [file_digest(datasets.cloud_path(name)) for name in table.objects]
     return fold_of_rows(table.labels, content, seed, folds)
 
 
@@ -115,7 +105,7 @@ def work(cell: Cell) -> pd.DataFrame:
         fold = object_folds(table, p["folds"], p["fold_seed"])
         if fold is None or p["fold"] > fold.max():
             return pd.DataFrame()
-        kept, held = subset(table, fold != p["fold"]), subset(table, fold == p["fold"])
+        kept, held = table.subset(fold != p["fold"]), table.subset(fold == p["fold"])
         X, y, groups, _ = method.features.inputs(kept, held, p, p["seed"])
         scorer = method.build("shape", cell_config(p), p.get("schedule", "fast"), p["seed"],
                               action=p["action"])

@@ -38,7 +38,8 @@ import pandas as pd
 from toolsub import datasets, published, stats
 from toolsub.experiments import exp1, exp2, exp3, methods
 from toolsub.experiments.fingerprint import ExperimentCode, write_run
-from toolsub.experiments.runner import Stopwatch, read_model_index, run_record, write_frame
+from toolsub.experiments.runner import (Stopwatch, cell_totals, read_model_index, run_record,
+                                        write_frame)
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import write_statistics
 from toolsub.studies.real_objects import (banks, criterion, cross_validation, decomposition,
@@ -152,9 +153,11 @@ def run_scorers(settings: Settings, out) -> dict:
     on the simulated views. Returns the run.json fields of each."""
     shape_methods = methods.for_experiment("exp1", settings.methods, study=STUDY)
     features_watch = Stopwatch()
+    feature_cells: dict = {}
     prepared = exp1.prepare_features(settings, shape_methods,
                                      str(datasets.data_root().resolve()), out / "shape",
-                                     SHAPE_CODE.cells(), features_watch, "real-objects")
+                                     SHAPE_CODE.cells(), features_watch, "real-objects",
+                                     tally=feature_cells)
     _, shape_fields, shape_watch = exp1.run_shape_methods(
         settings, shape_methods, out / "shape", SHAPE_CODE.cells(), "real objects: shape",
         experiment="real-objects", prepared=prepared)
@@ -163,7 +166,7 @@ def run_scorers(settings: Settings, out) -> dict:
         settings, methods.for_experiment("exp2", study=STUDY), out / "material",
         MATERIAL_CODE.cells(), "real objects: material", experiment="real-objects")
     return {"shape": shape_fields, "paper_views": views, "material": material_fields,
-            "features": prepared[0],
+            "features": prepared[0], "feature_cells": feature_cells,
             "seconds": {**{f"shape: {k}": v for k, v in features_watch.seconds.items()},
                         **{f"shape: {k}": v for k, v in shape_watch.seconds.items()},
                         **{f"material: {k}": v for k, v in material_watch.seconds.items()}}}
@@ -191,8 +194,9 @@ def main(settings: Settings | None = None, argv=None) -> None:
                     out / "selected.csv")
     with watch("the cross-validated criterion"):
         # Training objects only, like the first; reported beside it, never used to choose.
-        crit_cv = cross_validation.criterion_cv(cross_validation.run(
-            settings, methods.sources(STUDY), out, features_of, CV_CODE.cells()))
+        cv_scores = cross_validation.run(settings, methods.sources(STUDY), out, features_of,
+                                         CV_CODE.cells())
+        crit_cv = cross_validation.criterion_cv(cv_scores)
         write_frame(crit_cv, out / "criterion_cv.csv")
     with watch("features and scores"):
         indexes = study_indexes(settings)
@@ -229,8 +233,15 @@ def main(settings: Settings | None = None, argv=None) -> None:
     with watch("statistics"):
         write_statistics(exp3.statistics(metrics), out)
         write_frame(source_comparison(metrics), out / "sources_posthoc.csv")
+    # Every grid of the study counted together, so that a rerun served from the cache keeps
+    # the seconds of the run that computed it (write_run's computed_by).
+    grids = [scorers["shape"]["cells"], scorers["material"]["cells"],
+             scorers["paper_views"]["cells"], cv_scores.attrs.get("cells"),
+             *scorers["feature_cells"].values()]
     write_run(run_record(settings, {}, {**scorers.pop("seconds"), **watch.seconds}, {
-        "study": STUDY, "draws": draws, "sets": sets_source,
+        "study": STUDY, "draws": draws, "sets": sets_source, "cells": cell_totals(*grids),
+        "cell_code": "+".join(c.cells() for c in (SHAPE_CODE, MATERIAL_CODE, CV_CODE)),
+        "cv_cells": cv_scores.attrs.get("cells"),
         "inputs_code": exp3.inputs_code(settings.results), "banks": banks.settings_meta(
             settings.quick), "sources": sorted(f"{name} seed {seed}" for name, seed in sets),
         **scorers}, code=driver_code), out / "run.json")
