@@ -7,8 +7,8 @@ from sklearn.ensemble._hist_gradient_boosting import binning as sk_binning
 
 from toolsub.models import binning
 
-pytestmark = pytest.mark.skipif(not binning.checked_version(),
-                                reason="the replacement is made only on checked versions")
+checked = pytest.mark.skipif(not binning.checked_version(),
+                             reason="the thresholds are compared on the checked versions only")
 
 
 def columns(rng):
@@ -29,6 +29,7 @@ def columns(rng):
     yield "one heavy row", rng.normal(size=n), np.r_[1000.0, np.ones(n - 1)]
 
 
+@checked
 @pytest.mark.parametrize("max_bins", [255, 16])
 def test_thresholds_are_scikit_learns(max_bins):
     rng = np.random.default_rng(7)
@@ -42,6 +43,23 @@ def test_thresholds_are_scikit_learns(max_bins):
                                   sk_binning._find_binning_thresholds(unweighted, max_bins))
 
 
+@checked
+def test_percentiles_with_weightless_values_are_scikit_learns():
+    """Values of zero weight next to a percentile (the threshold skips to the next value with
+    weight), which the binning never passes but the percentile function handles."""
+    from sklearn.utils.stats import _weighted_percentile
+
+    rng = np.random.default_rng(11)
+    values = np.sort(rng.integers(0, 60, 300).astype(float))
+    weights = rng.uniform(0.5, 2.0, 300)
+    weights[rng.random(300) < 0.4] = 0.0
+    ranks = np.linspace(0, 100, 257)[1:-1]
+    np.testing.assert_array_equal(
+        binning.averaged_percentiles(values, weights, ranks),
+        [_weighted_percentile(values, weights, r, average=True) for r in ranks])
+
+
+@checked
 def test_a_fit_inside_the_block_makes_the_same_trees():
     rng = np.random.default_rng(3)
     X = rng.normal(size=(400, 6))
@@ -62,10 +80,11 @@ def test_a_fit_inside_the_block_makes_the_same_trees():
 
 def test_the_block_restores_scikit_learn_even_on_an_error():
     original = sk_binning._find_binning_thresholds
-    with pytest.raises(RuntimeError):
-        with binning.fast_weighted_binning():
-            raise RuntimeError("a fit failed")
-    assert sk_binning._find_binning_thresholds is original
+    for _ in range(2):    # and can be entered again afterwards
+        with pytest.raises(RuntimeError):
+            with binning.fast_weighted_binning():
+                raise RuntimeError("a fit failed")
+        assert sk_binning._find_binning_thresholds is original
 
 
 def test_an_unchecked_version_is_left_alone(monkeypatch):

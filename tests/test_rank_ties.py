@@ -166,3 +166,24 @@ def test_released_models_say_nothing_of_an_estimate(scene, capsys, monkeypatch):
         .save(folder)
     assert main(rank(scene, models="plain")) == 0
     assert "estimate" not in capsys.readouterr().err
+
+
+def test_esf_draws_are_refused_where_the_shape_step_is_not_esf(tmp_path, capsys):
+    """`--esf-draws` re-draws an ESF step; on descriptor blocks (the shipped variant's kind)
+    or a model with no shape part it would change nothing, and is refused, exit code 2."""
+    from toolsub.features.descriptors import DescriptorStep
+    from toolsub.models import NeighbourScorer
+
+    rng = np.random.default_rng(5)
+    clouds = [stick(rng) for _ in range(3)] + [cube(rng) for _ in range(3)]
+    step = DescriptorStep(parts=("d2", "extent"))
+    scorer = NeighbourScorer(k=1).fit(step(clouds), np.array([1] * 3 + [0] * 3))
+    ModelSet([ToolModel("stir", ModalityModel(scorer, step))]).save(tmp_path / "models")
+    write_ply(tmp_path / "cands" / "s1.ply", stick(rng))
+    args = ["rank", "--action", "stir", "--models", str(tmp_path / "models"),
+            str(tmp_path / "cands")]
+    assert main(args) == 0
+    capsys.readouterr()
+    assert main(args + ["--esf-draws", "4"]) == 2
+    err = capsys.readouterr().err
+    assert f"computes {step.kind!r} features, not ESF alone" in err and "leave it out" in err

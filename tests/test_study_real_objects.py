@@ -100,6 +100,19 @@ def test_make_models_ships_what_the_study_measured(quick_results, tmp_path, monk
         assert ranked[row.item]["shape"] == pytest.approx(row.shape, rel=1e-5, abs=1e-9)
         assert ranked[row.item]["combined"] == pytest.approx(getattr(row, column), rel=1e-5,
                                                              abs=1e-9)
+    # --esf-draws re-draws the ESF of an ESF model; on a set that computes other features
+    # (the shipped variant's descriptor blocks) it would change nothing, and is refused.
+    redrawn = subprocess.run([str(Path(sys.executable).parent / "toolsub"), "rank", "--action",
+                              action, str(clouds), "--models", str(tmp_path / "models"),
+                              "--esf-draws", "4"], capture_output=True, text=True, timeout=300)
+    kind = train.shape_method("shipped").features.scoring_step(quick=True).kind
+    assert "Traceback" not in redrawn.stderr
+    if kind == "esf":
+        assert redrawn.returncode == 0, redrawn.stderr
+    else:
+        assert redrawn.returncode == 2
+        assert f"computes {kind!r} features, not ESF alone" in redrawn.stderr
+        assert "leave it out" in redrawn.stderr
 
 
 @pytest.mark.data

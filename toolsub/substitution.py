@@ -46,6 +46,7 @@ import numpy as np
 
 from toolsub import __version__
 from toolsub.errors import ToolsubError
+from toolsub.features.steps import ESF_KIND
 from toolsub.io.files import ply_files
 from toolsub.io.text import printable
 from toolsub.modelset import ModelSet
@@ -386,6 +387,15 @@ def rank(models: ModelSet, action: str, loaded: LoadedCandidates, top: int | Non
     overrides the number of ESF draws the shape model averages (default: its own)."""
     model = models[action]
     if esf_draws is not None:
+        step = model.shape.step if model.shape is not None else None
+        if step is None or step.kind != ESF_KIND:
+            # An option that would change nothing is refused rather than ignored.
+            raise ToolsubError(
+                f"--esf-draws: the {action!r} model of {models_name or models.name} "
+                + (f"computes {step.kind!r} features, not ESF alone" if step is not None
+                   else "has no shape model")
+                + "; the option applies to ESF models (the published networks, a model set "
+                "from toolsub train --method paper): leave it out")
         model = model.with_esf_draws(esf_draws)
     if not loaded.candidates:
         raise ToolsubError("no candidates to rank" + (

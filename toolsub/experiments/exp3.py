@@ -191,7 +191,8 @@ def candidates(real, variant: str) -> list[Candidate]:
 def variant_model(model: ToolModel, draws: int | None, quick: bool, memo: dict) -> ToolModel:
     """``model`` with its shape step set for a feature variant (rows remembered in ``memo``
     across the many models that score the same clouds): an ESF scorer's ESF at the variant's
-    draws; any other step (descriptor blocks) as the scorer was trained on it."""
+    draws; any other step (descriptor blocks) as the scorer was trained on it. Its material
+    step remembers its rows in ``memo`` too (the same readings for every model)."""
     if model.material is not None:
         # The same readings for every model: each material row computed once.
         model = model.with_material_step(MemoisedSpectralStep(model.material.step, memo))

@@ -57,9 +57,9 @@ class ExperimentCode:
 
 def write_run(record: dict, path: Path) -> None:
     """Write ``run.json``. A rerun that computed no cell (all served from the cache, the same
-    cell code) keeps, from the file it replaces, ``computed_by``: the commit, seconds (in all and
-    per stage) and cell count of the run that computed them, so the report says what the results cost, not what
-    reading them back did."""
+    cell code) keeps, from the file it replaces, ``computed_by``: the commit, seconds (in all
+    and per stage) and cell count of the run that computed them, so the report says what the
+    results cost, not what reading them back did."""
     import json
 
     from toolsub.experiments.runner import write_json

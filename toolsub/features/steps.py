@@ -28,8 +28,9 @@ DERIVATIVE_KIND = "spectrum-derivative"
 #: The SCiO's grid: 331 bands, 740-1070 nm, 1 nm apart (what the released networks expect).
 SCIO_WAVELENGTHS = np.arange(740.0, 1071.0)
 #: ESF draws that toolsub's own shape models average per cloud (``toolsub train --method
-#: paper``, the real-object study's methods, ESF blocks among the descriptors): where the spread of a score across seeds has fallen to about a third
-#: of one draw's, for 8 times one ESF's time (docs/benchmarks.md, block esf-stability).
+#: paper``, the real-object study's methods, ESF blocks among the descriptors): where the
+#: spread of a score across seeds has fallen to about a third of one draw's, for 8 times one
+#: ESF's time (docs/benchmarks.md, block esf-stability).
 STABLE_ESF_DRAWS = 8
 # ESF draws of one descriptor use seeds this far apart: glibc's srand(0) and srand(1) give the
 # same sequence, and no two seeds seed, seed + 7919 k can be exactly {0, 1}.
@@ -287,12 +288,13 @@ class MemoisedStep(_RememberingStep):
 
 
 class MemoisedSpectralStep(_RememberingStep):
-    """A material step that remembers the rows of each spectrum it was given (keyed by the
-    spectra's and the wavelengths' values and the step): experiment 3 scores the same 30
-    readings with hundreds of models, and a chemometric chain on one reading takes
-    milliseconds each time. A grid the step refuses is refused at its first call, as ever.
+    """A material step that remembers the rows it computed for each call's spectra (keyed by
+    the values of the spectra and the wavelengths given, and the step): experiment 3 scores the
+    same 30 readings, one at a time, with hundreds of models, and a chemometric chain on one
+    reading takes milliseconds each time. A grid the step refuses is refused at its first
+    call, as ever.
 
-    >>> step = MemoisedSpectralStep(ChemometricStep(chain, wavelengths), memo)
+    >>> step = MemoisedSpectralStep(ChemometricStep(wavelengths, chain), memo)
     """
 
     def __call__(self, spectra: np.ndarray, wavelengths: np.ndarray,
