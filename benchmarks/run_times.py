@@ -27,32 +27,30 @@ RUNS = (("exp1", "make exp1"), ("exp2", "make exp2"), ("exp3", "make exp3"),
         ("real_objects", "make real-objects"))
 
 
-def cold_seconds(run: dict) -> float | None:
-    """The seconds of the run that computed every cell of this one: this run's own when it
-    computed them all, else (a rerun served from the cache) those of the run that did
-    (``computed_by``, kept in run.json by the rerun); None when no run computed them all."""
+def cold_run(run: dict) -> dict | None:
+    """``{"seconds", "stages"}`` of the run that computed every cell of this one: this run's
+    own when it computed them all, else (a rerun served from the cache) those of the run that
+    did (``computed_by``, kept in run.json by the rerun; its stages where it kept them); None
+    when no run computed them all."""
     parts = [run.get("cells") or {}] + [run[k].get("cells") or {}
                                         for k in ("shape", "material", "paper_views")
                                         if isinstance(run.get(k), dict)]
     # A cell that shared another's fit (runner.Sharing) was served by a cell computed in the
     # same run: cold means every cell was computed or shared.
     if all(not p or p.get("computed", 0) + p.get("shared", 0) == p.get("total") for p in parts):
-        return sum(run["seconds"].values())
+        return {"seconds": sum(run["seconds"].values()), "stages": run["seconds"]}
     by, cells = run.get("computed_by") or {}, run.get("cells") or {}
     if by.get("cells") is not None and \
             by.get("cells") == (cells.get("total") or 0) - cells.get("shared", 0):
-        return float(by["seconds"])
+        return {"seconds": float(by["seconds"]), "stages": by.get("stages")}
     return None
 
 
-def largest_stages(run: dict, seconds: float) -> str:
-    """The three longest stages of the run that computed every cell (this one, or the one
-    its ``computed_by`` names)."""
-    stages = run["seconds"] if seconds == sum(run["seconds"].values()) else \
-        (run.get("computed_by") or {}).get("stages")
-    if not stages:
+def largest_stages(cold: dict) -> str:
+    """The three longest stages of a :func:`cold_run`."""
+    if not cold["stages"]:
         return "(the computing run's stages are not kept)"
-    return ", ".join(f"{k} {v:.0f} s" for k, v in sorted(stages.items(),
+    return ", ".join(f"{k} {v:.0f} s" for k, v in sorted(cold["stages"].items(),
                                                          key=lambda kv: -kv[1])[:3])
 
 
@@ -69,16 +67,17 @@ def main(argv=None) -> int:
             print(f"{path} is missing: run `{target}` first", file=sys.stderr)
             return 2
         run = json.loads(path.read_text())
-        seconds = cold_seconds(run)
-        if seconds is None:
+        cold = cold_run(run)
+        if cold is None:
             print(f"{path}: no run computed all its cells; rerun `{target}` on a fresh "
                   f"results folder (RESULTS=...) to time it cold", file=sys.stderr)
             return 2
+        seconds = cold["seconds"]
         machines.add(machine_summary(run.get("machine") or {}))
         total["all"] += seconds
         if folder != "real_objects":
             total["paper"] += seconds
-        stages = largest_stages(run, seconds)
+        stages = largest_stages(cold)
         rows.append(f"| `{target}` | {seconds / 60:.1f} | {stages} |")
     report = Report("run-times")
     report.line("Cold runs (every cell computed; setup and `make data` not included), "

@@ -87,6 +87,16 @@ def test_the_block_restores_scikit_learn_even_on_an_error():
         assert sk_binning._find_binning_thresholds is original
 
 
+def test_blocks_nest_and_the_last_to_close_restores():
+    original = sk_binning._find_binning_thresholds
+    with binning.fast_weighted_binning():
+        with binning.fast_weighted_binning():
+            pass
+        if binning.checked_version():
+            assert sk_binning._find_binning_thresholds is binning.weighted_thresholds
+    assert sk_binning._find_binning_thresholds is original
+
+
 def test_an_unchecked_version_is_left_alone(monkeypatch):
     original = sk_binning._find_binning_thresholds
     monkeypatch.setattr(binning, "CHECKED_VERSIONS", ())

@@ -190,14 +190,23 @@ def test_the_run_times_benchmark_times_a_cached_rerun_by_the_run_that_computed(t
     cold = {"cell_code": "c", "commit": "a", "cells": cell_totals(*grids),
             "seconds": {"shape": 600.0, "criterion": 300.0, "tables": 1.0, "sets": 9.0}}
     write_run(cold, path)
-    assert run_times.cold_seconds(json.loads(path.read_text())) == 910.0
+    assert run_times.cold_run(json.loads(path.read_text()))["seconds"] == 910.0
     write_run({**cold, "commit": "b", "cells": {"total": 14, "computed": 0, "shared": 2},
                "seconds": {"shape": 20.0}}, path)
     rerun = json.loads(path.read_text())
-    assert run_times.cold_seconds(rerun) == 910.0
-    assert run_times.largest_stages(rerun, 910.0) == "shape 600 s, criterion 300 s, sets 9 s"
+    assert run_times.cold_run(rerun)["seconds"] == 910.0
+    assert run_times.largest_stages(run_times.cold_run(rerun)) == \
+        "shape 600 s, criterion 300 s, sets 9 s"
+    # A QUICK run's cells in the same folder are other cells: no claim carried over.
+    quick = {**cold, "settings": {"quick": True, "jobs": 2}}
+    write_run({**quick, "cells": {"total": 14, "computed": 0, "shared": 2}}, path)
+    assert json.loads(path.read_text())["computed_by"] is None
+    write_run(cold, path)
+    write_run({**cold, "settings": {"jobs": 1}, "cells": {"total": 14, "computed": 0,
+                                                          "shared": 2}}, path)
+    assert run_times.cold_run(json.loads(path.read_text()))["seconds"] == 910.0  # workers
     write_run({**cold, "cells": {"total": 14, "computed": 3}}, path)   # partly cached
-    assert run_times.cold_seconds(json.loads(path.read_text())) is None
+    assert run_times.cold_run(json.loads(path.read_text())) is None
 
 
 def test_a_feature_grid_prepared_twice_counts_the_call_that_computed_it():

@@ -48,6 +48,14 @@ def test_the_study_reports_every_declared_variant_and_selects_one(quick_results)
     # table carries it beside the first (QUICK: two folds of the first action).
     crit_cv = pd.read_csv(results / "real_objects" / "criterion_cv.csv")
     assert set(crit_cv["method"]) <= set(candidates["shape"]) and len(crit_cv) >= 2
+    # The record counts every grid the study ran (so that a cached rerun keeps the seconds of
+    # the run that computed them): fits, paper views, material, the CV, both feature banks.
+    run = json.loads((results / "real_objects" / "run.json").read_text())
+    assert set(run["feature_cells"]) == {"features: bank sphere", "features: bank above"}
+    grids = [run["shape"]["cells"], run["material"]["cells"], run["paper_views"]["cells"],
+             run["cv_cells"], *run["feature_cells"].values()]
+    assert run["cells"]["total"] == sum(g["total"] for g in grids) > 0
+    assert run["cells"]["computed"] == sum(g["computed"] for g in grids)
     assert (crit_cv["folds"] == cross_validation.QUICK_FOLDS).all()
     assert crit_cv["cv_hit@1"].between(0, 1).all()
     assert candidates["cv_criterion_hit@1"].notna().any()

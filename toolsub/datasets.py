@@ -33,6 +33,7 @@ from toolsub.actions import ActionTable, default_table, load_action_table
 from toolsub.errors import DataFormatError, DataProblems, MissingDataError, UnknownActionError
 from toolsub.features.steps import EsfStep
 from toolsub.io.esf_csv import EsfTable, read_esf_csv
+from toolsub.io.files import file_version
 from toolsub.io.scio import ScioReadings, read_scio
 from toolsub.io.records import read_records
 from toolsub.io.text import read_commented_csv
@@ -182,21 +183,18 @@ def _without_test_objects(table: EsfTable) -> EsfTable:
 
 
 def read_esf_table(path: Path) -> EsfTable:
-    """The ESF table file at ``path``, parsed once per version of the file (its inode, size,
-    and modification and change times) and handed out as a copy: a study reads each action's
+    """The ESF table file at ``path``, parsed once per version of the file
+    (:func:`~toolsub.io.files.file_version`) and handed out as a copy: a study reads each action's
     training table once per method and fold (over a hundred parses of the same files,
     seconds each run)."""
-    stat = path.stat()
-    table = _parsed_esf_table(str(path.resolve()), stat.st_ino, stat.st_size, stat.st_mtime_ns,
-                              stat.st_ctime_ns)
+    table = _parsed_esf_table(file_version(path))
     return EsfTable(objects=list(table.objects), features=table.features.copy(),
                     labels=None if table.labels is None else table.labels.copy())
 
 
 @lru_cache(maxsize=64)
-def _parsed_esf_table(path: str, inode: int, size: int, mtime_ns: int, ctime_ns: int
-                      ) -> EsfTable:
-    return read_esf_csv(path)
+def _parsed_esf_table(version: tuple) -> EsfTable:
+    return read_esf_csv(version[0])
 
 
 def _shape_table(relative: str, split: str, action: str | None) -> EsfTable:

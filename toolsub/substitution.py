@@ -386,12 +386,13 @@ def rank(models: ModelSet, action: str, loaded: LoadedCandidates, top: int | Non
     """Score ``loaded`` candidates with ``models[action]`` and rank them; ``esf_draws``
     overrides the number of ESF draws the shape model averages (default: its own)."""
     model = models[action]
+    name = models_name or models.name
     if esf_draws is not None:
         step = model.shape.step if model.shape is not None else None
         if step is None or step.kind != ESF_KIND:
             # An option that would change nothing is refused rather than ignored.
             raise ToolsubError(
-                f"--esf-draws: the {action!r} model of {models_name or models.name} "
+                f"--esf-draws: the {action!r} model of {name} "
                 + (f"computes {step.kind!r} features, not ESF alone" if step is not None
                    else "has no shape model")
                 + "; the option applies to ESF models (the published networks, a model set "
@@ -404,7 +405,6 @@ def rank(models: ModelSet, action: str, loaded: LoadedCandidates, top: int | Non
         raise ToolsubError(f"--top {top}: there are {len(loaded.candidates)} candidates; give "
                            f"a number from 1 to {len(loaded.candidates)}")
     notes = list(loaded.notes)
-    name = models_name or models.name
     if model.material is None and any(c.has_material for c in loaded.candidates):
         notes.append((name, f"no material model for {model.action!r}: readings are not used"))
     quick = [m for m in ("shape", "material") if (part := getattr(model, m)) is not None
@@ -423,7 +423,7 @@ def rank(models: ModelSet, action: str, loaded: LoadedCandidates, top: int | Non
                   for m in ("shape", "material") if (part := getattr(model, m)) is not None}
     for part in provenance.values():  # the wavelength list is long and says little here
         part["features"] = {k: v for k, v in part["features"].items() if k != "wavelengths"}
-    return Ranking(model.action, scores, models_name or models.name, provenance,
+    return Ranking(model.action, scores, name, provenance,
                    list(loaded.problems), notes, top, loaded.clouds)
 
 

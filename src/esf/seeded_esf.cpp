@@ -100,13 +100,13 @@ void bresenham(const VoxelGrid& grid, std::ptrdiff_t& at, int steps, const int i
   const std::ptrdiff_t step_major = inc[Major] * VoxelGrid::kStride[Major];
   // Which way each step goes depends on the data and is hard to predict: the updates are
   // selects rather than branches (the same integer arithmetic as PCL's ifs).
-  const int major = twice[Major];
+  const int twice_major = twice[Major];
   for (int i = 1; i < steps; ++i) {
     voxel_in += grid.occupied(at);
     const bool move_a = err_1 > 0, move_b = err_2 > 0;
     at += (move_a ? step_a : 0) + (move_b ? step_b : 0) + step_major;
-    err_1 += twice[A] - (move_a ? major : 0);
-    err_2 += twice[B] - (move_b ? major : 0);
+    err_1 += twice[A] - (move_a ? twice_major : 0);
+    err_2 += twice[B] - (move_b ? twice_major : 0);
   }
   if (steps > 1) voxelcount += steps - 1;
 }

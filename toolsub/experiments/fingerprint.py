@@ -70,8 +70,11 @@ def write_run(record: dict, path: Path) -> None:
     except (OSError, ValueError):
         previous = {}
     cells = record.get("cells") or {}
+    # The same cells: the same cell code and the settings that choose them (a QUICK run, or
+    # one of a few METHODS, writes other cells into the same folder); not the workers.
     same_cells = previous.get("cell_code") is not None and \
-        previous.get("cell_code") == record.get("cell_code")
+        previous.get("cell_code") == record.get("cell_code") and \
+        _cell_settings(previous) == _cell_settings(record)
     if cells.get("total") and not cells.get("computed"):
         # Served from the cache: the run that computed these cells (same cell code) said so.
         computed_by = (previous.get("computed_by") or _computing(previous)) if same_cells \
@@ -79,6 +82,15 @@ def write_run(record: dict, path: Path) -> None:
     else:
         computed_by = _computing(record)
     write_json({**record, "computed_by": computed_by}, path)
+
+
+#: Settings that say how a run was carried out, not which cells it holds.
+RUN_ONLY_SETTINGS = ("backend", "jobs", "scheduler", "results")
+
+
+def _cell_settings(record: dict) -> dict:
+    return {k: v for k, v in (record.get("settings") or {}).items()
+            if k not in RUN_ONLY_SETTINGS}
 
 
 def _computing(record: dict) -> dict | None:

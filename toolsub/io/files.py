@@ -133,18 +133,24 @@ def write_atomically(path: str | os.PathLike, data: bytes) -> None:
         fh.write(data)
 
 
-def file_digest(path: str | os.PathLike) -> str:
-    """:func:`sha256_file` of ``path``, computed once per version of the file (its inode,
-    size, and modification and change times) in this process: a study keys hundreds of cells
-    by the content of the same few hundred clouds."""
+def file_version(path: str | os.PathLike) -> tuple[str, int, int, int, int]:
+    """What tells one version of a file from another without reading it: its resolved path,
+    inode, size, and modification and change times (a memo keyed by it follows a file that is
+    rewritten, even to the same size within a second, or replaced by another)."""
     stat = os.stat(path)
-    return _file_digest(os.path.realpath(path), stat.st_ino, stat.st_size, stat.st_mtime_ns,
-                        stat.st_ctime_ns)
+    return (os.path.realpath(path), stat.st_ino, stat.st_size, stat.st_mtime_ns,
+            stat.st_ctime_ns)
+
+
+def file_digest(path: str | os.PathLike) -> str:
+    """:func:`sha256_file` of ``path``, computed once per :func:`file_version` in this
+    process: a study keys hundreds of cells by the content of the same few hundred clouds."""
+    return _file_digest(file_version(path))
 
 
 @functools.lru_cache(maxsize=8192)
-def _file_digest(path: str, inode: int, size: int, mtime_ns: int, ctime_ns: int) -> str:
-    return sha256_file(path)
+def _file_digest(version: tuple) -> str:
+    return sha256_file(version[0])
 
 
 def sha256_file(path: str | os.PathLike) -> str:

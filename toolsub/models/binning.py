@@ -28,6 +28,8 @@ import numpy as np
 #: scikit-learn versions (major.minor) whose ``_find_binning_thresholds`` this reproduces.
 CHECKED_VERSIONS = ("1.8", "1.9")
 _lock = threading.Lock()
+#: While any block is open: how many, and scikit-learn's own function (restored by the last).
+_PATCH: dict = {"depth": 0, "original": None}
 
 
 def _binning_module():
@@ -47,7 +49,7 @@ def checked_version() -> bool:
 def weighted_thresholds(col_data: np.ndarray, max_bins: int, sample_weight=None) -> np.ndarray:
     """The bin thresholds of one feature, as scikit-learn's ``_find_binning_thresholds``
     finds them, with every weighted percentile taken at once."""
-    original = _ORIGINAL.get("function") or _binning_module()._find_binning_thresholds
+    original = _PATCH["original"] or _binning_module()._find_binning_thresholds
     if sample_weight is None:
         return original(col_data, max_bins)
     # Missing values and zero weights take no part; the rest in the order of their values.
@@ -93,22 +95,27 @@ def averaged_percentiles(values: np.ndarray, weights: np.ndarray, ranks: np.ndar
     return np.where(above, values[here], (values[here] + values[nxt]) / 2)
 
 
-_ORIGINAL: dict = {}
-
-
 @contextmanager
 def fast_weighted_binning():
     """Within the block, scikit-learn's histogram gradient boosting finds weighted bin
     thresholds with :func:`weighted_thresholds` (the same thresholds, faster); outside it, and
-    on versions not checked, scikit-learn is as it was."""
+    on versions not checked, scikit-learn is as it was. Blocks may nest and may be open in
+    several threads at once: the first to open makes the replacement, the last to close
+    undoes it."""
     if not checked_version():
         yield
         return
     binning = _binning_module()
     with _lock:
-        _ORIGINAL["function"] = binning._find_binning_thresholds
-        binning._find_binning_thresholds = weighted_thresholds
-        try:
-            yield
-        finally:
-            binning._find_binning_thresholds = _ORIGINAL.pop("function")
+        if _PATCH["depth"] == 0:
+            _PATCH["original"] = binning._find_binning_thresholds
+            binning._find_binning_thresholds = weighted_thresholds
+        _PATCH["depth"] += 1
+    try:
+        yield
+    finally:
+        with _lock:
+            _PATCH["depth"] -= 1
+            if _PATCH["depth"] == 0:
+                binning._find_binning_thresholds = _PATCH["original"]
+                _PATCH["original"] = None

@@ -66,11 +66,13 @@ def _sha(path: str | None) -> str | None:
     return sha256_file(path) if path else None
 
 
-def run(settings, out: Path, code: str) -> dict:
+def run(settings, out: Path, code: str, tally: dict | None = None) -> dict:
     """Score the paper's models on the views, merge the rows into the study's view tables
-    (``out/views_scores.csv``, ``views_summary.csv``); the run.json fields."""
+    (``out/views_scores.csv``, ``views_summary.csv``); the run.json fields. ``tally``
+    receives the feature grids' cell counts (:meth:`FeaturePlan.count`)."""
     data = str(datasets.data_root().resolve())
-    plan = FeaturePlan(settings, data, out, code, experiment="real-objects")
+    plan = FeaturePlan(settings, data, out, code, experiment="real-objects",
+                       tally={} if tally is None else tally)
     params = VIEW_SOURCE.prepare(plan)
     index = read_model_index(settings.results / "exp1" / "models")
     grid = cells(settings, data, params, index, code)

@@ -161,7 +161,7 @@ def run_scorers(settings: Settings, out) -> dict:
     _, shape_fields, shape_watch = exp1.run_shape_methods(
         settings, shape_methods, out / "shape", SHAPE_CODE.cells(), "real objects: shape",
         experiment="real-objects", prepared=prepared)
-    views = paper_views.run(settings, out / "shape", SHAPE_CODE.cells())
+    views = paper_views.run(settings, out / "shape", SHAPE_CODE.cells(), tally=feature_cells)
     _, material_fields, material_watch = exp2.run_material_methods(
         settings, methods.for_experiment("exp2", study=STUDY), out / "material",
         MATERIAL_CODE.cells(), "real objects: material", experiment="real-objects")
