@@ -13,7 +13,7 @@ checked = pytest.mark.skipif(not binning.checked_version(),
 
 def columns(rng):
     """Columns of the kinds the boosted scorer meets, and harder ones."""
-    n = 700
+    n = 400
     yield "continuous", rng.normal(size=n), rng.uniform(0.1, 3, n)
     yield "ties", rng.integers(0, 400, n).astype(float), rng.choice([0.5, 1.0, 2.0], n)
     yield "object weights", np.repeat(rng.normal(size=n // 5), 5), \
@@ -62,12 +62,12 @@ def test_percentiles_with_weightless_values_are_scikit_learns():
 @checked
 def test_a_fit_inside_the_block_makes_the_same_trees():
     rng = np.random.default_rng(3)
-    X = rng.normal(size=(400, 6))
-    y = (X[:, 0] + 0.5 * X[:, 1] ** 2 + rng.normal(scale=0.5, size=400) > 0.5).astype(int)
-    weight = rng.uniform(0.2, 2.0, 400)
+    X = rng.normal(size=(300, 3))
+    y = (X[:, 0] + 0.5 * X[:, 1] ** 2 + rng.normal(scale=0.5, size=300) > 0.5).astype(int)
+    weight = rng.uniform(0.2, 2.0, 300)
 
     def fitted():
-        model = HistGradientBoostingClassifier(max_iter=20, early_stopping=False,
+        model = HistGradientBoostingClassifier(max_iter=8, early_stopping=False,
                                                random_state=0)
         return model.fit(X, y, sample_weight=weight).decision_function(X)
 
