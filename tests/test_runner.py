@@ -92,6 +92,7 @@ def test_a_cell_whose_outputs_vanished_runs_again(tmp_path):
     assert CALLS == [2]
 
 
+@pytest.mark.slow  # two worker processes, each importing TensorFlow as every worker does: 9 s
 def test_joblib_workers_give_the_same_results_in_order(tmp_path):
     out = run_grid(cells(6), square, tmp_path, Settings(jobs=2))
     assert list(out["x"]) == list(range(6))

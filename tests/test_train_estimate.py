@@ -269,8 +269,10 @@ def test_train_data_with_the_shipped_method_reads_the_repositorys_shipped_set(tm
 
     monkeypatch.setattr(train, "shipped_method", shipped)
     assert main(["data", "example", str(tmp_path / "mine")]) == 0
+    # The quick schedule: the data set's material network is not what this test is about.
     assert main(["train", "--data", str(tmp_path / "mine"), "--action", "turn", "--method",
-                 "shipped", "--no-estimate", "-o", str(tmp_path / "m")]) == 0
+                 "shipped", "--no-estimate", "--schedule", "quick", "-o",
+                 str(tmp_path / "m")]) == 0
     capsys.readouterr()
     assert roots and roots[0].resolve() != (tmp_path / "mine").resolve()
     from toolsub.modelset import ModelSet
