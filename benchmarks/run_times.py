@@ -32,14 +32,14 @@ def cold_run(run: dict) -> dict | None:
     own when it computed them all, else (a rerun served from the cache) those of the run that
     did (``computed_by``, kept in run.json by the rerun; its stages where it kept them); None
     when no run computed them all."""
-    parts = [run.get("cells") or {}] + [run[k].get("cells") or {}
-                                        for k in ("shape", "material", "paper_views")
-                                        if isinstance(run.get(k), dict)]
-    # A cell that shared another's fit (runner.Sharing) was served by a cell computed in the
-    # same run: cold means every cell was computed or shared.
-    if all(not p or p.get("computed", 0) + p.get("shared", 0) == p.get("total") for p in parts):
+    # Every run records its cells in one count (the study sums all its grids; experiment 3
+    # has none: it computes everything each time). A cell that shared another's fit
+    # (runner.Sharing) was served by a cell computed in the same run: cold means every cell
+    # was computed or shared.
+    cells = run.get("cells") or {}
+    if not cells or cells.get("computed", 0) + cells.get("shared", 0) == cells.get("total"):
         return {"seconds": sum(run["seconds"].values()), "stages": run["seconds"]}
-    by, cells = run.get("computed_by") or {}, run.get("cells") or {}
+    by = run.get("computed_by") or {}
     if by.get("cells") is not None and \
             by.get("cells") == (cells.get("total") or 0) - cells.get("shared", 0):
         return {"seconds": float(by["seconds"]), "stages": by.get("stages")}
