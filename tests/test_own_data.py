@@ -289,6 +289,11 @@ def test_the_walkthrough_of_own_data_runs_as_written(tmp_path):
                         "SET_SIZE", "DRAWS")}
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env['PATH']}"
     env["QUICK"] = "1"
+    # One process a command: the other test worker holds the other core, and each pair of
+    # worker processes would import TensorFlow again (8 s of CPU each) for a few seconds of
+    # fits. The test checks what the commands write and that the networks learn, not which
+    # process computed a cell; worker processes are tested in tests/test_runner.py.
+    env["JOBS"] = "1"
     out = subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:] + out.stdout[-3000:]

@@ -234,17 +234,19 @@ def expected_cost(cell: Cell) -> tuple[int, int]:
     return (NETWORK_COST.get(config.get("class"), 0), sum(config.get("hidden") or ()))
 
 
-def _call(work, cell, index, modules=()):
+def _call(work, cell, index, modules=(), tensorflow_first=False):
     # A worker process imports the modules that registered methods in the driver (a study's,
     # or one's own named in TOOLSUB_METHODS) before its first cell.
     from toolsub.experiments import methods
 
-    # And TensorFlow, before its first cell too: loky measures a worker's memory after its
-    # first task and replaces the worker once it has grown by 300 MB. A worker whose first
-    # cell computed features (no TensorFlow) grew by that much at its first fit, was replaced
-    # after it and its successor imported TensorFlow again (9 s a worker, at every stage that
-    # follows a feature stage).
-    import toolsub.models.networks  # noqa: F401
+    if tensorflow_first:
+        # A loky worker imports TensorFlow before its first cell too: loky measures a worker's
+        # memory after its first task and replaces the worker once it has grown by 300 MB. A
+        # worker whose first cell computed features (no TensorFlow) grew by that much at its
+        # first fit, was replaced after it and its successor imported TensorFlow again (9 s a
+        # worker, at every stage that follows a feature stage). Other backends keep their
+        # workers: there a cell that needs no network spares the import (8 s of CPU).
+        import toolsub.models.networks  # noqa: F401
 
     methods.load_modules(modules)
     return index, work(cell)
@@ -262,7 +264,8 @@ def _execute(cells, indices, work, settings: Settings):
     from toolsub.experiments import methods
 
     modules = methods.loaded_modules()
-    tasks = (delayed(_call)(work, cell, i, modules) for cell, i in zip(cells, indices))
+    loky = settings.backend == "loky"
+    tasks = (delayed(_call)(work, cell, i, modules, loky) for cell, i in zip(cells, indices))
     if settings.backend == "dask":
         client = _dask_client(settings)
         try:
