@@ -137,8 +137,10 @@ QUICK_RESULTS = ROOT / ".pytest_cache" / "toolsub" / "quick-results"
 
 
 #: The real-object study's shape methods the QUICK fixture leaves out (their features and
-#: scorers are exercised by others: simple+above, neighbours+descriptors).
-QUICK_SKIPS = ("dual+above", "simple+descriptors", "simple+geometry")
+#: scorers are exercised by others: simple+above, neighbours+descriptors, linear+cues+parts and
+#: boosted+geometry+cues).
+QUICK_SKIPS = ("dual+above", "simple+descriptors", "simple+geometry",
+               "boosted+geometry+cues+parts")
 
 
 def quick_methods() -> tuple[str, ...]:

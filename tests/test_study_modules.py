@@ -180,13 +180,28 @@ def test_the_cue_weights_name_each_actions_cue_and_mark_its_largest(tmp_path, rn
         path = tmp_path / f"{action}.npz"
         LinearScorer().fit(X, y).save(path)
         index[f"linear+cues-clean-{action}-seed0"] = path
+    # The model beside the parts, for scoop only: its last column (a part) decides.
+    from toolsub.features.parts import PART_NAMES
+
+    X = rng.normal(size=(80, len(CUE_NAMES) + len(PART_NAMES)))
+    LinearScorer().fit(X, (X[:, -1] > 0).astype(int)).save(tmp_path / "parts.npz")
+    index["linear+cues+parts-clean-scoop-seed0"] = tmp_path / "parts.npz"
     frame = cue_weights(index, ["scoop", "hit", "rake"])    # no model for hit: left out
-    assert list(dict.fromkeys(frame["action"])) == ["scoop", "rake"]
-    best = frame.loc[frame.groupby("action")["weight"].idxmax()].set_index("action")["cue"]
+    cues = frame[frame["method"] == "linear+cues"]
+    assert list(dict.fromkeys(cues["action"])) == ["scoop", "rake"]
+    best = cues.loc[cues.groupby("action")["weight"].idxmax()].set_index("action")["cue"]
     assert best.to_dict() == {"scoop": CUE_NAMES[0], "rake": CUE_NAMES[1]}
+    parts = frame[frame["method"] == "linear+cues+parts"]
+    assert len(parts) == len(CUE_NAMES) + len(PART_NAMES)
+    assert parts.loc[parts["weight"].idxmax(), "cue"] == PART_NAMES[-1]
     table = cue_weights_markdown(frame)
     assert table.splitlines()[0] == "| cue | scoop | rake |"
     assert f"| `{CUE_NAMES[0]}` | **+" in table and cue_weights_markdown(frame.iloc[:0]) == ""
+    assert f"| `{PART_NAMES[-1]}` | **+" in table and "Weights of `linear+cues+parts`" in table
+    # A file written before the parts (no method column) reads as linear+cues'.
+    assert cue_weights_markdown(cues.drop(columns="method")) == cue_weights_markdown(cues)
+    with pytest.raises(ValueError, match="columns of linear\\+cues\\+parts"):
+        cue_weights({"linear+cues+parts-clean-cut-seed0": tmp_path / "scoop.npz"}, ["cut"])
 
 
 # --- intervals ---------------------------------------------------------------------------------

@@ -19,6 +19,9 @@ Each block is a function ``block(points, seed) -> (width,) float64`` listed in :
   the skewness along the main axis, and a width profile along it).
 * ``cues``: the functional cues of :mod:`toolsub.features.cues` (what holds, what is flat,
   thin, long, pointed, edged, compact, tined; :data:`~toolsub.features.cues.CUE_NAMES`).
+* ``parts``: the cloud as a grasp part and an action part (:mod:`toolsub.features.parts`:
+  their sizes, the angle between them, the offset of the head;
+  :data:`~toolsub.features.parts.PART_NAMES`).
 
 Training clouds come in arbitrary units (extents from 0.2 to 17000) and real scans in metres,
 so every block first normalises the cloud (:func:`normalise`: centred on its centroid, divided
@@ -41,6 +44,7 @@ import numpy as np
 
 from toolsub.errors import CloudError
 from toolsub.features.cues import CUE_NAMES, cue_row
+from toolsub.features.parts import PART_NAMES, part_row
 from toolsub.features.steps import EsfStep, Features, register_step
 from toolsub.io.esf_csv import ESF_LENGTH
 from toolsub.io.limits import check_draws, check_seed
@@ -321,7 +325,8 @@ class Block:
 BLOCKS = {"esf": Block(esf_block, ESF_LENGTH), "d2": Block(d2_block, D2_BINS),
           "fpfh": Block(fpfh_block, 2 * FPFH_BINS),
           "extent": Block(extent_block, len(EXTENT_NAMES)),
-          "cues": Block(cues_block, len(CUE_NAMES))}
+          "cues": Block(cues_block, len(CUE_NAMES)),
+          "parts": Block(part_row, len(PART_NAMES))}
 
 
 # --- the step ---------------------------------------------------------------------------------
@@ -372,8 +377,8 @@ class DescriptorStep:
         order."""
         names = []
         for part in self.parts:
-            labels = {"extent": EXTENT_NAMES, "cues": CUE_NAMES}.get(part,
-                                                                   range(BLOCKS[part].width))
+            labels = {"extent": EXTENT_NAMES, "cues": CUE_NAMES, "parts": PART_NAMES}.get(
+                part, range(BLOCKS[part].width))
             names += [f"{part}_{label}" for label in labels]
         return names
 

@@ -56,7 +56,7 @@ ABOVE_VIEW_SETTINGS = ViewSettings(views=BANK_VIEWS, points=10000, min_points=60
                                    depth_noise=0.004, camera="above", elevation=30.0,
                                    spread=True)
 #: The blocks of the above bank (every descriptor method takes a subset of its columns).
-DESCRIPTOR_PARTS = ("esf", "d2", "fpfh", "extent", "cues")
+DESCRIPTOR_PARTS = ("esf", "d2", "fpfh", "extent", "cues", "parts")
 #: QUICK=1: few draws and views, small views (every code path in seconds, no meaning).
 QUICK_STEP = EsfStep(seed=0, draws=1)
 QUICK_VIEW_SETTINGS = ViewSettings(views=1, points=500)

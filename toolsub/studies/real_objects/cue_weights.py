@@ -1,13 +1,14 @@
-"""Which functional cue speaks for which action: the weights of the study's linear model on
-the cues (``linear+cues``), one per action, as trained on the training side.
+"""Which functional cue, and which part, speaks for which action: the weights of the study's
+linear models on the cues (``linear+cues``) and on the cues beside the grasp and action parts
+(``linear+cues+parts``), one per action, as trained on the training side.
 
->>> frame = cue_weights(model_index, ["scoop", "hit"])   # action, cue, weight
+>>> frame = cue_weights(model_index, ["scoop", "hit"])   # method, action, cue, weight
 >>> print(cue_weights_markdown(frame))
 
 A weight is the change of the log-odds of suitability per standard deviation of the cue (the
 cues are standardised on the action's training rows, weighted as the fit weighs them:
-:mod:`toolsub.models.linear`), so weights compare within an action;
-a positive one speaks for the action. The model is deterministic (one fit per action).
+:mod:`toolsub.models.linear`), so weights compare within an action and a model;
+a positive one speaks for the action. The models are deterministic (one fit per action).
 """
 
 from __future__ import annotations
@@ -17,44 +18,62 @@ from pathlib import Path
 import pandas as pd
 
 from toolsub.features.cues import CUE_NAMES
+from toolsub.features.parts import PART_NAMES
 
-#: The method whose weights are read, and its protocol.
-METHOD = "linear+cues"
+#: The methods whose weights are read (in the order of the tables), each with its columns'
+#: names, and their protocol.
+WEIGHTED = {"linear+cues": CUE_NAMES, "linear+cues+parts": CUE_NAMES + PART_NAMES}
 PROTOCOL = "clean"
+COLUMNS = ["method", "action", "cue", "weight"]
 
 
 def cue_weights(model_index: dict[str, Path], actions) -> pd.DataFrame:
-    """``action, cue, weight`` of every action whose ``linear+cues`` model is in
-    ``model_index`` (the study's shape model index: stem -> file)."""
+    """``method, action, cue, weight`` of every method of :data:`WEIGHTED` and action whose
+    model is in ``model_index`` (the study's shape model index: stem -> file)."""
     from toolsub.models import load_scorer
 
     rows = []
-    for action in actions:
-        path = model_index.get(f"{METHOD}-{PROTOCOL}-{action}-seed0")
-        if path is None:
-            continue
-        weights = load_scorer(path).weights()
-        if len(weights) != len(CUE_NAMES):
-            raise ValueError(f"{path}: {len(weights)} weights for {len(CUE_NAMES)} cues")
-        rows += [{"action": action, "cue": cue, "weight": weights[i]}
-                 for i, cue in enumerate(CUE_NAMES)]
-    return pd.DataFrame(rows, columns=["action", "cue", "weight"])
+    for method, names in WEIGHTED.items():
+        for action in actions:
+            path = model_index.get(f"{method}-{PROTOCOL}-{action}-seed0")
+            if path is None:
+                continue
+            weights = load_scorer(path).weights()
+            if len(weights) != len(names):
+                raise ValueError(f"{path}: {len(weights)} weights for the {len(names)} columns "
+                                 f"of {method}")
+            rows += [{"method": method, "action": action, "cue": cue, "weight": weights[i]}
+                     for i, cue in enumerate(names)]
+    return pd.DataFrame(rows, columns=COLUMNS)
 
 
 def cue_weights_markdown(frame: pd.DataFrame) -> str:
-    """A table of cues (rows) by actions (columns); each action's largest weight in bold."""
+    """One table per method: cues (rows) by actions (columns); each action's largest weight
+    in bold. A frame without a ``method`` column (written before the parts) is
+    ``linear+cues``'."""
     if frame.empty:
         return ""
-    wide = frame.pivot(index="cue", columns="action", values="weight").reindex(CUE_NAMES)
-    actions = list(dict.fromkeys(frame["action"]))
-    best = {a: wide[a].idxmax() for a in actions}
-    lines = ["| cue | " + " | ".join(actions) + " |", "|---|" + "---:|" * len(actions)]
-    for cue, row in wide.iterrows():
-        cells = [(f"**{row[a]:+.2f}**" if best[a] == cue else f"{row[a]:+.2f}") for a in actions]
-        lines.append(f"| `{cue}` | " + " | ".join(cells) + " |")
-    lines += ["", f"Weights of `{METHOD}` (logistic regression on the standardised cues of each "
-              "training object and its views from above, the objects of a label weighing alike "
-              "and the two labels the same): the "
-              "change of the log-odds of suitability per standard deviation of a cue; bold: "
-              "the action's largest. `results/real_objects/cue_weights.csv`."]
-    return "\n".join(lines)
+    if "method" not in frame:
+        frame = frame.assign(method="linear+cues")
+    out = []
+    for method, names in WEIGHTED.items():
+        part = frame[frame["method"] == method]
+        if part.empty:
+            continue
+        wide = part.pivot(index="cue", columns="action", values="weight").reindex(names)
+        actions = list(dict.fromkeys(part["action"]))
+        best = {a: wide[a].idxmax() for a in actions}
+        lines = ["| cue | " + " | ".join(actions) + " |", "|---|" + "---:|" * len(actions)]
+        for cue, row in wide.iterrows():
+            cells = [(f"**{row[a]:+.2f}**" if best[a] == cue else f"{row[a]:+.2f}")
+                     for a in actions]
+            lines.append(f"| `{cue}` | " + " | ".join(cells) + " |")
+        what = "the standardised cues" if method == "linear+cues" else \
+            "the standardised cues and parts"
+        lines += ["", f"Weights of `{method}` (logistic regression on {what} of each training "
+                  "object and its views from above, the objects of a label weighing alike and "
+                  "the two labels the same): the change of the log-odds of suitability per "
+                  "standard deviation of a column; bold: the action's largest. "
+                  "`results/real_objects/cue_weights.csv`."]
+        out.append("\n".join(lines))
+    return "\n\n".join(out)

@@ -81,6 +81,11 @@ GEOMETRY = BankFeatures("above", ("d2", "fpfh", "extent"), with_views=True)
 #: budget more than a linear model gains from 640 more columns).
 CUES = BankFeatures("above", ("cues",), with_views=True)
 GEOMETRY_CUES = BankFeatures("above", ("d2", "fpfh", "extent", "cues"), with_views=True)
+#: The grasp and action parts (toolsub.features.parts) beside the cues, and beside the
+#: selected variant's columns (declared before experiment 3 was run on them).
+CUES_PARTS = BankFeatures("above", ("cues", "parts"), with_views=True)
+GEOMETRY_CUES_PARTS = BankFeatures("above", ("d2", "fpfh", "extent", "cues", "parts"),
+                                   with_views=True)
 
 # Every study method trains under the clean protocol only: the paper protocol's training
 # tables hold experiment-1 test objects, a leak the paper's own rows keep for fidelity and a
@@ -117,6 +122,12 @@ for _method in (
            "darkred", _boosted, CUES, BOOSTED),
     _shape("boosted+geometry+cues", "Boosted trees, D2 + FPFH + extents + functional cues, "
            "views from above (toolsub)", "peru", _boosted, GEOMETRY_CUES, BOOSTED),
+    # Grasp and action parts beside the cues (declared before experiment 3 was run on them).
+    _shape("linear+cues+parts", "Linear model, functional cues + parts, views from above "
+           "(toolsub)", "mediumvioletred", _linear, CUES_PARTS, LINEAR),
+    _shape("boosted+geometry+cues+parts", "Boosted trees, D2 + FPFH + extents + functional "
+           "cues + parts, views from above (toolsub)", "sienna", _boosted, GEOMETRY_CUES_PARTS,
+           BOOSTED),
     Method("chemometric", "Chemometric classifier: SNV + Savitzky-Golay, logistic regression "
            "(toolsub)", "tab:cyan", (MATERIAL,), (EXP2,), seeded=False, paper=False,
            factory=_chemometric, params={"C": CHEMOMETRIC_C}, all_actions=True,

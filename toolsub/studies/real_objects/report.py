@@ -199,7 +199,7 @@ def decomposition_markdown(results: Path) -> str:
 
 
 def cue_markdown(results: Path) -> str:
-    """The linear cue model's weights per action (empty before the cues were run)."""
+    """The linear cue models' weights per action (empty before the cues were run)."""
     path = Path(results) / FOLDER / "cue_weights.csv"
     return cue_weights_markdown(pd.read_csv(path)) if path.is_file() else ""
 
@@ -438,7 +438,7 @@ def details(results: Path) -> str:
              ("The variant for real objects against the goals", goals_table),
              ("Every declared variant", variants_markdown),
              ("What decides the ranking", decomposition_markdown),
-             ("Which functional cue speaks for which action", cue_markdown),
+             ("Which functional cue and part speaks for which action", cue_markdown),
              ("The ground truth's materials", ground_truth_markdown),
              ("Material scorers on the real readings", material_markdown),
              ("Real scans beside the simulated views", scans_markdown)]
