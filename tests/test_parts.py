@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from toolsub.features.descriptors import DescriptorCloudError, DescriptorStep
-from toolsub.features.parts import PART_MIN_POINTS, PART_NAMES, _part, part_row, split_parts
+from toolsub.features.parts import PART_MIN_POINTS, PART_NAMES, part_row, split_parts
 
 
 def slab(x, y, z, n, seed):
@@ -47,8 +47,30 @@ def test_a_head_on_a_handle_is_the_action_part_and_the_handle_the_grasp():
 def test_a_flat_blade_is_thin_and_in_line_with_its_handle():
     parts = row(spatula())
     assert parts["action_thickness"] < 0.1             # a blade: its thickness over its width
-    assert parts["axis_alignment"] > 0.9 or parts["action_width"] > parts["grasp_width"]
-    assert parts["width_ratio"] < 0.3
+    assert parts["axis_alignment"] > 0.9 and parts["width_ratio"] < 0.3
+    assert parts["action_width"] > 0.25 > parts["grasp_width"]
+
+
+def test_a_blade_thinner_than_its_handle_is_still_the_action_part():
+    """The wider part acts, not the one of the larger cross-section: a blade 2.0 wide and
+    0.004 thick against a handle 0.3 x 0.24."""
+    blade = np.vstack([slab((-4, 0), (-0.15, 0.15), (-0.12, 0.12), 1500, 6),
+                       slab((0, 2.5), (-1.0, 1.0), (-0.002, 0.002), 1500, 7)])
+    parts = row(blade)
+    assert parts["action_thickness"] < 0.01 and parts["grasp_thickness"] > 0.5
+    assert parts["width_ratio"] < 0.2
+
+
+def ladle(n=3000):
+    """A handle along x and a bowl hanging below its end (off the handle's axis)."""
+    v = np.random.default_rng(8).normal(size=(n, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    bowl = v[v[:, 2] < 0][: n // 2] * [1.0, 1.0, 0.8] + [1.0, 0.0, -0.8]
+    return np.vstack([slab((-4, 0), (-0.1, 0.1), (-0.08, 0.08), n // 2, 9), bowl])
+
+
+def test_a_bowl_below_its_handle_is_offset_from_the_handle_s_axis():
+    assert row(ladle())["offset"] > 0.1 > row(spatula())["offset"]
 
 
 def test_a_uniform_stick_has_parts_of_one_width():
@@ -72,9 +94,18 @@ def test_the_split_keeps_every_point_once():
     assert len(low) + len(high) == len(frame) and 0 < cut < 1
 
 
-def test_a_part_of_too_few_points_has_no_shape():
-    part = _part(np.zeros((PART_MIN_POINTS - 1, 3)))
-    assert part["axis"] is None and not part["extents"].any()
+def test_a_stray_point_cut_off_leaves_the_cloud_one_part():
+    """A split that leaves a side of fewer than PART_MIN_POINTS points (one stray point far
+    along the axis) describes the cloud as one part, not a one-point head."""
+    cloud = np.vstack([stick(), [[200.0, 0.0, 0.0]]])
+    from toolsub.features.cues import principal_frame
+
+    low, high, _ = split_parts(principal_frame(cloud))
+    assert min(len(low), len(high)) < PART_MIN_POINTS
+    parts = row(cloud)
+    assert parts["width_ratio"] == 1.0 and parts["axis_alignment"] > 0.999
+    assert parts["offset"] == 0.0 and parts["split"] == 0.0
+    assert np.isfinite(part_row(cloud)).all()
 
 
 def test_large_clouds_are_subsampled_by_the_seed():

@@ -17,13 +17,15 @@ extents (2nd to 98th percentile) along them. A superquadric fit of each part (th
 :func:`~toolsub.features.superquadrics.fit_tool`) took 0.45 s a view from above on this
 project's 2-core machine, 19 minutes of CPU for the study's 2,500 clouds and views; the moments
 take milliseconds and give the sizes, angle and offset a fit would (not the exponents, its
-"box or ellipsoid" shape, which ``hull_fill`` of the action part stands in for).
+"box or ellipsoid" shape, which ``action_fill`` stands in for).
 
-The action part is the one with the larger cross-section (width times thickness): the head, the
-bowl, the blade, the tines' head; the grasp part is the other. Lengths and widths are over the
-whole cloud's long extent; thicknesses over the part's own width. A part of fewer than
-:data:`PART_MIN_POINTS` points (a cloud split near one end) has zero sizes and no axis: its
-ratios are 0. The row (:data:`PART_NAMES`):
+The action part is the wider one (the larger second extent): the head, the bowl, the blade,
+the tines' head; the grasp part is the other. Width, not cross-section: a thin blade is wide
+and flat, and its handle may be thicker. Lengths and widths are over the whole cloud's long
+extent; thicknesses over the part's own width. A split that leaves a side of fewer than
+:data:`PART_MIN_POINTS` points (a stray point at one end) leaves the cloud one part: both
+parts are the whole cloud (width ratio and alignment 1, offset and split 0). The row
+(:data:`PART_NAMES`):
 
 * ``action_length``, ``action_width``: the action part's extents along its first two axes.
 * ``action_thickness``: its third extent over its width (a flat blade or lid: near 0).
@@ -31,12 +33,14 @@ ratios are 0. The row (:data:`PART_NAMES`):
 * ``width_ratio``: the grasp part's width over the action part's (a handle under a head: low;
   a stick or a bar: near 1).
 * ``axis_alignment``: the |cosine| between the two parts' first axes (a bent spatula, a hoe,
-  a hook: lower).
+  a hook: lower; a round part's first axis is ill-defined, so this says little of a disc or a
+  bowl).
 * ``offset``: the action part's centroid's distance from the grasp part's axis line, over the
   long extent (a head set to one side).
-* ``split``: where the cut lies, as the grasp part's share of the long axis's range.
-* ``action_fill``: the action part's convex hull volume over the box of its extents (a solid
-  head: high; tines, a hollow or a hook: low).
+* ``split``: where the cut lies, as the grasp part's share of the long axis's full range (the
+  baseline's split moves in 24ths of it and stays 0.15 from either end).
+* ``action_fill``: the action part's convex hull volume over the box of its full extents along
+  its axes (a solid head: high; tines, a hollow or a hook: low).
 
 Like the cues, the block works on the normalised cloud (centred, unit RMS radius) in its
 principal frame, so a scaled or moved copy gives the same row up to rounding and a rotated one
@@ -61,24 +65,24 @@ PART_MIN_POINTS = 10
 
 
 def _part(points: np.ndarray) -> dict:
-    """One part's centroid, first axis and robust extents (descending), from its moments."""
-    if len(points) < PART_MIN_POINTS:
-        return {"centre": points.mean(axis=0) if len(points) else np.zeros(3),
-                "axis": None, "extents": np.zeros(3), "points": points}
+    """One part's centroid, first axis, robust extents (descending) and full spans along its
+    axes, from its moments."""
     centre = points.mean(axis=0)
     centred = points - centre
     values, vectors = np.linalg.eigh(centred.T @ centred / len(points))
     vectors = vectors[:, np.argsort(values)[::-1]]
-    extents = np.array([robust_extent(centred @ vectors[:, k]) for k in range(3)])
-    return {"centre": centre, "axis": vectors[:, 0], "extents": extents, "points": points}
+    along = centred @ vectors
+    extents = np.array([robust_extent(along[:, k]) for k in range(3)])
+    return {"centre": centre, "axis": vectors[:, 0], "extents": extents,
+            "spans": along.max(axis=0) - along.min(axis=0), "points": points}
 
 
 def _fill(part: dict) -> float:
-    """The part's convex hull volume over the box of its extents (0 without a volume)."""
+    """The part's convex hull volume over the box of its full spans (0 without a volume)."""
     from scipy.spatial import ConvexHull, QhullError
 
-    box = float(np.prod(part["extents"]))
-    if part["axis"] is None or box <= 0:
+    box = float(np.prod(part["spans"]))
+    if box <= 0:
         return 0.0
     try:
         volume = ConvexHull(part["points"]).volume
@@ -113,16 +117,19 @@ def part_row(points, seed: int = 0, name: str | None = None) -> np.ndarray:
     low_end, high_end = np.percentile(frame[:, 0], EXTENT_PERCENTILES)
     long_extent = float(high_end - low_end)
     low, high, cut = split_parts(frame)
-    sides = [_part(low), _part(high)]
-    section = [p["extents"][1] * p["extents"][2] for p in sides]
-    action, grasp = (sides[0], sides[1]) if section[0] > section[1] else (sides[1], sides[0])
-    grasp_share = cut if grasp is sides[0] else 1.0 - cut
-    alignment = abs(float(action["axis"] @ grasp["axis"])) \
-        if action["axis"] is not None and grasp["axis"] is not None else 0.0
-    offset = 0.0
-    if grasp["axis"] is not None:
-        away = action["centre"] - grasp["centre"]
-        offset = float(np.linalg.norm(away - (away @ grasp["axis"]) * grasp["axis"]))
+    if min(len(low), len(high)) < PART_MIN_POINTS:
+        whole = _part(frame)             # a stray point cut off: one part, held and acting
+        action = grasp = whole
+        grasp_share = 0.0
+    else:
+        sides = [_part(low), _part(high)]
+        # The wider part acts (a blade is wide and thin; its handle may be thicker).
+        wider = 0 if sides[0]["extents"][1] > sides[1]["extents"][1] else 1
+        action, grasp = sides[wider], sides[1 - wider]
+        grasp_share = cut if wider == 1 else 1.0 - cut
+    alignment = abs(float(action["axis"] @ grasp["axis"]))
+    away = action["centre"] - grasp["centre"]
+    offset = float(np.linalg.norm(away - (away @ grasp["axis"]) * grasp["axis"]))
     a, g = action["extents"], grasp["extents"]
     return np.array([
         _ratio(a[0], long_extent), _ratio(a[1], long_extent), _ratio(a[2], a[1]),
