@@ -28,16 +28,33 @@ FORBIDDEN = {
 }
 
 
+HEAVY = ("tensorflow", "keras", "h5py", "matplotlib")
+
+
+def heavy_modules_after(code: str) -> list[str]:
+    """The modules of :data:`HEAVY` that a fresh interpreter has loaded after ``code``."""
+    script = f"{code}\nimport sys\nprint(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out.stdout.split()
+
+
 def test_import_is_light():
     """Importing the package and its readers must not pull in TensorFlow, Keras or h5py."""
-    code = ("import sys, toolsub, toolsub.datasets, toolsub.io, toolsub.actions, "
-            "toolsub.published, toolsub.fetch, toolsub.cli, toolsub.models, toolsub.features.esf, "
-            "toolsub.features.superquadrics, toolsub.models.superquadric; "
-            "print(sorted(m for m in ('tensorflow', 'keras', 'h5py', 'matplotlib') "
-            "if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout
-    assert out.strip() == "[]"
+    assert heavy_modules_after(
+        "import toolsub, toolsub.datasets, toolsub.io, toolsub.actions, toolsub.published, "
+        "toolsub.fetch, toolsub.cli, toolsub.models, toolsub.features.esf, "
+        "toolsub.features.superquadrics, toolsub.models.superquadric") == []
+
+
+def test_a_worker_of_another_backend_than_loky_imports_no_tensorflow_for_a_cell():
+    """A worker runs a cell that needs no network without importing TensorFlow (8 s of CPU)
+    unless its backend is loky (whose memory watch wants it first: tests/test_runner.py)."""
+    assert heavy_modules_after(
+        "from toolsub.experiments.runner import Cell, _call\n"
+        "index, out = _call(lambda c: c.params['x'] ** 2, Cell('toy', 'square', {'x': 3}), 7)\n"
+        "assert (index, out) == (7, 9)") == []
 
 
 def imported_modules(path: Path) -> set[str]:

@@ -8,6 +8,7 @@ import pytest
 from toolsub.errors import ToolsubError
 from toolsub.experiments.runner import (Cell, Sharing, read_model_index, run_grid, run_record,
                                         with_model, write_frame, write_model_index)
+from toolsub.experiments.runner import _execute as runner_execute
 from toolsub.experiments.settings import Settings
 
 CALLS = []
@@ -96,6 +97,28 @@ def test_a_cell_whose_outputs_vanished_runs_again(tmp_path):
 def test_joblib_workers_give_the_same_results_in_order(tmp_path):
     out = run_grid(cells(6), square, tmp_path, Settings(jobs=2))
     assert list(out["x"]) == list(range(6))
+
+
+def test_the_loky_backend_asks_its_workers_to_import_tensorflow_first(monkeypatch):
+    import joblib
+
+    seen = []
+
+    class Inline:
+        """joblib.Parallel run in this process, recording each task's flag."""
+
+        def __init__(self, **kwargs):
+            pass
+
+        def __call__(self, tasks):
+            for function, args, kwargs in tasks:
+                work, cell, index, modules, tensorflow_first = args
+                seen.append(tensorflow_first)
+                yield index, work(cell)
+
+    monkeypatch.setattr(joblib, "Parallel", Inline)
+    out = list(runner_execute(cells(2), [0, 1], square, Settings(jobs=2)))
+    assert [i for i, _ in out] == [0, 1] and seen == [True, True]
 
 
 @pytest.mark.slow
