@@ -205,9 +205,11 @@ def _parser() -> argparse.ArgumentParser:
                        help="with --method paper: average K seeded ESF draws per cloud, in "
                        "training and when the model scores (default: "
                        "toolsub.train.DEFAULT_ESF_DRAWS)")
+    from toolsub.train import DEFAULT_METHOD
+
     train.add_argument("--method", metavar="NAME",
                        help="the registered shape method to train: its scorer, features and "
-                       "views (default: boosted+geometry+cues, toolsub.train.DEFAULT_METHOD, "
+                       f"views (default: {DEFAULT_METHOD}, toolsub.train.DEFAULT_METHOD, "
                        "the method of the variant make models ships; paper: the paper's dual "
                        "network on ESF; "
                        "shipped: the method of the model set make models wrote; for example "

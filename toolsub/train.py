@@ -79,7 +79,7 @@ PAPER_METHOD = "paper"
 #: real-object study selected on training-side data and ``make models`` ships
 #: (``results/real_objects/variants.csv``; tests/test_train_estimate.py checks that the two
 #: agree, so a study that selects another variant fails the test until this follows it).
-DEFAULT_METHOD = "boosted+geometry+cues"
+DEFAULT_METHOD = "boosted+geometry+cues+parts"
 
 
 #: ``pool=DATA_SET_POOL`` (the default): the estimate's pool of other shapes is the data set's
