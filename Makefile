@@ -103,7 +103,7 @@ bench-toolmodel: data ## scoring speed of the released tool models (features giv
 bench-rank: data ## time the whole toolsub rank command (10 and 100 candidates, cold)
 	$(PY) benchmarks/rank_speed.py
 
-bench-descriptors: data ## time per cloud and invariance of the shape descriptor blocks (ESF, D2, FPFH, extents)
+bench-descriptors: data ## time per cloud and invariance of the shape descriptor blocks (ESF, D2, FPFH, extents, cues, parts)
 	$(PY) benchmarks/descriptors.py
 
 bench-chemometric: data ## the chemometric classifier's chain and C, chosen by grouped CV on training readings
