@@ -6,9 +6,8 @@ import pandas as pd
 import pytest
 
 from toolsub.errors import ToolsubError
-from toolsub.experiments.runner import (Cell, Sharing, read_model_index, run_grid, run_record,
-                                        with_model, write_frame, write_model_index)
-from toolsub.experiments.runner import _execute as runner_execute
+from toolsub.experiments.runner import (Cell, Sharing, _execute, read_model_index, run_grid,
+                                        run_record, with_model, write_frame, write_model_index)
 from toolsub.experiments.settings import Settings
 
 CALLS = []
@@ -93,7 +92,7 @@ def test_a_cell_whose_outputs_vanished_runs_again(tmp_path):
     assert CALLS == [2]
 
 
-@pytest.mark.slow  # two worker processes, each importing TensorFlow as every worker does: 9 s
+@pytest.mark.slow  # two loky worker processes, each importing TensorFlow first: 9 s
 def test_joblib_workers_give_the_same_results_in_order(tmp_path):
     out = run_grid(cells(6), square, tmp_path, Settings(jobs=2))
     assert list(out["x"]) == list(range(6))
@@ -117,7 +116,7 @@ def test_the_loky_backend_asks_its_workers_to_import_tensorflow_first(monkeypatc
                 yield index, work(cell)
 
     monkeypatch.setattr(joblib, "Parallel", Inline)
-    out = list(runner_execute(cells(2), [0, 1], square, Settings(jobs=2)))
+    out = list(_execute(cells(2), [0, 1], square, Settings(jobs=2)))
     assert [i for i, _ in out] == [0, 1] and seen == [True, True]
 
 
