@@ -1,21 +1,28 @@
 """Seconds per fit of the learned scorers: the training loop before and after it was made faster.
 
-    OMP_NUM_THREADS=1 TF_NUM_INTEROP_THREADS=1 TF_NUM_INTRAOP_THREADS=1 \\
-        python benchmarks/train_loop.py            # shape dual, shape simple, material dual
+    python benchmarks/train_loop.py            # shape dual, shape simple, material dual
     python benchmarks/train_loop.py --seeds 0 --actions cut --kinds shape-dual
     python benchmarks/train_loop.py --write                  # also rewrite docs/benchmarks.md
 
 Each fit trains a scorer as the experiments do (schedule "fast": early stopping on a validation
 split by object) on the authors' shape training table of an action, or, for the material
-network, on the material readings that are here (the experiment-2 pool, grouped by object),
-once with the earlier loop (``reference_train`` in tests/test_training_loop.py, Keras' Adam,
-validation and weight copies outside the compiled function) and once with
-``toolsub.models.training.train``, alternating which goes first. A fit is timed whole
-(``scorer.fit``: building the networks, tracing, training, validation), in this one process,
-after one untimed warm-up fit, with Keras' session cleared after each fit as the experiment
-workers do. "identical" means the same trained weights (bytes), train and validation losses,
-best epoch and state of the random generator afterwards. Run it with one thread per operation
-(the variables above), as the experiments run their cells.
+network, on the material readings that are here (the experiment-2 pool, grouped by object).
+The two loops take turns, each in a process of its own per network and action that goes
+through the seeds' fits as an experiment worker goes through its cells:
+
+- **old**: the earlier loop (``reference_train`` in tests/test_training_loop.py: Keras' Adam,
+  validation and weight copies outside the compiled functions), which traces its functions
+  anew for every fit, with Keras' session cleared after each fit as the workers then did;
+- **new**: ``toolsub.models.training.train``, whose compiled epoch is kept for the next fit
+  of the same layout (``EpochProgram``), with the workers' ``release_tensorflow`` after each
+  fit.
+
+A fit is timed whole (``scorer.fit``: building the networks, tracing where it traces,
+training, validation), after one untimed warm-up fit of another seed of the same network (a
+worker trains dozens of fits of each layout, so the times are those of its later fits). "identical" means the
+same trained weights (bytes), train and validation losses, best epoch and state of the random
+generator afterwards. Each process runs one thread per operation, as the experiments run their
+cells (the networks module sets it).
 """
 
 from __future__ import annotations
@@ -67,13 +74,12 @@ def scorer_for(kind: str, seed: int):
     return DualScorer(MATERIAL_DUAL, schedule="fast", random_state=seed)
 
 
-def timed_fit(loop, kind: str, seed: int, data) -> tuple[float, float, dict]:
+def timed_fit(loop, release, kind: str, seed: int, data) -> tuple[float, float, dict]:
     """Seconds (wall clock, and this process's CPU time) of one ``fit`` with the training loop
-    ``loop``, and what it trained."""
+    ``loop``, then ``release()``, and what it trained."""
     from test_training_loop import recording
 
     from toolsub.models import training
-    from toolsub.models.networks import keras
 
     log: dict = {}
     original = training.train
@@ -85,75 +91,112 @@ def timed_fit(loop, kind: str, seed: int, data) -> tuple[float, float, dict]:
         seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     finally:
         training.train = original
-        keras.backend.clear_session()
+        release()
     return seconds, cpu, log
 
 
-def identical(a: dict, b: dict) -> bool:
-    ha, hb = a["history"], b["history"]
-    return (ha.train_loss == hb.train_loss and ha.val_loss == hb.val_loss
-            and ha.best_epoch == hb.best_epoch and a["rng"] == b["rng"]
-            and len(a["weights"]) == len(b["weights"])
-            and all(x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
-                    for x, y in zip(a["weights"], b["weights"])))
+def fingerprint(log: dict) -> str:
+    """What a fit trained, as one digest: weights (bytes), losses, best epoch, generator."""
+    import hashlib
+    import json
+
+    h = hashlib.sha256()
+    history = log["history"]
+    h.update(json.dumps([history.train_loss, history.val_loss, history.best_epoch,
+                         log["rng"]], default=str).encode())
+    for w in log["weights"]:
+        h.update(f"{w.dtype}{w.shape}".encode())
+        h.update(w.tobytes())
+    return h.hexdigest()
+
+
+def run_loop(name: str, fits: list[tuple[str, str, int]]) -> list[dict]:
+    """Every fit of ``fits`` with the loop ``name`` in this process, timed."""
+    from test_training_loop import reference_with_data
+
+    from toolsub.experiments.common import release_tensorflow
+    from toolsub.models import training
+    from toolsub.models.networks import keras
+
+    if name == "old":
+        loop, release = reference_with_data, keras.backend.clear_session
+    else:
+        loop, release = training.train, release_tensorflow
+    data = {}
+    out = []
+    for i, (kind, action, seed) in enumerate(fits):
+        if (kind, action) not in data:
+            data[kind, action] = (material_data if kind.startswith("material")
+                                  else shape_data)(action)
+        if i == 0:
+            timed_fit(loop, release, kind, 99, data[kind, action])   # warm-up
+        seconds, cpu, log = timed_fit(loop, release, kind, seed, data[kind, action])
+        out.append({"kind": kind, "action": action, "seed": seed, "seconds": seconds,
+                    "cpu": cpu, "epochs": len(log["history"].train_loss),
+                    "fingerprint": fingerprint(log)})
+        print(f"{name}: {kind} {action} seed {seed}: {seconds:.2f} s (CPU {cpu:.2f} s), "
+              f"{out[-1]['epochs']} epochs", file=sys.stderr, flush=True)
+    return out
 
 
 def main() -> None:
+    import json
+    import subprocess
+    import tempfile
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS)
     parser.add_argument("--actions", nargs="+", default=["cut", "scoop"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--write", action="store_true",
                         help="rewrite the train-loop block of docs/benchmarks.md")
+    parser.add_argument("--loop", choices=("old", "new"), help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    fits = [(kind, action, seed) for kind in args.kinds for action in args.actions
+            for seed in args.seeds]
+    if args.loop:          # one process's part: run the fits, write what they gave
+        Path(args.out).write_text(json.dumps(run_loop(args.loop, fits)))
+        return
 
-    from test_training_loop import reference_train
+    # The machine's speed drifts by tens of per cent over minutes: the two loops take turns,
+    # a process each per network and action, the first of each pair alternating.
+    got = {"old": [], "new": []}
+    groups = [(kind, action) for kind in args.kinds for action in args.actions]
+    with tempfile.TemporaryDirectory() as folder:
+        for i, (kind, action) in enumerate(groups):
+            for name in ("old", "new") if i % 2 == 0 else ("new", "old"):
+                out = Path(folder) / f"{name}.json"
+                subprocess.run([sys.executable, __file__, "--loop", name, "--out", str(out),
+                                "--kinds", kind, "--actions", action,
+                                "--seeds", *map(str, args.seeds)], check=True)
+                got[name] += json.loads(out.read_text())
 
-    from toolsub.models import training
-
-    loops = {"old": reference_train, "new": training.train}
-    data = {(kind, action): (material_data if kind.startswith("material") else shape_data)(action)
-            for kind in args.kinds for action in args.actions}
-    timed_fit(training.train, args.kinds[0], 99, data[args.kinds[0], args.actions[0]])  # warm-up
-
-    rows = []
-    for kind in args.kinds:
-        for action in args.actions:
-            for i, seed in enumerate(args.seeds):
-                order = ("old", "new") if i % 2 == 0 else ("new", "old")
-                got = {name: timed_fit(loops[name], kind, seed, data[kind, action])
-                       for name in order}
-                same = identical(got["new"][2], got["old"][2])
-                epochs = len(got["new"][2]["history"].train_loss)
-                rows.append((kind, action, seed, got["old"], got["new"], epochs, same))
-                print(f"{kind} {action} seed {seed}: old {got['old'][0]:.2f} s "
-                      f"(CPU {got['old'][1]:.2f} s), new {got['new'][0]:.2f} s "
-                      f"(CPU {got['new'][1]:.2f} s), {epochs} epochs, identical: {same}",
-                      flush=True)
-
-    threads = os.environ.get("TF_NUM_INTRAOP_THREADS", "unset")
     report = Report("train-loop")
-    report.line(f"Seconds per `fit` (schedule \"fast\", early stopping), earlier training loop "
-                f"(old) against `toolsub.models.training.train` (new), one process, "
-                f"TF_NUM_INTRAOP_THREADS={threads}, {os.cpu_count()} cores; actions "
-                f"{', '.join(args.actions)}, seeds {', '.join(map(str, args.seeds))}; mean per "
-                f"fit, wall clock and (in brackets) the process's CPU time, which other jobs "
-                f"on the machine disturb less. Identical: the same weights (bytes), losses, "
-                f"best epoch and generator state, for every fit.")
+    report.line(f"Seconds per `fit` (schedule \"fast\", early stopping), the earlier training "
+                f"loop (old: traced anew every fit, Keras' session cleared after it) against "
+                f"`toolsub.models.training.train` (new: one compiled epoch per layout, kept "
+                f"between fits), the loops taking turns in processes of their own (one per "
+                f"network and action, after an untimed warm-up fit of that network, so that "
+                f"the times are those of a worker's later fits), one thread per operation, "
+                f"{os.cpu_count()} cores; actions {', '.join(args.actions)}, seeds {', '.join(map(str, args.seeds))}; mean per "
+                f"fit, wall clock and (in brackets) the process's CPU time. Identical: the "
+                f"same weights (bytes), losses, best epoch and generator state, fit by fit.")
     report.line()
     report.line("| network | fits | epochs (mean) | old s/fit | new s/fit | speed-up | "
                 "identical |")
     report.line("|---|---:|---:|---:|---:|---:|---|")
     for kind in args.kinds:
-        mine = [r for r in rows if r[0] == kind]
-        old = [statistics.mean(r[3][i] for r in mine) for i in (0, 1)]
-        new = [statistics.mean(r[4][i] for r in mine) for i in (0, 1)]
-        epochs = statistics.mean(r[5] for r in mine)
-        same = "yes" if all(r[6] for r in mine) else \
-            f"no ({sum(not r[6] for r in mine)} of {len(mine)} differ)"
-        report.line(f"| {kind} | {len(mine)} | {epochs:.0f} | {old[0]:.2f} ({old[1]:.2f}) | "
-                    f"{new[0]:.2f} ({new[1]:.2f}) | {old[0] / new[0]:.2f}x "
-                    f"({old[1] / new[1]:.2f}x) | {same} |")
+        old = [r for r in got["old"] if r["kind"] == kind]
+        new = [r for r in got["new"] if r["kind"] == kind]
+        same = [a["fingerprint"] == b["fingerprint"] for a, b in zip(old, new)]
+        wall = [statistics.mean(r["seconds"] for r in rows) for rows in (old, new)]
+        cpu = [statistics.mean(r["cpu"] for r in rows) for rows in (old, new)]
+        epochs = statistics.mean(r["epochs"] for r in new)
+        verdict = "yes" if all(same) else f"no ({same.count(False)} of {len(same)} differ)"
+        report.line(f"| {kind} | {len(new)} | {epochs:.0f} | {wall[0]:.2f} ({cpu[0]:.2f}) | "
+                    f"{wall[1]:.2f} ({cpu[1]:.2f}) | {wall[0] / wall[1]:.2f}x "
+                    f"({cpu[0] / cpu[1]:.2f}x) | {verdict} |")
     if args.write:
         report.write()
 

@@ -198,8 +198,8 @@ def test_the_cue_weights_name_each_actions_cue_and_mark_its_largest(tmp_path, rn
     assert table.splitlines()[0] == "| cue | scoop | rake |"
     assert f"| `{CUE_NAMES[0]}` | **+" in table and cue_weights_markdown(frame.iloc[:0]) == ""
     assert f"| `{PART_NAMES[-1]}` | **+" in table and "Weights of `linear+cues+parts`" in table
-    # A file written before the parts (no method column) reads as linear+cues'.
-    assert cue_weights_markdown(cues.drop(columns="method")) == cue_weights_markdown(cues)
+    assert "on the standardised cues of each" in table
+    assert "on the standardised cues and parts of each" in table
     with pytest.raises(ValueError, match="columns of linear\\+cues\\+parts"):
         cue_weights({"linear+cues+parts-clean-cut-seed0": tmp_path / "scoop.npz"}, ["cut"])
 

@@ -93,11 +93,30 @@ def reference_train(models, batch_loss, n_items, schedule, rng, val_loss=None, p
     return history
 
 
+def reference_with_data(models, losses, data, n_items, schedule, rng, *, key=None,
+                        progress=None, before_epoch=None) -> History:
+    """``reference_train`` called as the scorers call ``training.train``: the arrays of ``data``
+    become tensors of their own fit (variables where ``before_epoch`` redraws them), never a
+    compiled program shared with another fit."""
+    import tensorflow as tf
+
+    slots = {name: tf.Variable(value, trainable=False) if before_epoch else tf.constant(value)
+             for name, value in data.items()}
+    batch_loss, val_loss = losses(models, slots)
+
+    def redraw(epoch):
+        for name, value in (before_epoch(epoch) or {}).items():
+            slots[name].assign(value)
+
+    return reference_train(models, batch_loss, n_items, schedule, rng, val_loss, progress,
+                           redraw if before_epoch else None)
+
+
 def recording(loop, log: dict):
     """``loop`` that also records the trained models' weights and the generator's state after
     training (the callers draw from it afterwards)."""
-    def run(models, batch_loss, n_items, schedule, rng, *args, **kwargs):
-        history = loop(models, batch_loss, n_items, schedule, rng, *args, **kwargs)
+    def run(models, losses, data, n_items, schedule, rng, **kwargs):
+        history = loop(models, losses, data, n_items, schedule, rng, **kwargs)
         log["weights"] = [w for m in models for w in m.get_weights()]
         log["rng"] = rng.bit_generator.state
         log["history"] = history
@@ -169,7 +188,7 @@ def test_training_is_bit_identical_to_the_reference_loop(monkeypatch, toy, case)
     X, kinds, groups = toy
     fit_args = (X, (kinds <= 1).astype(int), {"groups": groups})
     new = fit_with(monkeypatch, training.train, CASES[case], fit_args)
-    old = fit_with(monkeypatch, reference_train, CASES[case], fit_args)
+    old = fit_with(monkeypatch, reference_with_data, CASES[case], fit_args)
     assert_identical(new, old)
     history, schedule = new["history"], SCHEDULES["paper" if "no-validation" in case else "fast"]
     if schedule.patience:
@@ -202,3 +221,34 @@ def test_adam_matches_keras_adam_bit_for_bit():
         keras_adam.apply(grads, theirs)
     for a, b in zip(ours, theirs):
         assert a.numpy().tobytes() == b.numpy().tobytes()
+
+
+def test_a_reused_program_trains_what_a_program_of_its_own_trains(toy):
+    """Fits of one layout share a compiled epoch; a fit gives the same bytes whether it
+    compiled its own or came after fits of other seeds and other numbers of rows."""
+    from toolsub.models import training
+
+    X, kinds, groups = toy
+    y = (kinds <= 1).astype(int)
+
+    def trained(scorer) -> dict:
+        arrays, meta = scorer._arrays()
+        history = {k: v for k, v in meta["history"].items() if k != "seconds"}
+        return {"arrays": {k: np.asarray(v).tobytes() for k, v in arrays.items()},
+                "history": history}
+
+    alone = {}
+    for case, make in CASES.items():
+        training.forget_programs()
+        alone[case] = trained(make().fit(X, y, groups=groups))
+    training.forget_programs()
+    # Other seeds and fewer rows first (70 of 80: still a batch's worth of pair rows, so the
+    # same layout), so that the cases below reuse programs that other fits left behind.
+    DualScorer(DUAL, schedule="fast", random_state=7).fit(X[10:], y[10:], groups=groups[10:])
+    SimpleScorer(SIMPLE, schedule="fast", random_state=9).fit(X[10:], y[10:],
+                                                              groups=groups[10:])
+    assert training.kept_programs() == 2
+    for case, make in CASES.items():
+        assert trained(make().fit(X, y, groups=groups)) == alone[case], case
+    # The dual and simple layouts were reused; the paper schedule (no validation) is a third.
+    assert training.kept_programs() == 3

@@ -19,9 +19,16 @@ def network_config(config, settings) -> tuple[object, str]:
 
 
 def release_tensorflow() -> None:
-    """Free the graphs and models of a finished fit (a worker runs many): without this a
-    worker's memory grows with every cell until joblib restarts it, and TensorFlow's import
-    (seconds) is paid again.
+    """Free what a finished fit left behind (a worker runs many cells) and keep what the next
+    fits reuse.
+
+    Fits of one network layout share one compiled training epoch per process
+    (:class:`toolsub.models.training.EpochProgram`), so a fit no longer leaves a graph behind
+    and Keras' session is not cleared: clearing it also drops TensorFlow's instantiated
+    functions, which each later fit would then pay again (0.4 s for a Simple NN, 1.7 s for the
+    shape dual network, measured here). What remains is the fit's own networks and arrays: a
+    garbage collection frees them. Measured over 60 pairs of a dual and a Simple NN fit in one
+    process, memory grew by 8 MiB.
 
     A full collection scans every object of the process, TensorFlow's and Keras' modules
     included: about a second a cell. After the first one, everything still alive (the
@@ -29,10 +36,7 @@ def release_tensorflow() -> None:
     collections scan only what the fits since made: milliseconds. Nothing a result depends on
     changes, only when memory is given back."""
     import gc
-    import sys
 
-    if "keras" in sys.modules:
-        sys.modules["keras"].backend.clear_session()
     gc.collect()
     if not gc.get_freeze_count():
         gc.freeze()

@@ -171,13 +171,32 @@ def step_seconds(step, quick: bool = False) -> float:
     """One thread's seconds per cloud of ``step`` over the experiment-1 test clouds (QUICK:
     the first :data:`QUICK_TIMED_CLOUDS`). A step is timed once per process and data set:
     methods that share a step (the study's stable ESF with and without views) share its
-    time, which the driver would otherwise measure again while the workers wait."""
-    key = (json.dumps(step.to_meta(), sort_keys=True), str(datasets.data_root().resolve()),
-           bool(quick))
+    time, which the driver would otherwise measure again while the workers wait.
+
+    A step of several blocks (a descriptor step) is timed block by block: a row checks its
+    cloud once, then computes its blocks one after the other, each from the checked cloud
+    alone, so the step's time is its blocks' times (each timed once per process as a step of
+    its own, its check included) less the checks counted more than once. The study's seven
+    descriptor steps share six blocks that way; timing each step whole took 43 s of the
+    driver's time, the workers idle."""
+    blocks = step.blocks() if hasattr(step, "blocks") else [step]
+    if len(blocks) > 1:
+        from toolsub.features.descriptors import check_cloud
+
+        checks = _timed(("check_cloud",), lambda clouds: [check_cloud(c) for c in clouds],
+                        quick)
+        return sum(step_seconds(block, quick) for block in blocks) - (len(blocks) - 1) * checks
+    return _timed(step.to_meta(), step, quick)
+
+
+def _timed(what, function, quick: bool) -> float:
+    """Seconds per cloud of ``function(clouds)`` over the test clouds, once per process,
+    data set and QUICK (``what``: its key)."""
+    key = (json.dumps(what, sort_keys=True), str(datasets.data_root().resolve()), bool(quick))
     if key not in _STEP_SECONDS:
         clouds = _test_clouds(QUICK_TIMED_CLOUDS if quick else None)
         start = time.perf_counter()
-        step(clouds)
+        function(clouds)
         _STEP_SECONDS[key] = (time.perf_counter() - start) / len(clouds)
     return _STEP_SECONDS[key]
 

@@ -38,7 +38,7 @@ points, NaN, a line) raises :class:`DescriptorCloudError` naming the problem.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -367,6 +367,11 @@ class DescriptorStep:
     def kind(self) -> str:
         """``"descriptors:" + "+".join(parts)``: what a scorer trained on this step takes."""
         return f"{FAMILY}:{'+'.join(self.parts)}"
+
+    def blocks(self) -> list[DescriptorStep]:
+        """A step of each block alone, in column order: their rows side by side are this
+        step's row (each block is computed from the cloud, independently of the others)."""
+        return [replace(self, parts=(part,)) for part in self.parts]
 
     def width(self) -> int:
         """Features per cloud: the sum of the parts' widths."""

@@ -134,6 +134,6 @@ def part_row(points, seed: int = 0, name: str | None = None) -> np.ndarray:
     return np.array([
         _ratio(a[0], long_extent), _ratio(a[1], long_extent), _ratio(a[2], a[1]),
         _ratio(g[0], long_extent), _ratio(g[1], long_extent), _ratio(g[2], g[1]),
-        min(_ratio(g[1], a[1]), 1.0), alignment, _ratio(offset, long_extent),
+        _ratio(g[1], a[1]), alignment, _ratio(offset, long_extent),
         float(grasp_share), _fill(action),
     ])

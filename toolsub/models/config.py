@@ -162,6 +162,15 @@ def config_to_dict(config) -> dict:
     return {"class": type(config).__name__, **fields}
 
 
+def config_key(config) -> str:
+    """A config as one string (JSON, keys sorted): equal configs, equal keys. Fits of equal
+    configs and input widths share a compiled training graph (:func:`toolsub.models.training.
+    train`'s ``key``)."""
+    import json
+
+    return json.dumps(config_to_dict(config), sort_keys=True)
+
+
 def config_from_dict(data: dict):
     data = dict(data)
     name = data.pop("class", None)

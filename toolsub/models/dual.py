@@ -21,7 +21,7 @@ import numpy as np
 
 from toolsub.errors import DataFormatError
 from toolsub.models.base import History, Scorer, network_meta
-from toolsub.models.config import SHAPE_DUAL, DualConfig
+from toolsub.models.config import SHAPE_DUAL, DualConfig, config_key
 from toolsub.models.dense import (DenseStack, check_chain, sigmoid, stack_arrays,
                                   stack_from_arrays)
 from toolsub.models.pairs import draw_pairs
@@ -62,47 +62,53 @@ class DualScorer(Scorer):
             return train_rows[drawn].astype(np.int32), drawn_targets
 
         first_pairs, first_targets = training_pairs()
-        # Variables, so that a redraw (config.redraw_pairs) changes what the compiled epoch
-        # reads without tracing it again.
-        pairs = tf.Variable(first_pairs, trainable=False)
-        targets = tf.Variable(first_targets, trainable=False)
+        data = {"features": features, "pairs": first_pairs, "targets": first_targets}
 
-        def redraw(epoch: int) -> None:
+        def redraw(epoch: int) -> dict | None:
             if epoch > 0:
                 new_pairs, new_targets = training_pairs()
-                pairs.assign(new_pairs)
-                targets.assign(new_targets)
+                return {"pairs": new_pairs, "targets": new_targets}
+            return None
 
+        validating = len(val_rows) and len(np.unique(y[val_rows])) == 2 and \
+            (y[val_rows] == 1).sum() >= 2
+        if validating:
+            val_pairs, val_targets = draw_pairs(y[val_rows], VALIDATION_PAIRS, rng,
+                                                config.pairing)
+            data.update(val_pairs=val_rows[val_pairs].astype(np.int32), val_targets=val_targets)
         base = networks.build_stack(X.shape[1], config.hidden, config.activation,
                                     config.dropout, seed, "base", config.l2_base)
         head = networks.build_head(config.hidden[-1], 1, "sigmoid", seed + 999, config.l2_head)
+        # The first layer's product is shared by a pair batch's rows when the training set has
+        # fewer examples than a batch has rows (two per pair): another graph, another key.
+        shared_product = len(X) < 2 * schedule.batch_size
         squared = config.distance == "squared"
 
-        embed_pairs = _pair_embedder(base, features, 2 * schedule.batch_size)
+        def losses(models, slots):
+            base, head = models
+            embed_pairs = _pair_embedder(base, slots["features"], shared_product)
 
-        def pair_loss(pair_rows, pair_targets, training_flag):
-            n = tf.shape(pair_rows)[0]
-            h = embed_pairs(tf.concat([pair_rows[:, 0], pair_rows[:, 1]], axis=0), training_flag)
-            diff = h[:n] - h[n:]
-            probability = head(tf.square(diff) if squared else tf.abs(diff),
-                               training=training_flag)[:, 0]
-            return training.binary_cross_entropy(pair_targets, probability)
+            def pair_loss(pair_rows, pair_targets, training_flag):
+                n = tf.shape(pair_rows)[0]
+                h = embed_pairs(tf.concat([pair_rows[:, 0], pair_rows[:, 1]], axis=0),
+                                training_flag)
+                diff = h[:n] - h[n:]
+                probability = head(tf.square(diff) if squared else tf.abs(diff),
+                                   training=training_flag)[:, 0]
+                return training.binary_cross_entropy(pair_targets, probability)
 
-        def batch_loss(indices, training_flag):
-            return pair_loss(tf.gather(pairs, indices), tf.gather(targets, indices),
-                             training_flag)
+            def batch_loss(indices, training_flag):
+                return pair_loss(tf.gather(slots["pairs"], indices),
+                                 tf.gather(slots["targets"], indices), training_flag)
 
-        val_loss = None
-        if len(val_rows) and len(np.unique(y[val_rows])) == 2 and (y[val_rows] == 1).sum() >= 2:
-            val_pairs, val_targets = draw_pairs(y[val_rows], VALIDATION_PAIRS, rng,
-                                                config.pairing)
-            val_pairs = tf.constant(val_rows[val_pairs].astype(np.int32))
-            val_targets = tf.constant(val_targets)
-            val_loss = tf.function(lambda: pair_loss(val_pairs, val_targets, False))
+            val_loss = tf.function(lambda: pair_loss(slots["val_pairs"], slots["val_targets"],
+                                                     False)) if validating else None
+            return batch_loss, val_loss
 
-        self.history_ = training.train([base, head], batch_loss, int(pairs.shape[0]), schedule,
-                                       rng, val_loss,
-                                       before_epoch=redraw if config.redraw_pairs else None)
+        self.history_ = training.train(
+            [base, head], losses, data, len(first_pairs), schedule, rng,
+            key=("dual", config_key(config), X.shape[1], shared_product),
+            before_epoch=redraw if config.redraw_pairs else None)
         self.base_ = networks.to_dense_stack(base, config.activation)
         kernel, bias = head.get_weights()
         self.head_kernel_, self.head_bias_ = kernel[:, 0], bias
@@ -277,19 +283,20 @@ def _check_widths(scorer: DualScorer) -> None:
                          f"{embeddings.shape}")
 
 
-def _pair_embedder(base, features, rows_per_batch: int):
+def _pair_embedder(base, features, shared_product: bool):
     """``embed(rows, training)``: the base network applied to ``features[rows]``.
 
-    When the training set has fewer examples than a batch has rows (two per pair), the first
-    layer's product ``features @ W1`` is computed once per step for every example and its rows
-    gathered, instead of once per row: the same numbers (the layer is linear before its bias
-    and activation, and dropout still draws a mask per row), for less work.
+    With ``shared_product`` (the training set has fewer examples than a batch has rows, two
+    per pair), the first layer's product ``features @ W1`` is computed once per step for every
+    example and its rows gathered, instead of once per row: the same numbers (the layer is
+    linear before its bias and activation, and dropout still draws a mask per row), for less
+    work.
     """
     import tensorflow as tf
 
     from toolsub.models.networks import dense_layers
 
-    if features.shape[0] >= rows_per_batch:
+    if not shared_product:
         return lambda rows, training: base(tf.gather(features, rows), training=training)
     first = dense_layers(base)[0]
     rest = base.layers[base.layers.index(first) + 1:]

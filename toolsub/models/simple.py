@@ -15,7 +15,8 @@ import numpy as np
 from toolsub.actions import ActionTable
 from toolsub.models.base import History, Scorer, network_meta
 from toolsub.models.classifier import MaterialClassifierMixin
-from toolsub.models.config import MATERIAL_MULTICLASS, SHAPE_SIMPLE, SimpleConfig
+from toolsub.models.config import (MATERIAL_MULTICLASS, SHAPE_SIMPLE, SimpleConfig,
+                                   config_key)
 from toolsub.models.dense import (check_chain, sigmoid, softmax, stack_arrays,
                                   stack_from_arrays)
 
@@ -41,28 +42,35 @@ class _FeedForward(Scorer):
         train_rows, val_rows, features = setup.train_rows, setup.val_rows, setup.features
         self.scaler_ = setup.scaler
         multiclass = config.classes > 1
-        labels = tf.constant(targets.astype(np.int32 if multiclass else np.float32))
+        data = {"features": features, "labels": targets.astype(np.int32 if multiclass
+                                                                 else np.float32),
+                "train_rows": train_rows.astype(np.int32)}
+        if len(val_rows):
+            data["val_rows"] = val_rows.astype(np.int32)
         body = networks.build_stack(X.shape[1], config.hidden, config.activation,
                                     config.dropout, seed, "body")
         out = networks.build_head(config.hidden[-1], config.classes,
                                   "softmax" if multiclass else "sigmoid", seed + 999,
                                   name="output")
 
-        def loss_of(rows, training_flag):
-            p = out(body(tf.gather(features, rows), training=training_flag),
-                    training=training_flag)
-            y = tf.gather(labels, rows)
-            return training.categorical_cross_entropy(y, p) if multiclass \
-                else training.binary_cross_entropy(y, p[:, 0])
+        def losses(models, slots):
+            body, out = models
 
-        train_t = tf.constant(train_rows.astype(np.int32))
-        val_loss = None
-        if len(val_rows):
-            val_t = tf.constant(val_rows.astype(np.int32))
-            val_loss = tf.function(lambda: loss_of(val_t, False))
+            def loss_of(rows, training_flag):
+                p = out(body(tf.gather(slots["features"], rows), training=training_flag),
+                        training=training_flag)
+                y = tf.gather(slots["labels"], rows)
+                return training.categorical_cross_entropy(y, p) if multiclass \
+                    else training.binary_cross_entropy(y, p[:, 0])
+
+            val_loss = tf.function(lambda: loss_of(slots["val_rows"], False)) \
+                if "val_rows" in slots else None
+            return (lambda idx, flag: loss_of(tf.gather(slots["train_rows"], idx), flag),
+                    val_loss)
+
         self.history_ = training.train(
-            [body, out], lambda idx, flag: loss_of(tf.gather(train_t, idx), flag),
-            len(train_rows), schedule, rng, val_loss)
+            [body, out], losses, data, len(train_rows), schedule, rng,
+            key=("feed-forward", config_key(config), X.shape[1]))
         self.body_ = networks.to_dense_stack(body, config.activation)
         self.out_kernel_, self.out_bias_ = (np.asarray(w) for w in out.get_weights())
 

@@ -17,8 +17,10 @@ dropout. The same seed gives the same weights.
 from __future__ import annotations
 
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,128 +92,271 @@ class _Adam:
                 var.assign(var.constraint(var))
         self.iterations.assign_add(1)
 
+    def reset(self, learning_rate: float) -> None:
+        """Back to the state of a new optimiser with ``learning_rate`` (a new fit)."""
+        self.learning_rate.assign(learning_rate)
+        self.iterations.assign(0)
+        for slot in (*self.momentums, *self.velocities):
+            slot.assign(tf.zeros(slot.shape, slot.dtype))
 
-def train(models: list[keras.Model], batch_loss: Callable, n_items: int, schedule: Schedule,
-          rng: np.random.Generator, val_loss: Callable | None = None,
-          progress: bool | None = None, before_epoch: Callable[[int], None] | None = None
-          ) -> History:
-    """Minimise ``batch_loss(indices, training=True)`` over the variables of ``models``.
 
-    ``batch_loss`` maps an int32 tensor of item indices (pairs or examples) to the mean loss of
-    that batch, built from TensorFlow ops; ``n_items`` is how many items there are. Each epoch
-    visits every item once in a fresh order. With ``val_loss`` (a no-argument callable returning
-    the validation loss, built from TensorFlow ops too: it runs inside the compiled epoch) and
+def train(models: list[keras.Model], losses: Callable, data: dict, n_items: int,
+          schedule: Schedule, rng: np.random.Generator, *, key: Hashable | None = None,
+          progress: bool | None = None,
+          before_epoch: Callable[[int], dict | None] | None = None) -> History:
+    """Minimise a batch loss over the variables of ``models``, Adam on mini-batches.
+
+    ``data`` names the arrays the losses read (features, labels, pairs, ...), and
+    ``losses(models, slots)`` builds the losses from TensorFlow ops, where ``slots`` holds each
+    array of ``data`` under its name as a variable: it returns ``(batch_loss, val_loss)``.
+    ``batch_loss(indices, training)`` maps an int32 tensor of item indices (pairs or examples)
+    to the mean loss of that batch; ``n_items`` is how many items there are. ``val_loss`` (a
+    no-argument callable returning the validation loss, or None) runs inside the compiled epoch.
+
+    Each epoch visits every item once in a fresh order. With ``val_loss`` and
     ``schedule.patience``, training stops early and keeps the best weights. A progress bar shows
     on a terminal (``progress=None``) or when asked. ``before_epoch(epoch)`` runs before each
-    epoch (a dual network redraws its pairs there).
+    epoch and may return new values for some of ``data``'s arrays (a dual network redraws its
+    pairs there).
+
+    ``key``: fits of the same key in one process (and thread) share one compiled epoch (see
+    :class:`EpochProgram`); the caller promises that its ``losses`` build the same graph for
+    equal keys: the same networks' layout, the same loss, the same arrays (their first
+    dimension may differ). Without a key every fit compiles its own.
     """
-    start = time.perf_counter()
-    variables = [v for m in models for v in m.trainable_variables]
-    optimizer = _Adam(variables, schedule.learning_rate)
+    data = {name: tf.convert_to_tensor(value) for name, value in data.items()}
     batch = min(schedule.batch_size, n_items)
-    validating = val_loss is not None and bool(schedule.patience)
-    # The best weights are kept in shadow variables, assigned inside the compiled epoch when the
-    # validation loss improves (was: a host copy, get_weights and deepcopy, each improvement).
-    # ``weights`` is what get_weights/set_weights cover: every weight, seed states excluded.
-    weights = [w for m in models for w in m.weights] if validating else []
-    shadows = [tf.Variable(tf.zeros(w.shape, w.dtype), trainable=False) for w in weights]
-
-    def regularisation():
-        # The layers' L2 penalties, computed from the current weights at each step.
-        terms = [tf.reduce_sum(term) for m in models for term in m.losses]
-        return tf.add_n(terms) if terms else tf.constant(0.0)
-
-    def step(indices):
-        with tf.GradientTape() as tape:
-            loss = batch_loss(indices, True)
-            objective = loss + regularisation()
-        grads = tape.gradient(objective, variables)
-        optimizer.apply(grads)
-        return loss * tf.cast(tf.shape(indices)[0], tf.float32)
-
-    def save_best():
-        for shadow, weight in zip(shadows, weights):
-            shadow.assign(weight)
-        return tf.constant(True)
-
-    # One compiled function per epoch: the full batches in a loop, a last, smaller batch (as
-    # Keras' fit would also make) as one more step, then the validation loss and, when it
-    # improves, the copy of the weights. One call and one transfer per epoch instead of up to
-    # three calls, eager ops, two transfers and a weight copy; one function to instantiate per
-    # fit instead of three. Every value keeps its dtype and its op: the sums are float32 as
-    # before, and the early-stopping test is ``current < best - MIN_DELTA`` in float64, as the
-    # Python comparison of the floats was (``best - MIN_DELTA`` comes in as ``threshold``).
-    # Measured and left as it was (benchmarks/train_loop.py; most of a fit is the steps' matrix
-    # products and dropout, which only a change of the numbers would shorten):
-    # - XLA (jit_compile=True) was slower: 24 s against 15 s for 200 epochs of the shape
-    #   network.
-    # - The last batch is traced as a step of its own static size, as before; one step traced
-    #   for any batch size (unknown batch dimension) gained nothing measurable, so the graph
-    #   keeps the earlier loop's static shapes.
-    # - Several epochs per call would save well under 1% (the host work per epoch is a
-    #   permutation and one call), and the generator's draws interleave with before_epoch.
-    # - The function is traced anew for every fit (0.4 to 0.8 s: the caller's layers, their
-    #   gradients and the updates, op by op, once per traced step): ``batch_loss`` and
-    #   ``val_loss`` close over the networks, variables and data tensors of their own fit, so a
-    #   function traced for one fit cannot serve another unless the callers pass those in.
-    n_full, remainder = divmod(n_items, batch)
-
-    @tf.function
-    def run_epoch(order, threshold, count):
-        batches = tf.reshape(order[:n_full * batch], (n_full, batch))
-        total = tf.constant(0.0)
-        for b in tf.range(n_full):
-            total += step(batches[b])
-        if remainder:
-            total += step(order[n_full * batch:])
-        # ``count`` (n_items) comes in as an argument: a constant divisor would be turned into a
-        # multiplication by its reciprocal by TensorFlow's graph optimiser, which rounds
-        # differently from the division the earlier loop made.
-        train_loss = total / count
-        if not validating:
-            return tf.cast(train_loss, tf.float64)[None]
-        current = val_loss()
-        if not isinstance(current, (tf.Tensor, tf.Variable)):
-            # A value computed outside TensorFlow would be frozen into the graph at tracing.
-            raise TypeError(f"val_loss must return a TensorFlow tensor, not "
-                            f"{type(current).__name__}")
-        improved = tf.cast(current, tf.float64) < threshold
-        improved = tf.cond(improved, save_best, lambda: tf.constant(False))
-        return tf.stack([tf.cast(train_loss, tf.float64), tf.cast(current, tf.float64),
-                         tf.cast(improved, tf.float64)])
-
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = progress_bar(schedule.epochs, show=show, unit="epoch", desc="training")
-    count = tf.constant(n_items, tf.float32)
-    history = History()
-    best = np.inf
-    saved = False
-    waited = 0
-    for epoch in range(schedule.epochs):
-        if before_epoch is not None:
-            before_epoch(epoch)
-        order = tf.constant(rng.permutation(n_items).astype(np.int32))
-        # One transfer per epoch; the float32 losses are exact in float64.
-        out = run_epoch(order, tf.constant(best - MIN_DELTA, tf.float64), count).numpy()
-        history.train_loss.append(float(out[0]))
-        if validating:
-            current = float(out[1])
-            history.val_loss.append(current)
-            if out[2]:       # current < best - MIN_DELTA; the weights were saved in the graph
-                best, waited, history.best_epoch, saved = current, 0, epoch, True
-            else:
-                waited += 1
-                if waited >= schedule.patience:
-                    break
-        else:
-            history.best_epoch = epoch
-        bar.update(1)
-    bar.close()
-    if saved:
-        for weight, shadow in zip(weights, shadows):
-            weight.assign(shadow)
-    history.seconds = time.perf_counter() - start
+    full_key = None if key is None else (key, batch, schedule.patience > 0, tuple(
+        (name, value.dtype.name, tuple(value.shape[1:])) for name, value in data.items()))
+    program = _PROGRAMS.get(full_key) if full_key is not None else None
+    if program is None:
+        program = EpochProgram(models, losses, data, batch, bool(schedule.patience))
+        if full_key is not None:
+            _PROGRAMS.put(full_key, program)
+    else:
+        program.load(models, data)
+    history = program.run(n_items, schedule, rng, progress, before_epoch)
+    program.store(models)
     return history
+
+
+class EpochProgram:
+    """One compiled TensorFlow function that runs a whole epoch of a fit, reusable by the next
+    fits of the same layout in this process.
+
+    Tracing the epoch (the layers, their gradients and the updates, op by op) and instantiating
+    its graph cost 1.0 to 1.5 s a fit here, as much as a Simple NN's whole training on the
+    study's views; a worker runs hundreds of fits of a few layouts. So the program keeps the
+    networks it was traced with, their optimiser state, shadows of the best weights and a
+    variable for each array the losses read (first dimension open, so that a fit with more or
+    fewer rows or pairs fits in). A later fit copies its freshly built networks' weights and
+    dropout seed states in (:meth:`load`), and the trained weights back out (:meth:`store`):
+    its networks start, draw and end as they would have in a program of their own, and the
+    same seed gives the same weights bit for bit, whichever fits ran before
+    (``tests/test_training_loop.py``).
+
+    Inside, one call runs an epoch's full batches in a loop, a last, smaller batch (as Keras'
+    ``fit`` would also make) as one more step, then the validation loss and, when it improves,
+    the copy of the weights: one call and one transfer per epoch. Every value keeps its dtype
+    and its op: the sums are float32 and the early-stopping test is
+    ``current < best - MIN_DELTA`` in float64 (``best - MIN_DELTA`` comes in as ``threshold``).
+    Measured and left as it was (benchmarks/train_loop.py; most of a fit is the steps' matrix
+    products and dropout, which only a change of the numbers would shorten):
+
+    - XLA (jit_compile=True) was slower: 24 s against 15 s for 200 epochs of the shape
+      network.
+    - Several epochs per call would save well under 1% (the host work per epoch is a
+      permutation and one call), and the generator's draws interleave with before_epoch.
+    """
+
+    def __init__(self, models: list, losses: Callable, data: dict, batch: int,
+                 validate: bool):
+        self.models = models
+        # The first dimension of every array is left open: fits differ in rows and pairs.
+        self.slots = {name: tf.Variable(value, trainable=False, name=f"slot_{name}",
+                                        shape=tf.TensorShape([None]).concatenate(
+                                            value.shape[1:]))
+                      for name, value in data.items()}
+        batch_loss, val_loss = losses(models, self.slots)
+        self.validating = val_loss is not None and validate
+        self.variables = [v for m in models for v in m.trainable_variables]
+        self.optimizer = _Adam(self.variables, 0.0)
+        # ``weights`` is what get_weights/set_weights cover: every weight, seed states excluded.
+        self.weights = [w for m in models for w in m.weights]
+        self.seed_states = _seed_states(models)
+        # The best weights are kept in shadow variables, assigned inside the compiled epoch
+        # when the validation loss improves (was: a host copy, get_weights and deepcopy).
+        self.shadows = [tf.Variable(tf.zeros(w.shape, w.dtype), trainable=False)
+                        for w in self.weights] if self.validating else []
+        self.run_epoch = self._compile(batch_loss, val_loss, batch)
+
+    def _compile(self, batch_loss, val_loss, batch: int):
+        variables, optimizer, models = self.variables, self.optimizer, self.models
+        weights, shadows, validating = self.weights, self.shadows, self.validating
+
+        def regularisation():
+            # The layers' L2 penalties, computed from the current weights at each step.
+            terms = [tf.reduce_sum(term) for m in models for term in m.losses]
+            return tf.add_n(terms) if terms else tf.constant(0.0)
+
+        def step(indices):
+            with tf.GradientTape() as tape:
+                loss = batch_loss(indices, True)
+                objective = loss + regularisation()
+            grads = tape.gradient(objective, variables)
+            optimizer.apply(grads)
+            return loss * tf.cast(tf.shape(indices)[0], tf.float32)
+
+        def save_best():
+            for shadow, weight in zip(shadows, weights):
+                shadow.assign(weight)
+            return tf.constant(True)
+
+        # The order's length is open (a Simple NN's items are its training rows, which differ
+        # from fit to fit); the full batches keep their static size, the last batch is one
+        # step traced for any size.
+        @tf.function(input_signature=[tf.TensorSpec([None], tf.int32),
+                                      tf.TensorSpec([], tf.float64),
+                                      tf.TensorSpec([], tf.float32)])
+        def run_epoch(order, threshold, count):
+            n_full = tf.shape(order)[0] // batch
+            batches = tf.reshape(order[:n_full * batch], (n_full, batch))
+            total = tf.constant(0.0)
+            for b in tf.range(n_full):
+                total += step(batches[b])
+            rest = order[n_full * batch:]
+            total += tf.cond(tf.shape(rest)[0] > 0, lambda: step(rest),
+                             lambda: tf.constant(0.0))
+            # ``count`` (n_items) comes in as an argument: a constant divisor would be turned
+            # into a multiplication by its reciprocal by TensorFlow's graph optimiser, which
+            # rounds differently from the division the earlier loop made.
+            train_loss = total / count
+            if not validating:
+                return tf.cast(train_loss, tf.float64)[None]
+            current = val_loss()
+            if not isinstance(current, (tf.Tensor, tf.Variable)):
+                # A value computed outside TensorFlow would be frozen into the graph at tracing.
+                raise TypeError(f"val_loss must return a TensorFlow tensor, not "
+                                f"{type(current).__name__}")
+            improved = tf.cast(current, tf.float64) < threshold
+            improved = tf.cond(improved, save_best, lambda: tf.constant(False))
+            return tf.stack([tf.cast(train_loss, tf.float64), tf.cast(current, tf.float64),
+                             tf.cast(improved, tf.float64)])
+
+        return run_epoch
+
+    def load(self, models: list, data: dict) -> None:
+        """Start a fit of ``models`` (built as for a program of their own) on ``data``."""
+        theirs = [w for m in models for w in m.weights]
+        if len(theirs) != len(self.weights) or any(
+                a.shape != b.shape for a, b in zip(theirs, self.weights)):
+            raise ValueError("the networks do not match the compiled program's")
+        for mine, weight in zip(self.weights, theirs):
+            mine.assign(weight.value)
+        for mine, state in zip(self.seed_states, _seed_states(models), strict=True):
+            mine.assign(state.value)
+        for name, value in data.items():
+            self.slots[name].assign(value)
+
+    def store(self, models: list) -> None:
+        """The trained weights into ``models`` (nothing to do for the program's own)."""
+        if models is self.models:
+            return
+        for weight, mine in zip((w for m in models for w in m.weights), self.weights):
+            weight.assign(mine.value)
+
+    def run(self, n_items: int, schedule: Schedule, rng: np.random.Generator,
+            progress: bool | None, before_epoch) -> History:
+        start = time.perf_counter()
+        self.optimizer.reset(schedule.learning_rate)
+        show = sys.stderr.isatty() if progress is None else progress
+        bar = progress_bar(schedule.epochs, show=show, unit="epoch", desc="training")
+        count = tf.constant(n_items, tf.float32)
+        history = History()
+        best = np.inf
+        saved = False
+        waited = 0
+        for epoch in range(schedule.epochs):
+            if before_epoch is not None:
+                for name, value in (before_epoch(epoch) or {}).items():
+                    self.slots[name].assign(value)
+            order = tf.constant(rng.permutation(n_items).astype(np.int32))
+            # One transfer per epoch; the float32 losses are exact in float64.
+            out = self.run_epoch(order, tf.constant(best - MIN_DELTA, tf.float64),
+                                 count).numpy()
+            history.train_loss.append(float(out[0]))
+            if self.validating:
+                current = float(out[1])
+                history.val_loss.append(current)
+                if out[2]:   # current < best - MIN_DELTA; the weights were saved in the graph
+                    best, waited, history.best_epoch, saved = current, 0, epoch, True
+                else:
+                    waited += 1
+                    if waited >= schedule.patience:
+                        break
+            else:
+                history.best_epoch = epoch
+            bar.update(1)
+        bar.close()
+        if saved:
+            for weight, shadow in zip(self.weights, self.shadows):
+                weight.assign(shadow)
+        history.seconds = time.perf_counter() - start
+        return history
+
+
+def _seed_states(models: list) -> list:
+    """The state variables of the dropout layers' seed generators, in layer order."""
+    return [layer.seed_generator.state for m in models for layer in m.layers
+            if isinstance(getattr(layer, "seed_generator", None), keras.random.SeedGenerator)]
+
+
+class _ProgramCache:
+    """The compiled epochs of this thread, most recently used last (a worker process trains a
+    few layouts: the shape and material networks, a Simple NN per feature width)."""
+
+    def __init__(self, size: int):
+        self.size = size
+        self.local = threading.local()
+
+    def _programs(self) -> OrderedDict:
+        if not hasattr(self.local, "programs"):
+            self.local.programs = OrderedDict()
+        return self.local.programs
+
+    def get(self, key) -> EpochProgram | None:
+        programs = self._programs()
+        if key in programs:
+            programs.move_to_end(key)
+        return programs.get(key)
+
+    def put(self, key, program: EpochProgram) -> None:
+        programs = self._programs()
+        programs[key] = program
+        while len(programs) > self.size:
+            programs.popitem(last=False)
+
+    def clear(self) -> None:
+        self._programs().clear()
+
+    def __len__(self) -> int:
+        return len(self._programs())
+
+
+#: Compiled epochs kept per thread.
+PROGRAMS_KEPT = 8
+_PROGRAMS = _ProgramCache(PROGRAMS_KEPT)
+
+
+def forget_programs() -> None:
+    """Drop this thread's compiled epochs (the next fit of every layout compiles anew)."""
+    _PROGRAMS.clear()
+
+
+def kept_programs() -> int:
+    """How many compiled epochs this thread keeps (one per layout trained, at most
+    :data:`PROGRAMS_KEPT`)."""
+    return len(_PROGRAMS)
 
 
 @dataclass(frozen=True)

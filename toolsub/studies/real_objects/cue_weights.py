@@ -21,8 +21,9 @@ from toolsub.features.cues import CUE_NAMES
 from toolsub.features.parts import PART_NAMES
 
 #: The methods whose weights are read (in the order of the tables), each with its columns'
-#: names, and their protocol.
-WEIGHTED = {"linear+cues": CUE_NAMES, "linear+cues+parts": CUE_NAMES + PART_NAMES}
+#: names and what they are (for the table's caption), and their protocol.
+WEIGHTED = {"linear+cues": (CUE_NAMES, "the standardised cues"),
+            "linear+cues+parts": (CUE_NAMES + PART_NAMES, "the standardised cues and parts")}
 PROTOCOL = "clean"
 COLUMNS = ["method", "action", "cue", "weight"]
 
@@ -33,7 +34,7 @@ def cue_weights(model_index: dict[str, Path], actions) -> pd.DataFrame:
     from toolsub.models import load_scorer
 
     rows = []
-    for method, names in WEIGHTED.items():
+    for method, (names, _) in WEIGHTED.items():
         for action in actions:
             path = model_index.get(f"{method}-{PROTOCOL}-{action}-seed0")
             if path is None:
@@ -49,14 +50,11 @@ def cue_weights(model_index: dict[str, Path], actions) -> pd.DataFrame:
 
 def cue_weights_markdown(frame: pd.DataFrame) -> str:
     """One table per method: cues (rows) by actions (columns); each action's largest weight
-    in bold. A frame without a ``method`` column (written before the parts) is
-    ``linear+cues``'."""
+    in bold."""
     if frame.empty:
         return ""
-    if "method" not in frame:
-        frame = frame.assign(method="linear+cues")
     out = []
-    for method, names in WEIGHTED.items():
+    for method, (names, what) in WEIGHTED.items():
         part = frame[frame["method"] == method]
         if part.empty:
             continue
@@ -68,8 +66,6 @@ def cue_weights_markdown(frame: pd.DataFrame) -> str:
             cells = [(f"**{row[a]:+.2f}**" if best[a] == cue else f"{row[a]:+.2f}")
                      for a in actions]
             lines.append(f"| `{cue}` | " + " | ".join(cells) + " |")
-        what = "the standardised cues" if method == "linear+cues" else \
-            "the standardised cues and parts"
         lines += ["", f"Weights of `{method}` (logistic regression on {what} of each training "
                   "object and its views from above, the objects of a label weighing alike and "
                   "the two labels the same): the change of the log-odds of suitability per "
