@@ -77,6 +77,27 @@ def test_a_bank_keeps_the_columns_of_the_asked_blocks_in_order():
     assert both.features.shape[1] == widths["esf"] + widths["extent"]
 
 
+def test_a_bank_is_read_once_while_its_files_stay_as_they_are(tmp_path):
+    import os
+
+    bank = _bank()
+    files = []
+    for i, rows in enumerate((slice(0, 3), slice(3, 6))):
+        files.append(tmp_path / f"part{i}.npz")
+        np.savez(files[-1], names=bank.names[rows], views=bank.views[rows],
+                 features=bank.features[rows])
+    first = FeatureBank.read(files)
+    assert FeatureBank.read(files) is first
+    assert np.array_equal(first.features, bank.features) and list(first.names) == list("aaabbb")
+    with pytest.raises(ValueError, match="read-only"):
+        first.features[0, 0] = 1.0         # shared by every cell of the process
+    # A file written again (another size or time) is read again.
+    np.savez(files[1], names=bank.names[3:5], views=bank.views[3:5], features=bank.features[3:5])
+    os.utime(files[1], ns=(1, 1))
+    again = FeatureBank.read(files)
+    assert again is not first and len(again.names) == 5
+
+
 def test_bank_features_are_checked_named_and_saved_whole():
     assert BankFeatures("sphere").name == "stable-esf"
     assert BankFeatures("sphere", with_views=True).name == "stable-esf+views"

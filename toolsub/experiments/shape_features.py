@@ -150,17 +150,21 @@ class ShapeFeatures:
         return step_seconds(step, plan.quick) if step is not None else float("nan")
 
 
-def _test_clouds(count: int | None = None) -> list[np.ndarray]:
-    """The experiment-1 test clouds (the first ``count`` of them)."""
+def _test_clouds(count: int | None = None, stride: int = 1) -> list[np.ndarray]:
+    """The experiment-1 test clouds (every ``stride``-th of the first ``count``)."""
     from toolsub.io.ply import read_points
 
     names = datasets.shape_test_objects().objects
-    return [read_points(datasets.cloud_path(n)) for n in names[:count]]
+    return [read_points(datasets.cloud_path(n)) for n in names[:count:stride]]
 
 
 #: QUICK=1 times a feature step, and the superquadric fits, on this many test clouds: the
 #: code path, not the number (its timings mean nothing there).
 QUICK_TIMED_CLOUDS = 1
+#: A feature step is timed on every third test cloud (10 of the 30, of every action and size
+#: in the table's order): the driver times it while the workers wait, and the study's steps
+#: took 34 s that way on all 30 clouds.
+TIMED_CLOUD_STRIDE = 3
 
 
 #: Seconds per cloud of each step already timed in this process, by step, data and QUICK.
@@ -168,8 +172,8 @@ _STEP_SECONDS: dict[tuple[str, str, bool], float] = {}
 
 
 def step_seconds(step, quick: bool = False) -> float:
-    """One thread's seconds per cloud of ``step`` over the experiment-1 test clouds (QUICK:
-    the first :data:`QUICK_TIMED_CLOUDS`). A step is timed once per process and data set:
+    """One thread's seconds per cloud of ``step`` over every :data:`TIMED_CLOUD_STRIDE`-th
+    experiment-1 test cloud (QUICK: the first :data:`QUICK_TIMED_CLOUDS`). A step is timed once per process and data set:
     methods that share a step (the study's stable ESF with and without views) share its
     time, which the driver would otherwise measure again while the workers wait.
 
@@ -190,11 +194,12 @@ def step_seconds(step, quick: bool = False) -> float:
 
 
 def _timed(what, function, quick: bool) -> float:
-    """Seconds per cloud of ``function(clouds)`` over the test clouds, once per process,
+    """Seconds per cloud of ``function(clouds)`` over the timed test clouds, once per process,
     data set and QUICK (``what``: its key)."""
     key = (json.dumps(what, sort_keys=True), str(datasets.data_root().resolve()), bool(quick))
     if key not in _STEP_SECONDS:
-        clouds = _test_clouds(QUICK_TIMED_CLOUDS if quick else None)
+        clouds = _test_clouds(QUICK_TIMED_CLOUDS, 1) if quick else \
+            _test_clouds(stride=TIMED_CLOUD_STRIDE)
         start = time.perf_counter()
         function(clouds)
         _STEP_SECONDS[key] = (time.perf_counter() - start) / len(clouds)

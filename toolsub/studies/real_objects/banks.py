@@ -158,6 +158,18 @@ def work_features(cell: Cell) -> pd.DataFrame:
     return pd.DataFrame({"name": names, "view": views, "points": counts})
 
 
+def _stamp(path) -> tuple[int, int]:
+    """``(size, modification time in ns)`` of a file: a changed file is read again."""
+    stat = Path(path).stat()
+    return stat.st_size, stat.st_mtime_ns
+
+
+#: The banks read in this process (FeatureBank.read), by their files and the files' stamps;
+#: a cell reads one or both banks (a study's two, and a QUICK run's two beside them).
+_BANKS_READ: dict[tuple, FeatureBank] = {}
+BANKS_KEPT = 4
+
+
 @dataclass(frozen=True)
 class FeatureBank:
     """The feature rows of clouds and their views, read from the feature cells' files."""
@@ -179,12 +191,23 @@ class FeatureBank:
 
     @classmethod
     def read(cls, files) -> FeatureBank:
-        parts = []
-        for f in files:
-            with np.load(f, allow_pickle=False) as z:
-                parts.append((z["names"], z["views"], z["features"]))
-        return cls(np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
-                   np.vstack([p[2] for p in parts]))
+        """The bank of the feature cells' ``files``, read once per process while the files
+        stay as they are (every cell of a study's grid reads its banks: 32 files each, a
+        tenth of a second a cell for the cheaper methods' fits). Its arrays are read-only."""
+        key = tuple((str(f), *_stamp(f)) for f in files)
+        if key not in _BANKS_READ:
+            parts = []
+            for f in files:
+                with np.load(f, allow_pickle=False) as z:
+                    parts.append((z["names"], z["views"], z["features"]))
+            arrays = (np.concatenate([p[0] for p in parts]),
+                      np.concatenate([p[1] for p in parts]), np.vstack([p[2] for p in parts]))
+            for array in arrays:
+                array.setflags(write=False)
+            while len(_BANKS_READ) >= BANKS_KEPT:     # the oldest first
+                _BANKS_READ.pop(next(iter(_BANKS_READ)))
+            _BANKS_READ[key] = cls(*arrays)
+        return _BANKS_READ[key]
 
     def rows(self, objects, with_views: bool) -> tuple[np.ndarray, np.ndarray]:
         """``(features, index into objects)``: each object's complete row, and with
