@@ -19,9 +19,9 @@ through the seeds' fits as an experiment worker goes through its cells:
 
 A fit is timed whole (``scorer.fit``: building the networks, tracing where it traces,
 training, validation), after one untimed warm-up fit of another seed of the same network (a
-worker trains dozens of fits of each layout, so the times are those of its later fits). "identical" means the
-same trained weights (bytes), train and validation losses, best epoch and state of the random
-generator afterwards. Each process runs one thread per operation, as the experiments run their
+worker trains dozens of fits of each layout, so the times are those of its later fits).
+"identical" means the same trained weights (bytes), train and validation losses, best epoch
+and state of the random generator afterwards. Each process runs one thread per operation, as the experiments run their
 cells (the networks module sets it).
 """
 
@@ -179,7 +179,8 @@ def main() -> None:
                 f"between fits), the loops taking turns in processes of their own (one per "
                 f"network and action, after an untimed warm-up fit of that network, so that "
                 f"the times are those of a worker's later fits), one thread per operation, "
-                f"{os.cpu_count()} cores; actions {', '.join(args.actions)}, seeds {', '.join(map(str, args.seeds))}; mean per "
+                f"{os.cpu_count()} cores; actions {', '.join(args.actions)}, seeds "
+                f"{', '.join(map(str, args.seeds))}; mean per "
                 f"fit, wall clock and (in brackets) the process's CPU time. Identical: the "
                 f"same weights (bytes), losses, best epoch and generator state, fit by fit.")
     report.line()

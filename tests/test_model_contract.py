@@ -161,8 +161,8 @@ def test_first_layer_shortcut_equals_the_plain_path():
     features = tf.constant(rng.normal(size=(250, 12)).astype(np.float32))
     rows = tf.constant(rng.integers(0, 250, 200).astype(np.int32))
     base = networks.build_stack(12, (16, 8), "tanh", 0.0, 1, "base")
-    shortcut = _pair_embedder(base, features, rows_per_batch=10 ** 6)  # forces the shortcut
-    plain = _pair_embedder(base, features, rows_per_batch=2 * 100)     # 250 >= 200: plain
+    shortcut = _pair_embedder(base, features, shared_product=True)
+    plain = _pair_embedder(base, features, shared_product=False)   # what 250 rows >= 200 use
 
     def loss_and_grads(embed):
         with tf.GradientTape() as tape:

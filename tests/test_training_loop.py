@@ -151,7 +151,9 @@ def assert_identical(new: dict, old: dict) -> None:
 STOPPING = Schedule(epochs=60, batch_size=32, learning_rate=3e-2, validation_fraction=0.25,
                     patience=4)
 PLAIN = Schedule(epochs=4, batch_size=32, learning_rate=1e-2)
-SCHEDULES = {"fast": STOPPING, "paper": PLAIN}
+#: PLAIN's layout (no validation, batches of 32) at another learning rate: one program for both.
+FASTER = replace(PLAIN, learning_rate=1e-1)
+SCHEDULES = {"fast": STOPPING, "paper": PLAIN, "faster": FASTER}
 DUAL = replace(SHAPE_DUAL, hidden=(16, 8), pairs_per_epoch=200, schedules=SCHEDULES,
                dropout=0.2, l2_base=1e-3)
 SIMPLE = replace(SHAPE_SIMPLE, hidden=(16, 8), schedules=SCHEDULES, dropout=0.2)
@@ -187,6 +189,7 @@ def test_training_is_bit_identical_to_the_reference_loop(monkeypatch, toy, case)
 
     X, kinds, groups = toy
     fit_args = (X, (kinds <= 1).astype(int), {"groups": groups})
+    training.forget_programs()     # a program of its own (reuse: the test below)
     new = fit_with(monkeypatch, training.train, CASES[case], fit_args)
     old = fit_with(monkeypatch, reference_with_data, CASES[case], fit_args)
     assert_identical(new, old)
@@ -252,3 +255,12 @@ def test_a_reused_program_trains_what_a_program_of_its_own_trains(toy):
         assert trained(make().fit(X, y, groups=groups)) == alone[case], case
     # The dual and simple layouts were reused; the paper schedule (no validation) is a third.
     assert training.kept_programs() == 3
+    # The same layout at another learning rate reuses that third program, and its optimiser
+    # starts afresh at the new rate.
+    faster = DualScorer(replace(DUAL, redraw_pairs=True), schedule="faster", random_state=2)
+    reused = trained(faster.fit(X, y, groups=groups))
+    assert training.kept_programs() == 3
+    training.forget_programs()
+    faster = DualScorer(replace(DUAL, redraw_pairs=True), schedule="faster", random_state=2)
+    assert trained(faster.fit(X, y, groups=groups)) == reused
+    assert reused != alone["dual-redraw-no-validation"]

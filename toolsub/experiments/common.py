@@ -25,10 +25,10 @@ def release_tensorflow() -> None:
     Fits of one network layout share one compiled training epoch per process
     (:class:`toolsub.models.training.EpochProgram`), so a fit no longer leaves a graph behind
     and Keras' session is not cleared: clearing it also drops TensorFlow's instantiated
-    functions, which each later fit would then pay again (0.4 s for a Simple NN, 1.7 s for the
-    shape dual network, measured here). What remains is the fit's own networks and arrays: a
-    garbage collection frees them. Measured over 60 pairs of a dual and a Simple NN fit in one
-    process, memory grew by 8 MiB.
+    functions, which each later fit would then instantiate again (``make bench-train-loop``
+    measures the loop with and without). What remains is the fit's own networks and arrays: a
+    garbage collection frees them. Measured once here over 60 pairs of short dual and Simple
+    NN fits in one process, memory grew by 8 MiB (3 MiB when the session was cleared).
 
     A full collection scans every object of the process, TensorFlow's and Keras' modules
     included: about a second a cell. After the first one, everything still alive (the

@@ -162,8 +162,8 @@ def _test_clouds(count: int | None = None, stride: int = 1) -> list[np.ndarray]:
 #: code path, not the number (its timings mean nothing there).
 QUICK_TIMED_CLOUDS = 1
 #: A feature step is timed on every third test cloud (10 of the 30, of every action and size
-#: in the table's order): the driver times it while the workers wait, and the study's steps
-#: took 34 s that way on all 30 clouds.
+#: in the table's order): the driver times it while the workers wait (the study's steps took
+#: 34 s on all 30 clouds, 12 s on every third).
 TIMED_CLOUD_STRIDE = 3
 
 
@@ -173,16 +173,18 @@ _STEP_SECONDS: dict[tuple[str, str, bool], float] = {}
 
 def step_seconds(step, quick: bool = False) -> float:
     """One thread's seconds per cloud of ``step`` over every :data:`TIMED_CLOUD_STRIDE`-th
-    experiment-1 test cloud (QUICK: the first :data:`QUICK_TIMED_CLOUDS`). A step is timed once per process and data set:
-    methods that share a step (the study's stable ESF with and without views) share its
-    time, which the driver would otherwise measure again while the workers wait.
+    experiment-1 test cloud (QUICK: the first :data:`QUICK_TIMED_CLOUDS`). A step is timed
+    once per process and data set: methods that share a step (the study's stable ESF with and
+    without views) share its time, which the driver would otherwise measure again while the
+    workers wait.
 
     A step of several blocks (a descriptor step) is timed block by block: a row checks its
     cloud once, then computes its blocks one after the other, each from the checked cloud
     alone, so the step's time is its blocks' times (each timed once per process as a step of
     its own, its check included) less the checks counted more than once. The study's seven
-    descriptor steps share six blocks that way; timing each step whole took 43 s of the
-    driver's time, the workers idle."""
+    descriptor steps share six blocks that way. The driver's time on them, the workers idle
+    (cold runs of ``make real-objects``): 50 s timing each step whole on all 30 clouds, 34 s
+    block by block, 12 s block by block on every third cloud."""
     blocks = step.blocks() if hasattr(step, "blocks") else [step]
     if len(blocks) > 1:
         from toolsub.features.descriptors import check_cloud

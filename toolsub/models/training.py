@@ -3,7 +3,8 @@
 ``model.fit`` spends most of its time per step outside the maths (callbacks, data adapters,
 Python dispatch); with 40 small batches per epoch and 4000 epochs that dominates. Here one
 compiled TensorFlow function runs a whole epoch: its steps, the validation loss and the copy of
-the best weights; batches are index arrays into data that stays in memory as tensors, and a
+the best weights, and fits of one network layout share it (:class:`EpochProgram`); batches are
+index arrays into data that stays in memory as the program's variables, and a
 pair's two examples go through the shared base in one matrix product. The maths is the same as
 Keras' ``fit`` with Adam and binary (or categorical) cross-entropy plus the layers' L2
 penalties: the same per-example dropout, the same updates, bit for bit
@@ -41,8 +42,8 @@ class _Adam:
     """Keras 3's Adam (its defaults, no clipping, decay or EMA) as plain TensorFlow ops.
 
     Why not ``keras.optimizers.Adam``: its ``apply`` goes through tf.distribute wrappers and
-    per-variable Python bookkeeping, which every fit pays when it traces its epoch function (the
-    networks are new each fit), and it recomputes the bias corrections for every variable at
+    per-variable Python bookkeeping, which is paid whenever an epoch function is traced, and it
+    recomputes the bias corrections for every variable at
     every step. Measured on a compiled loop of 40 updates of the shape network's variables, one
     thread: tracing 0.38 s against 0.25 s here, first call 0.19 s against 0.13 s, and 14.6 ms
     against 12.0 ms per call after that. The update below is Keras' ``Adam.update_step`` op for
@@ -144,16 +145,17 @@ class EpochProgram:
     """One compiled TensorFlow function that runs a whole epoch of a fit, reusable by the next
     fits of the same layout in this process.
 
-    Tracing the epoch (the layers, their gradients and the updates, op by op) and instantiating
-    its graph cost 1.0 to 1.5 s a fit here, as much as a Simple NN's whole training on the
-    study's views; a worker runs hundreds of fits of a few layouts. So the program keeps the
+    Tracing the epoch (the layers, their gradients and the updates, op by op) cost 1.0 to
+    1.5 s a fit here (cProfile of the shape networks' fits), before its graph is instantiated:
+    as much as a Simple NN's whole training on the study's views, and a worker runs hundreds
+    of fits of a few layouts. So the program keeps the
     networks it was traced with, their optimiser state, shadows of the best weights and a
     variable for each array the losses read (first dimension open, so that a fit with more or
     fewer rows or pairs fits in). A later fit copies its freshly built networks' weights and
     dropout seed states in (:meth:`load`), and the trained weights back out (:meth:`store`):
-    its networks start, draw and end as they would have in a program of their own, and the
-    same seed gives the same weights bit for bit, whichever fits ran before
-    (``tests/test_training_loop.py``).
+    its networks start and draw as they would have in a program of their own (their seed
+    states are not copied back: nothing reads them after a fit), and the same seed gives the
+    same weights bit for bit, whichever fits ran before (``tests/test_training_loop.py``).
 
     Inside, one call runs an epoch's full batches in a loop, a last, smaller batch (as Keras'
     ``fit`` would also make) as one more step, then the validation loss and, when it improves,
