@@ -4,8 +4,8 @@
 Python dispatch); with 40 small batches per epoch and 4000 epochs that dominates. Here one
 compiled TensorFlow function runs a whole epoch: its steps, the validation loss and the copy of
 the best weights, and fits of one network layout share it (:class:`EpochProgram`); batches are
-index arrays into data that stays in memory as the program's variables, and a
-pair's two examples go through the shared base in one matrix product. The maths is the same as
+index arrays into data that stays in memory as the program's variables, and a pair's two
+examples go through the shared base in one matrix product. The maths is the same as
 Keras' ``fit`` with Adam and binary (or categorical) cross-entropy plus the layers' L2
 penalties: the same per-example dropout, the same updates, bit for bit
 (``tests/test_training_loop.py`` checks this against the loop this one replaced, which called
@@ -43,8 +43,7 @@ class _Adam:
 
     Why not ``keras.optimizers.Adam``: its ``apply`` goes through tf.distribute wrappers and
     per-variable Python bookkeeping, which is paid whenever an epoch function is traced, and it
-    recomputes the bias corrections for every variable at
-    every step. Measured on a compiled loop of 40 updates of the shape network's variables, one
+    recomputes the bias corrections for every variable at every step. Measured on a compiled loop of 40 updates of the shape network's variables, one
     thread: tracing 0.38 s against 0.25 s here, first call 0.19 s against 0.13 s, and 14.6 ms
     against 12.0 ms per call after that. The update below is Keras' ``Adam.update_step`` op for
     op, with the same constants and the same roles (the learning rate is read from a variable,
@@ -148,10 +147,9 @@ class EpochProgram:
     Tracing the epoch (the layers, their gradients and the updates, op by op) cost 1.0 to
     1.5 s a fit here (cProfile of the shape networks' fits), before its graph is instantiated:
     as much as a Simple NN's whole training on the study's views, and a worker runs hundreds
-    of fits of a few layouts. So the program keeps the
-    networks it was traced with, their optimiser state, shadows of the best weights and a
-    variable for each array the losses read (first dimension open, so that a fit with more or
-    fewer rows or pairs fits in). A later fit copies its freshly built networks' weights and
+    of fits of a few layouts. So the program keeps the networks it was traced with, their
+    optimiser state, shadows of the best weights and a variable for each array the losses read
+    (first dimension open, so that a fit with more or fewer rows or pairs fits in). A later fit copies its freshly built networks' weights and
     dropout seed states in (:meth:`load`), and the trained weights back out (:meth:`store`):
     its networks start and draw as they would have in a program of their own (their seed
     states are not copied back: nothing reads them after a fit), and the same seed gives the
