@@ -3,12 +3,18 @@
     python benchmarks/train_loop.py            # shape dual, shape simple, material dual
     python benchmarks/train_loop.py --seeds 0 --actions cut --kinds shape-dual
     python benchmarks/train_loop.py --write                  # also rewrite docs/benchmarks.md
+    python benchmarks/train_loop.py --compare first-layer --write
 
 Each fit trains a scorer as the experiments do (schedule "fast": early stopping on a validation
 split by object) on the authors' shape training table of an action, or, for the material
-network, on the material readings that are here (the experiment-2 pool, grouped by object).
-The two loops take turns, each in a process of its own per network and action that goes
-through the seeds' fits as an experiment worker goes through its cells:
+network, on the material readings that are here (the experiment-2 pool, grouped by object);
+``shape-dual-pooled`` trains the shape dual on the action's table with the other actions'
+tables as further unsuitable rows, a table of more rows than a step gathers (as the study's
+tables of views are), so that the first layer takes its plain path rather than the shared
+product. Two variants take turns, each in a process of its own per network and action that
+goes through the seeds' fits as an experiment worker goes through its cells.
+
+``--compare loop`` (the default, block ``train-loop``):
 
 - **old**: the earlier loop (``reference_train`` in tests/test_training_loop.py: Keras' Adam,
   validation and weight copies outside the compiled functions), which traces its functions
@@ -16,6 +22,13 @@ through the seeds' fits as an experiment worker goes through its cells:
 - **new**: ``toolsub.models.training.train``, whose compiled epoch is kept for the next fit
   of the same layout (``EpochProgram``), with the workers' ``release_tensorflow`` after each
   fit.
+
+``--compare first-layer`` (block ``first-layer``): both with ``training.train``;
+
+- **earlier**: the first layer as it was: Keras' network applied to the gathered rows, or the
+  table's product gathered, with TensorFlow's own gradients (the formulations that
+  tests/test_row_network.py keeps as references);
+- **new**: ``toolsub.models.row_network``, whose kernel gradient multiplies a transposed copy.
 
 A fit is timed whole (``scorer.fit``: building the networks, tracing where it traces,
 training, validation), after one untimed warm-up fit of another seed of the same network (a
@@ -40,7 +53,22 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from readme_block import Report  # noqa: E402
 
-KINDS = ("shape-dual", "shape-simple", "material-dual")
+KINDS = ("shape-dual", "shape-simple", "material-dual", "shape-dual-pooled")
+DEFAULT_KINDS = {"loop": KINDS[:3], "first-layer": KINDS}
+#: Each comparison: its two variants (before, after), its block, and what the block says.
+COMPARISONS = {
+    "loop": (("old", "new"), "train-loop",
+             "the earlier training loop (old: traced anew every fit, Keras' session cleared "
+             "after it) against `toolsub.models.training.train` (new: one compiled epoch per "
+             "layout, kept between fits)"),
+    "first-layer": (("earlier", "new"), "first-layer",
+                    "the first layer as it was (earlier: Keras' network on the gathered rows, "
+                    "or the table's product gathered, with TensorFlow's own gradients) against "
+                    "`toolsub.models.row_network` (new: the kernel's gradient from a "
+                    "transposed copy), both in `toolsub.models.training.train`; "
+                    "shape-dual-pooled: the action's table with the other actions' tables as "
+                    "further unsuitable rows, more rows than a step gathers"),
+}
 
 
 def shape_data(action: str):
@@ -48,6 +76,19 @@ def shape_data(action: str):
 
     table = datasets.shape_train(action)
     return table.features, table.labels, table.objects
+
+
+def pooled_shape_data(action: str):
+    """The action's training table, the other actions' training tables as unsuitable rows."""
+    from toolsub import datasets
+    from toolsub.actions import ACTIONS
+
+    tables = [datasets.shape_train(a) for a in [action, *(a for a in ACTIONS if a != action)]]
+    labels = [tables[0].labels, *(np.zeros(len(t.labels), int) for t in tables[1:])]
+    objects = [np.char.add(f"{i}:", np.asarray(t.objects, str)) for i, t in enumerate(tables)]
+    return (np.vstack([t.features for t in tables]), np.concatenate(labels),
+            np.concatenate(objects))
+
 
 
 def material_data(action: str):
@@ -64,10 +105,14 @@ def material_data(action: str):
     return X, y, np.asarray(readings.objects)
 
 
+DATA = {"shape-dual": shape_data, "shape-simple": shape_data, "material-dual": material_data,
+        "shape-dual-pooled": pooled_shape_data}
+
+
 def scorer_for(kind: str, seed: int):
     from toolsub.models import MATERIAL_DUAL, SHAPE_DUAL, SHAPE_SIMPLE, DualScorer, SimpleScorer
 
-    if kind == "shape-dual":
+    if kind in ("shape-dual", "shape-dual-pooled"):
         return DualScorer(SHAPE_DUAL, schedule="fast", random_state=seed)
     if kind == "shape-simple":
         return SimpleScorer(SHAPE_SIMPLE, schedule="fast", random_state=seed)
@@ -110,24 +155,33 @@ def fingerprint(log: dict) -> str:
     return h.hexdigest()
 
 
+def earlier_row_network(network, features, features_t=None):
+    """The first layer as it was before ``toolsub.models.row_network``."""
+    from test_row_network import gathered_product, keras_on_gathered_rows
+
+    return (keras_on_gathered_rows if features_t is None else gathered_product)(network,
+                                                                               features)
+
+
 def run_loop(name: str, fits: list[tuple[str, str, int]]) -> list[dict]:
-    """Every fit of ``fits`` with the loop ``name`` in this process, timed."""
+    """Every fit of ``fits`` with the variant ``name`` in this process, timed."""
     from test_training_loop import reference_with_data
 
     from toolsub.experiments.common import release_tensorflow
-    from toolsub.models import training
+    from toolsub.models import row_network, training
     from toolsub.models.networks import keras
 
     if name == "old":
         loop, release = reference_with_data, keras.backend.clear_session
     else:
         loop, release = training.train, release_tensorflow
+    if name == "earlier":   # the scorers import row_network when they fit
+        row_network.row_network = earlier_row_network
     data = {}
     out = []
     for i, (kind, action, seed) in enumerate(fits):
         if (kind, action) not in data:
-            data[kind, action] = (material_data if kind.startswith("material")
-                                  else shape_data)(action)
+            data[kind, action] = DATA[kind](action)
         if i == 0:
             timed_fit(loop, release, kind, 99, data[kind, action])   # warm-up
         seconds, cpu, log = timed_fit(loop, release, kind, seed, data[kind, action])
@@ -145,14 +199,18 @@ def main() -> None:
     import tempfile
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS)
+    parser.add_argument("--compare", choices=list(COMPARISONS), default="loop")
+    parser.add_argument("--kinds", nargs="+", choices=KINDS,
+                        help="default: every network the comparison covers")
     parser.add_argument("--actions", nargs="+", default=["cut", "scoop"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--write", action="store_true",
                         help="rewrite the train-loop block of docs/benchmarks.md")
-    parser.add_argument("--loop", choices=("old", "new"), help=argparse.SUPPRESS)
+    parser.add_argument("--loop", choices=("old", "new", "earlier"), help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    args.kinds = args.kinds or list(DEFAULT_KINDS[args.compare])
+    (before, after), block, what = COMPARISONS[args.compare]
     fits = [(kind, action, seed) for kind in args.kinds for action in args.actions
             for seed in args.seeds]
     if args.loop:          # one process's part: run the fits, write what they gave
@@ -161,22 +219,20 @@ def main() -> None:
 
     # The machine's speed drifts by tens of per cent over minutes: the two loops take turns,
     # a process each per network and action, the first of each pair alternating.
-    got = {"old": [], "new": []}
+    got = {before: [], after: []}
     groups = [(kind, action) for kind in args.kinds for action in args.actions]
     with tempfile.TemporaryDirectory() as folder:
         for i, (kind, action) in enumerate(groups):
-            for name in ("old", "new") if i % 2 == 0 else ("new", "old"):
+            for name in (before, after) if i % 2 == 0 else (after, before):
                 out = Path(folder) / f"{name}.json"
                 subprocess.run([sys.executable, __file__, "--loop", name, "--out", str(out),
                                 "--kinds", kind, "--actions", action,
                                 "--seeds", *map(str, args.seeds)], check=True)
                 got[name] += json.loads(out.read_text())
 
-    report = Report("train-loop")
-    report.line(f"Seconds per `fit` (schedule \"fast\", early stopping), the earlier training "
-                f"loop (old: traced anew every fit, Keras' session cleared after it) against "
-                f"`toolsub.models.training.train` (new: one compiled epoch per layout, kept "
-                f"between fits), the loops taking turns in processes of their own (one per "
+    report = Report(block)
+    report.line(f"Seconds per `fit` (schedule \"fast\", early stopping), {what}, the variants "
+                f"taking turns in processes of their own (one per "
                 f"network and action, after an untimed warm-up fit of that network, so that "
                 f"the times are those of a worker's later fits), one thread per operation, "
                 f"{os.cpu_count()} cores; actions {', '.join(args.actions)}, seeds "
@@ -184,12 +240,12 @@ def main() -> None:
                 f"fit, wall clock and (in brackets) the process's CPU time. Identical: the "
                 f"same weights (bytes), losses, best epoch and generator state, fit by fit.")
     report.line()
-    report.line("| network | fits | epochs (mean) | old s/fit | new s/fit | speed-up | "
+    report.line(f"| network | fits | epochs (mean) | {before} s/fit | {after} s/fit | speed-up | "
                 "identical |")
     report.line("|---|---:|---:|---:|---:|---:|---|")
     for kind in args.kinds:
-        old = [r for r in got["old"] if r["kind"] == kind]
-        new = [r for r in got["new"] if r["kind"] == kind]
+        old = [r for r in got[before] if r["kind"] == kind]
+        new = [r for r in got[after] if r["kind"] == kind]
         same = [a["fingerprint"] == b["fingerprint"] for a, b in zip(old, new)]
         wall = [statistics.mean(r["seconds"] for r in rows) for rows in (old, new)]
         cpu = [statistics.mean(r["cpu"] for r in rows) for rows in (old, new)]

@@ -1,5 +1,5 @@
-"""The model layer's contracts: scikit-learn estimators, immutable configs, the training
-loop's first-layer shortcut, and both distances and pairings actually trained."""
+"""The model layer's contracts: scikit-learn estimators, immutable configs, and both distances
+and pairings actually trained (the first layer's formulations: tests/test_row_network.py)."""
 
 from dataclasses import replace
 
@@ -143,36 +143,6 @@ def test_fitted_feature_kind_is_enforced_and_saved(toy, tmp_path):
                                   scorer.score(Features("superquadric", X_test)))
     with pytest.raises(FeatureKindError):
         SuperquadricNeighbourVoteScorer(feature_kind="esf").fit(Features("superquadric", X), y)
-
-
-# --- the training loop ---------------------------------------------------------------------
-
-@pytest.mark.slow
-def test_first_layer_shortcut_equals_the_plain_path():
-    """The shortcut computes features @ W1 once for all rows; the plain path applies the
-    network to the gathered rows. Same loss and the same gradients, on a table larger than
-    two batches (so that the plain path would be the one used)."""
-    import tensorflow as tf
-
-    from toolsub.models import networks
-    from toolsub.models.dual import _pair_embedder
-
-    rng = np.random.default_rng(0)
-    features = tf.constant(rng.normal(size=(250, 12)).astype(np.float32))
-    rows = tf.constant(rng.integers(0, 250, 200).astype(np.int32))
-    base = networks.build_stack(12, (16, 8), "tanh", 0.0, 1, "base")
-    shortcut = _pair_embedder(base, features, shared_product=True)
-    plain = _pair_embedder(base, features, shared_product=False)   # what 250 rows >= 200 use
-
-    def loss_and_grads(embed):
-        with tf.GradientTape() as tape:
-            loss = tf.reduce_mean(tf.square(embed(rows, True)))
-        return loss, tape.gradient(loss, base.trainable_variables)
-
-    (loss_a, grads_a), (loss_b, grads_b) = loss_and_grads(shortcut), loss_and_grads(plain)
-    np.testing.assert_allclose(float(loss_a), float(loss_b), rtol=1e-5)
-    for a, b in zip(grads_a, grads_b):
-        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-4, atol=1e-6)
 
 
 @pytest.mark.parametrize("variant", [

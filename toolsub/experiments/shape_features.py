@@ -189,9 +189,12 @@ def step_seconds(step, quick: bool = False) -> float:
     if len(blocks) > 1:
         from toolsub.features.descriptors import check_cloud
 
+        total = sum(step_seconds(block, quick) for block in blocks)
+        # The check is timed after the blocks, warm as each of them met the clouds: timed
+        # first, it alone would pay for the first touch of the clouds' arrays and its code.
         checks = _timed(("check_cloud",), lambda clouds: [check_cloud(c) for c in clouds],
                         quick)
-        return sum(step_seconds(block, quick) for block in blocks) - (len(blocks) - 1) * checks
+        return total - (len(blocks) - 1) * checks
     return _timed(step.to_meta(), step, quick)
 
 

@@ -47,6 +47,7 @@ class DualScorer(Scorer):
         the object of each row (default: every row its own object): validation splits never
         cut an object in two."""
         from toolsub.models import networks, training
+        from toolsub.models.row_network import row_network
         import tensorflow as tf
 
         X, y = self._training_data(X, y)
@@ -63,6 +64,12 @@ class DualScorer(Scorer):
 
         first_pairs, first_targets = training_pairs()
         data = {"features": features, "pairs": first_pairs, "targets": first_targets}
+        # The first layer's product is shared by a pair batch's rows when the training set has
+        # fewer examples than a batch has rows (two per pair): another graph, another key; the
+        # table's transpose is its kernel gradient's operand (toolsub.models.row_network).
+        shared_product = len(X) < 2 * schedule.batch_size
+        if shared_product:
+            data["features_t"] = tf.transpose(features)
 
         def redraw(epoch: int) -> dict | None:
             if epoch > 0:
@@ -79,14 +86,11 @@ class DualScorer(Scorer):
         base = networks.build_stack(X.shape[1], config.hidden, config.activation,
                                     config.dropout, seed, "base", config.l2_base)
         head = networks.build_head(config.hidden[-1], 1, "sigmoid", seed + 999, config.l2_head)
-        # The first layer's product is shared by a pair batch's rows when the training set has
-        # fewer examples than a batch has rows (two per pair): another graph, another key.
-        shared_product = len(X) < 2 * schedule.batch_size
         squared = config.distance == "squared"
 
         def losses(models, slots):
             base, head = models
-            embed_pairs = _pair_embedder(base, slots["features"], shared_product)
+            embed_pairs = row_network(base, slots["features"], slots.get("features_t"))
 
             def pair_loss(pair_rows, pair_targets, training_flag):
                 n = tf.shape(pair_rows)[0]
@@ -281,30 +285,3 @@ def _check_widths(scorer: DualScorer) -> None:
     if embeddings.ndim != 2 or len(embeddings) == 0 or embeddings.shape[1] != width:
         raise ValueError(f"the anchor embeddings must be (k >= 1, {width}), got "
                          f"{embeddings.shape}")
-
-
-def _pair_embedder(base, features, shared_product: bool):
-    """``embed(rows, training)``: the base network applied to ``features[rows]``.
-
-    With ``shared_product`` (the training set has fewer examples than a batch has rows, two
-    per pair), the first layer's product ``features @ W1`` is computed once per step for every
-    example and its rows gathered, instead of once per row: the same numbers (the layer is
-    linear before its bias and activation, and dropout still draws a mask per row), for less
-    work.
-    """
-    import tensorflow as tf
-
-    from toolsub.models.networks import dense_layers
-
-    if not shared_product:
-        return lambda rows, training: base(tf.gather(features, rows), training=training)
-    first = dense_layers(base)[0]
-    rest = base.layers[base.layers.index(first) + 1:]
-
-    def embed(rows, training):
-        h = tf.gather(tf.matmul(features, first.kernel), rows) + first.bias
-        for layer in rest:
-            h = layer(h, training=training)
-        return h
-
-    return embed

@@ -121,13 +121,14 @@ def train(models: list[keras.Model], losses: Callable, data: dict, n_items: int,
 
     ``key``: fits of the same key in one process (and thread) share one compiled epoch (see
     :class:`EpochProgram`); the caller promises that its ``losses`` build the same graph for
-    equal keys: the same networks' layout, the same loss, the same arrays (their first
-    dimension may differ). Without a key every fit compiles its own.
+    equal keys: the same networks' layout, the same loss, the same arrays by name, dtype and
+    number of dimensions (their sizes may differ: the caller's key holds the widths the
+    networks are built for). Without a key every fit compiles its own.
     """
     data = {name: tf.convert_to_tensor(value) for name, value in data.items()}
     batch = min(schedule.batch_size, n_items)
     full_key = None if key is None else (key, batch, schedule.patience > 0, tuple(
-        (name, value.dtype.name, tuple(value.shape[1:])) for name, value in data.items()))
+        (name, value.dtype.name, value.shape.rank) for name, value in data.items()))
     program = _PROGRAMS.get(full_key) if full_key is not None else None
     if program is None:
         program = EpochProgram(models, losses, data, batch, bool(schedule.patience))
@@ -149,7 +150,8 @@ class EpochProgram:
     as much as a Simple NN's whole training on the study's views, and a worker runs hundreds
     of fits of a few layouts. So the program keeps the networks it was traced with, their
     optimiser state, shadows of the best weights and a variable for each array the losses read
-    (first dimension open, so that a fit with more or fewer rows or pairs fits in). A later fit copies its freshly built networks' weights and
+    (every dimension open, so that a fit with more or fewer rows or pairs fits in, a table's
+    transpose too). A later fit copies its freshly built networks' weights and
     dropout seed states in (:meth:`load`), and the trained weights back out (:meth:`store`):
     its networks start and draw as they would have in a program of their own (their seed
     states are not copied back: nothing reads them after a fit), and the same seed gives the
@@ -172,10 +174,10 @@ class EpochProgram:
     def __init__(self, models: list, losses: Callable, data: dict, batch: int,
                  validate: bool):
         self.models = models
-        # The first dimension of every array is left open: fits differ in rows and pairs.
+        # Every dimension of every array is left open: fits differ in rows and pairs, and a
+        # transposed table has its rows last.
         self.slots = {name: tf.Variable(value, trainable=False, name=f"slot_{name}",
-                                        shape=tf.TensorShape([None]).concatenate(
-                                            value.shape[1:]))
+                                        shape=tf.TensorShape([None] * value.shape.rank))
                       for name, value in data.items()}
         batch_loss, val_loss = losses(models, self.slots)
         self.validating = val_loss is not None and validate

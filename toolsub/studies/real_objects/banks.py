@@ -18,6 +18,7 @@ Every method scores the test objects' views of the banks it can read (the criter
 
 from __future__ import annotations
 
+import functools
 import io
 import zlib
 from dataclasses import dataclass
@@ -33,7 +34,7 @@ from toolsub.experiments.shape_features import (FeaturePlan, ShapeFeatures, step
                                                 feature_kind)
 from toolsub.features.steps import STABLE_ESF_DRAWS, EsfStep, Features
 from toolsub.features.views import ViewSettings, simulate_views
-from toolsub.io.files import file_digest, write_atomically
+from toolsub.io.files import file_digest, file_version, write_atomically
 
 #: ESF draws averaged per descriptor (see ``make bench-stability`` for the choice).
 STABLE_DRAWS = STABLE_ESF_DRAWS
@@ -158,15 +159,8 @@ def work_features(cell: Cell) -> pd.DataFrame:
     return pd.DataFrame({"name": names, "view": views, "points": counts})
 
 
-def _stamp(path) -> tuple[int, int]:
-    """``(size, modification time in ns)`` of a file: a changed file is read again."""
-    stat = Path(path).stat()
-    return stat.st_size, stat.st_mtime_ns
-
-
-#: The banks read in this process (FeatureBank.read), by their files and the files' stamps;
-#: a cell reads one or both banks (a study's two, and a QUICK run's two beside them).
-_BANKS_READ: dict[tuple, FeatureBank] = {}
+#: Banks kept read in this process (FeatureBank.read): a cell reads one or both banks (a
+#: study's two, and a QUICK run's two beside them).
 BANKS_KEPT = 4
 
 
@@ -194,20 +188,7 @@ class FeatureBank:
         """The bank of the feature cells' ``files``, read once per process while the files
         stay as they are (every cell of a study's grid reads its banks: 32 files each, a
         tenth of a second a cell for the cheaper methods' fits). Its arrays are read-only."""
-        key = tuple((str(f), *_stamp(f)) for f in files)
-        if key not in _BANKS_READ:
-            parts = []
-            for f in files:
-                with np.load(f, allow_pickle=False) as z:
-                    parts.append((z["names"], z["views"], z["features"]))
-            arrays = (np.concatenate([p[0] for p in parts]),
-                      np.concatenate([p[1] for p in parts]), np.vstack([p[2] for p in parts]))
-            for array in arrays:
-                array.setflags(write=False)
-            while len(_BANKS_READ) >= BANKS_KEPT:     # the oldest first
-                _BANKS_READ.pop(next(iter(_BANKS_READ)))
-            _BANKS_READ[key] = cls(*arrays)
-        return _BANKS_READ[key]
+        return _read_bank(tuple(file_version(f) for f in files))
 
     def rows(self, objects, with_views: bool) -> tuple[np.ndarray, np.ndarray]:
         """``(features, index into objects)``: each object's complete row, and with
@@ -232,6 +213,21 @@ class FeatureBank:
                 if view >= 0 and str(name) in position]
         return (self.features[keep], np.array([position[str(self.names[i])] for i in keep]),
                 self.views[keep])
+
+
+@functools.lru_cache(maxsize=BANKS_KEPT)
+def _read_bank(versions: tuple) -> FeatureBank:
+    """The bank of the files of ``versions`` (:func:`toolsub.io.files.file_version` of each, so
+    that a rewritten file is read again), its arrays read-only (every reader shares them)."""
+    parts = []
+    for version in versions:
+        with np.load(version[0], allow_pickle=False) as z:
+            parts.append((z["names"], z["views"], z["features"]))
+    arrays = (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+              np.vstack([p[2] for p in parts]))
+    for array in arrays:
+        array.setflags(write=False)
+    return FeatureBank(*arrays)
 
 
 def training_data(bank: FeatureBank, table, with_views: bool, kind: str = "esf"
