@@ -44,6 +44,12 @@ def _boosted(config, schedule: str, seed: int, action: str | None = None, **para
     return BoostedScorer(**params)
 
 
+def _cue_rule(config, schedule: str, seed: int, action: str | None = None):
+    from toolsub.models import CueRuleScorer
+
+    return CueRuleScorer(action)
+
+
 def _chemometric(config, schedule: str, seed: int, action: str | None = None,
                  C: float = CHEMOMETRIC_C):
     from toolsub.models import ChemometricScorer
@@ -67,7 +73,7 @@ def _shape(name: str, label: str, colour: str, factory, features: BankFeatures,
     configs = {SHAPE: SHAPE_DUAL if factory is build_dual else SHAPE_SIMPLE} if network else {}
     return Method(name, label, colour, (SHAPE,), (EXP1,), seeded=network, paper=False,
                   factory=factory, configs=configs,
-                  params={} if network else dict(params or NEIGHBOURS),
+                  params={} if network else dict(NEIGHBOURS if params is None else params),
                   features=features, saves_model=True, protocols=("clean",), study=STUDY)
 
 
@@ -128,6 +134,10 @@ for _method in (
     _shape("boosted+geometry+cues+parts", "Boosted trees, D2 + FPFH + extents + functional "
            "cues + parts, views from above (toolsub)", "sienna", _boosted, GEOMETRY_CUES_PARTS,
            BOOSTED),
+    # A fixed rule per action over the cues, nothing learned (declared in docs/experiments.md
+    # before experiment 3 was run on it).
+    _shape("rule+cues", "Fixed rule per action, functional cues, views from above (toolsub)",
+           "teal", _cue_rule, CUES, {}),
     Method("chemometric", "Chemometric classifier: SNV + Savitzky-Golay, logistic regression "
            "(toolsub)", "tab:cyan", (MATERIAL,), (EXP2,), seeded=False, paper=False,
            factory=_chemometric, params={"C": CHEMOMETRIC_C}, all_actions=True,
