@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
 .PHONY: help setup data test test-fast exp1 exp2 exp3 real-objects models ablation figures notebooks report bench-esf bench-train bench-sq bench-descriptors bench-chemometric \
-	bench-toolmodel bench-rank bench-stability bench-runs bench-tests bench-train-loop fuzz clean
+	bench-toolmodel bench-rank bench-stability bench-runs bench-tests bench-train-loop bench-first-layer fuzz clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -111,6 +111,9 @@ bench-chemometric: data ## the chemometric classifier's chain and C, chosen by g
 
 bench-train-loop: data ## the training loop against the earlier one: seconds per fit and bit-identity of the weights
 	$(PY) benchmarks/train_loop.py --write
+
+bench-first-layer: data ## the first layer's faster gradient against the earlier formulation: seconds per fit, ms per epoch, bit-identity
+	$(PY) benchmarks/train_loop.py --compare first-layer --write
 
 bench-runs: $(STAMP) ## what the paper's command and the studies cost cold, from their run.json (run them first)
 	$(PY) benchmarks/run_times.py

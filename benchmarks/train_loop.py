@@ -193,6 +193,45 @@ def run_loop(name: str, fits: list[tuple[str, str, int]]) -> list[dict]:
     return out
 
 
+def interleaved_epochs(kinds, action: str, rounds: int = 16, epochs: int = 4) -> dict:
+    """Milliseconds per epoch of the two first-layer formulations, measured in one process so
+    that the machine's drift falls on both alike: for each network, one fit of seed 0 with
+    each formulation leaves its compiled epoch behind; the two then run ``epochs`` epochs in
+    turn, ``rounds`` times, the first of each turn alternating. The median of each."""
+    import tensorflow as tf
+
+    from toolsub.models import row_network, training
+
+    new = row_network.row_network
+    out = {}
+    for kind in kinds:
+        programs = {}
+        for name, formulation in (("earlier", earlier_row_network), ("new", new)):
+            row_network.row_network = formulation
+            training.forget_programs()
+            X, y, groups = DATA[kind](action)
+            scorer_for(kind, 0).fit(X, y, groups=groups)
+            # The program the fit compiled (a benchmark may look inside the cache).
+            programs[name] = next(iter(training._PROGRAMS._programs().values()))
+        row_network.row_network = new
+        slots = programs["new"].slots
+        n_items = int(tf.shape(slots["pairs" if "pairs" in slots else "train_rows"])[0])
+        rng = np.random.default_rng(0)
+        times = {name: [] for name in programs}
+        for r in range(rounds):
+            for name in (("earlier", "new") if r % 2 == 0 else ("new", "earlier")):
+                order = tf.constant(rng.permutation(n_items).astype(np.int32))
+                start = time.perf_counter()
+                for _ in range(epochs):
+                    programs[name].run_epoch(order, tf.constant(-np.inf, tf.float64),
+                                             tf.constant(float(n_items))).numpy()
+                times[name].append((time.perf_counter() - start) / epochs * 1000)
+        out[kind] = {name: statistics.median(t) for name, t in times.items()}
+        print(f"{kind} {action}: {out[kind]['earlier']:.1f} against {out[kind]['new']:.1f} "
+              f"ms an epoch", file=sys.stderr, flush=True)
+    return out
+
+
 def main() -> None:
     import json
     import subprocess
@@ -205,7 +244,7 @@ def main() -> None:
     parser.add_argument("--actions", nargs="+", default=["cut", "scoop"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--write", action="store_true",
-                        help="rewrite the train-loop block of docs/benchmarks.md")
+                        help="rewrite the comparison's block of docs/benchmarks.md")
     parser.add_argument("--loop", choices=("old", "new", "earlier"), help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -254,6 +293,21 @@ def main() -> None:
         report.line(f"| {kind} | {len(new)} | {epochs:.0f} | {wall[0]:.2f} ({cpu[0]:.2f}) | "
                     f"{wall[1]:.2f} ({cpu[1]:.2f}) | {wall[0] / wall[1]:.2f}x "
                     f"({cpu[0] / cpu[1]:.2f}x) | {verdict} |")
+    if args.compare == "first-layer":
+        # Whole fits, each in its process, drift with the machine by more than the change:
+        # epochs of the two compiled programs, in turn in one process, tell it apart.
+        action = args.actions[0]
+        per_epoch = interleaved_epochs(args.kinds, action)
+        report.line()
+        report.line(f"Milliseconds per epoch (action {action}; a fit of seed 0 with each "
+                    f"formulation leaves its compiled epoch behind, and the two then run four "
+                    f"epochs in turn, 16 times, in one process: the median):")
+        report.line()
+        report.line("| network | earlier ms/epoch | new ms/epoch | speed-up |")
+        report.line("|---|---:|---:|---:|")
+        for kind, times in per_epoch.items():
+            report.line(f"| {kind} | {times['earlier']:.1f} | {times['new']:.1f} | "
+                        f"{times['earlier'] / times['new']:.2f}x |")
     if args.write:
         report.write()
 
