@@ -54,7 +54,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from readme_block import Report  # noqa: E402
 
 KINDS = ("shape-dual", "shape-simple", "material-dual", "shape-dual-pooled")
-DEFAULT_KINDS = {"loop": KINDS[:3], "first-layer": KINDS}
+#: The Simple NN keeps TensorFlow's own gradient (its batches of 32 rows are too few for the
+#: copy to pay: toolsub.models.row_network), so the first-layer comparison leaves it out.
+DEFAULT_KINDS = {"loop": KINDS[:3],
+                 "first-layer": ("shape-dual", "material-dual", "shape-dual-pooled")}
 #: Each comparison: its two variants (before, after), its block, and what the block says.
 COMPARISONS = {
     "loop": (("old", "new"), "train-loop",

@@ -7,15 +7,18 @@ gradient for its first layer's kernel.
 
 The first layer's kernel gradient is ``x^T @ dy`` (``x`` the rows, ``dy`` the gradient at the
 layer's output). TensorFlow computes it as a product with a transposed left operand, which its
-CPU kernels run at about half the speed of the same product of a transposed copy (one thread,
-640 features, 100 units: 0.71 against 0.36 ms for 200 rows, 0.42 against 0.25 ms for the 121
-rows of a table; the copy of 200 gathered rows costs 0.13 ms). The first layer is most of a
-step's arithmetic in these networks (640 or 769 inputs, then 100 units or fewer), so the
-gradient is taken from a transposed copy: of the whole table, made once per fit by the caller
-(``features_t``), or of the gathered rows, once per step. Each element of either product is
-the same sum in the same order, so the numbers are the same bit for bit
+CPU kernels (the tensorflow-cpu wheel's Eigen) run slowly at the shape networks' widths: one
+thread, 640 features and 100 units, 0.42 against 0.25 ms for the 121 rows of a table and, with
+the copy of the rows counted, 0.72 against 0.51 ms for the 200 rows of a batch of 100 pairs.
+So the gradient is taken from a transposed copy: of the whole table, made once per fit by the
+caller (``features_t``), or of the gathered rows, once per step. Each element of either product
+is the same sum in the same order, so the numbers are the same bit for bit
 (``tests/test_row_network.py`` checks the gradients against Keras' own at these widths, and
-the training-loop tests the trained weights).
+the training-loop tests the trained weights). The dual networks use it (benchmarks/
+train_loop.py --compare first-layer: 11 % shorter epochs of the shape network, the material
+network's about the same). Where the step gathers few rows the copy costs more than it saves
+(32 rows: 0.19 against 0.14 ms; at 769 features even 200 rows lose, 0.63 against 0.55 ms), so
+the Simple NN, trained on batches of 32 rows, keeps TensorFlow's own gradient.
 
 With ``features_t`` (use it when the table has fewer rows than a step gathers), the product of
 the first layer is computed once for every row of the table and its rows gathered: the same

@@ -33,7 +33,6 @@ class _FeedForward(Scorer):
 
     def _fit_network(self, X: np.ndarray, targets: np.ndarray, groups, stratify) -> None:
         from toolsub.models import networks, training
-        from toolsub.models.row_network import row_network
         import tensorflow as tf
 
         config = self.config
@@ -56,10 +55,10 @@ class _FeedForward(Scorer):
 
         def losses(models, slots):
             body, out = models
-            body_of_rows = row_network(body, slots["features"])
 
             def loss_of(rows, training_flag):
-                p = out(body_of_rows(rows, training_flag), training=training_flag)
+                p = out(body(tf.gather(slots["features"], rows), training=training_flag),
+                        training=training_flag)
                 y = tf.gather(slots["labels"], rows)
                 return training.categorical_cross_entropy(y, p) if multiclass \
                     else training.binary_cross_entropy(y, p[:, 0])
