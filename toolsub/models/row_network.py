@@ -14,9 +14,9 @@ So the gradient is taken from a transposed copy: of the whole table, made once p
 caller (``features_t``), or of the gathered rows, once per step. Each element of either product
 is the same sum in the same order, so the numbers are the same bit for bit
 (``tests/test_row_network.py`` checks the gradients against Keras' own at these widths, and
-the training-loop tests the trained weights). The dual networks use it (benchmarks/
-train_loop.py --compare first-layer: 11 % shorter epochs of the shape network, the material
-network's about the same). Where the step gathers few rows the copy costs more than it saves
+the training-loop tests the trained weights). The dual networks use it (``make
+bench-first-layer``: the shape network's epochs 1.11x to 1.13x as fast, the material
+network's 1.01x). Where the step gathers few rows the copy costs more than it saves
 (32 rows: 0.19 against 0.14 ms; at 769 features even 200 rows lose, 0.63 against 0.55 ms), so
 the Simple NN, trained on batches of 32 rows, keeps TensorFlow's own gradient.
 
