@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
 .PHONY: help setup data test test-fast exp1 exp2 exp3 real-objects models ablation figures notebooks report bench-esf bench-train bench-sq bench-descriptors bench-chemometric \
-	bench-toolmodel bench-rank bench-stability bench-runs bench-tests bench-train-loop bench-first-layer fuzz clean
+	bench-toolmodel bench-rank bench-stability bench-runs bench-tests bench-train-loop bench-first-layer bench-train-walkthrough fuzz clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -114,6 +114,9 @@ bench-train-loop: data ## the training loop against the earlier one: seconds per
 
 bench-first-layer: data ## the first layer's faster gradient against the earlier formulation: seconds per fit, ms per epoch, bit-identity
 	$(PY) benchmarks/train_loop.py --compare first-layer --write
+
+bench-train-walkthrough: data ## time toolsub train on the walkthrough's few examples (default method and --method paper, with and without readings, cold)
+	$(PY) benchmarks/train_walkthrough.py
 
 bench-runs: $(STAMP) ## what the paper's command and the studies cost cold, from their run.json (run them first)
 	$(PY) benchmarks/run_times.py
