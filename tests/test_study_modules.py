@@ -377,3 +377,18 @@ def test_the_variants_table_shows_the_cv_criterion_and_how_each_foretells(tmp_pa
     # do (Spearman 1); the first criterion the other way round (-1).
     assert "over the 3 candidates: -1.00" in text and ": 1.00 over 3" in text
     assert "Its highest candidate, neighbours+above (70.0 %)" in text
+
+
+def test_the_per_action_table_marks_each_actions_best_and_the_selected_source(tmp_path):
+    results = _write_results(tmp_path)
+    assert report.per_action_markdown(results) == ""          # before the decomposition
+    pd.DataFrame([{"method": method, "action": action, "condition": condition,
+                   "hit@1": value, "hit@5": 0.9, "rank": 2.0}
+                  for method, cut, scoop in (("dual+views", 0.5, 0.25), ("published", 0.75, 0.1))
+                  for action, value in (("cut", cut), ("scoop", scoop))
+                  for condition in ("shape", "combined")]
+                 ).to_csv(results / FOLDER / "decomposition_actions.csv", index=False)
+    lines = report.per_action_markdown(results).splitlines()
+    assert lines[0] == "| source | cut | scoop |"
+    assert "| dual+views (selected) | 50.0 % | **25.0 %** |" in lines
+    assert "| published | **75.0 %** | 10.0 % |" in lines

@@ -198,6 +198,36 @@ def decomposition_markdown(results: Path) -> str:
     return "\n".join(lines)
 
 
+def per_action_markdown(results: Path) -> str:
+    """Per source (rows) and action (columns): shape-only Hit@1 on the real objects, mean over
+    the extra draws and seeds, each action's highest in bold; the selected variant's source
+    marked. Empty before the study ran."""
+    path = Path(results) / FOLDER / "decomposition_actions.csv"
+    if not path.is_file():
+        return ""
+    frame = pd.read_csv(path)
+    shape = frame[frame["condition"] == "shape"]
+    if shape.empty:
+        return ""
+    wide = shape.pivot(index="method", columns="action", values="hit@1")
+    actions = sorted(wide.columns)
+    selected = chosen_rows(results)[0]["source"] if available(results) else None
+    best = {a: wide[a].max() for a in actions}
+    lines = ["| source | " + " | ".join(actions) + " |", "|---|" + "---:|" * len(actions)]
+    for source, row in wide.iterrows():
+        cells = [(f"**{_pct(row[a])}**" if row[a] == best[a] else _pct(row[a]))
+                 for a in actions]
+        name = f"{source} (selected)" if source == selected else source
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "Shape-only Hit@1 on the real objects per action (mean over the extra "
+              "draws and seeds); bold: the action's highest. "
+              "Measured on the test objects, never used to choose; each action's cell rests on "
+              "its few correct objects, so a difference of one object moves it by many points "
+              "(the intervals above are over all actions). "
+              "`results/real_objects/decomposition_actions.csv`."]
+    return "\n".join(lines)
+
+
 def cue_markdown(results: Path) -> str:
     """The linear cue models' weights per action (empty before the cues were run)."""
     path = Path(results) / FOLDER / "cue_weights.csv"
@@ -438,6 +468,7 @@ def details(results: Path) -> str:
              ("The variant for real objects against the goals", goals_table),
              ("Every declared variant", variants_markdown),
              ("What decides the ranking", decomposition_markdown),
+             ("Which variant finds which action's objects", per_action_markdown),
              ("Which functional cue and part speaks for which action", cue_markdown),
              ("The ground truth's materials", ground_truth_markdown),
              ("Material scorers on the real readings", material_markdown),
