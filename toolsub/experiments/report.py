@@ -27,6 +27,7 @@ from toolsub.experiments.exp3 import paper_pipeline
 from toolsub.experiments.exp3_sets import PAPER_CONDITIONS
 from toolsub.io.files import write_atomically
 from toolsub.machine import machine_differences, machine_record, machine_summary
+from toolsub.markdown import table_head
 from toolsub.metrics import grade
 from toolsub.paper import paper_number
 
@@ -162,8 +163,7 @@ def exp1_table(results: Path) -> str:
     per_action = summary[(summary["protocol"] == "clean") & (summary["action"] != "mean")]
     wide = per_action.pivot(index="method", columns="action", values="accuracy")
     lines += ["", "Per action, clean protocol (mean over seeds):", "",
-              "| method | " + " | ".join(wide.columns) + " |",
-              "|---|" + "---:|" * len(wide.columns)]
+              *table_head(["method"], list(wide.columns))]
     for method, row in wide.iterrows():
         lines.append(f"| {NAMES(method)} | " +
                      " | ".join(f"{v:.3f}" for v in row) + " |")

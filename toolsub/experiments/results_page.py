@@ -24,6 +24,7 @@ from toolsub.experiments import methods
 from toolsub.experiments.exp3_sets import PAPER_CONDITIONS
 from toolsub.io.files import write_atomically
 from toolsub.machine import machine_summary
+from toolsub.markdown import table_head
 
 ACCURACY_EXPERIMENTS = {"exp1": "Experiment 1: shape matching on the test objects",
                         "exp2": "Experiment 2: material matching on the test readings"}
@@ -74,8 +75,7 @@ def accuracy_section(results: Path, name: str, figure: Path | None) -> list[str]
     wide = per_action.pivot_table(index=["method", "protocol"], columns="action",
                                   values="accuracy")[actions]
     lines += ["", "Accuracy per action (mean over seeds):", "",
-              "| method | protocol | " + " | ".join(actions) + " |",
-              "|---|---|" + "---:|" * len(actions)]
+              *table_head(["method", "protocol"], actions)]
     for (method, protocol), row in wide.iterrows():
         lines.append(f"| {methods.label(method)} | {protocol} | " +
                      " | ".join(_pct(v) for v in row) + " |")

@@ -19,6 +19,7 @@ import pandas as pd
 
 from toolsub.features.cues import CUE_NAMES
 from toolsub.features.parts import PART_NAMES
+from toolsub.markdown import table_head, table_row
 
 #: The methods whose weights are read (in the order of the tables), each with its columns'
 #: names and what they are (for the table's caption), and their protocol.
@@ -61,11 +62,11 @@ def cue_weights_markdown(frame: pd.DataFrame) -> str:
         wide = part.pivot(index="cue", columns="action", values="weight").reindex(names)
         actions = list(dict.fromkeys(part["action"]))
         best = {a: wide[a].idxmax() for a in actions}
-        lines = ["| cue | " + " | ".join(actions) + " |", "|---|" + "---:|" * len(actions)]
+        lines = table_head(["cue"], actions)
         for cue, row in wide.iterrows():
             cells = [(f"**{row[a]:+.2f}**" if best[a] == cue else f"{row[a]:+.2f}")
                      for a in actions]
-            lines.append(f"| `{cue}` | " + " | ".join(cells) + " |")
+            lines.append(table_row([f"`{cue}`", *cells]))
         lines += ["", f"Weights of `{method}` (logistic regression on {what} of each training "
                   "object and its views from above, the objects of a label weighing alike and "
                   "the two labels the same): the change of the log-odds of suitability per "

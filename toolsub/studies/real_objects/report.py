@@ -22,6 +22,7 @@ from toolsub.experiments import methods
 from toolsub.experiments.exp3 import paper_pipeline
 from toolsub.experiments.shape_features import AUTHORS_ESF
 from toolsub.experiments.report import accuracy_rows
+from toolsub.markdown import table_head, table_row
 from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_FUSION
 from toolsub.studies.real_objects.cue_weights import cue_weights_markdown
 from toolsub.studies.real_objects.decomposition import DECOMPOSITION
@@ -182,13 +183,12 @@ def decomposition_markdown(results: Path) -> str:
     """Per source: the combined ranking taken apart (Hit@1 / Hit@5, mean over the extra
     draws)."""
     frame = _read(results, "decomposition.csv")
-    lines = ["| source | " + " | ".join(DECOMPOSITION) + " |",
-             "|---|" + "---:|" * len(DECOMPOSITION)]
+    lines = table_head(["source"], DECOMPOSITION)
     for source, part in frame.groupby("method", sort=False):
         by = part.set_index("condition")
         cells = [f"{_pct(by.loc[c, 'hit@1'])} / {_pct(by.loc[c, 'hit@5'])}"
                  if c in by.index else "-" for c in DECOMPOSITION]
-        lines.append(f"| {source} | " + " | ".join(cells) + " |")
+        lines.append(table_row([source, *cells]))
     lines += ["", "Hit@1 / Hit@5. combined: the paper's product as measured; oracle-combined: "
               "shape x (1 where the object's true material suits the action by the action "
               "table, else 0); material / oracle-material: the material score alone, measured "
@@ -213,12 +213,12 @@ def per_action_markdown(results: Path) -> str:
     actions = sorted(wide.columns)
     selected = chosen_rows(results)[0]["source"] if available(results) else None
     best = {a: wide[a].max() for a in actions}
-    lines = ["| source | " + " | ".join(actions) + " |", "|---|" + "---:|" * len(actions)]
+    lines = table_head(["source"], actions)
     for source, row in wide.iterrows():
         cells = [(f"**{_pct(row[a])}**" if row[a] == best[a] else _pct(row[a]))
                  for a in actions]
         name = f"{source} (selected)" if source == selected else source
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append(table_row([name, *cells]))
     lines += ["", "Shape-only Hit@1 on the real objects per action (mean over the extra "
               "draws and seeds); bold: the action's highest. "
               "Measured on the test objects, never used to choose; each action's cell rests on "
@@ -253,9 +253,8 @@ def material_markdown(results: Path) -> str:
     frame = _read(results, "material_real.csv")
     actions = [c.removeprefix("suitability_") for c in frame.columns
                if c.startswith("suitability_") and c != "suitability_accuracy"]
-    lines = ["| material method | suitability accuracy (± SD over seeds) | " +
-             " | ".join(actions) + " | material accuracy |",
-             "|---|---:|" + "---:|" * len(actions) + "---:|"]
+    lines = table_head(["material method"], ["suitability accuracy (± SD over seeds)",
+                                              *actions, "material accuracy"])
     for _, r in frame.iterrows():
         material = _pct(r["material_accuracy"]) if "material_accuracy" in frame.columns \
             else "-"
@@ -277,8 +276,7 @@ def scans_markdown(results: Path) -> str:
                "shortest_over_longest": "shortest / longest", "spacing_over_diagonal":
                "point spacing / diagonal", "noise_over_diagonal": "noise / diagonal",
                "held_share": "share of the object held"}
-    lines = ["| clouds | n | " + " | ".join(columns.values()) + " |",
-             "|---|---:|" + "---:|" * len(columns)]
+    lines = table_head(["clouds"], ["n", *columns.values()])
     for _, r in summary.iterrows():
         cells = []
         for c in columns:
@@ -288,7 +286,7 @@ def scans_markdown(results: Path) -> str:
                 cells.append(f"{r[c]:.0f} ({r[c + '_q1']:.0f}-{r[c + '_q3']:.0f})")
             else:
                 cells.append(f"{r[c]:.3g} ({r[c + '_q1']:.3g}-{r[c + '_q3']:.3g})")
-        lines.append(f"| {r['group']} | {int(r['clouds'])} | " + " | ".join(cells) + " |")
+        lines.append(table_row([r["group"], int(r["clouds"]), *cells]))
     return "\n".join(lines)
 
 
@@ -413,9 +411,8 @@ def against_paper(table: pd.DataFrame) -> list[str]:
     lines = [f"Against the paper's pipeline, paired over the {int(table['n'].max())} sets of "
              "all draws (Holm-corrected; bold: p < 0.01; "
              "`results/real_objects/sources_posthoc.csv`):",
-             "", "| source (shape features) | " +
-             " | ".join(f"{c} {m.replace('hit', 'Hit')}" for c, m in columns) + " |",
-             "|---|" + "---:|" * len(columns)]
+             "", *table_head(["source (shape features)"],
+                             [f"{c} {m.replace('hit', 'Hit')}" for c, m in columns])]
     for other, cells in rows.items():
         features, method = other.split(":")
         lines.append(f"| {methods.source_label(method)} ({features}) | " +
