@@ -192,7 +192,8 @@ def test_the_study_is_not_available_without_its_results(tmp_path):
 def test_the_cue_weights_name_each_actions_cue_and_mark_its_largest(tmp_path, rng):
     from toolsub.features.cues import CUE_NAMES
     from toolsub.models.linear import LinearScorer
-    from toolsub.studies.real_objects.cue_weights import cue_weights, cue_weights_markdown
+    from toolsub.studies.real_objects.cue_weights import cue_weights
+    from toolsub.studies.real_objects.report import cue_weights_markdown
 
     index = {}
     for k, action in enumerate(("scoop", "rake")):

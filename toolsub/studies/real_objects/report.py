@@ -24,7 +24,7 @@ from toolsub.experiments.shape_features import AUTHORS_ESF
 from toolsub.experiments.report import accuracy_rows
 from toolsub.markdown import table_head, table_row
 from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_FUSION
-from toolsub.studies.real_objects.cue_weights import cue_weights_markdown
+from toolsub.studies.real_objects.cue_weights import WEIGHTED
 from toolsub.studies.real_objects.decomposition import DECOMPOSITION
 from toolsub.studies.real_objects.intervals import (LEVEL, RESAMPLES, difference_interval,
                                                     hit_intervals)
@@ -226,6 +226,35 @@ def per_action_markdown(results: Path) -> str:
               "(the intervals above are over all actions). "
               "`results/real_objects/decomposition_actions.csv`."]
     return "\n".join(lines)
+
+
+def cue_weights_markdown(frame: pd.DataFrame) -> str:
+    """One table per method of :data:`~toolsub.studies.real_objects.cue_weights.WEIGHTED`
+    (``frame``: ``cue_weights.csv``): cues (rows) by actions (columns); each action's largest
+    weight in bold. Here, not beside the extraction, so that the report's layout stays out of
+    the study's code fingerprint."""
+    if frame.empty:
+        return ""
+    out = []
+    for method, (names, what) in WEIGHTED.items():
+        part = frame[frame["method"] == method]
+        if part.empty:
+            continue
+        wide = part.pivot(index="cue", columns="action", values="weight").reindex(names)
+        actions = list(dict.fromkeys(part["action"]))
+        best = {a: wide[a].idxmax() for a in actions}
+        lines = table_head(["cue"], actions)
+        for cue, row in wide.iterrows():
+            cells = [(f"**{row[a]:+.2f}**" if best[a] == cue else f"{row[a]:+.2f}")
+                     for a in actions]
+            lines.append(table_row([f"`{cue}`", *cells]))
+        lines += ["", f"Weights of `{method}` (logistic regression on {what} of each training "
+                  "object and its views from above, the objects of a label weighing alike and "
+                  "the two labels the same): the change of the log-odds of suitability per "
+                  "standard deviation of a column; bold: the action's largest. "
+                  "`results/real_objects/cue_weights.csv`."]
+        out.append("\n".join(lines))
+    return "\n\n".join(out)
 
 
 def cue_markdown(results: Path) -> str:
