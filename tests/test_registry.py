@@ -121,6 +121,20 @@ def test_a_change_of_code_changes_exactly_the_fingerprints_it_reaches(tmp_path):
     assert code_fingerprint(cells["exp1"], root=scratch, version=3) != after["exp1"]
 
 
+@pytest.mark.parametrize("driver", ["toolsub.experiments.exp1", "toolsub.experiments.exp2",
+                                    "toolsub.experiments.exp3",
+                                    "toolsub.studies.real_objects.run",
+                                    "toolsub.studies.ablation.run"])
+def test_no_driver_reaches_the_reports_layout(driver):
+    """How a table is laid out is not part of any result: were a report or Markdown module in a
+    driver's fingerprint, editing a table's layout would make ``make report`` refuse results
+    the experiment's code did make."""
+    reached = modules_used(driver)
+    layout = [m for m in reached if m.endswith(".report") or m in (
+        "toolsub.markdown", "toolsub.experiments.results_page")]
+    assert driver in reached and layout == []
+
+
 def test_committed_sets_are_the_seeded_draw():
     if not (datasets.data_root() / "real_world_point_clouds").is_dir():
         pytest.skip("no data/: run `make data`")
