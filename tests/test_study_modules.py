@@ -393,3 +393,29 @@ def test_the_per_action_table_marks_each_actions_best_and_the_selected_source(tm
     assert lines[0] == "| source | cut | scoop |"
     assert "| dual+views (selected) | 50.0 % | **25.0 %** |" in lines
     assert "| published | **75.0 %** | 10.0 % |" in lines
+
+
+def test_differences_from_the_paper_carry_their_interval_over_objects():
+    """The bold follows the bootstrap over objects, not the p value over sets."""
+    from toolsub.experiments.exp3 import paper_pipeline
+
+    paper_features, paper_method = paper_pipeline()
+    rows = []
+    for features, method, hit in ((paper_features, paper_method, 0),
+                                  ("toolsub-esf-stable", "dual+views", 1)):
+        for action in ("cut", "scoop"):
+            for k in range(4):
+                rows += [{"draw": draw, "features": features, "method": method, "seed": 0,
+                          "action": action, "set": k, "correct": f"{action}_{k}",
+                          "condition": "combined", "hit@1": hit, "hit@5": 1, "rank": 1.0}
+                         for draw in (1, 2)]
+    posthoc = pd.DataFrame([{"a": f"{paper_features}:{paper_method}",
+                             "b": "toolsub-esf-stable:dual+views", "n": 16,
+                             "mean_b_minus_a": 1.0, "p_holm": 0.5, "condition": "combined",
+                             "metric": metric} for metric in ("hit@1", "hit@5")])
+    lines = report.against_paper(posthoc, pd.DataFrame(rows))
+    row = next(line for line in lines if "(toolsub-esf-stable)" in line)
+    assert "**+100.0 pts (p 0.5)**, +100.0 to +100.0" in row       # p large, interval clear
+    assert "| +100.0 pts (p 0.5), +0.0 to +0.0 |" in row           # Hit@5: no difference
+    assert "over objects" in lines[0] and "16 sets" in lines[0]
+    assert "no intervals" in report.against_paper(posthoc)[0]

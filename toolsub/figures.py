@@ -338,11 +338,14 @@ def material_shares(shares: pd.DataFrame, method: str, table=None):
     return figure
 
 
-def table_one(summary: pd.DataFrame, features: str = "authors-esf") -> pd.DataFrame:
+def table_one(summary: pd.DataFrame, features: str | None = None) -> pd.DataFrame:
     """Table I: per source and condition, rank / Hit@1 / Hit@5 of draw 0, the mean and SD over
     the extra draws, and the paper's numbers (the paper's four conditions), for the sources
-    scored on shape ``features``."""
+    scored on shape ``features`` (by default the paper pipeline's, the authors' ESF)."""
+    from toolsub.experiments.exp3 import paper_pipeline
     from toolsub.experiments.exp3_sets import PAPER_CONDITIONS
+
+    features = paper_pipeline()[0] if features is None else features
 
     part = summary[(summary["features"] == features) &
                    summary["condition"].isin(PAPER_CONDITIONS)]

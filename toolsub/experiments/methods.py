@@ -187,7 +187,7 @@ def _multiclass(config, schedule: str, seed: int, action: str | None = None):
                             table=datasets.action_table())
 
 
-def _superquadric(config, schedule: str, seed: int, action: str | None = None, k: int = 5):
+def _superquadric(config, schedule: str, seed: int, action: str | None = None, *, k: int):
     from toolsub.models import SuperquadricNeighbourVoteScorer
 
     return SuperquadricNeighbourVoteScorer(k=k)

@@ -69,7 +69,8 @@ def exp3_rows(sources=None) -> list[tuple[str, str]]:
         rows.append((source_features(source), source.name))
         if source.name == paper:
             rows += [("toolsub-esf", paper), ("toolsub-esf-stable", paper)]
-    return sorted(set(rows), key=lambda r: (r[0] != "authors-esf", r[0], rows.index(r)))
+    paper_features = paper_pipeline()[0]
+    return sorted(set(rows), key=lambda r: (r[0] != paper_features, r[0], rows.index(r)))
 
 
 def current_codes() -> dict[str, str]:
@@ -372,7 +373,7 @@ def reproduction_rows(results: Path) -> list[tuple[str, float, float, str]]:
             continue
         summary = summaries[experiment]
         if experiment == "exp3":
-            part = summary[(summary["features"] == "authors-esf") &
+            part = summary[(summary["features"] == paper_pipeline()[0]) &
                            (summary["method"] == paper_source.name) &
                            (summary["condition"] == what)]
             if len(part):

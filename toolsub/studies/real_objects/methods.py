@@ -26,13 +26,13 @@ CHEMOMETRIC_C = 1.0
 ALL_BLOCKS = ("esf", "d2", "fpfh", "extent")
 
 
-def _neighbours(config, schedule: str, seed: int, action: str | None = None, k: int = 3):
+def _neighbours(config, schedule: str, seed: int, action: str | None = None, *, k: int):
     from toolsub.models import NeighbourScorer
 
     return NeighbourScorer(k=k)
 
 
-def _linear(config, schedule: str, seed: int, action: str | None = None, C: float = 1.0):
+def _linear(config, schedule: str, seed: int, action: str | None = None, *, C: float):
     from toolsub.models.linear import LinearScorer
 
     return LinearScorer(C=C)
@@ -50,14 +50,15 @@ def _cue_rule(config, schedule: str, seed: int, action: str | None = None):
     return CueRuleScorer(action)
 
 
-def _chemometric(config, schedule: str, seed: int, action: str | None = None,
-                 C: float = CHEMOMETRIC_C):
+def _chemometric(config, schedule: str, seed: int, action: str | None = None, *,
+                 C: float):
     from toolsub.models import ChemometricScorer
 
     return ChemometricScorer(action, C=C, random_state=seed)
 
 
-#: The hyperparameters of the study's scorers that are not networks (fixed before any run).
+#: The hyperparameters of the study's scorers that are not networks (fixed before any run);
+#: the factories above take them from the entries only, so that each lives here once.
 NEIGHBOURS = {"k": 3}
 LINEAR = {"C": 1.0}
 #: Gradient-boosted trees over the cues: scikit-learn's usual learning rate and leaf count,

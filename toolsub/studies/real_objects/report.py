@@ -407,7 +407,8 @@ def robust_goals(results: Path) -> str | None:
              f"{methods.label(baseline)} (goal no worse than -{100 * EXP1_LOSS_GOAL:.0f} pts) |",
              "|---|---:|---:|---:|---:|"]
     paper = methods.paper_source()
-    rows = [(paper.name, "authors-esf", f"{paper.label}, authors' ESF (the paper's pipeline)"),
+    rows = [(paper.name, paper_pipeline()[0],
+             f"{paper.label}, authors' ESF (the paper's pipeline)"),
             (paper.name, "toolsub-esf-stable", f"{paper.label}, toolsub's stable ESF")]
     rows += [(src.name, "toolsub-esf-stable", src.label) for src in stable]
     for name, features, label in rows:
@@ -420,32 +421,47 @@ def robust_goals(results: Path) -> str | None:
               "brackets), real single-view clouds."]
     compared = Path(results) / FOLDER / "sources_posthoc.csv"
     if compared.is_file() and compared.stat().st_size > 1:  # empty: fewer than 2 compared
-        lines += ["", *against_paper(pd.read_csv(compared))]
+        set_metrics = Path(results) / FOLDER / "set_metrics.csv"
+        lines += ["", *against_paper(pd.read_csv(compared), pd.read_csv(set_metrics)
+                                     if set_metrics.is_file() else None)]
     return "\n".join(lines)
 
 
-def against_paper(table: pd.DataFrame) -> list[str]:
+def against_paper(table: pd.DataFrame, metrics: pd.DataFrame | None = None) -> list[str]:
     """Each source's difference from the paper's pipeline (released networks, authors' ESF)
-    in Hit@1 and Hit@5, with its Holm-corrected p (``sources_posthoc.csv``)."""
-    paper = ":".join(paper_pipeline())
+    in Hit@1 and Hit@5, with its Holm-corrected p (``sources_posthoc.csv``) and, given the
+    set metrics, its bootstrap interval over the real objects (which decides the bold: the
+    sets share objects, so the paired test over sets is the more optimistic of the two)."""
+    paper_features, paper_method = paper_pipeline()
+    paper = f"{paper_features}:{paper_method}"
     columns = [(c, m) for c in ("combined", "shape") for m in ("hit@1", "hit@5")]
     rows = {}
     for r in table[(table["a"] == paper) | (table["b"] == paper)].itertuples():
         if (r.condition, r.metric) not in columns:
             continue
         other, sign = (r.b, 1) if r.a == paper else (r.a, -1)
-        mark = "**" if r.p_holm < 0.01 else ""
-        rows.setdefault(other, {})[r.condition, r.metric] = \
-            f"{mark}{100 * sign * r.mean_b_minus_a:+.1f} pts{mark} (p {r.p_holm:.2g})"
-    lines = [f"Against the paper's pipeline, paired over the {int(table['n'].max())} sets of "
-             "all draws (Holm-corrected; bold: p < 0.01; "
-             "`results/real_objects/sources_posthoc.csv`):",
+        text = f"{100 * sign * r.mean_b_minus_a:+.1f} pts (p {r.p_holm:.2g})"
+        if metrics is not None:
+            features, method = other.split(":")
+            _, low, high = difference_interval(metrics, (features, method, r.condition),
+                                               (paper_features, paper_method, r.condition),
+                                               r.metric)
+            mark = "**" if low > 0 or high < 0 else ""
+            text = f"{mark}{text}{mark}, {100 * low:+.1f} to {100 * high:+.1f}"
+        rows.setdefault(other, {})[r.condition, r.metric] = text
+    intervals = (f"then its {100 * LEVEL:.0f} % interval over the real objects (bootstrap over "
+                 f"objects, the extra draws); bold: an interval that excludes 0"
+                 if metrics is not None else "no intervals: the set metrics are missing")
+    lines = [f"Against the paper's pipeline: each source's mean difference over the "
+             f"{int(table['n'].max())} sets of all draws with its Holm-corrected p (a paired "
+             f"test over sets, which share objects, so it overstates the evidence), "
+             f"{intervals}; `results/real_objects/sources_posthoc.csv`:",
              "", *table_head(["source (shape features)"],
                              [f"{c} {m.replace('hit', 'Hit')}" for c, m in columns])]
     for other, cells in rows.items():
         features, method = other.split(":")
-        lines.append(f"| {methods.source_label(method)} ({features}) | " +
-                     " | ".join(cells.get(c, "-") for c in columns) + " |")
+        lines.append(table_row([f"{methods.source_label(method)} ({features})",
+                                *(cells.get(c, "-") for c in columns)]))
     return lines
 
 
