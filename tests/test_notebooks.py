@@ -78,7 +78,7 @@ def test_ready_notebooks_says_which_target_writes_what_is_missing(tmp_path, monk
 @pytest.mark.data
 def test_the_notebooks_execute_on_the_results_and_the_report_builds(quick_results, tmp_path,
                                                                    monkeypatch):
-    from toolsub.experiments.report import KEY_FIGURES, build
+    from toolsub.experiments.report import build, key_figures
 
     quick, _ = quick_results
     results = tmp_path / "results"  # a copy: the figures are added to it, not to the fixture's
@@ -106,7 +106,7 @@ def test_the_notebooks_execute_on_the_results_and_the_report_builds(quick_result
     assert "### Training fidelity: the experiment-1 ablation" in text
     assert "Computed on " in report.readme   # the machine: CPU, BLAS kernel, TensorFlow
     assert "| dropout at scoring | mean of 30 passes | 2 |" in text
-    for name in KEY_FIGURES:  # every key figure drawn by a notebook, and linked
+    for name in key_figures():  # every key figure drawn by a notebook, and linked
         assert f"![{name}](docs/figures/{name})" in report.readme
     assert "| 85.0 % | 85.1 % |" in report.reproduction  # released material networks, paper
 

@@ -235,3 +235,20 @@ def test_a_feature_grid_prepared_twice_counts_the_call_that_computed_it():
     plan.count("features: bank above", first)
     plan.count("features: bank above", again)
     assert plan.tally == {"features: bank above": {"total": 32, "computed": 32}}
+
+
+def test_every_study_is_a_package_with_a_driver_and_the_reports_hooks():
+    """What the paper's report reads from a study (toolsub.studies.registry) is there, so a
+    new study is a package and an entry, not an edit of the paper's report."""
+    from toolsub.experiments.report import PAPER_FIGURES, key_figures
+    from toolsub.studies.registry import STUDIES, driver, reports
+
+    for folder, module in reports().items():
+        assert module.__name__ == f"{STUDIES[folder]}.report"
+        assert driver(folder).CODE.driver()
+        for hook in ("available", "details", "headline_rows", "headline_after"):
+            assert callable(getattr(module, hook)), (folder, hook)
+        assert module.TARGET.startswith("make ") and module.TITLE
+        assert set(getattr(module, "FIGURES", ())) <= set(key_figures())
+    assert key_figures()[:len(PAPER_FIGURES)] == PAPER_FIGURES
+    assert len(set(key_figures())) == len(key_figures())

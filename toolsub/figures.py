@@ -694,7 +694,7 @@ def main(argv=None) -> None:
     import argparse
     import shutil
 
-    from toolsub.experiments.report import KEY_FIGURES
+    from toolsub.experiments.report import key_figures
     from toolsub.experiments.settings import Settings
 
     parser = argparse.ArgumentParser(prog="python -m toolsub.experiments figures",
@@ -713,7 +713,7 @@ def main(argv=None) -> None:
     if args.docs:
         docs = Path("docs") / "figures"
         docs.mkdir(parents=True, exist_ok=True)
-        for name in KEY_FIGURES:
+        for name in key_figures():
             if (figures / name).is_file():
                 shutil.copyfile(figures / name, docs / name)
         print(f"key figures copied to {docs}")

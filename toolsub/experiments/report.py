@@ -32,24 +32,24 @@ from toolsub.metrics import grade
 from toolsub.paper import paper_number
 
 NAMES = methods.label
-KEY_FIGURES = ("fig5_shape_accuracy_clean.png", "fig7_material_accuracy.png",
-               "fig8_material_shares_published.png", "fig10_rankings.png", "robust_exp3.png",
-               "real_scans.png", "real_criterion.png", "real_decomposition.png",
-               "ablation_effects.png")
+#: The paper's figures among the README's key figures (each study adds its ``FIGURES``).
+PAPER_FIGURES = ("fig5_shape_accuracy_clean.png", "fig7_material_accuracy.png",
+                 "fig8_material_shares_published.png", "fig10_rankings.png")
 #: The paper's experiments' folders under results/, and the make target that writes each.
 EXPERIMENTS = {"exp1": "make exp1", "exp2": "make exp2", "exp3": "make exp3"}
-#: The studies beyond the paper: folder under results/ -> (driver module, report module).
-STUDIES = {"real_objects": ("toolsub.studies.real_objects.run",
-                            "toolsub.studies.real_objects.report"),
-           "ablation": ("toolsub.studies.ablation.run", "toolsub.studies.ablation.report")}
 
 
 def study_reports() -> list:
-    """The studies' report modules (imported by name: a study reads the paper's results, never
-    the other way round)."""
-    from importlib import import_module
+    """The studies' report modules (:mod:`toolsub.studies.registry`), in the docs' order."""
+    from toolsub.studies.registry import reports
 
-    return [import_module(report) for _, report in STUDIES.values()]
+    return list(reports().values())
+
+
+def key_figures() -> tuple[str, ...]:
+    """The README's figures: the paper's, then each study's, as ``make figures`` draws them."""
+    return PAPER_FIGURES + tuple(f for study in study_reports()
+                                 for f in getattr(study, "FIGURES", ()))
 
 
 def _paper(experiment: str, method: str, metric: str = "accuracy") -> float | None:
@@ -75,14 +75,13 @@ def exp3_rows(sources=None) -> list[tuple[str, str]]:
 
 def current_codes() -> dict[str, str]:
     """The code fingerprint of each experiment's and study's driver as the code stands now."""
-    from importlib import import_module
-
     from toolsub.experiments import exp1, exp2, exp3
+    from toolsub.studies.registry import STUDIES, driver
 
     codes = {name: module.CODE.driver() for name, module in
              (("exp1", exp1), ("exp2", exp2), ("exp3", exp3))}
-    for folder, (driver, _) in STUDIES.items():
-        codes[folder] = import_module(driver).CODE.driver()
+    for folder in STUDIES:
+        codes[folder] = driver(folder).CODE.driver()
     return codes
 
 
@@ -90,10 +89,11 @@ def check_results(results: Path, required=("exp1", "exp2", "exp3")) -> None:
     """Refuse results that the code beside them did not make, or experiment-3 results built
     on other experiment-1 or -2 runs than those in ``results``: a ToolsubError says which
     experiments to recompute."""
+    from toolsub.studies.registry import reports
+
     codes = current_codes()
     stale = []
-    targets = {**EXPERIMENTS, **{folder: module.TARGET for folder, module in
-                                 zip(STUDIES, study_reports())}}
+    targets = {**EXPERIMENTS, **{folder: module.TARGET for folder, module in reports().items()}}
     for name, target in targets.items():
         path = Path(results) / name / "run.json"
         if not path.is_file():
@@ -104,11 +104,15 @@ def check_results(results: Path, required=("exp1", "exp2", "exp3")) -> None:
         if run.get("code") != codes[name]:
             stale.append(f"{name} (made by code {run.get('code')} at commit "
                          f"{run.get('commit')}; the code is now {codes[name]}: run `{target}`)")
-    for reader, target in (("exp3", "make exp3"), ("real_objects", "make real-objects")):
+    # Experiment 3 and every study that read experiment 1's and 2's models (its run.json
+    # records their code as ``inputs_code``).
+    for reader, target in targets.items():
         reader_run = Path(results) / reader / "run.json"
         if not reader_run.is_file():
             continue
-        inputs = json.loads(reader_run.read_text()).get("inputs_code", {})
+        inputs = json.loads(reader_run.read_text()).get("inputs_code")
+        if inputs is None:
+            continue
         for name in ("exp1", "exp2"):
             run = Path(results) / name / "run.json"
             if run.is_file() and inputs.get(name) != json.loads(run.read_text()).get("code"):
@@ -260,7 +264,7 @@ def build(results: Path, figures_link: str = "docs/figures", check: bool = True)
             f"{', QUICK' if settings['quick'] else ''}; experiment 1: {timing(1)}; "
             f"experiment 2: {timing(2)}; experiment 3: {timing(3)}; {settings['jobs']} workers). "
             f"{machine_sentence(runs)}")
-    figures = [f for f in KEY_FIGURES if (results / "figures" / f).is_file()]
+    figures = [f for f in key_figures() if (results / "figures" / f).is_file()]
     details = "\n".join([
         head, "", "### Experiment 1: shape matching, 30 unseen test objects", "",
         exp1_table(results), "", "### Experiment 2: material matching, 58 unseen readings", "",
@@ -395,8 +399,6 @@ def reproduction_rows(results: Path) -> list[tuple[str, float, float, str]]:
 
 
 def reproduction_page(results: Path, head: str) -> str:
-    from toolsub.studies.ablation.report import sentence as ablation_sentence
-
     def verdict(paper, ours, how, metric_is_rank=False):
         if pd.isna(ours):
             return "not run"
@@ -422,7 +424,8 @@ def reproduction_page(results: Path, head: str) -> str:
               "", "Why retrained networks differ: the released shape weights reach their "
               "accuracy on the same cells, so the gap to retrained networks lies in training; "
               "the material networks were trained on SMM50, which is not in the authors' "
-              "release. " + ablation_sentence(results)]
+              "release. " + " ".join(study.reproduction_note(results) for study in
+                                     study_reports() if hasattr(study, "reproduction_note"))]
     lines += ["", *machines_section(results)]
     lines += ["", "The experiments' protocols are described in `toolsub/experiments/` and in "
               "[experiments.md](experiments.md); what toolsub found in the authors' data is in "
@@ -436,7 +439,9 @@ MACHINE_DIFFERENCES = "machine_differences.csv"
 
 def _current(results: Path, row: dict) -> float:
     """This run's value of a row of :data:`MACHINE_DIFFERENCES` (NaN where not run)."""
-    folder = Path(results) / ("real_objects" if row["study"] else row["experiment"])
+    # The study column names a study by its target (real-objects), its folder with "_".
+    folder = Path(results) / (row["study"].replace("-", "_") if row["study"]
+                              else row["experiment"])
     if row["experiment"] == "exp3":
         path = folder / "summary.csv"
         if not path.is_file():
@@ -484,7 +489,9 @@ def machines_section(results: Path) -> list[str]:
              "instruction sets, and a fit that iterates (a network's training with early "
              "stopping, a least-squares fit) amplifies differences in the last bits. "
              "`run.json` records each run's machine; these results were computed on:", ""]
-    for name in ("exp1", "exp2", "exp3", "real_objects", "ablation"):
+    from toolsub.studies.registry import STUDIES
+
+    for name in (*EXPERIMENTS, *STUDIES):
         path = Path(results) / name / "run.json"
         if path.is_file():
             record = json.loads(path.read_text()).get("machine") or {}
@@ -509,26 +516,10 @@ def machines_section(results: Path) -> list[str]:
                      f"{_pct(float(row['machine_b']))} | {_pct(_current(results, row))} |")
     lines += ["", "The superquadric row moved with the machine until its fits were committed "
               f"({stored_fits_machine()}); it now reads the same everywhere."]
-    views = _study_views(results)
-    if views and views != (8, False):
-        # The two earlier columns' runs (14bb8e5, b1b091e) simulated 8 views drawn one by one.
-        lines[-1] += (f" The study's rows also move by design when its features change: in "
-                      f"this run its banks hold {views[0]} views per cloud"
-                      f"{', spread evenly round it' if views[1] else ''}, where the two "
-                      f"earlier columns' runs held 8 drawn one by one (docs/experiments.md), "
-                      f"which moves the views rows and the real-object row above on any "
-                      f"machine.")
+    for study in study_reports():
+        note = study.machine_note(results) if hasattr(study, "machine_note") else ""
+        lines[-1] += f" {note}" if note else ""
     return lines
-
-
-def _study_views(results: Path) -> tuple[int, bool] | None:
-    """``(views per cloud, spread)`` of the real-object study's sphere bank in this run, from
-    its run.json (None without one)."""
-    path = Path(results) / "real_objects" / "run.json"
-    if not path.is_file():
-        return None
-    views = ((json.loads(path.read_text()).get("banks") or {}).get("sphere") or {}).get("views")
-    return (int(views["views"]), bool(views.get("spread", False))) if views else None
 
 
 def fill_block(path: Path, body: str, name: str = "results") -> None:
@@ -552,11 +543,10 @@ def write_report(results: Path, root: Path = Path(".")) -> None:
     fill_block(root / "README.md", report.readme)
     fill_block(root / "docs" / "experiments.md", report.details)
     write_atomically(root / "docs" / "reproduction.md", report.reproduction.encode())
-    from toolsub.studies.real_objects import report as real_report
-
-    if real_report.available(results):
-        fill_block(root / "docs" / "authors-data.md", real_report.ground_truth_markdown(results),
-                   name="ground-truth-materials")
+    for study in study_reports():
+        if hasattr(study, "doc_blocks") and study.available(results):
+            for page, block, text in study.doc_blocks(results):
+                fill_block(root / "docs" / page, text, name=block)
     print(f"rewrote the results blocks of {root / 'README.md'}, "
           f"{root / 'docs' / 'experiments.md'} and {root / 'docs' / 'authors-data.md'}, and "
           f"{root / 'docs' / 'reproduction.md'}")

@@ -68,7 +68,11 @@ def _variant_lines(table: pd.DataFrame, released_label: str) -> list[str]:
     return lines
 
 
-def sentence(results: Path) -> str:
+#: The study's figure among the README's key figures.
+FIGURES = ("ablation_effects.png",)
+
+
+def reproduction_note(results: Path) -> str:
     """What the training-fidelity ablation says about the gap, from its files."""
     folder = Path(results) / FOLDER
     if not (folder / "variants.csv").is_file():

@@ -465,6 +465,32 @@ def against_paper(table: pd.DataFrame, metrics: pd.DataFrame | None = None) -> l
     return lines
 
 
+#: The study's figures among the README's key figures (drawn by its notebooks).
+FIGURES = ("robust_exp3.png", "real_scans.png", "real_criterion.png", "real_decomposition.png")
+
+
+def doc_blocks(results: Path) -> list[tuple[str, str, str]]:
+    """The block the study fills in docs/authors-data.md: the ground truth's materials."""
+    return [("authors-data.md", "ground-truth-materials", ground_truth_markdown(results))]
+
+
+def machine_note(results: Path) -> str:
+    """Under the reproduction page's numbers from two machines: why the study's rows there also
+    move by design (its views), or nothing where this run's views are those runs' own."""
+    path = Path(results) / FOLDER / "run.json"
+    if not path.is_file():
+        return ""
+    views = ((json.loads(path.read_text()).get("banks") or {}).get("sphere") or {}).get("views")
+    if not views or (int(views["views"]), bool(views.get("spread", False))) == (8, False):
+        return ""
+    # The two earlier columns' runs (14bb8e5, b1b091e) simulated 8 views drawn one by one.
+    return (f"The study's rows also move by design when its features change: in this run its "
+            f"banks hold {int(views['views'])} views per cloud"
+            f"{', spread evenly round it' if views.get('spread') else ''}, where the two "
+            f"earlier columns' runs held 8 drawn one by one (docs/experiments.md), which moves "
+            f"the views rows and the real-object row above on any machine.")
+
+
 def headline_rows(results: Path) -> list[str]:
     """The study's rows of the README's results table: its shape methods' clean accuracy,
     its material methods' accuracy, and on the real objects the selected variant and the best
