@@ -252,3 +252,14 @@ def test_every_study_is_a_package_with_a_driver_and_the_reports_hooks():
         assert set(getattr(module, "FIGURES", ())) <= set(key_figures())
     assert key_figures()[:len(PAPER_FIGURES)] == PAPER_FIGURES
     assert len(set(key_figures())) == len(key_figures())
+
+
+def test_every_study_has_a_command_of_its_own(capsys):
+    """``python -m toolsub.experiments real-objects`` and the like come from the registry."""
+    from toolsub.experiments import __main__ as command
+    from toolsub.studies.registry import STUDIES
+
+    for folder, package in STUDIES.items():
+        assert command.COMMANDS[folder.replace("_", "-")] == f"{package}.run"
+    assert command.main(["no-such-study"]) == 2
+    assert "real-objects" in capsys.readouterr().err

@@ -6,21 +6,23 @@ the other targets call this.
 
 from __future__ import annotations
 
+import inspect
 import sys
 from importlib import import_module
 
 from toolsub.errors import ToolsubError
+from toolsub.studies.registry import STUDIES
 
-#: Command -> the module whose ``main`` runs it (those of ARGUMENTS take the other arguments).
+#: Command -> the module whose ``main`` runs it: the paper's experiments, every study of the
+#: registry (its folder's name with "-": ``real-objects``), and the tools beside them.
 COMMANDS = {"exp1": "toolsub.experiments.exp1", "exp2": "toolsub.experiments.exp2",
             "exp3": "toolsub.experiments.exp3",
-            "real-objects": "toolsub.studies.real_objects.run",
-            "ablation": "toolsub.studies.ablation.run",
+            **{folder.replace("_", "-"): f"{package}.run" for folder, package in STUDIES.items()},
             "models": "toolsub.studies.real_objects.selected_models",
             "report": "toolsub.experiments.report", "figures": "toolsub.figures",
             "store-superquadric-fits": "toolsub.experiments.shape_features"}
-ARGUMENTS = ("exp3", "real-objects", "report", "figures", "models", "store-superquadric-fits")
-#: The function each command's module runs (``main`` unless named here).
+#: The function each command's module runs (``main`` unless named here); one with an ``argv``
+#: parameter is given the other arguments.
 ENTRY = {"store-superquadric-fits": "store_superquadric_fits"}
 
 
@@ -33,7 +35,7 @@ def main(argv=None) -> int:
         return 0 if argv and argv[0] in ("-h", "--help") else 2
     entry = getattr(import_module(COMMANDS[argv[0]]), ENTRY.get(argv[0], "main"))
     try:
-        if argv[0] in ARGUMENTS:
+        if "argv" in inspect.signature(entry).parameters:
             entry(argv=argv[1:])
         else:
             entry()
