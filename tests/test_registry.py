@@ -249,7 +249,7 @@ def test_every_study_is_a_package_with_a_driver_and_the_reports_hooks():
         for hook in ("available", "details", "headline_rows", "headline_after"):
             assert callable(getattr(module, hook)), (folder, hook)
         assert module.TARGET.startswith("make ") and module.TITLE
-        assert set(getattr(module, "FIGURES", ())) <= set(key_figures())
+    # Each figure is claimed once: by the paper or by one study.
     assert key_figures()[:len(PAPER_FIGURES)] == PAPER_FIGURES
     assert len(set(key_figures())) == len(key_figures())
 

@@ -252,6 +252,11 @@ def test_intervals_hold_the_estimate_and_shrink_to_it_without_spread():
     assert same == (0.0, 0.0, 0.0)                      # paired: the same objects for both
     gap, low, high = intervals.difference_interval(metrics, variants[0], variants[1])
     assert gap == low == high == 1.0
+    # Many differences from one baseline in one pass: each as it is alone.
+    together = intervals.differences_from(metrics, [variants[0], variants[2]], variants[1])
+    assert together == [intervals.difference_interval(metrics, v, variants[1])
+                        for v in (variants[0], variants[2])]
+    assert together[1][0] == 0.5 and together[1][1] < 0.5 < together[1][2]
 
 
 def test_each_action_keeps_its_number_of_objects_in_a_resample():

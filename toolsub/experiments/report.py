@@ -543,12 +543,13 @@ def write_report(results: Path, root: Path = Path(".")) -> None:
     fill_block(root / "README.md", report.readme)
     fill_block(root / "docs" / "experiments.md", report.details)
     write_atomically(root / "docs" / "reproduction.md", report.reproduction.encode())
+    filled = [root / "README.md", root / "docs" / "experiments.md"]
     for study in study_reports():
         if hasattr(study, "doc_blocks") and study.available(results):
             for page, block, text in study.doc_blocks(results):
                 fill_block(root / "docs" / page, text, name=block)
-    print(f"rewrote the results blocks of {root / 'README.md'}, "
-          f"{root / 'docs' / 'experiments.md'} and {root / 'docs' / 'authors-data.md'}, and "
+                filled.append(root / "docs" / page)
+    print(f"rewrote the results blocks of {', '.join(map(str, dict.fromkeys(filled)))}, and "
           f"{root / 'docs' / 'reproduction.md'}")
 
 

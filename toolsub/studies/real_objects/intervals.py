@@ -2,7 +2,8 @@
 differences between variants, so that a reader sees which gaps are beyond noise.
 
 >>> table = hit_intervals(metrics, variants)      # variant rows with hit@1_low, hit@1_high
->>> low, high = difference_interval(metrics, a, b)
+>>> gap, low, high = difference_interval(metrics, a, b)
+>>> differences_from(metrics, [a, c], b)         # [(a - b, low, high), (c - b, ...)]
 
 The unit is a correct object of an action (every set of experiment 3 has one): the objects of
 each action are resampled with replacement (the action keeps its number of objects), every
@@ -94,6 +95,15 @@ def difference_interval(metrics: pd.DataFrame, a: Variant, b: Variant, metric: s
                         ) -> tuple[float, float, float]:
     """``(a - b, low, high)``: the difference of the two variants' ``metric`` and its paired
     interval (the same resampled objects for both)."""
-    estimate, boot = _resampled(metrics, [a, b], metric)
-    low, high = _bounds(boot[:, 0] - boot[:, 1])
-    return float(estimate[0] - estimate[1]), float(low), float(high)
+    return differences_from(metrics, [a], b, metric)[0]
+
+
+def differences_from(metrics: pd.DataFrame, variants: list[Variant], baseline: Variant,
+                     metric: str = "hit@1") -> list[tuple[float, float, float]]:
+    """``(v - baseline, low, high)`` for each of ``variants``, every one paired with the
+    baseline on the same resampled objects, from one pass over ``metrics`` (the intervals
+    :func:`difference_interval` gives one by one)."""
+    estimate, boot = _resampled(metrics, [baseline, *variants], metric)
+    low, high = _bounds(boot[:, 1:] - boot[:, :1])
+    return [(float(estimate[k + 1] - estimate[0]), float(low[k]), float(high[k]))
+            for k in range(len(variants))]

@@ -27,7 +27,7 @@ from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_F
 from toolsub.studies.real_objects.cue_weights import WEIGHTED
 from toolsub.studies.real_objects.decomposition import DECOMPOSITION
 from toolsub.studies.real_objects.intervals import (LEVEL, RESAMPLES, difference_interval,
-                                                    hit_intervals)
+                                                    differences_from, hit_intervals)
 from toolsub.studies.real_objects.methods import STUDY
 from toolsub.studies.real_objects.run import FOLDER
 from toolsub.studies.real_objects.scans import scan_summary
@@ -435,20 +435,24 @@ def against_paper(table: pd.DataFrame, metrics: pd.DataFrame | None = None) -> l
     paper_features, paper_method = paper_pipeline()
     paper = f"{paper_features}:{paper_method}"
     columns = [(c, m) for c in ("combined", "shape") for m in ("hit@1", "hit@5")]
-    rows = {}
+    rows, measured = {}, {}
     for r in table[(table["a"] == paper) | (table["b"] == paper)].itertuples():
         if (r.condition, r.metric) not in columns:
             continue
         other, sign = (r.b, 1) if r.a == paper else (r.a, -1)
-        text = f"{100 * sign * r.mean_b_minus_a:+.1f} pts (p {r.p_holm:.2g})"
-        if metrics is not None:
-            features, method = other.split(":")
-            _, low, high = difference_interval(metrics, (features, method, r.condition),
-                                               (paper_features, paper_method, r.condition),
-                                               r.metric)
+        rows.setdefault(other, {})[r.condition, r.metric] = \
+            f"{100 * sign * r.mean_b_minus_a:+.1f} pts (p {r.p_holm:.2g})"
+        measured.setdefault((r.condition, r.metric), []).append(other)
+    # One bootstrap per column for all its sources, each against the paper's pipeline under
+    # the column's condition.
+    for (condition, metric), others in ({} if metrics is None else measured).items():
+        found = differences_from(metrics, [(*o.split(":"), condition) for o in others],
+                                 (paper_features, paper_method, condition), metric)
+        for other, (_, low, high) in zip(others, found):
             mark = "**" if low > 0 or high < 0 else ""
-            text = f"{mark}{text}{mark}, {100 * low:+.1f} to {100 * high:+.1f}"
-        rows.setdefault(other, {})[r.condition, r.metric] = text
+            text = rows[other][condition, metric]
+            rows[other][condition, metric] = \
+                f"{mark}{text}{mark}, {100 * low:+.1f} to {100 * high:+.1f}"
     intervals = (f"then its {100 * LEVEL:.0f} % interval over the real objects (bootstrap over "
                  f"objects, the extra draws); bold: an interval that excludes 0"
                  if metrics is not None else "no intervals: the set metrics are missing")
