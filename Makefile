@@ -49,7 +49,7 @@ test-fast: data ## the fast tier alone (units, readers, hostile input, contracts
 # code that runs them: reruns are cheap, and a change of code recomputes what it touches.
 # With TOOLSUB_DATA_DIR set (a data set of one's own) the authors' data is not fetched into it.
 EXPDATA := $(if $(TOOLSUB_DATA_DIR),$(STAMP),data)
-EXP     := $(PY) -m toolsub.experiments
+EXP     := $(PY) -m toolsub.runs
 
 exp1: $(EXPDATA) ## experiment 1, shape matching -> results/exp1/
 	$(EXP) exp1

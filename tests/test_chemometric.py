@@ -7,8 +7,8 @@ import pytest
 from toolsub.actions import ActionTable, default_table
 from toolsub.errors import DataFormatError, ToolsubError
 from toolsub.features.chemometrics import ChemometricStep
-from toolsub.features.steps import (SCIO_WAVELENGTHS, DerivativeStep, FeatureKindError,
-                                    Features, step_from_meta)
+from toolsub.features.step_meta import step_from_meta
+from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, FeatureKindError, Features
 from toolsub.models import ChemometricScorer, load_scorer
 from toolsub.models.chemometric import accuracies, choose_chemometric
 from toolsub.modelset import ModelSet

@@ -96,10 +96,12 @@ def test_it_reads_the_cues_block_only():
 
 def test_it_is_a_declared_candidate_of_the_real_object_study():
     from toolsub.experiments import methods
-    from toolsub.studies.real_objects.methods import CUES
+    from toolsub.shape_methods import CUES
+    from toolsub.studies.real_objects import methods as study  # noqa: F401  (registers them)
+    from toolsub.studies.real_objects.banks import BankFeatures
 
     entry = methods.get("rule+cues")
-    assert entry.features == CUES and not entry.seeded and entry.params == {}
+    assert entry.features == BankFeatures.of(CUES) and not entry.seeded and entry.params == {}
     source = methods.source("rule+cues")
     assert source.candidate and source.shape == "rule+cues"
     assert isinstance(entry.build("shape", None, "fast", 0, "scoop"), CueRuleScorer)

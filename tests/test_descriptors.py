@@ -9,7 +9,8 @@ from scipy.spatial.transform import Rotation
 from toolsub.errors import ToolsubError
 from toolsub.features.descriptors import (BLOCKS, D2_BINS, DescriptorCloudError,
                                           DescriptorStep, check_cloud, normalise)
-from toolsub.features.steps import Features, step_from_meta
+from toolsub.features.step_meta import step_from_meta
+from toolsub.features.steps import Features
 from toolsub.models.superquadric import SuperquadricNeighbourVoteScorer
 from toolsub.modelset import ModelSet
 from toolsub.toolmodel import Candidate, ModalityModel, ToolModel
@@ -70,7 +71,7 @@ def test_meta_round_trip():
     for step in (FAST, DescriptorStep(parts=("fpfh",), seed=2**32 - 1, draws=64)):
         meta = step.to_meta()
         assert DescriptorStep.from_meta(meta) == step
-        assert step_from_meta(meta) == step        # through the family registry of steps.py
+        assert step_from_meta(meta) == step        # through the one reader of every family
 
 
 @pytest.mark.parametrize("change, words", [

@@ -155,7 +155,7 @@ def test_experiment3_scores_what_toolsub_rank_ships(quick_results, tmp_path):
 
 @pytest.mark.data
 def test_the_report_refuses_results_of_other_code(quick_results, tmp_path, monkeypatch):
-    from toolsub.experiments import report
+    from toolsub.runs import report
 
     results, _ = quick_results
     report.check_results(results)               # made by this code: accepted
@@ -206,8 +206,8 @@ def toy_method():
 def test_a_registered_method_reaches_the_tables_and_the_figure(toy_method, tmp_path):
     """One registry entry, no other edit: experiment 1 runs it, its summary and statistics
     hold it, the report's table and the figure label it."""
-    from toolsub.experiments.report import exp1_table
-    from toolsub.figures import accuracy_by_action
+    from toolsub.runs.report import exp1_table
+    from toolsub.experiments.figures import accuracy_by_action
 
     results = tmp_path / "results"
     run_quietly(exp1.main, quick_settings(results, jobs=1,

@@ -1,6 +1,5 @@
-"""What importing costs, and that the package's layers import downwards only (no cycles)."""
+"""What importing costs, and that the package's layers import downwards only, with no circle."""
 
-import ast
 import subprocess
 import sys
 from pathlib import Path
@@ -10,23 +9,7 @@ import pytest
 import toolsub
 
 PACKAGE = Path(toolsub.__file__).parent
-
-# Module (or folder of modules) -> toolsub modules it must never import, at the top or inside a
-# function: each layer sees only the layers below it (the layers are drawn in the README:
-# readers -> features -> scorers -> tool model -> model set -> release -> ranking).
-FORBIDDEN = {
-    "models": ("toolsub.published", "toolsub.modelset", "toolsub.toolmodel",
-               "toolsub.substitution", "toolsub.cli", "toolsub.experiments"),
-    "toolmodel.py": ("toolsub.published", "toolsub.modelset", "toolsub.substitution",
-                     "toolsub.cli", "toolsub.experiments"),
-    "modelset.py": ("toolsub.published", "toolsub.substitution", "toolsub.cli",
-                    "toolsub.experiments"),
-    "features": ("toolsub.published", "toolsub.modelset", "toolsub.toolmodel",
-                 "toolsub.models"),
-    "io": ("toolsub.published", "toolsub.modelset", "toolsub.toolmodel", "toolsub.models",
-           "toolsub.features"),
-}
-
+ROOT = PACKAGE.parent
 
 HEAVY = ("tensorflow", "keras", "h5py", "matplotlib")
 
@@ -57,38 +40,89 @@ def test_a_worker_of_another_backend_than_loky_imports_no_tensorflow_for_a_cell(
         "assert (index, out) == (7, 9)") == []
 
 
-def imported_modules(path: Path) -> set[str]:
-    """Every toolsub module that ``path`` imports, wherever the import statement sits (the
-    cycle this guards against hid in function bodies)."""
-    found = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.Import):
-            found.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            assert node.level == 0, f"{path}: a relative import (the layer check reads names)"
-            found.add(node.module)
-            # "from toolsub import published" imports the module toolsub.published.
-            found.update(f"{node.module}.{alias.name}" for alias in node.names)
-    return {name for name in found if name.split(".")[0] == "toolsub"}
+def test_the_layers_hold():
+    """The contracts of pyproject.toml's [tool.importlinter] (import-linter reads every import,
+    at module level and inside functions): the library imports neither the experiments, nor
+    the studies, nor what runs them; the paper's experiments import no study; each study
+    stands alone; the library's own layers point down."""
+    out = subprocess.run([str(Path(sys.executable).parent / "lint-imports"), "--config",
+                          str(ROOT / "pyproject.toml")], capture_output=True, text=True,
+                         cwd=ROOT, timeout=300)
+    assert out.returncode == 0, out.stdout[-4000:] + out.stderr[-2000:]
+    assert "0 broken" in out.stdout
 
 
-def layer_files(part: str) -> list[Path]:
-    target = PACKAGE / part
-    return sorted(target.rglob("*.py")) if target.is_dir() else [target]
+def package_graph():
+    import grimp
+
+    return grimp.build_graph("toolsub", cache_dir=None)
 
 
-@pytest.mark.parametrize("part", FORBIDDEN)
-def test_layers_import_downwards_only(part):
-    for path in layer_files(part):
-        wrong = sorted(name for name in imported_modules(path)
-                       if any(name == bad or name.startswith(bad + ".")
-                              for bad in FORBIDDEN[part]))
-        assert not wrong, f"{path.relative_to(PACKAGE)} imports {wrong}"
+def test_no_two_modules_import_each_other_directly_or_through_others():
+    """No circle in the package (imports inside functions count: the cycles that were broken
+    hid there)."""
+    graph = package_graph()
+    modules = sorted(graph.modules)
+    index, low, stack, on_stack, circles = {}, {}, [], set(), []
+
+    def visit(module):  # Tarjan's strongly connected components, over grimp's graph
+        index[module] = low[module] = len(index)
+        stack.append(module)
+        on_stack.add(module)
+        for imported in graph.find_modules_directly_imported_by(module):
+            if imported not in index:
+                visit(imported)
+                low[module] = min(low[module], low[imported])
+            elif imported in on_stack:
+                low[module] = min(low[module], index[imported])
+        if low[module] == index[module]:
+            component = set()
+            while True:
+                member = stack.pop()
+                on_stack.discard(member)
+                component.add(member)
+                if member == module:
+                    break
+            if len(component) > 1:
+                circles.append(sorted(component))
+
+    for module in modules:
+        if module not in index:
+            visit(module)
+    assert circles == []
 
 
-def test_the_layer_check_sees_imports_inside_functions():
-    found = imported_modules(PACKAGE / "models" / "dual.py")
-    assert "toolsub.models.networks" in found  # imported inside fit() only
+def test_the_graph_sees_imports_inside_functions():
+    graph = package_graph()
+    assert "toolsub.models.networks" in graph.find_modules_directly_imported_by(
+        "toolsub.models.dual")  # imported inside fit() only
+
+
+def test_every_module_is_under_a_contract():
+    """A new module of the library must join the contract that keeps it from importing the
+    experiments (a module left out of it would be free to)."""
+    import tomllib
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]
+    library = next(c for c in config["contracts"] if c["type"] == "forbidden")["source_modules"]
+    covered = tuple(library) + ("toolsub.experiments", "toolsub.studies", "toolsub.runs")
+    top = {m for m in package_graph().modules if m.count(".") == 1}
+    loose = sorted(m for m in top if not m.startswith(covered) and m != "toolsub._esf"
+                   and m != "toolsub.resources")
+    assert loose == []
+
+
+def test_no_module_is_loaded_by_a_name_the_contracts_cannot_see():
+    """Every import of a toolsub module is a statement the contracts read; the one exception is
+    a user's own modules named in TOOLSUB_METHODS (toolsub.experiments.methods.load_modules).
+    machine.py asks third-party packages their version by name."""
+    found = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+            if "import_module(" in line or "__import__(" in line:
+                found.append(f"{path.relative_to(PACKAGE)}:{number}")
+    assert [f for f in found if not f.startswith(("experiments/methods.py:", "machine.py:"))] \
+        == []
 
 
 @pytest.mark.parametrize("first", ["toolsub.models.dual", "toolsub.toolmodel",
@@ -101,7 +135,7 @@ def test_each_layer_imports_first_in_a_fresh_process(first):
             "from toolsub import published\n"
             "assert callable(published.model_set) and callable(published.load)\n"
             "from toolsub.models import DualScorer\n"
-            "assert not hasattr(DualScorer, 'from_published')\n")
+            "assert callable(DualScorer.fit)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr

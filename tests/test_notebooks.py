@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from toolsub import figures
+from toolsub.experiments.figures import paper_methods
+from toolsub.runs import notebooks as figures
 from toolsub.errors import ToolsubError
 from toolsub.experiments import methods
 
@@ -78,7 +79,7 @@ def test_ready_notebooks_says_which_target_writes_what_is_missing(tmp_path, monk
 @pytest.mark.data
 def test_the_notebooks_execute_on_the_results_and_the_report_builds(quick_results, tmp_path,
                                                                    monkeypatch):
-    from toolsub.experiments.report import build, key_figures
+    from toolsub.runs.report import build, key_figures
 
     quick, _ = quick_results
     results = tmp_path / "results"  # a copy: the figures are added to it, not to the fixture's
@@ -95,7 +96,7 @@ def test_the_notebooks_execute_on_the_results_and_the_report_builds(quick_result
             "fig10_rankings.png"} <= names
     assert {"robust_exp3.png", "robust_exp1_clean.png", "robust_views_scoop_51.png",
             "ablation_effects.png", "ablation_best_of_n.png", "superquadrics.png"} <= names
-    assert {f"fig8_material_shares_{m}.png" for m in figures.paper_methods("exp2")} <= names
+    assert {f"fig8_material_shares_{m}.png" for m in paper_methods("exp2")} <= names
     for path in written:
         assert path.read_bytes()[:8] == PNG
     report = build(results)

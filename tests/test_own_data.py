@@ -19,6 +19,7 @@ from toolsub.example_dataset import write_example_dataset
 from toolsub.experiments import exp3_sets
 from toolsub.experiments.material_cells import protocol_name
 from toolsub.experiments.settings import Settings
+from toolsub.metrics import set_shortfalls
 from toolsub.io.readings import read_readings
 from toolsub.io.spectra_table import read_spectra_table
 from toolsub.own_tables import action_list
@@ -53,9 +54,7 @@ def test_the_example_is_the_same_for_the_same_seed_and_is_refused_over_files(exa
 
 
 def test_the_example_is_ready_for_every_experiment_with_smaller_sets(example, monkeypatch):
-    monkeypatch.setenv("SETS", "3")
-    monkeypatch.setenv("SET_SIZE", "5")
-    report = datacheck.check_data_folder(example)
+    report = datacheck.check_data_folder(example, set_plan=(3, 5))
     assert report.ok, report.text()
     assert {p.name: p.status for p in report.parts} == {"exp1": "ready", "exp2": "ready",
                                                         "exp3": "ready"}
@@ -97,8 +96,9 @@ def test_sets_of_a_chosen_size(example):
         for s in sets:
             assert s.correct in real.correct_for(s.action)
             assert sum(m in real.correct_for(s.action) for m in s.members) == 1
-        assert exp3_sets.set_shortfalls(real.names, real.actions, 3, 5) == []
-        assert len(exp3_sets.set_shortfalls(real.names, real.actions, 5, 5)) == 2
+        actions = datasets.action_table().actions
+        assert set_shortfalls(real.names, real.actions, actions, 3, 5) == []
+        assert len(set_shortfalls(real.names, real.actions, actions, 5, 5)) == 2
 
 
 def test_sets_and_set_size_settings():

@@ -131,7 +131,7 @@ def test_no_driver_reaches_the_reports_layout(driver):
     the experiment's code did make."""
     reached = modules_used(driver)
     layout = [m for m in reached if m.endswith(".report") or m in (
-        "toolsub.markdown", "toolsub.experiments.results_page")]
+        "toolsub.markdown", "toolsub.experiments.headline") or m.startswith("toolsub.runs")]
     assert driver in reached and layout == []
 
 
@@ -149,10 +149,10 @@ def test_committed_sets_are_the_seeded_draw():
 
 
 def test_the_experiments_command_lists_its_commands():
-    out = subprocess.run([sys.executable, "-m", "toolsub.experiments", "--help"],
+    out = subprocess.run([sys.executable, "-m", "toolsub.runs", "--help"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and "real-objects" in out.stdout and "ablation" in out.stdout
-    out = subprocess.run([sys.executable, "-m", "toolsub.experiments", "exp9"],
+    out = subprocess.run([sys.executable, "-m", "toolsub.runs", "exp9"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "usage" in out.stderr
 
@@ -160,7 +160,7 @@ def test_the_experiments_command_lists_its_commands():
 def test_a_cached_rerun_keeps_the_record_of_the_run_that_computed(tmp_path):
     import json
 
-    from toolsub.experiments.fingerprint import write_run
+    from toolsub.experiments.record import write_run
 
     path = tmp_path / "run.json"
     computing = {"cell_code": "c1", "commit": "abc", "cells": {"total": 4, "computed": 4},
@@ -191,7 +191,7 @@ def test_the_run_times_benchmark_times_a_cached_rerun_by_the_run_that_computed(t
     import importlib.util
     import json
 
-    from toolsub.experiments.fingerprint import write_run
+    from toolsub.experiments.record import write_run
     from toolsub.experiments.runner import cell_totals
 
     spec = importlib.util.spec_from_file_location(
@@ -238,16 +238,19 @@ def test_a_feature_grid_prepared_twice_counts_the_call_that_computed_it():
 
 
 def test_every_study_is_a_package_with_a_driver_and_the_reports_hooks():
-    """What the paper's report reads from a study (toolsub.studies.registry) is there, so a
-    new study is a package and an entry, not an edit of the paper's report."""
-    from toolsub.experiments.report import PAPER_FIGURES, key_figures
-    from toolsub.studies.registry import STUDIES, driver, reports
+    """What the README's report reads from a study (toolsub.runs.studies) is there, so a new
+    study is a package and an entry, not an edit of the report."""
+    from toolsub.runs.report import PAPER_FIGURES, key_figures
+    from toolsub.runs.studies import STUDIES
 
-    for folder, module in reports().items():
-        assert module.__name__ == f"{STUDIES[folder]}.report"
-        assert driver(folder).CODE.driver()
+    for study in STUDIES:
+        module = study.report()
+        assert module.__name__ == f"{study.package.__name__}.report"
+        assert study.driver().__name__ == f"{study.package.__name__}.run"
+        assert study.driver().CODE.driver()
         for hook in ("available", "details", "headline_rows", "headline_after"):
-            assert callable(getattr(module, hook)), (folder, hook)
+            assert callable(getattr(module, hook)), (study.folder, hook)
+        assert module.TARGET == study.package.TARGET
         assert module.TARGET.startswith("make ") and module.TITLE
     # Each figure is claimed once: by the paper or by one study.
     assert key_figures()[:len(PAPER_FIGURES)] == PAPER_FIGURES
@@ -255,11 +258,11 @@ def test_every_study_is_a_package_with_a_driver_and_the_reports_hooks():
 
 
 def test_every_study_has_a_command_of_its_own(capsys):
-    """``python -m toolsub.experiments real-objects`` and the like come from the registry."""
-    from toolsub.experiments import __main__ as command
-    from toolsub.studies.registry import STUDIES
+    """``python -m toolsub.runs real-objects`` and the like come from the registry."""
+    from toolsub.runs import __main__ as command
+    from toolsub.runs.studies import STUDIES
 
-    for folder, package in STUDIES.items():
-        assert command.COMMANDS[folder.replace("_", "-")] == f"{package}.run"
+    for study in STUDIES:
+        assert command.COMMANDS[study.command]() is study.driver().main
     assert command.main(["no-such-study"]) == 2
     assert "real-objects" in capsys.readouterr().err

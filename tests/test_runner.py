@@ -6,8 +6,10 @@ import pandas as pd
 import pytest
 
 from toolsub.errors import ToolsubError
+from toolsub.experiments.record import run_record
 from toolsub.experiments.runner import (Cell, Sharing, _execute, read_model_index, run_grid,
-                                        run_record, with_model, write_frame, write_model_index)
+                                        with_model, write_model_index)
+from toolsub.io.writers import write_frame
 from toolsub.experiments.settings import Settings
 
 CALLS = []
@@ -111,7 +113,7 @@ def test_the_loky_backend_asks_its_workers_to_import_tensorflow_first(monkeypatc
 
         def __call__(self, tasks):
             for function, args, kwargs in tasks:
-                work, cell, index, modules, tensorflow_first = args
+                work, cell, index, tensorflow_first = args
                 seen.append(tensorflow_first)
                 yield index, work(cell)
 

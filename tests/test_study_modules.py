@@ -7,11 +7,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from toolsub import shape_methods
 from toolsub.experiments import methods
 from toolsub.experiments.shape_features import features_from_meta
 from toolsub.studies.real_objects import banks, report, scans
 from toolsub.studies.real_objects.banks import BankFeatures, FeatureBank
-from toolsub.studies.real_objects.run import FOLDER
+from toolsub.studies.real_objects import FOLDER
 
 
 # --- scans -------------------------------------------------------------------------------------
@@ -47,7 +48,8 @@ def test_scan_summary_gives_median_and_quartiles_per_group():
 # --- banks and their feature specifications ---------------------------------------------------
 
 def _bank() -> FeatureBank:
-    widths = [banks.descriptor_step((p,)).width() for p in banks.DESCRIPTOR_PARTS]
+    widths = [shape_methods.descriptor_step((p,)).width()
+              for p in shape_methods.DESCRIPTOR_PARTS]
     names = np.array(["a", "a", "a", "b", "b", "b"])
     views = np.array([-1, 0, 1, -1, 0, 1])
     features = np.arange(6 * sum(widths), dtype=float).reshape(6, sum(widths))
@@ -68,8 +70,8 @@ def test_a_bank_gives_each_object_its_rows_and_its_views():
 
 def test_a_bank_keeps_the_columns_of_the_asked_blocks_in_order():
     bank = _bank()
-    widths = dict(zip(banks.DESCRIPTOR_PARTS, (banks.descriptor_step((p,)).width()
-                                                for p in banks.DESCRIPTOR_PARTS)))
+    widths = {p: shape_methods.descriptor_step((p,)).width()
+              for p in shape_methods.DESCRIPTOR_PARTS}
     d2 = bank.columns(("d2",))
     assert d2.features.shape[1] == widths["d2"]
     assert d2.features[0, 0] == bank.features[0, widths["esf"]]

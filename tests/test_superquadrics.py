@@ -136,7 +136,7 @@ def test_pictures_and_the_notebook_that_shows_them(tmp_path):
     import json
     from pathlib import Path
 
-    from toolsub.figures import draw_tool_fit, superquadric_gallery
+    from toolsub.plots import draw_tool_fit, superquadric_gallery
 
     rng = np.random.default_rng(0)
     handle = sample_sq((0.1, 0.1, 1.0), (0.2, 1.0), 800, rng)

@@ -187,7 +187,7 @@ def test_train_method_trains_a_registered_method_on_views_and_scores_with_its_st
     row the training used for it."""
     from toolsub.io.ply import read_points
     from toolsub.modelset import ModelSet
-    from toolsub.studies.real_objects.banks import BANK_VIEWS
+    from toolsub.shape_methods import BANK_VIEWS
     from toolsub.train import method_rows, shape_method
 
     good = clouds(tmp_path / "good", "stick", 4, 5)
@@ -349,7 +349,7 @@ def test_train_makes_a_cloud_s_rows_as_the_study_s_banks_do(tmp_path):
     views seeded by the file's name) and the method's scoring step, and its scorer with the
     same registry entry: a cloud's rows agree, its views' too."""
     from factories import write_shape_dataset
-    from toolsub import datasets
+    from toolsub import datasets, shape_methods
     from toolsub.studies.real_objects import banks
     from toolsub.train import DEFAULT_METHOD, method_rows, shape_method
 
@@ -366,7 +366,7 @@ def test_train_makes_a_cloud_s_rows_as_the_study_s_banks_do(tmp_path):
     for k, name in enumerate(names):
         np.testing.assert_allclose(X.values[owner == k], bank.features[bank.names == name],
                                    rtol=1e-9, atol=1e-12, err_msg=name)
-    assert (owner == 0).sum() == 1 + banks.BANK_VIEWS
+    assert (owner == 0).sum() == 1 + shape_methods.BANK_VIEWS
 
 
 def test_the_given_clouds_and_the_pool_are_each_hashed_once(tmp_path, monkeypatch):

@@ -136,6 +136,11 @@ def _parser() -> argparse.ArgumentParser:
     data.add_argument("--source", help="folder or archive URL of the release (default: "
                       "$TOOLSUB_DATA_SOURCE, ../shared/toolsub-data, else the authors' repository)")
     data.add_argument("--dest", type=Path, help="data folder (default: $TOOLSUB_DATA_DIR or data/)")
+    data.add_argument("--sets", type=int, default=None, metavar="N",
+                      help="with check: experiment 3's sets per action the real objects must "
+                      "allow (default: the paper's 6; SETS of the experiments)")
+    data.add_argument("--set-size", type=int, default=None, metavar="K",
+                      help="with check: objects per set (default: the paper's 10; SET_SIZE)")
     data.set_defaults(run=_run_data)
 
     esf = commands.add_parser("esf", help="ESF descriptors of PLY clouds, in the authors' CSV "
@@ -459,8 +464,13 @@ def _run_data(args) -> int:
 
     if args.task == "check":
         from toolsub.datacheck import check_data_folder
+        from toolsub.metrics import PAPER_SET_PLAN
 
-        report = check_data_folder(args.folder or args.dest or datasets.data_root())
+        plan = (args.sets or PAPER_SET_PLAN[0], args.set_size or PAPER_SET_PLAN[1])
+        if plan[0] < 1 or plan[1] < 2:
+            raise ToolsubError(f"--sets {plan[0]} --set-size {plan[1]}: a set plan needs at "
+                               f"least 1 set of 2 objects")
+        report = check_data_folder(args.folder or args.dest or datasets.data_root(), plan)
         for line in report.text().splitlines():
             _out(printable(line))
         return 0 if report.ok else EXIT_BAD_INPUT

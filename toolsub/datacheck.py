@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from toolsub import datasets
+from toolsub.metrics import PAPER_SET_PLAN, set_shortfalls
 from toolsub.errors import CloudError, DataFormatError, DataProblems, MissingDataError
 
 #: The experiments the check reads for, in order, with what each reads.
@@ -91,8 +92,10 @@ class CheckReport:
         return "\n".join(lines)
 
 
-def check_data_folder(root: str | os.PathLike) -> CheckReport:
-    """Check the data folder ``root`` (see the module text)."""
+def check_data_folder(root: str | os.PathLike, set_plan: tuple[int, int] = PAPER_SET_PLAN
+                      ) -> CheckReport:
+    """Check the data folder ``root`` (see the module text); ``set_plan``: experiment 3's
+    ``(sets per action, objects per set)`` its real objects must allow."""
     root = Path(root)
     if not root.is_dir():
         raise MissingDataError(f"{root}: no such folder; give the data folder to check "
@@ -100,23 +103,24 @@ def check_data_folder(root: str | os.PathLike) -> CheckReport:
     with datasets.using_data_root(root):
         parts = [PartReport(name, label) for name, label in PARTS]
         for part in parts:
-            CHECKS[part.name](part)
+            CHECKS[part.name](part, set_plan)
             # In file order: a file's problems together, by line.
             part.problems.sort(key=lambda e: (e.path or "", e.line or 0))
     return CheckReport(root, parts)
 
 
-def require(experiment: str) -> None:
+def require(experiment: str, set_plan: tuple[int, int] = PAPER_SET_PLAN) -> None:
     """Check what ``experiment`` (``exp1``, ``exp2``, ``exp3``) reads from the data folder and
     raise a :class:`~toolsub.errors.DataProblems` listing every problem found (the experiments
-    call this first, so that a data set is fixed in one pass, not one error per run)."""
+    call this first, so that a data set is fixed in one pass, not one error per run);
+    ``set_plan`` as :func:`check_data_folder`'s."""
     part = PartReport(experiment, dict(PARTS)[experiment])
-    CHECKS[experiment](part)
+    CHECKS[experiment](part, set_plan)
     if part.problems:
         raise DataProblems(part.problems)
 
 
-def _check_shape(part: PartReport) -> None:
+def _check_shape(part: PartReport, set_plan=None) -> None:
     root = datasets.data_root()
     if (root / datasets.ACTIONS_FILE).exists():
         table = _collect(part, datasets.action_table)
@@ -178,7 +182,7 @@ def _check_labels_and_clouds(part: PartReport) -> None:
     part.found.append(f"clouds: {ok} of {len(first_line)} read and fit for ESF")
 
 
-def _check_materials(part: PartReport) -> None:
+def _check_materials(part: PartReport, set_plan=None) -> None:
     if datasets.has_own_readings():
         return _check_own_readings(part)
     test = _collect(part, datasets.material_test, missing_ok=True)
@@ -228,9 +232,9 @@ def _training_readings():
         return datasets.material_training_set().readings
 
 
-def _check_real_objects(part: PartReport) -> None:
+def _check_real_objects(part: PartReport, set_plan: tuple[int, int]) -> None:
     if datasets.has_own_real_objects():
-        return _check_own_real_objects(part)
+        return _check_own_real_objects(part, set_plan)
     real = _collect(part, datasets.real_objects, missing_ok=True)
     if real is not None:
         part.found.append(f"real objects: {len(real.names)} with readings and ESF rows")
@@ -240,12 +244,9 @@ def _check_real_objects(part: PartReport) -> None:
                         f"objects, or write {datasets.REAL_OBJECTS} (docs/own-data.md)")
 
 
-def _check_own_real_objects(part: PartReport) -> None:
+def _check_own_real_objects(part: PartReport, set_plan: tuple[int, int]) -> None:
     """A data set's own real objects: the table line by line, each cloud, and whether every
-    action has objects enough for experiment 3's sets (SETS, SET_SIZE)."""
-    from toolsub.experiments.exp3_sets import set_shortfalls
-    from toolsub.experiments.settings import Settings
-
+    action has objects enough for experiment 3's sets (``set_plan``)."""
     path = datasets.data_root() / datasets.REAL_OBJECTS
     spectra = _spectra(part)
     if spectra is not None and not datasets.has_own_readings():
@@ -264,8 +265,10 @@ def _check_own_real_objects(part: PartReport) -> None:
     if rows is None:
         return
     ok = sum(_cloud_fits(part, row.cloud) for row in rows)
-    n_sets, size = Settings.from_env().set_plan()
-    for line in set_shortfalls([r.name for r in rows], [r.actions for r in rows], n_sets, size):
+    n_sets, size = set_plan
+    actions = datasets.action_table().actions
+    for line in set_shortfalls([r.name for r in rows], [r.actions for r in rows], actions,
+                               n_sets, size):
         part.problems.append(DataFormatError(path, line))
     counts = ", ".join(f"{a} {sum(a in r.actions for r in rows)}"
                        for a in datasets.action_table().actions)

@@ -90,6 +90,23 @@ def set_metrics_of_sets(scores, correct, ks: Sequence[int] = (1, 5)) -> dict[str
     return out
 
 
+#: The paper's draw of experiment 3: 6 sets per action, 10 objects a set.
+PAPER_SET_PLAN = (6, 10)
+
+
+def set_shortfalls(names, actions_of, actions, n_sets: int, size: int) -> list[str]:
+    """Per action of ``actions`` that has too few of the objects ``names`` (each suiting the
+    actions ``actions_of``) for ``n_sets`` sets of ``size``, a line saying what it has and what
+    the sets need (none: every action can be drawn)."""
+    out = []
+    for action in actions:
+        correct = sum(action in acts for acts in actions_of)
+        line = set_shortfall(correct, len(names) - correct, n_sets, size)
+        if line:
+            out.append(f"action {action}: {line} (add objects, or set SETS and SET_SIZE lower)")
+    return out
+
+
 def set_shortfall(correct: int, other: int, n_sets: int, size: int) -> str | None:
     """Why ``correct`` correct and ``other`` other objects of an action cannot make ``n_sets``
     sets of ``size`` (each one correct, distinct across the sets), or None when they can."""

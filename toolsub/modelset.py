@@ -23,7 +23,7 @@ from pathlib import Path
 from toolsub import __version__
 from toolsub.actions import MODALITIES
 from toolsub.errors import DataFormatError, ToolsubError, UnknownActionError
-from toolsub.features.steps import step_from_meta
+from toolsub.features.step_meta import step_from_meta
 from toolsub.fusion import Fusion
 from toolsub.io.files import sha256_file, write_atomically
 from toolsub.io.jsonfile import read_json

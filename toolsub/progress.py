@@ -28,3 +28,32 @@ def iterate(items, *, show: bool, unit: str, desc: str):
     from tqdm import tqdm
 
     return tqdm(items, unit=unit, desc=desc, leave=False)
+
+
+class Stopwatch:
+    """Seconds per named stage of a run, printed as each starts and ends.
+
+    >>> watch = Stopwatch()
+    >>> with watch("fit"): ...
+    >>> watch.seconds                     # {"fit": 12.3}
+    """
+
+    def __init__(self):
+        self.seconds: dict[str, float] = {}
+
+    def __call__(self, stage: str):
+        import time
+
+        watch = self
+
+        class _Stage:
+            def __enter__(self):
+                self.start = time.perf_counter()
+                print(f"== {stage}", flush=True)
+
+            def __exit__(self, *exc):
+                elapsed = time.perf_counter() - self.start
+                watch.seconds[stage] = watch.seconds.get(stage, 0.0) + elapsed
+                print(f"== {stage}: {elapsed:.1f} s", flush=True)
+
+        return _Stage()

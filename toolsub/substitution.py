@@ -33,9 +33,7 @@ always order the groups as computed.
 
 from __future__ import annotations
 
-import base64
 import html
-import io
 import json
 import os
 from collections.abc import Sequence
@@ -50,6 +48,7 @@ from toolsub.features.steps import ESF_KIND
 from toolsub.io.files import ply_files
 from toolsub.io.text import printable
 from toolsub.modelset import ModelSet
+from toolsub.plots import cloud_png
 from toolsub.toolmodel import Candidate, CandidateScores
 
 #: Version of the JSON that ``toolsub rank --format json`` writes (its schema: docs/using.md).
@@ -294,7 +293,7 @@ class Ranking:
         rows = []
         esc = _html_text
         for r in self.rows():
-            picture = _thumbnail(self.clouds.get(r["name"]))
+            picture = cloud_png(self.clouds.get(r["name"]))
             r = {**r, "name": printable(r["name"])}
             image = (f'<img alt="{esc(r["name"])}" src="data:image/png;base64,'
                      f'{picture}">') if picture else "<span>(no cloud)</span>"
@@ -425,26 +424,6 @@ def rank(models: ModelSet, action: str, loaded: LoadedCandidates, top: int | Non
         part["features"] = {k: v for k, v in part["features"].items() if k != "wavelengths"}
     return Ranking(model.action, scores, name, provenance,
                    list(loaded.problems), notes, top, loaded.clouds)
-
-
-def _thumbnail(points: np.ndarray | None, size: float = 1.4) -> str | None:
-    """A small PNG (base64) of a cloud seen from above and the side."""
-    if points is None or len(points) == 0:
-        return None
-    from toolsub.figures import new_figure
-
-    rng = np.random.default_rng(0)
-    if len(points) > 1500:
-        points = points[rng.choice(len(points), 1500, replace=False)]
-    figure = new_figure((size, size))
-    ax = figure.add_subplot(projection="3d")
-    ax.scatter(*np.asarray(points, dtype=float).T, s=0.6, c=points[:, 2], cmap="viridis",
-               depthshade=False)
-    ax.set_axis_off()
-    figure.subplots_adjust(0, 0, 1, 1)
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=80)
-    return base64.b64encode(buffer.getvalue()).decode()
 
 
 _PAGE = """<!DOCTYPE html>

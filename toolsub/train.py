@@ -18,9 +18,9 @@ its material is one of ``materials`` (or the action table's row for a known acti
 result joins the model set at ``models`` (created if absent; an earlier model of the same
 action is replaced), which ``toolsub rank --models`` reads.
 
-``method="NAME"`` (``toolsub train --method``) names the registered shape method to train:
-its scorer, hyperparameters and feature step (:func:`method_rows`), with each cloud's simulated
-views where the method trains on them.
+``method="NAME"`` (``toolsub train --method``) names a shape method of
+:data:`toolsub.shape_methods.SHAPE_METHODS` to train: its scorer, hyperparameters and feature
+step (:func:`method_rows`), with each cloud's simulated views where the method trains on them.
 
 After the shape model's final fit, unless ``estimate=False``, a grouped cross-validated
 estimate of how it ranks unseen clouds (:mod:`toolsub.estimate`: up to 5 more fits on the same
@@ -49,7 +49,9 @@ from toolsub.io.limits import MAX_ACTION_CHARS, check_draws, check_seed
 from toolsub.io.text import printable
 from toolsub.features.steps import (SCIO_WAVELENGTHS, STABLE_ESF_DRAWS, DerivativeStep, EsfStep,
                                     Features)
+from toolsub.models.config import quick_config, quick_requested
 from toolsub.modelset import MANIFEST, ModelSet
+from toolsub.shape_methods import DEFAULT_SHAPE_METHOD, SHAPE_METHODS, cloud_and_views
 from toolsub.toolmodel import ModalityModel, ToolModel, fingerprint
 
 
@@ -79,7 +81,7 @@ PAPER_METHOD = "paper"
 #: real-object study selected on training-side data and ``make models`` ships
 #: (``results/real_objects/variants.csv``; tests/test_train_estimate.py checks that the two
 #: agree, so a study that selects another variant fails the test until this follows it).
-DEFAULT_METHOD = "boosted+geometry+cues+parts"
+DEFAULT_METHOD = DEFAULT_SHAPE_METHOD
 
 
 #: ``pool=DATA_SET_POOL`` (the default): the estimate's pool of other shapes is the data set's
@@ -176,8 +178,6 @@ QUICK = "quick"
 def default_schedule() -> str:
     """``toolsub train``'s schedule when none is given: ``fast``, or :data:`QUICK` where the
     environment sets ``QUICK`` (as the experiments read it: every code path in seconds)."""
-    from toolsub.experiments.settings import quick_requested
-
     return QUICK if quick_requested() else "fast"
 
 
@@ -190,8 +190,6 @@ def training_schedules() -> tuple[str, ...]:
 
 def with_schedule(config, schedule: str):
     """``config`` able to train under ``schedule`` (for ``quick``, the quick schedule's)."""
-    from toolsub.models.config import quick_config
-
     return quick_config(config) if schedule == QUICK else config
 
 
@@ -322,17 +320,14 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                            random_state=seed)
         extra, measured = {"method": PAPER_METHOD, "schedule": schedule}, None
     else:
-        from toolsub.experiments.methods import SHAPE
-
         X, owner, step = method_rows(entry, files)
         y, names = labels[owner], [str(files[k]) for k in owner]
         # The first row of each file is its complete cloud: the estimate scores those.
         measured = np.r_[True, owner[1:] != owner[:-1]]
-        shape = entry.build(SHAPE, with_schedule(entry.configs[SHAPE], schedule)
-                            if SHAPE in entry.configs else None, schedule, seed, action)
+        shape = entry.build(schedule, seed, action, config=with_schedule(entry.config, schedule)
+                            if entry.network else None)
         # The schedule is a network's: a scorer that is no network is not "quick" or "paper".
-        extra = {"method": entry.name,
-                 **({"schedule": schedule} if SHAPE in entry.configs else {})}
+        extra = {"method": entry.name, **({"schedule": schedule} if entry.network else {})}
     shape.fit(X, y, groups=names)
     facts = {"source": "toolsub train", **extra, **fingerprint(X, y, names)}
     # The pool's features only where folds can be made (the estimate says so otherwise).
@@ -363,41 +358,31 @@ SHIPPED = "shipped"
 
 def shipped_method() -> str:
     """The shape method of the shipped model set (``make models``, in
-    ``data/toolsub-models/``): its manifest names the variant, the variant its method."""
+    ``data/toolsub-models/``), as its manifest names it."""
     from toolsub import datasets
-    from toolsub.experiments import methods
 
     folder = datasets.toolsub_models_dir()
     if not (folder / MANIFEST).is_file():
         raise ToolsubError(f"--method {SHIPPED}: no model set in {folder}: run `make models` "
                            f"first, or name a method")
     models = ModelSet.load(folder)
-    variant = models[models.actions[0]].shape.training_data.get("provenance", {}).get("variant")
-    if not variant:
-        raise ToolsubError(f"{folder}: its manifest names no variant; run `make models` again")
-    return methods.source(variant).shape
+    provenance = models[models.actions[0]].shape.training_data.get("provenance", {})
+    method = provenance.get("shape_method")
+    if not method:
+        raise ToolsubError(f"{folder}: its manifest names no shape method; run `make models` "
+                           f"again")
+    return method
 
 
 def shape_method(name: str):
-    """The registered shape method ``name`` that ``toolsub train --method`` can train on
-    clouds: not released (loaded, not trained), with a feature step that computes its features
-    from a cloud (``shipped``: the method of the model set ``make models`` wrote). Anything
-    else is refused with the names that can be given."""
-    from toolsub.experiments import methods
-
+    """The shape method ``name`` of :data:`~toolsub.shape_methods.SHAPE_METHODS` that
+    ``toolsub train --method`` trains on clouds (``shipped``: the method of the model set
+    ``make models`` wrote). Anything else is refused with the names that can be given."""
     if name == SHIPPED:
         name = shipped_method()
-
-    def trainable(m) -> bool:
-        return methods.SHAPE in m.modalities and not m.released and \
-            m.features.scoring_step() is not None
-
-    choices = [m.name for m in methods.all_methods() if trainable(m)]
-    try:
-        entry = methods.get(name)
-    except ToolsubError:
-        entry = None
-    if entry is None or not trainable(entry):
+    choices = list(SHAPE_METHODS)
+    entry = SHAPE_METHODS.get(name)
+    if entry is None:
         raise ToolsubError(f"--method {printable(name)!r}: not a shape method that trains on "
                            f"clouds; give one of {', '.join(choices)}, {PAPER_METHOD} (the "
                            f"paper's dual network on ESF), or {SHIPPED} (the method of the "
@@ -406,23 +391,19 @@ def shape_method(name: str):
 
 
 def method_rows(entry, files) -> tuple[Features, np.ndarray, object]:
-    """``(X, owner, step)`` of a registered shape method on cloud files: its scoring step's
-    features of each cloud and, where the method trains on simulated views (the real-object
-    study's banks), of the cloud's views (the bank's view settings, seeded by the file's name,
-    as the study seeds them); ``owner`` gives each row's file (index into ``files``); the
-    step is what the saved model scores clouds with."""
+    """``(X, owner, step)`` of a shape method on cloud files: its scoring step's features of
+    each cloud and, where the method trains on simulated views, of the cloud's views (its view
+    settings, seeded by the file's name, as the real-object study seeds them); ``owner`` gives
+    each row's file (index into ``files``); the step is what the saved model scores clouds
+    with."""
     from toolsub.io.ply import read_points
 
     step = entry.features.scoring_step()
-    views = getattr(entry.features, "with_views", False)
     rows, owner = [], []
     for k, path in enumerate(files):
         clouds = [read_points(path)]
-        if views:
-            from toolsub.studies.real_objects.banks import bank_settings, cloud_and_views
-
-            clouds = cloud_and_views(clouds[0], bank_settings(entry.features.bank)[1],
-                                     Path(path).name)
+        if entry.features.with_views:
+            clouds = cloud_and_views(clouds[0], entry.features.view_settings(), Path(path).name)
         rows.append(step(clouds, names=[str(path)] * len(clouds)).values)
         owner += [k] * len(clouds)
     return Features(step.kind, np.vstack(rows)), np.array(owner), step

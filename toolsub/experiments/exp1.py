@@ -1,8 +1,8 @@
 """Experiment 1: shape matching on the 30 unseen test objects (``make exp1``).
 
-    python -m toolsub.experiments exp1               # settings from the environment
-    SEEDS=3 SCHEDULE=paper python -m toolsub.experiments exp1
-    QUICK=1 METHODS=dual,superquadric python -m toolsub.experiments exp1
+    python -m toolsub.runs exp1               # settings from the environment
+    SEEDS=3 SCHEDULE=paper python -m toolsub.runs exp1
+    QUICK=1 METHODS=dual,superquadric python -m toolsub.runs exp1
 
 Runs the paper's shape methods (released networks, Dual NN and Simple NN retrained under the
 ``paper`` and ``clean`` protocols, superquadrics) and writes ``results/exp1/``: ``scores.csv``
@@ -23,8 +23,10 @@ from toolsub import datasets
 from toolsub.experiments import methods, shape_cells
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.fingerprint import ExperimentCode
-from toolsub.experiments.runner import (Cell, Sharing, Stopwatch, run_experiment, run_grid,
-                                        with_model, write_frame, write_model_index)
+from toolsub.experiments.record import run_experiment
+from toolsub.experiments.runner import Cell, Sharing, run_grid, with_model, write_model_index
+from toolsub.io.writers import write_frame
+from toolsub.progress import Stopwatch
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.shape_features import FeaturePlan
 from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary,
@@ -111,19 +113,21 @@ def prepare_features(settings: Settings, chosen, data: str, out, code: str, watc
 
 
 def run_shape_methods(settings: Settings, chosen, out, code: str, stage: str,
-                      experiment: str = "exp1", prepared: tuple[dict, dict] | None = None
-                      ) -> tuple[pd.DataFrame, dict, Stopwatch]:
+                      experiment: str = "exp1", prepared: tuple[dict, dict] | None = None,
+                      work=shape_cells.work) -> tuple[pd.DataFrame, dict, Stopwatch]:
     """Features, fits and tables of the shape methods ``chosen`` into ``out``: ``(summary,
     run.json fields, stopwatch)``. Experiment 1 runs the paper's methods; a study its own.
     ``prepared``: what :func:`prepare_features` returned for ``chosen``, where the caller
-    prepared the features itself (to use them for more than these fits)."""
+    prepared the features itself (to use them for more than these fits). ``work``: the cell
+    function (a study's runs :func:`~toolsub.experiments.shape_cells.work` from a module that
+    registers its methods, so that every worker process knows them)."""
     data = str(datasets.data_root().resolve())
     watch = Stopwatch()
     params_of, seconds = prepared if prepared is not None else \
         prepare_features(settings, chosen, data, out, code, watch, experiment)
     with watch("training and scoring"):
         cells = grid(settings, chosen, data, out, params_of, code, experiment)
-        frame = run_grid(cells, shape_cells.work, out / "cells", settings, stage=stage,
+        frame = run_grid(cells, work, out / "cells", settings, stage=stage,
                          sharing=PROTOCOL_SHARING)
         write_model_index(cells, out / "models", frame.attrs.get("twins"))
     with watch("tables and statistics"):

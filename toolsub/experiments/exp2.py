@@ -1,8 +1,8 @@
 """Experiment 2: material matching on the 58 unseen readings (``make exp2``).
 
-    python -m toolsub.experiments exp2             # settings from the environment
-    FOLDS=5 MATERIAL_SEEDS=3 python -m toolsub.experiments exp2
-    QUICK=1 python -m toolsub.experiments exp2
+    python -m toolsub.runs exp2             # settings from the environment
+    FOLDS=5 MATERIAL_SEEDS=3 python -m toolsub.runs exp2
+    QUICK=1 python -m toolsub.runs exp2
 
 Writes ``results/exp2/``: ``scores.csv`` (protocol, method, seed, action, item, label, score,
 material), ``summary.csv``, ``shares.csv`` (per method and action, the share of each material
@@ -25,8 +25,10 @@ from toolsub.experiments import material_cells
 from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
 from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments import methods
-from toolsub.experiments.runner import (Cell, Sharing, Stopwatch, run_experiment, run_grid,
-                                        with_model, write_frame, write_model_index)
+from toolsub.experiments.record import run_experiment
+from toolsub.experiments.runner import Cell, Sharing, run_grid, with_model, write_model_index
+from toolsub.io.writers import write_frame
+from toolsub.progress import Stopwatch
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary, correctness,
                                          write_statistics)
@@ -102,14 +104,16 @@ def material_shares(scores: pd.DataFrame) -> pd.DataFrame:
 
 
 def run_material_methods(settings: Settings, chosen, out, code: str, stage: str,
-                         experiment: str = "exp2") -> tuple[pd.DataFrame, dict, Stopwatch]:
+                         experiment: str = "exp2", work=material_cells.work
+                         ) -> tuple[pd.DataFrame, dict, Stopwatch]:
     """Fits and tables of the material methods ``chosen`` into ``out``: ``(summary, run.json
-    fields, stopwatch)``. Experiment 2 runs the paper's methods; a study its own."""
+    fields, stopwatch)``. Experiment 2 runs the paper's methods; a study its own, through
+    ``work`` (see :func:`toolsub.experiments.exp1.run_shape_methods`)."""
     data = str(datasets.data_root().resolve())
     watch = Stopwatch()
     with watch("training and scoring"):
         cells = grid(settings, chosen, data, out, code, experiment)
-        frame = run_grid(cells, material_cells.work, out / "cells", settings, stage=stage,
+        frame = run_grid(cells, work, out / "cells", settings, stage=stage,
                          sharing=ACTION_SHARING)
         write_model_index(cells, out / "models", frame.attrs.get("twins"))
     with watch("tables and statistics"):

@@ -1,8 +1,8 @@
 """Experiment 3: combined shape and material reasoning on the 30 real objects (``make exp3``).
 
-    python -m toolsub.experiments exp3                 # needs results/exp1 and results/exp2
-    python -m toolsub.experiments exp3 --write-sets    # (re)write the committed Table I sets
-    DRAWS=50 python -m toolsub.experiments exp3        # more extra draws for the spread
+    python -m toolsub.runs exp3                 # needs results/exp1 and results/exp2
+    python -m toolsub.runs exp3 --write-sets    # (re)write the committed Table I sets
+    DRAWS=50 python -m toolsub.runs exp3        # more extra draws for the spread
 
 The paper's score sources (:func:`toolsub.experiments.methods.sources`: the released networks,
 the paper's pipeline, and the networks retrained here) each become one
@@ -35,9 +35,12 @@ import pandas as pd
 from toolsub import datacheck, datasets, published, stats
 from toolsub.errors import MissingDataError
 from toolsub.experiments import exp3_sets, methods
-from toolsub.experiments.fingerprint import ExperimentCode, write_run
+from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments.material_cells import material_step
-from toolsub.experiments.runner import Stopwatch, read_model_index, run_record, write_frame
+from toolsub.experiments.record import run_record, write_run
+from toolsub.experiments.runner import read_model_index
+from toolsub.io.writers import write_frame
+from toolsub.progress import Stopwatch
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.shape_cells import FEATURES_META
 from toolsub.experiments.shape_features import AUTHORS_ESF, features_from_meta
@@ -293,6 +296,20 @@ def paper_pipeline() -> tuple[str, str]:
     return "authors-esf", methods.paper_source().name
 
 
+def exp3_rows(sources=None) -> list[tuple[str, str]]:
+    """(shape features, source) rows of experiment 3's table: each source (default: the
+    paper's) on the features its shape scorer was trained on, and the paper's pipeline on
+    toolsub's ESF too."""
+    paper = methods.paper_source().name
+    rows = []
+    for source in methods.sources() if sources is None else sources:
+        rows.append((source_features(source), source.name))
+        if source.name == paper:
+            rows += [("toolsub-esf", paper), ("toolsub-esf-stable", paper)]
+    paper_features = paper_pipeline()[0]
+    return sorted(set(rows), key=lambda r: (r[0] != paper_features, r[0], rows.index(r)))
+
+
 def thumbnails(real, path: Path) -> None:
     """A few hundred points of each real cloud (seeded), for the ranking figure."""
     rng = np.random.default_rng(0)
@@ -329,7 +346,7 @@ def write_sets() -> None:
     target = Path(exp3_sets.__file__).resolve().parent.parent / "resources" / \
         exp3_sets.SETS_FILE
     header = ("# Experiment 3, draw 0 (the project's Table I): 6 sets of 10 real objects per "
-              "action, one correct each.\n# Written by `python -m toolsub.experiments exp3 "
+              "action, one correct each.\n# Written by `python -m toolsub.runs exp3 "
               "--write-sets` from toolsub.experiments.exp3_sets.draw(..., 0); do not edit.\n")
     write_atomically(target, (header + frame.to_csv(index=False)).encode())
     print(f"wrote {target}: {frame.groupby(['action', 'set']).ngroups} sets")
@@ -345,14 +362,14 @@ def inputs_code(results: Path, names=("exp1", "exp2")) -> dict:
 
 
 def main(settings: Settings | None = None, argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m toolsub.experiments exp3",
+    parser = argparse.ArgumentParser(prog="python -m toolsub.runs exp3",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--write-sets", action="store_true",
                         help="write the committed draw-0 sets and stop")
     if parser.parse_args(argv).write_sets:
         return write_sets()
     settings = settings or Settings.from_env()
-    datacheck.require("exp3")    # every problem of the data it reads, before any work
+    datacheck.require("exp3", settings.set_plan())  # every problem of its data, first
     driver_code = CODE.driver()  # the code as it was when the run began
     draws = settings.extra_draws()
     out = settings.results / "exp3"

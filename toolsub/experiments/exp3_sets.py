@@ -3,7 +3,7 @@
 For each action, a *draw* is 6 sets of 10 real objects, each with exactly one correct
 substitute (the 6 correct objects distinct) and 9 objects that are not correct for the action.
 Draw 0 is the project's Table I and is kept as a data file (``toolsub/resources/exp3_sets.csv``,
-written by ``python -m toolsub.experiments exp3 --write-sets``); further draws give the spread.
+written by ``python -m toolsub.runs exp3 --write-sets``); further draws give the spread.
 
 Each object gets a shape, a material and a combined score per action from a *source* (a model
 set: :mod:`toolsub.experiments.exp3` scores the objects through ``ToolModel.score``, the path of
@@ -25,7 +25,7 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.io.text import read_commented_frame
-from toolsub.metrics import SubstitutionSet, draw_sets, set_metrics_of_sets, set_shortfall
+from toolsub.metrics import PAPER_SET_PLAN, SubstitutionSet, draw_sets, set_metrics_of_sets
 
 #: The paper's conditions (its Table I, its statistics).
 PAPER_CONDITIONS = ("combined", "shape", "material", "random")
@@ -37,8 +37,8 @@ CONDITIONS = tuple(CONDITION_COLUMNS)
 SETS_SEED = 2020
 SETS_FILE = "exp3_sets.csv"
 #: The paper's draw: 6 sets per action, 10 objects a set (SETS and SET_SIZE change them).
-SETS_PER_ACTION, SET_SIZE = 6, 10
-PAPER_PLAN = (SETS_PER_ACTION, SET_SIZE)
+PAPER_PLAN = PAPER_SET_PLAN
+SETS_PER_ACTION, SET_SIZE = PAPER_PLAN
 
 
 def draw(names, actions_of, index: int, n_sets: int = SETS_PER_ACTION, size: int = SET_SIZE
@@ -48,18 +48,6 @@ def draw(names, actions_of, index: int, n_sets: int = SETS_PER_ACTION, size: int
     rng = np.random.default_rng([SETS_SEED, index])
     return [s for action in datasets.action_table().actions
             for s in draw_sets(names, actions_of, action, rng, n_sets=n_sets, size=size)]
-
-
-def set_shortfalls(names, actions_of, n_sets: int, size: int) -> list[str]:
-    """Per action that has too few objects for ``n_sets`` sets of ``size``, a line saying what
-    it has and what the sets need (none: every action can be drawn)."""
-    out = []
-    for action in datasets.action_table().actions:
-        correct = sum(action in acts for acts in actions_of)
-        line = set_shortfall(correct, len(names) - correct, n_sets, size)
-        if line:
-            out.append(f"action {action}: {line} (add objects, or set SETS and SET_SIZE lower)")
-    return out
 
 
 def sets_frame(sets: list[SubstitutionSet], index: int) -> pd.DataFrame:

@@ -55,54 +55,6 @@ class ExperimentCode:
         return code_fingerprint(self.driver_module, version=self.version)
 
 
-def write_run(record: dict, path: Path) -> None:
-    """Write ``run.json``. A rerun that computed no cell (all served from the cache, the same
-    cell code) keeps, from the file it replaces, ``computed_by``: the commit, seconds (in all
-    and per stage) and cell count of the run that computed them, so the report says what the
-    results cost, not what reading them back did."""
-    import json
-
-    from toolsub.experiments.runner import write_json
-
-    path = Path(path)
-    try:
-        previous = json.loads(path.read_text())
-    except (OSError, ValueError):
-        previous = {}
-    cells = record.get("cells") or {}
-    # The same cells: the same cell code and the settings that choose them (a QUICK run, or
-    # one of a few METHODS, writes other cells into the same folder); not the workers.
-    same_cells = previous.get("cell_code") is not None and \
-        previous.get("cell_code") == record.get("cell_code") and \
-        _cell_settings(previous) == _cell_settings(record)
-    if cells.get("total") and not cells.get("computed"):
-        # Served from the cache: the run that computed these cells (same cell code) said so.
-        computed_by = (previous.get("computed_by") or _computing(previous)) if same_cells \
-            else None
-    else:
-        computed_by = _computing(record)
-    write_json({**record, "computed_by": computed_by}, path)
-
-
-#: Settings that say how a run was carried out, not which cells it holds.
-RUN_ONLY_SETTINGS = ("backend", "jobs", "scheduler", "results")
-
-
-def _cell_settings(record: dict) -> dict:
-    return {k: v for k, v in (record.get("settings") or {}).items()
-            if k not in RUN_ONLY_SETTINGS}
-
-
-def _computing(record: dict) -> dict | None:
-    """What the run of ``record`` computed: commit, cells and seconds (None if nothing)."""
-    cells = record.get("cells") or {}
-    if cells.get("total") and not cells.get("computed"):
-        return None
-    return {"commit": record.get("commit"), "cells": cells.get("computed"),
-            "seconds": round(sum(record.get("seconds", {}).values()), 1),
-            "stages": dict(record.get("seconds", {}))}
-
-
 def package_root() -> Path:
     """The folder holding the ``toolsub`` package's sources."""
     return Path(toolsub.__file__).resolve().parent

@@ -159,7 +159,8 @@ def work(cell) -> pd.DataFrame:
 def material_step(method, wavelengths):
     """The feature step of a material method on a wavelength grid: its declared step
     (``Method.material_step``), else the first derivative as the paper's networks take it."""
-    from toolsub.features.steps import DerivativeStep, step_from_meta
+    from toolsub.features.step_meta import step_from_meta
+    from toolsub.features.steps import DerivativeStep
 
     if method.material_step is None:
         return DerivativeStep(np.asarray(wavelengths, dtype=np.float64))

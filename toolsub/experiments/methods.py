@@ -15,11 +15,13 @@ and, for a shape method, its feature specification (``features``, a
 :class:`~toolsub.experiments.shape_features.ShapeFeatures`: what it trains and scores on, saved
 in every fitted model's manifest). Released methods are loaded, not built.
 
-The paper's methods are declared here; a study beyond the paper declares its own in a module
-of its own (:data:`STUDY_MODULES`), and so can a user: name the module in ``TOOLSUB_METHODS``
-(comma-separated) and call :func:`register` there. Those modules are imported on the first
-lookup in every process, the experiments' worker processes included, so a method registered
-that way runs with ``JOBS`` > 1 too.
+The paper's methods are declared here. A study beyond the paper declares its own in a module
+of its own that calls :func:`register` when it is imported: whatever runs the study imports it
+(and so does each worker process, through the study's work functions), so the code
+fingerprint sees every module that registers a method. A user's own module is named in
+``TOOLSUB_METHODS`` (comma-separated): those modules are imported on the first lookup in every
+process, the experiments' worker processes included, so a method registered that way runs
+with ``JOBS`` > 1 too.
 
 Experiment 3 combines a shape method with a material method: a :class:`Source`, also data;
 its label is derived from its two methods' labels.
@@ -40,8 +42,6 @@ from toolsub.models.config import (MATERIAL_DUAL, MATERIAL_MULTICLASS, MATERIAL_
 
 SHAPE, MATERIAL = "shape", "material"
 EXP1, EXP2 = "exp1", "exp2"
-#: The modules of the studies beyond the paper that register methods and sources.
-STUDY_MODULES = ("toolsub.studies.real_objects.methods",)
 #: Environment variable naming modules of one's own that register methods (comma-separated).
 MODULES_VARIABLE = "TOOLSUB_METHODS"
 
@@ -148,7 +148,7 @@ class Source:
     #: The paper's own pipeline (on the authors' ESF rows): what the paper's numbers measure.
     paper: bool = False
     #: May be selected as the project's variant for real objects (a toolsub-trained shape
-    #: scorer; chosen on training-side data, see :mod:`toolsub.studies.real_objects.criterion`).
+    #: scorer, chosen on training-side data by the real-object study).
     candidate: bool = False
     study: str | None = None
 
@@ -223,15 +223,15 @@ def register_source(source: Source, replace: bool = False) -> Source:
 
 
 def method_modules() -> tuple[str, ...]:
-    """The modules that register methods: the studies', then those of ``TOOLSUB_METHODS``."""
-    own = tuple(m.strip() for m in os.environ.get(MODULES_VARIABLE, "").split(",") if m.strip())
-    return STUDY_MODULES + own
+    """A user's own modules that register methods: those of ``TOOLSUB_METHODS``."""
+    return tuple(m.strip() for m in os.environ.get(MODULES_VARIABLE, "").split(",")
+                 if m.strip())
 
 
-def load_modules(modules=None) -> None:
-    """Import the modules that register methods (once each; :func:`method_modules` unless
-    given): every lookup calls it, and so does each worker process before its first cell."""
-    for module in method_modules() if modules is None else modules:
+def load_modules() -> None:
+    """Import the modules of ``TOOLSUB_METHODS`` (once each): every lookup calls it, in the
+    driver and in each worker process, which inherits the variable."""
+    for module in method_modules():
         if module in _LOADED:
             continue
         _LOADED.append(module)
@@ -240,11 +240,6 @@ def load_modules(modules=None) -> None:
         except ImportError as exc:
             _LOADED.remove(module)
             raise ToolsubError(f"{MODULES_VARIABLE}: cannot import {module!r} ({exc})") from None
-
-
-def loaded_modules() -> tuple[str, ...]:
-    load_modules()
-    return tuple(_LOADED)
 
 
 def _lookup(table: dict, name: str, kind: str):

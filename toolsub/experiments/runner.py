@@ -22,7 +22,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import platform
 import subprocess
 import time
 import warnings
@@ -35,6 +34,7 @@ import pandas as pd
 from toolsub.errors import ToolsubError
 from toolsub.experiments.settings import Settings
 from toolsub.io.files import write_atomically
+from toolsub.io.writers import write_json
 
 
 @dataclass(frozen=True)
@@ -195,7 +195,7 @@ def _run_cells(cells: Sequence[Cell], work, cache: Path, settings: Settings, sta
     # long for another at the end (the results keep the order of ``cells``).
     todo.sort(key=lambda i: expected_cost(cells[i]), reverse=True)
     start = time.perf_counter()
-    commit = _commit() if todo else None
+    commit = current_commit() if todo else None
     for done, (i, frame) in enumerate(_execute([cells[i] for i in todo], todo, work, settings),
                                       start=1):
         buffer = io.StringIO()
@@ -234,21 +234,16 @@ def expected_cost(cell: Cell) -> tuple[int, int]:
     return (NETWORK_COST.get(config.get("class"), 0), sum(config.get("hidden") or ()))
 
 
-def _call(work, cell, index, modules=(), tensorflow_first=False):
-    # A worker process imports the modules that registered methods in the driver (a study's,
-    # or one's own named in TOOLSUB_METHODS) before its first cell.
-    from toolsub.experiments import methods
-
+def _call(work, cell, index, tensorflow_first=False):
     if tensorflow_first:
         # A loky worker imports TensorFlow before its first cell too: loky measures a worker's
         # memory after its first task and replaces the worker once it has grown by 300 MB. A
         # worker whose first cell computed features (no TensorFlow) grew by that much at its
-        # first fit, was replaced after it and its successor imported TensorFlow again (9 s a
-        # worker, at every stage that follows a feature stage). Other backends keep their
-        # workers: there a cell that needs no network spares the import (8 s of CPU).
+        # first fit, was replaced after it and its successor imported TensorFlow again (at
+        # every stage that follows a feature stage). Other backends keep their workers: there
+        # a cell that needs no network spares the import.
         import toolsub.models.networks  # noqa: F401
 
-    methods.load_modules(modules)
     return index, work(cell)
 
 
@@ -261,11 +256,11 @@ def _execute(cells, indices, work, settings: Settings):
         return
     from joblib import Parallel, delayed, parallel_config
 
-    from toolsub.experiments import methods
-
-    modules = methods.loaded_modules()
+    # A worker knows the methods its cells run by importing the work function's module (a
+    # study's cells run a work function of its own, whose module registers its methods) and
+    # those of TOOLSUB_METHODS, which the registry reads from the environment it inherits.
     loky = settings.backend == "loky"
-    tasks = (delayed(_call)(work, cell, i, modules, loky) for cell, i in zip(cells, indices))
+    tasks = (delayed(_call)(work, cell, i, loky) for cell, i in zip(cells, indices))
     if settings.backend == "dask":
         client = _dask_client(settings)
         try:
@@ -296,59 +291,8 @@ def _dask_client(settings: Settings):
     return Client(cluster)
 
 
-# --- what a run records ------------------------------------------------------------------------
-
-def run_record(settings: Settings, configs: dict, stages: dict[str, float],
-               extra: dict | None = None, code: str | None = None) -> dict:
-    """The content of ``run.json``: settings, resolved configs, commit, the code fingerprint
-    of the driver (``code``), package versions, timings."""
-    from importlib import metadata
-
-    from toolsub import __version__
-
-    versions = {"toolsub": __version__, "python": platform.python_version()}
-    # Read from the installed packages' metadata: the workers import TensorFlow, the driver not.
-    for name, dist in (("numpy", "numpy"), ("pandas", "pandas"), ("scipy", "scipy"),
-                       ("scikit-learn", "scikit-learn"), ("statsmodels", "statsmodels"),
-                       ("joblib", "joblib"), ("keras", "keras"),
-                       ("tensorflow", "tensorflow-cpu"), ("tensorflow", "tensorflow")):
-        if name not in versions:
-            try:
-                versions[name] = metadata.version(dist)
-            except metadata.PackageNotFoundError:
-                pass
-    import toolsub.models.networks  # noqa: F401  (TensorFlow as the workers load it, quietly)
-    from toolsub.machine import machine_record
-
-    return {"settings": settings.to_meta(), "configs": configs, "commit": _commit(),
-            "code": code, "machine": machine_record(tensorflow=True),
-            "versions": versions, "seconds": {k: round(v, 2) for k, v in stages.items()},
-            **(extra or {})}
-
-
-def run_experiment(settings: Settings, code, name: str, run_methods, stage: str) -> None:
-    """A paper driver's whole run: its methods of the registry (``METHODS`` may narrow them)
-    through ``run_methods(settings, chosen, out, cell code, stage)`` into
-    ``results/<name>/``, then its ``run.json`` and the mean accuracies on the terminal."""
-    from toolsub import datacheck
-    from toolsub.experiments import methods
-    from toolsub.experiments.fingerprint import write_run
-
-    datacheck.require(name)      # every problem of the data it reads, before any work
-    driver_code = code.driver()  # the code as it was when the run began
-    chosen = methods.runnable(methods.for_experiment(name, settings.methods), settings.methods,
-                              readings=name != "exp1")
-    out = settings.results / name
-    summary, fields, watch = run_methods(settings, chosen, out, code.cells(), stage)
-    configs = fields.pop("configs")
-    write_run(run_record(settings, configs, watch.seconds,
-                         {"experiment": int(name[-1]), **fields}, code=driver_code),
-              out / "run.json")
-    print(summary[summary["action"] == "mean"].to_string(index=False))
-    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
-
-
-def _commit() -> str | None:
+def current_commit() -> str | None:
+    """The checked-out commit (``-dirty`` when tracked files differ from it), or None."""
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                              cwd=Path(__file__).resolve().parent, timeout=10)
@@ -360,38 +304,3 @@ def _commit() -> str | None:
     if out.returncode != 0:
         return None
     return out.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-
-
-def write_frame(frame: pd.DataFrame, path: Path) -> None:
-    """A results CSV, written atomically, floats with 6 significant digits (so the same seed
-    gives the same file byte for byte)."""
-    buffer = io.StringIO()
-    frame.to_csv(buffer, index=False, float_format="%.6g")
-    write_atomically(path, buffer.getvalue().encode())
-
-
-def write_json(data: dict, path: Path) -> None:
-    write_atomically(path, (json.dumps(data, indent=1, sort_keys=True, default=str) + "\n")
-                     .encode())
-
-
-class Stopwatch:
-    """Seconds per named stage: ``with watch("fit"): ...``; ``watch.seconds``."""
-
-    def __init__(self):
-        self.seconds: dict[str, float] = {}
-
-    def __call__(self, stage: str):
-        watch = self
-
-        class _Stage:
-            def __enter__(self):
-                self.start = time.perf_counter()
-                print(f"== {stage}", flush=True)
-
-            def __exit__(self, *exc):
-                elapsed = time.perf_counter() - self.start
-                watch.seconds[stage] = watch.seconds.get(stage, 0.0) + elapsed
-                print(f"== {stage}: {elapsed:.1f} s", flush=True)
-
-        return _Stage()

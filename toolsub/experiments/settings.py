@@ -4,7 +4,7 @@
 >>> settings = Settings(quick=True, jobs=1)    # or built in code (tests, notebooks)
 >>> seeds, folds = settings.material_plan(default_count=2)
 
-Environment variables (all optional; ``make exp1`` and ``python -m toolsub.experiments exp1``
+Environment variables (all optional; ``make exp1`` and ``python -m toolsub.runs exp1``
 read them):
 
 ==================  ========================================================================
@@ -33,15 +33,9 @@ from pathlib import Path
 
 from toolsub.errors import ToolsubError
 from toolsub.io.limits import check_seed
+from toolsub.models.config import quick_requested
 
 BACKENDS = ("loky", "dask")
-
-
-def quick_requested(environ: Mapping[str, str] | None = None) -> bool:
-    """Whether ``QUICK`` asks for quick runs (``os.environ`` unless given): set and not ``0``.
-    The experiments and ``toolsub train`` (its default schedule) read it here."""
-    env = os.environ if environ is None else environ
-    return env.get("QUICK", "") not in ("", "0")
 
 
 @dataclass(frozen=True)

@@ -21,8 +21,8 @@ The object says everything about a method's input, in one place:
 - ``view_banks`` / ``view_features``: simulated views of the test objects it scores besides
   them (the studies' methods; none for the paper's).
 
-A new kind of input is one subclass, decorated with :func:`feature_kind`, in any module that
-the registry imports (a study's module, or one named in ``TOOLSUB_METHODS``).
+A new kind of input is one subclass, decorated with :func:`feature_kind`, in the module that
+registers the methods using it (a study's, or one named in ``TOOLSUB_METHODS``).
 """
 
 from __future__ import annotations
@@ -55,10 +55,8 @@ def feature_kind(cls):
 
 def features_from_meta(meta) -> ShapeFeatures:
     """The feature specification a manifest records (the inverse of ``to_meta``)."""
-    if not isinstance(meta, dict) or meta.get("kind") not in _KINDS:
-        from toolsub.experiments import methods
-
-        methods.load_modules()  # a study's kinds live in its own modules
+    # A study's kinds are registered by its own modules, which whatever reads its models has
+    # imported (the study's driver, its methods).
     if not isinstance(meta, dict) or meta.get("kind") not in _KINDS:
         raise ToolsubError(f"unknown shape features {meta!r}; the known kinds are "
                            f"{', '.join(_KINDS)}")
@@ -233,7 +231,7 @@ AUTHORS_ESF = AuthorsEsf()
 # --- superquadric fits ------------------------------------------------------------------------
 
 #: The committed fits: every released cloud's two-part SQ model (seed 0), keyed by the cloud's
-#: SHA-256, computed once on this project's machine by ``python -m toolsub.experiments
+#: SHA-256, computed once on this project's machine by ``python -m toolsub.runs
 #: store-superquadric-fits``. Least-squares fits follow the machine's BLAS kernels in their last
 #: bits and an iterative fit amplifies them, so stored fits give every machine the same
 #: experiment-1 numbers (and spare a fresh clone the fits); a cloud not in the file (another
@@ -308,7 +306,8 @@ class SuperquadricFits(ShapeFeatures):
 
     def prepare(self, plan: FeaturePlan) -> dict:
         from toolsub.experiments.common import digest
-        from toolsub.experiments.runner import Cell, run_grid, write_frame
+        from toolsub.experiments.runner import Cell, run_grid
+        from toolsub.io.writers import write_frame
         from toolsub.io.files import sha256_file
 
         stored = stored_superquadric_fits()
@@ -373,14 +372,14 @@ def store_header() -> str:
     from toolsub.machine import machine_record, machine_summary
 
     return ("# Two-part superquadric fits (seed 0) of the released clouds, keyed by each "
-            "cloud's SHA-256.\n# Written by `python -m toolsub.experiments "
+            "cloud's SHA-256.\n# Written by `python -m toolsub.runs "
             "store-superquadric-fits` (toolsub.experiments.shape_features); do not edit.\n"
             f"# Made on {machine_summary(machine_record())}.\n")
 
 
 def store_superquadric_fits(argv=None) -> Path:
     """Fit every cloud experiment 1 uses and write :data:`SQ_STORE` into the package's
-    resources (``python -m toolsub.experiments store-superquadric-fits``; two processes)."""
+    resources (``python -m toolsub.runs store-superquadric-fits``; two processes)."""
     import io
 
     from joblib import Parallel, delayed

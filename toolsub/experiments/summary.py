@@ -90,7 +90,7 @@ def timing_summary(frame: pd.DataFrame, feature_seconds: dict[str, float]) -> pd
 def write_statistics(tables: dict[str, pd.DataFrame], out, alpha: float = 0.01) -> None:
     """Write ``anova.csv``, ``posthoc.csv``, ``tukey.csv`` and ``significant.csv`` (the paired
     post-hoc differences with a Holm-corrected p below ``alpha``) into folder ``out``."""
-    from toolsub.experiments.runner import write_frame
+    from toolsub.io.writers import write_frame
 
     for name, table in tables.items():
         write_frame(table, out / f"{name}.csv")

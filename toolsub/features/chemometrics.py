@@ -33,7 +33,7 @@ import numpy as np
 
 from toolsub.errors import DataFormatError
 from toolsub.features.spectra import first_derivative
-from toolsub.features.steps import DerivativeStep, Features, register_step
+from toolsub.features.steps import DerivativeStep, Features
 
 FAMILY = "spectrum-chemometric"
 #: Transforms a chain may hold, and the Savitzky-Golay derivative order of each ``sg`` name.
@@ -135,7 +135,6 @@ def chain_label(entries) -> str:
     return "+".join(p.label() for p in chain_of(entries))
 
 
-@register_step(FAMILY)
 @dataclass(frozen=True, eq=False)
 class ChemometricStep:
     """A chain of chemometric transforms of spectra, on the wavelength grid the model was

@@ -49,7 +49,8 @@ The cues (:data:`CUE_NAMES`):
 * ``tine_gaps``: the share of empty bins between the first and last occupied ones at that end.
 
 A cloud no cue can be computed from (fewer than 10 distinct points, NaN, a line) raises
-:class:`~toolsub.features.descriptors.DescriptorCloudError` naming the problem.
+:class:`~toolsub.features.clouds.DescriptorCloudError` naming the problem
+(:func:`~toolsub.features.clouds.check_cloud`).
 """
 
 from __future__ import annotations
@@ -58,15 +59,14 @@ import heapq
 
 import numpy as np
 
-#: Larger clouds are subsampled (seeded) to this many points first: the cues are shares and
-#: ratios, which a few thousand points give as well as ten thousand, in a fifth of the time.
-CUE_MAX_POINTS = 2000
+from toolsub.features.clouds import CUE_EXTENT_PERCENTILES as EXTENT_PERCENTILES
+from toolsub.features.clouds import (CUE_MAX_POINTS, check_cloud, principal_frame, ratio,
+                                     robust_extent, subsample)
+
 #: The cues, in the order of a row.
 CUE_NAMES = ("containment", "cavity_depth", "flat_share", "flat_area", "thinness",
              "elongation", "tip_taper", "edge_thinness", "hull_fill", "head_ratio", "tines",
              "tine_gaps")
-#: Robust extent: the range between these percentiles of the projections.
-EXTENT_PERCENTILES = (2.0, 98.0)
 #: Height map cells along the long axis (the mid axis gets as many as keep cells square): at
 #: most HEIGHT_CELLS, fewer for a sparse cloud (about POINTS_PER_CELL points a cell of a square
 #: grid), at least MIN_HEIGHT_CELLS.
@@ -90,28 +90,6 @@ TINE_PEAK_SHARE = 0.25
 #: A slab of fewer points says nothing of tines (ten a bin).
 TINE_MIN_POINTS = 10 * TINE_BINS
 MAX_TINES = 6
-
-
-def principal_frame(points: np.ndarray) -> np.ndarray:
-    """The normalised cloud in its principal frame: columns long, mid, up (descending
-    spreads; each axis's sign fixed so that its third moment is positive, which makes the
-    frame a function of the cloud, not of the eigen-solver)."""
-    from toolsub.features.descriptors import normalise
-
-    cloud = normalise(points)
-    values, vectors = np.linalg.eigh(cloud.T @ cloud / len(cloud))
-    frame = cloud @ vectors[:, np.argsort(values)[::-1]]
-    signs = np.where(np.mean(frame ** 3, axis=0) < 0, -1.0, 1.0)
-    return frame * signs
-
-
-def robust_extent(values: np.ndarray) -> float:
-    low, high = np.percentile(values, EXTENT_PERCENTILES)
-    return float(high - low)
-
-
-def _ratio(a: float, b: float) -> float:
-    return float(a / b) if b > 0 else 0.0
 
 
 # --- containment -------------------------------------------------------------------------------
@@ -194,8 +172,8 @@ def containment(frame: np.ndarray) -> tuple[float, float]:
         fill[footprint] = flood_fill_levels(heights, footprint)[footprint] - heights[footprint]
         # Over the footprint's area times the mid extent, not the height range: a flat
         # object's height range is its noise, which would make its puddles look deep.
-        share = _ratio(float(fill.sum()) * cell, float(footprint.sum()) * cell * mid_extent)
-        depth = _ratio(float(fill.max()), long_extent)
+        share = ratio(float(fill.sum()) * cell, float(footprint.sum()) * cell * mid_extent)
+        depth = ratio(float(fill.max()), long_extent)
         if share > best[0]:
             best = (min(share, 1.0), depth)
     return best
@@ -229,7 +207,7 @@ def flat_patch(frame: np.ndarray, seed: int = 0) -> tuple[float, float]:
     _, vectors = np.linalg.eigh(centred.T @ centred)
     in_plane = centred @ vectors[:, 1:]
     area = robust_extent(in_plane[:, 0]) * robust_extent(in_plane[:, 1])
-    return share, min(_ratio(area, long_extent * mid_extent), 1.0)
+    return share, min(ratio(area, long_extent * mid_extent), 1.0)
 
 
 # --- profile along the long axis --------------------------------------------------------------
@@ -264,7 +242,7 @@ def edge_thinness(frame: np.ndarray) -> float:
     thickness = robust_extent(middle)
     if thickness <= 1e-9:
         return 0.0          # a flat cloud: no side is thinner than its middle
-    return float(np.clip(1.0 - _ratio(min(robust_extent(s) for s in sides), thickness),
+    return float(np.clip(1.0 - ratio(min(robust_extent(s) for s in sides), thickness),
                          0.0, 1.0))
 
 
@@ -277,7 +255,7 @@ def hull_fill(frame: np.ndarray) -> float:
         volume = ConvexHull(frame).volume
     except (QhullError, ValueError):
         return 0.0
-    return min(_ratio(volume, box), 1.0)
+    return min(ratio(volume, box), 1.0)
 
 
 def _outer(values: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray]:
@@ -320,7 +298,7 @@ def tines(frame: np.ndarray) -> tuple[float, float]:
             continue
         runs = int(occupied[0]) + int(np.sum(occupied[1:] & ~occupied[:-1]))
         first, last = np.flatnonzero(occupied)[[0, -1]]
-        gaps = _ratio(float(np.sum(~occupied[first:last + 1])), float(last - first + 1))
+        gaps = ratio(float(np.sum(~occupied[first:last + 1])), float(last - first + 1))
         candidate = (float(min(runs, MAX_TINES)), gaps)
         if candidate > best:
             best = candidate
@@ -330,13 +308,7 @@ def tines(frame: np.ndarray) -> tuple[float, float]:
 def cue_row(points, seed: int = 0, name: str | None = None) -> np.ndarray:
     """The cues of one cloud, in :data:`CUE_NAMES`' order (``seed``: the subsample of a large
     cloud and the flat patch's planes)."""
-    from toolsub.features.descriptors import check_cloud
-
-    cloud = check_cloud(points, name)
-    if len(cloud) > CUE_MAX_POINTS:
-        # Sorted, so that the subset keeps the cloud's order (and its sums' rounding).
-        cloud = cloud[np.sort(np.random.default_rng(seed).choice(len(cloud), CUE_MAX_POINTS,
-                                                                  replace=False))]
+    cloud = subsample(check_cloud(points, name), seed, CUE_MAX_POINTS)
     frame = principal_frame(cloud)
     long_extent, mid_extent, up_extent = (robust_extent(frame[:, k]) for k in range(3))
     held, depth = containment(frame)
@@ -348,13 +320,13 @@ def cue_row(points, seed: int = 0, name: str | None = None) -> np.ndarray:
     count, gaps = tines(frame)
     return np.array([
         held, depth, share, area,
-        float(np.clip(1.0 - _ratio(up_extent, mid_extent), 0.0, 1.0)),
-        float(np.clip(1.0 - _ratio(mid_extent, long_extent), 0.0, 1.0)),
-        float(np.clip(1.0 - _ratio(ends, widest), 0.0, 1.0)),
+        float(np.clip(1.0 - ratio(up_extent, mid_extent), 0.0, 1.0)),
+        float(np.clip(1.0 - ratio(mid_extent, long_extent), 0.0, 1.0)),
+        float(np.clip(1.0 - ratio(ends, widest), 0.0, 1.0)),
         edge_thinness(frame),
         hull_fill(frame),
-        float(np.clip(1.0 - _ratio(float(np.median(measured)) if len(measured) else 0.0,
-                                   widest), 0.0, 1.0)),
+        float(np.clip(1.0 - ratio(float(np.median(measured)) if len(measured) else 0.0,
+                                  widest), 0.0, 1.0)),
         count, gaps,
     ])
 

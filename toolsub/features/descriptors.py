@@ -32,7 +32,8 @@ only. A rotated cloud gives the same ``d2`` and ``extent`` up to rounding, and n
 ``benchmarks/descriptors.py`` measures all of this and the time per cloud.
 
 A cloud that no descriptor can be computed from (fewer than :data:`MIN_POINTS` distinct
-points, NaN, a line) raises :class:`DescriptorCloudError` naming the problem.
+points, NaN, a line) raises :class:`DescriptorCloudError` naming the problem
+(:func:`check_cloud`; both live in :mod:`toolsub.features.clouds` and are importable from here).
 """
 
 from __future__ import annotations
@@ -42,10 +43,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from toolsub.errors import CloudError
+from toolsub.features.clouds import DESCRIPTOR_EXTENT_PERCENTILES as EXTENT_PERCENTILES
+from toolsub.features.clouds import DESCRIPTOR_MIN_POINTS as MIN_POINTS
+from toolsub.features.clouds import (DescriptorCloudError, check_cloud, normalise,
+                                     principal_axes, ratio)
 from toolsub.features.cues import CUE_NAMES, cue_row
 from toolsub.features.parts import PART_NAMES, part_row
-from toolsub.features.steps import EsfStep, Features, register_step
+from toolsub.features.steps import EsfStep, Features
 from toolsub.io.esf_csv import ESF_LENGTH
 from toolsub.io.limits import check_draws, check_seed
 
@@ -53,12 +57,6 @@ FAMILY = "descriptors"
 #: Version of the blocks' definitions and constants, saved with a step: a model trained on
 #: other definitions is refused instead of being fed features it never saw.
 VERSION = 1
-#: Fewer distinct points than this carry no shape worth describing (and leave FPFH without
-#: neighbours); the smallest training clouds hold 52, the smallest real scans about 100.
-MIN_POINTS = 10
-# Below this ratio of the second to the first principal spread a cloud is a line: no normals,
-# no surface (the same rule as ESF's).
-_COLLINEAR_RATIO = 1e-6
 
 # --- D2 -------------------------------------------------------------------------------------
 #: Bins of the D2 histogram: 32 keeps each bin's sampling noise at a few per cent of its mass.
@@ -103,64 +101,12 @@ FPFH_BINS = 33
 FPFH_ORIENT_OFFSET = 0.25
 
 # --- extent ---------------------------------------------------------------------------------
-#: Robust extent along an axis: the range between these percentiles of the projections (one
-#: stray point of a scan does not stretch it).
-EXTENT_PERCENTILES = (1.0, 99.0)
 #: Slices along the main axis for the width profile (about 10 points a slice on a 100-point
 #: scan).
 PROFILE_SLICES = 10
 EXTENT_NAMES = ("mid_over_long", "short_over_long", "spread_mid_over_long",
                 "spread_short_over_long", "main_axis_abs_skewness", "median_over_widest_slice",
                 "wide_slice_fraction", "width_offset")
-
-
-class DescriptorCloudError(CloudError):
-    """A cloud that no shape descriptor can be computed from (too few points, NaN, a line)."""
-
-
-# --- checking and normalising ------------------------------------------------------------------
-
-def check_cloud(points, name: str | None = None) -> np.ndarray:
-    """``points`` as an ``(n, 3)`` float64 array fit for every block, or a
-    :class:`DescriptorCloudError` saying what is wrong (prefixed by ``name`` when given)."""
-    label = f"{name}: " if name else ""
-    array = np.asarray(points)
-    if array.dtype.kind not in "fiu":
-        raise DescriptorCloudError(f"{label}coordinates must be real numbers, not "
-                                   f"{array.dtype}")
-    if array.ndim != 2 or array.shape[1] != 3:
-        raise DescriptorCloudError(f"{label}expected an (n, 3) array of points, got shape "
-                                   f"{array.shape}")
-    cloud = array.astype(np.float64)
-    finite = np.isfinite(cloud).all(axis=1)
-    if not finite.all():
-        raise DescriptorCloudError(f"{label}{int((~finite).sum())} points have NaN or infinite "
-                                   f"coordinates (the first is point "
-                                   f"{int(np.flatnonzero(~finite)[0])})")
-    distinct = len(np.unique(cloud, axis=0)) if len(cloud) else 0
-    if distinct == 1:
-        raise DescriptorCloudError(f"{label}all {len(cloud)} points coincide: no shape to "
-                                   f"describe")
-    if distinct < MIN_POINTS:
-        raise DescriptorCloudError(f"{label}{distinct} distinct points; shape descriptors need "
-                                   f"at least {MIN_POINTS}")
-    spreads = np.sqrt(np.clip(np.linalg.eigvalsh(np.cov(normalise(cloud).T)), 0, None))
-    if spreads[1] <= _COLLINEAR_RATIO * spreads[2]:
-        raise DescriptorCloudError(f"{label}the points lie on a line: shape descriptors need a "
-                                   f"surface")
-    return cloud
-
-
-def normalise(points: np.ndarray) -> np.ndarray:
-    """The cloud centred on its centroid and scaled to unit RMS radius (float64).
-
-    It is divided by its largest coordinate first, so that huge coordinates cannot overflow
-    and a cloud scaled by a power of ten or two normalises to the very same numbers (the
-    division is the first rounding)."""
-    cloud = np.asarray(points, dtype=np.float64)
-    cloud = cloud / np.abs(cloud).max()
-    cloud = cloud - cloud.mean(axis=0)
-    return cloud / np.sqrt((cloud ** 2).sum(axis=1).mean())
 
 
 # --- the blocks ------------------------------------------------------------------------------
@@ -281,10 +227,9 @@ def extent_block(points: np.ndarray, seed: int = 0) -> np.ndarray:
     Every number is a ratio or folded by an absolute value, so an axis's arbitrary sign and
     the cloud's rotation and scale do not matter. ``seed`` is unused (nothing is random)."""
     cloud = normalise(points)
-    values, vectors = np.linalg.eigh(cloud.T @ cloud / len(cloud))
-    order = np.argsort(values)[::-1]
-    spreads = np.sqrt(np.clip(values[order], 0, None))
-    projected = cloud @ vectors[:, order]
+    values, vectors = principal_axes(cloud)
+    spreads = np.sqrt(np.clip(values, 0, None))
+    projected = cloud @ vectors
     low, high = np.percentile(projected, EXTENT_PERCENTILES, axis=0)
     extents = np.sort(high - low)[::-1]
     main = projected[:, 0]
@@ -300,7 +245,6 @@ def extent_block(points: np.ndarray, seed: int = 0) -> np.ndarray:
     # Each slice's distance from the middle of the axis, 0 (middle) to 1 (an end): the sign of
     # the axis is arbitrary, the distance is not.
     offsets = np.abs((np.arange(PROFILE_SLICES) + 0.5) / PROFILE_SLICES - 0.5) * 2
-    ratio = (lambda a, b: a / b if b > 0 else 0.0)
     return np.array([ratio(extents[1], extents[0]), ratio(extents[2], extents[0]),
                      spreads[1] / spreads[0], spreads[2] / spreads[0], skew,
                      ratio(np.median(widths), widths[widest]),
@@ -331,7 +275,6 @@ BLOCKS = {"esf": Block(esf_block, ESF_LENGTH), "d2": Block(d2_block, D2_BINS),
 
 # --- the step ---------------------------------------------------------------------------------
 
-@register_step(FAMILY)
 @dataclass(frozen=True)
 class DescriptorStep:
     """The chosen blocks of each cloud, side by side in :data:`BLOCKS`' order.
@@ -417,9 +360,8 @@ class DescriptorStep:
             rows = [self.row(c, n) for c, n in zip(clouds, labels)]
         else:
             # Threads, not processes: ESF releases the GIL and Open3D runs its own OpenMP
-            # threads; on this 2-core machine two threads took 0.85-1.0 times one thread's
-            # time and two loky processes 1.5-1.6 times (their start-up and Open3D's import;
-            # benchmarks/descriptors.py measures all three).
+            # threads, while each process pays its start-up and Open3D's import
+            # (benchmarks/descriptors.py compares the two).
             from concurrent.futures import ThreadPoolExecutor
 
             with ThreadPoolExecutor(max_workers=jobs) as pool:

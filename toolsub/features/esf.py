@@ -13,7 +13,10 @@ bit-identical to stock PCL after ``srand(s)``, in any process and thread. ``seed
 from the clock, as stock PCL does.
 
 Bad clouds (empty, NaN, collinear, fewer than 3 distinct points, wrong shape) raise
-:class:`~toolsub.errors.CloudError` before any native code runs.
+:class:`~toolsub.errors.CloudError` before any native code runs
+(:func:`~toolsub.features.clouds.validate_cloud`, importable from here). A cloud whose points
+all lie on one line (which includes clouds of one or two distinct points) has no triangles,
+and stock PCL would loop forever looking for one.
 """
 
 from __future__ import annotations
@@ -27,11 +30,10 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from toolsub.errors import CloudError
+from toolsub.features.clouds import validate_cloud
 from toolsub.io.esf_csv import ESF_LENGTH
 from toolsub.io.limits import MAX_SEED, check_seed
 
-# Below this ratio of the second to the first principal extent a cloud is taken to be a line.
-_COLLINEAR_RATIO = 1e-6
 _stock_lock = threading.Lock()
 
 
@@ -106,39 +108,6 @@ def resolve_jobs(n_jobs: int) -> int:
     if n_jobs is None or n_jobs <= 0:
         return os.cpu_count() or 1
     return int(n_jobs)
-
-
-def validate_cloud(points, name: str | None = None) -> np.ndarray:
-    """``points`` as a C-contiguous ``(N, 3)`` float32 array fit for ESF, or a CloudError."""
-    label = name or "cloud"
-    array = np.asarray(points)
-    if array.dtype.kind not in "fiu":
-        raise CloudError(f"{label}: coordinates must be real numbers, not {array.dtype}")
-    if array.ndim != 2 or array.shape[1] != 3:
-        raise CloudError(f"{label}: expected an (N, 3) array of points, got shape {array.shape}")
-    if len(array) < 3:
-        raise CloudError(f"{label}: ESF needs at least 3 points, the cloud has {len(array)}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        cloud = np.ascontiguousarray(array, dtype=np.float32)
-    finite = np.isfinite(cloud).all(axis=1)
-    if not finite.all():
-        first = int(np.flatnonzero(~finite)[0])
-        raise CloudError(f"{label}: {int((~finite).sum())} points have NaN or infinite "
-                         f"coordinates (the first is point {first})")
-    _check_spread(cloud, label)
-    return cloud
-
-
-def _check_spread(cloud: np.ndarray, label: str) -> None:
-    # ESF draws triangles; a cloud whose points all lie on one line (which includes clouds of one
-    # or two distinct points) has none, and stock PCL would loop forever looking for one.
-    centred = cloud.astype(np.float64) - cloud.mean(axis=0, dtype=np.float64)
-    extents = np.sqrt(np.clip(np.linalg.eigvalsh(centred.T @ centred), 0, None))[::-1]
-    if extents[0] == 0:
-        raise CloudError(f"{label}: all {len(cloud)} points coincide; ESF needs a surface")
-    if extents[1] <= _COLLINEAR_RATIO * extents[0]:
-        raise CloudError(f"{label}: the points lie on a line (fewer than 3 distinct points, or "
-                         f"collinear); ESF needs a surface")
 
 
 def _seed_or_clock(seed: int | None) -> int:

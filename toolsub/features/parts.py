@@ -13,11 +13,10 @@ their relation: sizes, the angle between their axes, the offset of one from the 
 The split is the superquadric baseline's (:func:`toolsub.features.superquadrics.best_split`):
 along the main axis, where the cross-section profile is best described by two constant widths.
 Each part is then summarised by its moments, not fitted: its own principal axes and robust
-extents (2nd to 98th percentile) along them. A superquadric fit of each part (the baseline's
-:func:`~toolsub.features.superquadrics.fit_tool`) took 0.45 s a view from above on this
-project's 2-core machine, 19 minutes of CPU for the study's 2,500 clouds and views; the moments
-take milliseconds and give the sizes, angle and offset a fit would (not the exponents, its
-"box or ellipsoid" shape, which ``action_fill`` stands in for).
+extents (2nd to 98th percentile) along them. The moments cost a small fraction of a
+superquadric fit of each part (the baseline's
+:func:`~toolsub.features.superquadrics.fit_tool`) and give the sizes, angle and offset a fit
+would (not the exponents, its "box or ellipsoid" shape, which ``action_fill`` stands in for).
 
 The action part is the wider one (the larger second extent): the head, the bowl, the blade,
 the tines' head; the grasp part is the other. Width, not cross-section: a thin blade is wide
@@ -44,7 +43,7 @@ parts are the whole cloud (width ratio and alignment 1, offset and split 0). The
 
 Like the cues, the block works on the normalised cloud (centred, unit RMS radius) in its
 principal frame, so a scaled or moved copy gives the same row up to rounding and a rotated one
-nearly the same; a cloud of more than :data:`~toolsub.features.cues.CUE_MAX_POINTS` points is
+nearly the same; a cloud of more than :data:`~toolsub.features.clouds.CUE_MAX_POINTS` points is
 subsampled (seeded) first. Defined, and fixed, before experiment 3 was run on it
 (docs/experiments.md).
 """
@@ -53,8 +52,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolsub.features.cues import (CUE_MAX_POINTS, EXTENT_PERCENTILES, _ratio, principal_frame,
-                                   robust_extent)
+from toolsub.features.clouds import (CUE_MAX_POINTS, check_cloud, principal_axes,
+                                     principal_frame, ratio, robust_extent, subsample)
 
 #: The parts' numbers, in the order of a row.
 PART_NAMES = ("action_length", "action_width", "action_thickness", "grasp_length",
@@ -69,8 +68,7 @@ def _part(points: np.ndarray) -> dict:
     axes, from its moments."""
     centre = points.mean(axis=0)
     centred = points - centre
-    values, vectors = np.linalg.eigh(centred.T @ centred / len(points))
-    vectors = vectors[:, np.argsort(values)[::-1]]
+    _, vectors = principal_axes(centred)
     along = centred @ vectors
     extents = np.array([robust_extent(along[:, k]) for k in range(3)])
     return {"centre": centre, "axis": vectors[:, 0], "extents": extents,
@@ -88,7 +86,7 @@ def _fill(part: dict) -> float:
         volume = ConvexHull(part["points"]).volume
     except (QhullError, ValueError):
         return 0.0
-    return min(_ratio(volume, box), 1.0)
+    return min(ratio(volume, box), 1.0)
 
 
 def split_parts(frame: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -106,16 +104,10 @@ def split_parts(frame: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
 def part_row(points, seed: int = 0, name: str | None = None) -> np.ndarray:
     """The parts of one cloud, in :data:`PART_NAMES`' order (``seed``: the subsample of a
     large cloud)."""
-    from toolsub.features.descriptors import check_cloud
-
-    cloud = check_cloud(points, name)
-    if len(cloud) > CUE_MAX_POINTS:
-        # The cues' subsample (the same seed gives the same points): sorted, keeping the order.
-        cloud = cloud[np.sort(np.random.default_rng(seed).choice(len(cloud), CUE_MAX_POINTS,
-                                                                  replace=False))]
+    # The cues' subsample: the same seed gives the same points.
+    cloud = subsample(check_cloud(points, name), seed, CUE_MAX_POINTS)
     frame = principal_frame(cloud)
-    low_end, high_end = np.percentile(frame[:, 0], EXTENT_PERCENTILES)
-    long_extent = float(high_end - low_end)
+    long_extent = robust_extent(frame[:, 0])
     low, high, cut = split_parts(frame)
     if min(len(low), len(high)) < PART_MIN_POINTS:
         whole = _part(frame)             # a stray point cut off: one part, held and acting
@@ -132,8 +124,8 @@ def part_row(points, seed: int = 0, name: str | None = None) -> np.ndarray:
     offset = float(np.linalg.norm(away - (away @ grasp["axis"]) * grasp["axis"]))
     a, g = action["extents"], grasp["extents"]
     return np.array([
-        _ratio(a[0], long_extent), _ratio(a[1], long_extent), _ratio(a[2], a[1]),
-        _ratio(g[0], long_extent), _ratio(g[1], long_extent), _ratio(g[2], g[1]),
-        _ratio(g[1], a[1]), alignment, _ratio(offset, long_extent),
+        ratio(a[0], long_extent), ratio(a[1], long_extent), ratio(a[2], a[1]),
+        ratio(g[0], long_extent), ratio(g[1], long_extent), ratio(g[2], g[1]),
+        ratio(g[1], a[1]), alignment, ratio(offset, long_extent),
         float(grasp_share), _fill(action),
     ])

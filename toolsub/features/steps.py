@@ -9,7 +9,8 @@ A :class:`Features` is a matrix that says what it holds. Scorers built for one k
 another, and refuse bare arrays altogether, so raw spectra can never reach a network that
 expects their derivative by accident (they would saturate it and score 1.0 without a word).
 A step is a small frozen value: it saves into a model's manifest as JSON (:meth:`to_meta`) and
-comes back with :func:`step_from_meta`.
+comes back with :func:`toolsub.features.step_meta.step_from_meta`, which knows every family
+of step (a step's kind before any ``:``: "descriptors:esf+d2" is of the "descriptors" family).
 """
 
 from __future__ import annotations
@@ -185,50 +186,6 @@ class DerivativeStep:
 
     def __hash__(self) -> int:
         return hash((self.scheme, self.wavelengths.tobytes()))
-
-
-#: Step families defined in modules of their own, imported when a manifest names them: the
-#: family is the part of a step's kind before any ``:`` ("descriptors:esf+d2" is of the
-#: "descriptors" family).
-STEP_MODULES = {"descriptors": "toolsub.features.descriptors",
-                "spectrum-chemometric": "toolsub.features.chemometrics"}
-_STEP_TYPES: dict[str, type] = {}
-
-
-def register_step(family: str):
-    """Class decorator: steps of ``family`` are read back by the class's ``from_meta``.
-
-    A step is a frozen value with ``kind`` (its family, or ``family:detail``), ``modality``
-    ("shape": called as ``step(clouds, names=None, n_jobs=1)``; "material": called as
-    ``step(spectra, wavelengths, source=...)``), ``width()`` (features per input), and
-    ``to_meta()`` / ``from_meta(meta)`` (a JSON object with ``kind``; ``from_meta`` raises
-    ValueError on anything it cannot use)."""
-    def decorate(cls):
-        _STEP_TYPES[family] = cls
-        return cls
-    return decorate
-
-
-def step_from_meta(meta: dict):
-    """The step a manifest entry describes (the inverse of ``to_meta``)."""
-    if not isinstance(meta, dict):
-        raise ValueError(f"a feature step is described by an object, not {type(meta).__name__}")
-    kind = meta.get("kind")
-    family = kind.split(":", 1)[0] if isinstance(kind, str) else None
-    if family in STEP_MODULES:
-        import importlib
-
-        importlib.import_module(STEP_MODULES[family])
-        return _STEP_TYPES[family].from_meta(meta)
-    if kind == ESF_KIND:
-        return EsfStep(seed=meta.get("seed"), draws=meta.get("draws"))
-    if kind == DERIVATIVE_KIND:
-        try:
-            wavelengths = np.asarray(meta["wavelengths"], dtype=np.float64)
-        except (KeyError, TypeError, ValueError):
-            raise ValueError("the derivative step has no usable wavelength list") from None
-        return DerivativeStep(wavelengths, scheme=meta.get("scheme"))
-    raise ValueError(f"unknown feature step {kind!r}")
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,12 +20,13 @@ import time
 
 import numpy as np
 
-from toolsub.actions import ActionTable, default_table
+from toolsub.actions import ActionTable
 from toolsub.features.chemometrics import ChemometricStep, chain_label
 from toolsub.models.base import Scorer
-from toolsub.models.classifier import MaterialClassifierMixin
+from toolsub.models.classifier import MaterialClassifierMixin, table_or_default
 from toolsub.models.dense import softmax
 from toolsub.models.scaler import fit_standardiser
+from toolsub.models.validation import check_C
 
 #: The grid :func:`choose_chemometric` is run on (``benchmarks/chemometric_choice.py``): the
 #: paper's derivative alone first, then the chemotools chains; ties go to the earlier entry.
@@ -63,7 +64,7 @@ class ChemometricScorer(MaterialClassifierMixin, Scorer):
         scorer contract and unused: the fit has no validation split to keep objects apart."""
         from sklearn.linear_model import LogisticRegression
 
-        _check_C(self.C)
+        check_C(self.C)
         X, materials = self._material_rows(X, y, materials)
         table = self._table()
         self.materials_ = tuple(m for m in table.materials if m in set(materials))
@@ -123,12 +124,6 @@ def _softmax_form(coef: np.ndarray, intercept: np.ndarray) -> tuple[np.ndarray, 
     return coef, intercept
 
 
-def _check_C(C) -> None:
-    if isinstance(C, bool) or not isinstance(C, (int, float, np.integer, np.floating)) or \
-            not np.isfinite(C) or C <= 0:
-        raise ValueError(f"C must be a positive number, not {C!r}")
-
-
 # --- the choice of chain and C -------------------------------------------------------------
 
 def choose_chemometric(readings, materials, groups, chains=CHOICE_CHAINS, Cs=CHOICE_CS,
@@ -149,7 +144,7 @@ def choose_chemometric(readings, materials, groups, chains=CHOICE_CHAINS, Cs=CHO
     import pandas as pd
     from sklearn.model_selection import StratifiedGroupKFold
 
-    table_ = table if table is not None else default_table()
+    table_ = table_or_default(table)
     materials = np.asarray(materials, dtype=str)
     groups = np.asarray(groups, dtype=str)
     if not len(materials) == len(groups) == len(readings.spectra):
@@ -191,7 +186,7 @@ def accuracies(predicted, materials, table: ActionTable | None = None) -> dict:
     material accuracy, the suitability accuracy of the predicted material per action
     (``suitability_<action>``) and their mean (``suitability_accuracy``)."""
     predicted, materials = np.asarray(predicted, dtype=str), np.asarray(materials, dtype=str)
-    table = table if table is not None else default_table()
+    table = table_or_default(table)
     out = {"material_accuracy": float(np.mean(predicted == materials))}
     per_action = {}
     for action in table.actions:

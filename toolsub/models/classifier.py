@@ -6,6 +6,9 @@ A subclass has ``action`` and ``table`` parameters, checks its fit's rows with
 turns them into the scorer's decisions, and retargets one fit to another action:
 
 >>> clf.for_action("hit").score(X)    # the same fit, scored for "hit"
+
+A ``table`` of None means the paper's table, here and in the functions that score material
+predictions (:func:`table_or_default`).
 """
 
 from __future__ import annotations
@@ -15,11 +18,23 @@ import copy
 import numpy as np
 
 
+def table_or_default(table):
+    """``table``, or the paper's action table when it is None.
+
+    The one place where a material classifier, or a function scoring its predictions
+    (:func:`toolsub.models.chemometric.choose_chemometric`, ``accuracies``), falls back to the
+    paper's table. A saved scorer's parameters leave the table out, so a scorer loaded from a
+    file that records none (every chemometric scorer) is read under the paper's table; a
+    multiclass scorer records the table it was fitted under and is read under that one.
+    """
+    from toolsub.actions import default_table
+
+    return table if table is not None else default_table()
+
+
 class MaterialClassifierMixin:
     def _table(self):
-        from toolsub.actions import default_table
-
-        return self.table if self.table is not None else default_table()
+        return table_or_default(self.table)
 
     def _material_rows(self, X, y, materials):
         """``(X, materials)`` of a fit, checked against each other and the action table (``y``,

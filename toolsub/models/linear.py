@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolsub.models.base import Scorer
+from toolsub.models.validation import check_C
 from toolsub.models.weights import object_weights, weighted_standardiser
 
 
@@ -30,7 +31,7 @@ class LinearScorer(Scorer):
     def fit(self, X, y, groups=None) -> LinearScorer:
         from sklearn.linear_model import LogisticRegression
 
-        _check_C(self.C)
+        check_C(self.C)
         X, y = self._training_data(X, y)
         if len(set(y)) < 2:
             raise ValueError("a linear scorer needs suitable and unsuitable examples")
@@ -60,14 +61,8 @@ class LinearScorer(Scorer):
         return {"coef": self.coef_, "intercept": np.array([self.intercept_])}, {}
 
     def _restore(self, arrays, meta) -> None:
-        _check_C(self.C)
+        check_C(self.C)
         coef, intercept = arrays["coef"], arrays["intercept"]
         if coef.shape != self.scaler_.mean.shape or intercept.shape != (1,):
             raise ValueError("the stored coefficients do not match the scaler")
         self.coef_, self.intercept_ = coef.astype(np.float64), float(intercept[0])
-
-
-def _check_C(C) -> None:
-    if isinstance(C, bool) or not isinstance(C, (int, float, np.floating, np.integer)) or \
-            not 0 < float(C) < 1e6:
-        raise ValueError(f"C must be a positive number below 1e6, not {C!r}")

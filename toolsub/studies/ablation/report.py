@@ -11,14 +11,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from toolsub.studies.ablation.run import FOLDER
+from toolsub.markdown import percent
+from toolsub.studies.ablation import FOLDER, TARGET  # noqa: F401  (read by the report)
 
 TITLE = "Training fidelity: the experiment-1 ablation"
-TARGET = "make ablation"
-
-
-def _pct(value) -> str:
-    return "-" if pd.isna(value) else f"{100 * value:.1f} %"
 
 
 def available(results: Path) -> bool:
@@ -49,8 +45,8 @@ def _variant_lines(table: pd.DataFrame, released_label: str) -> list[str]:
         p = "-" if pd.isna(r.get("p_paired")) else f"{r['p_paired']:.3f}"
         sd = "-" if pd.isna(r["sd"]) else f"{100 * r['sd']:.1f}"
         lines.append(f"| {r['factor']} | {r['level']} | {int(r['seeds'])} | "
-                     f"{_pct(r['accuracy'])} | {sd} | "
-                     f"{_pct(r['min'])} - {_pct(r['max'])} | {diff} | {p} | "
+                     f"{percent(r['accuracy'])} | {sd} | "
+                     f"{percent(r['min'])} - {percent(r['max'])} | {diff} | {p} | "
                      f"{100 * r['gap_to_released']:+.1f} pts |")
     others = table[table["variant"] != "baseline"].dropna(subset=["difference"])
     if len(others):
@@ -58,7 +54,7 @@ def _variant_lines(table: pd.DataFrame, released_label: str) -> list[str]:
         significant = others[others["p_paired"] < 0.01]
         lines += ["", f"Most accurate variant besides the baseline: {top['factor']} = "
                   f"{top['level']} "
-                  f"({_pct(top['accuracy'])}, {100 * top['difference']:+.1f} pts against the "
+                  f"({percent(top['accuracy'])}, {100 * top['difference']:+.1f} pts against the "
                   f"baseline, {abs(100 * top['gap_to_released']):.1f} pts "
                   f"{'below' if top['gap_to_released'] > 0 else 'above'} {released_label}). "
                   f"Variants that differ from the baseline at p < 0.01 (paired over seeds): " +
@@ -85,11 +81,11 @@ def reproduction_note(results: Path) -> str:
     chosen = best[best["variant"] == top["variant"]]
     chosen = chosen if len(chosen) else best[best["variant"] == best["variant"].iloc[0]]
     return (f"The training-fidelity ablation (`make ablation`, {int(base['seeds'])} seeds "
-            f"per variant): baseline {_pct(base['accuracy'])}, the most accurate variant "
-            f"({top['factor']}: {top['level']}) {_pct(top['accuracy'])}, against the "
-            f"released {_pct(released)}; keeping each action's best of N seeds of "
+            f"per variant): baseline {percent(base['accuracy'])}, the most accurate variant "
+            f"({top['factor']}: {top['level']}) {percent(top['accuracy'])}, against the "
+            f"released {percent(released)}; keeping each action's best of N seeds of "
             f"{chosen['variant'].iloc[0]} by test accuracy gives " +
-            ", ".join(f"{_pct(r['accuracy'])} (N = {int(r['n'])})"
+            ", ".join(f"{percent(r['accuracy'])} (N = {int(r['n'])})"
                       for _, r in chosen.iterrows() if r["n"] > 1) + ".")
 
 
@@ -103,20 +99,20 @@ def table(results: Path) -> str | None:
     run = json.loads((folder / "run.json").read_text())
     released = run["released_accuracy"]
     lines = ["Shape networks, experiment 1 (30 test objects, six actions; the gap is the "
-             f"released networks' {_pct(released)} minus the variant's):", ""]
+             f"released networks' {percent(released)} minus the variant's):", ""]
     lines += _variant_lines(table, "the released networks")
     lines += ["", "Selection on the test set: expected mean accuracy when each action keeps "
               "the best of N seeds by its test accuracy: " + "; ".join(
-                  f"{variant}: " + ", ".join(f"N = {int(r['n'])}: {_pct(r['accuracy'])}"
+                  f"{variant}: " + ", ".join(f"N = {int(r['n'])}: {percent(r['accuracy'])}"
                                              for _, r in part.iterrows())
                   for variant, part in best.groupby("variant", sort=False))
-              + f"; the released networks: {_pct(released)}."]
+              + f"; the released networks: {percent(released)}."]
     material_file = folder / "material_variants.csv"
     if material_file.is_file():
         lines += ["", f"Material networks, experiment 2's protocol (the 58 readings, "
                   f"{run['folds']} folds by object, seeds {run['material_seeds']}; the "
                   f"released networks, trained on SMM50, score "
-                  f"{_pct(run['material_released_accuracy'])} on the same readings):", ""]
+                  f"{percent(run['material_released_accuracy'])} on the same readings):", ""]
         lines += _variant_lines(pd.read_csv(material_file), "the released networks")
     seconds = sum(run["seconds"].values())
     cells = run.get("cells") or {}

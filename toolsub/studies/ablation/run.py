@@ -1,8 +1,8 @@
 """The training-fidelity ablation of experiment 1 (``make ablation``), a study beyond the paper.
 
-    python -m toolsub.experiments ablation                       # 10 seeds, every variant
-    SEEDS=20 VARIANTS=pairing=same-label,redraw python -m toolsub.experiments ablation
-    QUICK=1 python -m toolsub.experiments ablation               # code paths only
+    python -m toolsub.runs ablation                       # 10 seeds, every variant
+    SEEDS=20 VARIANTS=pairing=same-label,redraw python -m toolsub.runs ablation
+    QUICK=1 python -m toolsub.runs ablation               # code paths only
 
 Each variant changes one factor of the baseline dual shape network (see
 :mod:`toolsub.studies.ablation.variants`); every variant trains ``SEEDS`` seeds (default 10) per
@@ -25,10 +25,14 @@ import pandas as pd
 from toolsub import datasets, published
 from toolsub.errors import ToolsubError
 from toolsub.experiments import shape_cells
+from toolsub.studies.ablation import FOLDER
 from toolsub.studies.ablation import variants as ablation
 from toolsub.experiments.common import SCORE_COLUMNS
-from toolsub.experiments.fingerprint import ExperimentCode, write_run
-from toolsub.experiments.runner import Stopwatch, run_grid, run_record, write_frame
+from toolsub.experiments.fingerprint import ExperimentCode
+from toolsub.experiments.record import run_record, write_run
+from toolsub.experiments.runner import run_grid
+from toolsub.io.writers import write_frame
+from toolsub.progress import Stopwatch
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import accuracy_summary
 from toolsub.features.spectra import first_derivative
@@ -37,7 +41,6 @@ from toolsub.metrics import grade
 
 #: The code of the cells and the driver; bump ``version`` when a result's meaning changes
 #: without its code changing.
-FOLDER = "ablation"
 CODE = ExperimentCode(cells_module="toolsub.studies.ablation.variants", driver_module=__name__,
                       version=2)
 #: Seeds per variant unless SEEDS says otherwise.

@@ -1,26 +1,26 @@
 """Beyond the paper: the features of shape scorers trained for partial, noisy clouds.
 
 The study's shape methods (:mod:`toolsub.studies.real_objects.methods`) carry a
-:class:`BankFeatures` specification: toolsub's ESF of the clouds themselves, averaged over
-:data:`STABLE_DRAWS` seeded draws (:class:`~toolsub.features.steps.EsfStep`) so that a score no
-longer depends on one random draw of point triples, optionally with, for every training object,
-simulated single views of it (:mod:`toolsub.features.views`), all rows of one object in one
-group, so the validation split never cuts an object's views. Two banks of views exist: the
-*sphere* bank (:data:`VIEW_SETTINGS`: cameras anywhere on a sphere) and the *above* bank
-(:data:`ABOVE_VIEW_SETTINGS`: cameras above the table as the real scans were taken, the real
-scans' range of point counts, their depth noise), which holds toolsub's descriptor blocks
-(:mod:`toolsub.features.descriptors`: ESF, D2, pooled FPFH, extents) of every cloud and view; a
-method takes the columns of its blocks. The features are computed once, in cells of their own,
-into ``<study results>/shape/features/*.npz``, keyed by each cloud's content and the settings.
-Every method scores the test objects' views of the banks it can read (the criterion of
-:mod:`toolsub.studies.real_objects.criterion`).
+:class:`BankFeatures` specification (a :class:`~toolsub.shape_methods.CloudFeatures`): toolsub's
+ESF of the clouds themselves, averaged over the seeded draws of
+:data:`~toolsub.shape_methods.STABLE_STEP` so that a score no longer depends on one random draw
+of point triples, optionally with, for every training object, simulated single views of it
+(:mod:`toolsub.features.views`), all rows of one object in one group, so the validation split
+never cuts an object's views. Two banks of views exist: the *sphere* bank
+(:data:`~toolsub.shape_methods.VIEW_SETTINGS`: cameras anywhere on a sphere) and the *above*
+bank (:data:`~toolsub.shape_methods.ABOVE_VIEW_SETTINGS`: cameras above the table as the real
+scans were taken, the real scans' range of point counts, their depth noise), which holds
+toolsub's descriptor blocks (:mod:`toolsub.features.descriptors`: ESF, D2, pooled FPFH,
+extents, cues, parts) of every cloud and view; a method takes the columns of its blocks. The
+features are computed once, in cells of their own, into ``<study results>/shape/features/*.npz``,
+keyed by each cloud's content and the settings. Every method scores the test objects' views of
+the banks it can read (the criterion of :mod:`toolsub.studies.real_objects.criterion`).
 """
 
 from __future__ import annotations
 
 import functools
 import io
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
@@ -28,40 +28,16 @@ from typing import ClassVar
 import numpy as np
 import pandas as pd
 
-from toolsub import datasets
+from toolsub import datasets, shape_methods
 from toolsub.experiments.runner import Cell
 from toolsub.experiments.shape_features import (FeaturePlan, ShapeFeatures, step_seconds,
                                                 feature_kind)
-from toolsub.features.steps import STABLE_ESF_DRAWS, EsfStep, Features
-from toolsub.features.views import ViewSettings, simulate_views
+from toolsub.features.steps import Features
+from toolsub.features.views import ViewSettings
+from toolsub.shape_methods import (DESCRIPTOR_PARTS, VIEW_SEED, CloudFeatures, bank_settings,
+                                   cloud_and_views, descriptor_step)
 from toolsub.io.files import file_digest, file_version, write_atomically
 
-#: ESF draws averaged per descriptor (see ``make bench-stability`` for the choice).
-STABLE_DRAWS = STABLE_ESF_DRAWS
-STABLE_STEP = EsfStep(seed=0, draws=STABLE_DRAWS)
-#: Views per cloud in each bank: four, spread evenly round the cloud (was: eight drawn one by
-#: one). Half the views for half the banks' time (the ESF of the views is most of the study's
-#: feature time, and the Simple NN's epochs grow with the rows), spread so that four views
-#: still see every side of a cloud, where four independent draws often crowd two cameras
-#: together (``make real-objects`` before and after: docs/experiments.md).
-BANK_VIEWS = 4
-VIEW_SETTINGS = ViewSettings(views=BANK_VIEWS, spread=True)
-#: Base of the per-cloud view seeds (each cloud's seed also mixes in its name).
-VIEW_SEED = 0
-#: Views as the real scans were taken: a camera above the table (elevations 30-90 degrees),
-#: each view keeping a log-uniform count of points between 600 and 10,000 (the real scans hold
-#: 109-10,852, median 2,432: their one use in training, a label-free statistic, as the
-#: scan-statistics table of experiment 3 shows side by side), depth noise of 0.4 % of the
-#: diagonal (the real scans' local plane residual is about twice the 0.2 % views').
-ABOVE_VIEW_SETTINGS = ViewSettings(views=BANK_VIEWS, points=10000, min_points=600,
-                                   depth_noise=0.004, camera="above", elevation=30.0,
-                                   spread=True)
-#: The blocks of the above bank (every descriptor method takes a subset of its columns).
-DESCRIPTOR_PARTS = ("esf", "d2", "fpfh", "extent", "cues", "parts")
-#: QUICK=1: few draws and views, small views (every code path in seconds, no meaning).
-QUICK_STEP = EsfStep(seed=0, draws=1)
-QUICK_VIEW_SETTINGS = ViewSettings(views=1, points=500)
-QUICK_ABOVE_SETTINGS = ViewSettings(views=1, points=500, camera="above")
 #: QUICK=1: training objects per label and action the banks hold and the methods train on.
 QUICK_OBJECTS_PER_LABEL = 6
 
@@ -77,23 +53,7 @@ def quick_training_rows(table) -> np.ndarray:
 CHUNK = 16
 #: The two banks: cell name, file prefix.
 BANKS = {"sphere": "esf-views", "above": "above-views"}
-
-
-def descriptor_step(parts=DESCRIPTOR_PARTS, quick: bool = False):
-    """The descriptor step of ``parts`` (ESF averaged over the stable draws)."""
-    from toolsub.features.descriptors import DescriptorStep
-
-    return DescriptorStep(parts=tuple(parts), seed=0, draws=QUICK_STEP.draws if quick
-                          else STABLE_DRAWS)
-
-
-def bank_settings(bank: str, quick: bool = False) -> tuple[dict, ViewSettings]:
-    """``(step meta, view settings)`` of a bank."""
-    if bank == "sphere":
-        step = QUICK_STEP if quick else STABLE_STEP
-        return step.to_meta(), QUICK_VIEW_SETTINGS if quick else VIEW_SETTINGS
-    return descriptor_step(quick=quick).to_meta(), \
-        QUICK_ABOVE_SETTINGS if quick else ABOVE_VIEW_SETTINGS
+assert tuple(BANKS) == shape_methods.BANKS
 
 
 def settings_meta(quick: bool = False) -> dict:
@@ -123,22 +83,9 @@ def feature_cells(names, data: str, folder: Path, quick: bool = False,
     return cells
 
 
-def view_seed(name: str) -> int:
-    """The seed of one cloud's views: fixed by its name, so adding clouds changes no other."""
-    return (VIEW_SEED * 1_000_003 + zlib.crc32(name.encode())) & 0xFFFFFFFF
-
-
-def cloud_and_views(points: np.ndarray, settings: ViewSettings, name: str
-                    ) -> list[np.ndarray]:
-    """A cloud and its simulated views (``settings``, seeded by the cloud's file ``name``), in
-    the order of a bank's rows: the complete cloud first (view -1), then views 0..V-1. The
-    banks and ``toolsub train --method`` make their rows with it."""
-    return [points] + [v.points for v in simulate_views(points, settings, view_seed(name))]
-
-
 def work_features(cell: Cell) -> pd.DataFrame:
     """A bank's features of each cloud (view -1) and of its views (0..V-1), one .npz."""
-    from toolsub.features.steps import step_from_meta
+    from toolsub.features.step_meta import step_from_meta
     from toolsub.io.ply import read_points
 
     p = cell.params
@@ -246,39 +193,21 @@ def test_features(bank: FeatureBank, objects, kind: str = "esf") -> Features:
 
 @feature_kind
 @dataclass(frozen=True)
-class BankFeatures(ShapeFeatures):
-    """A study method's features: the rows of one bank (``bank``: "sphere" or "above"), its
-    descriptor blocks ``parts`` (the above bank; the sphere bank holds ESF alone), with each
-    training object's simulated views (``with_views``) or its complete cloud only.
+class BankFeatures(CloudFeatures, ShapeFeatures):
+    """A study method's features (:class:`~toolsub.shape_methods.CloudFeatures`: the rows of
+    one bank, its descriptor blocks, with or without each training object's simulated views),
+    computed for every object of experiment 1 by the bank's cached feature cells.
 
     >>> BankFeatures("sphere")                              # stable ESF of the clouds
     >>> BankFeatures("sphere", with_views=True)             # the same + simulated views
     >>> BankFeatures("above", ("esf", "d2"), with_views=True)
     """
 
-    bank: str = "sphere"
-    parts: tuple[str, ...] = ()
-    with_views: bool = False
     kind: ClassVar[str] = "bank"
 
-    def __post_init__(self):
-        if self.bank not in BANKS:
-            raise ValueError(f"bank must be one of {', '.join(BANKS)}, not {self.bank!r}")
-        parts = tuple(self.parts) or (("esf",) if self.bank == "above" else ())
-        if self.bank == "sphere" and parts:
-            raise ValueError("the sphere bank holds ESF alone: give no parts")
-        unknown = [p for p in parts if p not in DESCRIPTOR_PARTS]
-        if unknown:
-            raise ValueError(f"unknown descriptor blocks {unknown}; the blocks are "
-                             f"{', '.join(DESCRIPTOR_PARTS)}")
-        object.__setattr__(self, "parts", parts)
-        object.__setattr__(self, "with_views", bool(self.with_views))
-
-    @property
-    def name(self) -> str:
-        if self.bank == "above":
-            return "stable-esf+above" if self.parts == ("esf",) else "descriptors+above"
-        return "stable-esf+views" if self.with_views else "stable-esf"
+    @classmethod
+    def of(cls, features: CloudFeatures) -> BankFeatures:
+        return cls(features.bank, features.parts, features.with_views)
 
     @property
     def view_banks(self) -> tuple[str, ...]:
@@ -328,11 +257,6 @@ class BankFeatures(ShapeFeatures):
         rows, kind = self._bank(params, bank)
         X, owner, views = rows.view_rows(list(objects))
         return Features(kind, X), owner, views
-
-    def scoring_step(self, quick: bool = False):
-        if self.bank == "above":
-            return descriptor_step(self.parts, quick)
-        return QUICK_STEP if quick else STABLE_STEP
 
     def seconds_per_object(self, plan: FeaturePlan, params: dict) -> float:
         return step_seconds(self.scoring_step(plan.quick), plan.quick)

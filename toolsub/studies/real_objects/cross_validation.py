@@ -39,6 +39,7 @@ from toolsub.experiments.shape_cells import view_rows
 from toolsub.io.esf_csv import EsfTable
 from toolsub.studies.real_objects.banks import quick_training_rows
 from toolsub.studies.real_objects.criterion import SET_SIZE, simulated_sets
+from toolsub.studies.real_objects.methods import STUDY  # registers the methods a worker fits
 
 #: Folds per action (each a refit of every candidate method at one seed).
 FOLDS = 3
@@ -118,8 +119,6 @@ def work(cell: Cell) -> pd.DataFrame:
 def run(settings, sources, out, params_of: dict, code: str) -> pd.DataFrame:
     """The held-out view scores of every fold. ``params_of``: the study's prepared features of
     each of its shape methods (:func:`toolsub.experiments.exp1.prepare_features`: its banks)."""
-    from toolsub.studies.real_objects.methods import STUDY
-
     chosen = candidate_methods(sources, methods.for_experiment("exp1", settings.methods,
                                                                study=STUDY))
     if settings.quick:

@@ -21,19 +21,18 @@ import pandas as pd
 from toolsub.experiments import methods
 from toolsub.experiments.exp3 import paper_pipeline
 from toolsub.experiments.shape_features import AUTHORS_ESF
-from toolsub.experiments.report import accuracy_rows
-from toolsub.markdown import table_head, table_row
+from toolsub.experiments.headline import accuracy_rows
+from toolsub.markdown import percent, table_head, table_row
 from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_FUSION
 from toolsub.studies.real_objects.cue_weights import WEIGHTED
 from toolsub.studies.real_objects.decomposition import DECOMPOSITION
 from toolsub.studies.real_objects.intervals import (LEVEL, RESAMPLES, difference_interval,
                                                     differences_from, hit_intervals)
 from toolsub.studies.real_objects.methods import STUDY
-from toolsub.studies.real_objects.run import FOLDER
+from toolsub.studies.real_objects import FOLDER, TARGET  # noqa: F401  (read by the report)
 from toolsub.studies.real_objects.scans import scan_summary
 
 TITLE = "Beyond the paper: shape scorers for partial clouds and the variant for real objects"
-TARGET = "make real-objects"
 #: How the README's results table marks the study's rows (beside the experiment's number).
 WHERE = " (real-object study)"
 
@@ -41,10 +40,6 @@ WHERE = " (real-object study)"
 #: for real objects, and for the robust shape scorers (their table, :func:`robust_goals`).
 GOALS = {("shape", "hit@1"): 0.60, ("shape", "hit@5"): 0.95, ("combined", "hit@1"): 0.60,
          ("combined", "hit@5"): 0.95, ("combined", "rank"): 2.0}
-
-
-def _pct(value) -> str:
-    return "-" if value is None or pd.isna(value) else f"{100 * float(value):.1f} %"
 
 
 def available(results: Path) -> bool:
@@ -74,7 +69,7 @@ def goals_table(results: Path) -> str:
     selected, hindsight = chosen_rows(results)
     lines = ["| variant | shape Hit@1 | shape Hit@5 | combined Hit@1 | combined Hit@5 | "
              "combined avg rank |", "|---|---:|---:|---:|---:|---:|"]
-    goal = " | ".join(f"<= {v:.0f}" if m == "rank" else f">= {_pct(v)}"
+    goal = " | ".join(f"<= {v:.0f}" if m == "rank" else f">= {percent(v)}"
                       for (c, m), v in GOALS.items())
     lines.append(f"| goal | {goal} |")
     for what, row in (("selected (training-side criterion)", selected),
@@ -84,7 +79,7 @@ def goals_table(results: Path) -> str:
         for condition, metric in GOALS:
             c = combined if condition == "combined" else condition
             value = _measure(summary, row["source"], row["features"], c, metric)
-            cells.append(f"{value:.2f}" if metric == "rank" else _pct(value))
+            cells.append(f"{value:.2f}" if metric == "rank" else percent(value))
         lines.append(f"| {what}: {methods.source_label(row['source'])}, fusion "
                      f"`{row['fusion']}` | " + " | ".join(cells) + " |")
     metrics = _read(results, "set_metrics.csv")
@@ -94,14 +89,14 @@ def goals_table(results: Path) -> str:
     if len(paper):
         gap = selected["hit@1"] - paper["hit@1"].iloc[0]
         lines += ["", f"Against the paper's pipeline as measured here (released networks, "
-                  f"product, {_pct(paper['hit@1'].iloc[0])} combined Hit@1), the selected "
+                  f"product, {percent(paper['hit@1'].iloc[0])} combined Hit@1), the selected "
                   f"variant's combined Hit@1 is {abs(100 * gap):.1f} points "
                   f"{'higher' if gap > 0 else 'lower'} "
                   f"({_difference(metrics, selected, paper.iloc[0])})."]
     lines += ["", f"Optimism of choosing on the test objects: "
               f"{100 * (hindsight['hit@1'] - selected['hit@1']):+.1f} points of Hit@1 "
-              f"(best in hindsight {_pct(hindsight['hit@1'])} against the selected "
-              f"{_pct(selected['hit@1'])}; {_difference(metrics, hindsight, selected)}). "
+              f"(best in hindsight {percent(hindsight['hit@1'])} against the selected "
+              f"{percent(selected['hit@1'])}; {_difference(metrics, hindsight, selected)}). "
               f"Combined = the variant's fusion; mean over the extra draws and seeds. "
               f"{INTERVALS}"]
     return "\n".join(lines)
@@ -141,12 +136,12 @@ def variants_markdown(results: Path) -> str:
                                           ("best in hindsight", r["hindsight"])) if flag)
         candidate = "" if r["candidate"] else " (not a candidate)"
         spread = f" ± {100 * r['hit@1_seed_sd']:.1f}" if r["seeds"] > 1 else ""
-        cv = (f" {_pct(r['cv_criterion_hit@1'])} ± {100 * r['cv_criterion_sd']:.1f} |"
+        cv = (f" {percent(r['cv_criterion_hit@1'])} ± {100 * r['cv_criterion_sd']:.1f} |"
               if pd.notna(r['cv_criterion_hit@1']) else " - |") if has_cv else ""
         lines.append(f"| {r['source']}{candidate} | {r['fusion']} | "
-                     f"{_pct(r['criterion_hit@1'])} |{cv} {_pct(r['hit@1'])}{spread} | "
-                     f"{_pct(ci['hit@1_low'])} - {_pct(ci['hit@1_high'])} | "
-                     f"{_pct(r['hit@5'])} | "
+                     f"{percent(r['criterion_hit@1'])} |{cv} {percent(r['hit@1'])}{spread} | "
+                     f"{percent(ci['hit@1_low'])} - {percent(ci['hit@1_high'])} | "
+                     f"{percent(r['hit@5'])} | "
                      f"{r['rank']:.2f} | {int(r['seeds'])} | {mark} |")
     shape_only = table[table["candidate"] & (table["fusion"] == "shape")]
     if len(shape_only) > 2:
@@ -175,7 +170,7 @@ def foretelling(shape_only: pd.DataFrame, folds: int) -> str:
     return (text + f"; the cross-validated criterion (every labelled training tool, "
             f"{folds} folds by object, one seed; measured, not used to choose): {second:.2f} "
             f"over {len(scored)}. Its highest candidate, {top['source']} "
-            f"({_pct(top['cv_criterion_hit@1'])}), has shape-only Hit@1 {_pct(top['hit@1'])} on "
+            f"({percent(top['cv_criterion_hit@1'])}), has shape-only Hit@1 {percent(top['hit@1'])} on "
             f"the real objects. `results/real_objects/criterion_cv.csv`.")
 
 
@@ -186,7 +181,7 @@ def decomposition_markdown(results: Path) -> str:
     lines = table_head(["source"], DECOMPOSITION)
     for source, part in frame.groupby("method", sort=False):
         by = part.set_index("condition")
-        cells = [f"{_pct(by.loc[c, 'hit@1'])} / {_pct(by.loc[c, 'hit@5'])}"
+        cells = [f"{percent(by.loc[c, 'hit@1'])} / {percent(by.loc[c, 'hit@5'])}"
                  if c in by.index else "-" for c in DECOMPOSITION]
         lines.append(table_row([source, *cells]))
     lines += ["", "Hit@1 / Hit@5. combined: the paper's product as measured; oracle-combined: "
@@ -215,7 +210,7 @@ def per_action_markdown(results: Path) -> str:
     best = {a: wide[a].max() for a in actions}
     lines = table_head(["source"], actions)
     for source, row in wide.iterrows():
-        cells = [(f"**{_pct(row[a])}**" if row[a] == best[a] else _pct(row[a]))
+        cells = [(f"**{percent(row[a])}**" if row[a] == best[a] else percent(row[a]))
                  for a in actions]
         name = f"{source} (selected)" if source == selected else source
         lines.append(table_row([name, *cells]))
@@ -285,12 +280,12 @@ def material_markdown(results: Path) -> str:
     lines = table_head(["material method"], ["suitability accuracy (± SD over seeds)",
                                               *actions, "material accuracy"])
     for _, r in frame.iterrows():
-        material = _pct(r["material_accuracy"]) if "material_accuracy" in frame.columns \
+        material = percent(r["material_accuracy"]) if "material_accuracy" in frame.columns \
             else "-"
         spread = f" ± {100 * r['sd']:.1f}" if r["seeds"] > 1 else ""
-        lines.append(f"| {methods.label(r['method'])} | {_pct(r['suitability_accuracy'])}"
+        lines.append(f"| {methods.label(r['method'])} | {percent(r['suitability_accuracy'])}"
                      f"{spread} ({int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | " +
-                     " | ".join(_pct(r[f"suitability_{a}"]) for a in actions) +
+                     " | ".join(percent(r[f"suitability_{a}"]) for a in actions) +
                      f" | {material} |")
     lines += ["", "Suitability at 0.5 against the action table and each object's known "
               "material, over the 180 (object, action) pairs; material accuracy for the "
@@ -344,9 +339,9 @@ def shape_table(results: Path) -> str:
                           & (views["action"] == "mean") & (views["input"] == kind)] \
                     if views is not None else []
                 on[kind] = float(v["accuracy"].iloc[0]) if len(v) else float("nan")
-            lines.append(f"| {method.label} | {r['protocol']} | {_pct(r['accuracy'])} "
-                         f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | {_pct(on['view'])} | "
-                         f"{_pct(on['view-above'])} |")
+            lines.append(f"| {method.label} | {r['protocol']} | {percent(r['accuracy'])} "
+                         f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | {percent(on['view'])} | "
+                         f"{percent(on['view-above'])} |")
     run = json.loads((Path(results) / FOLDER / "run.json").read_text())
     banks = run.get("banks") or {}
     if banks.get("sphere"):
@@ -392,7 +387,7 @@ def robust_goals(results: Path) -> str | None:
         if not len(part):
             return "-"
         r = part.iloc[0]
-        return f"{_pct(r[metric])} ({_pct(r[metric + '_draws_mean'])})"
+        return f"{percent(r[metric])} ({percent(r[metric + '_draws_mean'])})"
 
     def exp1(method):
         part = s1[(s1["protocol"] == "clean") & (s1["action"] == "mean")].set_index("method")
@@ -401,9 +396,9 @@ def robust_goals(results: Path) -> str | None:
         return f"{100 * (part.loc[method, 'accuracy'] - part.loc[baseline, 'accuracy']):+.1f} pts"
 
     lines = [f"| source | combined "
-             f"Hit@1 (goal {_pct(GOALS['combined', 'hit@1'])}) | combined Hit@5 (goal "
-             f"{_pct(GOALS['combined', 'hit@5'])}) | shape Hit@5 (goal "
-             f"{_pct(GOALS['shape', 'hit@5'])}) | exp. 1 clean accuracy vs "
+             f"Hit@1 (goal {percent(GOALS['combined', 'hit@1'])}) | combined Hit@5 (goal "
+             f"{percent(GOALS['combined', 'hit@5'])}) | shape Hit@5 (goal "
+             f"{percent(GOALS['shape', 'hit@5'])}) | exp. 1 clean accuracy vs "
              f"{methods.label(baseline)} (goal no worse than -{100 * EXP1_LOSS_GOAL:.0f} pts) |",
              "|---|---:|---:|---:|---:|"]
     paper = methods.paper_source()
@@ -521,8 +516,8 @@ def headline_rows(results: Path) -> list[str]:
             shown = "combined" if condition == fused != "shape" else condition
             lines.append(f"| 3{WHERE} | {methods.source_label(row['source'])} [{row['features']}; "
                          f"{what}, fusion {row['fusion']}] | {shown} Hit@1 / Hit@5 (mean of "
-                         f"{int(r['draws'])} draws) | {_pct(r['hit@1_draws_mean'])} / "
-                         f"{_pct(r['hit@5_draws_mean'])} | - |")
+                         f"{int(r['draws'])} draws) | {percent(r['hit@1_draws_mean'])} / "
+                         f"{percent(r['hit@5_draws_mean'])} | - |")
     return lines
 
 

@@ -1,8 +1,8 @@
 """The real-object study (``make real-objects``): shape scorers for partial clouds, the declared
 variants for the 30 real objects, chosen on training-side data only, and what decides them.
 
-    python -m toolsub.experiments real-objects        # needs results/exp1 and results/exp2
-    QUICK=1 python -m toolsub.experiments real-objects
+    python -m toolsub.runs real-objects        # needs results/exp1 and results/exp2
+    QUICK=1 python -m toolsub.runs real-objects
 
 Beyond the paper, so not in ``make exp1 exp2 exp3``; it reads the paper runs' models where it
 needs them (the released and retrained networks beside its own scorers). In order:
@@ -37,31 +37,31 @@ import pandas as pd
 
 from toolsub import datasets, published, stats
 from toolsub.experiments import exp1, exp2, exp3, methods
-from toolsub.experiments.fingerprint import ExperimentCode, write_run
-from toolsub.experiments.runner import (Stopwatch, cell_totals, read_model_index, run_record,
-                                        write_frame)
+from toolsub.experiments.fingerprint import ExperimentCode
+from toolsub.experiments.record import run_record, write_run
+from toolsub.experiments.runner import cell_totals, read_model_index
+from toolsub.io.writers import write_frame
+from toolsub.progress import Stopwatch
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import write_statistics
 from toolsub.studies.real_objects import (banks, criterion, cross_validation, decomposition,
                                           paper_views, scans)
+from toolsub.studies.real_objects import material_cells as study_material_cells
+from toolsub.studies.real_objects import shape_cells as study_shape_cells
 from toolsub.studies.real_objects.cue_weights import cue_weights
+from toolsub.studies.real_objects import FOLDER
 from toolsub.studies.real_objects.methods import STUDY
 from toolsub.toolmodel import Candidate, ToolModel
 
-#: The study's folder under the results folder.
-FOLDER = "real_objects"
 #: The code of the study's cells (the paper's cell functions and the study's features) and of
 #: its driver.
-SHAPE_CODE = ExperimentCode(cells_module=("toolsub.experiments.shape_cells",
-                                          "toolsub.studies.real_objects.methods"),
-                            driver_module=__name__, version=1)
-MATERIAL_CODE = ExperimentCode(cells_module=("toolsub.experiments.material_cells",
-                                             "toolsub.studies.real_objects.methods"),
+SHAPE_CODE = ExperimentCode(cells_module=study_shape_cells.__name__, driver_module=__name__,
+                            version=1)
+MATERIAL_CODE = ExperimentCode(cells_module=study_material_cells.__name__,
                                driver_module=__name__, version=1)
 CODE = ExperimentCode(cells_module=__name__, driver_module=__name__, version=1)
-CV_CODE = ExperimentCode(cells_module=("toolsub.studies.real_objects.cross_validation",
-                                       "toolsub.studies.real_objects.methods"),
-                         driver_module=__name__, version=1)
+CV_CODE = ExperimentCode(cells_module=cross_validation.__name__, driver_module=__name__,
+                         version=1)
 
 
 def study_indexes(settings: Settings) -> dict[str, dict]:
@@ -160,11 +160,12 @@ def run_scorers(settings: Settings, out) -> dict:
                                      tally=feature_cells)
     _, shape_fields, shape_watch = exp1.run_shape_methods(
         settings, shape_methods, out / "shape", SHAPE_CODE.cells(), "real objects: shape",
-        experiment="real-objects", prepared=prepared)
+        experiment="real-objects", prepared=prepared, work=study_shape_cells.work)
     views = paper_views.run(settings, out / "shape", SHAPE_CODE.cells(), tally=feature_cells)
     _, material_fields, material_watch = exp2.run_material_methods(
         settings, methods.for_experiment("exp2", study=STUDY), out / "material",
-        MATERIAL_CODE.cells(), "real objects: material", experiment="real-objects")
+        MATERIAL_CODE.cells(), "real objects: material", experiment="real-objects",
+        work=study_material_cells.work)
     return {"shape": shape_fields, "paper_views": views, "material": material_fields,
             "features": prepared[0], "feature_cells": feature_cells,
             "seconds": {**{f"shape: {k}": v for k, v in features_watch.seconds.items()},

@@ -5,7 +5,7 @@
 
 Groups: the 30 real scans, a fixed sample of complete training clouds, and the simulated views
 of that sample that the shape methods train on (cameras on a sphere, and from above a table as
-the real scans were taken; :mod:`toolsub.studies.real_objects.banks`, the same seeds). Per cloud, all
+the real scans were taken; :mod:`toolsub.shape_methods`, the same seeds). Per cloud, all
 free of the cloud's units (the training models have none in common): the point count; the
 principal extents as ratios (middle / longest, shortest / longest); the median spacing of
 neighbouring points and the noise (the smallest singular value of each point's 10-neighbour
@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from toolsub import datasets
-from toolsub.studies.real_objects import banks
+from toolsub import shape_methods
 from toolsub.features.views import simulate_views
 from toolsub.io.ply import read_points
 
@@ -79,14 +79,14 @@ def scan_statistics(real, quick: bool = False) -> pd.DataFrame:
     rng = np.random.default_rng(0)
     rows = [{"group": GROUPS[0], "cloud": name, **cloud_statistics(read_points(path), rng),
              "held_share": np.nan} for name, path in zip(real.names, real.cloud_paths)]
-    sphere = banks.QUICK_VIEW_SETTINGS if quick else banks.VIEW_SETTINGS
-    above = banks.QUICK_ABOVE_SETTINGS if quick else banks.ABOVE_VIEW_SETTINGS
+    sphere = shape_methods.QUICK_VIEW_SETTINGS if quick else shape_methods.VIEW_SETTINGS
+    above = shape_methods.QUICK_ABOVE_SETTINGS if quick else shape_methods.ABOVE_VIEW_SETTINGS
     for name in sample_names(quick):
         points = read_points(datasets.cloud_path(name))
         rows.append({"group": GROUPS[1], "cloud": name, **cloud_statistics(points, rng),
                      "held_share": 1.0})
         for group, settings in ((GROUPS[2], sphere), (GROUPS[3], above)):
-            for k, view in enumerate(simulate_views(points, settings, banks.view_seed(name))):
+            for k, view in enumerate(simulate_views(points, settings, shape_methods.view_seed(name))):
                 rows.append({"group": group, "cloud": f"{name} view {k}",
                              **cloud_statistics(view.points, rng),
                              "held_share": held_share(points, view.points)})

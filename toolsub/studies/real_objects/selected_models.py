@@ -1,8 +1,8 @@
 """``make models``: the model set of the variant selected for real objects, for ``toolsub rank
 --models toolsub``.
 
-    python -m toolsub.experiments models              # seed: the first of SEEDS (0)
-    python -m toolsub.experiments models --seed 2 --out my-models/
+    python -m toolsub.runs models              # seed: the first of SEEDS (0)
+    python -m toolsub.runs models --seed 2 --out my-models/
 
 The variant is the one the real-object study (``make real-objects``) selected on
 training-side data (``results/real_objects/variants.csv``,
@@ -26,7 +26,8 @@ from toolsub.errors import MissingDataError, ToolsubError
 from toolsub.io.limits import check_seed
 from toolsub.experiments import exp3, methods
 from toolsub.studies.real_objects import criterion
-from toolsub.studies.real_objects.run import FOLDER, study_indexes
+from toolsub.studies.real_objects import FOLDER
+from toolsub.studies.real_objects.run import study_indexes
 from toolsub.experiments.settings import Settings
 from toolsub.modelset import ModelSet
 from toolsub.toolmodel import ModalityModel, ToolModel
@@ -74,6 +75,7 @@ def selected_model_set(settings: Settings, seed: int) -> ModelSet:
         raise MissingDataError(f"the models of {source.name} seed {seed} are not all in "
                                f"{settings.results}: run `make real-objects` with that seed")
     provenance = {"variant": source.name, "label": source.label, "seed": int(seed),
+                  "shape_method": source.shape,
                   "fusion": row["fusion"], "features": row["features"],
                   "selected_by": "training-side criterion (simulated-set shape Hit@1 on views "
                                  "from above of the experiment-1 test objects)",
@@ -88,7 +90,7 @@ def selected_model_set(settings: Settings, seed: int) -> ModelSet:
 
 
 def main(settings: Settings | None = None, argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m toolsub.experiments models",
+    parser = argparse.ArgumentParser(prog="python -m toolsub.runs models",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--seed", type=int, default=None,
                         help="which seed's models (default: the first of SEEDS)")

@@ -1,5 +1,5 @@
 """A results page of one results folder, for any data set: what experiments 1-3 measured, as
-tables and figures (``python -m toolsub.experiments report --out FILE``).
+tables and figures (``python -m toolsub.runs report --out FILE``).
 
 >>> write_results_page(Path("results-mine"), Path("results-mine/report.md"))
 
@@ -24,15 +24,11 @@ from toolsub.experiments import methods
 from toolsub.experiments.exp3_sets import PAPER_CONDITIONS
 from toolsub.io.files import write_atomically
 from toolsub.machine import machine_summary
-from toolsub.markdown import table_head
+from toolsub.markdown import percent, table_head
 
 ACCURACY_EXPERIMENTS = {"exp1": "Experiment 1: shape matching on the test objects",
                         "exp2": "Experiment 2: material matching on the test readings"}
 EXP3_TITLE = "Experiment 3: combined reasoning on the real objects"
-
-
-def _pct(value) -> str:
-    return "-" if pd.isna(value) else f"{100 * value:.1f} %"
 
 
 def _run(results: Path, name: str) -> dict | None:
@@ -68,7 +64,7 @@ def accuracy_section(results: Path, name: str, figure: Path | None) -> list[str]
              "| method | protocol | mean accuracy (SD over seeds) | seeds |",
              "|---|---|---:|---:|"]
     for r in means.itertuples():
-        lines.append(f"| {methods.label(r.method)} | {r.protocol} | {_pct(r.accuracy)} "
+        lines.append(f"| {methods.label(r.method)} | {r.protocol} | {percent(r.accuracy)} "
                      f"({100 * r.sd:.1f}) | {int(r.seeds)} |")
     per_action = summary[summary["action"] != "mean"]
     actions = list(dict.fromkeys(per_action["action"]))   # the data set's order, as written
@@ -78,7 +74,7 @@ def accuracy_section(results: Path, name: str, figure: Path | None) -> list[str]
               *table_head(["method", "protocol"], actions)]
     for (method, protocol), row in wide.iterrows():
         lines.append(f"| {methods.label(method)} | {protocol} | " +
-                     " | ".join(_pct(v) for v in row) + " |")
+                     " | ".join(percent(v) for v in row) + " |")
     if figure is not None:
         _accuracy_figure(wide, ACCURACY_EXPERIMENTS[name], figure)
         lines += ["", f"![{name}]({figure.name})"]
@@ -101,11 +97,11 @@ def exp3_section(results: Path, figure: Path | None) -> list[str]:
              "| shape features | source | condition | avg rank | Hit@1 | Hit@5 | "
              "Hit@1 over draws |", "|---|---|---|---:|---:|---:|---:|"]
     for _, r in summary.iterrows():
-        spread = _pct(r["hit@1_draws_mean"]) + \
+        spread = percent(r["hit@1_draws_mean"]) + \
             ("" if pd.isna(r["hit@1_draws_sd"]) else f" ± {100 * r['hit@1_draws_sd']:.1f}")
         lines.append(f"| {r['features']} | {methods.source_label(r['method'])} | "
-                     f"{r['condition']} | {r['rank']:.2f} | {_pct(r['hit@1'])} | "
-                     f"{_pct(r['hit@5'])} | {spread} |")
+                     f"{r['condition']} | {r['rank']:.2f} | {percent(r['hit@1'])} | "
+                     f"{percent(r['hit@5'])} | {spread} |")
     if figure is not None:
         _exp3_figure(summary, figure)
         lines += ["", f"![exp3]({figure.name})"]

@@ -6,7 +6,7 @@
 
 Every number here is read from the experiments' CSV and JSON files; the paper's numbers are
 the ones its text gives (its tables and figures are images). The paper's experiments make the
-report; each study beyond the paper (:data:`STUDY_REPORTS`: a module with ``TITLE``,
+report; each study beyond the paper (:mod:`toolsub.runs.studies`: a report module with ``TITLE``,
 ``TARGET``, ``available``, ``headline_rows``, ``headline_after`` and ``details``) adds its rows
 and its section where its results exist. The header says on which machine (CPU, BLAS kernel,
 TensorFlow build) the results were computed, and whether that is another machine than this
@@ -23,13 +23,15 @@ import pandas as pd
 
 from toolsub.errors import ToolsubError
 from toolsub.experiments import methods
-from toolsub.experiments.exp3 import paper_pipeline
+from toolsub.experiments.exp3 import exp3_rows, paper_pipeline
 from toolsub.experiments.exp3_sets import PAPER_CONDITIONS
 from toolsub.io.files import write_atomically
 from toolsub.machine import machine_differences, machine_record, machine_summary
-from toolsub.markdown import table_head
+from toolsub.markdown import percent, table_head
 from toolsub.metrics import grade
+from toolsub.experiments.headline import accuracy_rows, paper_value
 from toolsub.paper import paper_number
+from toolsub.runs.studies import STUDIES, reports
 
 NAMES = methods.label
 #: The paper's figures among the README's key figures (each study adds its ``FIGURES``).
@@ -40,9 +42,7 @@ EXPERIMENTS = {"exp1": "make exp1", "exp2": "make exp2", "exp3": "make exp3"}
 
 
 def study_reports() -> list:
-    """The studies' report modules (:mod:`toolsub.studies.registry`), in the docs' order."""
-    from toolsub.studies.registry import reports
-
+    """The studies' report modules (:mod:`toolsub.runs.studies`), in the docs' order."""
     return list(reports().values())
 
 
@@ -52,36 +52,14 @@ def key_figures() -> tuple[str, ...]:
                                  for f in getattr(study, "FIGURES", ()))
 
 
-def _paper(experiment: str, method: str, metric: str = "accuracy") -> float | None:
-    return paper_number(experiment, methods.get(method).paper_key(), metric) \
-        if method in {m.name for m in methods.all_methods()} else None
-
-
-def exp3_rows(sources=None) -> list[tuple[str, str]]:
-    """(shape features, source) rows of experiment 3's table: each source (default: the
-    paper's) on the features its shape scorer was trained on, and the paper's pipeline on
-    toolsub's ESF too."""
-    from toolsub.experiments.exp3 import source_features
-
-    paper = methods.paper_source().name
-    rows = []
-    for source in methods.sources() if sources is None else sources:
-        rows.append((source_features(source), source.name))
-        if source.name == paper:
-            rows += [("toolsub-esf", paper), ("toolsub-esf-stable", paper)]
-    paper_features = paper_pipeline()[0]
-    return sorted(set(rows), key=lambda r: (r[0] != paper_features, r[0], rows.index(r)))
-
-
 def current_codes() -> dict[str, str]:
     """The code fingerprint of each experiment's and study's driver as the code stands now."""
     from toolsub.experiments import exp1, exp2, exp3
-    from toolsub.studies.registry import STUDIES, driver
 
     codes = {name: module.CODE.driver() for name, module in
              (("exp1", exp1), ("exp2", exp2), ("exp3", exp3))}
-    for folder in STUDIES:
-        codes[folder] = driver(folder).CODE.driver()
+    for entry in STUDIES:
+        codes[entry.folder] = entry.driver().CODE.driver()
     return codes
 
 
@@ -89,8 +67,6 @@ def check_results(results: Path, required=("exp1", "exp2", "exp3")) -> None:
     """Refuse results that the code beside them did not make, or experiment-3 results built
     on other experiment-1 or -2 runs than those in ``results``: a ToolsubError says which
     experiments to recompute."""
-    from toolsub.studies.registry import reports
-
     codes = current_codes()
     stale = []
     targets = {**EXPERIMENTS, **{folder: module.TARGET for folder, module in reports().items()}}
@@ -132,10 +108,6 @@ class Report:
     reproduction: str
 
 
-def _pct(value) -> str:
-    return "-" if pd.isna(value) else f"{100 * value:.1f} %"
-
-
 def _run(results: Path, n: int) -> dict:
     return json.loads((results / f"exp{n}" / "run.json").read_text())
 
@@ -154,10 +126,10 @@ def exp1_table(results: Path) -> str:
             r = row.iloc[0]
             seconds = timing.loc[method, "total_s_per_object"] if method in timing.index \
                 else float("nan")
-            paper_time = _paper("exp1", method, "seconds_per_object")
-            lines.append(f"| {NAMES(method)} | {protocol} | {_pct(r['accuracy'])} "
+            paper_time = paper_value("exp1", method, "seconds_per_object")
+            lines.append(f"| {NAMES(method)} | {protocol} | {percent(r['accuracy'])} "
                          f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | "
-                         f"{_pct(_paper('exp1', method))} | "
+                         f"{percent(paper_value('exp1', method))} | "
                          f"{seconds:.3f} ({paper_time if paper_time else '-'}) |")
     run = _run(results, 1)
     if run.get("superquadric_fits_stored") is not None:
@@ -183,9 +155,9 @@ def exp2_table(results: Path) -> str:
              "|---|---|---:|---:|---:|"]
     for method in [m.name for m in methods.for_experiment("exp2")]:
         for _, r in means[means["method"] == method].iterrows():
-            lines.append(f"| {NAMES(method)} | {r['protocol']} | {_pct(r['accuracy'])} "
+            lines.append(f"| {NAMES(method)} | {r['protocol']} | {percent(r['accuracy'])} "
                          f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | "
-                         f"{_pct(_paper('exp2', method))} |")
+                         f"{percent(paper_value('exp2', method))} |")
     scores = pd.read_csv(results / "exp2" / "scores.csv")
     released = scores[scores["method"].isin([m.name for m in methods.for_experiment("exp2")
                                              if m.released])]
@@ -217,12 +189,12 @@ def exp3_table(results: Path) -> str:
     chosen = pd.concat([chosen, paper_random])
     for _, r in chosen.iterrows():
         hit1, hit5 = (paper_number("exp3", r["condition"], m) for m in ("hit@1", "hit@5"))
-        paper_text = f"{_pct(hit1)} / {_pct(hit5)}" if hit1 is not None else "-"
+        paper_text = f"{percent(hit1)} / {percent(hit5)}" if hit1 is not None else "-"
         lines.append(
             f"| {r['features']} | {methods.source_label(r['method'])} | {r['condition']} | "
             f"{r['rank']:.2f} | "
-            f"{_pct(r['hit@1'])} | {_pct(r['hit@5'])} | {_pct(r['hit@1_draws_mean'])} "
-            f"± {100 * r['hit@1_draws_sd']:.1f} | {_pct(r['hit@5_draws_mean'])} "
+            f"{percent(r['hit@1'])} | {percent(r['hit@5'])} | {percent(r['hit@1_draws_mean'])} "
+            f"± {100 * r['hit@1_draws_sd']:.1f} | {percent(r['hit@5_draws_mean'])} "
             f"± {100 * r['hit@5_draws_sd']:.1f} | {paper_text} |")
     posthoc = pd.read_csv(results / "exp3" / "posthoc.csv")
     strong = posthoc[(posthoc["p_holm"] < 0.01) & (posthoc["features"] == features) &
@@ -302,22 +274,6 @@ def machine_sentence(runs: dict) -> str:
         "[docs/reproduction.md](docs/reproduction.md#machines)."
 
 
-def accuracy_rows(summary: pd.DataFrame, experiment: str, chosen, where: str = "") -> list[str]:
-    """The headline table's rows of experiment 1 or 2: each method of ``chosen`` with its
-    mean accuracy (experiment 1: the clean protocol, no test object in training) and the
-    paper's number where it gives one; ``where`` names a study that ran them."""
-    means = summary[summary["action"] == "mean"]
-    lines = []
-    for method in chosen:
-        for _, r in means[means["method"] == method.name].iterrows():
-            if experiment == "exp1" and r["protocol"] != "clean":
-                continue
-            lines.append(f"| {experiment[-1]}{where} | {method.label} | accuracy ({r['protocol']}, "
-                         f"{int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | "
-                         f"{_pct(r['accuracy'])} | {_pct(_paper(experiment, method.name))} |")
-    return lines
-
-
 def headline(results: Path) -> str:
     """The README's results at a glance: every paper method's mean accuracy in experiments 1
     and 2, experiment 3's hit rates (mean over the extra draws) for the paper's pipeline, the
@@ -340,8 +296,8 @@ def headline(results: Path) -> str:
                  paper_number("exp3", condition, "hit@5"))
         lines.append(f"| 3 | {methods.source_label(paper_source)} [{features}; the paper's "
                      f"pipeline] | {condition} Hit@1 / Hit@5 (mean of {int(r['draws'])} draws) | "
-                     f"{_pct(r['hit@1_draws_mean'])} / {_pct(r['hit@5_draws_mean'])} | "
-                     f"{_pct(paper[0])} / {_pct(paper[1])} |")
+                     f"{percent(r['hit@1_draws_mean'])} / {percent(r['hit@5_draws_mean'])} | "
+                     f"{percent(paper[0])} / {percent(paper[1])} |")
     after = []
     for study in study_reports():
         if study.available(results):
@@ -414,7 +370,7 @@ def reproduction_page(results: Path, head: str) -> str:
              "reproduced? |", "|---|---:|---:|---|---|"]
     for what, paper, ours, how in reproduction_rows(results):
         rank = "rank" in what
-        shown = (f"{paper:.2f}", f"{ours:.2f}") if rank else (_pct(paper), _pct(ours))
+        shown = (f"{paper:.2f}", f"{ours:.2f}") if rank else (percent(paper), percent(ours))
         lines.append(f"| {what} | {shown[0]} | {shown[1]} | {how} | "
                      f"{verdict(paper, ours, how, rank)} |")
     lines += ["", "Why experiment 3 cannot be matched: the paper's 36 sets were not published; "
@@ -489,9 +445,7 @@ def machines_section(results: Path) -> list[str]:
              "instruction sets, and a fit that iterates (a network's training with early "
              "stopping, a least-squares fit) amplifies differences in the last bits. "
              "`run.json` records each run's machine; these results were computed on:", ""]
-    from toolsub.studies.registry import STUDIES
-
-    for name in (*EXPERIMENTS, *STUDIES):
+    for name in (*EXPERIMENTS, *(entry.folder for entry in STUDIES)):
         path = Path(results) / name / "run.json"
         if path.is_file():
             record = json.loads(path.read_text()).get("machine") or {}
@@ -512,8 +466,8 @@ def machines_section(results: Path) -> list[str]:
     for row in rows:
         what = (f"{row['experiment']}{' (' + row['study'] + ')' if row['study'] else ''}: "
                 f"{methods.label(row['method'])}, {row['protocol']}, {row['measure']}")
-        lines.append(f"| {what} | {_pct(float(row['machine_a']))} | "
-                     f"{_pct(float(row['machine_b']))} | {_pct(_current(results, row))} |")
+        lines.append(f"| {what} | {percent(float(row['machine_a']))} | "
+                     f"{percent(float(row['machine_b']))} | {percent(_current(results, row))} |")
     lines += ["", "The superquadric row moved with the machine until its fits were committed "
               f"({stored_fits_machine()}); it now reads the same everywhere."]
     for study in study_reports():
@@ -554,12 +508,12 @@ def write_report(results: Path, root: Path = Path(".")) -> None:
 
 
 def main(argv=None) -> None:
-    """``python -m toolsub.experiments report [--root DIR]`` (``make report``)."""
+    """``python -m toolsub.runs report [--root DIR]`` (``make report``)."""
     import argparse
 
     from toolsub.experiments.settings import Settings
 
-    parser = argparse.ArgumentParser(prog="python -m toolsub.experiments report",
+    parser = argparse.ArgumentParser(prog="python -m toolsub.runs report",
                                      description="write the README results block and "
                                                  "docs/reproduction.md from results/")
     parser.add_argument("--root", default=".", help="the repository root (default: here)")
@@ -569,7 +523,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     results = Settings.from_env().results
     if args.out is not None:
-        from toolsub.experiments.results_page import write_results_page
+        from toolsub.runs.results_page import write_results_page
 
         print(f"wrote {write_results_page(results, args.out)}")
         return
