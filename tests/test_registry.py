@@ -14,6 +14,7 @@ from toolsub import datasets
 from toolsub.errors import ToolsubError
 from toolsub.experiments import exp3_sets as combined, methods
 from toolsub.experiments.fingerprint import code_fingerprint, modules_used
+from toolsub.studies.real_objects import methods as study_methods  # noqa: F401  (registers them)
 
 
 def test_every_method_and_source_is_one_consistent_entry():
@@ -119,6 +120,39 @@ def test_a_change_of_code_changes_exactly_the_fingerprints_it_reaches(tmp_path):
     spectra.write_text(spectra.read_text() + "\nCHANGED = 2\n")
     assert prints()["exp2"] != after["exp2"]
     assert code_fingerprint(cells["exp1"], root=scratch, version=3) != after["exp1"]
+
+
+def test_editing_a_message_of_the_data_check_keeps_every_experiment_1_cell(tmp_path):
+    """A cell's key hashes the modules its work function reaches: the data check, the machine
+    record and the run record are the driver's, not a cell's, so editing one of the data
+    check's messages leaves every cached experiment-1 cell (the paper's and the study's)
+    valid, while editing what a cell runs does not."""
+    from toolsub.experiments import exp1
+    from toolsub.studies.real_objects import run as study
+
+    scratch = tmp_path / "toolsub"
+    shutil.copytree(Path(__import__("toolsub").__file__).parent, scratch,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.so"))
+    cell_modules = {"exp1": exp1.CODE.cells_module, "study": study.SHAPE_CODE.cells_module}
+
+    def keys():
+        return {name: code_fingerprint(module, root=scratch, version=1)
+                for name, module in cell_modules.items()}
+
+    before = keys()
+    for module in cell_modules.values():
+        reached = modules_used(module, root=scratch)
+        assert not {"toolsub.datacheck", "toolsub.machine", "toolsub.experiments.record",
+                    "toolsub.experiments.fingerprint"} & set(reached), module
+    check = scratch / "datacheck.py"
+    text = check.read_text()
+    assert "no such folder; give the data folder to check" in text
+    check.write_text(text.replace("no such folder; give the data folder to check",
+                                  "not a folder: name the data folder to check"))
+    assert keys() == before
+    cells = scratch / "experiments" / "shape_cells.py"
+    cells.write_text(cells.read_text() + "\nCHANGED = 1\n")
+    assert all(keys()[name] != before[name] for name in before)
 
 
 @pytest.mark.parametrize("driver", ["toolsub.experiments.exp1", "toolsub.experiments.exp2",

@@ -365,39 +365,3 @@ def timing_check(fresh: pd.DataFrame, table: pd.DataFrame) -> float:
     columns = [c for c in fresh.columns if c.startswith("f") and c[1:].isdigit()]
     used = table.set_index("name").loc[fresh["name"], columns].to_numpy(float)
     return float(np.max(np.abs(fresh[columns].to_numpy(float) - used))) if len(fresh) else 0.0
-
-
-def store_header() -> str:
-    """The comment lines of :data:`SQ_STORE`: what it is, what wrote it, on which machine."""
-    from toolsub.machine import machine_record, machine_summary
-
-    return ("# Two-part superquadric fits (seed 0) of the released clouds, keyed by each "
-            "cloud's SHA-256.\n# Written by `python -m toolsub.runs "
-            "store-superquadric-fits` (toolsub.experiments.shape_features); do not edit.\n"
-            f"# Made on {machine_summary(machine_record())}.\n")
-
-
-def store_superquadric_fits(argv=None) -> Path:
-    """Fit every cloud experiment 1 uses and write :data:`SQ_STORE` into the package's
-    resources (``python -m toolsub.runs store-superquadric-fits``; two processes)."""
-    import io
-
-    from joblib import Parallel, delayed
-
-    from toolsub.io.files import write_atomically
-
-    names = set(datasets.shape_test_objects().objects)
-    for action in datasets.action_table().actions:
-        names.update(datasets.shape_train(action).objects)
-    names = sorted(names)
-    chunks = [names[i:i + SQ_CHUNK] for i in range(0, len(names), SQ_CHUNK)]
-    table = pd.concat(Parallel(n_jobs=2)(delayed(fit_rows)(c) for c in chunks),
-                      ignore_index=True).sort_values("name")
-    target = Path(__file__).resolve().parent.parent / "resources" / SQ_STORE
-    header = store_header()
-    buffer = io.StringIO()
-    table.to_csv(buffer, index=False, float_format="%.17g")
-    write_atomically(target, (header + buffer.getvalue()).encode())
-    print(f"wrote {target}: {len(table)} clouds")
-    return target
-

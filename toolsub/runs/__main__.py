@@ -52,9 +52,9 @@ def _figures():
 
 
 def _store_superquadric_fits():
-    from toolsub.experiments import shape_features
+    from toolsub.runs import superquadric_store
 
-    return shape_features.store_superquadric_fits
+    return superquadric_store.store_superquadric_fits
 
 
 #: Command -> what gives the function it runs: the paper's experiments, every study of
