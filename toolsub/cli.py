@@ -138,9 +138,9 @@ def _parser() -> argparse.ArgumentParser:
     data.add_argument("--dest", type=Path, help="data folder (default: $TOOLSUB_DATA_DIR or data/)")
     data.add_argument("--sets", type=int, default=None, metavar="N",
                       help="with check: experiment 3's sets per action the real objects must "
-                      "allow (default: the paper's 6; SETS of the experiments)")
+                      "allow (default: $SETS, as the experiments read it, else the paper's 6)")
     data.add_argument("--set-size", type=int, default=None, metavar="K",
-                      help="with check: objects per set (default: the paper's 10; SET_SIZE)")
+                      help="with check: objects per set (default: $SET_SIZE, else the paper's 10)")
     data.set_defaults(run=_run_data)
 
     esf = commands.add_parser("esf", help="ESF descriptors of PLY clouds, in the authors' CSV "
@@ -459,6 +459,17 @@ def _utf8(name: str) -> bool:
     return True
 
 
+def _count_variable(name: str) -> int | None:
+    """The whole number an environment variable holds (None when unset or empty)."""
+    text = os.environ.get(name, "").strip()
+    if not text:
+        return None
+    try:
+        return int(text)
+    except ValueError:
+        raise ToolsubError(f"{name}={printable(text)!r}: not a whole number") from None
+
+
 def _run_data(args) -> int:
     from toolsub import datasets
 
@@ -466,7 +477,10 @@ def _run_data(args) -> int:
         from toolsub.datacheck import check_data_folder
         from toolsub.metrics import PAPER_SET_PLAN
 
-        plan = (args.sets or PAPER_SET_PLAN[0], args.set_size or PAPER_SET_PLAN[1])
+        # The experiments' SETS and SET_SIZE, unless the options say otherwise: the check
+        # then asks of the real objects what `make exp3` will.
+        plan = (args.sets or _count_variable("SETS") or PAPER_SET_PLAN[0],
+                args.set_size or _count_variable("SET_SIZE") or PAPER_SET_PLAN[1])
         if plan[0] < 1 or plan[1] < 2:
             raise ToolsubError(f"--sets {plan[0]} --set-size {plan[1]}: a set plan needs at "
                                f"least 1 set of 2 objects")
