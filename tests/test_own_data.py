@@ -53,6 +53,24 @@ def test_the_example_is_the_same_for_the_same_seed_and_is_refused_over_files(exa
         write_example_dataset(again)
 
 
+def test_the_check_takes_the_set_plan_from_its_options_over_the_experiments_variables(
+        example, monkeypatch, capsys):
+    """``toolsub data check`` asks of the real objects what ``make exp3`` will: SETS and
+    SET_SIZE as the experiments read them, ``--sets`` / ``--set-size`` over them, each
+    checked by the one rule (toolsub.environment.set_plan), named as it was given."""
+    monkeypatch.setenv("SETS", "3")
+    monkeypatch.setenv("SET_SIZE", "5")
+    assert main(["data", "check", str(example)]) == 0
+    assert "sets: 3 of 5 per action" in capsys.readouterr().out
+    assert main(["data", "check", str(example), "--sets", "6", "--set-size", "10"]) == 2
+    assert "6 sets of 10 need 6 correct" in capsys.readouterr().out
+    assert main(["data", "check", str(example), "--sets", "0"]) == 2
+    assert "--sets=0: too small (at least 1)" in capsys.readouterr().err
+    monkeypatch.setenv("SET_SIZE", "five")
+    assert main(["data", "check", str(example)]) == 2
+    assert "SET_SIZE='five' is not a whole number" in capsys.readouterr().err
+
+
 def test_the_example_is_ready_for_every_experiment_with_smaller_sets(example, monkeypatch):
     report = datacheck.check_data_folder(example, set_plan=(3, 5))
     assert report.ok, report.text()

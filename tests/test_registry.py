@@ -284,19 +284,23 @@ def test_every_study_is_a_package_with_a_driver_and_the_reports_hooks():
         assert study.driver().CODE.driver()
         for hook in ("available", "details", "headline_rows", "headline_after"):
             assert callable(getattr(module, hook)), (study.folder, hook)
-        assert module.TARGET == study.package.TARGET
         assert module.TARGET.startswith("make ") and module.TITLE
     # Each figure is claimed once: by the paper or by one study.
     assert key_figures()[:len(PAPER_FIGURES)] == PAPER_FIGURES
     assert len(set(key_figures())) == len(key_figures())
 
 
-def test_every_study_has_a_command_of_its_own(capsys):
-    """``python -m toolsub.runs real-objects`` and the like come from the registry."""
+def test_every_study_has_a_command_and_a_make_target_of_its_own(capsys):
+    """``python -m toolsub.runs real-objects`` and the like come from the registry, and the
+    Makefile's target of each study (its ``TARGET``) runs that command."""
     from toolsub.runs import __main__ as command
     from toolsub.runs.studies import STUDIES
 
-    for study in STUDIES:
-        assert command.COMMANDS[study.command]() is study.driver().main
     assert command.main(["no-such-study"]) == 2
-    assert "real-objects" in capsys.readouterr().err
+    usage = capsys.readouterr().err
+    makefile = (Path(__file__).resolve().parent.parent / "Makefile").read_text()
+    for study in STUDIES:
+        assert study.command in usage
+        target = study.package.TARGET.removeprefix("make ")
+        recipe = makefile.split(f"\n{target}:", 1)[1].split("\n\n", 1)[0]
+        assert f"$(EXP) {study.command}" in recipe, (target, recipe)

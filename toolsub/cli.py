@@ -459,31 +459,20 @@ def _utf8(name: str) -> bool:
     return True
 
 
-def _count_variable(name: str) -> int | None:
-    """The whole number an environment variable holds (None when unset or empty)."""
-    text = os.environ.get(name, "").strip()
-    if not text:
-        return None
-    try:
-        return int(text)
-    except ValueError:
-        raise ToolsubError(f"{name}={printable(text)!r}: not a whole number") from None
-
-
 def _run_data(args) -> int:
     from toolsub import datasets
 
     if args.task == "check":
         from toolsub.datacheck import check_data_folder
-        from toolsub.metrics import PAPER_SET_PLAN
+        from toolsub.environment import set_plan, whole_number
 
         # The experiments' SETS and SET_SIZE, unless the options say otherwise: the check
         # then asks of the real objects what `make exp3` will.
-        plan = (args.sets or _count_variable("SETS") or PAPER_SET_PLAN[0],
-                args.set_size or _count_variable("SET_SIZE") or PAPER_SET_PLAN[1])
-        if plan[0] < 1 or plan[1] < 2:
-            raise ToolsubError(f"--sets {plan[0]} --set-size {plan[1]}: a set plan needs at "
-                               f"least 1 set of 2 objects")
+        plan = set_plan(*(given if given is not None else whole_number(os.environ, name, None)
+                          for given, name in ((args.sets, "SETS"),
+                                              (args.set_size, "SET_SIZE"))),
+                        names=("--sets" if args.sets is not None else "SETS",
+                               "--set-size" if args.set_size is not None else "SET_SIZE"))
         report = check_data_folder(args.folder or args.dest or datasets.data_root(), plan)
         for line in report.text().splitlines():
             _out(printable(line))

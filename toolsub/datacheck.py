@@ -270,8 +270,7 @@ def _check_own_real_objects(part: PartReport, set_plan: tuple[int, int]) -> None
     for line in set_shortfalls([r.name for r in rows], [r.actions for r in rows], actions,
                                n_sets, size):
         part.problems.append(DataFormatError(path, line))
-    counts = ", ".join(f"{a} {sum(a in r.actions for r in rows)}"
-                       for a in datasets.action_table().actions)
+    counts = ", ".join(f"{a} {sum(a in r.actions for r in rows)}" for a in actions)
     part.found.append(f"{datasets.REAL_OBJECTS}: {len(rows)} objects; correct substitutes per "
                       f"action: {counts}; sets: {n_sets} of {size} per action")
     part.found.append(f"clouds: {ok} of {len(rows)} read and fit for features")

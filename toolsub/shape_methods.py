@@ -61,14 +61,19 @@ def descriptor_step(parts=DESCRIPTOR_PARTS, quick: bool = False):
                           else STABLE_ESF_DRAWS)
 
 
+def view_settings(bank: str, quick: bool = False) -> ViewSettings:
+    """How the views of ``bank`` are taken."""
+    if bank == "sphere":
+        return QUICK_VIEW_SETTINGS if quick else VIEW_SETTINGS
+    return QUICK_ABOVE_SETTINGS if quick else ABOVE_VIEW_SETTINGS
+
+
 def bank_settings(bank: str, quick: bool = False) -> tuple[dict, ViewSettings]:
     """``(step meta, view settings)`` of the views of ``bank``: the step that computes every
     column a method on them may take, and how the views are taken."""
-    if bank == "sphere":
-        step = QUICK_STEP if quick else STABLE_STEP
-        return step.to_meta(), QUICK_VIEW_SETTINGS if quick else VIEW_SETTINGS
-    return descriptor_step(quick=quick).to_meta(), \
-        QUICK_ABOVE_SETTINGS if quick else ABOVE_VIEW_SETTINGS
+    step = (QUICK_STEP if quick else STABLE_STEP) if bank == "sphere" else \
+        descriptor_step(quick=quick)
+    return step.to_meta(), view_settings(bank, quick)
 
 
 def view_seed(name: str) -> int:
@@ -124,7 +129,7 @@ class CloudFeatures:
         return QUICK_STEP if quick else STABLE_STEP
 
     def view_settings(self, quick: bool = False) -> ViewSettings:
-        return bank_settings(self.bank, quick)[1]
+        return view_settings(self.bank, quick)
 
 
 def build_scorer(scorer: str, config, schedule: str, seed: int, action: str | None = None,

@@ -49,7 +49,8 @@ from toolsub.io.limits import MAX_ACTION_CHARS, check_draws, check_seed
 from toolsub.io.text import printable
 from toolsub.features.steps import (SCIO_WAVELENGTHS, STABLE_ESF_DRAWS, DerivativeStep, EsfStep,
                                     Features)
-from toolsub.models.config import quick_config, quick_requested
+from toolsub.environment import quick_requested
+from toolsub.models.config import quick_config
 from toolsub.modelset import MANIFEST, ModelSet
 from toolsub.shape_methods import DEFAULT_SHAPE_METHOD, SHAPE_METHODS, cloud_and_views
 from toolsub.toolmodel import ModalityModel, ToolModel, fingerprint

@@ -49,6 +49,7 @@ from toolsub.features.steps import (STABLE_ESF_DRAWS, EsfStep, MemoisedSpectralS
                                    MemoisedStep, with_esf_draws)
 from toolsub.io.files import write_atomically
 from toolsub.io.npz_store import load_npz
+from toolsub.metrics import PAPER_SET_PLAN
 from toolsub.io.ply import read_points
 from toolsub.modelset import ModelSet
 from toolsub.models import load_scorer
@@ -231,7 +232,7 @@ def object_scores(real, sets: dict[tuple[str, int], ModelSet], quick: bool = Fal
 # --- tables ---------------------------------------------------------------------------------
 
 def set_metrics_of(real, scores: pd.DataFrame, draws: int,
-                   plan: tuple[int, int] = exp3_sets.PAPER_PLAN
+                   plan: tuple[int, int] = PAPER_SET_PLAN
                    ) -> tuple[list, pd.DataFrame, str]:
     """``(set frames per draw, metrics, where draw 0 came from)`` over draw 0 and ``draws``
     extra draws, each of ``plan`` = (sets per action, objects per set)."""
@@ -323,12 +324,12 @@ def thumbnails(real, path: Path) -> None:
     write_atomically(path, buffer.getvalue())
 
 
-def table_sets(real, plan: tuple[int, int] = exp3_sets.PAPER_PLAN
+def table_sets(real, plan: tuple[int, int] = PAPER_SET_PLAN
                ) -> tuple[pd.DataFrame, str]:
     """Draw 0: the committed file when it fits these objects and the paper's set plan, else
     drawn afresh (a user's own data set, other SETS or SET_SIZE), and which one was used."""
     fresh = exp3_sets.sets_frame(exp3_sets.draw(real.names, real.actions, 0, *plan), 0)
-    if plan != exp3_sets.PAPER_PLAN:
+    if plan != PAPER_SET_PLAN:
         return fresh, f"drawn ({plan[0]} sets of {plan[1]} per action)"
     try:
         committed = exp3_sets.committed_sets()

@@ -36,13 +36,8 @@ CONDITION_COLUMNS = {"combined": "score", "shape": "shape", "material": "materia
 CONDITIONS = tuple(CONDITION_COLUMNS)
 SETS_SEED = 2020
 SETS_FILE = "exp3_sets.csv"
-#: The paper's draw: 6 sets per action, 10 objects a set (SETS and SET_SIZE change them).
-PAPER_PLAN = PAPER_SET_PLAN
-SETS_PER_ACTION, SET_SIZE = PAPER_PLAN
-
-
-def draw(names, actions_of, index: int, n_sets: int = SETS_PER_ACTION, size: int = SET_SIZE
-         ) -> list[SubstitutionSet]:
+def draw(names, actions_of, index: int, n_sets: int = PAPER_SET_PLAN[0],
+         size: int = PAPER_SET_PLAN[1]) -> list[SubstitutionSet]:
     """Draw ``index``: ``n_sets`` sets of ``size`` per action from one generator seeded by
     (SETS_SEED, index)."""
     rng = np.random.default_rng([SETS_SEED, index])

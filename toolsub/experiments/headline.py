@@ -32,7 +32,8 @@ def accuracy_rows(summary: pd.DataFrame, experiment: str, chosen, where: str = "
         for _, r in means[means["method"] == method.name].iterrows():
             if experiment == "exp1" and r["protocol"] != "clean":
                 continue
-            lines.append(f"| {experiment[-1]}{where} | {method.label} | accuracy ({r['protocol']}, "
-                         f"{int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}) | "
-                         f"{percent(r['accuracy'])} | {percent(paper_value(experiment, method.name))} |")
+            seeds = f"{int(r['seeds'])} seed{'s' if r['seeds'] > 1 else ''}"
+            paper = percent(paper_value(experiment, method.name))
+            lines.append(f"| {experiment[-1]}{where} | {method.label} | accuracy "
+                         f"({r['protocol']}, {seeds}) | {percent(r['accuracy'])} | {paper} |")
     return lines

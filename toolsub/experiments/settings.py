@@ -33,7 +33,7 @@ from pathlib import Path
 
 from toolsub.errors import ToolsubError
 from toolsub.io.limits import check_seed
-from toolsub.models.config import quick_requested
+from toolsub.environment import check_at_least, quick_requested, set_plan, whole_number
 
 BACKENDS = ("loky", "dask")
 
@@ -69,11 +69,9 @@ class Settings:
                 check_seed(seed, "SEEDS")
             except ValueError as exc:
                 raise ToolsubError(str(exc)) from None
-        for name, least in (("draws", 0), ("material_seeds", 1), ("folds", 2), ("sets", 1),
-                            ("set_size", 2)):
-            value = getattr(self, name)
-            if value is not None and value < least:
-                raise ToolsubError(f"{name.upper()}={value}: too small (at least {least})")
+        for name, least in (("draws", 0), ("material_seeds", 1), ("folds", 2)):
+            check_at_least(getattr(self, name), least, name.upper())
+        self.set_plan()  # SETS and SET_SIZE, checked as everywhere else
 
     @classmethod
     def from_env(cls, environ: Mapping[str, str] | None = None) -> Settings:
@@ -83,15 +81,15 @@ class Settings:
         seeds_text = env.get("SEEDS", "").strip()
         seeds = _seeds(seeds_text) if seeds_text else ((0,) if quick else cls.seeds)
         return cls(seeds=seeds, schedule=env.get("SCHEDULE", "fast"), quick=quick,
-                   jobs=max(1, _number(env, "JOBS", 2)),
+                   jobs=max(1, whole_number(env, "JOBS", 2)),
                    backend=env.get("BACKEND", "loky"), scheduler=env.get("SCHEDULER") or None,
                    results=Path(env.get("RESULTS", "results")),
                    methods=_names(env.get("METHODS", "")),
                    variants=_names(env.get("VARIANTS", "")),
-                   draws=_number(env, "DRAWS", None),
-                   material_seeds=_number(env, "MATERIAL_SEEDS", None),
-                   folds=_number(env, "FOLDS", None), sets=_number(env, "SETS", None),
-                   set_size=_number(env, "SET_SIZE", None), seeds_given=bool(seeds_text))
+                   draws=whole_number(env, "DRAWS", None),
+                   material_seeds=whole_number(env, "MATERIAL_SEEDS", None),
+                   folds=whole_number(env, "FOLDS", None), sets=whole_number(env, "SETS", None),
+                   set_size=whole_number(env, "SET_SIZE", None), seeds_given=bool(seeds_text))
 
     def with_default_seeds(self, count: int) -> Settings:
         """These settings with ``count`` seeds unless SEEDS named them or QUICK is set (the
@@ -116,9 +114,7 @@ class Settings:
     def set_plan(self) -> tuple[int, int]:
         """Experiment 3's ``(sets per action, objects per set)``: SETS and SET_SIZE, else the
         paper's 6 sets of 10."""
-        from toolsub.experiments.exp3_sets import PAPER_PLAN
-
-        return self.sets or PAPER_PLAN[0], self.set_size or PAPER_PLAN[1]
+        return set_plan(self.sets, self.set_size)
 
     def to_meta(self) -> dict:
         return {"seeds": list(self.seeds), "schedule": self.schedule, "quick": self.quick,
@@ -135,16 +131,6 @@ def _seeds(text: str) -> tuple[int, ...]:
             tuple(int(s) for s in text.split(","))
     except ValueError:
         raise ToolsubError(f"SEEDS={text!r}: a count (5) or a list (0,3,7)") from None
-
-
-def _number(env: Mapping[str, str], name: str, default):
-    text = env.get(name, "").strip()
-    if not text:
-        return default
-    try:
-        return int(text)
-    except ValueError:
-        raise ToolsubError(f"{name}={text!r} is not a whole number") from None
 
 
 def _names(text: str) -> tuple[str, ...]:

@@ -59,9 +59,8 @@ import heapq
 
 import numpy as np
 
-from toolsub.features.clouds import CUE_EXTENT_PERCENTILES as EXTENT_PERCENTILES
-from toolsub.features.clouds import (CUE_MAX_POINTS, check_cloud, principal_frame, ratio,
-                                     robust_extent, subsample)
+from toolsub.features.clouds import (CUE_EXTENT_PERCENTILES, CUE_MAX_POINTS, check_cloud,
+                                     principal_frame, ratio, robust_extent, subsample)
 
 #: The cues, in the order of a row.
 CUE_NAMES = ("containment", "cavity_depth", "flat_share", "flat_area", "thinness",
@@ -106,8 +105,8 @@ def height_map(frame: np.ndarray, sign: float) -> tuple[np.ndarray, np.ndarray, 
 
     long_, mid = frame[:, 0], frame[:, 1]
     up = sign * frame[:, 2]
-    lo = np.percentile(frame[:, :2], EXTENT_PERCENTILES[0], axis=0)
-    hi = np.percentile(frame[:, :2], EXTENT_PERCENTILES[1], axis=0)
+    lo = np.percentile(frame[:, :2], CUE_EXTENT_PERCENTILES[0], axis=0)
+    hi = np.percentile(frame[:, :2], CUE_EXTENT_PERCENTILES[1], axis=0)
     cells = int(np.clip(round(np.sqrt(len(frame) / POINTS_PER_CELL)), MIN_HEIGHT_CELLS,
                         HEIGHT_CELLS))
     size = max(float(hi[0] - lo[0]), 1e-12) / cells
@@ -216,7 +215,7 @@ def slice_widths(frame: np.ndarray) -> np.ndarray:
     """The robust extent along ``mid`` of each of SLICES slices along ``long`` (NaN where a
     slice holds fewer than two points: a gap in the cloud is no narrow part of it)."""
     along = frame[:, 0]
-    lo, hi = np.percentile(along, EXTENT_PERCENTILES)
+    lo, hi = np.percentile(along, CUE_EXTENT_PERCENTILES)
     edges = np.linspace(lo, hi, SLICES + 1)
     which = np.clip(np.searchsorted(edges, along, side="right") - 1, 0, SLICES - 1)
     widths = np.full(SLICES, np.nan)
@@ -230,7 +229,7 @@ def slice_widths(frame: np.ndarray) -> np.ndarray:
 def edge_thinness(frame: np.ndarray) -> float:
     """1 - the thinner long side's thickness over the middle's (see the module text)."""
     mid = frame[:, 1]
-    lo, hi = np.percentile(mid, EXTENT_PERCENTILES)
+    lo, hi = np.percentile(mid, CUE_EXTENT_PERCENTILES)
     span = hi - lo
     if span <= 0:
         return 0.0
@@ -260,7 +259,7 @@ def hull_fill(frame: np.ndarray) -> float:
 
 def _outer(values: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray]:
     """The masks of the outer ``depth`` of the robust range of ``values``, at either end."""
-    lo, hi = np.percentile(values, EXTENT_PERCENTILES)
+    lo, hi = np.percentile(values, CUE_EXTENT_PERCENTILES)
     span = hi - lo
     return values >= hi - depth * span, values <= lo + depth * span
 
@@ -287,7 +286,7 @@ def tines(frame: np.ndarray) -> tuple[float, float]:
         if len(across) < TINE_MIN_POINTS:
             continue            # too few points: their gaps would be sampling, not tines
         counts, _ = np.histogram(across, bins=TINE_BINS,
-                                 range=tuple(np.percentile(across, EXTENT_PERCENTILES)))
+                                 range=tuple(np.percentile(across, CUE_EXTENT_PERCENTILES)))
         # A bin counts when it holds a share of the slab's points and of its fullest bin's:
         # a cross bar's sparse points between two prongs do not make a tine of their own.
         occupied = counts >= max(TINE_MIN_SHARE * len(across), TINE_PEAK_SHARE * counts.max())

@@ -31,7 +31,8 @@ only. A rotated cloud gives the same ``d2`` and ``extent`` up to rounding, and n
 ``fpfh`` (its voxel grid does not turn with the cloud); ESF's voxel grid is axis-aligned too.
 ``benchmarks/descriptors.py`` measures all of this and the time per cloud.
 
-A cloud that no descriptor can be computed from (fewer than :data:`MIN_POINTS` distinct
+A cloud that no descriptor can be computed from (fewer than
+:data:`~toolsub.features.clouds.DESCRIPTOR_MIN_POINTS` distinct
 points, NaN, a line) raises :class:`DescriptorCloudError` naming the problem
 (:func:`check_cloud`; both live in :mod:`toolsub.features.clouds` and are importable from here).
 """
@@ -43,10 +44,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from toolsub.features.clouds import DESCRIPTOR_EXTENT_PERCENTILES as EXTENT_PERCENTILES
-from toolsub.features.clouds import DESCRIPTOR_MIN_POINTS as MIN_POINTS
-from toolsub.features.clouds import (DescriptorCloudError, check_cloud, normalise,
-                                     principal_axes, ratio)
+from toolsub.features.clouds import (DESCRIPTOR_EXTENT_PERCENTILES, DescriptorCloudError,
+                                     check_cloud, normalise, principal_axes, ratio)
 from toolsub.features.cues import CUE_NAMES, cue_row
 from toolsub.features.parts import PART_NAMES, part_row
 from toolsub.features.steps import EsfStep, Features
@@ -230,7 +229,7 @@ def extent_block(points: np.ndarray, seed: int = 0) -> np.ndarray:
     values, vectors = principal_axes(cloud)
     spreads = np.sqrt(np.clip(values, 0, None))
     projected = cloud @ vectors
-    low, high = np.percentile(projected, EXTENT_PERCENTILES, axis=0)
+    low, high = np.percentile(projected, DESCRIPTOR_EXTENT_PERCENTILES, axis=0)
     extents = np.sort(high - low)[::-1]
     main = projected[:, 0]
     skew = abs(float(np.mean(main ** 3))) / spreads[0] ** 3

@@ -223,15 +223,6 @@ MATERIAL_MULTICLASS = SimpleConfig(
 QUICK_SCHEDULE = Schedule(epochs=6, batch_size=100, learning_rate=1e-3)
 
 
-def quick_requested(environ: Mapping[str, str] | None = None) -> bool:
-    """Whether ``QUICK`` asks for quick runs (``os.environ`` unless given): set and not ``0``.
-    The experiments and ``toolsub train`` (its default schedule) read it here."""
-    import os
-
-    env = os.environ if environ is None else environ
-    return env.get("QUICK", "") not in ("", "0")
-
-
 def quick_config(config):
     """``config`` with the quick schedule as its only one (train it with schedule "quick")."""
     from dataclasses import replace

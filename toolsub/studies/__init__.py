@@ -9,7 +9,8 @@ paper runs' results where it needs them and writes ``results/<study>/``.
 - :mod:`toolsub.studies.ablation` (``make ablation``): which training factor moves a retrained
   shape or material network.
 
-A study registers its methods in a module the registry imports
-(:data:`toolsub.experiments.methods.STUDY_MODULES`) and runs the paper's cell functions on
-them; it never edits the paper's drivers.
+A study imports the paper and the library, never the other way round, and never another study
+(import-linter's contracts in ``pyproject.toml``). It registers its methods in a module of its
+own, imported by its driver and by the work functions it hands the paper's cell runners, and
+is listed in :mod:`toolsub.runs.studies`; it never edits the paper's drivers.
 """

@@ -52,8 +52,7 @@ def quick_training_rows(table) -> np.ndarray:
     return np.sort(np.concatenate(rows)) if rows else np.array([], dtype=int)
 CHUNK = 16
 #: The two banks: cell name, file prefix.
-BANKS = {"sphere": "esf-views", "above": "above-views"}
-assert tuple(BANKS) == shape_methods.BANKS
+BANKS = dict(zip(shape_methods.BANKS, ("esf-views", "above-views"), strict=True))
 
 
 def settings_meta(quick: bool = False) -> dict:

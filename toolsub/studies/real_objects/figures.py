@@ -27,7 +27,8 @@ SCAN_PANELS = {"points": "points per cloud (log)", "middle_over_longest": "middl
 
 def scan_statistics(frame: pd.DataFrame):
     """The real scans beside the complete training clouds and their simulated views: one
-    panel per statistic, a box per group. ``frame`` is ``results/real_objects/scan_statistics.csv``."""
+    panel per statistic, a box per group. ``frame`` is
+    ``results/real_objects/scan_statistics.csv``."""
     groups = [g for g in GROUPS if g in set(frame["group"])]
     figure = new_figure((12, 6.2))
     for k, (column, label) in enumerate(SCAN_PANELS.items()):

@@ -4,10 +4,10 @@
 Shape scorers for partial, noisy clouds (stable ESF, simulated views, views from above as the
 real scans were taken, descriptor blocks, neighbour votes) and a chemometric material
 classifier. Each shape entry is one of the methods toolsub trains on clouds
-(:data:`toolsub.shape_methods.SHAPE_METHODS`: scorer, hyperparameters, features), with its label
-and colour here and its features computed by the study's banks
-(:class:`~toolsub.studies.real_objects.banks.BankFeatures`). The study's score sources are the rows of
-:data:`SOURCES_FILE`, declared before experiment 3 was run on them (every row is reported).
+(:data:`toolsub.shape_methods.SHAPE_METHODS`: scorer, hyperparameters, features), with its
+label and colour here and its features computed by the study's banks
+(:class:`~toolsub.studies.real_objects.banks.BankFeatures`). The study's score sources are the
+rows of :data:`SOURCES_FILE`, declared before experiment 3 was run on them (every row is reported).
 """
 
 from __future__ import annotations

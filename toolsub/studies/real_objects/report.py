@@ -170,8 +170,8 @@ def foretelling(shape_only: pd.DataFrame, folds: int) -> str:
     return (text + f"; the cross-validated criterion (every labelled training tool, "
             f"{folds} folds by object, one seed; measured, not used to choose): {second:.2f} "
             f"over {len(scored)}. Its highest candidate, {top['source']} "
-            f"({percent(top['cv_criterion_hit@1'])}), has shape-only Hit@1 {percent(top['hit@1'])} on "
-            f"the real objects. `results/real_objects/criterion_cv.csv`.")
+            f"({percent(top['cv_criterion_hit@1'])}), has shape-only Hit@1 "
+            f"{percent(top['hit@1'])} on the real objects. `results/real_objects/criterion_cv.csv`.")
 
 
 def decomposition_markdown(results: Path) -> str:

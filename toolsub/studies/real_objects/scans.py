@@ -79,14 +79,15 @@ def scan_statistics(real, quick: bool = False) -> pd.DataFrame:
     rng = np.random.default_rng(0)
     rows = [{"group": GROUPS[0], "cloud": name, **cloud_statistics(read_points(path), rng),
              "held_share": np.nan} for name, path in zip(real.names, real.cloud_paths)]
-    sphere = shape_methods.QUICK_VIEW_SETTINGS if quick else shape_methods.VIEW_SETTINGS
-    above = shape_methods.QUICK_ABOVE_SETTINGS if quick else shape_methods.ABOVE_VIEW_SETTINGS
+    sphere = shape_methods.view_settings("sphere", quick)
+    above = shape_methods.view_settings("above", quick)
     for name in sample_names(quick):
         points = read_points(datasets.cloud_path(name))
         rows.append({"group": GROUPS[1], "cloud": name, **cloud_statistics(points, rng),
                      "held_share": 1.0})
         for group, settings in ((GROUPS[2], sphere), (GROUPS[3], above)):
-            for k, view in enumerate(simulate_views(points, settings, shape_methods.view_seed(name))):
+            views = simulate_views(points, settings, shape_methods.view_seed(name))
+            for k, view in enumerate(views):
                 rows.append({"group": group, "cloud": f"{name} view {k}",
                              **cloud_statistics(view.points, rng),
                              "held_share": held_share(points, view.points)})
