@@ -131,10 +131,15 @@ def test_a_data_set_brings_its_own_actions(tmp_path, monkeypatch):
         str(problems[0]) and problems[0].field == "action"
 
 
-def test_a_malformed_actions_table_is_the_one_problem_said_first(tmp_path):
+def test_a_malformed_actions_table_is_said_first_and_hides_nothing(tmp_path):
     from factories import write_own_actions_dataset
 
     root = write_own_actions_dataset(tmp_path / "lab", np.random.default_rng(0))
     (root / "actions.csv").write_text("action,metal\nturn,2\n")
     problems = datacheck.check_data_folder(root).problems
-    assert [p.line for p in problems] == [2] and "cells must be 0 or 1" in str(problems[0])
+    # Its line once (not once per experiment), then every row of an action it lacks.
+    assert problems[0].line == 2 and "cells must be 0 or 1 (metal: '2')" in str(problems[0])
+    assert sum(p.path == problems[0].path for p in problems) == 1
+    rest = problems[1:]
+    assert rest and all("unknown action 'wipe'" in str(p) and p.field == "action"
+                        for p in rest)

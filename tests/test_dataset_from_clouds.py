@@ -176,7 +176,8 @@ def test_a_missing_cloud_is_named_with_its_labels_line(made, computed, tmp_path)
     (lambda t: t.replace(",cut,", ",dig,", 1), DataFormatError, r"field 'action'.*dig"),
     (lambda t: t.replace("cut_0.ply", "cut_0", 1), DataFormatError, r"not a cloud's file"),
     (lambda t: "\n".join(r for r in t.splitlines() if ",hit,train," not in r) + "\n",
-     MissingDataError, r"no train rows for action hit: add rows name,hit,train"),
+     DataFormatError, r"action hit: no train rows; experiment 1 trains each action on train "
+                      r"rows of both labels"),
     (lambda t: "\n".join(r for r in t.splitlines()
                          if not r.startswith("cut_t4.ply,poke,")) + "\n",
      DataFormatError, r"cut_t4\.ply have no row for action poke"),

@@ -74,7 +74,8 @@ def test_the_check_takes_the_set_plan_from_its_options_over_the_experiments_vari
 def test_the_example_is_ready_for_every_experiment_with_smaller_sets(example, monkeypatch):
     report = datacheck.check_data_folder(example, set_plan=(3, 5))
     assert report.ok, report.text()
-    assert {p.name: p.status for p in report.parts} == {"exp1": "ready", "exp2": "ready",
+    assert {p.name: p.status for p in report.parts} == {"shared": "ready", "exp1": "ready",
+                                                        "exp2": "ready",
                                                         "exp3": "ready"}
     text = report.text()
     assert "spectra.csv: 73 readings, 81 bands, 900-1700 nm" in text

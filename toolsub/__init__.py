@@ -9,3 +9,20 @@ and suitable materials) and the readers in :mod:`toolsub.io`.
 """
 
 __version__ = "0.1.0"
+
+import os as _os
+import tempfile as _tempfile
+
+
+def _keep_out_of_home() -> None:
+    # Keras writes ~/.keras/keras.json when imported and matplotlib its font cache under
+    # ~/.cache and ~/.config: a user's home is not toolsub's to write. Their caches go to a
+    # folder of this user's under the temporary directory instead (a setting of the user's
+    # own wins).
+    user = getattr(_os, "getuid", lambda: "user")()
+    folder = _os.path.join(_tempfile.gettempdir(), f"toolsub-{user}")
+    _os.environ.setdefault("KERAS_HOME", _os.path.join(folder, "keras"))
+    _os.environ.setdefault("MPLCONFIGDIR", _os.path.join(folder, "matplotlib"))
+
+
+_keep_out_of_home()

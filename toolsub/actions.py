@@ -23,7 +23,8 @@ from importlib import resources
 
 import numpy as np
 
-from toolsub.errors import DataFormatError, UnknownActionError
+from toolsub.errors import DataFormatError, DataProblems, UnknownActionError
+from toolsub.io.names import name_problem
 from toolsub.io.text import uncommented_lines
 
 
@@ -84,40 +85,89 @@ def suitability_labels(materials: Iterable[str], suitable: Collection[str]) -> n
 
 
 def load_action_table(path: str | os.PathLike | None = None) -> ActionTable:
-    """Read an action x material table (CSV, ``#`` comment lines, 0/1 cells)."""
+    """Read an action x material table (CSV, ``#`` comment lines, 0/1 cells; None: the
+    paper's): a :class:`~toolsub.errors.DataProblems` lists every problem of the file."""
     if path is None:
         text = resources.files("toolsub.resources").joinpath("action_materials.csv").read_text()
-        source = "toolsub/resources/action_materials.csv"
-    else:
-        source = os.fspath(path)
-        try:
-            with open(source, encoding="utf-8") as fh:
-                text = fh.read()
-        except OSError as exc:
-            raise DataFormatError(source, f"cannot read the file ({exc.strerror or exc})") \
-                from None
-    lines = uncommented_lines(text)
-    if not lines:
-        raise DataFormatError(source, "the table is empty")
-    header_line, header = lines[0]
-    columns = [c.strip().lower() for c in next(csv.reader([header]))]
+        return _table_of(list(csv.reader(line for _, line in uncommented_lines(text))),
+                         "toolsub/resources/action_materials.csv", strict=True)
+    table, problems = read_action_table(path)
+    if problems:
+        raise DataProblems(problems)
+    return table
+
+
+def read_action_table(path: str | os.PathLike) -> tuple[ActionTable | None,
+                                                        list[DataFormatError]]:
+    """``(table, problems)`` of the action table at ``path``, read by the data set's one
+    table reader (:func:`toolsub.io.tables.table_rows`): every problem of every line, and
+    the table of what could be read (None when the header itself is wrong), in which an
+    action whose row has a bad cell still appears (suited by its good cells), so that the
+    other tables of a data set are checked against the names the user meant."""
+    from toolsub.io.tables import table_rows
+
+    source, problems = os.fspath(path), []
+    rows = list(table_rows(source, problems))
+    table = _table_of(rows, source, problems=problems) if rows else None
+    if not rows and not problems:
+        problems.append(DataFormatError(source, "the table is empty: it needs a header "
+                                                "action,<material>,... and a row per action"))
+    return table, problems
+
+
+def _table_of(rows, source: str, problems: list | None = None, strict: bool = False
+              ) -> ActionTable | None:
+    """The table of ``rows`` (``(line, cells)``, or cells alone for the package's own file),
+    every problem appended to ``problems`` (``strict``: raised, for the package's table)."""
+    problems = [] if problems is None else problems
+    numbered = [row if isinstance(row, tuple) else (n, row) for n, row in
+                enumerate(rows, start=1)]
+    (header_line, header), body = numbered[0], numbered[1:]
+    columns = [c.strip().lower() for c in header]
     if columns[0] != "action" or len(columns) < 2:
-        raise DataFormatError(source, "the header must be 'action,<material>,...'",
-                              line=header_line)
-    materials = tuple(columns[1:])
+        problems.append(DataFormatError(source, "the header must be 'action,<material>,...'",
+                                        line=header_line))
+        return _raised(problems) if strict else None
+    materials = []
+    for column, material in enumerate(columns[1:], start=2):
+        problem = name_problem(material, "material")
+        if problem is None and material in materials:
+            problem = f"material {material!r} heads two columns: each material once"
+        if problem:
+            problems.append(DataFormatError(source, f"column {column} of the header: "
+                                                    f"{problem}", line=header_line))
+        materials.append(material)
     suits: dict[str, frozenset[str]] = {}
-    for lineno, line in lines[1:]:
-        cells = [c.strip() for c in next(csv.reader([line]))]
-        if len(cells) != len(columns):
-            raise DataFormatError(source, f"{len(cells)} cells, the header has {len(columns)}",
-                                  line=lineno)
-        if any(c not in ("0", "1") for c in cells[1:]):
-            raise DataFormatError(source, "cells must be 0 or 1", line=lineno)
+    first: dict[str, int] = {}
+    for lineno, row in body:
+        cells = [c.strip() for c in row]
         action = cells[0].lower()
-        if action in suits:
-            raise DataFormatError(source, f"action {action!r} appears twice", line=lineno)
+        problem = name_problem(action, "action")
+        if problem is None and action in first:
+            problem = f"action {action!r} appears twice (also line {first[action]})"
+        if len(cells) != len(columns):
+            problems.append(DataFormatError(source, f"{len(cells)} cells, the header has "
+                                                    f"{len(columns)}", line=lineno))
+        elif any(c not in ("0", "1") for c in cells[1:]):
+            shown = ", ".join(f"{m}: {c!r}" for m, c in zip(materials, cells[1:])
+                              if c not in ("0", "1"))
+            problems.append(DataFormatError(source, f"cells must be 0 or 1 ({shown})",
+                                            line=lineno))
+        if problem:
+            problems.append(DataFormatError(source, problem, line=lineno, field="action"))
+            continue
+        first[action] = lineno
         suits[action] = frozenset(m for m, c in zip(materials, cells[1:]) if c == "1")
-    return ActionTable(actions=tuple(suits), materials=materials, suits=suits)
+    if not suits and not problems:
+        problems.append(DataFormatError(source, "the table names no action: add a row "
+                                                "<action>,<0 or 1 per material>"))
+    if strict and problems:
+        _raised(problems)
+    return ActionTable(actions=tuple(suits), materials=tuple(materials), suits=suits)
+
+
+def _raised(problems):
+    raise DataProblems(problems)
 
 
 @lru_cache(maxsize=1)

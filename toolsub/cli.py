@@ -50,9 +50,8 @@ def main(argv: list[str] | None = None) -> int:
             warnings.showwarning = _show_warning
             return args.run(args)
     except ToolsubError as exc:
-        for source, problem in getattr(exc, "problems", ()):
-            _err(f"toolsub: {printable(str(source))}: {printable(str(problem))}")
-        _err(f"toolsub: error: {printable(str(exc))}")
+        for line in error_lines(exc, "toolsub"):
+            _err(line)
         return EXIT_BAD_INPUT
     except UnicodeDecodeError as exc:  # a text file that is not text, read by a reader
         _err(f"toolsub: error: a file is not UTF-8 text ({exc.reason})")
@@ -71,6 +70,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _err("toolsub: interrupted")
         return 130
+
+
+def error_lines(exc: ToolsubError, prefix: str) -> list[str]:
+    """The lines a command prints for ``exc``: one per problem it lists, then its message."""
+    return [*(f"{prefix}: {printable(str(source))}: {printable(str(problem))}"
+              for source, problem in getattr(exc, "problems", ())),
+            f"{prefix}: error: {printable(str(exc))}"]
 
 
 def _safe_streams() -> None:

@@ -61,7 +61,8 @@ class PartReport:
 
 @dataclass
 class CheckReport:
-    """The check of a data folder: one :class:`PartReport` per experiment."""
+    """The check of a data folder: the files every experiment reads (``actions.csv``, the
+    folder itself) first, then one :class:`PartReport` per experiment."""
 
     root: Path
     parts: list[PartReport]
@@ -101,36 +102,62 @@ def check_data_folder(root: str | os.PathLike, set_plan: tuple[int, int] = PAPER
         raise MissingDataError(f"{root}: no such folder; give the data folder to check "
                                f"(default: $TOOLSUB_DATA_DIR or data/)")
     with datasets.using_data_root(root):
+        shared = PartReport("shared", "read by every experiment")
+        table = _check_actions(shared)
         parts = [PartReport(name, label) for name, label in PARTS]
-        for part in parts:
-            CHECKS[part.name](part, set_plan)
+        with datasets.using_action_table(table):
+            for part in parts:
+                CHECKS[part.name](part, set_plan)
+        if all(part.missing and not part.problems for part in parts) and not shared.problems:
+            shared.problems.append(DataFormatError(
+                root, "holds no data set: none of the files an experiment reads is here "
+                      "(run `make data` for the authors' data, or `toolsub data example DIR` "
+                      "for a small one to copy; docs/own-data.md)"))
+        for part in [shared, *parts]:
             # In file order: a file's problems together, by line.
             part.problems.sort(key=lambda e: (e.path or "", e.line or 0))
-    return CheckReport(root, parts)
+    return CheckReport(root, [shared, *parts] if shared.found or shared.problems else parts)
 
 
-def require(experiment: str, set_plan: tuple[int, int] = PAPER_SET_PLAN) -> None:
-    """Check what ``experiment`` (``exp1``, ``exp2``, ``exp3``) reads from the data folder and
-    raise a :class:`~toolsub.errors.DataProblems` listing every problem found (the experiments
-    call this first, so that a data set is fixed in one pass, not one error per run);
-    ``set_plan`` as :func:`check_data_folder`'s."""
-    part = PartReport(experiment, dict(PARTS)[experiment])
-    CHECKS[experiment](part, set_plan)
-    if part.problems:
-        raise DataProblems(part.problems)
+def require(*experiments: str, set_plan: tuple[int, int] = PAPER_SET_PLAN) -> None:
+    """Check what ``experiments`` (``exp1``, ``exp2``, ``exp3``) read from the data folder, and
+    ``actions.csv``, and raise a :class:`~toolsub.errors.DataProblems` listing every problem
+    found (the experiments and ``toolsub train --data`` call this first, so that a data set is
+    fixed in one pass, not one error per run); ``set_plan`` as :func:`check_data_folder`'s."""
+    shared = PartReport("shared", "read by every experiment")
+    problems = shared.problems
+    with datasets.using_action_table(_check_actions(shared)):
+        for experiment in experiments:
+            part = PartReport(experiment, dict(PARTS)[experiment])
+            CHECKS[experiment](part, set_plan)
+            problems += part.problems
+    if problems:
+        raise DataProblems(sorted(problems, key=lambda e: (e.path or "", e.line or 0)))
+
+
+def _check_actions(part: PartReport):
+    """The data set's ``actions.csv``, every problem recorded in ``part``; returns the table
+    the rest is checked against: what its readable lines name (the paper's without the file,
+    or when not even its header can be read)."""
+    from toolsub.actions import default_table, read_action_table
+
+    path = datasets.data_root() / datasets.ACTIONS_FILE
+    if not datasets.present(path):
+        return default_table()
+    table, problems = read_action_table(path)
+    part.problems += problems
+    if table is None:
+        return default_table()
+    part.found.append(f"{datasets.ACTIONS_FILE}: actions {', '.join(table.actions) or 'none'}; "
+                      f"materials {', '.join(table.materials)}")
+    return table
 
 
 def _check_shape(part: PartReport, set_plan=None) -> None:
     root = datasets.data_root()
-    if (root / datasets.ACTIONS_FILE).exists():
-        table = _collect(part, datasets.action_table)
-        if table is None:       # the actions decide what the rest means: fix them first
-            return
-        part.found.append(f"{datasets.ACTIONS_FILE}: actions {', '.join(table.actions)}; "
-                          f"materials {', '.join(table.materials)}")
-    if (root / "shape_synthetic_test.csv").exists():
+    if datasets.present(root / "shape_synthetic_test.csv"):
         _check_shape_tables(part)
-    elif (root / datasets.SHAPE_LABELS).exists():
+    elif datasets.present(root / datasets.SHAPE_LABELS):
         _check_labels_and_clouds(part)
     else:
         part.missing = (f"neither the authors' ESF tables (shape_synthetic_test.csv, "

@@ -34,6 +34,7 @@ from toolsub.errors import DataFormatError, DataProblems, MissingDataError, Unkn
 from toolsub.features.steps import EsfStep
 from toolsub.io.esf_csv import EsfTable, read_esf_csv
 from toolsub.io.files import file_version
+from toolsub.io.names import name_problem
 from toolsub.io.scio import ScioReadings, read_scio
 from toolsub.io.records import read_records
 from toolsub.io.text import read_commented_csv
@@ -74,10 +75,16 @@ def data_root() -> Path:
     return (root if root is not None else Path.cwd()) / "data"
 
 
+def present(path: str | os.PathLike) -> bool:
+    """Whether the data set holds ``path`` at all: a file, a folder, or a link, even one to
+    nothing (which its reader then names as such, rather than taking the file for absent)."""
+    return os.path.lexists(path)
+
+
 def data_file(relative: str | os.PathLike) -> Path:
     """``data_root() / relative``, checked to exist."""
     path = data_root() / relative
-    if not path.exists():
+    if not present(path):
         raise MissingDataError(f"{path} is missing: run `make data` (or `toolsub data`) to "
                                f"fetch the released data into {data_root()}")
     return path
@@ -95,12 +102,32 @@ def action_table() -> ActionTable:
     """The action x material table of the data set: its ``actions.csv`` when it has one, else
     the paper's (:func:`toolsub.actions.default_table`). Experiments, their statistics and
     tables iterate over its actions, in its order."""
+    if _PINNED_TABLE:
+        return _PINNED_TABLE[-1]
     path = data_root() / ACTIONS_FILE
+    if not present(path):
+        return default_table()
     try:
         stamp = path.stat().st_mtime_ns
-    except OSError:
-        return default_table()
+    except OSError:         # a link to nothing, say: the reader names the problem
+        stamp = -1
     return _action_table(str(path), stamp)
+
+
+#: Tables pinned by :func:`using_action_table` (innermost last).
+_PINNED_TABLE: list[ActionTable] = []
+
+
+@contextmanager
+def using_action_table(table: ActionTable):
+    """Within the block, :func:`action_table` is ``table``: the data check reads every other
+    file against the actions that ``actions.csv``'s readable lines name, even where some of
+    its lines are wrong (each of those is a problem of its own)."""
+    _PINNED_TABLE.append(table)
+    try:
+        yield table
+    finally:
+        _PINNED_TABLE.pop()
 
 
 @lru_cache(maxsize=8)
@@ -167,7 +194,7 @@ def test_object_names() -> frozenset[str]:
 @lru_cache(maxsize=4)
 def _test_object_names(root: Path) -> frozenset[str]:
     # Cached per data folder: the clean-protocol filters ask for it on every call.
-    if not (root / "shape_synthetic_test.csv").exists() and (root / SHAPE_LABELS).exists():
+    if not present(root / "shape_synthetic_test.csv") and present(root / SHAPE_LABELS):
         return frozenset(r.name for r in shape_labels() if r.split == "test")
     return frozenset(read_esf_csv(data_file("shape_synthetic_test.csv")).objects)
 
@@ -201,9 +228,9 @@ def _shape_table(relative: str, split: str, action: str | None) -> EsfTable:
     """The ESF table file ``relative`` when the data set has it; else, when it has a labels
     table, the same table computed from the clouds; else a MissingDataError saying both ways."""
     root = data_root()
-    if (root / relative).exists():
+    if present(root / relative):
         return read_esf_table(root / relative)
-    if (root / SHAPE_LABELS).exists():
+    if present(root / SHAPE_LABELS):
         return shape_table_from_clouds(split, action)
     raise MissingDataError(
         f"{root / relative} is missing: run `make data` (or `toolsub data`) to fetch the "
@@ -249,10 +276,12 @@ def read_shape_labels(path: Path) -> tuple[list[ShapeLabel], list[DataFormatErro
         lineno = record.line
         row_problems = []
         name, action, split, label = (record[c] for c in needed)
-        if not name.lower().endswith(".ply") or "/" in name or "\\" in name:
-            row_problems.append(DataFormatError(
-                path, f"{name!r} is not a cloud's file name (like cut_1.ply, in "
-                      f"point_clouds/<FOLDER>/)", line=lineno, field="name"))
+        problem = name_problem(name, "cloud")
+        if problem is None and not name.lower().endswith(".ply"):
+            problem = (f"{name!r} is not a cloud's file name (like cut_1.ply, in "
+                       f"point_clouds/<FOLDER>/)")
+        if problem:
+            row_problems.append(DataFormatError(path, problem, line=lineno, field="name"))
         try:
             action = check_action(action)
         except UnknownActionError as exc:
@@ -276,6 +305,8 @@ def read_shape_labels(path: Path) -> tuple[list[ShapeLabel], list[DataFormatErro
             continue
         seen[key] = lineno
         labels.append(ShapeLabel(name, action, split, int(label), lineno))
+    if labels:      # else the file's own problems say why no row could be read
+        problems += _label_shortfalls(path, labels)
     tests = {}
     for r in labels:
         if r.split == "test":
@@ -288,6 +319,22 @@ def read_shape_labels(path: Path) -> tuple[list[ShapeLabel], list[DataFormatErro
                       f"action {action}: every test object needs a label for every action (the "
                       f"actions are tested on the same objects)"))
     return labels, problems
+
+
+def _label_shortfalls(path: Path, labels: list[ShapeLabel]) -> list[DataFormatError]:
+    """Per action of the action table whose train rows lack a label (none at all, or only
+    suitable or only unsuitable shapes): experiment 1 cannot train its scorer."""
+    out = []
+    for action in action_table().actions:
+        have = {r.label for r in labels if r.action == action and r.split == "train"}
+        if have != {0, 1}:
+            what = "no train rows" if not have else \
+                f"train rows labelled {have.pop()} only"
+            out.append(DataFormatError(path, f"action {action}: {what}; experiment 1 trains "
+                                             f"each action on train rows of both labels (1: "
+                                             f"suits, 0: does not): add them, or remove the "
+                                             f"action from actions.csv"))
+    return out
 
 
 def shape_table_from_clouds(split: str, action: str | None = None) -> EsfTable:
@@ -367,14 +414,13 @@ def find_cloud(name: str) -> Path | None:
     folders do)."""
     root = data_root()
     first = root / expected_cloud_path(name)
-    if first.is_file():
-        return first
     folders = root / "point_clouds"
-    found = sorted(p / name for p in folders.iterdir()
-                   if p.is_dir() and (p / name).is_file()) if folders.is_dir() else []
+    found = sorted((p / name for p in folders.iterdir()
+                    if p.is_dir() and present(p / name)), key=lambda p: p != first) \
+        if folders.is_dir() else []
     if len(found) > 1:
         raise DataFormatError(found[1], f"two clouds are named {name} ({found[0]} too): "
-                                        f"rename one, object names must be unique")
+                                        f"rename one, cloud names must be unique")
     return found[0] if found else None
 
 
@@ -416,12 +462,12 @@ REAL_OBJECTS = "real_objects.csv"
 
 def has_own_readings() -> bool:
     """Whether the data set labels readings of its own (``material_labels.csv``)."""
-    return (data_root() / MATERIAL_LABELS).exists()
+    return present(data_root() / MATERIAL_LABELS)
 
 
 def has_own_real_objects() -> bool:
     """Whether the data set brings real objects of its own (``real_objects.csv``)."""
-    return (data_root() / REAL_OBJECTS).exists()
+    return present(data_root() / REAL_OBJECTS)
 
 
 def own_spectra():
@@ -437,11 +483,15 @@ def read_own_spectra():
     """``(table, problems)`` of the data set's ``spectra.csv`` (read once per modification;
     no table, and the problem that says so, when the file is missing)."""
     path = data_root() / SPECTRA_TABLE
-    if not path.exists():
+    if not present(path):
         return None, [DataFormatError(path, f"missing: {MATERIAL_LABELS} and {REAL_OBJECTS} "
                                             f"name readings of it; write it (a row per reading: "
                                             f"reading,<nm>,<nm>,...; docs/own-data.md)")]
-    return _spectra_table(str(path), path.stat().st_mtime_ns)
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:         # a link to nothing, say: the reader names the problem
+        stamp = -1
+    return _spectra_table(str(path), stamp)
 
 
 def _with_spectra(rows, problems):
@@ -627,8 +677,10 @@ def read_own_real_objects():
     spectra = read_own_spectra()[0]
     training = frozenset(r.reading for r in read_own_material_labels()[0]
                          if r.split == "train") if has_own_readings() else frozenset()
+    clouds = [find_cloud(r.name) for r in read_shape_labels(data_root() / SHAPE_LABELS)[0]
+               if r.split == "train"] if present(data_root() / SHAPE_LABELS) else []
     return read_real_objects(data_file(REAL_OBJECTS), spectra, action_table(), data_root(),
-                             training)
+                             training, sorted({c for c in clouds if c is not None}))
 
 
 def own_real_objects() -> RealObjects:

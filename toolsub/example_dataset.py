@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from toolsub.io.files import atomic_folder
+
 MATERIALS = ("metal", "plastic", "microfibre", "sponge")
 #: The actions, and the materials that suit each (written as ``actions.csv``).
 SUITS = {"turn": ("metal", "plastic"), "wipe": ("microfibre", "sponge")}
@@ -63,16 +65,17 @@ def write_example_dataset(root: str | os.PathLike, seed: int = 0) -> Path:
         raise ToolsubError(f"{root}: not an empty folder; the example data set is written into "
                            f"a new one")
     rng = np.random.default_rng(seed)
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "actions.csv").write_text(
-        "# The example data set's actions and materials (the format of action_materials.csv)\n"
-        + "\n".join([",".join(("action",) + MATERIALS)] +
-                    [",".join([action] + [str(int(m in suits)) for m in MATERIALS])
-                     for action, suits in SUITS.items()]) + "\n")
-    _write_shapes(root, rng)
-    spectra = _write_readings(root, rng)
-    _write_real_objects(root, rng, spectra)
-    _write_spectra(root, spectra)
+    with atomic_folder(root) as staging:    # all of it, or nothing (a full disk, say)
+        (staging / "actions.csv").write_text(
+            "# The example data set's actions and materials (the format of "
+            "action_materials.csv)\n"
+            + "\n".join([",".join(("action",) + MATERIALS)] +
+                        [",".join([action] + [str(int(m in suits)) for m in MATERIALS])
+                         for action, suits in SUITS.items()]) + "\n")
+        _write_shapes(staging, rng)
+        spectra = _write_readings(staging, rng)
+        _write_real_objects(staging, rng, spectra)
+        _write_spectra(staging, spectra)
     return root
 
 

@@ -88,8 +88,10 @@ class ModelSet:
         """Write the set to ``folder`` so that a reader sees the old set or the new one, never
         half of one: each model file is named by its content (``shape_cut-<sha>.npz``, so no
         file the old manifest names is overwritten), the manifest is replaced atomically last,
-        and only then are files that no manifest entry names removed."""
+        and only then are the files that the old manifest named and the new one does not
+        removed (no other file of the folder is touched)."""
         folder = Path(folder)
+        previous = _manifest_files(folder)
         if folder.exists() and not folder.is_dir():
             raise ToolsubError(f"{folder}: exists and is not a folder")
         try:
@@ -98,30 +100,36 @@ class ModelSet:
             raise ToolsubError(f"{folder}: cannot create the folder "
                                f"({exc.strerror or exc})") from None
         entries = []
-        for action, model in self._models.items():
-            for modality in MODALITIES:
-                part = getattr(model, modality)
-                if part is None:
-                    continue
-                facts = {"action": action, "modality": modality,
-                         "features": part.step.to_meta(), "training_data": part.training_data}
-                staging = folder / f".{modality}_{action}.npz.staging"
-                part.scorer.save(staging, meta=facts)
-                digest = sha256_file(staging)
-                file = f"{modality}_{action}-{digest[:12]}.npz"
-                os.replace(staging, folder / file)
-                entries.append({**facts, "file": file, "scorer": part.scorer.kind,
-                                "sha256": digest, "toolsub": __version__})
-        manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION, "name": self.name,
-                    "toolsub": __version__, "models": entries,
-                    "fusions": {action: model.fusion.to_meta()
-                                for action, model in self._models.items()}}
-        write_atomically(folder / MANIFEST,
-                         (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
-        named = {e["file"] for e in entries}
-        for stale in folder.glob("*.npz"):
-            if stale.name not in named and stale.name.startswith(MODALITIES):
-                stale.unlink()
+        try:
+            for action, model in self._models.items():
+                for modality in MODALITIES:
+                    part = getattr(model, modality)
+                    if part is None:
+                        continue
+                    facts = {"action": action, "modality": modality,
+                             "features": part.step.to_meta(),
+                             "training_data": part.training_data}
+                    staging = folder / f".{modality}_{action}.npz.staging"
+                    part.scorer.save(staging, meta=facts)
+                    digest = sha256_file(staging)
+                    file = f"{modality}_{action}-{digest[:12]}.npz"
+                    os.replace(staging, folder / file)
+                    entries.append({**facts, "file": file, "scorer": part.scorer.kind,
+                                    "sha256": digest, "toolsub": __version__})
+            manifest = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION,
+                        "name": self.name, "toolsub": __version__, "models": entries,
+                        "fusions": {action: model.fusion.to_meta()
+                                    for action, model in self._models.items()}}
+            write_atomically(folder / MANIFEST,
+                             (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+        except BaseException:
+            # A save that fails (a full disk) leaves the folder as it was: the old set.
+            for entry in entries:
+                if entry["file"] not in previous:
+                    (folder / entry["file"]).unlink(missing_ok=True)
+            raise
+        for stale in previous - {e["file"] for e in entries}:
+            (folder / stale).unlink(missing_ok=True)
         return folder
 
     @classmethod
@@ -178,6 +186,14 @@ class ModelSet:
         return cls((ToolModel(action, fusion=fusion[action], **found)
                     for action, found in parts.items()),
                    name=str(manifest.get("name") or folder.name))
+
+
+def _manifest_files(folder: Path) -> set[str]:
+    """The model files the manifest in ``folder`` names (none without a readable one)."""
+    try:
+        return {entry["file"] for entry in read_manifest(folder)["models"]}
+    except DataFormatError:
+        return set()
 
 
 def read_manifest(folder: Path) -> dict:

@@ -28,6 +28,7 @@ from pathlib import Path, PurePosixPath
 
 from toolsub.actions import ActionTable
 from toolsub.errors import DataFormatError, UnknownActionError
+from toolsub.io.names import name_problem
 from toolsub.io.records import read_records
 from toolsub.io.spectra_table import SpectraTable
 
@@ -66,14 +67,17 @@ def read_material_labels(path: Path, spectra: SpectraTable | None, table: Action
     looked up in ``spectra`` (None: the spectra table could not be read, so not checked)."""
     records, problems = read_records(path, ("reading", "material", "split"), ("object",))
     known = set(spectra.names) if spectra is not None else None
+    unread = spectra.unread if spectra is not None else frozenset()
     rows, first_line = [], {}
     for record in records:
         line, found = record.line, []
         reading, material = record["reading"], record["material"].lower()
         split, obj = record["split"].lower(), record.get("object") or record["reading"]
-        if not reading:
-            found.append(DataFormatError(path, "the row names no reading", line=line,
-                                         field="reading"))
+        if reading in unread:       # its row of spectra.csv has a problem, listed there
+            continue
+        problem = name_problem(reading, "reading")
+        if problem:
+            found.append(DataFormatError(path, problem, line=line, field="reading"))
         elif known is not None and reading not in known:
             found.append(DataFormatError(path, f"reading {reading} is not in spectra.csv: add "
                                                f"its spectrum there, or remove the row",
@@ -82,11 +86,17 @@ def read_material_labels(path: Path, spectra: SpectraTable | None, table: Action
             found.append(DataFormatError(path, f"reading {reading} is labelled twice (also "
                                                f"line {first_line[reading]})", line=line,
                                          field="reading"))
-        if material not in table.materials:
+        problem = name_problem(obj, "object") if record.get("object") else None
+        if problem:
+            found.append(DataFormatError(path, problem, line=line, field="object"))
+        if not material:
+            found.append(DataFormatError(path, "the row names no material", line=line,
+                                         field="material"))
+        elif material not in table.materials:
             found.append(DataFormatError(
-                path, f"material {material!r} is not in the action table ({', '.join(table.materials)}): "
-                      f"add it as a column of actions.csv, or fix the name", line=line,
-                field="material"))
+                path, f"material {material!r} is not in the action table "
+                      f"({', '.join(table.materials)}): add it as a column of actions.csv, or "
+                      f"fix the name", line=line, field="material"))
         if split not in READING_SPLITS:
             found.append(DataFormatError(path, f"split must be train or test, not {split!r}",
                                          line=line, field="split"))
@@ -161,11 +171,15 @@ def action_list(text: str) -> list[str]:
 
 
 def read_real_objects(path: Path, spectra: SpectraTable | None, table: ActionTable,
-                      root: Path, training_readings=frozenset()
+                      root: Path, training_readings=frozenset(), training_clouds=()
                       ) -> tuple[list[RealObjectRow], list[DataFormatError]]:
     """``(rows, problems)`` of a ``real_objects.csv`` (see the module text): each cloud must be
-    a file inside ``root``; ``training_readings`` are refused, by name and by content (a real
-    object is held out); two objects may not share a reading or a cloud."""
+    a file inside ``root``; ``training_readings`` and ``training_clouds`` (the paths of the
+    shape training clouds) are refused, by name and by content (a real object is held out);
+    two objects may not share a reading or a cloud."""
+    from toolsub.io.files import file_digest
+
+    trained_clouds = {file_digest(p): p for p in training_clouds}
     trained = set()
     if spectra is not None:
         where = spectra.index()
@@ -174,17 +188,25 @@ def read_real_objects(path: Path, spectra: SpectraTable | None, table: ActionTab
     records, problems = read_records(path, ("name", "cloud", "reading", "actions"),
                                      ("material",))
     known = set(spectra.names) if spectra is not None else None
+    unread = spectra.unread if spectra is not None else frozenset()
     rows, first_line = [], {}
     for record in records:
         line, found = record.line, []
         name, reading = record["name"], record["reading"]
-        if not name:
-            found.append(DataFormatError(path, "the row names no object", line=line,
-                                         field="name"))
+        if reading in unread:       # its row of spectra.csv has a problem, listed there
+            continue
+        problem = name_problem(name, "object")
+        if problem:
+            found.append(DataFormatError(path, problem, line=line, field="name"))
         elif name in first_line:
             found.append(DataFormatError(path, f"object {name} is here twice (also line "
                                                f"{first_line[name]})", line=line, field="name"))
         cloud, problem = _cloud_inside(record["cloud"], root)
+        twin = trained_clouds.get(file_digest(cloud)) if cloud is not None else None
+        if twin is not None:
+            problem = (f"{record['cloud']}: the cloud (or a copy) of the shape training "
+                       f"object {twin.name} (shape_labels.csv): a real object is held out, "
+                       f"give it a cloud of its own")
         if problem:
             found.append(DataFormatError(path, problem, line=line, field="cloud"))
         if known is not None and reading not in known:

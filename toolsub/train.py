@@ -113,12 +113,14 @@ def data_set_inputs(action: str) -> tuple[list[Path], list[Path], dict]:
     folder (``toolsub train --data DIR``): its training rows of ``shape_labels.csv`` (label 1,
     label 0) and, where the data set labels readings of its own, its train readings
     (``material_labels.csv``). Call it within :func:`toolsub.datasets.using_data_root`."""
-    from toolsub import datasets
+    from toolsub import datacheck, datasets
 
-    if not (datasets.data_root() / datasets.SHAPE_LABELS).exists():
+    if not datasets.present(datasets.data_root() / datasets.SHAPE_LABELS):
         raise ToolsubError(f"--data {datasets.data_root()}: no {datasets.SHAPE_LABELS}; "
                            f"--data trains from a data set of one's own clouds "
                            f"(docs/own-data.md), else give --suitable and --unsuitable")
+    # The data check's rules, every problem of every file it reads at once, before any work.
+    datacheck.require("exp1", *(["exp2"] if datasets.has_own_readings() else []))
     action = datasets.check_action(action)
     rows = [r for r in datasets.shape_labels() if r.action == action and r.split == "train"]
     suitable = [datasets.cloud_path(r.name) for r in rows if r.label == 1]
@@ -166,6 +168,7 @@ def check_training_arguments(action: str, models: str | os.PathLike, schedule: s
     if models.exists() and not models.is_dir():
         raise ToolsubError(f"{printable(str(models))}: exists and is not a folder; give a "
                            f"model-set folder")
+    _check_not_foreign(models)
     _check_writable_folder(models)
     return action, models
 
@@ -192,6 +195,23 @@ def training_schedules() -> tuple[str, ...]:
 def with_schedule(config, schedule: str):
     """``config`` able to train under ``schedule`` (for ``quick``, the quick schedule's)."""
     return quick_config(config) if schedule == QUICK else config
+
+
+def _check_not_foreign(folder: Path) -> None:
+    """A folder that holds files but no model set is refused: training adds to a model set or
+    writes a new one, and never mixes its files with others (nor removes any of them)."""
+    if not folder.is_dir() or os.path.lexists(folder / MANIFEST):
+        return
+    try:
+        held = sorted(entry.name for entry in os.scandir(folder))
+    except OSError as exc:
+        raise ToolsubError(f"{printable(str(folder))}: cannot read the folder "
+                           f"({exc.strerror or exc})") from None
+    if held:
+        shown = ", ".join(printable(n) for n in held[:3]) + (" ..." if len(held) > 3 else "")
+        raise ToolsubError(f"{printable(str(folder))}: holds {len(held)} files ({shown}) and no "
+                           f"model set ({MANIFEST}); give a new folder, or a model set to add "
+                           f"the action to")
 
 
 def _check_writable_folder(folder: Path) -> None:

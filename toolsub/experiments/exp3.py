@@ -25,7 +25,6 @@ compared within each source), ``objects.csv``, ``thumbnails.npz`` and ``run.json
 from __future__ import annotations
 
 import argparse
-import io
 import json
 from pathlib import Path
 
@@ -48,7 +47,7 @@ from toolsub.experiments.summary import write_statistics
 from toolsub.features.steps import (STABLE_ESF_DRAWS, EsfStep, MemoisedSpectralStep,
                                    MemoisedStep, with_esf_draws)
 from toolsub.io.files import write_atomically
-from toolsub.io.npz_store import load_npz
+from toolsub.io.npz_store import load_npz, npz_bytes
 from toolsub.metrics import PAPER_SET_PLAN
 from toolsub.io.ply import read_points
 from toolsub.modelset import ModelSet
@@ -319,9 +318,7 @@ def thumbnails(real, path: Path) -> None:
         points = read_points(cloud_path)
         keep = rng.choice(len(points), min(THUMBNAIL_POINTS, len(points)), replace=False)
         arrays[name] = points[np.sort(keep)].astype(np.float32)
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **arrays)
-    write_atomically(path, buffer.getvalue())
+    write_atomically(path, npz_bytes(arrays))
 
 
 def table_sets(real, plan: tuple[int, int] = PAPER_SET_PLAN
@@ -370,7 +367,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
     if parser.parse_args(argv).write_sets:
         return write_sets()
     settings = settings or Settings.from_env()
-    datacheck.require("exp3", settings.set_plan())  # every problem of its data, first
+    datacheck.require("exp3", set_plan=settings.set_plan())  # every problem of its data, first
     driver_code = CODE.driver()  # the code as it was when the run began
     draws = settings.extra_draws()
     out = settings.results / "exp3"

@@ -33,7 +33,7 @@ import pandas as pd
 
 from toolsub.errors import ToolsubError
 from toolsub.experiments.settings import Settings
-from toolsub.io.files import write_atomically
+from toolsub.io.files import inside, write_atomically
 from toolsub.io.writers import write_json
 
 
@@ -73,7 +73,7 @@ def with_model(cell: Cell, folder: Path, stem: str) -> Cell:
     """``cell`` that also saves its fitted model as ``folder/<stem>-<key>.npz``: the key of the
     cell's own parameters names the file, so a model trained under other settings is never
     taken for this one."""
-    path = Path(folder) / f"{stem}-{cell.key}.npz"
+    path = inside(folder, f"{stem}-{cell.key}.npz")
     return Cell(cell.experiment, cell.method,
                 {**cell.params, "model": str(path), "model_stem": stem, "outputs": [str(path)]},
                 code=cell.code)

@@ -23,7 +23,8 @@ import numpy as np
 
 from toolsub.errors import DataFormatError
 from toolsub.io.files import write_atomically
-from toolsub.io.text import csv_records, csv_rows, read_bytes
+from toolsub.io.text import (csv_records, csv_rows, from_spreadsheet_safe, read_bytes,
+                             spreadsheet_safe)
 
 #: Values in one ESF descriptor (PCL's 10 histograms of 64 bins); defined here, the lowest
 #: layer that needs it, and imported by the features and the tool models.
@@ -167,22 +168,6 @@ def write_esf_csv(path: str | os.PathLike, objects: list[str], features: np.ndar
     # decoding take the file for UTF-7: a byte-order mark says it is UTF-8.
     mark = codecs.BOM_UTF8 if any(_UTF7_RUN.search(name) for name in objects) else b""
     write_atomically(path, mark + text.encode("utf-8"))
-
-
-#: A cell starting with one of these is a formula to a spreadsheet (``=1+2.ply``).
-_FORMULA_LEADS = ("=", "+", "-", "@", "\t", "\r")
-
-
-def spreadsheet_safe(name: str) -> str:
-    """``name`` as a CSV cell that a spreadsheet shows as text, never runs as a formula: a
-    leading ``'`` is added where the name starts like a formula (read back by
-    :func:`from_spreadsheet_safe`)."""
-    return "'" + name if name.startswith(_FORMULA_LEADS) else name
-
-
-def from_spreadsheet_safe(cell: str) -> str:
-    """The name written by :func:`spreadsheet_safe`."""
-    return cell[1:] if cell.startswith("'") and cell[1:].startswith(_FORMULA_LEADS) else cell
 
 
 def _decode(raw: bytes, encoding: str, path: str) -> str:

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import errno
 import functools
 import hashlib
 import os
@@ -20,10 +21,26 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
+#: What a write that runs out of room or rights fails with (a full disk, a file-size limit, a
+#: quota, a read-only or failing file system).
+_WRITE_ERRNOS = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EROFS, errno.EIO,
+                 errno.EACCES, errno.EPERM}
+
+
+def write_failure(path: str | os.PathLike, exc: OSError):
+    """The one-line ToolsubError of an output that could not be written (nothing of it was
+    left: the callers remove what they had begun)."""
+    from toolsub.errors import ToolsubError
+
+    return ToolsubError(f"{printable_path(path)}: cannot be written ({exc.strerror or exc}); "
+                        f"nothing was written there: free some space or choose another place")
+
+
 @contextmanager
 def atomic_writer(path: str | os.PathLike):
     """A binary file handle whose content replaces ``path`` when the block ends without an
-    error; on an error the temporary file is removed and ``path`` is untouched."""
+    error; on an error the temporary file is removed and ``path`` is untouched (a full disk
+    is a ToolsubError naming ``path``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     # The temporary name stays short: a target name near the file system's limit still works.
@@ -33,9 +50,36 @@ def atomic_writer(path: str | os.PathLike):
             yield fh
         os.chmod(tmp, 0o644)  # mkstemp makes files private; these are ordinary data files
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS:
+            raise write_failure(path, exc) from None
+        raise
+
+
+@contextmanager
+def atomic_folder(target: str | os.PathLike):
+    """A fresh temporary folder beside ``target`` to write a whole folder into, moved into
+    place as ``target`` when the block ends without an error (``target`` must not exist, or
+    be an empty folder); on an error it is removed with everything in it, so ``target`` is
+    never left half-written (a full disk is a ToolsubError naming ``target``)."""
+    import shutil
+
+    target = Path(target)
+    parent = target.parent if str(target.parent) else Path(".")
+    parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name[:32]}.", suffix=".part"))
+    try:
+        yield tmp
+        os.chmod(tmp, 0o755)   # mkdtemp makes folders private; this is an ordinary folder
+        if target.is_dir():
+            target.rmdir()     # empty (checked by the caller): the new folder takes its place
+        os.replace(tmp, target)
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS:
+            raise write_failure(target, exc) from None
         raise
 
 
@@ -94,6 +138,17 @@ def check_output(path: str | os.PathLike, inputs: Iterable[str | os.PathLike] = 
         raise ToolsubError(f"{shown}: the folder {printable_path(parent)} does not take new "
                            f"files ({exc.strerror or exc}); choose another folder") from None
     return path
+
+
+def inside(folder: str | os.PathLike, name: str) -> Path:
+    """``folder / name`` where ``name`` is one file name (no folder part, not ``.`` or ``..``),
+    or a ToolsubError: a name made of a data set's names never writes outside ``folder``."""
+    from toolsub.errors import ToolsubError
+
+    if not name or name in (".", "..") or "/" in name or "\\" in name or "\0" in name:
+        raise ToolsubError(f"{printable_path(name)}: not a file name (it would be written "
+                           f"outside {printable_path(folder)}); rename what it is made of")
+    return Path(folder) / name
 
 
 def printable_path(path: str | os.PathLike) -> str:

@@ -37,6 +37,13 @@ TEXT_MAX_BYTES = 512 * MiB
 CSV_MAX_CELL_CHARS = 131_072
 #: Columns one CSV row may have.
 CSV_MAX_COLUMNS = 100_000
+#: One line of a data set's own table (a row: a spectrum of 100,000 bands fits) may be at
+#: most this long.
+TABLE_MAX_LINE_BYTES = 16 * MiB
+
+#: A value of a data set's own spectrum (``spectra.csv``) may be at most this large in size:
+#: far above any reflectance or count, far below what overflows the networks' arithmetic.
+SPECTRUM_MAX_ABS = 1e9
 
 # --- .npz files (scorers, model sets) ----------------------------------------------------------
 #: One member of a .npz may inflate to at most this many bytes ...

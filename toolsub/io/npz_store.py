@@ -9,6 +9,7 @@ never sees half a file, and read with ``allow_pickle=False``.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import stat
@@ -22,6 +23,21 @@ from toolsub.io.jsonfile import loads_bounded
 from toolsub.io.limits import NPZ_MAX_MEMBER_BYTES, NPZ_MAX_MEMBERS, NPZ_MAX_TOTAL_BYTES
 
 _META_KEY = "__meta__"
+
+
+def npz_bytes(arrays: dict[str, np.ndarray], compress: bool = True) -> bytes:
+    """``arrays`` as the bytes of a .npz file (members ``<key>.npy``; no pickle), any key a
+    file name can be (``np.savez`` takes ``file`` for its own argument), and the same bytes
+    for the same arrays (every member dated 1980-01-01)."""
+    buffer = io.BytesIO()
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with zipfile.ZipFile(buffer, "w", method, allowZip64=True) as archive:
+        for key, value in arrays.items():
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = method
+            with archive.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+    return buffer.getvalue()
 
 
 def save_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict) -> None:

@@ -15,24 +15,17 @@ import os
 from toolsub.errors import DataFormatError, DataProblems
 from toolsub.io.scio import ScioReadings, read_scio
 from toolsub.io.spectra_table import NAME_COLUMN, read_spectra_table
-from toolsub.io.limits import TEXT_MAX_BYTES
-from toolsub.io.records import COMMENT_LINE
-from toolsub.io.text import checked_size
+from toolsub.io.tables import table_rows
 
 
 def is_spectra_table(path: str | os.PathLike) -> bool:
     """Whether the file's first line that is not blank or a comment starts a plain spectra
     table (its first cell is ``reading``); a SCiO export starts with its metadata rows."""
-    checked_size(os.fspath(path), TEXT_MAX_BYTES)   # a regular file of a table's size
-    try:
-        with open(path, "rb") as fh:
-            head = fh.read(1 << 16).decode("utf-8-sig", errors="replace")
-    except OSError as exc:
-        raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
-    for line in COMMENT_LINE.sub("", head).splitlines():
-        if line.strip():
-            return line.split(",")[0].strip().strip('"').lower() == NAME_COLUMN
-    return False
+    problems: list[DataFormatError] = []
+    first = next(table_rows(path, problems), None)
+    if first is None and problems:
+        raise problems[0]
+    return first is not None and first[1][0].strip().lower() == NAME_COLUMN
 
 
 def read_readings(path: str | os.PathLike) -> ScioReadings:

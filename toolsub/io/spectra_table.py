@@ -26,7 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolsub.errors import DataFormatError
-from toolsub.io.text import csv_records
+from toolsub.io.limits import SPECTRUM_MAX_ABS
+from toolsub.io.names import name_problem
+from toolsub.io.tables import table_rows
 
 NAME_COLUMN = "reading"
 #: Bad cells named per row before the rest are counted (a row of 331 bands may be all wrong).
@@ -42,6 +44,9 @@ class SpectraTable:
     wavelengths: np.ndarray      # (bands,) float64, nm
     spectra: np.ndarray          # (n, bands) float64
     lines: list[int]
+    #: Names of rows that could not be read (their problems say why): a table naming one is
+    #: not told that it is missing.
+    unread: frozenset[str] = frozenset()
 
     def index(self) -> dict[str, int]:
         """Row of each reading by name."""
@@ -53,59 +58,49 @@ class SpectraTable:
         return self.spectra[[where[n] for n in names]].reshape(len(names), len(self.wavelengths))
 
 
-def _rows(path):
-    """``(line, cells)`` of each row that is not blank or a comment, read a row at a time
-    (the memory of the numbers, not of the text)."""
-    for line, row in csv_records(path):
-        if any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
-            yield line, row
-
-
 def read_spectra_table(path: str | os.PathLike) -> tuple[SpectraTable | None,
                                                          list[DataFormatError]]:
     """``(table, problems)`` of the spectra table at ``path`` (see the module text); ``table``
     is None when the header itself is wrong."""
-    rows = _rows(path)
-    try:
-        header_line, header = next(rows)
-    except StopIteration:
-        return None, [DataFormatError(path, f"the table is empty: it needs a header "
-                                            f"{NAME_COLUMN},<wavelength>,... and a row per "
-                                            f"reading")]
-    except DataFormatError as exc:
-        return None, [exc]
-    wavelengths, problems = _wavelengths(path, header_line, header)
+    problems: list[DataFormatError] = []
+    unread: set[str] = set()
+    rows = table_rows(path, problems, skipped_names=unread)
+    first = next(rows, None)
+    if first is None:
+        return None, problems or [DataFormatError(path, f"the table is empty: it needs a "
+                                                        f"header {NAME_COLUMN},<wavelength>,"
+                                                        f"... and a row per reading")]
+    header_line, header = first
+    wavelengths, header_problems = _wavelengths(path, header_line, header)
     if wavelengths is None:
-        return None, problems
+        return None, problems + header_problems
     names, spectra, lines, first_line = [], [], [], {}
-    try:
-        for line, row in rows:
-            _read_row(path, line, row, header, wavelengths, problems, names, spectra, lines,
-                      first_line)
-    except DataFormatError as exc:     # the file stops being CSV: what came before stands
-        problems.append(exc)
+    for line, row in rows:
+        if not _read_row(path, line, row, header, wavelengths, problems, names, spectra, lines,
+                         first_line):
+            unread.add(row[0].strip())
     if not names and not problems:
         problems.append(DataFormatError(path, "the table has no readings"))
     table = SpectraTable(names, wavelengths,
                          np.vstack(spectra) if spectra else np.empty((0, len(wavelengths))),
-                         lines)
+                         lines, frozenset(unread - set(names)))
     return table, problems
 
 
 def _read_row(path, line, row, header, wavelengths, problems, names, spectra, lines,
-              first_line) -> None:
-    """One reading's row: appended to ``names``, ``spectra``, ``lines`` if right, else its
-    problems to ``problems``."""
+              first_line) -> bool:
+    """One reading's row: appended to ``names``, ``spectra``, ``lines`` if right (True), else
+    its problems to ``problems``."""
     if len(row) != len(header):
         problems.append(DataFormatError(
             path, f"the row has {len(row)} columns, the header {len(header)} (a name and "
                   f"{len(wavelengths)} bands)", line=line))
-        return
+        return False
     name = row[0].strip()
-    values, bad = _numbers(row[1:])
-    if not name:
-        problems.append(DataFormatError(path, "the reading has no name", line=line,
-                                        field=NAME_COLUMN))
+    values, bad = _numbers(row[1:], SPECTRUM_MAX_ABS)
+    problem = name_problem(name, "reading")
+    if problem:
+        problems.append(DataFormatError(path, problem, line=line, field=NAME_COLUMN))
     elif name in first_line:
         problems.append(DataFormatError(path, f"reading {name} is here twice (also line "
                                               f"{first_line[name]}): names must be unique",
@@ -115,14 +110,17 @@ def _read_row(path, line, row, header, wavelengths, problems, names, spectra, li
                           for i in bad[:SHOWN_CELLS])
         more = f" and {len(bad) - SHOWN_CELLS} more" if len(bad) > SHOWN_CELLS else ""
         problems.append(DataFormatError(path, f"reading {name or '(unnamed)'}: cells that "
-                                              f"are not finite numbers ({shown}{more})",
+                                              f"are not finite numbers ({shown}{more}): each is "
+                                              f"a number of at most {SPECTRUM_MAX_ABS:g} in "
+                                              f"size",
                                         line=line))
-    if not name or name in first_line or bad:
-        return
+    if problem or name in first_line or bad:
+        return False
     first_line[name] = line
     names.append(name)
     spectra.append(np.array(values, dtype=np.float64))   # 8 bytes a number, not a float object
     lines.append(line)
+    return True
 
 
 def _wavelengths(path, line: int, header: list[str]):
@@ -148,15 +146,16 @@ def _wavelengths(path, line: int, header: list[str]):
     return w, []
 
 
-def _numbers(cells: list[str]) -> tuple[list[float], list[int]]:
-    """The cells as floats, and the positions of those that are not finite numbers."""
+def _numbers(cells: list[str], bound: float = math.inf) -> tuple[list[float], list[int]]:
+    """The cells as floats, and the positions of those that are not finite numbers of at
+    most ``bound`` in size (a reading of 1e308 overflows the networks' arithmetic)."""
     values, bad = [], []
     for i, cell in enumerate(cells):
         try:
             value = float(cell)
         except ValueError:
             value = math.nan
-        if not math.isfinite(value):
+        if not (math.isfinite(value) and abs(value) <= bound):
             bad.append(i)
         values.append(value)
     return values, bad

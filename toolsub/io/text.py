@@ -36,6 +36,10 @@ def checked_size(path: str, max_bytes: int, kind: str = "file", holder: str = "a
     try:
         info = os.stat(path)
     except FileNotFoundError:
+        if os.path.islink(path):
+            raise DataFormatError(path, f"a link to nothing (to {printable(os.readlink(path))})"
+                                        f": link it to the file, or put the file here") \
+                from None
         raise DataFormatError(path, "no such file") from None
     except OSError as exc:
         raise DataFormatError(path, f"cannot read the file ({exc.strerror or exc})") from None
@@ -215,3 +219,19 @@ def printable(text: str) -> str:
         else:
             out.append(f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}")
     return "".join(out)
+
+
+#: A cell starting with one of these is a formula to a spreadsheet (``=1+2.ply``).
+_FORMULA_LEADS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def spreadsheet_safe(name: str) -> str:
+    """``name`` as a CSV cell that a spreadsheet shows as text, never runs as a formula: a
+    leading ``'`` is added where the name starts like a formula (read back by
+    :func:`from_spreadsheet_safe`)."""
+    return "'" + name if name.startswith(_FORMULA_LEADS) else name
+
+
+def from_spreadsheet_safe(cell: str) -> str:
+    """The name written by :func:`spreadsheet_safe`."""
+    return cell[1:] if cell.startswith("'") and cell[1:].startswith(_FORMULA_LEADS) else cell

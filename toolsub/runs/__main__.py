@@ -81,7 +81,9 @@ def main(argv=None) -> int:
         else:
             entry()
     except ToolsubError as exc:
-        print(f"{argv[0]}: {exc}", file=sys.stderr)
+        from toolsub.cli import error_lines
+
+        print("\n".join(error_lines(exc, argv[0])), file=sys.stderr)
         return 2
     return 0
 
