@@ -336,6 +336,7 @@ def test_json_from_a_fifo_or_a_device_is_refused_at_once(tmp_path, special):
 # --- the docs state the limits as the code enforces them ------------------------------------
 
 def test_the_docs_state_the_limits_the_code_enforces():
+    import math
     import re
     from pathlib import Path
 
@@ -365,7 +366,11 @@ def test_the_docs_state_the_limits_the_code_enforces():
         "ESF draws (`--esf-draws`, a manifest's `draws`, `EsfStep`, `DescriptorStep`)":
             f"1 to {limits.MAX_ESF_DRAWS}",
         "models in one model set": f"{limits.MAX_MODELS:,}",
-        "characters of an action name (`toolsub train`)": f"{limits.MAX_ACTION_CHARS}",
+        "characters of a name (action, material, object, reading, cloud)":
+            f"{limits.MAX_NAME_CHARS}",
+        "one line of a data set's own table": size(limits.TABLE_MAX_LINE_BYTES),
+        "a value of a data set's own spectrum (`spectra.csv`)":
+            f"10^{round(math.log10(limits.SPECTRUM_MAX_ABS))} in size",
         "random seeds (`--seed`, a manifest's `seed`, `esf`, `EsfStep`, `DescriptorStep`)":
             f"0 to {limits.MAX_SEED:,}",
     }

@@ -35,6 +35,9 @@ class ActionTable:
     actions: tuple[str, ...]
     materials: tuple[str, ...]
     suits: dict[str, frozenset[str]]
+    #: Actions whose row could not be read whole (the data check's table of a file with
+    #: problems): known by name, their suitable materials not.
+    uncertain: frozenset[str] = frozenset()
 
     def check(self, action: str) -> str:
         """Return ``action`` normalised (stripped, lower case), or raise UnknownActionError."""
@@ -106,19 +109,20 @@ def read_action_table(path: str | os.PathLike) -> tuple[ActionTable | None,
     other tables of a data set are checked against the names the user meant."""
     from toolsub.io.tables import table_rows
 
-    source, problems = os.fspath(path), []
-    rows = list(table_rows(source, problems))
-    table = _table_of(rows, source, problems=problems) if rows else None
+    source, problems, unread = os.fspath(path), [], set()
+    rows = list(table_rows(source, problems, skipped_names=unread))
+    table = _table_of(rows, source, problems=problems, unread=unread) if rows else None
     if not rows and not problems:
         problems.append(DataFormatError(source, "the table is empty: it needs a header "
                                                 "action,<material>,... and a row per action"))
     return table, problems
 
 
-def _table_of(rows, source: str, problems: list | None = None, strict: bool = False
-              ) -> ActionTable | None:
+def _table_of(rows, source: str, problems: list | None = None, strict: bool = False,
+              unread: set[str] = frozenset()) -> ActionTable | None:
     """The table of ``rows`` (``(line, cells)``, or cells alone for the package's own file),
-    every problem appended to ``problems`` (``strict``: raised, for the package's table)."""
+    every problem appended to ``problems`` (``strict``: raised, for the package's table);
+    ``unread``: the first cells of lines that could not be read, taken as uncertain actions."""
     problems = [] if problems is None else problems
     numbered = [row if isinstance(row, tuple) else (n, row) for n, row in
                 enumerate(rows, start=1)]
@@ -139,16 +143,18 @@ def _table_of(rows, source: str, problems: list | None = None, strict: bool = Fa
         materials.append(material)
     suits: dict[str, frozenset[str]] = {}
     first: dict[str, int] = {}
+    uncertain = {a.lower() for a in unread if name_problem(a.lower(), "action") is None}
     for lineno, row in body:
         cells = [c.strip() for c in row]
         action = cells[0].lower()
         problem = name_problem(action, "action")
         if problem is None and action in first:
             problem = f"action {action!r} appears twice (also line {first[action]})"
+        cells_right = len(cells) == len(columns) and all(c in ("0", "1") for c in cells[1:])
         if len(cells) != len(columns):
             problems.append(DataFormatError(source, f"{len(cells)} cells, the header has "
                                                     f"{len(columns)}", line=lineno))
-        elif any(c not in ("0", "1") for c in cells[1:]):
+        elif not cells_right:
             shown = ", ".join(f"{m}: {c!r}" for m, c in zip(materials, cells[1:])
                               if c not in ("0", "1"))
             problems.append(DataFormatError(source, f"cells must be 0 or 1 ({shown})",
@@ -156,6 +162,10 @@ def _table_of(rows, source: str, problems: list | None = None, strict: bool = Fa
         if problem:
             problems.append(DataFormatError(source, problem, line=lineno, field="action"))
             continue
+        if cells_right:
+            uncertain.discard(action)
+        else:
+            uncertain.add(action)
         first[action] = lineno
         suits[action] = frozenset(m for m, c in zip(materials, cells[1:]) if c == "1")
     if not suits and not problems:
@@ -163,7 +173,10 @@ def _table_of(rows, source: str, problems: list | None = None, strict: bool = Fa
                                                 "<action>,<0 or 1 per material>"))
     if strict and problems:
         _raised(problems)
-    return ActionTable(actions=tuple(suits), materials=tuple(materials), suits=suits)
+    for action in sorted(uncertain - set(suits)):
+        suits[action] = frozenset()
+    return ActionTable(actions=tuple(suits), materials=tuple(materials), suits=suits,
+                       uncertain=frozenset(uncertain & set(suits)))
 
 
 def _raised(problems):

@@ -51,11 +51,17 @@ class PartReport:
     found: list[str] = field(default_factory=list)
     problems: list[DataFormatError] = field(default_factory=list)
     missing: str | None = None
+    #: ``actions.csv`` is there but could not be read at all (the shared part's only) ...
+    unread_actions: bool = False
+    #: ... so this part's actions and materials were not checked.
+    unchecked_actions: bool = False
 
     @property
     def status(self) -> str:
         if self.problems:
             return f"{len(self.problems)} problem{'s' if len(self.problems) > 1 else ''}"
+        if self.unchecked_actions:
+            return "not checked whole"
         return "not available" if self.missing else "ready"
 
 
@@ -69,7 +75,9 @@ class CheckReport:
 
     @property
     def problems(self) -> list[DataFormatError]:
-        return [p for part in self.parts for p in part.problems]
+        """Every problem once (a file that two experiments read is listed under both)."""
+        unique = {str(p): p for part in self.parts for p in part.problems}
+        return list(unique.values())
 
     @property
     def ok(self) -> bool:
@@ -108,6 +116,7 @@ def check_data_folder(root: str | os.PathLike, set_plan: tuple[int, int] = PAPER
         with datasets.using_action_table(table):
             for part in parts:
                 CHECKS[part.name](part, set_plan)
+                _unless_actions_unread(part, shared)
         if all(part.missing and not part.problems for part in parts) and not shared.problems:
             shared.problems.append(DataFormatError(
                 root, "holds no data set: none of the files an experiment reads is here "
@@ -130,9 +139,11 @@ def require(*experiments: str, set_plan: tuple[int, int] = PAPER_SET_PLAN) -> No
         for experiment in experiments:
             part = PartReport(experiment, dict(PARTS)[experiment])
             CHECKS[experiment](part, set_plan)
+            _unless_actions_unread(part, shared)
             problems += part.problems
     if problems:
-        raise DataProblems(sorted(problems, key=lambda e: (e.path or "", e.line or 0)))
+        unique = {str(p): p for p in problems}.values()
+        raise DataProblems(sorted(unique, key=lambda e: (e.path or "", e.line or 0)))
 
 
 def _check_actions(part: PartReport):
@@ -147,10 +158,29 @@ def _check_actions(part: PartReport):
     table, problems = read_action_table(path)
     part.problems += problems
     if table is None:
+        part.unread_actions = True
         return default_table()
     part.found.append(f"{datasets.ACTIONS_FILE}: actions {', '.join(table.actions) or 'none'}; "
                       f"materials {', '.join(table.materials)}")
     return table
+
+
+#: The columns whose every cell is checked against the action table.
+_ACTION_FIELDS = ("action", "actions", "material")
+
+
+def _unless_actions_unread(part: PartReport, shared: PartReport) -> None:
+    """Where ``actions.csv`` could not be read at all (``shared.unread_actions``), the other
+    tables' actions and materials cannot be checked: their problems against the paper's table
+    in its place would all be false, so they are left out, with one line saying so."""
+    if not shared.unread_actions:
+        return
+    kept = [p for p in part.problems if p.field not in _ACTION_FIELDS]
+    part.unchecked_actions = len(kept) < len(part.problems)
+    if part.unchecked_actions:
+        part.found.append(f"actions and materials not checked: {datasets.ACTIONS_FILE} could "
+                          f"not be read (its problem is listed first)")
+    part.problems[:] = kept
 
 
 def _check_shape(part: PartReport, set_plan=None) -> None:
@@ -296,7 +326,7 @@ def _check_own_real_objects(part: PartReport, set_plan: tuple[int, int]) -> None
     actions = datasets.action_table().actions
     for line in set_shortfalls([r.name for r in rows], [r.actions for r in rows], actions,
                                n_sets, size):
-        part.problems.append(DataFormatError(path, line))
+        part.problems.append(DataFormatError(path, line, field="actions"))
     counts = ", ".join(f"{a} {sum(a in r.actions for r in rows)}" for a in actions)
     part.found.append(f"{datasets.REAL_OBJECTS}: {len(rows)} objects; correct substitutes per "
                       f"action: {counts}; sets: {n_sets} of {size} per action")

@@ -333,7 +333,7 @@ def _label_shortfalls(path: Path, labels: list[ShapeLabel]) -> list[DataFormatEr
             out.append(DataFormatError(path, f"action {action}: {what}; experiment 1 trains "
                                              f"each action on train rows of both labels (1: "
                                              f"suits, 0: does not): add them, or remove the "
-                                             f"action from actions.csv"))
+                                             f"action from actions.csv", field="action"))
     return out
 
 

@@ -121,7 +121,7 @@ def read_material_labels(path: Path, spectra: SpectraTable | None, table: Action
                                                   f"test readings"))
     train = [r for r in rows if r.split == "train"]
     if train:
-        problems += [DataFormatError(path, line) for line in
+        problems += [DataFormatError(path, line, field="material") for line in
                      reading_shortfalls([r.material for r in train], table)]
     if spectra is not None:
         problems += _copied_readings(path, rows, spectra)
@@ -133,6 +133,8 @@ def reading_shortfalls(materials, table: ActionTable) -> list[str]:
     network, a line saying what it has and needs."""
     out = []
     for action in table.actions:
+        if action in table.uncertain:      # its row's own problem comes first
+            continue
         suitable = sum(m in table.suits[action] for m in materials)
         other = len(materials) - suitable
         if suitable < MIN_SUITABLE_READINGS or other < MIN_OTHER_READINGS:

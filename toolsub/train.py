@@ -45,7 +45,8 @@ from toolsub.actions import suitability_labels
 from toolsub.errors import ToolsubError
 from toolsub.features.cache import cached_esf
 from toolsub.io.files import ply_files, sha256_file
-from toolsub.io.limits import MAX_ACTION_CHARS, check_draws, check_seed
+from toolsub.io.limits import check_draws, check_seed
+from toolsub.io.names import name_problem
 from toolsub.io.text import printable
 from toolsub.features.steps import (SCIO_WAVELENGTHS, STABLE_ESF_DRAWS, DerivativeStep, EsfStep,
                                     Features)
@@ -143,13 +144,9 @@ def check_training_arguments(action: str, models: str | os.PathLike, schedule: s
     """The action name (normalised) and the model-set folder, or a ToolsubError for the first
     argument that cannot be used; nothing expensive has run yet."""
     action = str(action).strip().lower()
-    if not action or not action.replace("-", "").replace("_", "").isalnum() \
-            or not action.isascii():
-        raise ToolsubError(f"action name {printable(action)!r}: use ASCII letters, digits, '-' "
-                           f"or '_'")
-    if len(action) > MAX_ACTION_CHARS:
-        raise ToolsubError(f"action name of {len(action)} characters: at most "
-                           f"{MAX_ACTION_CHARS} (it becomes part of file names)")
+    problem = name_problem(action, "action")
+    if problem:     # the data check's rule of names, so that every table can spell it
+        raise ToolsubError(problem)
     if schedule not in training_schedules():
         raise ToolsubError(f"--schedule {printable(str(schedule))!r}: give "
                            f"{' or '.join(training_schedules())}")

@@ -68,8 +68,9 @@ MAX_SEED = 2 ** 32 - 1
 MAX_ESF_DRAWS = 64
 #: Models (action x modality) one model set may hold.
 MAX_MODELS = 1_000
-#: Characters of an action name (it becomes part of a file name).
-MAX_ACTION_CHARS = 64
+#: Characters of a name of a data set's (an action's becomes part of a file name; the rule of
+#: names is :mod:`toolsub.io.names`).
+MAX_NAME_CHARS = 64
 
 
 def check_seed(value, what: str = "seed") -> int:

@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import re
 
-#: Characters of a name (an action's becomes part of file names).
-MAX_NAME_CHARS = 64
+from toolsub.io.limits import MAX_NAME_CHARS
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 #: Names that the results' tables already use for a row of their own.
-RESERVED = {"action": {"mean": "the name of the mean row of the results' summaries"}}
+RESERVED = {"action": {"mean": "the name of the mean row of the results' summaries",
+                       "action": "the first column of actions.csv's header (a second header?)"}}
 
 
 def name_problem(name: str, kind: str) -> str | None:

@@ -22,7 +22,8 @@ def write_frame(frame: pd.DataFrame, path: Path) -> None:
     """A results CSV, written atomically, floats with 6 significant digits (so the same seed
     gives the same file byte for byte); a text cell that a spreadsheet would run as a formula
     (a name starting with ``=``) is written as text (:func:`~toolsub.io.text.spreadsheet_safe`)."""
-    text = [c for c in frame.columns if frame[c].dtype == object]
+    text = [c for c in frame.columns if pd.api.types.is_object_dtype(frame[c])
+            or pd.api.types.is_string_dtype(frame[c])]
     if text:
         frame = frame.assign(**{c: frame[c].map(_safe_cell) for c in text})
     buffer = io.StringIO()
