@@ -219,8 +219,8 @@ def test_train_refuses_a_folder_of_other_files_and_removes_nothing(tmp_path, cap
     folder = tmp_path / "mine"
     folder.mkdir()
     (folder / "shape_keep.npz").write_bytes(b"mine")
-    code = main(["train", "--action", "turn", "--suitable", str(tmp_path), "--unsuitable", str(tmp_path),
-                 "-o", str(folder)])
+    code = main(["train", "--action", "turn", "--suitable", str(tmp_path),
+                 "--unsuitable", str(tmp_path), "-o", str(folder)])
     assert code == 2 and "no model set" in capsys.readouterr().err
     assert (folder / "shape_keep.npz").read_bytes() == b"mine"
 

@@ -51,7 +51,8 @@ def run_experiment(settings: Settings, code, name: str, run_methods, stage: str)
     """A paper driver's whole run: its methods of the registry (``METHODS`` may narrow them)
     through ``run_methods(settings, chosen, out, cell code, stage)`` into
     ``results/<name>/``, then its ``run.json`` and the mean accuracies on the terminal."""
-    datacheck.require(name, set_plan=settings.set_plan())  # every problem of its data, before any work
+    # Every problem of its data, before any work.
+    datacheck.require(name, set_plan=settings.set_plan())
     driver_code = code.driver()  # the code as it was when the run began
     chosen = methods.runnable(methods.for_experiment(name, settings.methods), settings.methods,
                               readings=name != "exp1")
