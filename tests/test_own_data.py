@@ -194,7 +194,7 @@ def test_every_problem_of_the_docs_is_found_at_once(mine):
         (f"{labels}, line {plastic_4[-1]}, field 'split'",
          f"object plastic_4 has train readings (line {plastic_4[0]}) and test readings"),
         (f"{real}, line 6, field 'cloud'", "real_clouds/mug.ply: no such file"),
-        (f"{real}", "action wipe: 3 correct and 9 other objects"),
+        (f"{real}, field 'actions'", "action wipe: 3 correct and 9 other objects"),
     ]
     for where, what in expected:
         assert any(m.startswith(where + ": ") and what in m for m in messages), (where, messages)

@@ -23,8 +23,8 @@ import numpy as np
 
 from toolsub.errors import DataFormatError
 from toolsub.io.files import write_atomically
-from toolsub.io.text import (csv_records, csv_rows, from_spreadsheet_safe, read_bytes,
-                             spreadsheet_safe)
+from toolsub.io.tables import csv_records, csv_rows
+from toolsub.io.text import from_spreadsheet_safe, read_bytes, spreadsheet_safe
 
 #: Values in one ESF descriptor (PCL's 10 histograms of 64 bins); defined here, the lowest
 #: layer that needs it, and imported by the features and the tool models.

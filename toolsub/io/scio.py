@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from toolsub.errors import DataFormatError
-from toolsub.io.text import csv_records
+from toolsub.io.tables import csv_records
 
 OBJECT_COLUMNS = ("Object", "Object_name", "Object Name")
 SPECTRUM_KINDS = ("spectrum", "wr_raw", "sample_raw")

@@ -5,6 +5,7 @@
 >>> for line, cells in table_rows(path, problems):   # a row at a time, comments skipped
 ...     ...
 >>> problems                                          # every line that could not be read
+>>> for line, cells in csv_records(path): ...         # the released formats: the first raised
 
 The file is looked at before it is opened: a folder, a FIFO, a device, a link to nothing or
 a file over ``max_bytes`` is one problem and no row. Then it is read a physical line at a
@@ -44,10 +45,11 @@ _CHUNK = 1 << 16
 
 
 def table_rows(path: str | os.PathLike, problems: list[DataFormatError],
-               max_bytes: int = TEXT_MAX_BYTES,
-               skipped_names: set[str] | None = None) -> Iterator[tuple[int, list[str]]]:
-    """``(line, cells)`` of each row of the table at ``path`` that is neither blank nor a
-    comment; every problem is appended to ``problems`` (see the module text), none raised."""
+               max_bytes: int = TEXT_MAX_BYTES, skipped_names: set[str] | None = None,
+               comments: bool = True) -> Iterator[tuple[int, list[str]]]:
+    """``(line, cells)`` of each row of the table at ``path`` that is neither blank nor (with
+    ``comments``) a comment; every problem is appended to ``problems`` (see the module text),
+    none raised."""
     path = os.fspath(path)
     try:
         checked_size(path, max_bytes)
@@ -64,7 +66,7 @@ def table_rows(path: str | os.PathLike, problems: list[DataFormatError],
             for number, data in _physical_lines(raw):
                 if number == 1 and data.startswith(_BOM):
                     data = data[len(_BOM):]
-                row, problem = _row(data)
+                row, problem = _row(data, comments)
                 if problem is None:
                     if row is not None:
                         yield number, row
@@ -128,20 +130,31 @@ def _physical_lines(raw) -> Iterator[tuple[int, bytes]]:
 _TOO_LONG = b"\x00toolsub: too long\x00"
 
 
-def _row(data: bytes) -> tuple[list[str] | None, str | None]:
+def _row(data: bytes, comments: bool = True) -> tuple[list[str] | None, str | None]:
     """``(cells, None)`` of a row, ``(None, None)`` for a blank or comment line, or
     ``(None, problem)`` for a line that cannot be a row."""
     if data is _TOO_LONG:
         return None, (f"the line is longer than {TABLE_MAX_LINE_BYTES:,} bytes (a row is one "
                       f"line)")
-    stripped = data.lstrip(b" \t")
-    if not stripped.strip() or stripped.startswith(b"#"):
-        return None, None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
+        if _skipped(data.decode("utf-8", "replace"), comments):
+            return None, None
         return None, (f"not UTF-8 text (byte 0x{data[exc.start]:02x} at column "
                       f"{exc.start + 1}): save the file as UTF-8")
+    return _text_row(text, comments)
+
+
+def _skipped(text: str, comments: bool) -> bool:
+    stripped = text.lstrip(" \t")
+    return not stripped.strip() or (comments and stripped.startswith("#"))
+
+
+def _text_row(text: str, comments: bool = True) -> tuple[list[str] | None, str | None]:
+    """:func:`_row` of a line already decoded."""
+    if _skipped(text, comments):
+        return None, None
     if "\x00" in text:
         return None, "a NUL byte (a binary file, or one saved as UTF-16?): save it as UTF-8"
     if "\r" in text:
@@ -151,8 +164,8 @@ def _row(data: bytes) -> tuple[list[str] | None, str | None]:
         cells = next(csv.reader([text], strict=True))
     except csv.Error as exc:
         if "unexpected end of data" in str(exc):
-            return None, "an unterminated quote (a quoted cell may not run over lines): " \
-                         "close the quote"
+            return None, "an unterminated quote (a quoted cell may not run over lines: a " \
+                         "row is one line): close the quote"
         if "field larger than field limit" in str(exc):
             return None, f"a cell is longer than {CSV_MAX_CELL_CHARS:,} characters"
         try:        # a quote inside an unquoted cell (5" long) is read as the csv module does
@@ -172,3 +185,37 @@ def _first_cells(data: bytes) -> set[str]:
         return set()
     text = data.decode("utf-8", "replace")
     return {part.split(",", 1)[0].strip().strip('"') for part in text.split("\r")} - {""}
+
+
+def csv_records(path: str | os.PathLike, max_bytes: int = TEXT_MAX_BYTES
+                ) -> Iterator[tuple[int, list[str]]]:
+    """``(line, row)`` of each row of the CSV file at ``path`` that is not blank, read a line at
+    a time, by the same rules as :func:`table_rows` (no comment lines) but stopping at the
+    first problem, raised: for the released formats (SCiO exports, ESF tables), whose readers
+    stop at the first thing wrong."""
+    problems: list[DataFormatError] = []
+    for row in table_rows(path, problems, max_bytes, comments=False):
+        if problems:
+            break
+        yield row
+    if problems:
+        raise problems[0]
+
+
+def csv_numbered_rows(text: str, path: str | None) -> list[tuple[int, list[str]]]:
+    """``(line, row)`` of each row of CSV ``text`` that is not blank, by the rules of
+    :func:`csv_records` (the first problem raised)."""
+    rows = []
+    lines = text.split("\r") if "\r" in text and "\n" not in text else text.split("\n")
+    for number, line in enumerate(lines, start=1):
+        row, problem = _text_row(line[:-1] if line.endswith("\r") else line, comments=False)
+        if problem:
+            raise DataFormatError(path, problem, line=number)
+        if row is not None:
+            rows.append((number, row))
+    return rows
+
+
+def csv_rows(text: str, path: str | None) -> list[list[str]]:
+    """The rows of CSV ``text`` (:func:`csv_numbered_rows` without the line numbers)."""
+    return [row for _, row in csv_numbered_rows(text, path)]
