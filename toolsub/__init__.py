@@ -20,7 +20,11 @@ def _keep_out_of_home() -> None:
     # folder of this user's under the temporary directory instead (a setting of the user's
     # own wins).
     user = getattr(_os, "getuid", lambda: "user")()
-    folder = _os.path.join(_tempfile.gettempdir(), f"toolsub-{user}")
+    try:
+        temporary = _tempfile.gettempdir()
+    except OSError:     # none takes a file (a full disk): the command says so when it writes
+        temporary = _os.environ.get("TMPDIR") or "/tmp"
+    folder = _os.path.join(temporary, f"toolsub-{user}")
     _os.environ.setdefault("KERAS_HOME", _os.path.join(folder, "keras"))
     _os.environ.setdefault("MPLCONFIGDIR", _os.path.join(folder, "matplotlib"))
 

@@ -319,7 +319,7 @@ def _check_own_real_objects(part: PartReport, set_plan: tuple[int, int]) -> None
                 f"{exc}: without readings of its own (material_labels.csv) the material "
                 f"networks are trained on the authors' SCiO readings"))
     rows = _rows_and_problems(part, datasets.read_own_real_objects)
-    if rows is None:
+    if not rows:        # unreadable, or no row right: its problems say why
         return
     ok = sum(_cloud_fits(part, row.cloud) for row in rows)
     n_sets, size = set_plan

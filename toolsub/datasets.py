@@ -677,10 +677,25 @@ def read_own_real_objects():
     spectra = read_own_spectra()[0]
     training = frozenset(r.reading for r in read_own_material_labels()[0]
                          if r.split == "train") if has_own_readings() else frozenset()
-    clouds = [find_cloud(r.name) for r in read_shape_labels(data_root() / SHAPE_LABELS)[0]
-               if r.split == "train"] if present(data_root() / SHAPE_LABELS) else []
     return read_real_objects(data_file(REAL_OBJECTS), spectra, action_table(), data_root(),
-                             training, sorted({c for c in clouds if c is not None}))
+                             training, _training_clouds())
+
+
+def _training_clouds() -> list[Path]:
+    """The clouds of the shape labels' train rows that can be found (a name in two folders,
+    or in none, is the labels' problem, listed by their check)."""
+    if not present(data_root() / SHAPE_LABELS):
+        return []
+    found = set()
+    for row in read_shape_labels(data_root() / SHAPE_LABELS)[0]:
+        if row.split == "train":
+            try:
+                path = find_cloud(row.name)
+            except DataFormatError:
+                continue
+            if path is not None:
+                found.add(path)
+    return sorted(found)
 
 
 def own_real_objects() -> RealObjects:

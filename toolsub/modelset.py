@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import stat
+import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -99,7 +100,7 @@ class ModelSet:
         except OSError as exc:
             raise ToolsubError(f"{folder}: cannot create the folder "
                                f"({exc.strerror or exc})") from None
-        entries = []
+        entries, staging = [], None
         try:
             for action, model in self._models.items():
                 for modality in MODALITIES:
@@ -109,7 +110,10 @@ class ModelSet:
                     facts = {"action": action, "modality": modality,
                              "features": part.step.to_meta(),
                              "training_data": part.training_data}
-                    staging = folder / f".{modality}_{action}.npz.staging"
+                    # A fresh name: a file of the user's is never taken for a staging file.
+                    handle, staging = tempfile.mkstemp(dir=folder, suffix=".staging",
+                                                       prefix=f".{modality}_{action}.")
+                    os.close(handle)
                     part.scorer.save(staging, meta=facts)
                     digest = sha256_file(staging)
                     file = f"{modality}_{action}-{digest[:12]}.npz"
@@ -124,6 +128,8 @@ class ModelSet:
                              (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
         except BaseException:
             # A save that fails (a full disk) leaves the folder as it was: the old set.
+            if staging is not None and os.path.exists(staging):
+                os.unlink(staging)
             for entry in entries:
                 if entry["file"] not in previous:
                     (folder / entry["file"]).unlink(missing_ok=True)

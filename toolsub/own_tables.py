@@ -73,11 +73,11 @@ def read_material_labels(path: Path, spectra: SpectraTable | None, table: Action
         line, found = record.line, []
         reading, material = record["reading"], record["material"].lower()
         split, obj = record["split"].lower(), record.get("object") or record["reading"]
-        if reading in unread:       # its row of spectra.csv has a problem, listed there
-            continue
         problem = name_problem(reading, "reading")
         if problem:
             found.append(DataFormatError(path, problem, line=line, field="reading"))
+        elif reading in unread:     # its row of spectra.csv has a problem, listed there
+            pass
         elif known is not None and reading not in known:
             found.append(DataFormatError(path, f"reading {reading} is not in spectra.csv: add "
                                                f"its spectrum there, or remove the row",
@@ -102,6 +102,8 @@ def read_material_labels(path: Path, spectra: SpectraTable | None, table: Action
                                          line=line, field="split"))
         if found:
             problems += found
+            continue
+        if reading in unread:       # right but for its spectrum: not a row to use
             continue
         first_line[reading] = line
         rows.append(MaterialLabel(reading, obj, material, split, line))
@@ -195,8 +197,6 @@ def read_real_objects(path: Path, spectra: SpectraTable | None, table: ActionTab
     for record in records:
         line, found = record.line, []
         name, reading = record["name"], record["reading"]
-        if reading in unread:       # its row of spectra.csv has a problem, listed there
-            continue
         problem = name_problem(name, "object")
         if problem:
             found.append(DataFormatError(path, problem, line=line, field="name"))
@@ -211,7 +211,13 @@ def read_real_objects(path: Path, spectra: SpectraTable | None, table: ActionTab
                        f"give it a cloud of its own")
         if problem:
             found.append(DataFormatError(path, problem, line=line, field="cloud"))
-        if known is not None and reading not in known:
+        material = record.get("material").lower()
+        problem = name_problem(material, "material") if material else None
+        if problem:
+            found.append(DataFormatError(path, problem, line=line, field="material"))
+        if reading in unread:       # its row of spectra.csv has a problem, listed there
+            pass
+        elif known is not None and reading not in known:
             found.append(DataFormatError(path, f"reading {reading!r} is not in spectra.csv: add "
                                                f"the object's spectrum there", line=line,
                                          field="reading"))
@@ -236,10 +242,12 @@ def read_real_objects(path: Path, spectra: SpectraTable | None, table: ActionTab
         if found:
             problems += found
             continue
+        if reading in unread:       # right but for its spectrum: not a row to use
+            continue
         first_line[name] = line
         used["reading", reading] = used["cloud", cloud] = (name, line)
         rows.append(RealObjectRow(name, cloud, reading, tuple(dict.fromkeys(actions)),
-                                  record.get("material").lower(), line))
+                                  material, line))
     return rows, problems
 
 

@@ -64,7 +64,7 @@ def read_spectra_table(path: str | os.PathLike) -> tuple[SpectraTable | None,
     is None when the header itself is wrong."""
     problems: list[DataFormatError] = []
     unread: set[str] = set()
-    rows = table_rows(path, problems, skipped_names=unread)
+    rows = table_rows(path, problems, skipped_names=unread, joined_rows=True)
     first = next(rows, None)
     if first is None:
         return None, problems or [DataFormatError(path, f"the table is empty: it needs a "

@@ -46,10 +46,13 @@ _CHUNK = 1 << 16
 
 def table_rows(path: str | os.PathLike, problems: list[DataFormatError],
                max_bytes: int = TEXT_MAX_BYTES, skipped_names: set[str] | None = None,
-               comments: bool = True) -> Iterator[tuple[int, list[str]]]:
+               comments: bool = True, joined_rows: bool = False
+               ) -> Iterator[tuple[int, list[str]]]:
     """``(line, cells)`` of each row of the table at ``path`` that is neither blank nor (with
     ``comments``) a comment; every problem is appended to ``problems`` (see the module text),
-    none raised."""
+    none raised. ``joined_rows``: a line holding stray carriage returns adds the first cell of
+    each of its parts to ``skipped_names`` (rows of names, such as a spectra table's, that the
+    carriage return joined), not only the line's own first cell."""
     path = os.fspath(path)
     try:
         checked_size(path, max_bytes)
@@ -73,7 +76,7 @@ def table_rows(path: str | os.PathLike, problems: list[DataFormatError],
                     continue
                 problems.append(DataFormatError(path, problem, line=number))
                 if skipped_names is not None:
-                    skipped_names.update(_first_cells(data))
+                    skipped_names.update(_first_cells(data, joined_rows))
                 bad += 1
                 if bad >= MAX_LINE_PROBLEMS:
                     problems.append(DataFormatError(
@@ -87,7 +90,7 @@ def table_rows(path: str | os.PathLike, problems: list[DataFormatError],
 
 def _physical_lines(raw) -> Iterator[tuple[int, bytes]]:
     """``(number, bytes)`` of each line without its line end (LF, CRLF, or CR in a file of
-    bare carriage returns); a line over the limit is skipped and stands as :data:`_TOO_LONG`."""
+    bare carriage returns); a line over the limit stands as a :class:`_LongLine` of its head."""
     head = raw.read(_CHUNK)
     raw.seek(0)
     mac = b"\r" in head and b"\n" not in head
@@ -100,10 +103,11 @@ def _physical_lines(raw) -> Iterator[tuple[int, bytes]]:
             rest = parts.pop()
             for part in parts:
                 number += 1
-                yield number, part if len(part) <= TABLE_MAX_LINE_BYTES else _TOO_LONG
+                yield number, part if len(part) <= TABLE_MAX_LINE_BYTES else \
+                    _LongLine(part[:_KEPT])
             if len(rest) > TABLE_MAX_LINE_BYTES:
                 number += 1
-                yield number, _TOO_LONG
+                yield number, _LongLine(rest[:_KEPT])
                 rest = b""
         if rest:
             number += 1
@@ -117,7 +121,7 @@ def _physical_lines(raw) -> Iterator[tuple[int, bytes]]:
         if len(line) > TABLE_MAX_LINE_BYTES and not line.endswith(b"\n"):
             while (more := raw.readline(_CHUNK)) and not more.endswith(b"\n"):
                 pass
-            yield number, _TOO_LONG
+            yield number, _LongLine(line[:_KEPT])
             continue
         if line.endswith(b"\n"):
             line = line[:-1]
@@ -126,14 +130,17 @@ def _physical_lines(raw) -> Iterator[tuple[int, bytes]]:
         yield number, line
 
 
-#: Stands for a line over the length limit (its bytes are not kept).
-_TOO_LONG = b"\x00toolsub: too long\x00"
+class _LongLine(bytes):
+    """The first :data:`_KEPT` bytes of a line over the length limit (enough to name it)."""
+
+
+_KEPT = 4096
 
 
 def _row(data: bytes, comments: bool = True) -> tuple[list[str] | None, str | None]:
     """``(cells, None)`` of a row, ``(None, None)`` for a blank or comment line, or
     ``(None, problem)`` for a line that cannot be a row."""
-    if data is _TOO_LONG:
+    if isinstance(data, _LongLine):
         return None, (f"the line is longer than {TABLE_MAX_LINE_BYTES:,} bytes (a row is one "
                       f"line)")
     try:
@@ -178,13 +185,12 @@ def _text_row(text: str, comments: bool = True) -> tuple[list[str] | None, str |
     return cells, None
 
 
-def _first_cells(data: bytes) -> set[str]:
-    """The first cell of each part of a line that could not be read (a stray carriage return
-    joins two rows): what it may have named."""
-    if data is _TOO_LONG:
-        return set()
+def _first_cells(data: bytes, joined_rows: bool) -> set[str]:
+    """The first cell of a line that could not be read, and with ``joined_rows`` of each part
+    of it between stray carriage returns: what it may have named."""
     text = data.decode("utf-8", "replace")
-    return {part.split(",", 1)[0].strip().strip('"') for part in text.split("\r")} - {""}
+    parts = text.split("\r") if joined_rows else text.split("\r")[:1]
+    return {part.split(",", 1)[0].strip().strip('"') for part in parts} - {""}
 
 
 def csv_records(path: str | os.PathLike, max_bytes: int = TEXT_MAX_BYTES
