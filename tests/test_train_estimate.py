@@ -3,6 +3,7 @@ and `toolsub train` recording and printing it (the training tests are slow: they
 networks)."""
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -306,7 +307,7 @@ def test_the_default_method_is_that_of_the_variant_make_models_ships():
 
 @pytest.mark.slow
 def test_train_without_a_method_trains_the_default_and_ranks_with_it(tmp_path, capsys):
-    from toolsub.experiments import methods
+    from toolsub.shape_methods import SHAPE_METHODS
     from toolsub.modelset import ModelSet
     from toolsub.train import DEFAULT_METHOD
 
@@ -318,7 +319,7 @@ def test_train_without_a_method_trains_the_default_and_ranks_with_it(tmp_path, c
         capsys.readouterr().out
     model = ModelSet.load(tmp_path / "m")["stir"]
     assert model.shape.training_data["method"] == DEFAULT_METHOD
-    assert model.shape.step == methods.get(DEFAULT_METHOD).features.scoring_step()
+    assert model.shape.step == SHAPE_METHODS[DEFAULT_METHOD].features.scoring_step()
     assert main(["rank", "--action", "stir", "--models", str(tmp_path / "m"), str(good),
                  str(bad), "--format", "json"]) == 0
     ranked = json.loads(capsys.readouterr().out)["candidates"]
@@ -383,3 +384,216 @@ def test_the_given_clouds_and_the_pool_are_each_hashed_once(tmp_path, monkeypatc
     chosen = train.pool_clouds([pool], given)
     assert sorted(p.name for p in chosen) == [f"cube_{i}.ply" for i in range(4)]
     assert len(hashed) == len(set(hashed)) == 6 + 5
+
+
+# --- the folds shared with worker processes, the cached rows ------------------------------------
+
+class FittedWhere(SuperquadricNeighbourVoteScorer):
+    """A scorer whose fits leave a file named by their process's id in ``folder``; with
+    ``exit_in_worker`` a fit outside the process ``home`` ends its process instead (a worker
+    that dies: killed, out of memory)."""
+
+    def __init__(self, k: int = 3, folder: str = "", home: int = 0,
+                 exit_in_worker: bool = False):
+        super().__init__(k=k)
+        self.folder = folder
+        self.home = home
+        self.exit_in_worker = exit_in_worker
+
+    def fit(self, X, y, groups=None):
+        if self.exit_in_worker and os.getpid() != self.home:
+            os._exit(3)
+        (Path(self.folder) / str(os.getpid())).touch()
+        return super().fit(X, y, groups)
+
+
+@pytest.mark.slow
+def test_folds_shared_with_worker_processes_give_the_same_estimate(rng, tmp_path):
+    """``workers=2``: worker processes fit the folds; the record is the one process's,
+    number for number, pool included; workers that die leave the folds to this process,
+    which still gives the same record."""
+    X, y = separable(rng)
+    X[:3] += rng.normal(0, 2, (3, X.shape[1]))          # some folds less than perfect
+    names = [f"cloud{i}" for i in range(len(y))]
+    pool = rng.normal(0, 2, (25, X.shape[1]))
+    alone = cross_validated_estimate(SuperquadricNeighbourVoteScorer(k=3), X, y, names, seed=2,
+                                     pool=pool)
+    lines, home = [], os.getpid()
+    (tmp_path / "a").mkdir()
+    shared = cross_validated_estimate(FittedWhere(folder=str(tmp_path / "a"), home=home),
+                                      X, y, names, seed=2, pool=pool, workers=2,
+                                      progress=lines.append)
+    assert shared == alone
+    assert {p.name for p in (tmp_path / "a").iterdir()} - {str(home)}   # a worker fitted
+    assert lines == [f"estimate: fold {k} of 5" for k in range(1, 6)]
+    (tmp_path / "b").mkdir()
+    broken = cross_validated_estimate(FittedWhere(folder=str(tmp_path / "b"), home=home,
+                                                  exit_in_worker=True),
+                                      X, y, names, seed=2, pool=pool, workers=2)
+    assert broken == alone
+    assert [p.name for p in (tmp_path / "b").iterdir()] == [str(home)]
+
+
+class FailingFit(SuperquadricNeighbourVoteScorer):
+    """A scorer whose fit fails, wherever it runs."""
+
+    def fit(self, X, y, groups=None):
+        raise ValueError("this fit fails")
+
+
+@pytest.mark.slow
+def test_a_fit_s_error_in_a_worker_is_raised_as_it_would_be_in_one_process(rng):
+    from toolsub.estimate import FoldTask, run_folds
+
+    X, y = separable(rng)
+    task = FoldTask(FailingFit, {"k": 3}, X, y, np.arange(len(y)), X)
+    for workers in (1, 2):
+        with pytest.raises(ValueError, match="this fit fails"):
+            run_folds([task] * 3, workers=workers)
+
+
+def test_fold_workers_are_one_per_core_and_at_most_one_per_fold():
+    from toolsub.estimate import fold_workers
+
+    assert fold_workers(5, cores=2) == 2
+    assert fold_workers(3, cores=16) == 3
+    assert fold_workers(5, cores=1) == 1
+    assert fold_workers(5) >= 1
+
+
+def test_only_a_network_s_folds_are_shared_with_workers(monkeypatch):
+    """``toolsub train``'s estimate starts worker processes for a network under a schedule
+    that takes seconds, never for trees or the quick schedule (a worker takes seconds to
+    start)."""
+    from toolsub import estimate, train
+    from toolsub.models import DualScorer, SHAPE_DUAL
+    from toolsub.models.boosted import BoostedScorer
+
+    asked = []
+    monkeypatch.setattr(estimate, "cross_validated_estimate",
+                        lambda *args, workers=1, **kwargs: asked.append(workers) or {})
+    monkeypatch.setattr(estimate, "fold_workers", lambda folds=5, cores=None: 2)
+    for scorer in (DualScorer(SHAPE_DUAL, schedule="fast"), BoostedScorer(),
+                   DualScorer(SHAPE_DUAL, schedule=train.QUICK)):
+        train.with_estimate({}, scorer, None, None, None, 0)
+    assert asked == [2, 1, 1]
+
+
+def cubes_and_sticks(folder: Path, count: int = 3) -> list[Path]:
+    """Small clouds of two shapes (enough distinct points for every descriptor)."""
+    return sorted(clouds(folder, "stick", count, 21).glob("stick_*.ply")) + \
+        sorted(clouds(folder, "cube", count, 22).glob("cube_*.ply"))
+
+
+def test_pool_rows_are_computed_once_and_read_back_from_the_cache(tmp_path, monkeypatch):
+    """The pool's descriptor rows are cached by the file's content: a second training reads
+    them (no cloud described again), the same numbers; a cloud whose content changed is
+    described again."""
+    from toolsub import train
+    from toolsub.features.descriptors import DescriptorStep
+    from toolsub.io.ply import read_points
+
+    monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
+    files = cubes_and_sticks(tmp_path / "pool")
+    step = DescriptorStep(parts=("d2", "extent", "cues", "parts"))
+    expected = np.vstack([step([read_points(f)]).values for f in files])
+    described = []
+    real_row = DescriptorStep.row
+    monkeypatch.setattr(DescriptorStep, "row",
+                        lambda self, points, name=None: described.append(name) or
+                        real_row(self, points, name))
+    first = train.pool_rows(step, files)
+    assert first.kind == step.kind and len(described) == len(files)
+    np.testing.assert_array_equal(first.values, expected)
+    described.clear()
+    np.testing.assert_array_equal(train.pool_rows(step, files).values, expected)
+    assert described == []
+    write_ply(files[0], read_points(files[1]) * 2.0)           # new content, same name
+    again = train.pool_rows(step, files)
+    assert described == [str(files[0])]
+    np.testing.assert_array_equal(again.values[1:], expected[1:])
+
+
+def test_a_method_s_rows_with_views_are_cached_by_content_and_name(tmp_path, monkeypatch):
+    """A training cloud's rows (the cloud and its views, seeded by the file's name) are read
+    back from the cache as they were computed; the same content under another name has views
+    of its own."""
+    from toolsub import train
+    from toolsub.io.ply import read_points
+    from toolsub.shape_methods import cloud_and_views
+
+    monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
+    entry = train.shape_method("linear+cues")
+    files = cubes_and_sticks(tmp_path / "given", 2)
+    X, owner, step = train.method_rows(entry, files)
+    settings = entry.features.view_settings()
+    for k, path in enumerate(files):
+        made = cloud_and_views(read_points(path), settings, path.name)
+        np.testing.assert_array_equal(X.values[owner == k], step(made).values)
+    cached = sorted((tmp_path / "cache" / "rows").glob("*.npy"))
+    assert len(cached) == len(files)
+    again, owner_again, _ = train.method_rows(entry, files)
+    np.testing.assert_array_equal(again.values, X.values)
+    assert (owner_again == owner).all()
+    assert sorted((tmp_path / "cache" / "rows").glob("*.npy")) == cached
+    twin = tmp_path / "twin" / "renamed.ply"
+    twin.parent.mkdir()
+    twin.write_bytes(files[0].read_bytes())
+    renamed, _, _ = train.method_rows(entry, [twin])
+    made = cloud_and_views(read_points(twin), settings, twin.name)
+    np.testing.assert_array_equal(renamed.values, step(made).values)
+
+
+def test_a_cached_row_is_not_read_for_another_step_or_a_damaged_file(tmp_path):
+    from toolsub.features.cache import cached_cloud_rows
+    from toolsub.features.descriptors import DescriptorStep
+
+    files = cubes_and_sticks(tmp_path / "c", 1)
+    d2, extent = DescriptorStep(parts=("d2",)), DescriptorStep(parts=("extent",))
+    cache = tmp_path / "cache"
+    first = cached_cloud_rows(files, d2, cache=cache)
+    other = cached_cloud_rows(files, extent, cache=cache)
+    assert [b.shape for b in first] == [(1, d2.width())] * 2
+    assert [b.shape for b in other] == [(1, extent.width())] * 2
+    for path in cache.glob("*.npy"):
+        path.write_bytes(b"not a numpy file")
+    again = cached_cloud_rows(files, d2, cache=cache)
+    for a, b in zip(first, again):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_the_distinct_point_check_counts_a_cloud_s_duplicates_as_before():
+    """The check counts distinct points on a prefix first: the same decision, and the same
+    count in its message, as counting them all."""
+    from toolsub.features.clouds import DISTINCT_PREFIX, DescriptorCloudError, check_cloud
+
+    rng = np.random.default_rng(5)
+    spread = rng.normal(size=(9, 3))
+    # The prefix repeats one point; enough distinct points come after it.
+    late = np.vstack([np.repeat(spread[:1], DISTINCT_PREFIX + 5, axis=0),
+                      rng.normal(size=(20, 3))])
+    assert check_cloud(late).shape == late.shape
+    few = np.vstack([np.repeat(spread[:1], DISTINCT_PREFIX + 5, axis=0), spread[1:]])
+    with pytest.raises(DescriptorCloudError, match="9 distinct points"):
+        check_cloud(few)
+    many = rng.normal(size=(500, 3))
+    assert check_cloud(many).shape == (500, 3)
+
+
+@pytest.mark.slow
+def test_the_material_network_fitted_in_a_worker_is_the_one_fitted_here():
+    """``toolsub train`` fits the material network in a worker process beside the shape work:
+    the weights are those of a fit in this process, bit for bit."""
+    from toolsub import datasets, train
+    from toolsub.models import MATERIAL_DUAL, DualScorer
+    from toolsub.workers import Background, in_background
+
+    readings = train._material_input("ladle", datasets.data_file("material_synthetic_test.csv"),
+                                     ["metal", "plastic"])
+    args = (train._material_model, readings, train.QUICK, 3, DualScorer, MATERIAL_DUAL)
+    with in_background(*args) as later:
+        there = later.result().scorer
+    here = Background.here(*args).result().scorer
+    for a, b in zip((*there.base_.kernels, there.head_kernel_, there.anchor_embeddings_),
+                    (*here.base_.kernels, here.head_kernel_, here.anchor_embeddings_)):
+        np.testing.assert_array_equal(a, b)

@@ -36,12 +36,15 @@ The procedure, chosen to be cheap (a few fits) and honest about few examples:
   pool may hold shapes that do suit the action: the numbers are then a floor. A pool Hit@1
   below :data:`WEAK_POOL_HIT` is reported as weak.
 
-Same inputs and seed, same numbers (the scorers are seeded, the folds too).
+Same inputs and seed, same numbers (the scorers are seeded, the folds too), however many
+processes fit the folds: a network's folds (seconds each) are shared by worker processes, one
+per core (``workers``, :func:`fold_workers`, :func:`run_folds`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -86,7 +89,8 @@ def fold_of_rows(y, groups, seed: int, max_folds: int = MAX_FOLDS) -> np.ndarray
 
 def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
                              progress: Callable[[str], None] | None = None,
-                             measured=None, pool=None, pool_source: str = "") -> dict:
+                             measured=None, pool=None, pool_source: str = "",
+                             workers: int = 1) -> dict:
     """The estimate (a JSON-safe dict) of how ``scorer``'s class and parameters rank unseen
     objects, refitting a copy per fold on ``X`` (a ``Features`` matrix or an array), ``y``
     (0/1) and ``groups`` (the object of each row; default: every row its own). ``scorer`` may
@@ -95,7 +99,9 @@ def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
     scored, the others only train (an object's simulated views: the estimate then ranks
     the held-out objects themselves, one row each, as the default model's does). ``pool``
     (rows of other shapes, one per object, or None) adds the measures against a pool,
-    ``pool_source`` saying in words where it came from."""
+    ``pool_source`` saying in words where it came from. ``workers``: how many worker processes
+    fit the folds (:func:`run_folds`; 1: this process; for fits that take seconds, see
+    :func:`fold_workers`); the record is the same for any number."""
     y = np.asarray(y).astype(int)
     groups = np.arange(len(y)) if groups is None else np.asarray(groups)
     fold = fold_of_rows(y, groups, seed)
@@ -106,20 +112,20 @@ def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
                 "needs": f"at least {MIN_PER_CLASS} suitable and {MIN_PER_CLASS} unsuitable "
                          f"objects"}
     params = scorer.get_params(deep=False)
-    aucs, ranks, negatives, higher, tied = [], [], [], [], []
     pool_rows = None if pool is None or len(pool) == 0 else pool
+    tasks, labels = [], []
     for k in range(int(fold.max()) + 1):
         held, kept = np.flatnonzero((fold == k) & measured), np.flatnonzero(fold != k)
-        if progress is not None:
-            progress(f"estimate: fold {k + 1} of {int(fold.max()) + 1}")
-        model = type(scorer)(**params).fit(_rows(X, kept), y[kept], groups=groups[kept])
-        scores = np.asarray(model.score(_rows(X, held)), dtype=np.float64)
-        good, bad = scores[y[held] == 1], scores[y[held] == 0]
+        tasks.append(FoldTask(type(scorer), params, _rows(X, kept), y[kept], groups[kept],
+                              _rows(X, held), pool_rows))
+        labels.append(y[held])
+    aucs, ranks, negatives, higher, tied = [], [], [], [], []
+    for held_y, (scores, pool_scores) in zip(labels, run_folds(tasks, workers, progress)):
+        good, bad = scores[held_y == 1], scores[held_y == 0]
         aucs.append(auc(good, bad))
         ranks.extend(int(1 + (bad >= s).sum()) for s in good)
         negatives.append(int(len(bad)))
-        if pool_rows is not None:
-            pool_scores = np.asarray(model.score(pool_rows), dtype=np.float64)
+        if pool_scores is not None:
             higher.extend(int((pool_scores > s).sum()) for s in good)
             tied.extend(int((pool_scores == s).sum()) for s in good)
     ranks = np.array(ranks)
@@ -136,6 +142,52 @@ def cross_validated_estimate(scorer, X, y, groups=None, seed: int = 0,
                                        pool_source)
         record["weak"] = record["weak"] or record["pool"]["weak"]
     return record
+
+
+# --- the folds' fits, in this process or shared with workers ----------------------------------
+
+@dataclass(frozen=True)
+class FoldTask:
+    """One fold's work, all it needs to run in another process: a fresh ``scorer_class``
+    (``params``) fitted on the training rows ``X``, ``y``, ``groups``, then scoring the
+    held-out rows ``held`` and the ``pool`` (or None)."""
+
+    scorer_class: type
+    params: dict
+    X: object
+    y: np.ndarray
+    groups: np.ndarray
+    held: object
+    pool: object = None
+
+
+def fit_fold(task: FoldTask) -> tuple[np.ndarray, np.ndarray | None]:
+    """``(scores of the held-out rows, scores of the pool or None)`` of one fold's model."""
+    model = task.scorer_class(**task.params).fit(task.X, task.y, groups=task.groups)
+    scores = np.asarray(model.score(task.held), dtype=np.float64)
+    pool = None if task.pool is None else np.asarray(model.score(task.pool), dtype=np.float64)
+    return scores, pool
+
+
+def fold_workers(folds: int = MAX_FOLDS, cores: int | None = None) -> int:
+    """How many processes to fit ``folds`` folds whose fits each take seconds (a network's:
+    see :mod:`toolsub.workers`): one per usable core (``cores``: default, those this process
+    may run on), at most one per fold."""
+    from toolsub.workers import usable_cores
+
+    return max(1, min(int(usable_cores() if cores is None else cores), int(folds)))
+
+
+def run_folds(tasks: list[FoldTask], workers: int = 1,
+              progress: Callable[[str], None] | None = None) -> list:
+    """:func:`fit_fold` of every task, in the tasks' order, shared by up to ``workers``
+    worker processes (:func:`toolsub.workers.in_workers`): the same results, only sooner.
+    ``progress`` gets a line as each fold ends."""
+    from toolsub.workers import in_workers
+
+    done = None if progress is None else \
+        (lambda k: progress(f"estimate: fold {k + 1} of {len(tasks)}"))
+    return in_workers(fit_fold, tasks, workers, done)
 
 
 def pool_measures(higher: np.ndarray, tied: np.ndarray, size: int, source: str = "") -> dict:

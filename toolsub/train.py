@@ -33,6 +33,7 @@ clouds, gets none.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import tempfile
@@ -306,7 +307,7 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
 
     Every argument and every input (each cloud read, the export read and its materials
     counted, the model-set folder tried) is checked before the first ESF is computed."""
-    from toolsub.models import MATERIAL_DUAL, SHAPE_DUAL, DualScorer
+    from toolsub.models import MATERIAL_DUAL, DualScorer
 
     method = DEFAULT_METHOD if method is None else method
     paper = method == PAPER_METHOD
@@ -325,12 +326,41 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
                            f"cloud; got {len(good)} and {len(bad)}")
     given = check_clouds(good, bad)
     pool_files = pool_clouds(pool, given) if estimate else []
-    material_input = None
+    material = None
     if spectra is not None or readings is not None:
-        material_input = _material_input(action, spectra, materials, readings)
+        # The material network's fit (a minute of one core, whatever the clouds) runs in a
+        # worker process beside the shape work where there is a core for it: the same model.
+        # Not the quick schedule's (seconds): a worker takes seconds to start.
+        from toolsub.workers import Background, in_background
+
+        begin = Background.here if schedule == QUICK else in_background
+        material = begin(_material_model, _material_input(action, spectra, materials, readings),
+                         schedule, seed, DualScorer, MATERIAL_DUAL)
+    with material or contextlib.nullcontext():
+        parts = {"shape": _shape_model(action, entry, good, bad, schedule, seed, esf_draws,
+                                       progress, estimate, pool, pool_files)}
+        if material is not None:
+            parts["material"] = material.result()
+    model = ToolModel(action, **parts)
+    existing.add(model)
+    try:
+        existing.save(models)
+    except OSError as exc:
+        raise ToolsubError(f"{printable(str(models))}: cannot save the model set "
+                           f"({exc.strerror or exc}); the trained model is lost: make the "
+                           f"folder writable and train again") from None
+    return model
+
+
+def _shape_model(action, entry, good, bad, schedule, seed, esf_draws, progress, estimate,
+                 pool, pool_files) -> ModalityModel:
+    """The shape part of :func:`train_action`: ``entry``'s method (None: the paper's) fitted
+    on the suitable ``good`` and unsuitable ``bad`` clouds, with its estimate."""
+    from toolsub.models import SHAPE_DUAL, DualScorer
+
     files = good + bad
     labels = np.array([1] * len(good) + [0] * len(bad))
-    if paper:
+    if entry is None:
         step = EsfStep(seed=0, draws=esf_draws)
         X = Features("esf", cached_esf(files, step, progress=progress))
         y, names = labels, [str(f) for f in files]
@@ -353,21 +383,9 @@ def train_action(action: str, suitable: Sequence[str | os.PathLike],
 
     others = pool_rows(step, pool_files, progress) \
         if pool_files and fold_of_rows(y, names, seed) is not None else None
-    parts = {"shape": ModalityModel(shape, step, with_estimate(
+    return ModalityModel(shape, step, with_estimate(
         facts, shape, X, y, names, seed, estimate, progress, measured,
-        pool=others, pool_source=pool_words(pool, len(pool_files))))}
-    if material_input is not None:
-        parts["material"] = _material_model(material_input, schedule, seed, DualScorer,
-                                            MATERIAL_DUAL)
-    model = ToolModel(action, **parts)
-    existing.add(model)
-    try:
-        existing.save(models)
-    except OSError as exc:
-        raise ToolsubError(f"{printable(str(models))}: cannot save the model set "
-                           f"({exc.strerror or exc}); the trained model is lost: make the "
-                           f"folder writable and train again") from None
-    return model
+        pool=others, pool_source=pool_words(pool, len(pool_files))))
 
 
 #: ``--method shipped``: the shape method of the model set ``make models`` wrote.
@@ -413,18 +431,21 @@ def method_rows(entry, files) -> tuple[Features, np.ndarray, object]:
     each cloud and, where the method trains on simulated views, of the cloud's views (its view
     settings, seeded by the file's name, as the real-object study seeds them); ``owner`` gives
     each row's file (index into ``files``); the step is what the saved model scores clouds
-    with."""
-    from toolsub.io.ply import read_points
+    with. A file's rows are cached on disk (:func:`toolsub.features.cache.cached_cloud_rows`:
+    by its content, its name, the step, the view settings and the features' code), so the
+    same examples trained again are not described again."""
+    from dataclasses import asdict
+
+    from toolsub.features.cache import cached_cloud_rows
 
     step = entry.features.scoring_step()
-    rows, owner = [], []
-    for k, path in enumerate(files):
-        clouds = [read_points(path)]
-        if entry.features.with_views:
-            clouds = cloud_and_views(clouds[0], entry.features.view_settings(), Path(path).name)
-        rows.append(step(clouds, names=[str(path)] * len(clouds)).values)
-        owner += [k] * len(clouds)
-    return Features(step.kind, np.vstack(rows)), np.array(owner), step
+    settings = entry.features.view_settings() if entry.features.with_views else None
+    views = (lambda points, path: cloud_and_views(points, settings, Path(path).name)) \
+        if settings is not None else None
+    blocks = cached_cloud_rows(files, step, clouds_of=views,
+                               settings=asdict(settings) if settings is not None else None)
+    owner = np.repeat(np.arange(len(files)), [len(block) for block in blocks])
+    return Features(step.kind, np.vstack(blocks)), owner, step
 
 
 def default_pool() -> list[Path]:
@@ -470,14 +491,15 @@ def pool_clouds(pool, given: dict[Path, str]) -> list[Path]:
 
 
 def pool_rows(step, files: Sequence[Path], progress: bool = False) -> Features:
-    """The features of each pool cloud, complete (no views): the ESF cache for an ESF step,
-    else the step on each cloud."""
+    """The features of each pool cloud, complete (no views), cached on disk by the file's
+    content (:mod:`toolsub.features.cache`): the ESF cache for an ESF step, the rows cache
+    for any other step; a pool computed once is read back by every later training."""
+    from toolsub.features.cache import cached_cloud_rows
+
     if isinstance(step, EsfStep):
         return Features("esf", cached_esf(files, step, progress=progress))
-    from toolsub.io.ply import read_points
-
-    rows = [step([read_points(path)], names=[str(path)]).values for path in files]
-    return Features(step.kind, np.vstack(rows))
+    blocks = cached_cloud_rows(files, step, progress=progress)
+    return Features(step.kind, np.vstack(blocks) if blocks else np.empty((0, step.width())))
 
 
 def pool_words(pool, count: int) -> str:
@@ -528,14 +550,24 @@ def with_estimate(facts: dict, scorer, X, y, groups, seed: int, estimate: bool =
                   pool_source: str = "") -> dict:
     """``facts`` (a model's training_data) with the cross-validated estimate of ``scorer``
     on the rows it was fitted on (``X``: the features of the final fit, reused, so no ESF is
-    recomputed) under ``"estimate"``; with ``estimate=False``, a record that it was skipped."""
-    from toolsub.estimate import ESTIMATE_KEY, cross_validated_estimate
+    recomputed) under ``"estimate"``; with ``estimate=False``, a record that it was skipped.
+    A network's folds (seconds of fitting each, under any schedule but ``quick``) are fitted
+    by one worker process per core (:func:`toolsub.estimate.fold_workers`; the numbers are
+    the same as one process's)."""
+    from toolsub.estimate import ESTIMATE_KEY, MAX_FOLDS, cross_validated_estimate, fold_workers
+    from toolsub.shape_methods import NETWORKS
 
     if not estimate:
         return {**facts, ESTIMATE_KEY: {"status": "skipped", "why": "--no-estimate"}}
     report = (lambda line: print(f"toolsub: {line}", file=sys.stderr, flush=True)) \
         if progress else None
+    # Other fits (trees, neighbours, a linear model) take well under the seconds a worker
+    # process takes to start, as does a network's quick schedule.
+    slow = getattr(scorer, "kind", None) in NETWORKS and \
+        getattr(scorer, "schedule", QUICK) != QUICK
+    workers = fold_workers(MAX_FOLDS) if slow else 1
     return {**facts, ESTIMATE_KEY: cross_validated_estimate(scorer, X, y, groups, seed=seed,
                                                             progress=report,
                                                             measured=measured, pool=pool,
-                                                            pool_source=pool_source)}
+                                                            pool_source=pool_source,
+                                                            workers=workers)}

@@ -73,7 +73,7 @@ def check_points(points, prefix: str, *, min_points: int, distinct: bool, dtype,
     if len(cloud) and (cloud == cloud[0]).all():
         raise error(f"{prefix}all {len(cloud)} points coincide: {needs} a surface")
     if distinct:
-        count = len(np.unique(cloud, axis=0)) if len(cloud) else 0
+        count = _distinct_count(cloud, min_points)
         if count < min_points:
             raise error(f"{prefix}{count} distinct points; {needs} at least {min_points} "
                         f"distinct points")
@@ -82,6 +82,23 @@ def check_points(points, prefix: str, *, min_points: int, distinct: bool, dtype,
         raise error(f"{prefix}the points lie on a line (collinear, or fewer than 3 distinct "
                     f"points): {needs} a surface")
     return cloud
+
+
+#: Distinct points are first counted among this many leading points (see _distinct_count).
+DISTINCT_PREFIX = 64
+
+
+def _distinct_count(cloud: np.ndarray, enough: int) -> int:
+    """The number of distinct points of ``cloud``, or, when its first
+    :data:`DISTINCT_PREFIX` points already hold ``enough`` distinct ones, theirs (at least
+    ``enough``, which is all a check needs to know). Sorting every row of a large cloud to
+    count them exactly took milliseconds per cloud, three times per cloud described (the
+    descriptor step, the cues and the parts each check the cloud they are given)."""
+    if len(cloud) > DISTINCT_PREFIX:
+        count = len(np.unique(cloud[:DISTINCT_PREFIX], axis=0))
+        if count >= enough:
+            return count
+    return len(np.unique(cloud, axis=0)) if len(cloud) else 0
 
 
 def validate_cloud(points, name: str | None = None) -> np.ndarray:

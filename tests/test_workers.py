@@ -1,0 +1,62 @@
+"""toolsub.workers: work shared with worker processes gives what it gives in this process, and
+a worker that dies leaves its work to this process."""
+
+import os
+
+import pytest
+
+from toolsub.workers import Background, in_background, in_workers, usable_cores
+
+
+def pid_and_square(x):
+    return os.getpid(), x * x
+
+
+def fails(x):
+    raise ValueError(f"no answer for {x}")
+
+
+def dies_outside(home):
+    """Ends the worker it runs in (killed, out of memory); in ``home`` it answers."""
+    if os.getpid() != home:
+        os._exit(3)
+    return "answered at home"
+
+
+def test_in_workers_in_one_process_keeps_the_order_and_reports_each_result():
+    done = []
+    assert in_workers(pid_and_square, [1, 2, 3], 1, done.append) == \
+        [(os.getpid(), 1), (os.getpid(), 4), (os.getpid(), 9)]
+    assert done == [0, 1, 2]
+
+
+def test_work_run_here_is_run_when_asked_for():
+    asked = []
+    later = Background.here(lambda x: asked.append(x) or x + 1, 41)
+    assert asked == []
+    assert later.result() == 42 and asked == [41]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(usable_cores() < 2, reason="a worker is only started beside a free core")
+def test_worker_processes_give_the_results_of_this_process():
+    done = []
+    results = in_workers(pid_and_square, list(range(6)), 2, done.append)
+    assert [square for _, square in results] == [x * x for x in range(6)]
+    assert {pid for pid, _ in results} != {os.getpid()}
+    assert done == list(range(6))
+    with pytest.raises(ValueError, match="no answer for 2"):
+        in_workers(fails, [2, 3], 2)
+    with in_background(pid_and_square, 7) as later:
+        pid, square = later.result()
+    assert square == 49 and pid != os.getpid()
+    with pytest.raises(ValueError, match="no answer for 5"):
+        in_background(fails, 5).result()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(usable_cores() < 2, reason="a worker is only started beside a free core")
+def test_a_worker_that_dies_leaves_its_work_to_this_process():
+    home = os.getpid()
+    assert in_workers(dies_outside, [home, home], 2) == ["answered at home"] * 2
+    assert in_background(dies_outside, home).result() == "answered at home"

@@ -1,0 +1,116 @@
+"""Fits shared with worker processes, for fits that each take seconds of one core.
+
+TensorFlow runs each of toolsub's fits on one thread (:mod:`toolsub.models.networks`: the
+fastest for these small networks, and the only way a fit gives the same numbers everywhere),
+and fits in threads of one process queue behind each other; so ``toolsub train`` puts the
+other cores to work with processes: joblib's loky workers, new interpreters of this Python (a
+user's script without a ``__main__`` guard is not run again in them). Every fit is seeded by
+its arguments alone, so a result is the same number for number wherever it was computed.
+
+>>> results = in_workers(fit_fold, tasks, workers=usable_cores())   # in the tasks' order
+>>> with in_background(fit, data) as later:   # begun in a worker where a core is free
+...     ...                                    # this process works on meanwhile
+...     model = later.result()                 # fit(data), or its error raised here
+
+A worker that dies (killed, out of memory) costs only time: its work is done again here.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (a container or taskset can allow fewer than
+    exist)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return os.cpu_count() or 1
+
+
+def in_workers(function: Callable, tasks: Sequence, workers: int = 1,
+               done: Callable[[int], None] | None = None) -> list:
+    """``[function(task) for task in tasks]``, shared by up to ``workers`` worker processes
+    (1: in this process, one after the other). ``done(k)`` is called as the ``k``-th result
+    (from 0) comes back. An error of ``function`` itself is raised here."""
+    workers = min(int(workers), len(tasks))
+    if workers > 1:
+        from joblib import Parallel, delayed, parallel_config
+        from joblib.externals.loky.process_executor import TerminatedWorkerError
+
+        results = []
+        try:
+            # One thread per worker: the cores are the workers'.
+            with parallel_config(backend="loky", n_jobs=workers, inner_max_num_threads=1):
+                for result in Parallel(return_as="generator")(
+                        delayed(function)(task) for task in tasks):
+                    results.append(result)
+                    if done is not None:
+                        done(len(results) - 1)
+            return results
+        except TerminatedWorkerError:
+            tasks = tasks[len(results):]
+    else:
+        results = []
+    for task in tasks:
+        results.append(function(task))
+        if done is not None:
+            done(len(results) - 1)
+    return results
+
+
+def in_background(function: Callable, *args) -> Background:
+    """``function(*args)`` begun in a worker process of its own where this process may run on
+    more than one core (else it runs when its result is asked for): see
+    :class:`Background`."""
+    return Background(function, args)
+
+
+class Background:
+    """Work begun in a worker process: :meth:`result` waits for it (the function's error is
+    raised as it would be here; a worker that died leaves the work to this process),
+    :meth:`cancel` ends the worker (when what needed the result failed). Use it as a context
+    manager to cancel whatever was not waited for."""
+
+    def __init__(self, function: Callable, args: tuple, worker: bool = True):
+        self.function, self.args = function, args
+        self.executor = self.future = None
+        if not worker or usable_cores() < 2:
+            return
+        from joblib.externals.loky import BrokenProcessPool, ProcessPoolExecutor
+
+        try:
+            self.executor = ProcessPoolExecutor(max_workers=1)
+            self.future = self.executor.submit(function, *args)
+        except (OSError, BrokenProcessPool):
+            self.cancel()
+
+    @classmethod
+    def here(cls, function: Callable, *args) -> Background:
+        """``function(*args)``, run in this process when its result is asked for (work too
+        short to start a worker for, behind the same interface)."""
+        return cls(function, args, worker=False)
+
+    def result(self):
+        from joblib.externals.loky import BrokenProcessPool
+
+        try:
+            if self.future is not None:
+                return self.future.result()
+        except BrokenProcessPool:
+            pass
+        finally:
+            self.cancel()
+        return self.function(*self.args)
+
+    def cancel(self) -> None:
+        if self.executor is not None:
+            self.executor.shutdown(wait=False, kill_workers=True)
+        self.executor = self.future = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.cancel()
