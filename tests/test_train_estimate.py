@@ -581,9 +581,10 @@ def test_the_distinct_point_check_counts_a_cloud_s_duplicates_as_before():
 
 
 @pytest.mark.slow
-def test_the_material_network_fitted_in_a_worker_is_the_one_fitted_here():
+def test_the_material_network_fitted_in_a_worker_is_the_one_fitted_here(tmp_path, monkeypatch):
     """``toolsub train`` fits the material network in a worker process beside the shape work:
-    the weights are those of a fit in this process, bit for bit."""
+    the weights are those of a fit in this process, bit for bit (each fits: the caches of
+    fits differ)."""
     from toolsub import datasets, train
     from toolsub.models import MATERIAL_DUAL, DualScorer
     from toolsub.workers import Background, in_background
@@ -591,9 +592,13 @@ def test_the_material_network_fitted_in_a_worker_is_the_one_fitted_here():
     readings = train._material_input("ladle", datasets.data_file("material_synthetic_test.csv"),
                                      ["metal", "plastic"])
     args = (train._material_model, readings, train.QUICK, 3, DualScorer, MATERIAL_DUAL)
+    monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "there"))
     with in_background(*args) as later:
         there = later.result().scorer
+    monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "here"))
     here = Background.here(*args).result().scorer
+    assert len(list((tmp_path / "there" / "fits").glob("*.npz"))) == 1
+    assert len(list((tmp_path / "here" / "fits").glob("*.npz"))) == 1
     for a, b in zip((*there.base_.kernels, there.head_kernel_, there.anchor_embeddings_),
                     (*here.base_.kernels, here.head_kernel_, here.anchor_embeddings_)):
         np.testing.assert_array_equal(a, b)

@@ -535,11 +535,14 @@ def _material_input(action, spectra, materials, readings=None):
 
 def _material_model(material_input, schedule, seed, scorer_class, config):
     from toolsub.features.spectra import first_derivative
+    from toolsub.models.fit_cache import cached_fit
 
     scans, y, suits, step = material_input
     X = Features("spectrum-derivative", first_derivative(scans.spectra, scans.wavelengths))
-    scorer = scorer_class(with_schedule(config, schedule), schedule=schedule,
-                          random_state=seed).fit(X, y, groups=scans.objects)
+    # The same readings and materials give the same network, whatever the clouds: a later
+    # training on them reads it back (toolsub.models.fit_cache).
+    scorer = cached_fit(scorer_class(with_schedule(config, schedule), schedule=schedule,
+                                     random_state=seed), X, y, scans.objects)
     return ModalityModel(scorer, step, {"source": "toolsub train", "schedule": schedule,
                                         "materials": sorted(suits),
                                         **fingerprint(X, y, scans.objects)})

@@ -95,7 +95,7 @@ def cached_cloud_rows(paths, step, clouds_of: Callable | None = None,
     cache = rows_cache() if cache is None else Path(cache)
     paths = list(paths)
     what = {"step": step.to_meta(), "settings": settings, "views": clouds_of is not None,
-            "code": features_code()}
+            "code": code_digest("features")}
     keys = [cache / f"{_content_key(path)}-{_digest(what, Path(path).name if clouds_of else '')}"
                     f".npy" for path in paths]
     blocks = [_read_block(key, step.width()) for key in keys]
@@ -121,20 +121,20 @@ def cached_cloud_rows(paths, step, clouds_of: Callable | None = None,
     return blocks
 
 
-@lru_cache(maxsize=1)
-def features_code() -> str:
-    """A digest of the code that computes the features: every module of
-    :mod:`toolsub.features` and the native ESF module (what a cached row depends on besides
-    its cloud and step)."""
+@lru_cache(maxsize=8)
+def code_digest(*packages: str) -> str:
+    """A digest of the code that computes what a cache holds: every module of the named
+    subpackages of toolsub (``"features"``, ``"models"``) and the native ESF module."""
     import importlib.util
 
     digest = hashlib.sha256()
-    files = sorted(Path(__file__).resolve().parent.glob("*.py"))
+    root = Path(__file__).resolve().parent.parent
+    files = [path for package in packages for path in sorted((root / package).glob("*.py"))]
     spec = importlib.util.find_spec("toolsub._esf")
     if spec is not None and spec.origin:
         files.append(Path(spec.origin))
     for path in files:
-        digest.update(f"{path.name}\n".encode())
+        digest.update(f"{path.parent.name}/{path.name}\n".encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
