@@ -468,8 +468,6 @@ def gen_train_checks(data: bytes, tmp: Path, ctx: dict) -> None:
 
 
 def gen_odd_names(data: bytes, tmp: Path, ctx: dict) -> None:
-    import html as html_module
-
     rng = _rng(data)
     folder = tmp / "in"
     folder.mkdir()

@@ -31,7 +31,7 @@ import numpy as np
 
 from toolsub.actions import ActionTable, default_table, load_action_table
 from toolsub.errors import DataFormatError, DataProblems, MissingDataError, UnknownActionError
-from toolsub.features.steps import EsfStep
+from toolsub.features.steps import RELEASED_ESF
 from toolsub.io.esf_csv import EsfTable, read_esf_csv
 from toolsub.io.files import file_version
 from toolsub.io.names import name_problem
@@ -153,9 +153,9 @@ def check_action(action: str) -> str:
 SHAPE_LABELS = "shape_labels.csv"
 #: Rows of the labels table: training objects, test objects, optional anchor examples.
 SPLITS = ("train", "test", "anchor")
-#: The ESF of the tables computed from clouds: one seeded draw per cloud, as the authors' rows
-#: (cached by cloud content, :func:`~toolsub.features.cache.cached_esf`).
-CLOUD_ESF = EsfStep(seed=0, draws=1)
+#: The ESF of the tables computed from clouds: the authors' (cached by cloud content,
+#: :func:`~toolsub.features.cache.cached_esf`).
+CLOUD_ESF = RELEASED_ESF
 
 
 def shape_train(action: str, *, clean: bool = False) -> EsfTable:

@@ -28,7 +28,7 @@ from pathlib import Path
 from toolsub import datasets
 from toolsub.actions import ACTIONS, MODALITIES
 from toolsub.errors import DataFormatError, MissingDataError
-from toolsub.features.steps import SCIO_WAVELENGTHS, DerivativeStep, EsfStep
+from toolsub.features.steps import RELEASED_ESF, SCIO_WAVELENGTHS, DerivativeStep, EsfStep
 from toolsub.io.files import sha256_file
 from toolsub.io.legacy import read_anchor_embeddings, read_legacy_dual_weights, read_legacy_scaler
 from toolsub.models.config import DUAL_CONFIGS
@@ -43,7 +43,7 @@ FEATURE_KINDS = {"shape": EsfStep.kind, "material": DerivativeStep.kind}
 
 def released_steps() -> dict:
     """The feature steps the released networks' inputs were computed with."""
-    return {"shape": EsfStep(seed=0, draws=1), "material": DerivativeStep(SCIO_WAVELENGTHS)}
+    return {"shape": RELEASED_ESF, "material": DerivativeStep(SCIO_WAVELENGTHS)}
 
 
 def read_released(modality: str, action: str) -> DualScorer:

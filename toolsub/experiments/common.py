@@ -53,6 +53,19 @@ def digest(*arrays) -> str:
     return h.hexdigest()[:16]
 
 
+def table_digest(table, labels: bool = True) -> str:
+    """:func:`digest` of an ESF table as a cell's parameters name the data it trains on: its
+    features, its labels (``labels=False``: an anchor table, whose labels are all 1) and its
+    objects."""
+    return digest(table.features, *((table.labels,) if labels else ()), *table.objects)
+
+
+def readings_digest(readings) -> str:
+    """:func:`digest` of readings as a cell's parameters name them: spectra, objects,
+    materials."""
+    return digest(readings.spectra, *readings.objects, *readings.materials)
+
+
 def score_rows(protocol: str, method: str, seed: int, action: str, items, labels, scores,
                **extra) -> pd.DataFrame:
     frame = pd.DataFrame({"protocol": protocol, "method": method, "seed": int(seed),

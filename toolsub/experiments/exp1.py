@@ -21,7 +21,7 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.experiments import methods, shape_cells
-from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
+from toolsub.experiments.common import SCORE_COLUMNS, network_config, table_digest
 from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments.record import run_experiment
 from toolsub.experiments.runner import Cell, Sharing, run_grid, with_model, write_model_index
@@ -54,8 +54,7 @@ def grid(settings: Settings, chosen, data: str, out, params_of: dict, code: str,
             train = datasets.shape_train(action, clean=protocol == "clean")
             test = datasets.shape_test(action)
             base = {"protocol": protocol, "action": action, "data": data,
-                    "data_sha": digest(train.features, train.labels, *train.objects),
-                    "test_sha": digest(test.features, test.labels, *test.objects)}
+                    "data_sha": table_digest(train), "test_sha": table_digest(test)}
             for method in chosen:
                 if protocol not in method.protocols:
                     continue
@@ -68,7 +67,7 @@ def grid(settings: Settings, chosen, data: str, out, params_of: dict, code: str,
                 if method.released:
                     anchors = datasets.shape_anchor_examples(action, clean=protocol == "clean")
                     params.update(released_sha=released_sha,
-                                  anchors_sha=digest(anchors.features, *anchors.objects))
+                                  anchors_sha=table_digest(anchors, labels=False))
                 if "shape" in method.configs:
                     config, schedule = network_config(method.config("shape"), settings)
                     params.update(config=config_to_dict(config), schedule=schedule)

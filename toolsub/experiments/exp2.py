@@ -22,7 +22,7 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.experiments import material_cells
-from toolsub.experiments.common import SCORE_COLUMNS, digest, network_config
+from toolsub.experiments.common import SCORE_COLUMNS, network_config, readings_digest
 from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments import methods
 from toolsub.experiments.record import run_experiment
@@ -53,8 +53,7 @@ def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str 
     released = datasets.published_dir() / "manifest.json"
     released_sha = sha256_file(released) if released.is_file() else None
     base = {"protocol": protocol, "data": data, "folds": n_folds,
-            "data_sha": digest(pool.spectra, *pool.objects, *pool.materials),
-            "test_sha": digest(test.spectra, *test.objects, *test.materials),
+            "data_sha": readings_digest(pool), "test_sha": readings_digest(test),
             "table": {a: sorted(table.suits[a]) for a in table.actions}}
     folds = range(n_folds) if protocol == "pooled-kfold" else [-1]
     cells = []

@@ -21,6 +21,7 @@ import textwrap
 import numpy as np
 import pandas as pd
 
+from toolsub import datasets
 from toolsub.errors import ToolsubError
 from toolsub.experiments import methods as registry
 from toolsub.plots import new_figure
@@ -183,9 +184,7 @@ def hardest_and_easiest(scores: pd.DataFrame, protocol: str | None = None,
 def material_shares(shares: pd.DataFrame, method: str, table=None):
     """Per action, the share of each material's readings predicted suitable, as a heat map;
     a tick marks the materials the action table calls suitable."""
-    from toolsub.actions import default_table
-
-    table = table or default_table()
+    table = table or datasets.action_table()
     part = shares[shares["method"] == method]
     grid = part.pivot_table(index="action", columns="material", values="share")
     grid = grid.reindex(index=[a for a in table.actions if a in grid.index],

@@ -38,7 +38,7 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.errors import ToolsubError
-from toolsub.features.steps import EsfStep, Features
+from toolsub.features.steps import RELEASED_ESF, Features
 from toolsub.io.text import read_commented_frame
 
 _KINDS: dict[str, type] = {}
@@ -222,7 +222,7 @@ class AuthorsEsf(ShapeFeatures):
                 Features("esf", test.features))
 
     def scoring_step(self, quick: bool = False):
-        return EsfStep(seed=0, draws=1)
+        return RELEASED_ESF
 
 
 AUTHORS_ESF = AuthorsEsf()

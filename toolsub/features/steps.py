@@ -128,6 +128,11 @@ def with_esf_draws(step, draws: int):
     return EsfStep(seed=step.seed, draws=draws) if isinstance(step, EsfStep) else step
 
 
+#: The authors' ESF: one draw of seed 0 per cloud, as their released tables' rows and networks
+#: were computed (the released variant's scoring step, a data set's tables made from clouds).
+RELEASED_ESF = EsfStep(seed=0, draws=1)
+
+
 @dataclass(frozen=True, eq=False)
 class DerivativeStep:
     """The first derivative of spectra (:func:`~toolsub.features.spectra.first_derivative`),

@@ -26,7 +26,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from toolsub.errors import CloudError
+from toolsub.features.clouds import check_points
 
 EXPONENT_BOUNDS = (0.1, 2.0)
 #: Starting exponent pairs (e1, e2): box-like, cylinder-like, ellipsoid-like, pinched.
@@ -146,20 +146,13 @@ def _principal_axes(unit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return axes, extents
 
 
+#: A superquadric is fitted to at least this many points.
+SQ_MIN_POINTS = 10
+
+
 def _checked(points) -> np.ndarray:
-    cloud = np.asarray(points, dtype=np.float64)
-    if cloud.ndim != 2 or cloud.shape[1] != 3:
-        raise CloudError(f"expected an (N, 3) cloud, got shape {cloud.shape}")
-    if not np.isfinite(cloud).all():
-        raise CloudError("the cloud holds NaN or infinite coordinates")
-    if len(cloud) < 10:
-        raise CloudError(f"a superquadric needs at least 10 points, the cloud has {len(cloud)}")
-    centred = cloud - cloud.mean(axis=0)
-    spread = np.sqrt(np.clip(np.linalg.eigvalsh(centred.T @ centred / len(cloud)), 0, None))
-    if spread[-1] == 0 or spread[1] <= 1e-6 * spread[-1]:
-        raise CloudError("the points lie on a line (or in one spot): no volume to fit a "
-                         "superquadric to")
-    return cloud
+    return check_points(points, "", min_points=SQ_MIN_POINTS, distinct=False,
+                        dtype=np.float64, contiguous=False, needs="a superquadric needs")
 
 
 # --- two-part tools --------------------------------------------------------------------------

@@ -187,7 +187,7 @@ class EpochProgram:
         self.weights = [w for m in models for w in m.weights]
         self.seed_states = _seed_states(models)
         # The best weights are kept in shadow variables, assigned inside the compiled epoch
-        # when the validation loss improves (was: a host copy, get_weights and deepcopy).
+        # when the validation loss improves: no copy to the host.
         self.shadows = [tf.Variable(tf.zeros(w.shape, w.dtype), trainable=False)
                         for w in self.weights] if self.validating else []
         self.run_epoch = self._compile(batch_loss, val_loss, batch)
@@ -231,7 +231,8 @@ class EpochProgram:
                              lambda: tf.constant(0.0))
             # ``count`` (n_items) comes in as an argument: a constant divisor would be turned
             # into a multiplication by its reciprocal by TensorFlow's graph optimiser, which
-            # rounds differently from the division the earlier loop made.
+            # rounds differently from the division of the reference loop that
+            # tests/test_training_loop.py checks this one against.
             train_loss = total / count
             if not validating:
                 return tf.cast(train_loss, tf.float64)[None]

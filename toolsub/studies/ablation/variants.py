@@ -26,7 +26,8 @@ import pandas as pd
 
 from toolsub import datasets
 from toolsub.actions import suitability_labels
-from toolsub.experiments.common import digest, release_tensorflow, score_rows
+from toolsub.experiments.common import (readings_digest, release_tensorflow, score_rows,
+                                        table_digest)
 from toolsub.experiments.runner import Cell
 from toolsub.experiments.summary import correctness
 from toolsub.features.steps import Features
@@ -147,8 +148,8 @@ def training_cells(variants, seeds, data: str, quick: bool = False,
                     "action": action, "seed": int(seed), "protocol": first.protocol,
                     "data": data, "config": config_to_dict(config), "schedule": schedule,
                     "variants": [[v.name, v.scoring, v.anchor] for v in members],
-                    "data_sha": digest(train.features, train.labels, *train.objects),
-                    "anchors_sha": digest(anchors.features, *anchors.objects)}, code=code))
+                    "data_sha": table_digest(train),
+                    "anchors_sha": table_digest(anchors, labels=False)}, code=code))
     return cells
 
 
@@ -203,8 +204,7 @@ def material_cells(variants, seeds, data: str, folds: int, quick: bool = False,
                         "config": config_to_dict(config), "schedule": schedule,
                         "variants": [[v.name, v.scoring, v.anchor] for v in members],
                         "suits": sorted(table.suits[action]),
-                        "data_sha": digest(pool.spectra, *pool.objects, *pool.materials),
-                        "test_sha": digest(test.spectra, *test.objects, *test.materials)},
+                        "data_sha": readings_digest(pool), "test_sha": readings_digest(test)},
                         code=code))
     return cells
 

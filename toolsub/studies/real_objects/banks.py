@@ -3,7 +3,7 @@
 The study's shape methods (:mod:`toolsub.studies.real_objects.methods`) carry a
 :class:`BankFeatures` specification (a :class:`~toolsub.shape_methods.CloudFeatures`): toolsub's
 ESF of the clouds themselves, averaged over the seeded draws of
-:data:`~toolsub.shape_methods.STABLE_STEP` so that a score no longer depends on one random draw
+:data:`~toolsub.shape_methods.STABLE_STEP` so that a score does not depend on one random draw
 of point triples, optionally with, for every training object, simulated single views of it
 (:mod:`toolsub.features.views`), all rows of one object in one group, so the validation split
 never cuts an object's views. Two banks of views exist: the *sphere* bank

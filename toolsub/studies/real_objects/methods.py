@@ -31,9 +31,10 @@ CHEMOMETRIC_C = 1.0
 
 def _chemometric(config, schedule: str, seed: int, action: str | None = None, *,
                  C: float):
+    from toolsub import datasets
     from toolsub.models import ChemometricScorer
 
-    return ChemometricScorer(action, C=C, random_state=seed)
+    return ChemometricScorer(action, C=C, random_state=seed, table=datasets.action_table())
 
 
 def _shape(name: str, label: str, colour: str) -> Method:

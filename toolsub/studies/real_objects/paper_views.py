@@ -1,7 +1,7 @@
 """The paper's shape methods on simulated views of the 30 test objects (the real-object study).
 
 The criterion compares every shape method on views of objects none trained on, the paper's
-methods included; experiment 1 no longer computes views (the paper has none), so the study
+methods included; experiment 1 computes no views (the paper has none), so the study
 scores them here from what experiment 1 saved: the retrained networks' models (both
 protocols) and the released networks (clean: their anchors without the test objects). A
 method on the authors' ESF rows scores the ESF of each bank's views (the sphere bank's, and
