@@ -95,7 +95,7 @@ def test_two_part_tool_is_split_near_the_joint():
 @pytest.mark.parametrize("points, problem", [
     (np.zeros((3, 3)), "at least 10 points"),
     (np.outer(np.linspace(0, 1, 50), [1, 2, 3]), "on a line"),
-    (np.ones((50, 3)), "on a line"),
+    (np.ones((50, 3)), "coincide"),
     (np.zeros((50, 2)), "shape"),
     (np.full((50, 3), np.nan), "NaN"),
 ])
