@@ -60,3 +60,44 @@ def test_a_worker_that_dies_leaves_its_work_to_this_process():
     home = os.getpid()
     assert in_workers(dies_outside, [home, home], 2) == ["answered at home"] * 2
     assert in_background(dies_outside, home).result() == "answered at home"
+
+
+# Run with its stderr on a pseudo-terminal, as `toolsub train` is from a shell: the workers'
+# stderr is that terminal too, and a worker's fit must not draw its bars over this process's.
+ON_A_TERMINAL = """
+import sys
+from toolsub.workers import in_background, in_workers
+
+def terminal(x):
+    sys.stderr.write(f"worker line {x}\\n")
+    return sys.stderr.isatty()
+
+print(sys.stderr.isatty(), in_workers(terminal, [1, 2], 2), in_background(terminal, 3).result())
+"""
+
+
+@pytest.mark.skipif(usable_cores() < 2 or not hasattr(os, "openpty"),
+                    reason="workers start beside a free core; a pseudo-terminal is needed")
+def test_a_worker_draws_no_progress_bars_on_the_terminal_it_writes_to():
+    import subprocess
+    import sys
+
+    leader, follower = os.openpty()
+    try:
+        done = subprocess.run([sys.executable, "-c", ON_A_TERMINAL], stdout=subprocess.PIPE,
+                              stderr=follower, text=True, timeout=120)
+        os.close(follower)
+        written = b""
+        while True:
+            try:
+                chunk = os.read(leader, 4096)
+            except OSError:  # the terminal closed: everything was read
+                break
+            if not chunk:
+                break
+            written += chunk
+    finally:
+        os.close(leader)
+    assert done.returncode == 0
+    assert done.stdout.split() == ["True", "[False,", "False]", "False"]
+    assert all(f"worker line {x}".encode() in written for x in (1, 2, 3))

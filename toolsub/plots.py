@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from toolsub.results import figures_folder
+
 #: The two parts of a superquadric tool fit: the larger part, the smaller one.
 PART_COLOURS = ("tab:orange", "tab:blue")
 
@@ -163,6 +165,6 @@ def notebook_paths() -> tuple[Path, Path]:
     notebooks`` set it; run by hand from ``notebooks/``, ``../results``) and
     ``$TOOLSUB_FIGURES`` (default ``<results>/figures``), which is created."""
     results = Path(os.environ.get("TOOLSUB_RESULTS") or "../results")
-    figures = Path(os.environ.get("TOOLSUB_FIGURES") or results / "figures")
+    figures = Path(os.environ.get("TOOLSUB_FIGURES") or figures_folder(results))
     figures.mkdir(parents=True, exist_ok=True)
     return results, figures

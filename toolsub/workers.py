@@ -12,12 +12,16 @@ its arguments alone, so a result is the same number for number wherever it was c
 ...     ...                                    # this process works on meanwhile
 ...     model = later.result()                 # fit(data), or its error raised here
 
-A worker that dies (killed, out of memory) costs only time: its work is done again here.
+A worker that dies (killed, out of memory) costs only time: its work is done again here. A
+worker draws no progress bars: its stderr is the terminal's too, and bars from several
+processes would overwrite each other's lines.
 """
 
 from __future__ import annotations
 
+import io
 import os
+import sys
 from collections.abc import Callable, Sequence
 
 
@@ -27,6 +31,33 @@ def usable_cores() -> int:
     if hasattr(os, "sched_getaffinity"):
         return max(1, len(os.sched_getaffinity(0)))
     return os.cpu_count() or 1
+
+
+class _NotATerminal(io.TextIOBase):
+    """A worker's stderr: what is written goes on to the terminal, but it says it is none, so
+    that the work's progress bars (shown on a terminal only) stay off."""
+
+    def __init__(self, stream):
+        self.stream = stream
+
+    def isatty(self) -> bool:
+        return False
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, text: str) -> int:
+        return self.stream.write(text)
+
+    def flush(self) -> None:
+        self.stream.flush()
+
+
+def _in_worker(function: Callable, *args):
+    """``function(*args)`` in a worker process, with no progress bars."""
+    if not isinstance(sys.stderr, _NotATerminal):
+        sys.stderr = _NotATerminal(sys.stderr)
+    return function(*args)
 
 
 def in_workers(function: Callable, tasks: Sequence, workers: int = 1,
@@ -44,7 +75,7 @@ def in_workers(function: Callable, tasks: Sequence, workers: int = 1,
             # One thread per worker: the cores are the workers'.
             with parallel_config(backend="loky", n_jobs=workers, inner_max_num_threads=1):
                 for result in Parallel(return_as="generator")(
-                        delayed(function)(task) for task in tasks):
+                        delayed(_in_worker)(function, task) for task in tasks):
                     results.append(result)
                     if done is not None:
                         done(len(results) - 1)
@@ -82,7 +113,7 @@ class Background:
 
         try:
             self.executor = ProcessPoolExecutor(max_workers=1)
-            self.future = self.executor.submit(function, *args)
+            self.future = self.executor.submit(_in_worker, function, *args)
         except (OSError, BrokenProcessPool):
             self.cancel()
 

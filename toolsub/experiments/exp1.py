@@ -33,6 +33,7 @@ from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary,
                                          timing_summary, write_statistics)
 from toolsub.io.files import sha256_file
 from toolsub.models.config import config_to_dict
+from toolsub.results import SUMMARY, MODELS
 
 #: The code of the cells and the driver; bump ``version`` when a result's meaning changes
 #: without its code changing.
@@ -74,7 +75,7 @@ def grid(settings: Settings, chosen, data: str, out, params_of: dict, code: str,
                 for seed in method.seeds(settings.seeds):
                     cell = Cell(experiment, method.name, {**params, "seed": seed}, code=code)
                     if method.saves_model:
-                        cell = with_model(cell, out / "models",
+                        cell = with_model(cell, out / MODELS,
                                           f"{method.name}-{protocol}-{action}-seed{seed}")
                     cells.append(cell)
     return cells
@@ -128,7 +129,7 @@ def run_shape_methods(settings: Settings, chosen, out, code: str, stage: str,
         cells = grid(settings, chosen, data, out, params_of, code, experiment)
         frame = run_grid(cells, work, out / "cells", settings, stage=stage,
                          sharing=PROTOCOL_SHARING)
-        write_model_index(cells, out / "models", frame.attrs.get("twins"))
+        write_model_index(cells, out / MODELS, frame.attrs.get("twins"))
     with watch("tables and statistics"):
         summary = write_tables(frame, out, seconds)
     configs = {m.name: config_to_dict(network_config(m.config("shape"), settings)[0])
@@ -154,7 +155,7 @@ def write_tables(frame: pd.DataFrame, out, seconds: dict[str, float]) -> pd.Data
     scores = frame[SCORE_COLUMNS].sort_values(["protocol", "method", "action", "seed", "item"])
     write_frame(scores, out / "scores.csv")
     summary = accuracy_summary(scores)
-    write_frame(summary, out / "summary.csv")
+    write_frame(summary, out / SUMMARY)
     if len(views):
         write_view_tables(views, out)
     write_frame(timing_summary(frame, seconds), out / "timing.csv")

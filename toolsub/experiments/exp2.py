@@ -34,6 +34,7 @@ from toolsub.experiments.summary import (accuracy_statistics, accuracy_summary, 
                                          write_statistics)
 from toolsub.io.files import sha256_file
 from toolsub.models.config import config_to_dict
+from toolsub.results import SUMMARY, MODELS
 
 #: The code of the cells and the driver; bump ``version`` when a result's meaning changes
 #: without its code changing.
@@ -77,7 +78,7 @@ def grid(settings: Settings, chosen, data: str, out, code: str, experiment: str 
                     cell = Cell(experiment, method.name, params, code=code)
                     if method.saves_model and fold in (0, -1):
                         # A classifier's one fit serves every action: saved once, as "all".
-                        cell = with_model(cell, out / "models",
+                        cell = with_model(cell, out / MODELS,
                                           f"{method.name}-{action or 'all'}-seed{seed}")
                     cells.append(cell)
     return cells
@@ -114,7 +115,7 @@ def run_material_methods(settings: Settings, chosen, out, code: str, stage: str,
         cells = grid(settings, chosen, data, out, code, experiment)
         frame = run_grid(cells, work, out / "cells", settings, stage=stage,
                          sharing=ACTION_SHARING)
-        write_model_index(cells, out / "models", frame.attrs.get("twins"))
+        write_model_index(cells, out / MODELS, frame.attrs.get("twins"))
     with watch("tables and statistics"):
         summary = write_tables(frame, out)
     seeds, folds = settings.material_plan(DEFAULT_MATERIAL_SEEDS)
@@ -139,7 +140,7 @@ def write_tables(frame: pd.DataFrame, out) -> pd.DataFrame:
     scores = frame[columns].sort_values(["protocol", "method", "action", "seed", "item"])
     write_frame(scores, out / "scores.csv")
     summary = accuracy_summary(scores)
-    write_frame(summary, out / "summary.csv")
+    write_frame(summary, out / SUMMARY)
     write_frame(material_shares(scores), out / "shares.csv")
     # All methods on one footing: the released networks' protocol is folded in so that the
     # statistics compare every method on the same 58 readings.

@@ -54,6 +54,7 @@ from toolsub.modelset import ModelSet
 from toolsub.models import load_scorer
 from toolsub.paper import paper_number
 from toolsub.toolmodel import Candidate, ModalityModel, ToolModel
+from toolsub.results import RUN_RECORD, SUMMARY, models_folder, run_file
 
 #: The code of the cells and the driver; bump ``version`` when a result's meaning changes
 #: without its code changing.
@@ -145,8 +146,8 @@ def read_index(folder: Path, experiment: str) -> dict[str, Path]:
 
 def model_indexes(results: Path) -> dict[str, dict]:
     """The paper's model indexes of experiments 1 and 2 (refused when either is missing)."""
-    return {"exp1": read_index(Path(results) / "exp1" / "models", "exp1"),
-            "exp2": read_index(Path(results) / "exp2" / "models", "exp2")}
+    return {"exp1": read_index(models_folder(results, "exp1"), "exp1"),
+            "exp2": read_index(models_folder(results, "exp2"), "exp2")}
 
 
 def shape_step(path: Path):
@@ -354,7 +355,7 @@ def inputs_code(results: Path, names=("exp1", "exp2")) -> dict:
     """The code fingerprints of the runs whose models a run reads."""
     out = {}
     for name in names:
-        run = Path(results) / name / "run.json"
+        run = run_file(results, name, RUN_RECORD)
         out[name] = json.loads(run.read_text()).get("code") if run.is_file() else None
     return out
 
@@ -382,7 +383,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
         write_frame(pd.concat(frames, ignore_index=True), out / "sets.csv")
         write_frame(metrics, out / "set_metrics.csv")
         summary = table_one(metrics)
-        write_frame(summary, out / "summary.csv")
+        write_frame(summary, out / SUMMARY)
     with watch("statistics and thumbnails"):
         write_statistics(statistics(metrics), out)
         thumbnails(real, out / "thumbnails.npz")
@@ -394,7 +395,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
         "set_plan": list(settings.set_plan()),
         "sets_seed": exp3_sets.SETS_SEED, "inputs_code": inputs_code(settings.results),
         "sources": sorted(f"{name} seed {seed}" for name, seed in sources)},
-        code=driver_code), out / "run.json")
+        code=driver_code), out / RUN_RECORD)
     shown = summary[summary["condition"].isin(exp3_sets.PAPER_CONDITIONS)]
     print(shown[["features", "method", "condition", "hit@1", "hit@5", "rank"]].to_string(
         index=False))

@@ -17,6 +17,7 @@ from toolsub.experiments import methods
 from toolsub.experiments.runner import current_commit
 from toolsub.experiments.settings import Settings
 from toolsub.io.writers import write_json
+from toolsub.results import RUN_RECORD, run_folder
 
 
 def run_record(settings: Settings, configs: dict, stages: dict[str, float],
@@ -56,12 +57,12 @@ def run_experiment(settings: Settings, code, name: str, run_methods, stage: str)
     driver_code = code.driver()  # the code as it was when the run began
     chosen = methods.runnable(methods.for_experiment(name, settings.methods), settings.methods,
                               readings=name != "exp1")
-    out = settings.results / name
+    out = run_folder(settings.results, name)
     summary, fields, watch = run_methods(settings, chosen, out, code.cells(), stage)
     configs = fields.pop("configs")
     write_run(run_record(settings, configs, watch.seconds,
                          {"experiment": int(name[-1]), **fields}, code=driver_code),
-              out / "run.json")
+              out / RUN_RECORD)
     print(summary[summary["action"] == "mean"].to_string(index=False))
     print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
 

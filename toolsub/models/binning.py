@@ -5,12 +5,11 @@
 
 Given sample weights, scikit-learn (1.8 and 1.9) finds each feature's bin thresholds with one
 call of its weighted percentile per threshold: 254 calls a feature, each sorting the column
-and building its cumulative weights again. For the boosted scorer's fits (about 1,200 rows of
-118 features) that was 14.5 s of a 15.5 s fit (and a single call with every rank still loops
-over the ranks in Python, 7.5 s). :func:`averaged_percentiles` makes the same sort, the same
-cumulative weights and, for all ranks at once, the same comparisons and means, so
-:func:`weighted_thresholds` returns the thresholds scikit-learn would have found, value for
-value.
+and building its cumulative weights again, which is most of a boosted scorer's fit on the
+study's tables (and a single call with every rank still loops over the ranks in Python).
+:func:`averaged_percentiles` makes the same sort, the same cumulative weights and, for all
+ranks at once, the same comparisons and means, so :func:`weighted_thresholds` returns the
+thresholds scikit-learn would have found, value for value.
 
 The replacement is scoped to the ``with`` block, made only on the scikit-learn versions whose
 binning it was checked against (:data:`CHECKED_VERSIONS`; elsewhere the block changes

@@ -11,9 +11,9 @@ import os
 
 os.environ.setdefault("KERAS_BACKEND", "tensorflow")
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")  # TensorFlow's start-up chatter
-# These networks are small: one thread per operation is fastest (measured here: 200 epochs of
-# the shape network on the cut table, start-up included, took 10.9 s with one thread and 15.7 s
-# with two), and it leaves the other cores for training other actions in parallel. Set
+# These networks are small: one thread per operation is fastest (a second thread costs more in
+# hand-offs than it computes; `make bench-train-loop` with TF_NUM_INTRAOP_THREADS=2 times it),
+# gives the same numbers on every machine, and leaves the other cores for other fits. Set
 # TF_NUM_INTRAOP_THREADS before importing to override.
 os.environ.setdefault("TF_NUM_INTRAOP_THREADS", "1")
 os.environ.setdefault("TF_NUM_INTEROP_THREADS", "1")

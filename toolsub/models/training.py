@@ -43,13 +43,13 @@ class _Adam:
 
     Why not ``keras.optimizers.Adam``: its ``apply`` goes through tf.distribute wrappers and
     per-variable Python bookkeeping, which is paid whenever an epoch function is traced, and it
-    recomputes the bias corrections for every variable at every step. Measured on a compiled loop of 40 updates of the shape network's variables, one
-    thread: tracing 0.38 s against 0.25 s here, first call 0.19 s against 0.13 s, and 14.6 ms
-    against 12.0 ms per call after that. The update below is Keras' ``Adam.update_step`` op for
-    op, with the same constants and the same roles (the learning rate is read from a variable,
-    as Keras reads it, so that graph optimisations treat it alike): the same numbers, which the
-    training-loop test checks bit for bit against Keras. The bias corrections depend on the
-    step only, so they are computed once per step.
+    recomputes the bias corrections for every variable at every step: slower to trace and to
+    call (``make bench-train-loop`` times the earlier loop, which used it, against this one).
+    The update below is Keras' ``Adam.update_step`` op for op, with the same constants and the
+    same roles (the learning rate is read from a variable, as Keras reads it, so that graph
+    optimisations treat it alike): the same numbers, which the training-loop test checks bit
+    for bit against Keras. The bias corrections depend on the step only, so they are computed
+    once per step.
     """
 
     # keras.optimizers.Adam's defaults (the test checks that they still are).

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from toolsub.errors import ToolsubError
+from toolsub.results import figures_folder
 
 #: The notebooks ``make figures`` and the tests execute, in order.
 FIGURE_NOTEBOOKS = ("fig5_shape_accuracy", "fig6_hardest_easiest", "fig7_material_accuracy",
@@ -151,7 +152,7 @@ def main(argv=None) -> None:
                         help="copy the README's key figures to docs/figures")
     args = parser.parse_args(argv)
     settings = Settings.from_env()
-    figures = settings.results / "figures"
+    figures = figures_folder(settings.results)
     folder = notebook_folder()
     names, missing = ready_notebooks(settings.results)
     for name, why in missing.items():

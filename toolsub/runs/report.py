@@ -32,6 +32,8 @@ from toolsub.metrics import grade
 from toolsub.experiments.headline import accuracy_rows, paper_value
 from toolsub.paper import paper_number
 from toolsub.runs.studies import STUDIES, reports
+from toolsub.results import (RUN_RECORD, SUMMARY, figures_folder, read_run, read_table, run_file,
+                             run_folder)
 
 NAMES = methods.label
 #: The paper's figures among the README's key figures (each study adds its ``FIGURES``).
@@ -71,7 +73,7 @@ def check_results(results: Path, required=("exp1", "exp2", "exp3")) -> None:
     stale = []
     targets = {**EXPERIMENTS, **{folder: module.TARGET for folder, module in reports().items()}}
     for name, target in targets.items():
-        path = Path(results) / name / "run.json"
+        path = run_file(results, name, RUN_RECORD)
         if not path.is_file():
             if name in required:
                 stale.append(f"{name} (no run.json: run `{target}`)")
@@ -83,14 +85,14 @@ def check_results(results: Path, required=("exp1", "exp2", "exp3")) -> None:
     # Experiment 3 and every study that read experiment 1's and 2's models (its run.json
     # records their code as ``inputs_code``).
     for reader, target in targets.items():
-        reader_run = Path(results) / reader / "run.json"
+        reader_run = run_file(results, reader, RUN_RECORD)
         if not reader_run.is_file():
             continue
         inputs = json.loads(reader_run.read_text()).get("inputs_code")
         if inputs is None:
             continue
         for name in ("exp1", "exp2"):
-            run = Path(results) / name / "run.json"
+            run = run_file(results, name, RUN_RECORD)
             if run.is_file() and inputs.get(name) != json.loads(run.read_text()).get("code"):
                 stale.append(f"{reader} (read the models of another {name} run: run "
                              f"`{target}`)")
@@ -109,12 +111,12 @@ class Report:
 
 
 def _run(results: Path, n: int) -> dict:
-    return json.loads((results / f"exp{n}" / "run.json").read_text())
+    return read_run(results, f"exp{n}")
 
 
 def exp1_table(results: Path) -> str:
-    summary = pd.read_csv(results / "exp1" / "summary.csv")
-    timing = pd.read_csv(results / "exp1" / "timing.csv").set_index("method")
+    summary = read_table(results, "exp1")
+    timing = read_table(results, "exp1", "timing.csv").set_index("method")
     means = summary[summary["action"] == "mean"]
     lines = ["| method | protocol | mean accuracy (SD over seeds) | seeds | paper | "
              "s per object (paper) |", "|---|---|---:|---:|---:|---:|"]
@@ -148,7 +150,7 @@ def exp1_table(results: Path) -> str:
 
 
 def exp2_table(results: Path) -> str:
-    summary = pd.read_csv(results / "exp2" / "summary.csv")
+    summary = read_table(results, "exp2")
     run = _run(results, 2)
     means = summary[summary["action"] == "mean"]
     lines = ["| method | protocol | mean accuracy (SD over seeds) | seeds | paper |",
@@ -158,7 +160,7 @@ def exp2_table(results: Path) -> str:
             lines.append(f"| {NAMES(method)} | {r['protocol']} | {percent(r['accuracy'])} "
                          f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | "
                          f"{percent(paper_value('exp2', method))} |")
-    scores = pd.read_csv(results / "exp2" / "scores.csv")
+    scores = read_table(results, "exp2", "scores.csv")
     released = scores[scores["method"].isin([m.name for m in methods.for_experiment("exp2")
                                              if m.released])]
     correct = int((grade(released["score"]).astype(int) == released["label"]).sum())
@@ -169,7 +171,7 @@ def exp2_table(results: Path) -> str:
 
 
 def exp3_table(results: Path) -> str:
-    summary = pd.read_csv(results / "exp3" / "summary.csv")
+    summary = read_table(results, "exp3")
     run = _run(results, 3)
     lines = ["| shape features | source | condition | avg rank | Hit@1 | Hit@5 | "
              f"Hit@1 over {run['draws']} draws | Hit@5 over draws | paper Hit@1 / Hit@5 |",
@@ -196,7 +198,7 @@ def exp3_table(results: Path) -> str:
             f"{percent(r['hit@1'])} | {percent(r['hit@5'])} | {percent(r['hit@1_draws_mean'])} "
             f"± {100 * r['hit@1_draws_sd']:.1f} | {percent(r['hit@5_draws_mean'])} "
             f"± {100 * r['hit@5_draws_sd']:.1f} | {paper_text} |")
-    posthoc = pd.read_csv(results / "exp3" / "posthoc.csv")
+    posthoc = read_table(results, "exp3", "posthoc.csv")
     strong = posthoc[(posthoc["p_holm"] < 0.01) & (posthoc["features"] == features) &
                      (posthoc["method"] == paper_source)]
     pairs = sorted({f"{r.a} vs {r.b} ({r.metric})" for r in strong.itertuples()})
@@ -236,7 +238,7 @@ def build(results: Path, figures_link: str = "docs/figures", check: bool = True)
             f"{', QUICK' if settings['quick'] else ''}; experiment 1: {timing(1)}; "
             f"experiment 2: {timing(2)}; experiment 3: {timing(3)}; {settings['jobs']} workers). "
             f"{machine_sentence(runs)}")
-    figures = [f for f in key_figures() if (results / "figures" / f).is_file()]
+    figures = [f for f in key_figures() if (figures_folder(results) / f).is_file()]
     details = "\n".join([
         head, "", "### Experiment 1: shape matching, 30 unseen test objects", "",
         exp1_table(results), "", "### Experiment 2: material matching, 58 unseen readings", "",
@@ -278,9 +280,9 @@ def headline(results: Path) -> str:
     """The README's results at a glance: every paper method's mean accuracy in experiments 1
     and 2, experiment 3's hit rates (mean over the extra draws) for the paper's pipeline, the
     paper's number beside each; then the rows of each study that has been run."""
-    s1 = pd.read_csv(results / "exp1" / "summary.csv")
-    s2 = pd.read_csv(results / "exp2" / "summary.csv")
-    s3 = pd.read_csv(results / "exp3" / "summary.csv")
+    s1 = read_table(results, "exp1")
+    s2 = read_table(results, "exp2")
+    s3 = read_table(results, "exp3")
     lines = ["| experiment | method or source | measure | toolsub | paper |",
              "|---|---|---|---:|---:|"]
     for experiment, summary in (("exp1", s1), ("exp2", s2)):
@@ -324,7 +326,7 @@ def reproduction_rows(results: Path) -> list[tuple[str, float, float, str]]:
     paper's file, measured by every method of the registry that stands for it."""
     from toolsub.paper import paper_names, paper_numbers
 
-    summaries = {n: pd.read_csv(results / f"exp{n[-1]}" / "summary.csv")
+    summaries = {n: read_table(results, f"exp{n[-1]}")
                  for n in ("exp1", "exp2", "exp3")}
     paper_source = methods.paper_source()
     rows = []
@@ -396,19 +398,19 @@ MACHINE_DIFFERENCES = "machine_differences.csv"
 def _current(results: Path, row: dict) -> float:
     """This run's value of a row of :data:`MACHINE_DIFFERENCES` (NaN where not run)."""
     # The study column names a study by its target (real-objects), its folder with "_".
-    folder = Path(results) / (row["study"].replace("-", "_") if row["study"]
-                              else row["experiment"])
+    folder = run_folder(results, row["study"].replace("-", "_") if row["study"]
+                        else row["experiment"])
     if row["experiment"] == "exp3":
-        path = folder / "summary.csv"
+        path = folder / SUMMARY
         if not path.is_file():
             return float("nan")
         frame = pd.read_csv(path)
         part = frame[(frame["method"] == row["method"]) & (frame["condition"] == row["protocol"])
                      & (frame["features"] == "toolsub-esf-stable")]
         return float(part[f"{row['measure']}_draws_mean"].iloc[0]) if len(part) else float("nan")
-    path = folder / "summary.csv"
+    path = folder / SUMMARY
     if row["study"]:  # a study's own experiment-1 and -2 runs
-        path = folder / ("shape" if row["experiment"] == "exp1" else "material") / "summary.csv"
+        path = folder / ("shape" if row["experiment"] == "exp1" else "material") / SUMMARY
     if not path.is_file():
         return float("nan")
     frame = pd.read_csv(path)
@@ -446,7 +448,7 @@ def machines_section(results: Path) -> list[str]:
              "stopping, a least-squares fit) amplifies differences in the last bits. "
              "`run.json` records each run's machine; these results were computed on:", ""]
     for name in (*EXPERIMENTS, *(entry.folder for entry in STUDIES)):
-        path = Path(results) / name / "run.json"
+        path = run_file(results, name, RUN_RECORD)
         if path.is_file():
             record = json.loads(path.read_text()).get("machine") or {}
             lines.append(f"- `{name}`: {machine_summary(record)}")

@@ -25,6 +25,7 @@ from toolsub.experiments.exp3_sets import PAPER_CONDITIONS
 from toolsub.io.files import write_atomically
 from toolsub.machine import machine_summary
 from toolsub.markdown import percent, table_head
+from toolsub.results import RUN_RECORD, SUMMARY, run_file
 
 ACCURACY_EXPERIMENTS = {"exp1": "Experiment 1: shape matching on the test objects",
                         "exp2": "Experiment 2: material matching on the test readings"}
@@ -32,7 +33,7 @@ EXP3_TITLE = "Experiment 3: combined reasoning on the real objects"
 
 
 def _run(results: Path, name: str) -> dict | None:
-    path = results / name / "run.json"
+    path = run_file(results, name, RUN_RECORD)
     return json.loads(path.read_text()) if path.is_file() else None
 
 
@@ -55,7 +56,7 @@ def header(results: Path) -> list[str]:
 
 def accuracy_section(results: Path, name: str, figure: Path | None) -> list[str]:
     """One accuracy experiment: mean per method and protocol, then per action."""
-    path = results / name / "summary.csv"
+    path = run_file(results, name, SUMMARY)
     if not path.is_file():
         return [f"## {ACCURACY_EXPERIMENTS[name]}", "", f"Not run (`make {name}`).", ""]
     summary = pd.read_csv(path)
@@ -83,7 +84,7 @@ def accuracy_section(results: Path, name: str, figure: Path | None) -> list[str]
 
 def exp3_section(results: Path, figure: Path | None) -> list[str]:
     """Experiment 3: rank and hits per feature variant, source and the paper's conditions."""
-    path = results / "exp3" / "summary.csv"
+    path = run_file(results, "exp3", SUMMARY)
     if not path.is_file():
         return [f"## {EXP3_TITLE}", "", "Not run (`make exp3`).", ""]
     summary = pd.read_csv(path)

@@ -13,12 +13,13 @@ import pandas as pd
 
 from toolsub.markdown import percent
 from toolsub.studies.ablation import FOLDER, TARGET  # noqa: F401  (read by the report)
+from toolsub.results import RUN_RECORD, run_file, run_folder
 
 TITLE = "Training fidelity: the experiment-1 ablation"
 
 
 def available(results: Path) -> bool:
-    return (Path(results) / FOLDER / "variants.csv").is_file()
+    return run_file(results, FOLDER, "variants.csv").is_file()
 
 
 def details(results: Path) -> str | None:
@@ -70,12 +71,12 @@ FIGURES = ("ablation_effects.png",)
 
 def reproduction_note(results: Path) -> str:
     """What the training-fidelity ablation says about the gap, from its files."""
-    folder = Path(results) / FOLDER
+    folder = run_folder(results, FOLDER)
     if not (folder / "variants.csv").is_file():
         return "The training-fidelity ablation (`make ablation`) has not been run."
     table = pd.read_csv(folder / "variants.csv")
     best = pd.read_csv(folder / "best_of_n.csv")
-    released = json.loads((folder / "run.json").read_text())["released_accuracy"]
+    released = json.loads((folder / RUN_RECORD).read_text())["released_accuracy"]
     base = table[table["variant"] == "baseline"].iloc[0]
     top = table.loc[table["accuracy"].idxmax()]
     chosen = best[best["variant"] == top["variant"]]
@@ -91,12 +92,12 @@ def reproduction_note(results: Path) -> str:
 
 def table(results: Path) -> str | None:
     """The ablation's tables (``make ablation``), or None when it was not run."""
-    folder = Path(results) / FOLDER
+    folder = run_folder(results, FOLDER)
     if not (folder / "variants.csv").is_file():
         return None
     table = pd.read_csv(folder / "variants.csv")
     best = pd.read_csv(folder / "best_of_n.csv")
-    run = json.loads((folder / "run.json").read_text())
+    run = json.loads((folder / RUN_RECORD).read_text())
     released = run["released_accuracy"]
     lines = ["Shape networks, experiment 1 (30 test objects, six actions; the gap is the "
              f"released networks' {percent(released)} minus the variant's):", ""]

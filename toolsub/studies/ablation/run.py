@@ -38,6 +38,7 @@ from toolsub.experiments.summary import accuracy_summary
 from toolsub.features.spectra import first_derivative
 from toolsub.features.steps import Features
 from toolsub.metrics import grade
+from toolsub.results import RUN_RECORD, SUMMARY, run_folder
 
 #: The code of the cells and the driver; bump ``version`` when a result's meaning changes
 #: without its code changing.
@@ -87,7 +88,7 @@ def released_accuracy() -> float:
 def main(settings: Settings | None = None) -> None:
     settings = (settings or Settings.from_env()).with_default_seeds(DEFAULT_SEEDS)
     driver_code = CODE.driver()  # the code as it was when the run began
-    out = settings.results / FOLDER
+    out = run_folder(settings.results, FOLDER)
     data = str(datasets.data_root().resolve())
     code = CODE.cells()
     watch = Stopwatch()
@@ -115,7 +116,7 @@ def main(settings: Settings | None = None) -> None:
         "material_variants": [v.name for v in material_variants],
         "material_released_accuracy": released_material, "material_seeds": list(material_seeds),
         "folds": folds, "material_cells": material_frame.attrs.get("cells"),
-        "cell_code": code}, code=driver_code), out / "run.json")
+        "cell_code": code}, code=driver_code), out / RUN_RECORD)
     shown = ["variant", "seeds", "accuracy", "sd", "difference", "p_paired"]
     print(table[shown].to_string(index=False))
     print(best.to_string(index=False))
@@ -137,7 +138,7 @@ def write_tables(frame, material_frame, variants, material_variants, released: f
                       for name in dict.fromkeys([ablation.BASELINE.name, top])],
                      ignore_index=True)
     write_frame(best, out / "best_of_n.csv")
-    write_frame(accuracy_summary(scores), out / "summary.csv")
+    write_frame(accuracy_summary(scores), out / SUMMARY)
     material_scores = material_frame[SCORE_COLUMNS + ["fold", "material", "fit_seconds",
                                                       "epochs"]].sort_values(
         ["method", "action", "seed", "item"])

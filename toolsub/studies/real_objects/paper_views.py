@@ -19,6 +19,7 @@ from toolsub.experiments import exp1, methods, shape_cells
 from toolsub.experiments.runner import Cell, read_model_index, run_grid
 from toolsub.experiments.shape_features import AUTHORS_ESF, FeaturePlan
 from toolsub.studies.real_objects.banks import BankFeatures
+from toolsub.results import models_folder
 
 #: The features whose banks hold the views (both banks' ESF).
 VIEW_SOURCE = BankFeatures("sphere")
@@ -74,7 +75,7 @@ def run(settings, out: Path, code: str, tally: dict | None = None) -> dict:
     plan = FeaturePlan(settings, data, out, code, experiment="real-objects",
                        tally={} if tally is None else tally)
     params = VIEW_SOURCE.prepare(plan)
-    index = read_model_index(settings.results / "exp1" / "models")
+    index = read_model_index(models_folder(settings.results, "exp1"))
     grid = cells(settings, data, params, index, code)
     frame = run_grid(grid, work, out / "cells", settings, stage="real objects: paper views")
     own = out / "views_scores.csv"

@@ -31,6 +31,8 @@ from toolsub.studies.real_objects.intervals import (LEVEL, RESAMPLES, difference
 from toolsub.studies.real_objects.methods import STUDY
 from toolsub.studies.real_objects import FOLDER, TARGET  # noqa: F401  (read by the report)
 from toolsub.studies.real_objects.scans import scan_summary
+from toolsub.results import (RUN_RECORD, SUMMARY, read_run, read_table, run_file,
+                             run_folder)
 
 TITLE = "Beyond the paper: shape scorers for partial clouds and the variant for real objects"
 #: How the README's results table marks the study's rows (beside the experiment's number).
@@ -43,11 +45,11 @@ GOALS = {("shape", "hit@1"): 0.60, ("shape", "hit@5"): 0.95, ("combined", "hit@1
 
 
 def available(results: Path) -> bool:
-    return (Path(results) / FOLDER / "variants.csv").is_file()
+    return run_file(results, FOLDER, "variants.csv").is_file()
 
 
 def _read(results: Path, name: str) -> pd.DataFrame:
-    return pd.read_csv(Path(results) / FOLDER / name)
+    return read_table(results, FOLDER, name)
 
 
 def chosen_rows(results: Path) -> tuple[pd.Series, pd.Series]:
@@ -197,7 +199,7 @@ def per_action_markdown(results: Path) -> str:
     """Per source (rows) and action (columns): shape-only Hit@1 on the real objects, mean over
     the extra draws and seeds, each action's highest in bold; the selected variant's source
     marked. Empty before the study ran."""
-    path = Path(results) / FOLDER / "decomposition_actions.csv"
+    path = run_file(results, FOLDER, "decomposition_actions.csv")
     if not path.is_file():
         return ""
     frame = pd.read_csv(path)
@@ -254,7 +256,7 @@ def cue_weights_markdown(frame: pd.DataFrame) -> str:
 
 def cue_markdown(results: Path) -> str:
     """The linear cue models' weights per action (empty before the cues were run)."""
-    path = Path(results) / FOLDER / "cue_weights.csv"
+    path = run_file(results, FOLDER, "cue_weights.csv")
     return cue_weights_markdown(pd.read_csv(path)) if path.is_file() else ""
 
 
@@ -317,9 +319,9 @@ def scans_markdown(results: Path) -> str:
 def shape_summaries(results: Path) -> tuple[pd.DataFrame, pd.DataFrame | None]:
     """``(accuracy on complete clouds, accuracy on simulated views)`` of every shape method:
     the paper's (experiment 1) and the study's."""
-    folder = Path(results) / FOLDER / "shape"
-    complete = pd.concat([pd.read_csv(Path(results) / "exp1" / "summary.csv"),
-                          pd.read_csv(folder / "summary.csv")], ignore_index=True)
+    folder = run_file(results, FOLDER, "shape")
+    complete = pd.concat([read_table(results, "exp1"),
+                          pd.read_csv(folder / SUMMARY)], ignore_index=True)
     views = folder / "views_summary.csv"
     return complete, pd.read_csv(views) if views.is_file() else None
 
@@ -342,7 +344,7 @@ def shape_table(results: Path) -> str:
             lines.append(f"| {method.label} | {r['protocol']} | {percent(r['accuracy'])} "
                          f"({100 * r['sd']:.1f}) | {int(r['seeds'])} | {percent(on['view'])} | "
                          f"{percent(on['view-above'])} |")
-    run = json.loads((Path(results) / FOLDER / "run.json").read_text())
+    run = read_run(results, FOLDER)
     banks = run.get("banks") or {}
     if banks.get("sphere"):
         sphere, above = banks["sphere"], banks["above"]
@@ -414,9 +416,9 @@ def robust_goals(results: Path) -> str | None:
                      f"{'-' if methods.get(shape_method).released else exp1(shape_method)} |")
     lines += ["", "Hit rates: draw 0 of the real-object sets (the mean over the extra draws in "
               "brackets), real single-view clouds."]
-    compared = Path(results) / FOLDER / "sources_posthoc.csv"
+    compared = run_file(results, FOLDER, "sources_posthoc.csv")
     if compared.is_file() and compared.stat().st_size > 1:  # empty: fewer than 2 compared
-        set_metrics = Path(results) / FOLDER / "set_metrics.csv"
+        set_metrics = run_file(results, FOLDER, "set_metrics.csv")
         lines += ["", *against_paper(pd.read_csv(compared), pd.read_csv(set_metrics)
                                      if set_metrics.is_file() else None)]
     return "\n".join(lines)
@@ -476,7 +478,7 @@ def doc_blocks(results: Path) -> list[tuple[str, str, str]]:
 def machine_note(results: Path) -> str:
     """Under the reproduction page's numbers from two machines: why the study's rows there also
     move by design (its views), or nothing where this run's views are those runs' own."""
-    path = Path(results) / FOLDER / "run.json"
+    path = run_file(results, FOLDER, RUN_RECORD)
     if not path.is_file():
         return ""
     views = ((json.loads(path.read_text()).get("banks") or {}).get("sphere") or {}).get("views")
@@ -494,10 +496,10 @@ def headline_rows(results: Path) -> list[str]:
     """The study's rows of the README's results table: its shape methods' clean accuracy,
     its material methods' accuracy, and on the real objects the selected variant and the best
     in hindsight (each under its own fusion)."""
-    folder = Path(results) / FOLDER
+    folder = run_folder(results, FOLDER)
     lines = []
-    for experiment, path in (("exp1", folder / "shape" / "summary.csv"),
-                             ("exp2", folder / "material" / "summary.csv")):
+    for experiment, path in (("exp1", folder / "shape" / SUMMARY),
+                             ("exp2", folder / "material" / SUMMARY)):
         if not path.is_file():
             continue
         lines += accuracy_rows(pd.read_csv(path), experiment,

@@ -52,6 +52,7 @@ from toolsub.studies.real_objects.cue_weights import cue_weights
 from toolsub.studies.real_objects import FOLDER
 from toolsub.studies.real_objects.methods import STUDY
 from toolsub.toolmodel import Candidate, ToolModel
+from toolsub.results import RUN_RECORD, SUMMARY, MODELS, run_folder
 
 #: The code of the study's cells (the paper's cell functions and the study's features) and of
 #: its driver.
@@ -67,9 +68,9 @@ CV_CODE = ExperimentCode(cells_module=cross_validation.__name__, driver_module=_
 def study_indexes(settings: Settings) -> dict[str, dict]:
     """The model indexes of the paper's runs and the study's, merged per experiment kind."""
     paper = exp3.model_indexes(settings.results)
-    folder = settings.results / FOLDER
-    return {"exp1": {**paper["exp1"], **read_model_index(folder / "shape" / "models")},
-            "exp2": {**paper["exp2"], **read_model_index(folder / "material" / "models")}}
+    folder = run_folder(settings.results, FOLDER)
+    return {"exp1": {**paper["exp1"], **read_model_index(folder / "shape" / MODELS)},
+            "exp2": {**paper["exp2"], **read_model_index(folder / "material" / MODELS)}}
 
 
 def study_sources() -> tuple[methods.Source, ...]:
@@ -177,7 +178,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
     settings = settings or Settings.from_env()
     driver_code = CODE.driver()  # the code as it was when the run began
     draws = settings.extra_draws()
-    out = settings.results / FOLDER
+    out = run_folder(settings.results, FOLDER)
     scorers = run_scorers(settings, out)
     features_of = scorers.pop("features")
     watch = Stopwatch()
@@ -211,13 +212,13 @@ def main(settings: Settings | None = None, argv=None) -> None:
                                                             settings.set_plan())
         write_frame(pd.concat(frames, ignore_index=True), out / "sets.csv")
         write_frame(metrics, out / "set_metrics.csv")
-        write_frame(exp3.table_one(metrics), out / "summary.csv")
+        write_frame(exp3.table_one(metrics), out / SUMMARY)
     with watch("variants and decomposition"):
         features = {s.name: exp3.source_features(s) for s in study_sources()}
         variants = criterion.variants_table(metrics, crit, features, chosen_source,
                                             study_sources(), crit_cv)
         write_frame(variants, out / "variants.csv")
-        write_frame(cue_weights(read_model_index(out / "shape" / "models"),
+        write_frame(cue_weights(read_model_index(out / "shape" / MODELS),
                                 datasets.action_table().actions), out / "cue_weights.csv")
         overall, per_action = decomposition.decomposition(metrics, features)
         write_frame(overall, out / "decomposition.csv")
@@ -245,7 +246,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
         "cv_cells": cv_scores.attrs.get("cells"),
         "inputs_code": exp3.inputs_code(settings.results), "banks": banks.settings_meta(
             settings.quick), "sources": sorted(f"{name} seed {seed}" for name, seed in sets),
-        **scorers}, code=driver_code), out / "run.json")
+        **scorers}, code=driver_code), out / RUN_RECORD)
     print(variants[["source", "fusion", "criterion_hit@1", "hit@1", "hit@5", "rank",
                     "selected", "hindsight"]].to_string(index=False))
     print(f"wrote {out}/")

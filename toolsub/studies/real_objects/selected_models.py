@@ -31,11 +31,12 @@ from toolsub.studies.real_objects.run import study_indexes
 from toolsub.experiments.settings import Settings
 from toolsub.modelset import ModelSet
 from toolsub.toolmodel import ModalityModel, ToolModel
+from toolsub.results import read_table, run_file
 
 
 def selected_variant(results: Path) -> pd.Series:
     """The selected row of the study's variants table (``results/real_objects/variants.csv``)."""
-    path = Path(results) / FOLDER / "variants.csv"
+    path = run_file(results, FOLDER, "variants.csv")
     if not path.is_file():
         raise MissingDataError(f"{path} is missing: run `make real-objects` first")
     table = pd.read_csv(path)
@@ -49,7 +50,7 @@ def selected_variant(results: Path) -> pd.Series:
 def seed_numbers(results: Path, row: pd.Series, seed: int) -> dict:
     """Experiment 3's numbers of this variant at this seed: rank, Hit@1 and Hit@5 under its
     fusion, mean over the extra draws (all draws where there are none)."""
-    metrics = pd.read_csv(Path(results) / FOLDER / "set_metrics.csv")
+    metrics = read_table(results, FOLDER, "set_metrics.csv")
     part = metrics[(metrics["features"] == row["features"]) &
                    (metrics["method"] == row["source"]) & (metrics["seed"] == seed) &
                    (metrics["condition"] == criterion.FUSION_CONDITIONS[row["fusion"]])]
@@ -66,7 +67,7 @@ def selected_model_set(settings: Settings, seed: int) -> ModelSet:
     shape_method = methods.get(source.shape)
     if not source.seeded:
         seed = 0
-    platt = pd.read_csv(settings.results / FOLDER / "platt.csv")
+    platt = read_table(settings.results, FOLDER, "platt.csv")
     fusions = {a: criterion.fusion_for(row["fusion"], platt, source.shape,
                                        seed if shape_method.seeded else 0, a) for a in datasets.action_table().actions}
     models = exp3.source_model_set(source, seed, published.model_set(),
