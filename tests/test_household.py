@@ -1,0 +1,129 @@
+"""The household study's objects made in code: seeded meshes of the declared families, and what
+the tests of function say of shapes whose answer is known."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from toolsub.studies.household import generate
+from toolsub.studies.household.containment import held_volume, resting_poses
+from toolsub.studies.household.families import FAMILIES, families_markdown
+from toolsub.studies.household.labels import (cross_sections, label_object, principal_frame,
+                                              rake as rake_test)
+
+DOCS = Path(__file__).resolve().parent.parent / "docs" / "experiments.md"
+HANDLE = {"handle_length": 0.12, "handle_radius": 0.012}
+
+
+def made(family, **params):
+    return trimesh.util.concatenate(generate.BUILDERS[family](params))
+
+
+def revolved(profile):
+    return trimesh.creation.revolve(np.asarray(profile, float), sections=48)
+
+
+BOWL = [(0, 0), (0.07, 0), (0.07, 0.05), (0.067, 0.05), (0.067, 0.003), (0, 0.003)]
+
+
+def test_object_k_of_a_family_depends_on_the_seed_family_and_k_alone():
+    few, more = generate.generate(7, seed=3), generate.generate(21, seed=3)
+    assert [o.name for o in more[:7]] == [o.name for o in few]
+    for a, b in zip(few, more[:7], strict=True):
+        assert np.array_equal(a.mesh.vertices, b.mesh.vertices) and a.params == b.params
+    other = generate.make_object("open_container", 0, seed=4)
+    assert other.params != few[0].params
+    assert {o.family for o in few} == set(FAMILIES) == set(generate.BUILDERS)
+    with pytest.raises(ValueError, match="unknown families.*'bowl'"):
+        generate.generate(3, families=["bowl"])
+
+
+def test_drawn_sizes_are_metres_within_the_declared_ranges():
+    family = FAMILIES["open_container"]
+    for k in range(20):
+        cup = generate.make_object("open_container", k, seed=0)
+        low, high = family.ranges["radius"]
+        assert low <= cup.params["radius"] <= high
+        assert cup.mesh.extents[2] >= min(cup.params["depth"], 0.9 * cup.params["depth"])
+        assert cup.params["plan"] in family.choices["plan"]
+    tines = [generate.make_object("tined_body", k).params["tines"] for k in range(40)]
+    assert min(tines) >= 2 and max(tines) <= 14 and len(set(tines)) > 5
+
+
+def test_the_docs_declare_the_families_the_code_draws_from():
+    text = DOCS.read_text(encoding="utf-8")
+    start, end = "<!-- household-families -->\n", "\n<!-- /household-families -->"
+    assert text[text.index(start) + len(start):text.index(end)] == families_markdown()
+
+
+def test_a_bowl_holds_its_inner_volume_and_a_plate_or_a_closed_box_nothing():
+    inner = np.pi * 0.067 ** 2 * 0.047
+    assert held_volume(revolved(BOWL)) == pytest.approx(inner, rel=0.06)
+    # A wall thinner than a cell of the grid still holds the water in.
+    thin = revolved([(0, 0), (0.05, 0), (0.05, 0.04), (0.0496, 0.04), (0.0496, 0.002),
+                     (0, 0.002)])
+    assert held_volume(thin) == pytest.approx(np.pi * 0.0496 ** 2 * 0.038, rel=0.08)
+    assert held_volume(revolved([(0, 0), (0.12, 0), (0.12, 0.004), (0, 0.004)])) < 1e-9
+    box = trimesh.creation.box((0.1, 0.06, 0.05))
+    box.apply_translation((0, 0, 0.025))
+    assert held_volume(box) < 1e-9
+    upside_down = revolved(BOWL)
+    upside_down.apply_transform(trimesh.transformations.rotation_matrix(np.pi, (1, 0, 0)))
+    assert held_volume(upside_down) < 1e-9
+    # A bottomless ring holds nothing: the table is no floor.
+    ring = revolved([(0.04, 0), (0.05, 0), (0.05, 0.04), (0.04, 0.04)])
+    assert held_volume(ring) < 1e-9
+
+
+def test_a_bowl_rests_upright_or_upside_down():
+    poses = resting_poses(revolved(BOWL), least=0.1)
+    assert len(poses) == 2 and sum(p for _, p in poses) > 0.5
+    held = sorted(held_volume(posed) for posed, _ in poses)
+    assert held[0] < 1e-9 and held[1] > 1e-4
+    for posed, _ in poses:
+        assert posed.bounds[0, 2] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_fork_has_four_tines_and_a_rake_ten():
+    fork = made("tined_body", tines=4, tine_length=0.05, tine_width=0.002, gap=0.004,
+                arrangement="end", **HANDLE)
+    rake = made("tined_body", tines=10, tine_length=0.06, tine_width=0.004, gap=0.012,
+                arrangement="across", handle_length=0.6, handle_radius=0.012)
+    for mesh, tines, rakes in ((fork, 4, False), (rake, 10, True)):
+        centre, axes, lengths = principal_frame(mesh)
+        measured = rake_test(cross_sections(mesh, centre, axes), lengths)
+        assert measured["prongs"] == tines and measured["suits"] is rakes
+
+
+KNOWN = {  # shape -> the actions it suits (by the declared rules)
+    "bowl": (lambda: revolved(BOWL), {"scoop", "hit"}),
+    "plate": (lambda: revolved([(0, 0), (0.12, 0), (0.12, 0.004), (0, 0.004)]), {"flip"}),
+    "box": (lambda: made("compact_closed", kind="box", length=0.1, width=0.06, height=0.05,
+                         neck=0.02), {"hit"}),
+    "knife": (lambda: made("blade", length=0.15, width=0.03, spine=0.003, edge=0.0002,
+                           with_handle=True, with_pointed=True, **HANDLE), {"cut", "poke"}),
+    "skewer": (lambda: made("pointed_body", length=0.2, radius=0.0015, tip=0.01,
+                            with_handle=False, **HANDLE), {"poke"}),
+    "hammer": (lambda: made("head_on_handle", head_length=0.1, head_width=0.03, head="box",
+                            handle_length=0.25, handle_radius=0.012), {"hit", "rake"}),
+    "turner": (lambda: made("flat_sheet", length=0.1, width=0.07, thickness=0.002, rim=0.01,
+                            plan="rectangular", with_rim=False, with_handle=True, **HANDLE),
+               {"flip", "rake"}),
+}
+
+
+@pytest.mark.parametrize("name", sorted(KNOWN))
+def test_known_shapes_get_the_labels_their_physics_gives(name):
+    build, suits = KNOWN[name]
+    labels = label_object(build())
+    assert {a for a in ("scoop", "flip", "poke", "rake", "cut", "hit") if labels[a]} == suits
+
+
+def test_the_docs_declare_the_thresholds_the_tests_use():
+    from toolsub.studies.household.labels import rules_markdown
+
+    text = DOCS.read_text(encoding="utf-8")
+    start, end = "<!-- household-rules -->\n", "\n<!-- /household-rules -->"
+    assert text[text.index(start) + len(start):text.index(end)] == rules_markdown()
