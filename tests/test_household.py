@@ -127,3 +127,48 @@ def test_the_docs_declare_the_thresholds_the_tests_use():
     text = DOCS.read_text(encoding="utf-8")
     start, end = "<!-- household-rules -->\n", "\n<!-- /household-rules -->"
     assert text[text.index(start) + len(start):text.index(end)] == rules_markdown()
+
+
+# --- the simulated camera ---------------------------------------------------------------------
+
+from toolsub.studies.household.rig import Rig, principal_axes, rig_from_scans, view  # noqa: E402
+
+TILTED = Rig(up=tuple(np.array([0.05, -0.2, -1.0]) / np.linalg.norm([0.05, -0.2, -1.0])),
+             centre=(0.02, -0.15, 1.1), pixel=0.002, noise=0.0008)
+
+
+def test_a_view_is_in_metres_in_the_camera_frame_with_up_kept():
+    plate = revolved([(0, 0), (0.1, 0), (0.1, 0.004), (0, 0.004)])
+    points = view(plate, TILTED, seed=1)
+    assert np.array_equal(points, view(plate, TILTED, seed=1))
+    assert not np.array_equal(points, view(plate, TILTED, seed=2))
+    assert np.linalg.norm(points.mean(axis=0) - TILTED.centre) < 0.01
+    normal = principal_axes(points)[2]
+    assert abs(normal @ np.asarray(TILTED.up)) > np.cos(np.radians(2))
+    # A 20 cm disc seen from 1.1 m through 2 mrad pixels: about its area in pixels.
+    footprint = np.pi * 0.1 ** 2 / (1.1 * 0.002) ** 2 * abs(TILTED.up[2])
+    assert 0.85 * footprint < len(points) < 1.1 * footprint
+
+
+def test_the_camera_sees_the_top_of_a_box_not_its_bottom():
+    box = trimesh.creation.box((0.1, 0.06, 0.05))
+    box.apply_translation((0, 0, 0.025))
+    level = Rig(up=(0.0, 0.0, -1.0), centre=(0.0, 0.0, 1.0), pixel=0.002, noise=0.0)
+    points = view(box, level, seed=0)
+    # Looking down the table's normal, the top (the nearest face) hides the rest.
+    top = points[:, 2].min()
+    assert np.mean(points[:, 2] > top + 0.002) < 0.002
+
+
+def test_the_rig_is_read_back_from_scans_it_made():
+    scans = [view(made("flat_sheet", length=0.2, width=w, thickness=0.003, rim=0.01,
+                       plan="rectangular", with_rim=False, with_handle=False, **HANDLE),
+                  TILTED, seed=k) for k, w in enumerate((0.08, 0.1, 0.12, 0.15, 0.18))]
+    rig = rig_from_scans(scans)
+    assert rig.up_source == "scans"
+    assert np.degrees(np.arccos(np.clip(np.dot(rig.up, TILTED.up), -1, 1))) < 2.0
+    assert np.linalg.norm(np.subtract(rig.centre, TILTED.centre)) < 0.01
+    assert rig.pixel == pytest.approx(TILTED.pixel, rel=0.06)
+    assert rig.noise == pytest.approx(TILTED.noise, rel=0.2)
+    declared = rig_from_scans(scans, up=(0.0, 0.0, -2.0))
+    assert declared.up == (0.0, 0.0, -1.0) and declared.up_source == "declared"

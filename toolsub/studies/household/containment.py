@@ -10,9 +10,8 @@ surface is a height map (the highest surface point over each cell of a grid on t
 the water level over each cell is the lowest level at which water there could run off: over
 the grid's edge, or down a cell with no surface, where the table is no floor (liquid runs out
 under an object's edge). That level is the priority flood of the height map (Barnes et al.,
-2014): cells are taken from a heap, lowest level first, starting from the edge and the empty
-cells, and a cell's level is the higher of its own height and the level of the cell that
-reached it. The height over a cell is the higher of two looks at the surface: each triangle's
+2014), the one the ``containment`` cue of a cloud uses
+(:func:`toolsub.features.cues.flood_fill_levels`), here on the mesh's own surface. The height over a cell is the higher of two looks at the surface: each triangle's
 height at the cell's centre (exact for faces, blind to a wall thinner than a cell) and seeded
 samples of the whole surface (which find every wall, a few per cell). Held water is the level
 above the surface, summed over the cells. A closed body and a flat plate hold nothing; a cup
@@ -21,8 +20,6 @@ over (a bottle's inside) is not counted, as a scoop could not fill it either.
 """
 
 from __future__ import annotations
-
-import heapq
 
 import numpy as np
 
@@ -71,27 +68,6 @@ def _raise_to_triangle(heights, triangle, low, pitch):
         np.maximum.at(heights, (i[inside], j[inside]), z[inside])
 
 
-def water_levels(heights: np.ndarray) -> np.ndarray:
-    """The level water settles at over each cell (the priority flood; NaN cells drain)."""
-    rows, cols = heights.shape
-    level = np.full(heights.shape, np.nan)
-    empty = np.isnan(heights)
-    queue = []
-    for (i, j) in zip(*np.nonzero(empty), strict=True):
-        level[i, j] = -np.inf
-        queue.append((-np.inf, int(i), int(j)))
-    heapq.heapify(queue)
-    done = empty.copy()
-    while queue:
-        current, i, j = heapq.heappop(queue)
-        for a, b in ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1)):
-            if 0 <= a < rows and 0 <= b < cols and not done[a, b]:
-                done[a, b] = True
-                level[a, b] = max(heights[a, b], current)
-                heapq.heappush(queue, (level[a, b], a, b))
-    return level
-
-
 def surface_maps(mesh, cells: int = GRID_CELLS, seed: int = 0):
     """``(top, bottom, pitch)``: the highest and the lowest surface over each cell of one grid
     across the footprint of ``mesh`` as it stands (z up), NaN where there is none."""
@@ -111,8 +87,13 @@ def surface_maps(mesh, cells: int = GRID_CELLS, seed: int = 0):
 def held_depths(mesh, cells: int = GRID_CELLS, seed: int = 0):
     """``(depths, pitch)``: how deep the water ``mesh`` holds stands over each cell (0 where
     none)."""
+    from toolsub.features.cues import flood_fill_levels
+
     top, _, pitch = surface_maps(mesh, cells, seed)
-    return np.nan_to_num(np.clip(water_levels(top) - top, 0.0, None)), pitch
+    footprint = ~np.isnan(top)
+    depths = np.zeros(top.shape)
+    depths[footprint] = (flood_fill_levels(np.nan_to_num(top), footprint) - top)[footprint]
+    return np.clip(depths, 0.0, None), pitch
 
 
 def held_volume(mesh, cells: int = GRID_CELLS, seed: int = 0) -> float:
