@@ -7,16 +7,17 @@
 After Wu and Chirikjian's containability (RA-L 2021), without their particles: water poured
 from above settles in every basin of the object's top surface as seen from above. The top
 surface is a height map (the highest surface point over each cell of a grid on the table), and
-the water level over each cell is the lowest level at which water there could run off: over
-the grid's edge, or down a cell with no surface, where the table is no floor (liquid runs out
-under an object's edge). That level is the priority flood of the height map (Barnes et al.,
-2014), the one the ``containment`` cue of a cloud uses
-(:func:`toolsub.features.cues.flood_fill_levels`), here on the mesh's own surface. The height over a cell is the higher of two looks at the surface: each triangle's
-height at the cell's centre (exact for faces, blind to a wall thinner than a cell) and seeded
-samples of the whole surface (which find every wall, a few per cell). Held water is the level
-above the surface, summed over the cells. A closed body and a flat plate hold nothing; a cup
-holds about its inner volume (less a cell's width of wall); what a cavity holds that is roofed
-over (a bottle's inside) is not counted, as a scoop could not fill it either.
+the water level over each cell is the lowest level at which water there could run off: over the
+grid's edge, or down a cell with no surface, where the table is no floor (liquid runs out under
+an object's edge). That level is the priority flood of the height map (Barnes et al., 2014),
+the one the ``containment`` cue of a cloud uses
+(:func:`toolsub.features.cues.flood_fill_levels`), here on the mesh's own surface. The height
+over a cell is the higher of two looks at the surface: each triangle's height at the cell's
+centre (exact for faces, blind to a wall thinner than a cell) and seeded samples of the whole
+surface (which find every wall, a few per cell). Held water is the level above the surface,
+summed over the cells. A closed body and a flat plate hold nothing; a cup holds about its inner
+volume (less a cell's width of wall); what a cavity holds that is roofed over (a bottle's
+inside) is not counted, as a scoop could not fill it either.
 """
 
 from __future__ import annotations

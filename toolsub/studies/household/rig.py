@@ -8,15 +8,15 @@ scans were taken, in metres and in the camera's frame, the up direction kept.
 A rig is what the scans say about the camera, read without their labels
 (:func:`rig_from_scans`): the up direction (the table's normal, toward the camera) as the
 median of the scans' smallest principal axes, turned toward the camera, unless the data set
-declares one; where the objects stand in the camera's frame (the median of the scans'
-centres); the angle between neighbouring pixels (the scans' median point spacing over their
-median distance from the camera); and the depth noise (the median residual of a local plane
-through each point's 10 neighbours, turned into the noise along a ray that gives the same
-residual on a flat patch seen through the rig). :func:`view` puts the object in a stable pose drawn by
-its probability, turned by a random angle about up, at that place; keeps, for each pixel, the
-range of the nearest of dense seeded surface samples, on the ray through the pixel's centre (a
-depth buffer); and adds Gaussian noise along each ray. The points a view holds follow from the object's size and the distance, as a real
-camera's do.
+declares one; where the objects stand in the camera's frame (the median of the scans' centres);
+the angle between neighbouring pixels (the scans' median point spacing over their median
+distance from the camera); and the depth noise (the median residual of a local plane through
+each point's 10 neighbours, turned into the noise along a ray that gives the same residual on a
+flat patch seen through the rig). :func:`view` puts the object in a stable pose drawn by its
+probability, turned by a random angle about up, at that place; keeps, for each pixel, the range
+of the nearest of dense seeded surface samples, on the ray through the pixel's centre (a depth
+buffer); and adds Gaussian noise along each ray. The points a view holds follow from the
+object's size and the distance, as a real camera's do.
 """
 
 from __future__ import annotations
