@@ -8,8 +8,8 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup data test test-fast exp1 exp2 exp3 real-objects models ablation figures notebooks report bench-esf bench-train bench-sq bench-descriptors bench-chemometric \
-	bench-toolmodel bench-rank bench-stability bench-runs bench-tests bench-train-loop bench-first-layer bench-train-walkthrough fuzz clean
+.PHONY: help setup data test test-fast exp1 exp2 exp3 real-objects models ablation household figures notebooks report bench-esf bench-train bench-sq bench-descriptors bench-chemometric \
+	bench-toolmodel bench-rank bench-stability bench-runs bench-tests bench-train-loop bench-first-layer bench-train-walkthrough bench-household fuzz clean
 
 help: ## list the targets with what each does
 	@echo "toolsub targets:"
@@ -70,6 +70,9 @@ models: $(EXPDATA) real-objects ## the variant selected for real objects -> data
 ablation: $(EXPDATA) ## study: which training factor moves a retrained shape network -> results/ablation/
 	$(EXP) ablation
 
+household: $(EXPDATA) ## study: household objects made in code, labelled by simulated tests, seen through the rig -> results/household/
+	$(EXP) household
+
 figures: $(STAMP) ## execute the notebooks on results/ -> results/figures/*.png
 	$(EXP) figures --docs
 
@@ -117,6 +120,9 @@ bench-first-layer: data ## the first layer's faster gradient against the earlier
 
 bench-train-walkthrough: data ## time toolsub train on the walkthrough's few examples (default method and --method paper, with and without readings, cold)
 	$(PY) benchmarks/train_walkthrough.py
+
+bench-household: $(STAMP) ## what the household study's objects cost: meshes, tests of function, views, features (objects a minute)
+	$(PY) benchmarks/household.py
 
 bench-runs: $(STAMP) ## what the paper's command and the studies cost cold, from their run.json (run them first)
 	$(PY) benchmarks/run_times.py

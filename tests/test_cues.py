@@ -136,3 +136,26 @@ def test_the_cues_are_a_descriptor_block_seeded_and_saved():
 def test_clouds_without_cues_are_refused_by_name(points, message):
     with pytest.raises(DescriptorCloudError, match=f"pan.ply: .*{message}"):
         DescriptorStep(parts=("cues",))([points], names=["pan.ply"])
+
+
+def gravity(points, up):
+    from toolsub.features.cues import GRAVITY_CUE_NAMES, gravity_cue_row
+
+    return dict(zip(GRAVITY_CUE_NAMES, gravity_cue_row(points, up)))
+
+
+def test_gravity_cues_hold_water_only_the_right_way_up_and_measure_metres():
+    # bowl() opens along +z: a 2 m wide, 0.6 m deep shell (units taken as metres here).
+    opening_up = gravity(bowl(), (0, 0, 1))
+    upside_down = gravity(bowl(), (0, 0, -1))
+    assert opening_up["held_along_up"] > 0.1 and upside_down["held_along_up"] < 0.01
+    assert opening_up["depth_along_up_m"] == pytest.approx(0.6, rel=0.15)
+    assert opening_up["length_m"] == pytest.approx(2.0, rel=0.1)
+    assert opening_up["height_m"] == pytest.approx(0.6, rel=0.1)
+    # Scaled to a 20 cm bowl and tilted with its up: metres scale, the share does not.
+    turn = Rotation.from_euler("xyz", [20, -10, 35], degrees=True)
+    small = gravity(turn.apply(bowl() * 0.1), turn.apply([0, 0, 1]))
+    assert small["size_m"] == pytest.approx(0.1 * opening_up["size_m"], rel=0.02)
+    assert small["held_along_up"] == pytest.approx(opening_up["held_along_up"], abs=0.03)
+    # The scale-free cue takes either way up; the gravity-aware one knows which.
+    assert cues(bowl())["containment"] > 0.1

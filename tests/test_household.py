@@ -4,6 +4,7 @@ the tests of function say of shapes whose answer is known."""
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import trimesh
 
@@ -172,3 +173,44 @@ def test_the_rig_is_read_back_from_scans_it_made():
     assert rig.noise == pytest.approx(TILTED.noise, rel=0.2)
     declared = rig_from_scans(scans, up=(0.0, 0.0, -2.0))
     assert declared.up == (0.0, 0.0, -1.0) and declared.up_source == "declared"
+
+
+# --- the study's run ------------------------------------------------------------------------
+
+def test_an_object_s_record_is_the_same_for_the_same_seed():
+    from toolsub.studies.household.run import ACTIONS, columns, object_record
+
+    first = object_record(("tined_body", 3, 5, TILTED, 2))
+    again = object_record(("tined_body", 3, 5, TILTED, 2))
+    assert np.array_equal(first["rows"], again["rows"]) and first["params"] == again["params"]
+    assert first["rows"].shape == (2, len(columns())) and np.isfinite(first["rows"]).all()
+    assert set(ACTIONS) <= set(first) and all(first[a] in (0, 1) for a in ACTIONS)
+    other = object_record(("tined_body", 3, 6, TILTED, 2))
+    assert not np.array_equal(first["rows"], other["rows"])
+
+
+@pytest.mark.slow
+@pytest.mark.data
+def test_the_study_runs_and_its_report_reads_what_it_wrote(tmp_path):
+    from conftest import run_quietly
+
+    from toolsub.experiments.settings import Settings
+    from toolsub.studies.household import report, run
+
+    settings = Settings(seeds=(0,), quick=True, jobs=2, results=tmp_path)
+    printed = run_quietly(run.main, settings)
+    assert "wrote" in printed
+    folder = tmp_path / "household"
+    objects = pd.read_csv(folder / "objects.csv")
+    assert len(objects) == run.QUICK_OBJECTS * len(FAMILIES)
+    shares = pd.read_csv(folder / "label_shares.csv")
+    assert list(shares["family"]) == sorted(FAMILIES) + ["all"]
+    summary = pd.read_csv(folder / "summary.csv")
+    assert list(summary["learner"]) == list(run.LEARNERS)
+    assert summary[["criterion_hit@1", "hit@1", "hit@5"]].apply(
+        lambda c: c.between(0, 1)).all().all()
+    scores = pd.read_csv(folder / "scores.csv")
+    assert len(scores) == len(run.LEARNERS) * len(run.ACTIONS) * 30
+    assert report.available(tmp_path)
+    text = report.details(tmp_path)
+    assert "criterion Hit@1" in text and "generated views" in text

@@ -329,3 +329,43 @@ def cue_row(points, seed: int = 0, name: str | None = None) -> np.ndarray:
         count, gaps,
     ])
 
+
+
+# --- gravity-aware cues -----------------------------------------------------------------------
+
+#: The gravity-aware cues: measured with the table's normal known (a rig's ``up``), in metres
+#: where named so, beside the scale-free cues above (which take up as the smallest axis).
+GRAVITY_CUE_NAMES = ("held_along_up", "depth_along_up_m", "height_m", "length_m", "width_m",
+                     "size_m")
+
+
+def gravity_frame(points: np.ndarray, up) -> np.ndarray:
+    """The cloud in a frame whose third axis is ``up`` (its height above the lowest point,
+    metres) and whose first two are the principal axes of its footprint on the table."""
+    up = np.asarray(up, dtype=np.float64)
+    up = up / np.linalg.norm(up)
+    height = points @ up
+    flat = points - np.outer(height, up)
+    centred = flat - flat.mean(axis=0)
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    long_, mid = vectors[:, 2], vectors[:, 1]
+    return np.column_stack([centred @ long_, centred @ mid, height - height.min()])
+
+
+def gravity_cue_row(points, up, seed: int = 0, name: str | None = None) -> np.ndarray:
+    """The gravity-aware cues of one cloud (:data:`GRAVITY_CUE_NAMES`' order), its points in
+    metres and ``up`` the table's normal toward the camera: the water the height map along up
+    holds, as a share of the footprint's area times its width (the ``containment`` cue, the
+    sign of up known), the deepest fill (metres), and the robust extents along up, the
+    footprint's long and mid axes, and their diagonal (metres)."""
+    cloud = subsample(check_cloud(points, name), seed, CUE_MAX_POINTS)
+    frame = gravity_frame(cloud, up)
+    height, length, width = (robust_extent(frame[:, k]) for k in (2, 0, 1))
+    heights, footprint, cell = height_map(frame, 1.0)
+    held, deepest = 0.0, 0.0
+    if footprint.sum() >= 4:
+        fill = flood_fill_levels(heights, footprint)[footprint] - heights[footprint]
+        held = min(ratio(float(fill.sum()) * cell, float(footprint.sum()) * cell * width), 1.0)
+        deepest = float(fill.max())
+    return np.array([held, deepest, height, length, width,
+                     float(np.sqrt(height ** 2 + length ** 2 + width ** 2))])

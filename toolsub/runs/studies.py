@@ -1,7 +1,7 @@
 """The studies beyond the paper, as ``python -m toolsub.runs``, ``make report`` and ``make
 figures`` find them: the one list of them.
 
->>> [study.folder for study in STUDIES]     # ['real_objects', 'ablation']
+>>> [study.folder for study in STUDIES]     # ['real_objects', 'ablation', 'household']
 >>> study("real_objects").driver().CODE.driver()   # the code fingerprint of its driver
 >>> [r.TITLE for r in reports().values()]         # the report modules, in the docs' order
 
@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from types import ModuleType
 
 from toolsub.errors import ToolsubError
-from toolsub.studies import ablation, real_objects
+from toolsub.studies import ablation, household, real_objects
 
 
 def _real_objects() -> tuple[ModuleType, ModuleType]:
@@ -44,6 +44,12 @@ def _real_objects() -> tuple[ModuleType, ModuleType]:
 
 def _ablation() -> tuple[ModuleType, ModuleType]:
     from toolsub.studies.ablation import report, run
+
+    return run, report
+
+
+def _household() -> tuple[ModuleType, ModuleType]:
+    from toolsub.studies.household import report, run
 
     return run, report
 
@@ -71,7 +77,8 @@ class Study:
 
 
 #: The studies, in the order of the docs.
-STUDIES = (Study(real_objects, _real_objects), Study(ablation, _ablation))
+STUDIES = (Study(real_objects, _real_objects), Study(ablation, _ablation),
+           Study(household, _household))
 
 
 def study(folder: str) -> Study:

@@ -88,13 +88,18 @@ def surface_maps(mesh, cells: int = GRID_CELLS, seed: int = 0):
 def held_depths(mesh, cells: int = GRID_CELLS, seed: int = 0):
     """``(depths, pitch)``: how deep the water ``mesh`` holds stands over each cell (0 where
     none)."""
+    top, _, pitch = surface_maps(mesh, cells, seed)
+    return water_depths(top), pitch
+
+
+def water_depths(top: np.ndarray) -> np.ndarray:
+    """How deep water stands over each cell of a top surface's height map (0 where none)."""
     from toolsub.features.cues import flood_fill_levels
 
-    top, _, pitch = surface_maps(mesh, cells, seed)
     footprint = ~np.isnan(top)
     depths = np.zeros(top.shape)
     depths[footprint] = (flood_fill_levels(np.nan_to_num(top), footprint) - top)[footprint]
-    return np.clip(depths, 0.0, None), pitch
+    return np.clip(depths, 0.0, None)
 
 
 def held_volume(mesh, cells: int = GRID_CELLS, seed: int = 0) -> float:

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolsub.studies.household.containment import held_depths, resting_poses, surface_maps
+from toolsub.studies.household.containment import resting_poses, surface_maps, water_depths
 
 RULES = {
     "scoop": {"pose_probability": 0.05, "volume": 5e-6, "depth": 0.005},
@@ -97,34 +97,35 @@ def _section_area(segments) -> float:
     return float(np.ptp(segments[:, :, 0]) * np.ptp(segments[:, :, 1])) if len(segments) else 0.0
 
 
-def scoop(poses, rule=RULES["scoop"]) -> dict:
-    """The most water held in a likely pose, and its depth."""
+def pose_maps(poses, least: float) -> list[tuple[float, np.ndarray, np.ndarray, float]]:
+    """``[(probability, top, bottom, pitch)]``: the surface maps of each pose of at least
+    ``least`` probability (computed once for the scoop and the flip tests)."""
+    return [(probability, *surface_maps(posed)) for posed, probability in poses
+            if probability >= least]
+
+
+def scoop(maps, rule=RULES["scoop"]) -> dict:
+    """The most water held in a likely pose, and its depth (``maps``: :func:`pose_maps`)."""
     best = {"volume": 0.0, "depth": 0.0}
-    for posed, probability in poses:
+    for probability, top, _, pitch in maps:
         if probability < rule["pose_probability"]:
             continue
-        volume, depth = held(posed)
+        depth = water_depths(top)
+        volume = float(depth.sum() * pitch * pitch)
         if volume > best["volume"]:
-            best = {"volume": volume, "depth": depth}
+            best = {"volume": volume, "depth": float(depth.max(initial=0.0))}
     best["suits"] = best["volume"] >= rule["volume"] and best["depth"] >= rule["depth"]
     return best
 
 
-def held(mesh) -> tuple[float, float]:
-    """``(volume, deepest)`` of the water ``mesh`` holds as it stands."""
-    depth, pitch = held_depths(mesh)
-    return float(depth.sum() * pitch * pitch), float(depth.max(initial=0.0))
-
-
-def flip(poses, rule=RULES["flip"]) -> dict:
+def flip(maps, rule=RULES["flip"]) -> dict:
     """The largest thin part lying on the table and reaching the footprint's edge."""
     from scipy import ndimage
 
     best = 0.0
-    for posed, probability in poses:
+    for probability, top, bottom, pitch in maps:
         if probability < rule["pose_probability"]:
             continue
-        top, bottom, pitch = surface_maps(posed)
         with np.errstate(invalid="ignore"):  # NaN where no surface: not thin
             thin = (top - bottom <= rule["thickness"]) & (bottom <= rule["thickness"])
         regions, _ = ndimage.label(thin)
@@ -209,13 +210,15 @@ def _hull_volume(sections) -> float:
         return 0.0
 
 
-def label_object(mesh) -> dict:
+def label_object(mesh, poses=None) -> dict:
     """Every action's test on ``mesh``: ``{action: bool}`` plus ``measured`` (what each test
-    measured)."""
+    measured). ``poses``: the mesh's resting poses, where they were found already."""
     centre, axes, lengths = principal_frame(mesh)
     sections = cross_sections(mesh, centre, axes)
-    poses = resting_poses(mesh)
-    measured = {"scoop": scoop(poses), "flip": flip(poses), "poke": poke(sections, lengths),
+    poses = resting_poses(mesh) if poses is None else poses
+    maps = pose_maps(poses, min(RULES["scoop"]["pose_probability"],
+                                RULES["flip"]["pose_probability"]))
+    measured = {"scoop": scoop(maps), "flip": flip(maps), "poke": poke(sections, lengths),
                 "rake": rake(sections, lengths), "cut": cut(sections),
                 "hit": hit(mesh, sections, lengths)}
     return {**{action: m["suits"] for action, m in measured.items()}, "measured": measured}

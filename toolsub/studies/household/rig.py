@@ -107,12 +107,14 @@ def _turn(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.eye(3) + k + k @ k / (1 + c)
 
 
-def placed(mesh, rig: Rig, rng: np.random.Generator):
+def placed(mesh, rig: Rig, rng: np.random.Generator, poses=None):
     """``mesh`` resting on the table in a stable pose drawn by its probability, turned about
-    up by a random angle, its middle at the rig's centre: the mesh in the camera frame."""
+    up by a random angle, its middle at the rig's centre: the mesh in the camera frame.
+    ``poses``: the mesh's :func:`~toolsub.studies.household.containment.resting_poses`, where
+    they were found already."""
     from toolsub.studies.household.containment import resting_poses
 
-    poses = resting_poses(mesh)
+    poses = resting_poses(mesh) if poses is None else poses
     probabilities = np.array([p for _, p in poses])
     posed = poses[rng.choice(len(poses), p=probabilities / probabilities.sum())][0]
     angle = rng.uniform(0, 2 * np.pi)
@@ -143,12 +145,13 @@ def depth_buffer(points: np.ndarray, pixel: float) -> np.ndarray:
     return rays / np.linalg.norm(rays, axis=1, keepdims=True) * depth[nearest, None]
 
 
-def view(mesh, rig: Rig, seed: int = 0) -> np.ndarray:
-    """One seeded view of ``mesh`` through ``rig``: ``(n, 3)`` points, metres, camera frame."""
+def view(mesh, rig: Rig, seed: int = 0, poses=None) -> np.ndarray:
+    """One seeded view of ``mesh`` through ``rig``: ``(n, 3)`` points, metres, camera frame
+    (``poses``: as :func:`placed` takes them)."""
     import trimesh
 
     rng = np.random.default_rng(seed)
-    scene = placed(mesh, rig, rng)
+    scene = placed(mesh, rig, rng, poses)
     distance = float(np.linalg.norm(rig.centre))
     covered = scene.area / (distance * rig.pixel) ** 2   # pixels if all of it faced the camera
     count = int(min(MAX_SAMPLES, max(2_000, SAMPLES_PER_PIXEL * covered)))

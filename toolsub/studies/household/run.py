@@ -1,0 +1,295 @@
+"""The household study (``make household``): objects made in code, labelled by tests of their
+function, seen through the data set's rig, and shape learners trained on those views alone,
+measured on the real objects' sets.
+
+    python -m toolsub.runs household                 # 100 objects a family, 2 views each
+    OBJECTS=50 VIEWS=1 python -m toolsub.runs household
+    QUICK=1 python -m toolsub.runs household          # 10 objects a family: code paths only
+
+Steps, each declared before it met a real object:
+
+1. the rig (:func:`~toolsub.studies.household.rig.rig_from_scans`) from the real scans'
+   clouds, their labels unread;
+2. ``OBJECTS`` objects per family (:mod:`~toolsub.studies.household.generate`, seeded by the
+   first seed), each labelled by :func:`~toolsub.studies.household.labels.label_object` and
+   seen ``VIEWS`` times through the rig; each view's features: the extents, the functional
+   cues and the parts (:class:`toolsub.features.descriptors.DescriptorStep`) and the
+   gravity-aware cues along the rig's up (:func:`toolsub.features.cues.gravity_cue_row`);
+3. the learners of :data:`LEARNERS`, per action, on every view (an object's views one group);
+   the criterion: their Hit@1 over sets drawn like experiment 3's from generated objects held
+   out by :data:`FOLDS` folds by object (one suitable and nine others, each shown as one of its
+   views), never the real objects;
+4. each learner refitted on every generated view scores the real objects' clouds (in metres,
+   in the camera's frame, the same features), ranked shape-only over experiment 3's sets
+   (draw 0 and the extra draws).
+
+Writes ``results/household/``: ``objects.csv`` (name, family, drawn parameters, the six labels
+and what each test measured), ``label_shares.csv`` (per family and action, the share labelled
+suitable), ``views.csv`` (per view its points and the real scans' statistics beside them),
+``criterion.csv``, ``scores.csv`` (real objects' shape scores), ``set_metrics.csv``,
+``summary.csv`` (per learner: the criterion, Hit@1, Hit@5 and rank on the real objects) and
+``run.json`` (the rig, the counts, the seconds).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pandas as pd
+
+from toolsub import datasets
+from toolsub.environment import whole_number
+from toolsub.errors import ToolsubError
+from toolsub.experiments import exp3
+from toolsub.experiments.fingerprint import ExperimentCode
+from toolsub.experiments.record import run_record, write_run
+from toolsub.experiments.settings import Settings
+from toolsub.features.cues import GRAVITY_CUE_NAMES, gravity_cue_row
+from toolsub.features.descriptors import DescriptorStep
+from toolsub.features.steps import Features
+from toolsub.io.ply import read_points
+from toolsub.io.writers import write_frame
+from toolsub.metrics import set_metrics_of_sets
+from toolsub.models.boosted import BoostedScorer
+from toolsub.models.linear import LinearScorer
+from toolsub.progress import Stopwatch
+from toolsub.results import RUN_RECORD, SUMMARY, run_folder
+from toolsub.studies.household import FOLDER
+from toolsub.studies.household.containment import resting_poses
+from toolsub.studies.household.families import FAMILIES
+from toolsub.studies.household.generate import make_object
+from toolsub.studies.household.labels import label_object
+from toolsub.studies.household.rig import Rig, rig_from_scans, view
+from toolsub.workers import in_workers, usable_cores
+
+CODE = ExperimentCode(cells_module="toolsub.studies.household.labels", driver_module=__name__,
+                      version=1)
+ACTIONS = ("scoop", "flip", "poke", "rake", "cut", "hit")
+OBJECTS, QUICK_OBJECTS = 100, 10
+VIEWS, QUICK_VIEWS = 2, 1
+FOLDS = 3
+#: Sets per action and fold of the criterion (each one suitable object and nine others).
+CRITERION_SETS = 20
+#: The descriptor blocks of every view, beside the gravity-aware cues.
+STEP = DescriptorStep(parts=("extent", "cues", "parts"))
+#: The learners, declared before any real-object run: name -> (scorer, its parameters, the
+#: feature groups it reads: "descriptors" (STEP's columns) and "gravity").
+LEARNERS = {
+    "linear+cues+gravity": (LinearScorer, {"C": 1.0}, ("descriptors", "gravity")),
+    "boosted+cues+gravity": (BoostedScorer, {}, ("descriptors", "gravity")),
+    "linear+gravity": (LinearScorer, {"C": 1.0}, ("gravity",)),
+}
+
+
+def view_row(points: np.ndarray, up) -> np.ndarray:
+    """A view's features: :data:`STEP`'s row and the gravity-aware cues along ``up``."""
+    return np.concatenate([STEP.row(points), gravity_cue_row(points, up)])
+
+
+def columns() -> list[str]:
+    return STEP.columns() + [f"gravity_{n}" for n in GRAVITY_CUE_NAMES]
+
+
+def object_record(task) -> dict:
+    """One generated object: its labels, what the tests measured, its views' rows."""
+    family, k, seed, rig, views = task
+    made = make_object(family, k, seed)
+    poses = resting_poses(made.mesh)    # found once: the tests and every view rest on them
+    labels = label_object(made.mesh, poses)
+    rows, points = [], []
+    for v in range(views):
+        cloud = view(made.mesh, rig, seed=int(np.random.default_rng([seed, k, v, 7]).integers(
+            2 ** 31)), poses=poses)
+        rows.append(view_row(cloud, rig.up))
+        points.append(len(cloud))
+    measured = {f"{a}_{m}": v for a, values in labels["measured"].items()
+                for m, v in values.items() if m != "suits"}
+    return {"name": made.name, "family": family, "params": json.dumps(made.params, sort_keys=True),
+            **{a: int(labels[a]) for a in ACTIONS}, **measured, "rows": np.array(rows),
+            "points": points}
+
+
+def generated(settings: Settings, rig: Rig, objects: int, views: int) -> list[dict]:
+    seed = settings.seeds[0]
+    tasks = [(family, k, seed, rig, views) for k in range(objects) for family in FAMILIES]
+    workers = min(settings.jobs, usable_cores())
+    from toolsub.progress import progress_bar
+
+    bar = progress_bar(len(tasks), show=os.isatty(2), unit="object", desc="household objects")
+    records = in_workers(object_record, tasks, workers, done=lambda _: bar.update())
+    bar.close()
+    return records
+
+
+def learner(name: str, seed: int):
+    scorer, params, _ = LEARNERS[name]
+    return scorer(**params, random_state=seed, feature_kind=f"household:{name}")
+
+
+def feature_columns(name: str, width: int) -> np.ndarray:
+    """The columns of the feature groups learner ``name`` reads, of a row of ``width``."""
+    groups = LEARNERS[name][2]
+    descriptors = STEP.width()
+    keep = []
+    if "descriptors" in groups:
+        keep += list(range(descriptors))
+    if "gravity" in groups:
+        keep += list(range(descriptors, width))
+    return np.array(keep)
+
+
+def training_table(records: list[dict]):
+    """``(X, objects, labels per action)``: one row per view."""
+    X = np.vstack([r["rows"] for r in records])
+    objects = np.repeat([r["name"] for r in records], [len(r["rows"]) for r in records])
+    labels = {a: np.repeat([r[a] for r in records], [len(r["rows"]) for r in records])
+              for a in ACTIONS}
+    return X, objects, labels
+
+
+def criterion(records: list[dict], seed: int) -> pd.DataFrame:
+    """Per learner, action and fold: Hit@1 over sets of held-out generated objects (one
+    suitable, nine others, each shown as one random view)."""
+    X, objects, labels = training_table(records)
+    names = np.array([r["name"] for r in records])
+    rng = np.random.default_rng([seed, 2026])
+    fold_of = dict(zip(names, rng.permutation(len(names)) % FOLDS, strict=True))
+    fold = np.array([fold_of[o] for o in objects])
+    rows = []
+    for name in LEARNERS:
+        cols = feature_columns(name, X.shape[1])
+        for action in ACTIONS:
+            for k in range(FOLDS):
+                train, held = fold != k, fold == k
+                y = labels[action][train]
+                if len(set(y)) < 2:
+                    continue
+                fitted = learner(name, seed).fit(Features(f"household:{name}", X[train][:, cols]),
+                                                 y, objects[train])
+                scores = fitted.score(Features(f"household:{name}", X[held][:, cols]))
+                hit = _held_out_hit(objects[held], labels[action][held], scores, rng)
+                if hit is not None:
+                    rows.append({"learner": name, "action": action, "fold": k, "hit@1": hit})
+    return pd.DataFrame(rows)
+
+
+def _held_out_hit(objects, labels, scores, rng) -> float | None:
+    """Hit@1 over :data:`CRITERION_SETS` sets of held-out objects, each shown by one view."""
+    names = list(dict.fromkeys(objects))
+    suits = {o: bool(labels[objects == o][0]) for o in names}
+    good = [o for o in names if suits[o]]
+    bad = [o for o in names if not suits[o]]
+    if len(good) < 1 or len(bad) < 9:
+        return None
+    table, correct = [], []
+    for _ in range(CRITERION_SETS):
+        members = [good[rng.integers(len(good))]] + list(rng.choice(bad, 9, replace=False))
+        order = rng.permutation(10)
+        row = []
+        for o in np.array(members)[order]:
+            picks = np.flatnonzero(objects == o)
+            row.append(scores[picks[rng.integers(len(picks))]])
+        table.append(row)
+        correct.append(int(np.flatnonzero(order == 0)[0]))
+    return float(set_metrics_of_sets(np.array(table), np.array(correct))["hit@1"].mean())
+
+
+def real_clouds(real) -> list[np.ndarray]:
+    return [read_points(p).astype(np.float64) for p in real.cloud_paths]
+
+
+def real_scores(records, real, clouds, rig: Rig, seed: int) -> pd.DataFrame:
+    """Each learner, fitted on every generated view, scores the real objects per action."""
+    X, objects, labels = training_table(records)
+    R = np.vstack([view_row(c, rig.up) for c in clouds])
+    frames = []
+    for name in LEARNERS:
+        cols = feature_columns(name, X.shape[1])
+        for action in ACTIONS:
+            fitted = learner(name, seed).fit(Features(f"household:{name}", X[:, cols]),
+                                             labels[action], objects)
+            frames.append(pd.DataFrame({
+                "features": "household views", "method": name, "seed": seed, "action": action,
+                "item": real.names, "label": [int(action in a) for a in real.actions],
+                "shape": fitted.score(Features(f"household:{name}", R[:, cols]))}))
+    return pd.concat(frames, ignore_index=True)
+
+
+def view_statistics(records, clouds, rig: Rig) -> pd.DataFrame:
+    """Points a view holds against the real scans' (metres, the same rig)."""
+    simulated = [p for r in records for p in r["points"]]
+    rows = [{"clouds": "real scans", "n": len(clouds),
+             **_quartiles([len(c) for c in clouds])},
+            {"clouds": "generated views", "n": len(simulated), **_quartiles(simulated)}]
+    return pd.DataFrame(rows)
+
+
+def _quartiles(values) -> dict:
+    q = np.percentile(values, [25, 50, 75])
+    return {"points_q1": float(q[0]), "points_median": float(q[1]), "points_q3": float(q[2])}
+
+
+def label_shares(objects: pd.DataFrame) -> pd.DataFrame:
+    shares = objects.groupby("family")[list(ACTIONS)].mean().reset_index()
+    every = objects[list(ACTIONS)].mean().to_frame().T.assign(family="all")
+    return pd.concat([shares, every], ignore_index=True)[["family", *ACTIONS]]
+
+
+def summary(criterion_frame: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:
+    shape = metrics[metrics["condition"] == "shape"]
+    rows = []
+    for name in LEARNERS:
+        mine = shape[shape["method"] == name]
+        rows.append({"learner": name,
+                     "criterion_hit@1": float(criterion_frame.loc[
+                         criterion_frame["learner"] == name, "hit@1"].mean()),
+                     "hit@1": float(mine["hit@1"].mean()), "hit@5": float(mine["hit@5"].mean()),
+                     "rank": float(mine["rank"].mean()),
+                     "hit@1_draw0": float(mine.loc[mine["draw"] == 0, "hit@1"].mean())})
+    return pd.DataFrame(rows)
+
+
+def main(settings: Settings | None = None) -> None:
+    settings = settings or Settings.from_env()
+    driver_code = CODE.driver()
+    out = run_folder(settings.results, FOLDER)
+    out.mkdir(parents=True, exist_ok=True)
+    objects = whole_number(os.environ, "OBJECTS", QUICK_OBJECTS if settings.quick else OBJECTS)
+    views = whole_number(os.environ, "VIEWS", QUICK_VIEWS if settings.quick else VIEWS)
+    if objects < 10 or views < 1:
+        raise ToolsubError(f"OBJECTS={objects}, VIEWS={views}: the study needs at least 10 "
+                           f"objects a family and one view of each")
+    seed = settings.seeds[0]
+    watch = Stopwatch()
+    real = datasets.real_objects()
+    with watch("rig"):
+        clouds = real_clouds(real)
+        rig = rig_from_scans(clouds, seed=seed)
+    with watch("objects, labels and views"):
+        records = generated(settings, rig, objects, views)
+    table = pd.DataFrame([{k: v for k, v in r.items() if k not in ("rows", "points")}
+                          for r in records])
+    write_frame(table, out / "objects.csv")
+    write_frame(label_shares(table), out / "label_shares.csv")
+    write_frame(view_statistics(records, clouds, rig), out / "views.csv")
+    with watch("criterion"):
+        chosen = criterion(records, seed)
+    write_frame(chosen, out / "criterion.csv")
+    with watch("real objects"):
+        scores = real_scores(records, real, clouds, rig, seed)
+        _, metrics, sets_source = exp3.set_metrics_of(real, scores, settings.extra_draws(),
+                                                      settings.set_plan())
+    write_frame(scores, out / "scores.csv")
+    write_frame(metrics, out / "set_metrics.csv")
+    result = summary(chosen, metrics)
+    write_frame(result, out / SUMMARY)
+    write_run(run_record(settings, {}, watch.seconds, {
+        "experiment": "household", "objects_per_family": objects, "views": views,
+        "rig": rig.to_dict(), "learners": list(LEARNERS), "columns": columns(),
+        "folds": FOLDS, "sets": sets_source, "draws": settings.extra_draws(),
+        "families": list(FAMILIES)}, code=driver_code), out / RUN_RECORD)
+    print(label_shares(table).to_string(index=False))
+    print(result.to_string(index=False))
+    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
