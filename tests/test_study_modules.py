@@ -241,7 +241,7 @@ def _metrics(values: dict[str, list[int]], actions=("cut", "scoop"), objects=6):
 
 
 def test_intervals_hold_the_estimate_and_shrink_to_it_without_spread():
-    from toolsub.studies.real_objects import intervals
+    from toolsub import intervals
 
     metrics = _metrics({"always": [1], "never": [0], "half": [1, 0]})
     variants = [("f", m, "shape") for m in ("always", "never", "half")]
@@ -262,7 +262,7 @@ def test_intervals_hold_the_estimate_and_shrink_to_it_without_spread():
 
 
 def test_each_action_keeps_its_number_of_objects_in_a_resample():
-    from toolsub.studies.real_objects import intervals
+    from toolsub import intervals
 
     units = pd.DataFrame({"action": ["cut"] * 3 + ["scoop"] * 5,
                           "unit": [f"u{i}" for i in range(8)]})

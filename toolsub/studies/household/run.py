@@ -49,6 +49,7 @@ from toolsub.experiments.settings import Settings
 from toolsub.features.cues import GRAVITY_CUE_NAMES, gravity_cue_row
 from toolsub.features.descriptors import DescriptorStep
 from toolsub.features.steps import Features
+from toolsub.intervals import extra_draws, hit_intervals
 from toolsub.io.ply import read_points
 from toolsub.io.writers import write_frame
 from toolsub.metrics import set_metrics_of_sets
@@ -70,6 +71,8 @@ ACTIONS = ("scoop", "flip", "poke", "rake", "cut", "hit")
 OBJECTS, QUICK_OBJECTS = 100, 10
 VIEWS, QUICK_VIEWS = 2, 1
 FOLDS = 3
+#: The features column of the study's scores (one kind: the views' rows).
+FEATURES = "household views"
 #: Sets per action and fold of the criterion (each one suitable object and nine others).
 CRITERION_SETS = 20
 #: The descriptor blocks of every view, beside the gravity-aware cues.
@@ -211,7 +214,7 @@ def real_scores(records, real, clouds, rig: Rig, seed: int) -> pd.DataFrame:
             fitted = learner(name, seed).fit(Features(f"household:{name}", X[:, cols]),
                                              labels[action], objects)
             frames.append(pd.DataFrame({
-                "features": "household views", "method": name, "seed": seed, "action": action,
+                "features": FEATURES, "method": name, "seed": seed, "action": action,
                 "item": real.names, "label": [int(action in a) for a in real.actions],
                 "shape": fitted.score(Features(f"household:{name}", R[:, cols]))}))
     return pd.concat(frames, ignore_index=True)
@@ -238,16 +241,23 @@ def label_shares(objects: pd.DataFrame) -> pd.DataFrame:
 
 
 def summary(criterion_frame: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:
-    shape = metrics[metrics["condition"] == "shape"]
+    """Per learner: its criterion, and on the real objects shape alone the Hit@1 and Hit@5
+    over the extra draws with their bootstrap intervals over the correct objects
+    (:mod:`toolsub.intervals`, as the real-object study's), the rank, and draw 0's Hit@1."""
+    variants = [(FEATURES, name, "shape") for name in LEARNERS]
+    hit1 = hit_intervals(metrics, variants, "hit@1")
+    hit5 = hit_intervals(metrics, variants, "hit@5")
+    shape = extra_draws(metrics[metrics["condition"] == "shape"])
+    first = metrics[(metrics["condition"] == "shape") & (metrics["draw"] == 0)]
     rows = []
-    for name in LEARNERS:
-        mine = shape[shape["method"] == name]
+    for k, name in enumerate(LEARNERS):
         rows.append({"learner": name,
                      "criterion_hit@1": float(criterion_frame.loc[
                          criterion_frame["learner"] == name, "hit@1"].mean()),
-                     "hit@1": float(mine["hit@1"].mean()), "hit@5": float(mine["hit@5"].mean()),
-                     "rank": float(mine["rank"].mean()),
-                     "hit@1_draw0": float(mine.loc[mine["draw"] == 0, "hit@1"].mean())})
+                     **hit1.iloc[k][["hit@1", "hit@1_low", "hit@1_high"]].to_dict(),
+                     **hit5.iloc[k][["hit@5", "hit@5_low", "hit@5_high"]].to_dict(),
+                     "rank": float(shape.loc[shape["method"] == name, "rank"].mean()),
+                     "hit@1_draw0": float(first.loc[first["method"] == name, "hit@1"].mean())})
     return pd.DataFrame(rows)
 
 

@@ -33,6 +33,7 @@ import pandas as pd
 from toolsub.errors import MissingDataError
 from toolsub.experiments.shape_cells import VIEW_INPUTS
 from toolsub.fusion import Fusion, fit_platt
+from toolsub.intervals import extra_draws
 from toolsub.metrics import set_metrics_of_sets
 
 CRITERION_DRAWS = 20
@@ -129,12 +130,6 @@ def select(crit: pd.DataFrame, sources) -> str:
         raise MissingDataError("no candidate source has a criterion: run `make exp1` (its "
                                "views from above)")
     return max(scored)[2]
-
-
-def extra_draws(metrics: pd.DataFrame) -> pd.DataFrame:
-    """The set metrics of the extra draws (draw 0, the paper's committed sets, left out),
-    or all of them where there are none."""
-    return metrics[metrics["draw"] > 0] if (metrics["draw"] > 0).any() else metrics
 
 
 def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str, str],

@@ -26,7 +26,7 @@ from toolsub.markdown import percent, table_head, table_row
 from toolsub.studies.real_objects.criterion import FUSION_CONDITIONS, SELECTED_FUSION
 from toolsub.studies.real_objects.cue_weights import WEIGHTED
 from toolsub.studies.real_objects.decomposition import DECOMPOSITION
-from toolsub.studies.real_objects.intervals import (LEVEL, RESAMPLES, difference_interval,
+from toolsub.intervals import (LEVEL, RESAMPLES, difference_interval,
                                                     differences_from, hit_intervals)
 from toolsub.studies.real_objects.methods import STUDY
 from toolsub.studies.real_objects import FOLDER, TARGET  # noqa: F401  (read by the report)

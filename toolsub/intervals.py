@@ -1,5 +1,6 @@
 """Bootstrap confidence intervals over the real objects for experiment 3's Hit@1, and for the
-differences between variants, so that a reader sees which gaps are beyond noise.
+differences between variants, so that a reader sees which gaps are beyond noise (the studies'
+reports use them alike).
 
 >>> table = hit_intervals(metrics, variants)      # variant rows with hit@1_low, hit@1_high
 >>> gap, low, high = difference_interval(metrics, a, b)
@@ -20,13 +21,17 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from toolsub.studies.real_objects.criterion import extra_draws
-
 RESAMPLES = 2000
 SEED = 0
 LEVEL = 0.95
 #: A variant: (shape features it is read at, source, condition of its fusion).
 Variant = tuple[str, str, str]
+
+
+def extra_draws(metrics: pd.DataFrame) -> pd.DataFrame:
+    """The set metrics of the extra draws (draw 0, the paper's committed sets, left out),
+    or all of them where there are none."""
+    return metrics[metrics["draw"] > 0] if (metrics["draw"] > 0).any() else metrics
 
 
 def unit_table(metrics: pd.DataFrame, variants: list[Variant], metric: str = "hit@1"
