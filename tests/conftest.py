@@ -154,7 +154,8 @@ def quick_methods() -> tuple[str, ...]:
 @pytest.fixture(scope="session")
 def quick_results(tmp_path_factory):
     """``(results folder, logs)``: one QUICK run of experiments 1, 2, 3, of the real-object
-    study and of the ablation (one variant beside the baseline, two seeds), shared by every
+    study, of the ablation (one variant beside the baseline, two seeds) and of the household
+    study, shared by every
     test of the session. The drivers run in this process; their cells' fits run in worker
     processes."""
     import shutil
@@ -163,6 +164,7 @@ def quick_results(tmp_path_factory):
     from toolsub.experiments import exp1, exp2, exp3
     from toolsub.experiments.settings import Settings
     from toolsub.studies.ablation import run as ablation
+    from toolsub.studies.household import run as household
     from toolsub.studies.real_objects import run as real_objects
 
     results = QUICK_RESULTS
@@ -179,4 +181,5 @@ def quick_results(tmp_path_factory):
                                         replace(settings, methods=quick_methods()), argv=[])}
     logs["ablation"] = run_quietly(ablation.main, replace(
         settings, seeds=(0, 1), variants=("mc-dropout",), material_seeds=1))
+    logs["household"] = run_quietly(household.main, settings)
     return results, logs

@@ -191,26 +191,24 @@ def test_an_object_s_record_is_the_same_for_the_same_seed():
 
 @pytest.mark.slow
 @pytest.mark.data
-def test_the_study_runs_and_its_report_reads_what_it_wrote(tmp_path):
-    from conftest import run_quietly
-
-    from toolsub.experiments.settings import Settings
+def test_the_study_runs_and_its_report_reads_what_it_wrote(quick_results):
     from toolsub.studies.household import report, run
 
-    settings = Settings(seeds=(0,), quick=True, jobs=2, results=tmp_path)
-    printed = run_quietly(run.main, settings)
-    assert "wrote" in printed
-    folder = tmp_path / "household"
+    results, logs = quick_results
+    assert "wrote" in logs["household"]
+    folder = results / "household"
     objects = pd.read_csv(folder / "objects.csv")
     assert len(objects) == run.QUICK_OBJECTS * len(FAMILIES)
     shares = pd.read_csv(folder / "label_shares.csv")
     assert list(shares["family"]) == sorted(FAMILIES) + ["all"]
     summary = pd.read_csv(folder / "summary.csv")
     assert list(summary["learner"]) == list(run.LEARNERS)
-    assert summary[["criterion_hit@1", "hit@1", "hit@5"]].apply(
-        lambda c: c.between(0, 1)).all().all()
+    for metric in ("criterion_hit@1", "hit@1", "hit@5"):
+        assert summary[metric].between(0, 1).all()
+    assert (summary["hit@1_low"] <= summary["hit@1"]).all()
+    assert (summary["hit@1"] <= summary["hit@1_high"]).all()
     scores = pd.read_csv(folder / "scores.csv")
     assert len(scores) == len(run.LEARNERS) * len(run.ACTIONS) * 30
-    assert report.available(tmp_path)
-    text = report.details(tmp_path)
-    assert "criterion Hit@1" in text and "generated views" in text
+    assert report.available(results)
+    text = report.details(results)
+    assert "criterion Hit@1" in text and "generated views" in text and "Chosen by" in text

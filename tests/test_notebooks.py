@@ -83,7 +83,7 @@ def test_the_notebooks_execute_on_the_results_and_the_report_builds(quick_result
 
     quick, _ = quick_results
     results = tmp_path / "results"  # a copy: the figures are added to it, not to the fixture's
-    for part in ("exp1", "exp2", "exp3", "real_objects", "ablation"):
+    for part in ("exp1", "exp2", "exp3", "real_objects", "ablation", "household"):
         shutil.copytree(quick / part, results / part)
     monkeypatch.setenv("TOOLSUB_NOTEBOOKS", str(NOTEBOOKS))
     assert figures.ready_notebooks(results) == (list(figures.FIGURE_NOTEBOOKS), {})
@@ -95,7 +95,8 @@ def test_the_notebooks_execute_on_the_results_and_the_report_builds(quick_result
             "fig7_material_accuracy.png", "fig8_material_shares_published.png",
             "fig10_rankings.png"} <= names
     assert {"robust_exp3.png", "robust_exp1_clean.png", "robust_views_scoop_51.png",
-            "ablation_effects.png", "ablation_best_of_n.png", "superquadrics.png"} <= names
+            "ablation_effects.png", "ablation_best_of_n.png", "superquadrics.png",
+            "household_views.png", "household_labels.png"} <= names
     assert {f"fig8_material_shares_{m}.png" for m in paper_methods("exp2")} <= names
     for path in written:
         assert path.read_bytes()[:8] == PNG

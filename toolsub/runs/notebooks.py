@@ -23,7 +23,7 @@ from toolsub.results import figures_folder
 #: The notebooks ``make figures`` and the tests execute, in order.
 FIGURE_NOTEBOOKS = ("fig5_shape_accuracy", "fig6_hardest_easiest", "fig7_material_accuracy",
                     "fig8_material_shares", "table1_combined", "fig10_rankings",
-                    "robust_shape", "real_objects", "ablation", "superquadrics")
+                    "robust_shape", "real_objects", "ablation", "household", "superquadrics")
 
 
 class NotebookInputs(NamedTuple):
@@ -49,6 +49,8 @@ NOTEBOOK_INPUTS = {
                                     "real_objects/decomposition.csv",
                                     "real_objects/scan_statistics.csv"), "make real-objects"),
     "ablation": NotebookInputs(("ablation/variants.csv",), "make ablation"),
+    "household": NotebookInputs(("household/summary.csv", "household/label_shares.csv",
+                                 "household/views.csv"), "make household"),
     "superquadrics": NotebookInputs((), "make data", data=("point_clouds",)),
 }
 
