@@ -324,3 +324,30 @@ def test_experiment1_runs_on_a_data_set_with_actions_of_its_own(tmp_path, monkey
     assert set(scores["action"]) == {"turn", "wipe"} and len(scores) == 2 * 4
     summary = pd.read_csv(results / "exp1" / "summary.csv")
     assert [a for a in summary["action"].drop_duplicates() if a != "mean"] == ["wipe", "turn"]
+
+
+@pytest.mark.data
+def test_a_run_that_fails_midway_leaves_the_last_run_s_files(quick_results, tmp_path,
+                                                              monkeypatch):
+    """Experiments 1 to 3 write their tables and run.json beside their folder and move them in
+    at the end: a failure after some tables were written changes none of the folder's files
+    and leaves no staging folder."""
+    from toolsub.experiments import exp3
+
+    results, _ = quick_results
+    for part in ("exp1", "exp2", "exp3"):
+        shutil.copytree(results / part, tmp_path / part)
+    before = {p.name: p.read_bytes() for p in (tmp_path / "exp3").iterdir()}
+
+    def broken(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(exp3, "thumbnails", broken)   # after scores, sets, metrics, summary
+    with pytest.raises(ToolsubError, match="exp3: cannot be written"):
+        run_quietly(exp3.main, quick_settings(tmp_path), argv=[])
+    assert {p.name: p.read_bytes() for p in (tmp_path / "exp3").iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["exp1", "exp2", "exp3"]
+    monkeypatch.undo()
+    run_quietly(exp3.main, quick_settings(tmp_path), argv=[])
+    assert {p.name: p.read_bytes() for p in (tmp_path / "exp3").iterdir()
+            if p.name != "run.json"} == {k: v for k, v in before.items() if k != "run.json"}

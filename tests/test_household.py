@@ -202,13 +202,39 @@ def test_the_study_runs_and_its_report_reads_what_it_wrote(quick_results):
     shares = pd.read_csv(folder / "label_shares.csv")
     assert list(shares["family"]) == sorted(FAMILIES) + ["all"]
     summary = pd.read_csv(folder / "summary.csv")
-    assert list(summary["learner"]) == list(run.LEARNERS)
+    assert list(summary["learner"]) == list(run.LEARNER_NAMES)
     for metric in ("criterion_hit@1", "hit@1", "hit@5"):
         assert summary[metric].between(0, 1).all()
     assert (summary["hit@1_low"] <= summary["hit@1"]).all()
     assert (summary["hit@1"] <= summary["hit@1_high"]).all()
     scores = pd.read_csv(folder / "scores.csv")
-    assert len(scores) == len(run.LEARNERS) * len(run.ACTIONS) * 30
+    assert len(scores) == len(run.LEARNER_NAMES) * len(run.ACTIONS) * 30
     assert report.available(results)
     text = report.details(results)
     assert "criterion Hit@1" in text and "generated views" in text and "Chosen by" in text
+
+
+def test_the_point_network_learns_what_separates_and_is_seeded():
+    from toolsub.studies.household.pointnet import POINTS, PointNetScorer, view_points
+
+    rng = np.random.default_rng(0)
+    up = (0.0, 0.0, 1.0)
+
+    def disc(k):   # flat: 20 cm across, 3 mm thick
+        r, t = np.sqrt(rng.uniform(0, 1, 800)) * 0.1, rng.uniform(0, 2 * np.pi, 800)
+        return np.column_stack([r * np.cos(t), r * np.sin(t), rng.uniform(0, 0.003, 800)])
+
+    def post(k):   # upright: 3 cm across, 15 cm tall
+        t = rng.uniform(0, 2 * np.pi, 800)
+        return np.column_stack([0.015 * np.cos(t), 0.015 * np.sin(t), rng.uniform(0, 0.15, 800)])
+
+    X = np.array([view_points(make(k), up, seed=k) for k in range(24) for make in (disc, post)])
+    Y = np.tile([[1, 0], [0, 1]], (24, 1))
+    assert X.shape == (48, POINTS, 3)
+    network = PointNetScorer(("flat", "tall"), seed=1, epochs=15).fit(X[:36], Y[:36])
+    scores = network.score(X[36:])
+    assert (scores[Y[36:, 0] == 1, 0].min() > scores[Y[36:, 0] == 0, 0].max())
+    again = PointNetScorer(("flat", "tall"), seed=1, epochs=15).fit(X[:36], Y[:36])
+    assert np.array_equal(scores, again.score(X[36:]))
+    with pytest.raises(ValueError, match="takes"):
+        PointNetScorer(("flat",), seed=1).fit(X[:, :10], Y[:, :1])

@@ -114,13 +114,15 @@ def prepare_features(settings: Settings, chosen, data: str, out, code: str, watc
 
 def run_shape_methods(settings: Settings, chosen, out, code: str, stage: str,
                       experiment: str = "exp1", prepared: tuple[dict, dict] | None = None,
-                      work=shape_cells.work) -> tuple[pd.DataFrame, dict, Stopwatch]:
+                      work=shape_cells.work, tables=None) -> tuple[pd.DataFrame, dict,
+                                                                   Stopwatch]:
     """Features, fits and tables of the shape methods ``chosen`` into ``out``: ``(summary,
     run.json fields, stopwatch)``. Experiment 1 runs the paper's methods; a study its own.
     ``prepared``: what :func:`prepare_features` returned for ``chosen``, where the caller
     prepared the features itself (to use them for more than these fits). ``work``: the cell
     function (a study's runs :func:`~toolsub.experiments.shape_cells.work` from a module that
-    registers its methods, so that every worker process knows them)."""
+    registers its methods, so that every worker process knows them). ``tables``: where the
+    results files go (default ``out``; the cells' cache and the models stay in ``out``)."""
     data = str(datasets.data_root().resolve())
     watch = Stopwatch()
     params_of, seconds = prepared if prepared is not None else \
@@ -131,7 +133,7 @@ def run_shape_methods(settings: Settings, chosen, out, code: str, stage: str,
                          sharing=PROTOCOL_SHARING)
         write_model_index(cells, out / MODELS, frame.attrs.get("twins"))
     with watch("tables and statistics"):
-        summary = write_tables(frame, out, seconds)
+        summary = write_tables(frame, out if tables is None else tables, seconds)
     configs = {m.name: config_to_dict(network_config(m.config("shape"), settings)[0])
                for m in chosen if "shape" in m.configs}
     fields = {"cells": frame.attrs.get("cells"), "data": data,

@@ -104,11 +104,11 @@ def material_shares(scores: pd.DataFrame) -> pd.DataFrame:
 
 
 def run_material_methods(settings: Settings, chosen, out, code: str, stage: str,
-                         experiment: str = "exp2", work=material_cells.work
+                         experiment: str = "exp2", work=material_cells.work, tables=None
                          ) -> tuple[pd.DataFrame, dict, Stopwatch]:
     """Fits and tables of the material methods ``chosen`` into ``out``: ``(summary, run.json
     fields, stopwatch)``. Experiment 2 runs the paper's methods; a study its own, through
-    ``work`` (see :func:`toolsub.experiments.exp1.run_shape_methods`)."""
+    ``work``; ``tables`` as :func:`toolsub.experiments.exp1.run_shape_methods` takes it."""
     data = str(datasets.data_root().resolve())
     watch = Stopwatch()
     with watch("training and scoring"):
@@ -117,7 +117,7 @@ def run_material_methods(settings: Settings, chosen, out, code: str, stage: str,
                          sharing=ACTION_SHARING)
         write_model_index(cells, out / MODELS, frame.attrs.get("twins"))
     with watch("tables and statistics"):
-        summary = write_tables(frame, out)
+        summary = write_tables(frame, out if tables is None else tables)
     seeds, folds = settings.material_plan(DEFAULT_MATERIAL_SEEDS)
     configs = {m.name: config_to_dict(network_config(m.config("material"), settings)[0])
                for m in chosen if "material" in m.configs}

@@ -46,7 +46,7 @@ from toolsub.experiments.shape_features import AUTHORS_ESF, features_from_meta
 from toolsub.experiments.summary import write_statistics
 from toolsub.features.steps import (STABLE_ESF_DRAWS, EsfStep, MemoisedSpectralStep,
                                    MemoisedStep, with_esf_draws)
-from toolsub.io.files import write_atomically
+from toolsub.io.files import staged_files, write_atomically
 from toolsub.io.npz_store import load_npz, npz_bytes
 from toolsub.metrics import PAPER_SET_PLAN
 from toolsub.io.ply import read_points
@@ -54,7 +54,7 @@ from toolsub.modelset import ModelSet
 from toolsub.models import load_scorer
 from toolsub.paper import paper_number
 from toolsub.toolmodel import Candidate, ModalityModel, ToolModel
-from toolsub.results import RUN_RECORD, SUMMARY, models_folder, run_file
+from toolsub.results import RUN_RECORD, SUMMARY, models_folder, run_file, run_folder
 
 #: The code of the cells and the driver; bump ``version`` when a result's meaning changes
 #: without its code changing.
@@ -371,7 +371,17 @@ def main(settings: Settings | None = None, argv=None) -> None:
     datacheck.require("exp3", set_plan=settings.set_plan())  # every problem of its data, first
     driver_code = CODE.driver()  # the code as it was when the run began
     draws = settings.extra_draws()
-    out = settings.results / "exp3"
+    out = run_folder(settings.results, "exp3")
+    with staged_files(out, last=(RUN_RECORD,)) as staged:
+        watch, summary = _tables(settings, staged, draws, driver_code)
+    shown = summary[summary["condition"].isin(exp3_sets.PAPER_CONDITIONS)]
+    print(shown[["features", "method", "condition", "hit@1", "hit@5", "rank"]].to_string(
+        index=False))
+    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
+
+
+def _tables(settings: Settings, out: Path, draws: int, driver_code: str):
+    """Experiment 3's files into ``out`` (the staging folder): ``(stopwatch, summary)``."""
     watch = Stopwatch()
     real = datasets.real_objects()
     with watch("features and scores"):
@@ -396,7 +406,4 @@ def main(settings: Settings | None = None, argv=None) -> None:
         "sets_seed": exp3_sets.SETS_SEED, "inputs_code": inputs_code(settings.results),
         "sources": sorted(f"{name} seed {seed}" for name, seed in sources)},
         code=driver_code), out / RUN_RECORD)
-    shown = summary[summary["condition"].isin(exp3_sets.PAPER_CONDITIONS)]
-    print(shown[["features", "method", "condition", "hit@1", "hit@5", "rank"]].to_string(
-        index=False))
-    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
+    return watch, summary

@@ -16,6 +16,7 @@ from toolsub import datacheck
 from toolsub.experiments import methods
 from toolsub.experiments.runner import current_commit
 from toolsub.experiments.settings import Settings
+from toolsub.io.files import staged_files
 from toolsub.io.writers import write_json
 from toolsub.results import RUN_RECORD, run_folder
 
@@ -58,23 +59,28 @@ def run_experiment(settings: Settings, code, name: str, run_methods, stage: str)
     chosen = methods.runnable(methods.for_experiment(name, settings.methods), settings.methods,
                               readings=name != "exp1")
     out = run_folder(settings.results, name)
-    summary, fields, watch = run_methods(settings, chosen, out, code.cells(), stage)
-    configs = fields.pop("configs")
-    write_run(run_record(settings, configs, watch.seconds,
-                         {"experiment": int(name[-1]), **fields}, code=driver_code),
-              out / RUN_RECORD)
+    # The tables and the record are written beside the folder and moved in whole at the end:
+    # a run that fails midway leaves the last run's files (the caches stay inside).
+    with staged_files(out, last=(RUN_RECORD,)) as tables:
+        summary, fields, watch = run_methods(settings, chosen, out, code.cells(), stage,
+                                             tables=tables)
+        configs = fields.pop("configs")
+        write_run(run_record(settings, configs, watch.seconds,
+                             {"experiment": int(name[-1]), **fields}, code=driver_code),
+                  tables / RUN_RECORD, previous=out / RUN_RECORD)
     print(summary[summary["action"] == "mean"].to_string(index=False))
     print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
 
 
-def write_run(record: dict, path: Path) -> None:
+def write_run(record: dict, path: Path, previous: Path | None = None) -> None:
     """Write ``run.json``. A rerun that computed no cell (all served from the cache, the same
-    cell code) keeps, from the file it replaces, ``computed_by``: the commit, seconds (in all
-    and per stage) and cell count of the run that computed them, so the report says what the
-    results cost, not what reading them back did."""
+    cell code) keeps, from the file it replaces (``previous``, default ``path``: where the
+    record is written into a staging folder, the one it will replace), ``computed_by``: the
+    commit, seconds (in all and per stage) and cell count of the run that computed them, so
+    the report says what the results cost, not what reading them back did."""
     path = Path(path)
     try:
-        previous = json.loads(path.read_text())
+        previous = json.loads(Path(previous or path).read_text())
     except (OSError, ValueError):
         previous = {}
     cells = record.get("cells") or {}

@@ -4,6 +4,8 @@
 >>> with atomic_writer(output) as fh:        # a temporary file beside the target ...
 ...     fh.write(b"...")                       # ... renamed over it only when the block ends
 >>> write_atomically("out.bin", data)
+>>> with staged_files("results/exp1", last=["run.json"]) as tables:
+...     write_frame(scores, tables / "scores.csv")   # moved into results/exp1 at the end
 >>> sha256_file("out.bin")
 >>> ply_files(["clouds/", "one.ply"])         # files and the *.ply of folders, checked
 """
@@ -76,6 +78,36 @@ def atomic_folder(target: str | os.PathLike):
         if target.is_dir():
             target.rmdir()     # empty (checked by the caller): the new folder takes its place
         os.replace(tmp, target)
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS:
+            raise write_failure(target, exc) from None
+        raise
+
+
+@contextmanager
+def staged_files(target: str | os.PathLike, last: Iterable[str] = ()):
+    """A fresh temporary folder beside the folder ``target``, for the files a run writes into
+    ``target`` beside what stays there (its caches of cells and models). When the block ends
+    without an error, every file written into it is moved into ``target``, those named in
+    ``last`` (a run's record) after the others; on an error the temporary folder is removed
+    with everything in it, so that a run that fails midway (a full disk: a ToolsubError naming
+    ``target``) leaves ``target``'s files as they were."""
+    import shutil
+
+    target = Path(target)
+    parent = target.parent if str(target.parent) else Path(".")
+    parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name[:32]}.", suffix=".part"))
+    try:
+        yield tmp
+        target.mkdir(exist_ok=True)
+        written = sorted(tmp.iterdir(), key=lambda p: (p.name in set(last), p.name))
+        for path in written:
+            if not path.is_file():
+                raise ValueError(f"{path}: only files are staged, not folders")
+            os.replace(path, target / path.name)
+        tmp.rmdir()
     except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         if isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS:

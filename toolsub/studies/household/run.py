@@ -15,7 +15,8 @@ Steps, each declared before it met a real object:
    seen ``VIEWS`` times through the rig; each view's features: the extents, the functional
    cues and the parts (:class:`toolsub.features.descriptors.DescriptorStep`) and the
    gravity-aware cues along the rig's up (:func:`toolsub.features.cues.gravity_cue_row`);
-3. the learners of :data:`LEARNERS`, per action, on every view (an object's views one group);
+3. the learners of :data:`LEARNERS`, per action, on every view (an object's views one group),
+   and the point network (:mod:`~toolsub.studies.household.pointnet`, one for the six actions);
    the criterion: their Hit@1 over sets drawn like experiment 3's from generated objects held
    out by :data:`FOLDS` folds by object (one suitable and nine others, each shown as one of its
    views), never the real objects;
@@ -50,6 +51,7 @@ from toolsub.features.cues import GRAVITY_CUE_NAMES, gravity_cue_row
 from toolsub.features.descriptors import DescriptorStep
 from toolsub.features.steps import Features
 from toolsub.intervals import extra_draws, hit_intervals
+from toolsub.io.files import staged_files
 from toolsub.io.ply import read_points
 from toolsub.io.writers import write_frame
 from toolsub.metrics import set_metrics_of_sets
@@ -62,6 +64,7 @@ from toolsub.studies.household.containment import resting_poses
 from toolsub.studies.household.families import FAMILIES
 from toolsub.studies.household.generate import make_object
 from toolsub.studies.household.labels import label_object
+from toolsub.studies.household.pointnet import EPOCHS, PointNetScorer, view_points
 from toolsub.studies.household.rig import Rig, rig_from_scans, view
 from toolsub.workers import in_workers, usable_cores
 
@@ -84,6 +87,12 @@ LEARNERS = {
     "boosted+cues+gravity": (BoostedScorer, {}, ("descriptors", "gravity")),
     "linear+gravity": (LinearScorer, {"C": 1.0}, ("gravity",)),
 }
+#: The point network (:mod:`toolsub.studies.household.pointnet`): one network for the six
+#: actions on each view's points in its gravity frame; QUICK trains it for a few epochs only.
+POINTNET = "pointnet"
+QUICK_EPOCHS = 3
+#: Every learner, in the tables' order.
+LEARNER_NAMES = (*LEARNERS, POINTNET)
 
 
 def view_row(points: np.ndarray, up) -> np.ndarray:
@@ -101,17 +110,18 @@ def object_record(task) -> dict:
     made = make_object(family, k, seed)
     poses = resting_poses(made.mesh)    # found once: the tests and every view rest on them
     labels = label_object(made.mesh, poses)
-    rows, points = [], []
+    rows, points, clouds = [], [], []
     for v in range(views):
-        cloud = view(made.mesh, rig, seed=int(np.random.default_rng([seed, k, v, 7]).integers(
-            2 ** 31)), poses=poses)
+        view_seed = int(np.random.default_rng([seed, k, v, 7]).integers(2 ** 31))
+        cloud = view(made.mesh, rig, seed=view_seed, poses=poses)
         rows.append(view_row(cloud, rig.up))
+        clouds.append(view_points(cloud, rig.up, seed=view_seed))
         points.append(len(cloud))
     measured = {f"{a}_{m}": v for a, values in labels["measured"].items()
                 for m, v in values.items() if m != "suits"}
     return {"name": made.name, "family": family, "params": json.dumps(made.params, sort_keys=True),
             **{a: int(labels[a]) for a in ACTIONS}, **measured, "rows": np.array(rows),
-            "points": points}
+            "clouds": np.array(clouds), "points": points}
 
 
 def generated(settings: Settings, rig: Rig, objects: int, views: int) -> list[dict]:
@@ -143,24 +153,36 @@ def feature_columns(name: str, width: int) -> np.ndarray:
     return np.array(keep)
 
 
-def training_table(records: list[dict]):
-    """``(X, objects, labels per action)``: one row per view."""
-    X = np.vstack([r["rows"] for r in records])
+def training_table(records: list[dict], key: str = "rows"):
+    """``(X, objects, labels per action)``: one row per view (``key``: "rows", the features,
+    or "clouds", the points the point network takes)."""
+    X = np.concatenate([r[key] for r in records])
     objects = np.repeat([r["name"] for r in records], [len(r["rows"]) for r in records])
     labels = {a: np.repeat([r[a] for r in records], [len(r["rows"]) for r in records])
               for a in ACTIONS}
     return X, objects, labels
 
 
-def criterion(records: list[dict], seed: int) -> pd.DataFrame:
+def criterion(records: list[dict], seed: int, epochs: int = EPOCHS) -> pd.DataFrame:
     """Per learner, action and fold: Hit@1 over sets of held-out generated objects (one
     suitable, nine others, each shown as one random view)."""
     X, objects, labels = training_table(records)
+    clouds = training_table(records, "clouds")[0]
     names = np.array([r["name"] for r in records])
-    rng = np.random.default_rng([seed, 2026])
-    fold_of = dict(zip(names, rng.permutation(len(names)) % FOLDS, strict=True))
+    fold_of = dict(zip(names, np.random.default_rng([seed, 2026]).permutation(len(names))
+                       % FOLDS, strict=True))
     fold = np.array([fold_of[o] for o in objects])
     rows = []
+    Y = np.column_stack([labels[a] for a in ACTIONS])
+    for k in range(FOLDS):
+        train, held = fold != k, fold == k
+        scores = PointNetScorer(ACTIONS, seed, epochs).fit(clouds[train], Y[train]).score(
+            clouds[held])
+        for a, action in enumerate(ACTIONS):
+            hit = _held_out_hit(objects[held], labels[action][held], scores[:, a],
+                                _sets_rng(seed, action, k))
+            if hit is not None:
+                rows.append({"learner": POINTNET, "action": action, "fold": k, "hit@1": hit})
     for name in LEARNERS:
         cols = feature_columns(name, X.shape[1])
         for action in ACTIONS:
@@ -172,10 +194,17 @@ def criterion(records: list[dict], seed: int) -> pd.DataFrame:
                 fitted = learner(name, seed).fit(Features(f"household:{name}", X[train][:, cols]),
                                                  y, objects[train])
                 scores = fitted.score(Features(f"household:{name}", X[held][:, cols]))
-                hit = _held_out_hit(objects[held], labels[action][held], scores, rng)
+                hit = _held_out_hit(objects[held], labels[action][held], scores,
+                                    _sets_rng(seed, action, k))
                 if hit is not None:
                     rows.append({"learner": name, "action": action, "fold": k, "hit@1": hit})
     return pd.DataFrame(rows)
+
+
+def _sets_rng(seed: int, action: str, fold: int) -> np.random.Generator:
+    """The criterion's sets of one action and fold: the same objects and views for every
+    learner, whichever learners run."""
+    return np.random.default_rng([seed, 2026, ACTIONS.index(action), fold])
 
 
 def _held_out_hit(objects, labels, scores, rng) -> float | None:
@@ -203,11 +232,21 @@ def real_clouds(real) -> list[np.ndarray]:
     return [read_points(p).astype(np.float64) for p in real.cloud_paths]
 
 
-def real_scores(records, real, clouds, rig: Rig, seed: int) -> pd.DataFrame:
+def real_scores(records, real, clouds, rig: Rig, seed: int, epochs: int = EPOCHS
+                ) -> pd.DataFrame:
     """Each learner, fitted on every generated view, scores the real objects per action."""
     X, objects, labels = training_table(records)
     R = np.vstack([view_row(c, rig.up) for c in clouds])
     frames = []
+    points = training_table(records, "clouds")[0]
+    network = PointNetScorer(ACTIONS, seed, epochs).fit(
+        points, np.column_stack([labels[a] for a in ACTIONS]))
+    real_points = np.array([view_points(c, rig.up, seed=seed) for c in clouds])
+    for a, scores in zip(ACTIONS, network.score(real_points).T, strict=True):
+        frames.append(pd.DataFrame({
+            "features": FEATURES, "method": POINTNET, "seed": seed, "action": a,
+            "item": real.names, "label": [int(a in acts) for acts in real.actions],
+            "shape": scores}))
     for name in LEARNERS:
         cols = feature_columns(name, X.shape[1])
         for action in ACTIONS:
@@ -244,13 +283,13 @@ def summary(criterion_frame: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFram
     """Per learner: its criterion, and on the real objects shape alone the Hit@1 and Hit@5
     over the extra draws with their bootstrap intervals over the correct objects
     (:mod:`toolsub.intervals`, as the real-object study's), the rank, and draw 0's Hit@1."""
-    variants = [(FEATURES, name, "shape") for name in LEARNERS]
+    variants = [(FEATURES, name, "shape") for name in LEARNER_NAMES]
     hit1 = hit_intervals(metrics, variants, "hit@1")
     hit5 = hit_intervals(metrics, variants, "hit@5")
     shape = extra_draws(metrics[metrics["condition"] == "shape"])
     first = metrics[(metrics["condition"] == "shape") & (metrics["draw"] == 0)]
     rows = []
-    for k, name in enumerate(LEARNERS):
+    for k, name in enumerate(LEARNER_NAMES):
         rows.append({"learner": name,
                      "criterion_hit@1": float(criterion_frame.loc[
                          criterion_frame["learner"] == name, "hit@1"].mean()),
@@ -265,12 +304,20 @@ def main(settings: Settings | None = None) -> None:
     settings = settings or Settings.from_env()
     driver_code = CODE.driver()
     out = run_folder(settings.results, FOLDER)
-    out.mkdir(parents=True, exist_ok=True)
     objects = whole_number(os.environ, "OBJECTS", QUICK_OBJECTS if settings.quick else OBJECTS)
     views = whole_number(os.environ, "VIEWS", QUICK_VIEWS if settings.quick else VIEWS)
     if objects < 10 or views < 1:
         raise ToolsubError(f"OBJECTS={objects}, VIEWS={views}: the study needs at least 10 "
                            f"objects a family and one view of each")
+    with staged_files(out, last=(RUN_RECORD,)) as staged:
+        table, result = _run(settings, staged, objects, views, driver_code)
+    print(label_shares(table).to_string(index=False))
+    print(result.to_string(index=False))
+    print(f"wrote {out}/")
+
+
+def _run(settings: Settings, out, objects: int, views: int, driver_code: str):
+    """The study's files into ``out`` (its staging folder): ``(objects table, summary)``."""
     seed = settings.seeds[0]
     watch = Stopwatch()
     real = datasets.real_objects()
@@ -279,16 +326,17 @@ def main(settings: Settings | None = None) -> None:
         rig = rig_from_scans(clouds, seed=seed)
     with watch("objects, labels and views"):
         records = generated(settings, rig, objects, views)
-    table = pd.DataFrame([{k: v for k, v in r.items() if k not in ("rows", "points")}
+    table = pd.DataFrame([{k: v for k, v in r.items() if k not in ("rows", "clouds", "points")}
                           for r in records])
     write_frame(table, out / "objects.csv")
     write_frame(label_shares(table), out / "label_shares.csv")
     write_frame(view_statistics(records, clouds, rig), out / "views.csv")
+    epochs = QUICK_EPOCHS if settings.quick else EPOCHS
     with watch("criterion"):
-        chosen = criterion(records, seed)
+        chosen = criterion(records, seed, epochs)
     write_frame(chosen, out / "criterion.csv")
     with watch("real objects"):
-        scores = real_scores(records, real, clouds, rig, seed)
+        scores = real_scores(records, real, clouds, rig, seed, epochs)
         _, metrics, sets_source = exp3.set_metrics_of(real, scores, settings.extra_draws(),
                                                       settings.set_plan())
     write_frame(scores, out / "scores.csv")
@@ -297,9 +345,9 @@ def main(settings: Settings | None = None) -> None:
     write_frame(result, out / SUMMARY)
     write_run(run_record(settings, {}, watch.seconds, {
         "experiment": "household", "objects_per_family": objects, "views": views,
-        "rig": rig.to_dict(), "learners": list(LEARNERS), "columns": columns(),
+        "rig": rig.to_dict(), "learners": list(LEARNER_NAMES), "columns": columns(),
+        "pointnet_epochs": epochs,
         "folds": FOLDS, "sets": sets_source, "draws": settings.extra_draws(),
         "families": list(FAMILIES)}, code=driver_code), out / RUN_RECORD)
-    print(label_shares(table).to_string(index=False))
-    print(result.to_string(index=False))
-    print(f"wrote {out}/ in {sum(watch.seconds.values()):.0f} s")
+    print(f"{sum(watch.seconds.values()):.0f} s")
+    return table, result
