@@ -31,6 +31,7 @@ from toolsub.experiments.common import SCORE_COLUMNS
 from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments.record import run_record, write_run
 from toolsub.experiments.runner import run_grid
+from toolsub.io.files import staged_files
 from toolsub.io.writers import write_frame
 from toolsub.progress import Stopwatch
 from toolsub.experiments.settings import Settings
@@ -105,18 +106,21 @@ def main(settings: Settings | None = None) -> None:
             ablation.material_cells(material_variants, material_seeds, data, folds,
                                     settings.quick, code),
             ablation.material_work, out / "cells", settings, stage="material ablation")
-    with watch("tables"):
-        released, released_material = released_accuracy(), released_material_accuracy()
-        table, best, material_table = write_tables(frame, material_frame, variants,
-                                                   material_variants, released,
-                                                   released_material, out)
-    write_run(run_record(settings, {}, watch.seconds, {
-        "experiment": "ablation", "cells": frame.attrs.get("cells"), "data": data,
-        "variants": [v.name for v in variants], "released_accuracy": released,
-        "material_variants": [v.name for v in material_variants],
-        "material_released_accuracy": released_material, "material_seeds": list(material_seeds),
-        "folds": folds, "material_cells": material_frame.attrs.get("cells"),
-        "cell_code": code}, code=driver_code), out / RUN_RECORD)
+    # The tables and the record are moved in whole at the end (the cells' cache stays inside).
+    with staged_files(out, last=(RUN_RECORD,)) as staged:
+        with watch("tables"):
+            released, released_material = released_accuracy(), released_material_accuracy()
+            table, best, material_table = write_tables(frame, material_frame, variants,
+                                                       material_variants, released,
+                                                       released_material, staged)
+        write_run(run_record(settings, {}, watch.seconds, {
+            "experiment": "ablation", "cells": frame.attrs.get("cells"), "data": data,
+            "variants": [v.name for v in variants], "released_accuracy": released,
+            "material_variants": [v.name for v in material_variants],
+            "material_released_accuracy": released_material,
+            "material_seeds": list(material_seeds), "folds": folds,
+            "material_cells": material_frame.attrs.get("cells"), "cell_code": code},
+            code=driver_code), staged / RUN_RECORD, previous=out / RUN_RECORD)
     shown = ["variant", "seeds", "accuracy", "sd", "difference", "p_paired"]
     print(table[shown].to_string(index=False))
     print(best.to_string(index=False))

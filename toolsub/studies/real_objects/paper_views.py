@@ -67,10 +67,12 @@ def _sha(path: str | None) -> str | None:
     return sha256_file(path) if path else None
 
 
-def run(settings, out: Path, code: str, tally: dict | None = None) -> dict:
+def run(settings, out: Path, code: str, tally: dict | None = None, tables: Path | None = None
+        ) -> dict:
     """Score the paper's models on the views, merge the rows into the study's view tables
-    (``out/views_scores.csv``, ``views_summary.csv``); the run.json fields. ``tally``
-    receives the feature grids' cell counts (:meth:`FeaturePlan.count`)."""
+    (``views_scores.csv``, ``views_summary.csv`` in ``tables``, default ``out``, where the
+    study's shape run wrote them); the run.json fields. ``tally`` receives the feature grids'
+    cell counts (:meth:`FeaturePlan.count`)."""
     data = str(datasets.data_root().resolve())
     plan = FeaturePlan(settings, data, out, code, experiment="real-objects",
                        tally={} if tally is None else tally)
@@ -78,11 +80,12 @@ def run(settings, out: Path, code: str, tally: dict | None = None) -> dict:
     index = read_model_index(models_folder(settings.results, "exp1"))
     grid = cells(settings, data, params, index, code)
     frame = run_grid(grid, work, out / "cells", settings, stage="real objects: paper views")
-    own = out / "views_scores.csv"
+    tables = out if tables is None else tables
+    own = tables / "views_scores.csv"
     views = pd.concat([pd.read_csv(own) if own.is_file() else pd.DataFrame(), frame],
                       ignore_index=True)
     views = views.drop_duplicates(["input", "protocol", "method", "action", "seed", "item",
                                    "view"], keep="last")
-    exp1.write_view_tables(views, out)
+    exp1.write_view_tables(views, tables)
     return {"cells": frame.attrs.get("cells"), "methods": sorted(set(frame["method"]))
             if len(frame) else []}

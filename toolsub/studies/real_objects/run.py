@@ -40,6 +40,7 @@ from toolsub.experiments import exp1, exp2, exp3, methods
 from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments.record import run_record, write_run
 from toolsub.experiments.runner import cell_totals, read_model_index
+from toolsub.io.files import staged_files
 from toolsub.io.writers import write_frame
 from toolsub.progress import Stopwatch
 from toolsub.experiments.settings import Settings
@@ -159,14 +160,19 @@ def run_scorers(settings: Settings, out) -> dict:
                                      str(datasets.data_root().resolve()), out / "shape",
                                      SHAPE_CODE.cells(), features_watch, "real-objects",
                                      tally=feature_cells)
-    _, shape_fields, shape_watch = exp1.run_shape_methods(
-        settings, shape_methods, out / "shape", SHAPE_CODE.cells(), "real objects: shape",
-        experiment="real-objects", prepared=prepared, work=study_shape_cells.work)
-    views = paper_views.run(settings, out / "shape", SHAPE_CODE.cells(), tally=feature_cells)
-    _, material_fields, material_watch = exp2.run_material_methods(
-        settings, methods.for_experiment("exp2", study=STUDY), out / "material",
-        MATERIAL_CODE.cells(), "real objects: material", experiment="real-objects",
-        work=study_material_cells.work)
+    # Each sub-run's tables are moved into its folder whole when it ends (its caches stay).
+    with staged_files(out / "shape") as shape_tables:
+        _, shape_fields, shape_watch = exp1.run_shape_methods(
+            settings, shape_methods, out / "shape", SHAPE_CODE.cells(), "real objects: shape",
+            experiment="real-objects", prepared=prepared, work=study_shape_cells.work,
+            tables=shape_tables)
+        views = paper_views.run(settings, out / "shape", SHAPE_CODE.cells(),
+                                tally=feature_cells, tables=shape_tables)
+    with staged_files(out / "material") as material_tables:
+        _, material_fields, material_watch = exp2.run_material_methods(
+            settings, methods.for_experiment("exp2", study=STUDY), out / "material",
+            MATERIAL_CODE.cells(), "real objects: material", experiment="real-objects",
+            work=study_material_cells.work, tables=material_tables)
     return {"shape": shape_fields, "paper_views": views, "material": material_fields,
             "features": prepared[0], "feature_cells": feature_cells,
             "seconds": {**{f"shape: {k}": v for k, v in features_watch.seconds.items()},
@@ -180,12 +186,23 @@ def main(settings: Settings | None = None, argv=None) -> None:
     draws = settings.extra_draws()
     out = run_folder(settings.results, FOLDER)
     scorers = run_scorers(settings, out)
+    with staged_files(out, last=(RUN_RECORD,)) as staged:
+        variants = _study_tables(settings, out, staged, scorers, draws, driver_code)
+    print(variants[["source", "fusion", "criterion_hit@1", "hit@1", "hit@5", "rank",
+                    "selected", "hindsight"]].to_string(index=False))
+    print(f"wrote {out}/")
+
+
+def _study_tables(settings: Settings, folder, out, scorers: dict, draws: int,
+                  driver_code: str) -> pd.DataFrame:
+    """Steps 3 and 4 into ``out`` (the staging folder of ``folder``, where the sub-runs and
+    the caches are): the criterion, the selection, the real objects' tables, run.json."""
     features_of = scorers.pop("features")
     watch = Stopwatch()
     real = datasets.real_objects()
     with watch("the training-side criterion"):
         # Everything chosen is chosen here, before a real object is read.
-        views = pd.read_csv(out / "shape" / "views_scores.csv")
+        views = pd.read_csv(folder / "shape" / "views_scores.csv")
         crit = criterion.criterion(views)
         platt = criterion.platt_table(views)
         chosen_source = criterion.select(crit, methods.sources(STUDY))
@@ -196,7 +213,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
                     out / "selected.csv")
     with watch("the cross-validated criterion"):
         # Training objects only, like the first; reported beside it, never used to choose.
-        cv_scores = cross_validation.run(settings, methods.sources(STUDY), out, features_of,
+        cv_scores = cross_validation.run(settings, methods.sources(STUDY), folder, features_of,
                                          CV_CODE.cells())
         crit_cv = cross_validation.criterion_cv(cv_scores)
         write_frame(crit_cv, out / "criterion_cv.csv")
@@ -218,7 +235,7 @@ def main(settings: Settings | None = None, argv=None) -> None:
         variants = criterion.variants_table(metrics, crit, features, chosen_source,
                                             study_sources(), crit_cv)
         write_frame(variants, out / "variants.csv")
-        write_frame(cue_weights(read_model_index(out / "shape" / MODELS),
+        write_frame(cue_weights(read_model_index(folder / "shape" / MODELS),
                                 datasets.action_table().actions), out / "cue_weights.csv")
         overall, per_action = decomposition.decomposition(metrics, features)
         write_frame(overall, out / "decomposition.csv")
@@ -246,8 +263,6 @@ def main(settings: Settings | None = None, argv=None) -> None:
         "cv_cells": cv_scores.attrs.get("cells"),
         "inputs_code": exp3.inputs_code(settings.results), "banks": banks.settings_meta(
             settings.quick), "sources": sorted(f"{name} seed {seed}" for name, seed in sets),
-        **scorers}, code=driver_code), out / RUN_RECORD)
-    print(variants[["source", "fusion", "criterion_hit@1", "hit@1", "hit@5", "rank",
-                    "selected", "hindsight"]].to_string(index=False))
-    print(f"wrote {out}/")
+        **scorers}, code=driver_code), out / RUN_RECORD, previous=folder / RUN_RECORD)
+    return variants
 
