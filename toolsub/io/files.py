@@ -61,28 +61,36 @@ def atomic_writer(path: str | os.PathLike):
 
 
 @contextmanager
-def atomic_folder(target: str | os.PathLike):
-    """A fresh temporary folder beside ``target`` to write a whole folder into, moved into
-    place as ``target`` when the block ends without an error (``target`` must not exist, or
-    be an empty folder); on an error it is removed with everything in it, so ``target`` is
-    never left half-written (a full disk is a ToolsubError naming ``target``)."""
+def _sibling_folder(target: Path):
+    """A fresh temporary folder beside ``target``, removed with everything in it when the
+    block ends in an error (a full disk: a ToolsubError naming ``target``)."""
     import shutil
 
-    target = Path(target)
     parent = target.parent if str(target.parent) else Path(".")
     parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name[:32]}.", suffix=".part"))
     try:
         yield tmp
-        os.chmod(tmp, 0o755)   # mkdtemp makes folders private; this is an ordinary folder
-        if target.is_dir():
-            target.rmdir()     # empty (checked by the caller): the new folder takes its place
-        os.replace(tmp, target)
     except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         if isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS:
             raise write_failure(target, exc) from None
         raise
+
+
+@contextmanager
+def atomic_folder(target: str | os.PathLike):
+    """A fresh temporary folder beside ``target`` to write a whole folder into, moved into
+    place as ``target`` when the block ends without an error (``target`` must not exist, or
+    be an empty folder); on an error it is removed with everything in it, so ``target`` is
+    never left half-written (a full disk is a ToolsubError naming ``target``)."""
+    target = Path(target)
+    with _sibling_folder(target) as tmp:
+        yield tmp
+        os.chmod(tmp, 0o755)   # mkdtemp makes folders private; this is an ordinary folder
+        if target.is_dir():
+            target.rmdir()     # empty (checked by the caller): the new folder takes its place
+        os.replace(tmp, target)
 
 
 @contextmanager
@@ -93,26 +101,15 @@ def staged_files(target: str | os.PathLike, last: Iterable[str] = ()):
     ``last`` (a run's record) after the others; on an error the temporary folder is removed
     with everything in it, so that a run that fails midway (a full disk: a ToolsubError naming
     ``target``) leaves ``target``'s files as they were."""
-    import shutil
-
     target = Path(target)
-    parent = target.parent if str(target.parent) else Path(".")
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{target.name[:32]}.", suffix=".part"))
-    try:
+    with _sibling_folder(target) as tmp:
         yield tmp
         target.mkdir(exist_ok=True)
-        written = sorted(tmp.iterdir(), key=lambda p: (p.name in set(last), p.name))
-        for path in written:
+        for path in sorted(tmp.iterdir(), key=lambda p: (p.name in set(last), p.name)):
             if not path.is_file():
                 raise ValueError(f"{path}: only files are staged, not folders")
             os.replace(path, target / path.name)
         tmp.rmdir()
-    except BaseException as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        if isinstance(exc, OSError) and exc.errno in _WRITE_ERRNOS:
-            raise write_failure(target, exc) from None
-        raise
 
 
 def check_output(path: str | os.PathLike, inputs: Iterable[str | os.PathLike] = ()) -> Path:
