@@ -1,6 +1,7 @@
 """The household study's objects made in code: seeded meshes of the declared families, and what
 the tests of function say of shapes whose answer is known."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -212,6 +213,7 @@ def test_the_study_runs_and_its_report_reads_what_it_wrote(quick_results):
     assert report.available(results)
     text = report.details(results)
     assert "criterion Hit@1" in text and "generated views" in text and "Chosen by" in text
+    assert json.loads((folder / "run.json").read_text())["authors_tools"] > 0
 
 
 def test_the_point_network_learns_what_separates_and_is_seeded():

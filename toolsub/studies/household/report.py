@@ -76,8 +76,9 @@ def details(results: Path) -> str:
     pairs = [(held.get((m, a), np.nan), per_action.get((m, a), np.nan))
              for m in summary["learner"] for a in ACTIONS]
     rho = spearman(*zip(*pairs, strict=True)) if pairs else float("nan")
-    lines += ["", "Shape only, the learners trained on the generated views alone (no real object "
-              "and no training tool of the authors'); criterion: Hit@1 on sets of generated "
+    lines += ["", "Shape only, the learners trained on the generated views (those named "
+              "+authors also on views from above of the authors' labelled training tools; no "
+              "learner on a real object); criterion: Hit@1 on sets of generated "
               f"objects held out by {run['folds']} folds by object; real objects: experiment 3's "
               f"sets ({run['sets']}, and {run['draws']} extra draws), mean over the extra "
               f"draws with its 95 % interval over the correct objects (and each action's "

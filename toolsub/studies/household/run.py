@@ -15,8 +15,10 @@ Steps, each declared before it met a real object:
    seen ``VIEWS`` times through the rig; each view's features: the extents, the functional
    cues and the parts (:class:`toolsub.features.descriptors.DescriptorStep`) and the
    gravity-aware cues along the rig's up (:func:`toolsub.features.cues.gravity_cue_row`);
-3. the learners of :data:`LEARNERS`, per action, on every view (an object's views one group),
-   and the point network (:mod:`~toolsub.studies.household.pointnet`, one for the six actions);
+3. the learners of :data:`LEARNERS`, per action, on every view (an object's views one group;
+   those marked so also on :data:`AUTHORS_VIEWS` views from above of each of the authors'
+   labelled training tools), and the point network
+   (:mod:`~toolsub.studies.household.pointnet`, one for the six actions);
    the criterion: their Hit@1 over sets drawn like experiment 3's from generated objects held
    out by :data:`FOLDS` folds by object (one suitable and nine others, each shown as one of its
    views), never the real objects;
@@ -81,12 +83,19 @@ CRITERION_SETS = 20
 #: The descriptor blocks of every view, beside the gravity-aware cues.
 STEP = DescriptorStep(parts=("extent", "cues", "parts"))
 #: The learners, declared before any real-object run: name -> (scorer, its parameters, the
-#: feature groups it reads: "descriptors" (STEP's columns) and "gravity").
+#: feature groups it reads: "descriptors" (STEP's columns) and "gravity"; whether it also
+#: trains on the authors' training tools). The authors' tools are CAD models without a common
+#: scale or up, so the learners that take them read the scale-free descriptors alone.
 LEARNERS = {
-    "linear+cues+gravity": (LinearScorer, {"C": 1.0}, ("descriptors", "gravity")),
-    "boosted+cues+gravity": (BoostedScorer, {}, ("descriptors", "gravity")),
-    "linear+gravity": (LinearScorer, {"C": 1.0}, ("gravity",)),
+    "linear+cues+gravity": (LinearScorer, {"C": 1.0}, ("descriptors", "gravity"), False),
+    "boosted+cues+gravity": (BoostedScorer, {}, ("descriptors", "gravity"), False),
+    "linear+gravity": (LinearScorer, {"C": 1.0}, ("gravity",), False),
+    "linear+cues+authors": (LinearScorer, {"C": 1.0}, ("descriptors",), True),
+    "boosted+cues+authors": (BoostedScorer, {}, ("descriptors",), True),
 }
+#: Views from above of each of the authors' training tools (the shipped method's views,
+#: :data:`toolsub.shape_methods.ABOVE_VIEW_SETTINGS`, the first of them).
+AUTHORS_VIEWS = 2
 #: The point network (:mod:`toolsub.studies.household.pointnet`): one network for the six
 #: actions on each view's points in its gravity frame; QUICK trains it for a few epochs only.
 POINTNET = "pointnet"
@@ -137,7 +146,7 @@ def generated(settings: Settings, rig: Rig, objects: int, views: int) -> list[di
 
 
 def learner(name: str, seed: int):
-    scorer, params, _ = LEARNERS[name]
+    scorer, params, _, _ = LEARNERS[name]
     return scorer(**params, random_state=seed, feature_kind=f"household:{name}")
 
 
@@ -163,9 +172,51 @@ def training_table(records: list[dict], key: str = "rows"):
     return X, objects, labels
 
 
-def criterion(records: list[dict], seed: int, epochs: int = EPOCHS) -> pd.DataFrame:
+def authors_record(task) -> np.ndarray:
+    """The descriptor rows of :data:`AUTHORS_VIEWS` views from above of one of the authors'
+    training tools (``task``: its file name, and whether the run is QUICK)."""
+    from toolsub.shape_methods import cloud_and_views, view_settings
+
+    name, quick = task
+    points = read_points(datasets.cloud_path(name)).astype(np.float64)
+    views = cloud_and_views(points, view_settings("above", quick), name)[1:1 + AUTHORS_VIEWS]
+    return np.array([STEP.row(v, name) for v in views])
+
+
+def authors_table(settings: Settings, quick: bool = False):
+    """``(rows, objects, labels per action)`` of the authors' training tools' views: labels 1
+    or 0 where the action's clean training table labels the tool, -1 where it does not."""
+    tables = {a: datasets.shape_train(a, clean=True) for a in ACTIONS}
+    names = sorted({n for t in tables.values() for n in t.objects})
+    if quick:
+        names = names[::25]
+    workers = min(settings.jobs, usable_cores())
+    rows = in_workers(authors_record, [(n, quick) for n in names], workers)
+    objects = np.repeat(names, [len(r) for r in rows])
+    labels = {}
+    for action, table in tables.items():
+        of = {n: int(v) for n, v in zip(table.objects, table.labels, strict=True)}
+        labels[action] = np.array([of.get(o, -1) for o in objects])
+    return np.concatenate(rows), objects, labels
+
+
+def _with_authors(name, X, objects, y, authors, action):
+    """The training rows of learner ``name`` for ``action``: the generated views' rows, and
+    where the learner takes them, the authors' labelled tools' views (their columns)."""
+    cols = feature_columns(name, X.shape[1])
+    if not LEARNERS[name][3] or authors is None:
+        return X[:, cols], objects, y
+    A, names, labels = authors
+    keep = labels[action] >= 0
+    return (np.vstack([X[:, cols], A[keep][:, cols]]),
+            np.concatenate([objects, names[keep]]), np.concatenate([y, labels[action][keep]]))
+
+
+def criterion(records: list[dict], seed: int, epochs: int = EPOCHS, authors=None
+              ) -> pd.DataFrame:
     """Per learner, action and fold: Hit@1 over sets of held-out generated objects (one
-    suitable, nine others, each shown as one random view)."""
+    suitable, nine others, each shown as one random view); a learner that takes the authors'
+    tools trains on all of them beside the training folds."""
     X, objects, labels = training_table(records)
     clouds = training_table(records, "clouds")[0]
     names = np.array([r["name"] for r in records])
@@ -191,8 +242,10 @@ def criterion(records: list[dict], seed: int, epochs: int = EPOCHS) -> pd.DataFr
                 y = labels[action][train]
                 if len(set(y)) < 2:
                     continue
-                fitted = learner(name, seed).fit(Features(f"household:{name}", X[train][:, cols]),
-                                                 y, objects[train])
+                fit_rows, groups, y = _with_authors(name, X[train], objects[train], y, authors,
+                                                    action)
+                fitted = learner(name, seed).fit(Features(f"household:{name}", fit_rows), y,
+                                                 groups)
                 scores = fitted.score(Features(f"household:{name}", X[held][:, cols]))
                 hit = _held_out_hit(objects[held], labels[action][held], scores,
                                     _sets_rng(seed, action, k))
@@ -232,8 +285,8 @@ def real_clouds(real) -> list[np.ndarray]:
     return [read_points(p).astype(np.float64) for p in real.cloud_paths]
 
 
-def real_scores(records, real, clouds, rig: Rig, seed: int, epochs: int = EPOCHS
-                ) -> pd.DataFrame:
+def real_scores(records, real, clouds, rig: Rig, seed: int, epochs: int = EPOCHS,
+                authors=None) -> pd.DataFrame:
     """Each learner, fitted on every generated view, scores the real objects per action."""
     X, objects, labels = training_table(records)
     R = np.vstack([view_row(c, rig.up) for c in clouds])
@@ -250,8 +303,8 @@ def real_scores(records, real, clouds, rig: Rig, seed: int, epochs: int = EPOCHS
     for name in LEARNERS:
         cols = feature_columns(name, X.shape[1])
         for action in ACTIONS:
-            fitted = learner(name, seed).fit(Features(f"household:{name}", X[:, cols]),
-                                             labels[action], objects)
+            rows, groups, y = _with_authors(name, X, objects, labels[action], authors, action)
+            fitted = learner(name, seed).fit(Features(f"household:{name}", rows), y, groups)
             frames.append(pd.DataFrame({
                 "features": FEATURES, "method": name, "seed": seed, "action": action,
                 "item": real.names, "label": [int(action in a) for a in real.actions],
@@ -332,11 +385,13 @@ def _run(settings: Settings, out, objects: int, views: int, driver_code: str):
     write_frame(label_shares(table), out / "label_shares.csv")
     write_frame(view_statistics(records, clouds, rig), out / "views.csv")
     epochs = QUICK_EPOCHS if settings.quick else EPOCHS
+    with watch("the authors' training tools"):
+        authors = authors_table(settings, settings.quick)
     with watch("criterion"):
-        chosen = criterion(records, seed, epochs)
+        chosen = criterion(records, seed, epochs, authors)
     write_frame(chosen, out / "criterion.csv")
     with watch("real objects"):
-        scores = real_scores(records, real, clouds, rig, seed, epochs)
+        scores = real_scores(records, real, clouds, rig, seed, epochs, authors)
         _, metrics, sets_source = exp3.set_metrics_of(real, scores, settings.extra_draws(),
                                                       settings.set_plan())
     write_frame(scores, out / "scores.csv")
@@ -346,7 +401,8 @@ def _run(settings: Settings, out, objects: int, views: int, driver_code: str):
     write_run(run_record(settings, {}, watch.seconds, {
         "experiment": "household", "objects_per_family": objects, "views": views,
         "rig": rig.to_dict(), "learners": list(LEARNER_NAMES), "columns": columns(),
-        "pointnet_epochs": epochs,
+        "pointnet_epochs": epochs, "authors_tools": int(len(set(authors[1]))),
+        "authors_views": AUTHORS_VIEWS,
         "folds": FOLDS, "sets": sets_source, "draws": settings.extra_draws(),
         "families": list(FAMILIES)}, code=driver_code), out / RUN_RECORD)
     print(f"{sum(watch.seconds.values()):.0f} s")
