@@ -240,3 +240,12 @@ def test_the_point_network_learns_what_separates_and_is_seeded():
     assert np.array_equal(scores, again.score(X[36:]))
     with pytest.raises(ValueError, match="takes"):
         PointNetScorer(("flat",), seed=1).fit(X[:, :10], Y[:, :1])
+
+
+def test_a_data_set_of_other_actions_is_refused_before_any_work():
+    from toolsub.errors import ToolsubError
+    from toolsub.studies.household.run import ACTIONS, check_actions
+
+    check_actions(list(reversed(ACTIONS)))
+    with pytest.raises(ToolsubError, match="this data set's actions are scoop, stir"):
+        check_actions(["scoop", "stir"])

@@ -104,6 +104,16 @@ QUICK_EPOCHS = 3
 LEARNER_NAMES = (*LEARNERS, POINTNET)
 
 
+def check_actions(actions) -> None:
+    """The study's tests of function are the six actions' (:data:`ACTIONS`): a data set whose
+    action table names others is refused before any work, saying which."""
+    if set(actions) != set(ACTIONS):
+        raise ToolsubError(f"the household study tests objects for {', '.join(ACTIONS)}; this "
+                           f"data set's actions are {', '.join(actions)}: the study runs on a "
+                           f"data set with those six actions (tests of function for another "
+                           f"action are code in toolsub/studies/household/labels.py)")
+
+
 def view_row(points: np.ndarray, up) -> np.ndarray:
     """A view's features: :data:`STEP`'s row and the gravity-aware cues along ``up``."""
     return np.concatenate([STEP.row(points), gravity_cue_row(points, up)])
@@ -371,6 +381,7 @@ def main(settings: Settings | None = None) -> None:
 
 def _run(settings: Settings, out, objects: int, views: int, driver_code: str):
     """The study's files into ``out`` (its staging folder): ``(objects table, summary)``."""
+    check_actions(datasets.action_table().actions)
     seed = settings.seeds[0]
     watch = Stopwatch()
     real = datasets.real_objects()
