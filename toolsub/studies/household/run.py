@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -59,7 +60,7 @@ from toolsub.io.writers import write_frame
 from toolsub.metrics import set_metrics_of_sets
 from toolsub.models.boosted import BoostedScorer
 from toolsub.models.linear import LinearScorer
-from toolsub.progress import Stopwatch
+from toolsub.progress import Stopwatch, progress_bar
 from toolsub.results import RUN_RECORD, SUMMARY, run_folder
 from toolsub.studies.household import FOLDER
 from toolsub.studies.household.containment import resting_poses
@@ -82,16 +83,26 @@ FEATURES = "household views"
 CRITERION_SETS = 20
 #: The descriptor blocks of every view, beside the gravity-aware cues.
 STEP = DescriptorStep(parts=("extent", "cues", "parts"))
-#: The learners, declared before any real-object run: name -> (scorer, its parameters, the
-#: feature groups it reads: "descriptors" (STEP's columns) and "gravity"; whether it also
-#: trains on the authors' training tools). The authors' tools are CAD models without a common
-#: scale or up, so the learners that take them read the scale-free descriptors alone.
+@dataclass(frozen=True)
+class Learner:
+    """A feature learner of the study: its scorer and parameters, the feature groups it reads
+    ("descriptors": :data:`STEP`'s columns; "gravity": the gravity-aware cues) and whether it
+    also trains on the authors' training tools (CAD models without a common scale or up, so
+    such a learner reads the scale-free descriptors alone)."""
+
+    scorer: type
+    params: dict
+    groups: tuple[str, ...]
+    with_authors: bool = False
+
+
+#: The feature learners, declared before the study's runs on the real objects.
 LEARNERS = {
-    "linear+cues+gravity": (LinearScorer, {"C": 1.0}, ("descriptors", "gravity"), False),
-    "boosted+cues+gravity": (BoostedScorer, {}, ("descriptors", "gravity"), False),
-    "linear+gravity": (LinearScorer, {"C": 1.0}, ("gravity",), False),
-    "linear+cues+authors": (LinearScorer, {"C": 1.0}, ("descriptors",), True),
-    "boosted+cues+authors": (BoostedScorer, {}, ("descriptors",), True),
+    "linear+cues+gravity": Learner(LinearScorer, {"C": 1.0}, ("descriptors", "gravity")),
+    "boosted+cues+gravity": Learner(BoostedScorer, {}, ("descriptors", "gravity")),
+    "linear+gravity": Learner(LinearScorer, {"C": 1.0}, ("gravity",)),
+    "linear+cues+authors": Learner(LinearScorer, {"C": 1.0}, ("descriptors",), True),
+    "boosted+cues+authors": Learner(BoostedScorer, {}, ("descriptors",), True),
 }
 #: Views from above of each of the authors' training tools (the shipped method's views,
 #: :data:`toolsub.shape_methods.ABOVE_VIEW_SETTINGS`, the first of them).
@@ -147,8 +158,6 @@ def generated(settings: Settings, rig: Rig, objects: int, views: int) -> list[di
     seed = settings.seeds[0]
     tasks = [(family, k, seed, rig, views) for k in range(objects) for family in FAMILIES]
     workers = min(settings.jobs, usable_cores())
-    from toolsub.progress import progress_bar
-
     bar = progress_bar(len(tasks), show=os.isatty(2), unit="object", desc="household objects")
     records = in_workers(object_record, tasks, workers, done=lambda _: bar.update())
     bar.close()
@@ -156,13 +165,14 @@ def generated(settings: Settings, rig: Rig, objects: int, views: int) -> list[di
 
 
 def learner(name: str, seed: int):
-    scorer, params, _, _ = LEARNERS[name]
-    return scorer(**params, random_state=seed, feature_kind=f"household:{name}")
+    """Learner ``name``'s scorer, unfitted, seeded."""
+    entry = LEARNERS[name]
+    return entry.scorer(**entry.params, random_state=seed, feature_kind=f"household:{name}")
 
 
 def feature_columns(name: str, width: int) -> np.ndarray:
     """The columns of the feature groups learner ``name`` reads, of a row of ``width``."""
-    groups = LEARNERS[name][2]
+    groups = LEARNERS[name].groups
     descriptors = STEP.width()
     keep = []
     if "descriptors" in groups:
@@ -214,7 +224,7 @@ def _with_authors(name, X, objects, y, authors, action):
     """The training rows of learner ``name`` for ``action``: the generated views' rows, and
     where the learner takes them, the authors' labelled tools' views (their columns)."""
     cols = feature_columns(name, X.shape[1])
-    if not LEARNERS[name][3] or authors is None:
+    if not LEARNERS[name].with_authors or authors is None:
         return X[:, cols], objects, y
     A, names, labels = authors
     keep = labels[action] >= 0
