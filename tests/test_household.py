@@ -216,6 +216,7 @@ def test_the_study_runs_and_its_report_reads_what_it_wrote(quick_results):
     assert json.loads((folder / "run.json").read_text())["authors_tools"] > 0
 
 
+@pytest.mark.slow  # a Keras network trained twice: seconds, the second tier's kind of work
 def test_the_point_network_learns_what_separates_and_is_seeded():
     from toolsub.studies.household.pointnet import POINTS, PointNetScorer, view_points
 
