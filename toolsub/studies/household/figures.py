@@ -32,7 +32,7 @@ def views_beside_scans(rig: Rig, clouds, names, seed: int = 0, real_shown: int =
     import matplotlib.pyplot as plt
 
     columns = max(len(FAMILIES), real_shown)
-    figure, axes = plt.subplots(2, columns, figsize=(2.1 * columns, 4.6))
+    figure, axes = plt.subplots(2, columns, figsize=(2.1 * columns, 5.4))
     for ax in axes.ravel():
         ax.set_axis_off()
     for k, family in enumerate(FAMILIES):
@@ -46,7 +46,7 @@ def views_beside_scans(rig: Rig, clouds, names, seed: int = 0, real_shown: int =
         _cloud(axes[1, k], clouds[index], f"real: {names[index]}\n{len(clouds[index])} points")
     figure.suptitle("Generated views through the rig (top) beside real scans (bottom), "
                     "camera frame", fontsize=9)
-    figure.tight_layout()
+    figure.tight_layout(h_pad=2.0)
     return figure
 
 

@@ -18,6 +18,8 @@ from toolsub.results import SUMMARY, read_run, read_table, run_file
 from toolsub.studies.household import FOLDER, TARGET  # noqa: F401  (read by the report)
 
 TITLE = "Beyond the paper: household objects made in code, shape learners on their views"
+#: The study's figure among the README's key figures (notebooks/household.ipynb draws it).
+FIGURES = ("household_views.png",)
 ACTIONS = ("scoop", "flip", "poke", "rake", "cut", "hit")
 
 
