@@ -16,6 +16,13 @@ def fails(x):
     raise ValueError(f"no answer for {x}")
 
 
+def fails_after(seconds):
+    import time
+
+    time.sleep(seconds)
+    raise ValueError(f"failed after {seconds} s")
+
+
 def dies_outside(home):
     """Ends the worker it runs in (killed, out of memory); in ``home`` it answers."""
     if os.getpid() != home:
@@ -47,6 +54,9 @@ def test_worker_processes_give_the_results_of_this_process():
     assert done == list(range(6))
     with pytest.raises(ValueError, match="no answer for 2"):
         in_workers(fails, [2, 3], 2)
+    # The first task's error in the tasks' order, though the second task's worker fails first.
+    with pytest.raises(ValueError, match="failed after 0.5 s"):
+        in_workers(fails_after, [0.5, 0.0], 2)
     with in_background(pid_and_square, 7) as later:
         pid, square = later.result()
     assert square == 49 and pid != os.getpid()

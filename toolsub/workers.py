@@ -53,18 +53,39 @@ class _NotATerminal(io.TextIOBase):
         self.stream.flush()
 
 
+class _Raised:
+    """What a worker's function raised, carried back as its result, so that this process
+    raises the error of the first task that failed in the tasks' order, not of whichever
+    worker failed first."""
+
+    def __init__(self, error: Exception):
+        self.error = error
+
+
 def _in_worker(function: Callable, *args):
-    """``function(*args)`` in a worker process, with no progress bars."""
+    """``function(*args)`` in a worker process, with no progress bars; its error returned as
+    a :class:`_Raised`."""
     if not isinstance(sys.stderr, _NotATerminal):
         sys.stderr = _NotATerminal(sys.stderr)
-    return function(*args)
+    try:
+        return function(*args)
+    except Exception as error:
+        return _Raised(error)
+
+
+def _returned(result):
+    """A worker's result, or the error it carried raised here."""
+    if isinstance(result, _Raised):
+        raise result.error
+    return result
 
 
 def in_workers(function: Callable, tasks: Sequence, workers: int = 1,
                done: Callable[[int], None] | None = None) -> list:
     """``[function(task) for task in tasks]``, shared by up to ``workers`` worker processes
     (1: in this process, one after the other). ``done(k)`` is called as the ``k``-th result
-    (from 0) comes back. An error of ``function`` itself is raised here."""
+    (from 0) comes back. An error of ``function`` itself is raised here: the first task's (in
+    the tasks' order) that failed, whichever worker failed first."""
     workers = min(int(workers), len(tasks))
     if workers > 1:
         from joblib import Parallel, delayed, parallel_config
@@ -76,7 +97,7 @@ def in_workers(function: Callable, tasks: Sequence, workers: int = 1,
             with parallel_config(backend="loky", n_jobs=workers, inner_max_num_threads=1):
                 for result in Parallel(return_as="generator")(
                         delayed(_in_worker)(function, task) for task in tasks):
-                    results.append(result)
+                    results.append(_returned(result))
                     if done is not None:
                         done(len(results) - 1)
             return results
@@ -128,7 +149,7 @@ class Background:
 
         try:
             if self.future is not None:
-                return self.future.result()
+                return _returned(self.future.result())
         except BrokenProcessPool:
             pass
         finally:
