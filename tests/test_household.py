@@ -12,8 +12,8 @@ import trimesh
 from toolsub.studies.household import generate
 from toolsub.studies.household.containment import held_volume, resting_poses
 from toolsub.studies.household.families import FAMILIES, families_markdown
-from toolsub.studies.household.labels import (cross_sections, label_object, principal_frame,
-                                              rake as rake_test)
+from toolsub.studies.household.labels import (ACTIONS, cross_sections, label_object,
+                                              principal_frame, rake as rake_test)
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "experiments.md"
 HANDLE = {"handle_length": 0.12, "handle_radius": 0.012}
@@ -48,7 +48,7 @@ def test_drawn_sizes_are_metres_within_the_declared_ranges():
         cup = generate.make_object("open_container", k, seed=0)
         low, high = family.ranges["radius"]
         assert low <= cup.params["radius"] <= high
-        assert cup.mesh.extents[2] >= min(cup.params["depth"], 0.9 * cup.params["depth"])
+        assert cup.mesh.extents[2] >= cup.params["depth"] - 1e-9
         assert cup.params["plan"] in family.choices["plan"]
     tines = [generate.make_object("tined_body", k).params["tines"] for k in range(40)]
     assert min(tines) >= 2 and max(tines) <= 14 and len(set(tines)) > 5
@@ -120,7 +120,7 @@ KNOWN = {  # shape -> the actions it suits (by the declared rules)
 def test_known_shapes_get_the_labels_their_physics_gives(name):
     build, suits = KNOWN[name]
     labels = label_object(build())
-    assert {a for a in ("scoop", "flip", "poke", "rake", "cut", "hit") if labels[a]} == suits
+    assert {a for a in ACTIONS if labels[a]} == suits
 
 
 def test_the_docs_declare_the_thresholds_the_tests_use():
@@ -133,7 +133,8 @@ def test_the_docs_declare_the_thresholds_the_tests_use():
 
 # --- the simulated camera ---------------------------------------------------------------------
 
-from toolsub.studies.household.rig import Rig, principal_axes, rig_from_scans, view  # noqa: E402
+from toolsub.features.clouds import principal_axes  # noqa: E402
+from toolsub.studies.household.rig import Rig, rig_from_scans, view  # noqa: E402
 
 TILTED = Rig(up=tuple(np.array([0.05, -0.2, -1.0]) / np.linalg.norm([0.05, -0.2, -1.0])),
              centre=(0.02, -0.15, 1.1), pixel=0.002, noise=0.0008)
@@ -145,7 +146,7 @@ def test_a_view_is_in_metres_in_the_camera_frame_with_up_kept():
     assert np.array_equal(points, view(plate, TILTED, seed=1))
     assert not np.array_equal(points, view(plate, TILTED, seed=2))
     assert np.linalg.norm(points.mean(axis=0) - TILTED.centre) < 0.01
-    normal = principal_axes(points)[2]
+    normal = principal_axes(points - points.mean(axis=0))[1][:, 2]
     assert abs(normal @ np.asarray(TILTED.up)) > np.cos(np.radians(2))
     # A 20 cm disc seen from 1.1 m through 2 mrad pixels: about its area in pixels.
     footprint = np.pi * 0.1 ** 2 / (1.1 * 0.002) ** 2 * abs(TILTED.up[2])

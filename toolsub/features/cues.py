@@ -60,7 +60,8 @@ import heapq
 import numpy as np
 
 from toolsub.features.clouds import (CUE_EXTENT_PERCENTILES, CUE_MAX_POINTS, check_cloud,
-                                     principal_frame, ratio, robust_extent, subsample)
+                                     principal_axes, principal_frame, ratio, robust_extent,
+                                     subsample)
 
 #: The cues, in the order of a row.
 CUE_NAMES = ("containment", "cavity_depth", "flat_share", "flat_area", "thinness",
@@ -347,9 +348,8 @@ def gravity_frame(points: np.ndarray, up) -> np.ndarray:
     height = points @ up
     flat = points - np.outer(height, up)
     centred = flat - flat.mean(axis=0)
-    _, vectors = np.linalg.eigh(centred.T @ centred)
-    long_, mid = vectors[:, 2], vectors[:, 1]
-    return np.column_stack([centred @ long_, centred @ mid, height - height.min()])
+    axes = principal_axes(centred)[1]
+    return np.column_stack([centred @ axes[:, 0], centred @ axes[:, 1], height - height.min()])
 
 
 def gravity_cue_row(points, up, seed: int = 0, name: str | None = None) -> np.ndarray:

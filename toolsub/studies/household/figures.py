@@ -10,9 +10,8 @@ import numpy as np
 
 from toolsub.studies.household.families import FAMILIES
 from toolsub.studies.household.generate import make_object
+from toolsub.studies.household.labels import ACTIONS
 from toolsub.studies.household.rig import Rig, view
-
-ACTIONS = ("scoop", "flip", "poke", "rake", "cut", "hit")
 
 
 def _cloud(ax, points: np.ndarray, title: str) -> None:

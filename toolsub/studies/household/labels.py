@@ -41,6 +41,8 @@ RULES = {
     "hit": {"elongation": 4.0, "hull": 1e-4, "head_share": 0.2, "head_ratio": 3.0,
             "head_hull": 4e-5},
 }
+#: The actions the tests of function are for, in the tables' order.
+ACTIONS = tuple(RULES)
 #: Spacing of the sections across the long axis.
 SECTION_STEP = 0.004
 

@@ -16,11 +16,11 @@ from toolsub.intervals import extra_draws
 from toolsub.markdown import percent
 from toolsub.results import SUMMARY, read_run, read_table, run_file
 from toolsub.studies.household import FOLDER, TARGET  # noqa: F401  (read by the report)
+from toolsub.studies.household.labels import ACTIONS
 
 TITLE = "Beyond the paper: household objects made in code, shape learners on their views"
 #: The study's figure among the README's key figures (notebooks/household.ipynb draws it).
 FIGURES = ("household_views.png",)
-ACTIONS = ("scoop", "flip", "poke", "rake", "cut", "hit")
 
 
 def available(results: Path) -> bool:
@@ -34,14 +34,6 @@ def headline_rows(results: Path) -> list[str]:
 
 def headline_after(results: Path) -> list[str]:
     return []
-
-
-def spearman(a, b) -> float:
-    """The rank correlation of two sequences (average ranks for ties; NaN when constant)."""
-    ranks = [pd.Series(v, dtype=float).rank().to_numpy() for v in (a, b)]
-    if min(np.std(r) for r in ranks) == 0:
-        return float("nan")
-    return float(np.corrcoef(*ranks)[0, 1])
 
 
 def _interval(row, metric: str) -> str:
@@ -77,7 +69,7 @@ def details(results: Path) -> str:
     held = criterion.groupby(["learner", "action"])["hit@1"].mean()
     pairs = [(held.get((m, a), np.nan), per_action.get((m, a), np.nan))
              for m in summary["learner"] for a in ACTIONS]
-    rho = spearman(*zip(*pairs, strict=True)) if pairs else float("nan")
+    rho = pd.DataFrame(pairs).corr(method="spearman").iloc[0, 1] if pairs else float("nan")
     lines += ["", "Shape only, the learners trained on the generated views (those named "
               "+authors also on views from above of the authors' labelled training tools; no "
               "learner on a real object); criterion: Hit@1 on sets of generated "

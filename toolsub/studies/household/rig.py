@@ -25,6 +25,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from toolsub.features.clouds import principal_axes
+
 #: Surface samples per pixel the object's whole surface would cover facing the camera: a face
 #: seen head-on then misses a pixel once in thousands (a sample of a hidden face would show
 #: through there).
@@ -52,13 +54,6 @@ class Rig:
         return asdict(self)
 
 
-def principal_axes(points: np.ndarray) -> np.ndarray:
-    """The principal axes of ``points`` as rows, largest spread first."""
-    centred = points - points.mean(axis=0)
-    _, vectors = np.linalg.eigh(centred.T @ centred)
-    return vectors[:, ::-1].T
-
-
 def local_noise(points: np.ndarray, rng: np.random.Generator, sample: int = 400) -> float:
     """The median residual (metres) of a plane through each of ``sample`` points' neighbours."""
     from scipy.spatial import cKDTree
@@ -80,7 +75,7 @@ def rig_from_scans(clouds, up=None, seed: int = 0) -> Rig:
     clouds = [np.asarray(c, dtype=np.float64) for c in clouds]
     centres = np.array([c.mean(axis=0) for c in clouds])
     if up is None:
-        smallest = np.array([principal_axes(c)[2] for c in clouds])
+        smallest = np.array([principal_axes(c - c.mean(axis=0))[1][:, 2] for c in clouds])
         # Each axis turned toward the camera (at the origin): the side a camera sees.
         toward = np.sign(np.einsum("ij,ij->i", smallest, -centres))
         estimate = np.median(smallest * np.where(toward == 0, 1.0, toward)[:, None], axis=0)

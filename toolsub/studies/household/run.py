@@ -66,14 +66,13 @@ from toolsub.studies.household import FOLDER
 from toolsub.studies.household.containment import resting_poses
 from toolsub.studies.household.families import FAMILIES
 from toolsub.studies.household.generate import make_object
-from toolsub.studies.household.labels import label_object
+from toolsub.studies.household.labels import ACTIONS, label_object
 from toolsub.studies.household.pointnet import EPOCHS, PointNetScorer, view_points
 from toolsub.studies.household.rig import Rig, rig_from_scans, view
 from toolsub.workers import in_workers, usable_cores
 
 CODE = ExperimentCode(cells_module="toolsub.studies.household.labels", driver_module=__name__,
                       version=1)
-ACTIONS = ("scoop", "flip", "poke", "rake", "cut", "hit")
 OBJECTS, QUICK_OBJECTS = 100, 10
 VIEWS, QUICK_VIEWS = 2, 1
 FOLDS = 3
@@ -182,14 +181,14 @@ def feature_columns(name: str, width: int) -> np.ndarray:
     return np.array(keep)
 
 
-def training_table(records: list[dict], key: str = "rows"):
-    """``(X, objects, labels per action)``: one row per view (``key``: "rows", the features,
-    or "clouds", the points the point network takes)."""
-    X = np.concatenate([r[key] for r in records])
-    objects = np.repeat([r["name"] for r in records], [len(r["rows"]) for r in records])
-    labels = {a: np.repeat([r[a] for r in records], [len(r["rows"]) for r in records])
-              for a in ACTIONS}
-    return X, objects, labels
+def training_table(records: list[dict]):
+    """``(X, clouds, objects, labels per action)``: one row per view, its features and the
+    points the point network takes."""
+    views = [len(r["rows"]) for r in records]
+    objects = np.repeat([r["name"] for r in records], views)
+    labels = {a: np.repeat([r[a] for r in records], views) for a in ACTIONS}
+    return (np.concatenate([r["rows"] for r in records]),
+            np.concatenate([r["clouds"] for r in records]), objects, labels)
 
 
 def authors_record(task) -> np.ndarray:
@@ -237,8 +236,7 @@ def criterion(records: list[dict], seed: int, epochs: int = EPOCHS, authors=None
     """Per learner, action and fold: Hit@1 over sets of held-out generated objects (one
     suitable, nine others, each shown as one random view); a learner that takes the authors'
     tools trains on all of them beside the training folds."""
-    X, objects, labels = training_table(records)
-    clouds = training_table(records, "clouds")[0]
+    X, clouds, objects, labels = training_table(records)
     names = np.array([r["name"] for r in records])
     fold_of = dict(zip(names, np.random.default_rng([seed, 2026]).permutation(len(names))
                        % FOLDS, strict=True))
@@ -308,27 +306,27 @@ def real_clouds(real) -> list[np.ndarray]:
 def real_scores(records, real, clouds, rig: Rig, seed: int, epochs: int = EPOCHS,
                 authors=None) -> pd.DataFrame:
     """Each learner, fitted on every generated view, scores the real objects per action."""
-    X, objects, labels = training_table(records)
+    X, points, objects, labels = training_table(records)
     R = np.vstack([view_row(c, rig.up) for c in clouds])
-    frames = []
-    points = training_table(records, "clouds")[0]
+
+    def scored(method, action, shape):
+        return pd.DataFrame({"features": FEATURES, "method": method, "seed": seed,
+                             "action": action, "item": real.names,
+                             "label": [int(action in acts) for acts in real.actions],
+                             "shape": shape})
+
     network = PointNetScorer(ACTIONS, seed, epochs).fit(
         points, np.column_stack([labels[a] for a in ACTIONS]))
     real_points = np.array([view_points(c, rig.up, seed=seed) for c in clouds])
-    for a, scores in zip(ACTIONS, network.score(real_points).T, strict=True):
-        frames.append(pd.DataFrame({
-            "features": FEATURES, "method": POINTNET, "seed": seed, "action": a,
-            "item": real.names, "label": [int(a in acts) for acts in real.actions],
-            "shape": scores}))
+    frames = [scored(POINTNET, a, shape)
+              for a, shape in zip(ACTIONS, network.score(real_points).T, strict=True)]
     for name in LEARNERS:
         cols = feature_columns(name, X.shape[1])
         for action in ACTIONS:
             rows, groups, y = _with_authors(name, X, objects, labels[action], authors, action)
             fitted = learner(name, seed).fit(Features(f"household:{name}", rows), y, groups)
-            frames.append(pd.DataFrame({
-                "features": FEATURES, "method": name, "seed": seed, "action": action,
-                "item": real.names, "label": [int(action in a) for a in real.actions],
-                "shape": fitted.score(Features(f"household:{name}", R[:, cols]))}))
+            frames.append(scored(name, action,
+                                 fitted.score(Features(f"household:{name}", R[:, cols]))))
     return pd.concat(frames, ignore_index=True)
 
 
