@@ -101,9 +101,12 @@ def test_joblib_workers_give_the_same_results_in_order(tmp_path):
 
 
 def test_the_loky_backend_asks_its_workers_to_import_tensorflow_first(monkeypatch):
+    """The loky backend's tasks ask their workers to import TensorFlow first and carry the
+    driver's TOOLSUB_* variables (a kept worker may have been started under others)."""
     import joblib
 
-    seen = []
+    seen, environments = [], []
+    monkeypatch.setenv("TOOLSUB_PROBE", "driver")
 
     class Inline:
         """joblib.Parallel run in this process, recording each task's flag."""
@@ -113,13 +116,15 @@ def test_the_loky_backend_asks_its_workers_to_import_tensorflow_first(monkeypatc
 
         def __call__(self, tasks):
             for function, args, kwargs in tasks:
-                work, cell, index, tensorflow_first = args
+                work, cell, index, tensorflow_first, environment = args
                 seen.append(tensorflow_first)
+                environments.append(environment)
                 yield index, work(cell)
 
     monkeypatch.setattr(joblib, "Parallel", Inline)
     out = list(_execute(cells(2), [0, 1], square, Settings(jobs=2)))
     assert [i for i, _ in out] == [0, 1] and seen == [True, True]
+    assert [e["TOOLSUB_PROBE"] for e in environments] == ["driver", "driver"]
 
 
 @pytest.mark.slow

@@ -23,6 +23,10 @@ def fails_after(seconds):
     raise ValueError(f"failed after {seconds} s")
 
 
+def probe(_):
+    return os.environ.get("TOOLSUB_PROBE")
+
+
 def dies_outside(home):
     """Ends the worker it runs in (killed, out of memory); in ``home`` it answers."""
     if os.getpid() != home:
@@ -111,3 +115,18 @@ def test_a_worker_draws_no_progress_bars_on_the_terminal_it_writes_to():
     assert done.returncode == 0
     assert done.stdout.split() == ["True", "[False,", "False]", "False"]
     assert all(f"worker line {x}".encode() in written for x in (1, 2, 3))
+
+
+@pytest.mark.skipif(usable_cores() < 2, reason="a worker is only started beside a free core")
+def test_a_kept_worker_takes_the_toolsub_variables_of_the_process_that_gives_the_task(
+        monkeypatch):
+    """loky keeps its workers between calls: a worker started under one environment must
+    still read the data folder, cache and methods of the process that gives it a task."""
+    monkeypatch.setenv("TOOLSUB_PROBE", "first")
+    assert in_workers(probe, [0, 1], 2) == ["first", "first"]
+    monkeypatch.setenv("TOOLSUB_PROBE", "second")
+    assert in_workers(probe, [0, 1], 2) == ["second", "second"]
+    monkeypatch.delenv("TOOLSUB_PROBE")
+    assert in_workers(probe, [0, 1], 2) == [None, None]
+    with in_background(probe, 0) as later:
+        assert later.result() is None

@@ -62,9 +62,29 @@ class _Raised:
         self.error = error
 
 
-def _in_worker(function: Callable, *args):
-    """``function(*args)`` in a worker process, with no progress bars; its error returned as
-    a :class:`_Raised`."""
+#: The variables a task takes from the process that gives it (toolsub's own).
+ENVIRONMENT_PREFIX = "TOOLSUB_"
+
+
+def task_environment() -> dict[str, str]:
+    """This process's ``TOOLSUB_*`` variables (the data folder, the cache, a user's methods),
+    to travel with a task: loky keeps its workers between calls, and a worker started earlier
+    holds the environment of that moment."""
+    return {k: v for k, v in os.environ.items() if k.startswith(ENVIRONMENT_PREFIX)}
+
+
+def adopt_environment(environment: dict[str, str]) -> None:
+    """Make this (worker) process's ``TOOLSUB_*`` variables exactly ``environment``."""
+    for key in [k for k in os.environ if k.startswith(ENVIRONMENT_PREFIX)]:
+        if key not in environment:
+            del os.environ[key]
+    os.environ.update(environment)
+
+
+def _in_worker(function: Callable, environment: dict[str, str], *args):
+    """``function(*args)`` in a worker process, under the giving process's ``TOOLSUB_*``
+    variables and with no progress bars; its error returned as a :class:`_Raised`."""
+    adopt_environment(environment)
     if not isinstance(sys.stderr, _NotATerminal):
         sys.stderr = _NotATerminal(sys.stderr)
     try:
@@ -91,12 +111,12 @@ def in_workers(function: Callable, tasks: Sequence, workers: int = 1,
         from joblib import Parallel, delayed, parallel_config
         from joblib.externals.loky.process_executor import TerminatedWorkerError
 
-        results = []
+        results, environment = [], task_environment()
         try:
             # One thread per worker: the cores are the workers'.
             with parallel_config(backend="loky", n_jobs=workers, inner_max_num_threads=1):
                 for result in Parallel(return_as="generator")(
-                        delayed(_in_worker)(function, task) for task in tasks):
+                        delayed(_in_worker)(function, environment, task) for task in tasks):
                     results.append(_returned(result))
                     if done is not None:
                         done(len(results) - 1)
@@ -134,7 +154,7 @@ class Background:
 
         try:
             self.executor = ProcessPoolExecutor(max_workers=1)
-            self.future = self.executor.submit(_in_worker, function, *args)
+            self.future = self.executor.submit(_in_worker, function, task_environment(), *args)
         except (OSError, BrokenProcessPool):
             self.cancel()
 

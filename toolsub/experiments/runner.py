@@ -34,6 +34,7 @@ import pandas as pd
 from toolsub.errors import ToolsubError
 from toolsub.experiments.settings import Settings
 from toolsub.io.files import inside, write_atomically
+from toolsub.workers import adopt_environment, task_environment
 from toolsub.io.writers import write_json
 
 
@@ -234,7 +235,11 @@ def expected_cost(cell: Cell) -> tuple[int, int]:
     return (NETWORK_COST.get(config.get("class"), 0), sum(config.get("hidden") or ()))
 
 
-def _call(work, cell, index, tensorflow_first=False):
+def _call(work, cell, index, tensorflow_first=False, environment=None):
+    if environment is not None:
+        # The driver's TOOLSUB_* variables (its data folder, a user's TOOLSUB_METHODS): a
+        # loky worker may have been started, and kept, under another environment.
+        adopt_environment(environment)
     if tensorflow_first:
         # A loky worker imports TensorFlow before its first cell too: loky measures a worker's
         # memory after its first task and replaces the worker once it has grown by 300 MB. A
@@ -258,9 +263,11 @@ def _execute(cells, indices, work, settings: Settings):
 
     # A worker knows the methods its cells run by importing the work function's module (a
     # study's cells run a work function of its own, whose module registers its methods) and
-    # those of TOOLSUB_METHODS, which the registry reads from the environment it inherits.
+    # those of TOOLSUB_METHODS, which the registry reads from the environment: a local worker
+    # takes the driver's with each cell (a dask worker keeps its own machine's).
     loky = settings.backend == "loky"
-    tasks = (delayed(_call)(work, cell, i, loky) for cell, i in zip(cells, indices))
+    environment = task_environment() if loky else None
+    tasks = (delayed(_call)(work, cell, i, loky, environment) for cell, i in zip(cells, indices))
     if settings.backend == "dask":
         client = _dask_client(settings)
         try:
