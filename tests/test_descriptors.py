@@ -7,7 +7,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from toolsub.errors import ToolsubError
-from toolsub.features.descriptors import (BLOCKS, D2_BINS, DescriptorCloudError,
+from toolsub.features.cues import gravity_cue_row
+from toolsub.features.descriptors import (BLOCKS, D2_BINS, UP_BLOCKS, DescriptorCloudError,
                                           DescriptorStep, check_cloud, normalise)
 from toolsub.features.step_meta import step_from_meta
 from toolsub.features.steps import Features
@@ -42,7 +43,8 @@ def cloud():
 
 def test_block_widths_and_step_width(cloud):
     for name, block in BLOCKS.items():
-        row = block.function(cloud, 0) if name != "esf" else block.function(cloud, 0, 1)
+        row = block.function(cloud, 0, 1) if name == "esf" else \
+            block.function(cloud, (0, 0, 1), 0) if name in UP_BLOCKS else block.function(cloud, 0)
         assert row.shape == (block.width,) and np.isfinite(row).all(), name
     assert BLOCKS["esf"].width == 640 and BLOCKS["d2"].width == D2_BINS == 32
     assert BLOCKS["fpfh"].width == 66 and BLOCKS["extent"].width == 8
@@ -68,7 +70,8 @@ def test_parts_take_the_canonical_order():
 # --- the manifest -------------------------------------------------------------------------------
 
 def test_meta_round_trip():
-    for step in (FAST, DescriptorStep(parts=("fpfh",), seed=2**32 - 1, draws=64)):
+    for step in (FAST, DescriptorStep(parts=("fpfh",), seed=2**32 - 1, draws=64),
+                 DescriptorStep(parts=("cues", "gravity"), up=(0.0, 0.19, 0.98))):
         meta = step.to_meta()
         assert DescriptorStep.from_meta(meta) == step
         assert step_from_meta(meta) == step        # through the one reader of every family
@@ -92,6 +95,10 @@ def test_meta_round_trip():
     ({"parts": ["fpfh", "esf", "d2", "extent"]}, "does not match its parts"),
     ({"version": 2}, "version 2"),
     ({"extra": 1}, "unknown keys ['extra']"),
+    ({"up": [0, 0]}, "up must be three finite numbers"),
+    ({"up": [0, 0, 0]}, "not all 0"),
+    ({"up": [0, float("nan"), 1]}, "up must be three finite numbers"),
+    ({"up": "up"}, "up must be three"),
 ])
 def test_from_meta_refuses_hostile_entries(change, words):
     meta = {**FAST.to_meta(), **change}
@@ -107,6 +114,26 @@ def test_from_meta_refuses_missing_keys_and_non_objects():
         DescriptorStep.from_meta(meta)
     with pytest.raises(ValueError, match="object"):
         DescriptorStep.from_meta(["descriptors:d2"])
+
+
+def test_the_gravity_block_is_measured_along_the_steps_up(cloud):
+    """The gravity block is the gravity-aware cues along the step's up, its other blocks those
+    of the step without it; a step without an up refuses to compute it, naming the block; a
+    manifest of a step without gravity has no up (models saved before the block still load)."""
+    up = (0.0, 0.19, 0.98)
+    step = DescriptorStep(parts=("extent", "cues", "gravity"), up=up)
+    row = step.row(cloud)
+    np.testing.assert_array_equal(row[-len(BLOCKS["gravity"].function(cloud, up)):],
+                                  gravity_cue_row(cloud, up))
+    np.testing.assert_array_equal(row[:DescriptorStep(("extent", "cues")).width()],
+                                  DescriptorStep(("extent", "cues")).row(cloud))
+    assert step.columns()[-1] == "gravity_size_m" and len(step.columns()) == step.width()
+    # Along another up the same cloud measures otherwise: the block reads the direction.
+    assert not np.array_equal(DescriptorStep(("gravity",), up=(1, 0, 0)).row(cloud),
+                              DescriptorStep(("gravity",), up=up).row(cloud))
+    with pytest.raises(DescriptorCloudError, match="gravity block needs the rig's up"):
+        DescriptorStep(("cues", "gravity")).row(cloud, "mug.ply")
+    assert "up" not in FAST.to_meta()
 
 
 # --- seeds and invariance -----------------------------------------------------------------------

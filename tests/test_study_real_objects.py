@@ -20,6 +20,8 @@ from toolsub.experiments.settings import Settings
 from toolsub.studies.real_objects import (criterion, cross_validation, decomposition,
                                           selected_models)
 from toolsub.studies.real_objects import run as study
+from toolsub.studies.real_objects.generated import (QUICK_OBJECTS, SCALE_FREE, GeneratedViews,
+                                                   data_set_rig)
 from toolsub.studies.real_objects.methods import STUDY
 
 pytestmark = pytest.mark.slow
@@ -160,7 +162,9 @@ def test_the_study_features_train_on_the_rows_their_step_computes(tmp_path, monk
     monkeypatch.setenv("TOOLSUB_DATA_DIR", str(data))
     monkeypatch.setenv("TOOLSUB_CACHE", str(tmp_path / "cache"))
     settings = quick_settings(tmp_path / "results", jobs=1)
-    specs = {m.features for m in methods.for_experiment("exp1", study=STUDY)}
+    # The generated objects' methods need the data set's real scans (its rig): below.
+    specs = {m.features for m in methods.for_experiment("exp1", study=STUDY)
+             if not isinstance(m.features, GeneratedViews)}
     action = "cut"
     train, test = datasets.shape_train(action, clean=True), datasets.shape_test(action)
     clouds = [read_points(datasets.cloud_path(n)) for n in test.objects]
@@ -174,3 +178,50 @@ def test_the_study_features_train_on_the_rows_their_step_computes(tmp_path, monk
         np.testing.assert_allclose(x_test.values, computed.values, rtol=1e-6, atol=1e-9,
                                    err_msg=spec.name)
         assert set(y) == {0, 1} and len(set(groups)) > 1
+
+
+@pytest.mark.data
+def test_the_generated_methods_train_on_objects_made_in_code(tmp_path):
+    """The methods on household objects made in code: a fit trains on every generated view,
+    labelled by the household study's test of its action, an object's views one group (and,
+    with the authors' tools, on their clouds and views too, without the gravity block); its
+    test rows are what the saved model's step computes from the test clouds, along the rig's
+    up estimated from the real scans, which the model's manifest records."""
+    from toolsub.experiments.shape_features import FeaturePlan, features_from_meta
+    from toolsub.features.descriptors import DescriptorStep
+    from toolsub.io.ply import read_points
+    from toolsub.studies.household.families import FAMILIES
+
+    settings = quick_settings(tmp_path / "results", jobs=1)
+    plan = FeaturePlan(settings, str(datasets.data_root().resolve()), tmp_path / "shape",
+                       "test", experiment="real-objects")
+    alone = GeneratedViews(("extent", "cues", "parts", "gravity"))
+    params = {**alone.prepare(plan), "action": "scoop"}
+    rig = data_set_rig(0)
+    assert params["up"] == list(rig.up)
+    train, test = datasets.shape_train("scoop", clean=True), datasets.shape_test("scoop")
+    X, y, groups, x_test = alone.inputs(train, test, params, 0)
+    fitted = alone.for_params(params)
+    assert fitted.up == rig.up and features_from_meta(fitted.to_meta()) == fitted
+    step = fitted.scoring_step(quick=True)
+    assert X.kind == x_test.kind == step.kind and X.values.shape[1] == step.width()
+    assert len(set(groups)) == len(X.values) == QUICK_OBJECTS * len(FAMILIES)   # one view each
+    assert set(y) <= {0, 1}
+    clouds = [read_points(datasets.cloud_path(n)) for n in test.objects]
+    np.testing.assert_allclose(x_test.values, step(clouds).values, rtol=1e-6, atol=1e-9)
+    views, owner, view = alone.view_features("above", params, list(test.objects))
+    assert views.kind == step.kind and (view >= 0).all() and set(owner) == set(range(len(test)))
+
+    authors = GeneratedViews(SCALE_FREE, with_authors=True)
+    both = {**authors.prepare(plan), "action": "scoop"}
+    Xa, ya, groups_a, _ = authors.inputs(train, test, both, 0)
+    assert Xa.values.shape[1] == DescriptorStep(SCALE_FREE).width()
+    assert len(Xa.values) > len(X.values) and set(train.objects) & set(groups_a)
+
+    with pytest.raises(ValueError, match="no gravity block"):
+        GeneratedViews(("cues", "gravity"), with_authors=True)
+    with pytest.raises(ValueError, match="generated views hold the blocks"):
+        GeneratedViews(("esf",))
+    from toolsub.errors import ToolsubError
+    with pytest.raises(ToolsubError, match="labelled for"):
+        alone.inputs(train, test, {**params, "action": "wipe"}, 0)

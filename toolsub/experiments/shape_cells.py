@@ -52,7 +52,7 @@ def work(cell) -> pd.DataFrame:
             Path(p["model"]).parent.mkdir(parents=True, exist_ok=True)
             scorer.save(p["model"], meta={"action": p["action"], "protocol": p["protocol"],
                                           "cell": p.get("model_stem"),
-                                          FEATURES_META: features.to_meta(),
+                                          FEATURES_META: features.for_params(p).to_meta(),
                                           "quick": bool(p.get("quick", False))})
         release_tensorflow()
         start = time.perf_counter()

@@ -20,6 +20,8 @@ The object says everything about a method's input, in one place:
   the saved model's manifest (:func:`features_from_meta`), never re-derived from the registry.
 - ``view_banks`` / ``view_features``: simulated views of the test objects it scores besides
   them (the studies' methods; none for the paper's).
+- ``for_params(params)``: the specification a fitted model's manifest records, with what the
+  run's data set fixed (a rig's up direction) filled in.
 
 A new kind of input is one subclass, decorated with :func:`feature_kind`, in the module that
 registers the methods using it (a study's, or one named in ``TOOLSUB_METHODS``).
@@ -125,12 +127,21 @@ class ShapeFeatures:
         """Run the feature cells these features need; the parameters of the method cells."""
         return {}
 
+    def for_params(self, params: dict) -> ShapeFeatures:
+        """These features as a model fitted with the cell parameters ``params`` records them
+        (in its manifest): the same, unless they hold a value the run's data sets (a rig's
+        up direction)."""
+        return self
+
     def inputs(self, train, test, params: dict, seed: int):
         """``(X, y, groups, x_test)`` of one fit on the training table ``train``."""
         raise NotImplementedError
 
     #: The banks of simulated views of the test objects these features score (none).
     view_banks: ClassVar[tuple[str, ...]] = ()
+    #: Whether these features describe any of the authors' tools (a study's cross-validated
+    #: criterion holds some out); features measured along a rig's up do not.
+    scores_training_tools: ClassVar[bool] = True
 
     def view_features(self, bank: str, params: dict, objects) -> tuple[Features, np.ndarray,
                                                                        np.ndarray]:

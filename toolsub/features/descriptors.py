@@ -22,6 +22,10 @@ Each block is a function ``block(points, seed) -> (width,) float64`` listed in :
 * ``parts``: the cloud as a grasp part and an action part (:mod:`toolsub.features.parts`:
   their sizes, the angle between them, the offset of the head;
   :data:`~toolsub.features.parts.PART_NAMES`).
+* ``gravity``: the gravity-aware cues along the rig's up direction, in metres
+  (:func:`toolsub.features.cues.gravity_cue_row`: what the cloud holds along up, its height,
+  length, width and size); the one block that is neither scale- nor rotation-free, so the step
+  carries the rig's ``up`` (a model trained on it scores clouds of that rig only).
 
 Training clouds come in arbitrary units (extents from 0.2 to 17000) and real scans in metres,
 so every block first normalises the cloud (:func:`normalise`: centred on its centroid, divided
@@ -46,7 +50,7 @@ import numpy as np
 
 from toolsub.features.clouds import (DESCRIPTOR_EXTENT_PERCENTILES, DescriptorCloudError,
                                      check_cloud, normalise, principal_axes, ratio)
-from toolsub.features.cues import CUE_NAMES, cue_row
+from toolsub.features.cues import CUE_NAMES, GRAVITY_CUE_NAMES, cue_row, gravity_cue_row
 from toolsub.features.parts import PART_NAMES, part_row
 from toolsub.features.steps import EsfStep, Features
 from toolsub.io.esf_csv import ESF_LENGTH
@@ -269,23 +273,46 @@ BLOCKS = {"esf": Block(esf_block, ESF_LENGTH), "d2": Block(d2_block, D2_BINS),
           "fpfh": Block(fpfh_block, 2 * FPFH_BINS),
           "extent": Block(extent_block, len(EXTENT_NAMES)),
           "cues": Block(cues_block, len(CUE_NAMES)),
-          "parts": Block(part_row, len(PART_NAMES))}
+          "parts": Block(part_row, len(PART_NAMES)),
+          # Computed with the step's ``up`` (DescriptorStep.row), not from the cloud alone.
+          "gravity": Block(gravity_cue_row, len(GRAVITY_CUE_NAMES))}
+#: The blocks that need the rig's up direction.
+UP_BLOCKS = ("gravity",)
 
 
 # --- the step ---------------------------------------------------------------------------------
+
+def check_up(up) -> tuple[float, float, float] | None:
+    """``up`` as three floats (None stays None; not rescaled: the gravity cues divide by its
+    length); ValueError on anything else."""
+    if up is None:
+        return None
+    try:
+        vector = np.asarray(up, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"up must be three numbers, not {up!r}") from None
+    if vector.shape != (3,) or not np.isfinite(vector).all() or np.linalg.norm(vector) < 1e-9:
+        raise ValueError(f"up must be three finite numbers, not all 0, not {up!r}")
+    return tuple(float(v) for v in vector)
+
 
 @dataclass(frozen=True)
 class DescriptorStep:
     """The chosen blocks of each cloud, side by side in :data:`BLOCKS`' order.
 
     ``parts``: block names (any order; kept in the canonical one, no duplicates); ``seed``:
-    seeds every random block (0 to 2**32 - 1); ``draws``: ESF draws averaged (1 to 64). The
-    same clouds and step give the same rows, whatever ``n_jobs``.
+    seeds every random block (0 to 2**32 - 1); ``draws``: ESF draws averaged (1 to 64);
+    ``up``: the rig's up direction (the table's normal toward the camera, in the clouds'
+    frame), which the ``gravity`` block needs and no other block reads. The same clouds and
+    step give the same rows, whatever ``n_jobs``.
+
+    >>> DescriptorStep(("cues", "gravity"), up=(0.0, 0.19, 0.98))
     """
 
     parts: tuple[str, ...] = ("esf", "d2", "fpfh", "extent")
     seed: int = 0
     draws: int = 8
+    up: tuple[float, float, float] | None = None
     modality = "shape"
 
     def __post_init__(self):
@@ -304,6 +331,7 @@ class DescriptorStep:
         object.__setattr__(self, "parts", tuple(p for p in BLOCKS if p in parts))
         object.__setattr__(self, "seed", check_seed(self.seed))
         object.__setattr__(self, "draws", check_draws(self.draws))
+        object.__setattr__(self, "up", check_up(self.up))
 
     @property
     def kind(self) -> str:
@@ -324,8 +352,8 @@ class DescriptorStep:
         order."""
         names = []
         for part in self.parts:
-            labels = {"extent": EXTENT_NAMES, "cues": CUE_NAMES, "parts": PART_NAMES}.get(
-                part, range(BLOCKS[part].width))
+            labels = {"extent": EXTENT_NAMES, "cues": CUE_NAMES, "parts": PART_NAMES,
+                      "gravity": GRAVITY_CUE_NAMES}.get(part, range(BLOCKS[part].width))
             names += [f"{part}_{label}" for label in labels]
         return names
 
@@ -337,6 +365,11 @@ class DescriptorStep:
             try:
                 if part == "esf":
                     out.append(esf_block(cloud, self.seed, self.draws))
+                elif part in UP_BLOCKS:
+                    if self.up is None:
+                        raise DescriptorCloudError(f"the {part} block needs the rig's up "
+                                                   f"direction: give the step an up")
+                    out.append(BLOCKS[part].function(cloud, self.up, self.seed))
                 else:
                     out.append(BLOCKS[part].function(cloud, self.seed))
             except DescriptorCloudError as exc:
@@ -368,8 +401,9 @@ class DescriptorStep:
         return Features(self.kind, np.stack(rows) if rows else np.empty((0, self.width())))
 
     def to_meta(self) -> dict:
+        up = {} if self.up is None else {"up": list(self.up)}
         return {"kind": self.kind, "parts": list(self.parts), "seed": self.seed,
-                "draws": self.draws, "version": VERSION}
+                "draws": self.draws, "version": VERSION, **up}
 
     @classmethod
     def from_meta(cls, meta: dict) -> DescriptorStep:
@@ -380,8 +414,9 @@ class DescriptorStep:
             raise ValueError(f"a descriptor step is described by an object, not "
                              f"{type(meta).__name__}")
         expected = {"kind", "parts", "seed", "draws", "version"}
-        if set(meta) != expected:
-            extra, missing = sorted(set(meta) - expected), sorted(expected - set(meta))
+        if set(meta) - {"up"} != expected:
+            extra = sorted(set(meta) - expected - {"up"})
+            missing = sorted(expected - set(meta))
             raise ValueError("descriptor step: " + "; ".join(
                 ([f"unknown keys {extra}"] if extra else []) +
                 ([f"missing keys {missing}"] if missing else [])))
@@ -391,7 +426,8 @@ class DescriptorStep:
         parts = meta["parts"]
         if not isinstance(parts, list):
             raise ValueError(f"descriptor parts must be a list, not {type(parts).__name__}")
-        step = cls(parts=tuple(parts), seed=meta["seed"], draws=meta["draws"])
+        step = cls(parts=tuple(parts), seed=meta["seed"], draws=meta["draws"],
+                   up=meta.get("up"))
         if list(step.parts) != parts or meta["kind"] != step.kind:
             raise ValueError(f"descriptor step kind {meta['kind']!r} does not match its parts "
                              f"{parts!r} (expected {step.kind!r})")

@@ -50,7 +50,6 @@ from toolsub.experiments import exp3
 from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments.record import run_record, write_run
 from toolsub.experiments.settings import Settings
-from toolsub.features.cues import GRAVITY_CUE_NAMES, gravity_cue_row
 from toolsub.features.descriptors import DescriptorStep
 from toolsub.features.steps import Features
 from toolsub.intervals import extra_draws, hit_intervals
@@ -82,6 +81,14 @@ FEATURES = "household views"
 CRITERION_SETS = 20
 #: The descriptor blocks of every view, beside the gravity-aware cues.
 STEP = DescriptorStep(parts=("extent", "cues", "parts"))
+
+
+def view_step(up) -> DescriptorStep:
+    """The step of a view's whole row: :data:`STEP`'s blocks and the gravity-aware cues along
+    ``up`` (the ``gravity`` block)."""
+    return DescriptorStep(parts=(*STEP.parts, "gravity"), up=up)
+
+
 @dataclass(frozen=True)
 class Learner:
     """A feature learner of the study: its scorer and parameters, the feature groups it reads
@@ -126,11 +133,11 @@ def check_actions(actions) -> None:
 
 def view_row(points: np.ndarray, up) -> np.ndarray:
     """A view's features: :data:`STEP`'s row and the gravity-aware cues along ``up``."""
-    return np.concatenate([STEP.row(points), gravity_cue_row(points, up)])
+    return view_step(up).row(points)
 
 
 def columns() -> list[str]:
-    return STEP.columns() + [f"gravity_{n}" for n in GRAVITY_CUE_NAMES]
+    return view_step(None).columns()
 
 
 def object_record(task) -> dict:

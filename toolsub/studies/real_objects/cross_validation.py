@@ -9,7 +9,10 @@ This one uses every labelled training tool of the clean protocol (69 to 234 per 
   views are on one side of a fold, and so are objects whose clouds are the same file content
   under two names (the authors' data holds such copies: :func:`object_folds`).
 - **Fits**: every candidate source's shape method, at the first of its seeds, refitted on each
-  fold's training objects (and their views, where it trains on them) as experiment 1 fits it.
+  fold's training objects (and their views, where it trains on them) as experiment 1 fits it
+  (a method on the household objects made in code: on those, and on the fold's tools where it
+  takes the authors' tools too; one measured along the rig's up is left out, as the tools have
+  no common up).
 - **Scores**: each held-out object's simulated views from above (the bank the real scans are
   matched with), and from them sets as the first criterion makes them
   (:func:`~toolsub.studies.real_objects.criterion.simulated_sets`): a held-out suitable object
@@ -57,7 +60,9 @@ def candidate_methods(sources, chosen=None) -> list:
     ``chosen``, the methods a run was asked for, where given)."""
     names = list(dict.fromkeys(s.shape for s in sources if s.candidate))
     allowed = None if chosen is None else {m.name for m in chosen}
-    return [methods.get(name) for name in names if allowed is None or name in allowed]
+    # A method on features measured along the rig's up cannot describe the held-out tools.
+    return [methods.get(name) for name in names if (allowed is None or name in allowed)
+            and methods.get(name).features.scores_training_tools]
 
 
 def cells(settings, chosen, data: str, out, params_of: dict, code: str) -> list[Cell]:

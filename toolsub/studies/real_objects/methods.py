@@ -17,7 +17,9 @@ from functools import partial
 from toolsub.experiments.methods import (EXP1, EXP2, MATERIAL, SHAPE, Method, Source, register,
                                          register_source)
 from toolsub.shape_methods import SHAPE_METHODS, build_scorer
+from toolsub.studies.household.run import LEARNERS
 from toolsub.studies.real_objects.banks import BankFeatures
+from toolsub.studies.real_objects.generated import SCALE_FREE, GeneratedViews
 
 STUDY = "real-objects"
 #: The declared score sources of the study (a data file: every row is reported).
@@ -47,6 +49,31 @@ def _shape(name: str, label: str, colour: str) -> Method:
                   factory=partial(build_scorer, method.scorer),
                   configs={SHAPE: method.config} if method.network else {},
                   params=method.params, features=BankFeatures.of(method.features),
+                  saves_model=True, protocols=("clean",), study=STUDY)
+
+
+#: The scorer kinds of :func:`~toolsub.shape_methods.build_scorer` of the household learners.
+_SCORER_KINDS = {"LinearScorer": "linear", "BoostedScorer": "boosted"}
+#: What each feature group of a household learner reads.
+_GROUP_PARTS = {"descriptors": SCALE_FREE, "gravity": ("gravity",)}
+_GROUP_WORDS = {"descriptors": "extents + cues + parts", "gravity": "gravity-aware cues"}
+
+
+def _generated(learner: str, colour: str) -> Method:
+    """The study's method of the household study's learner ``learner``
+    (:data:`toolsub.studies.household.run.LEARNERS`): the same scorer and hyperparameters on
+    the generated objects' views (:class:`~toolsub.studies.real_objects.generated.
+    GeneratedViews`), deterministic fits."""
+    entry = LEARNERS[learner]
+    scorer = _SCORER_KINDS[entry.scorer.__name__]
+    parts = tuple(p for g in entry.groups for p in _GROUP_PARTS[g])
+    words = " + ".join(_GROUP_WORDS[g] for g in entry.groups)
+    model = "Linear model" if scorer == "linear" else "Boosted trees"
+    authors = " + the authors' tools" if entry.with_authors else ""
+    label = f"{model}, {words}, household objects made in code{authors} (toolsub)"
+    return Method(f"generated+{learner}", label, colour, (SHAPE,), (EXP1,), seeded=False,
+                  paper=False, factory=partial(build_scorer, scorer), params=entry.params,
+                  features=GeneratedViews(parts, with_authors=entry.with_authors),
                   saves_model=True, protocols=("clean",), study=STUDY)
 
 
@@ -90,6 +117,13 @@ for _method in (
     # before experiment 3 was run on it).
     _shape("rule+cues", "Fixed rule per action, functional cues, views from above (toolsub)",
            "teal"),
+    # Trained on household objects made in code and labelled by tests of their function
+    # (the household study's learners; declared before the study scored them on real objects).
+    _generated("linear+cues+gravity", "tab:blue"),
+    _generated("boosted+cues+gravity", "indigo"),
+    _generated("linear+gravity", "deepskyblue"),
+    _generated("linear+cues+authors", "slateblue"),
+    _generated("boosted+cues+authors", "darkslateblue"),
     Method("chemometric", "Chemometric classifier: SNV + Savitzky-Golay, logistic regression "
            "(toolsub)", "tab:cyan", (MATERIAL,), (EXP2,), seeded=False, paper=False,
            factory=_chemometric, params={"C": CHEMOMETRIC_C}, all_actions=True,
