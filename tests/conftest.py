@@ -137,10 +137,11 @@ QUICK_RESULTS = ROOT / ".pytest_cache" / "toolsub" / "quick-results"
 
 
 #: The real-object study's shape methods the QUICK fixture leaves out (their features and
-#: scorers are exercised by others: simple+above, neighbours+descriptors, linear+cues+parts and
-#: boosted+geometry+cues).
+#: scorers are exercised by others: simple+above, neighbours+descriptors, linear+cues+parts,
+#: boosted+geometry+cues, generated+linear+cues+gravity and generated+boosted+cues+authors).
 QUICK_SKIPS = ("dual+above", "simple+descriptors", "simple+geometry",
-               "boosted+geometry+cues+parts")
+               "boosted+geometry+cues+parts", "generated+boosted+cues+gravity",
+               "generated+linear+gravity", "generated+linear+cues+authors")
 
 
 def quick_methods() -> tuple[str, ...]:

@@ -181,7 +181,7 @@ def test_the_study_features_train_on_the_rows_their_step_computes(tmp_path, monk
 
 
 @pytest.mark.data
-def test_the_generated_methods_train_on_objects_made_in_code(tmp_path):
+def test_the_generated_methods_train_on_objects_made_in_code(quick_results):
     """The methods on household objects made in code: a fit trains on every generated view,
     labelled by the household study's test of its action, an object's views one group (and,
     with the authors' tools, on their clouds and views too, without the gravity block); its
@@ -192,9 +192,11 @@ def test_the_generated_methods_train_on_objects_made_in_code(tmp_path):
     from toolsub.io.ply import read_points
     from toolsub.studies.household.families import FAMILIES
 
-    settings = quick_settings(tmp_path / "results", jobs=1)
-    plan = FeaturePlan(settings, str(datasets.data_root().resolve()), tmp_path / "shape",
-                       "test", experiment="real-objects")
+    # The QUICK run's own plan: its feature cells are read back, not computed again.
+    results, _ = quick_results
+    plan = FeaturePlan(quick_settings(results), str(datasets.data_root().resolve()),
+                       results / "real_objects" / "shape", study.SHAPE_CODE.cells(),
+                       experiment="real-objects")
     alone = GeneratedViews(("extent", "cues", "parts", "gravity"))
     params = {**alone.prepare(plan), "action": "scoop"}
     rig = data_set_rig(0)
@@ -207,6 +209,14 @@ def test_the_generated_methods_train_on_objects_made_in_code(tmp_path):
     assert X.kind == x_test.kind == step.kind and X.values.shape[1] == step.width()
     assert len(set(groups)) == len(X.values) == QUICK_OBJECTS * len(FAMILIES)   # one view each
     assert set(y) <= {0, 1}
+    # The study's saved model of the method records the rig's up with its features.
+    from toolsub.experiments.runner import read_model_index
+    from toolsub.io.npz_store import load_npz
+    from toolsub.experiments.shape_cells import FEATURES_META
+
+    index = read_model_index(results / "real_objects" / "shape" / "models")
+    _, meta = load_npz(index["generated+linear+cues+gravity-clean-scoop-seed0"])
+    assert features_from_meta(meta[FEATURES_META]) == fitted
     clouds = [read_points(datasets.cloud_path(n)) for n in test.objects]
     np.testing.assert_allclose(x_test.values, step(clouds).values, rtol=1e-6, atol=1e-9)
     views, owner, view = alone.view_features("above", params, list(test.objects))

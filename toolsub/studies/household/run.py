@@ -36,9 +36,7 @@ suitable), ``views.csv`` (per view its points and the real scans' statistics bes
 
 from __future__ import annotations
 
-import json
 import os
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -50,24 +48,21 @@ from toolsub.experiments import exp3
 from toolsub.experiments.fingerprint import ExperimentCode
 from toolsub.experiments.record import run_record, write_run
 from toolsub.experiments.settings import Settings
-from toolsub.features.descriptors import DescriptorStep
 from toolsub.features.steps import Features
 from toolsub.intervals import extra_draws, hit_intervals
 from toolsub.io.files import staged_files
 from toolsub.io.ply import read_points
 from toolsub.io.writers import write_frame
 from toolsub.metrics import set_metrics_of_sets
-from toolsub.models.boosted import BoostedScorer
-from toolsub.models.linear import LinearScorer
 from toolsub.progress import Stopwatch, progress_bar
 from toolsub.results import RUN_RECORD, SUMMARY, run_folder
 from toolsub.studies.household import FOLDER
-from toolsub.studies.household.containment import resting_poses
 from toolsub.studies.household.families import FAMILIES
-from toolsub.studies.household.generate import make_object
-from toolsub.studies.household.labels import ACTIONS, label_object
+from toolsub.studies.household.labels import ACTIONS
 from toolsub.studies.household.pointnet import EPOCHS, PointNetScorer, view_points
-from toolsub.studies.household.rig import Rig, rig_from_scans, view
+from toolsub.studies.household.records import (LEARNERS, STEP, columns, object_record,
+                                              real_clouds, view_row)
+from toolsub.studies.household.rig import Rig, rig_from_scans
 from toolsub.workers import in_workers, usable_cores
 
 CODE = ExperimentCode(cells_module="toolsub.studies.household.labels", driver_module=__name__,
@@ -79,37 +74,6 @@ FOLDS = 3
 FEATURES = "household views"
 #: Sets per action and fold of the criterion (each one suitable object and nine others).
 CRITERION_SETS = 20
-#: The descriptor blocks of every view, beside the gravity-aware cues.
-STEP = DescriptorStep(parts=("extent", "cues", "parts"))
-
-
-def view_step(up) -> DescriptorStep:
-    """The step of a view's whole row: :data:`STEP`'s blocks and the gravity-aware cues along
-    ``up`` (the ``gravity`` block)."""
-    return DescriptorStep(parts=(*STEP.parts, "gravity"), up=up)
-
-
-@dataclass(frozen=True)
-class Learner:
-    """A feature learner of the study: its scorer and parameters, the feature groups it reads
-    ("descriptors": :data:`STEP`'s columns; "gravity": the gravity-aware cues) and whether it
-    also trains on the authors' training tools (CAD models without a common scale or up, so
-    such a learner reads the scale-free descriptors alone)."""
-
-    scorer: type
-    params: dict
-    groups: tuple[str, ...]
-    with_authors: bool = False
-
-
-#: The feature learners, declared before the study's runs on the real objects.
-LEARNERS = {
-    "linear+cues+gravity": Learner(LinearScorer, {"C": 1.0}, ("descriptors", "gravity")),
-    "boosted+cues+gravity": Learner(BoostedScorer, {}, ("descriptors", "gravity")),
-    "linear+gravity": Learner(LinearScorer, {"C": 1.0}, ("gravity",)),
-    "linear+cues+authors": Learner(LinearScorer, {"C": 1.0}, ("descriptors",), True),
-    "boosted+cues+authors": Learner(BoostedScorer, {}, ("descriptors",), True),
-}
 #: Views from above of each of the authors' training tools (the shipped method's views,
 #: :data:`toolsub.shape_methods.ABOVE_VIEW_SETTINGS`, the first of them).
 AUTHORS_VIEWS = 2
@@ -129,35 +93,6 @@ def check_actions(actions) -> None:
                            f"data set's actions are {', '.join(actions)}: the study runs on a "
                            f"data set with those six actions (tests of function for another "
                            f"action are code in toolsub/studies/household/labels.py)")
-
-
-def view_row(points: np.ndarray, up) -> np.ndarray:
-    """A view's features: :data:`STEP`'s row and the gravity-aware cues along ``up``."""
-    return view_step(up).row(points)
-
-
-def columns() -> list[str]:
-    return view_step(None).columns()
-
-
-def object_record(task) -> dict:
-    """One generated object: its labels, what the tests measured, its views' rows."""
-    family, k, seed, rig, views = task
-    made = make_object(family, k, seed)
-    poses = resting_poses(made.mesh)    # found once: the tests and every view rest on them
-    labels = label_object(made.mesh, poses)
-    rows, points, clouds = [], [], []
-    for v in range(views):
-        view_seed = int(np.random.default_rng([seed, k, v, 7]).integers(2 ** 31))
-        cloud = view(made.mesh, rig, seed=view_seed, poses=poses)
-        rows.append(view_row(cloud, rig.up))
-        clouds.append(view_points(cloud, rig.up, seed=view_seed))
-        points.append(len(cloud))
-    measured = {f"{a}_{m}": v for a, values in labels["measured"].items()
-                for m, v in values.items() if m != "suits"}
-    return {"name": made.name, "family": family, "params": json.dumps(made.params, sort_keys=True),
-            **{a: int(labels[a]) for a in ACTIONS}, **measured, "rows": np.array(rows),
-            "clouds": np.array(clouds), "points": points}
 
 
 def generated(settings: Settings, rig: Rig, objects: int, views: int) -> list[dict]:
@@ -304,10 +239,6 @@ def _held_out_hit(objects, labels, scores, rng) -> float | None:
         table.append(row)
         correct.append(int(np.flatnonzero(order == 0)[0]))
     return float(set_metrics_of_sets(np.array(table), np.array(correct))["hit@1"].mean())
-
-
-def real_clouds(real) -> list[np.ndarray]:
-    return [read_points(p).astype(np.float64) for p in real.cloud_paths]
 
 
 def real_scores(records, real, clouds, rig: Rig, seed: int, epochs: int = EPOCHS,

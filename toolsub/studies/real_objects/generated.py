@@ -46,7 +46,7 @@ from toolsub.shape_methods import cloud_and_views, view_settings
 from toolsub.studies.household.families import FAMILIES
 from toolsub.studies.household.labels import ACTIONS
 from toolsub.studies.household.rig import Rig, rig_from_scans
-from toolsub.studies.household.run import object_record, real_clouds, view_step
+from toolsub.studies.household.records import object_record, real_clouds, view_step
 from toolsub.studies.real_objects.banks import (BANK_PARAMS, FeatureBank, quick_training_rows,
                                                 training_data)
 

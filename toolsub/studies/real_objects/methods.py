@@ -17,7 +17,7 @@ from functools import partial
 from toolsub.experiments.methods import (EXP1, EXP2, MATERIAL, SHAPE, Method, Source, register,
                                          register_source)
 from toolsub.shape_methods import SHAPE_METHODS, build_scorer
-from toolsub.studies.household.run import LEARNERS
+from toolsub.studies.household.records import LEARNERS
 from toolsub.studies.real_objects.banks import BankFeatures
 from toolsub.studies.real_objects.generated import SCALE_FREE, GeneratedViews
 

@@ -107,7 +107,7 @@ def goals_table(results: Path) -> str:
 #: How the intervals were made, said under every table that shows them.
 INTERVALS = (f"Intervals: {100 * LEVEL:.0f} % bootstrap over the real objects ({RESAMPLES} "
              f"resamples of each action's correct objects; "
-             f"`toolsub/studies/real_objects/intervals.py`); a difference whose interval "
+             f"`toolsub/intervals.py`); a difference whose interval "
              f"holds 0 is within the noise of the real objects.")
 
 
