@@ -21,7 +21,7 @@ from toolsub.studies.real_objects import (criterion, cross_validation, decomposi
                                           selected_models)
 from toolsub.studies.real_objects import run as study
 from toolsub.studies.real_objects.generated import (QUICK_OBJECTS, SCALE_FREE, GeneratedViews,
-                                                   data_set_rig)
+                                                   data_set_rig, held_out)
 from toolsub.studies.real_objects.methods import STUDY
 
 pytestmark = pytest.mark.slow
@@ -207,7 +207,9 @@ def test_the_generated_methods_train_on_objects_made_in_code(quick_results):
     assert fitted.up == rig.up and features_from_meta(fitted.to_meta()) == fitted
     step = fitted.scoring_step(quick=True)
     assert X.kind == x_test.kind == step.kind and X.values.shape[1] == step.width()
-    assert len(set(groups)) == len(X.values) == QUICK_OBJECTS * len(FAMILIES)   # one view each
+    # One view each, of the objects not held out for the criterion on generated objects.
+    trained = sum(not held_out(k) for k in range(QUICK_OBJECTS)) * len(FAMILIES)
+    assert len(set(groups)) == len(X.values) == trained
     assert set(y) <= {0, 1}
     # The study's saved model of the method records the rig's up with its features.
     from toolsub.experiments.runner import read_model_index

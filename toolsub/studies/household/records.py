@@ -68,24 +68,28 @@ def columns() -> list[str]:
     return view_step(None).columns()
 
 
-def object_record(task) -> dict:
-    """One generated object: its labels, what the tests measured, its views' rows."""
+def object_record(task, keep_points: bool = False) -> dict:
+    """One generated object: its labels, what the tests measured, its views' rows (and with
+    ``keep_points`` each view's points, float32 as a scan's, in ``"view_points"``)."""
     family, k, seed, rig, views = task
     made = make_object(family, k, seed)
     poses = resting_poses(made.mesh)    # found once: the tests and every view rest on them
     labels = label_object(made.mesh, poses)
-    rows, points, clouds = [], [], []
+    rows, points, clouds, kept = [], [], [], []
     for v in range(views):
         view_seed = int(np.random.default_rng([seed, k, v, 7]).integers(2 ** 31))
         cloud = view(made.mesh, rig, seed=view_seed, poses=poses)
         rows.append(view_row(cloud, rig.up))
+        if keep_points:
+            kept.append(cloud.astype(np.float32))
         clouds.append(view_points(cloud, rig.up, seed=view_seed))
         points.append(len(cloud))
     measured = {f"{a}_{m}": v for a, values in labels["measured"].items()
                 for m, v in values.items() if m != "suits"}
     return {"name": made.name, "family": family, "params": json.dumps(made.params, sort_keys=True),
             **{a: int(labels[a]) for a in ACTIONS}, **measured, "rows": np.array(rows),
-            "clouds": np.array(clouds), "points": points}
+            "clouds": np.array(clouds), "points": points,
+            **({"view_points": kept} if keep_points else {})}
 
 
 def real_clouds(real) -> list[np.ndarray]:

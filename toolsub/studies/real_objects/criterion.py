@@ -18,8 +18,16 @@ every fusion of
   scores are taken as the probabilities they are trained to be: no held-out training-side
   readings exist for the released networks without refitting them.
 
-The selected variant (:func:`select`) is the candidate source whose shape method has the
-highest criterion, with :data:`SELECTED_FUSION`, declared in advance: no training object has
+- **The criterion on objects made in code**
+  (:mod:`~toolsub.studies.real_objects.generated_criterion`): the same sets made of the views
+  of the household objects no method trained on, labelled by tests of their function, not by
+  a tool's class (``input`` ``view-generated``).
+
+The criterion that chooses (:func:`selection_criterion`) is the mean of the two Hit@1s: the
+test tools' labels name tool classes, the generated objects' name function, as the real
+objects' ground truth does, and neither set alone is the real objects. The selected variant
+(:func:`select`) is the candidate source whose shape method has the highest selection
+criterion, with :data:`SELECTED_FUSION`, declared in advance: no training object has
 both a cloud and a reading, so no training-side data can rank the fusions; the calibrated
 product is the one whose parameters come from held-out training-side data. The study then
 reports every variant, the selected one, the best in hindsight and the difference.
@@ -47,18 +55,19 @@ FUSION_CONDITIONS = {"product": "combined", "shape": "shape", "soft": "soft",
 VIEW_INPUT = VIEW_INPUTS["above"]
 
 
-def above_view_scores(views: pd.DataFrame) -> pd.DataFrame:
-    """The clean protocol's scores of the test objects' views from above."""
-    return views[(views["input"] == VIEW_INPUT) & (views["protocol"] == "clean")]
+def above_view_scores(views: pd.DataFrame, input: str = VIEW_INPUT) -> pd.DataFrame:
+    """The clean protocol's scores of the test objects' views from above (or of the views of
+    ``input``: the held-out generated objects' are ``"view-generated"``)."""
+    return views[(views["input"] == input) & (views["protocol"] == "clean")]
 
 
 def simulated_sets(views: pd.DataFrame, draws: int = CRITERION_DRAWS,
-                   set_size: int = SET_SIZE) -> pd.DataFrame:
+                   set_size: int = SET_SIZE, input: str = VIEW_INPUT) -> pd.DataFrame:
     """Per shape method, seed, action and draw: rank, Hit@1 and Hit@5 over sets of simulated
-    views (see the module text), from the study's ``shape/views_scores.csv``; sets of
-    ``set_size`` objects."""
+    views (see the module text), from the study's ``shape/views_scores.csv`` (the views of
+    ``input``); sets of ``set_size`` objects."""
     rows = []
-    for (method, seed, action), part in above_view_scores(views).groupby(
+    for (method, seed, action), part in above_view_scores(views, input).groupby(
             ["method", "seed", "action"]):
         by_item = {item: g["score"].to_numpy(float) for item, g in part.groupby("item")}
         labels = part.groupby("item")["label"].first()
@@ -80,10 +89,10 @@ def simulated_sets(views: pd.DataFrame, draws: int = CRITERION_DRAWS,
     return pd.DataFrame(rows)
 
 
-def criterion(views: pd.DataFrame) -> pd.DataFrame:
+def criterion(views: pd.DataFrame, input: str = VIEW_INPUT) -> pd.DataFrame:
     """Per shape method: the criterion (simulated-set Hit@1), Hit@5 and rank, mean over
-    actions, draws and seeds, and the spread over seeds."""
-    sets = simulated_sets(views)
+    actions, draws and seeds, and the spread over seeds (of the views of ``input``)."""
+    sets = simulated_sets(views, input=input)
     if sets.empty:
         return pd.DataFrame(columns=["method", "hit@1", "hit@5", "rank", "hit@1_sd", "seeds"])
     per_seed = sets.groupby(["method", "seed"], as_index=False)[["hit@1", "hit@5", "rank"]].mean()
@@ -119,10 +128,23 @@ def fusion_for(kind: str, platt: pd.DataFrame | None, shape_method: str, seed: i
     return Fusion("calibrated", shape_platt=(float(row["a"].iloc[0]), float(row["b"].iloc[0])))
 
 
+def selection_criterion(tools: pd.DataFrame, generated: pd.DataFrame) -> pd.DataFrame:
+    """Per shape method: the criterion that chooses, ``hit@1``, the mean of its Hit@1 over the
+    sets of the test tools' views from above (``tools``: :func:`criterion`) and over those of
+    the held-out generated objects' views (``generated``: :func:`criterion` of
+    ``"view-generated"``), beside the two (``tools_hit@1``, ``generated_hit@1``); a method
+    with only one of them has that one's."""
+    both = pd.merge(tools[["method", "hit@1"]].rename(columns={"hit@1": "tools_hit@1"}),
+                    generated[["method", "hit@1"]].rename(columns={"hit@1": "generated_hit@1"}),
+                    on="method", how="outer")
+    both["hit@1"] = both[["tools_hit@1", "generated_hit@1"]].mean(axis=1)
+    return both[["method", "hit@1", "tools_hit@1", "generated_hit@1"]]
+
+
 def select(crit: pd.DataFrame, sources) -> str:
     """The selected source: of the declared candidate sources, the one whose shape method has
-    the highest criterion (ties: the first in the declared order). Reads the criterion only:
-    it is made before any real object is read."""
+    the highest criterion (``crit``: :func:`selection_criterion`; ties: the first in the
+    declared order). Reads the criterion only: it is made before any real object is read."""
     by_method = crit.set_index("method")["hit@1"] if len(crit) else pd.Series(dtype=float)
     scored = [(by_method[s.shape], -i, s.name) for i, s in enumerate(sources)
               if s.candidate and s.shape in by_method.index]
@@ -133,7 +155,8 @@ def select(crit: pd.DataFrame, sources) -> str:
 
 
 def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str, str],
-                   chosen: str, sources, crit_cv: pd.DataFrame | None = None) -> pd.DataFrame:
+                   chosen: str, sources, crit_cv: pd.DataFrame | None = None,
+                   selection: pd.DataFrame | None = None) -> pd.DataFrame:
     """Every declared source under every fusion: its criterion (training side) beside its
     experiment-3 numbers (mean over the extra draws and seeds; ``*_seed_sd``: the spread of
     the per-seed means over seeds), with the selected variant (``chosen``, by :func:`select`)
@@ -141,17 +164,22 @@ def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str
     ``metrics`` are their set metrics;
     ``features`` the shape features each source is read at; ``crit_cv``: the
     cross-validated criterion (:mod:`~toolsub.studies.real_objects.cross_validation`), shown
-    beside the first where given, never used to choose."""
+    beside the first where given, never used to choose; ``selection``: the criterion that
+    chooses (:func:`selection_criterion`), with the generated objects' criterion in it."""
     per_seed = extra_draws(metrics).groupby(["features", "method", "condition", "seed"],
                                             as_index=False)[["hit@1", "hit@5", "rank"]].mean()
     by_method = crit.set_index("method") if len(crit) else pd.DataFrame()
     by_cv = crit_cv.set_index("method") if crit_cv is not None and len(crit_cv) else \
         pd.DataFrame()
+    by_selection = selection.set_index("method") if selection is not None and len(selection) \
+        else pd.DataFrame()
     rows = []
     for order, source in enumerate(sources):
         read_at = features.get(source.name)
         c = by_method.loc[source.shape] if source.shape in by_method.index else None
         cv = by_cv.loc[source.shape] if source.shape in by_cv.index else None
+        chosen_by = by_selection.loc[source.shape] if source.shape in by_selection.index \
+            else None
         for fusion, condition in FUSION_CONDITIONS.items():
             part = per_seed[(per_seed["features"] == read_at) &
                             (per_seed["method"] == source.name) &
@@ -166,6 +194,9 @@ def variants_table(metrics: pd.DataFrame, crit: pd.DataFrame, features: dict[str
                 "criterion_hit@5": np.nan if c is None else float(c["hit@5"]),
                 "cv_criterion_hit@1": np.nan if cv is None else float(cv["cv_hit@1"]),
                 "cv_criterion_sd": np.nan if cv is None else float(cv["cv_hit@1_sd"]),
+                "generated_criterion_hit@1": np.nan if chosen_by is None
+                else float(chosen_by["generated_hit@1"]),
+                "selection_hit@1": np.nan if chosen_by is None else float(chosen_by["hit@1"]),
                 "hit@1": float(part["hit@1"].mean()), "hit@5": float(part["hit@5"].mean()),
                 "rank": float(part["rank"].mean()), "seeds": int(len(part)),
                 "hit@1_seed_sd": float(part["hit@1"].std(ddof=1)) if len(part) > 1 else 0.0,

@@ -6,7 +6,8 @@ study's generator, :mod:`toolsub.studies.household`), as declared sources of the
 >>> GeneratedViews(("extent", "cues", "parts"), with_authors=True)  # + the authors' tools
 
 A method on these features trains, for an action, on every view of the generated objects
-(:data:`OBJECTS` a family, :data:`VIEWS` views each, seeded by the run's first seed), each
+(:data:`OBJECTS` a family, :data:`VIEWS` views each, seeded by the run's first seed) but the
+held-out ones (:data:`HELD_OUT_EVERY`), each
 labelled by the household study's test of that action
 (:func:`~toolsub.studies.household.labels.label_object`), an object's views one group; with
 ``with_authors`` also on the authors' labelled training tools, each cloud and its views from
@@ -52,7 +53,11 @@ from toolsub.studies.real_objects.banks import (BANK_PARAMS, FeatureBank, quick_
 
 #: Objects a family and views an object (the household study's defaults); QUICK=1: few.
 OBJECTS, VIEWS = 100, 2
-QUICK_OBJECTS, QUICK_VIEWS = 5, 1
+QUICK_OBJECTS, QUICK_VIEWS = 6, 1
+#: Every third object of a family (its index k in the family a multiple of 3) is held out:
+#: it trains no method, and every method is judged on its views
+#: (:mod:`~toolsub.studies.real_objects.generated_criterion`).
+HELD_OUT_EVERY = 3
 #: Objects a feature cell makes.
 CHUNK = 35
 #: Every block a generated view's row holds, in column order (a method takes a subset).
@@ -94,16 +99,27 @@ def generated_cells(plan: FeaturePlan, rig: Rig, seed: int) -> list[Cell]:
     return cells
 
 
+def held_out(k: int) -> bool:
+    """Whether the ``k``-th object of a family is held out (:data:`HELD_OUT_EVERY`)."""
+    return k % HELD_OUT_EVERY == 0
+
+
 def work_generated(cell: Cell) -> pd.DataFrame:
-    """One chunk of generated objects: their views' rows and labels (one .npz); the cell's
-    result is a row per object, its family and labels."""
+    """One chunk of generated objects: their views' rows and labels, whether each is held
+    out, and the held-out views' points (one .npz); the cell's result is a row per object, its
+    family and labels."""
     p = cell.params
     rig = _rig_of(p)
-    records = [object_record((family, k, p["seed"], rig, p["views"])) for family, k in p["tasks"]]
+    records = [object_record((family, k, p["seed"], rig, p["views"]), keep_points=held_out(k))
+               for family, k in p["tasks"]]
     views = [len(r["rows"]) for r in records]
-    _save(p["file"], names=np.repeat([r["name"] for r in records], views),
-          labels=np.repeat([[r[a] for a in ACTIONS] for r in records], views, axis=0),
-          rows=np.concatenate([r["rows"] for r in records]))
+    kept = [c for r in records for c in r.get("view_points", [])]
+    save_arrays(p["file"], names=np.repeat([r["name"] for r in records], views),
+                labels=np.repeat([[r[a] for a in ACTIONS] for r in records], views, axis=0),
+                rows=np.concatenate([r["rows"] for r in records]),
+                held=np.repeat([held_out(k) for _, k in p["tasks"]], views),
+                points=np.concatenate(kept) if kept else np.empty((0, 3)),
+                counts=np.array([len(c) for c in kept], dtype=np.int64))
     return pd.DataFrame([{"name": r["name"], "family": r["family"], **{a: r[a] for a in ACTIONS}}
                          for r in records])
 
@@ -132,11 +148,12 @@ def work_test(cell: Cell) -> pd.DataFrame:
             rows += [step.row(c, name) for c in clouds]
             names += [name] * len(clouds)
             views += list(range(-1, len(clouds) - 1))
-    _save(p["file"], names=np.array(names), views=np.array(views), rows=np.array(rows))
+    save_arrays(p["file"], names=np.array(names), views=np.array(views), rows=np.array(rows))
     return pd.DataFrame({"name": names, "view": views})
 
 
-def _save(path, **arrays) -> None:
+def save_arrays(path, **arrays) -> None:
+    """``arrays`` as one .npz at ``path``, written whole or not at all."""
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     write_atomically(Path(path), buffer.getvalue())
@@ -155,7 +172,21 @@ def _read(versions: tuple) -> dict[str, np.ndarray]:
 
 
 def read_rows(files) -> dict[str, np.ndarray]:
+    """The arrays of the generated cells' ``files``, concatenated in their order."""
     return _read(tuple(file_version(f) for f in files))
+
+
+def held_out_views(files) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
+    """``(object names, view numbers, labels (views, actions), points)`` of the held-out
+    objects' views, in the cells' order."""
+    made = read_rows(files)
+    held = made["held"].astype(bool)
+    names = made["names"][held]
+    view = np.concatenate([np.arange(n) for n in
+                           pd.Series(names).groupby(names, sort=False).size()]) \
+        if len(names) else np.array([], dtype=int)
+    clouds = np.split(made["points"], np.cumsum(made["counts"])[:-1]) if len(names) else []
+    return names, view, made["labels"][held], clouds
 
 
 @feature_kind
@@ -236,9 +267,10 @@ class GeneratedViews(ShapeFeatures):
                                f"not {action!r}: leave the generated methods out (METHODS)")
         kind, cols = self.scoring_step().kind, self._columns()
         made = read_rows(params["generated"])
-        X = made["rows"][:, cols]
-        y = made["labels"][:, ACTIONS.index(action)]
-        groups = made["names"]
+        train_rows = ~made["held"].astype(bool)     # the held-out objects judge, never train
+        X = made["rows"][train_rows][:, cols]
+        y = made["labels"][train_rows, ACTIONS.index(action)]
+        groups = made["names"][train_rows]
         if self.with_authors:
             bank = FeatureBank.read(params[BANK_PARAMS["above"]]).columns(self.parts)
             if params.get("quick", False):
@@ -272,6 +304,12 @@ class GeneratedViews(ShapeFeatures):
         return (made["rows"][keep][:, self._columns()],
                 np.array([position[str(made["names"][i])] for i in keep]),
                 made["views"][keep])
+
+    def held_out_features(self, params: dict) -> Features:
+        """These features of the held-out objects' views (:func:`held_out_views`' order)."""
+        made = read_rows(params["generated"])
+        rows = made["rows"][made["held"].astype(bool)]
+        return Features(self.scoring_step().kind, rows[:, self._columns()])
 
     def view_features(self, bank: str, params: dict, objects):
         if bank not in self.view_banks:

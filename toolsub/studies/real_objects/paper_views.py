@@ -80,12 +80,17 @@ def run(settings, out: Path, code: str, tally: dict | None = None, tables: Path 
     index = read_model_index(models_folder(settings.results, "exp1"))
     grid = cells(settings, data, params, index, code)
     frame = run_grid(grid, work, out / "cells", settings, stage="real objects: paper views")
-    tables = out if tables is None else tables
+    add_view_rows(frame, out if tables is None else tables)
+    return {"cells": frame.attrs.get("cells"), "methods": sorted(set(frame["method"]))
+            if len(frame) else []}
+
+
+def add_view_rows(frame: pd.DataFrame, tables: Path) -> None:
+    """Merge view-score rows into the view tables of ``tables`` (``views_scores.csv``,
+    ``views_summary.csv``; a row scored again replaces the earlier one)."""
     own = tables / "views_scores.csv"
     views = pd.concat([pd.read_csv(own) if own.is_file() else pd.DataFrame(), frame],
                       ignore_index=True)
     views = views.drop_duplicates(["input", "protocol", "method", "action", "seed", "item",
                                    "view"], keep="last")
     exp1.write_view_tables(views, tables)
-    return {"cells": frame.attrs.get("cells"), "methods": sorted(set(frame["method"]))
-            if len(frame) else []}

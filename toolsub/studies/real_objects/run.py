@@ -22,7 +22,9 @@ needs them (the released and retrained networks beside its own scorers). In orde
    Table I per source, the variants table (selected, best in hindsight), the decomposition,
    the material channel on real readings, the scans beside the simulated views, statistics.
 
-Writes ``results/real_objects/``: ``criterion.csv``, ``criterion_cv.csv`` (the second,
+Writes ``results/real_objects/``: ``criterion.csv``, ``criterion_generated.csv`` (the views
+of the held-out household objects: :mod:`~toolsub.studies.real_objects.generated_criterion`),
+``selection.csv`` (the criterion that chooses), ``criterion_cv.csv`` (the second,
 cross-validated criterion: :mod:`~toolsub.studies.real_objects.cross_validation`),
 ``platt.csv``, ``selected.csv``,
 ``scores.csv``, ``sets.csv``, ``set_metrics.csv``, ``summary.csv``, ``variants.csv``,
@@ -46,7 +48,7 @@ from toolsub.progress import Stopwatch
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import write_statistics
 from toolsub.studies.real_objects import (banks, criterion, cross_validation, decomposition,
-                                          paper_views, scans)
+                                          generated_criterion, paper_views, scans)
 from toolsub.studies.real_objects import material_cells as study_material_cells
 from toolsub.studies.real_objects import shape_cells as study_shape_cells
 from toolsub.studies.real_objects.cue_weights import cue_weights
@@ -64,6 +66,8 @@ MATERIAL_CODE = ExperimentCode(cells_module=study_material_cells.__name__,
 CODE = ExperimentCode(cells_module=__name__, driver_module=__name__, version=1)
 CV_CODE = ExperimentCode(cells_module=cross_validation.__name__, driver_module=__name__,
                          version=1)
+GENERATED_CODE = ExperimentCode(cells_module=generated_criterion.__name__,
+                                driver_module=__name__, version=1)
 
 
 def study_indexes(settings: Settings) -> dict[str, dict]:
@@ -168,12 +172,17 @@ def run_scorers(settings: Settings, out) -> dict:
             tables=shape_tables)
         views = paper_views.run(settings, out / "shape", SHAPE_CODE.cells(),
                                 tally=feature_cells, tables=shape_tables)
+        generated_rows, generated = generated_criterion.run(
+            settings, out / "shape", SHAPE_CODE.cells(), GENERATED_CODE.cells(),
+            tally=feature_cells)
+        paper_views.add_view_rows(generated_rows, shape_tables)
     with staged_files(out / "material") as material_tables:
         _, material_fields, material_watch = exp2.run_material_methods(
             settings, methods.for_experiment("exp2", study=STUDY), out / "material",
             MATERIAL_CODE.cells(), "real objects: material", experiment="real-objects",
             work=study_material_cells.work, tables=material_tables)
-    return {"shape": shape_fields, "paper_views": views, "material": material_fields,
+    return {"shape": shape_fields, "paper_views": views, "generated_criterion": generated,
+            "material": material_fields,
             "features": prepared[0], "feature_cells": feature_cells,
             "seconds": {**{f"shape: {k}": v for k, v in features_watch.seconds.items()},
                         **{f"shape: {k}": v for k, v in shape_watch.seconds.items()},
@@ -188,8 +197,8 @@ def main(settings: Settings | None = None, argv=None) -> None:
     scorers = run_scorers(settings, out)
     with staged_files(out, last=(RUN_RECORD,)) as staged:
         variants = _study_tables(settings, out, staged, scorers, draws, driver_code)
-    print(variants[["source", "fusion", "criterion_hit@1", "hit@1", "hit@5", "rank",
-                    "selected", "hindsight"]].to_string(index=False))
+    print(variants[["source", "fusion", "criterion_hit@1", "generated_criterion_hit@1",
+                    "hit@1", "hit@5", "rank", "selected", "hindsight"]].to_string(index=False))
     print(f"wrote {out}/")
 
 
@@ -204,9 +213,13 @@ def _study_tables(settings: Settings, folder, out, scorers: dict, draws: int,
         # Everything chosen is chosen here, before a real object is read.
         views = pd.read_csv(folder / "shape" / "views_scores.csv")
         crit = criterion.criterion(views)
+        crit_generated = criterion.criterion(views, input=generated_criterion.INPUT)
+        selection = criterion.selection_criterion(crit, crit_generated)
         platt = criterion.platt_table(views)
-        chosen_source = criterion.select(crit, methods.sources(STUDY))
+        chosen_source = criterion.select(selection, methods.sources(STUDY))
         write_frame(crit, out / "criterion.csv")
+        write_frame(crit_generated, out / "criterion_generated.csv")
+        write_frame(selection, out / "selection.csv")
         write_frame(platt, out / "platt.csv")
         write_frame(pd.DataFrame([{"source": chosen_source,
                                    "fusion": criterion.SELECTED_FUSION}]),
@@ -233,7 +246,7 @@ def _study_tables(settings: Settings, folder, out, scorers: dict, draws: int,
     with watch("variants and decomposition"):
         features = {s.name: exp3.source_features(s) for s in study_sources()}
         variants = criterion.variants_table(metrics, crit, features, chosen_source,
-                                            study_sources(), crit_cv)
+                                            study_sources(), crit_cv, selection)
         write_frame(variants, out / "variants.csv")
         write_frame(cue_weights(read_model_index(folder / "shape" / MODELS),
                                 datasets.action_table().actions), out / "cue_weights.csv")
@@ -255,11 +268,13 @@ def _study_tables(settings: Settings, folder, out, scorers: dict, draws: int,
     # Every grid of the study counted together, so that a rerun served from the cache keeps
     # the seconds of the run that computed it (write_run's computed_by).
     grids = [scorers["shape"]["cells"], scorers["material"]["cells"],
-             scorers["paper_views"]["cells"], cv_scores.attrs.get("cells"),
+             scorers["paper_views"]["cells"], scorers["generated_criterion"]["cells"],
+             cv_scores.attrs.get("cells"),
              *scorers["feature_cells"].values()]
     write_run(run_record(settings, {}, {**scorers.pop("seconds"), **watch.seconds}, {
         "study": STUDY, "draws": draws, "sets": sets_source, "cells": cell_totals(*grids),
-        "cell_code": "+".join(c.cells() for c in (SHAPE_CODE, MATERIAL_CODE, CV_CODE)),
+        "cell_code": "+".join(c.cells() for c in (SHAPE_CODE, MATERIAL_CODE, CV_CODE,
+                                                  GENERATED_CODE)),
         "cv_cells": cv_scores.attrs.get("cells"),
         "inputs_code": exp3.inputs_code(settings.results), "banks": banks.settings_meta(
             settings.quick), "sources": sorted(f"{name} seed {seed}" for name, seed in sets),
