@@ -383,8 +383,40 @@ def test_the_variants_table_shows_the_cv_criterion_and_how_each_foretells(tmp_pa
     assert "the cross-validated criterion (every labelled training tool, 3 folds" in text
     # Over the three candidates' shape rows the CV criterion orders them as the real objects
     # do (Spearman 1); the first criterion the other way round (-1).
-    assert "over the 3 candidates: -1.00" in text and ": 1.00 over 3" in text
+    assert "over the 3 candidates: the test tools' views -1.00" in text
+    assert ": 1.00 over 3" in text
     assert "Its highest candidate, neighbours+above (70.0 %)" in text
+    # With the criterion on generated objects: ordered as the real objects (1), and the
+    # selection criterion, the mean of the two, in between.
+    generated = {"dual+views": 0.3, "neighbours+above": 0.4, "linear+cues": 0.1}
+    table = pd.read_csv(results / FOLDER / "variants.csv")
+    table["generated_criterion_hit@1"] = table["shape"].map(generated)
+    table["selection_hit@1"] = table[["criterion_hit@1", "generated_criterion_hit@1"]].mean(
+        axis=1)
+    table.to_csv(results / FOLDER / "variants.csv", index=False)
+    text = report.variants_markdown(results)
+    assert "the generated objects' views 1.00" in text
+    assert "the selection criterion (their mean) 0.87" in text
+    assert "| criterion: generated objects' views |" in text
+
+
+def test_the_selection_criterion_is_the_mean_of_the_two_and_chooses():
+    """The criterion that chooses is the mean of the test tools' and the generated objects'
+    criteria (a method with one of them has that one); the candidate with the highest wins,
+    the first declared on a tie, a source that is no candidate never."""
+    from toolsub.experiments.methods import Source
+    from toolsub.studies.real_objects import criterion
+
+    tools = pd.DataFrame({"method": ["a", "b", "c"], "hit@1": [0.6, 0.2, 0.9]})
+    generated = pd.DataFrame({"method": ["a", "b"], "hit@1": [0.2, 0.6]})
+    chosen = criterion.selection_criterion(tools, generated).set_index("method")
+    assert chosen.loc["a", "hit@1"] == pytest.approx(0.4)
+    assert chosen.loc["b", "hit@1"] == pytest.approx(0.4)
+    assert chosen.loc["c", "hit@1"] == pytest.approx(0.9)
+    assert np.isnan(chosen.loc["c", "generated_hit@1"])
+    sources = [Source("sa", "a", "m", candidate=True), Source("sb", "b", "m", candidate=True),
+               Source("sc", "c", "m", candidate=False)]
+    assert criterion.select(chosen.reset_index(), sources) == "sa"     # tie: declared first
 
 
 def test_the_per_action_table_marks_each_actions_best_and_the_selected_source(tmp_path):

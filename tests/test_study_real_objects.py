@@ -44,7 +44,11 @@ def test_the_study_reports_every_declared_variant_and_selects_one(quick_results)
     assert variants["selected"].sum() == 1 and variants["hindsight"].sum() == 1
     chosen = variants[variants["selected"]].iloc[0]
     candidates = variants[variants["candidate"]]
-    assert chosen["criterion_hit@1"] == candidates["criterion_hit@1"].max()
+    assert chosen["selection_hit@1"] == candidates["selection_hit@1"].max()
+    # The criterion that chooses is the mean of the test tools' and the generated objects'.
+    np.testing.assert_allclose(
+        candidates["selection_hit@1"],
+        candidates[["criterion_hit@1", "generated_criterion_hit@1"]].mean(axis=1))
     assert chosen["fusion"] == criterion.SELECTED_FUSION
     # The second criterion: every CV method a candidate's, each with its folds; the variants
     # table carries it beside the first (QUICK: two folds of the first action).
@@ -62,7 +66,12 @@ def test_the_study_reports_every_declared_variant_and_selects_one(quick_results)
     assert crit_cv["cv_hit@1"].between(0, 1).all()
     assert candidates["cv_criterion_hit@1"].notna().any()
     views = pd.read_csv(results / "real_objects" / "shape" / "views_scores.csv")
-    assert set(views["input"]) == {"view", "view-above"}
+    assert set(views["input"]) == {"view", "view-above", "view-generated"}
+    # Every candidate is judged on the held-out generated objects, none of which trained a
+    # generated method; the test tools' views are not among them.
+    generated = views[views["input"] == "view-generated"]
+    assert set(candidates["shape"]) <= set(generated["method"])
+    assert not set(generated["item"]) & set(views.loc[views["input"] == "view-above", "item"])
     # The paper's shape methods are scored on the views too, from experiment 1's models.
     assert {"dual", "published", "simple"} <= set(views["method"])
     decomposition_ = pd.read_csv(results / "real_objects" / "decomposition.csv")

@@ -129,10 +129,11 @@ def variants_markdown(results: Path) -> str:
                               [_variant(r) for _, r in table.iterrows()])
     has_cv = "cv_criterion_hit@1" in table and table["cv_criterion_hit@1"].notna().any()
     cv_head, cv_rule = (" CV criterion (± SD over folds) |", "---:|") if has_cv else ("", "")
-    lines = ["| source | fusion | criterion: simulated-set shape Hit@1 |" + cv_head +
+    lines = ["| source | fusion | criterion: test tools' views | criterion: generated objects' "
+             "views | selection criterion (their mean) |" + cv_head +
              " exp. 3 Hit@1 (± SD over seeds, where several) | 95 % interval | exp. 3 Hit@5 | "
              "exp. 3 avg rank | seeds | |",
-             "|---|---|---:|" + cv_rule + "---:|---:|---:|---:|---:|---|"]
+             "|---|---|---:|---:|---:|" + cv_rule + "---:|---:|---:|---:|---:|---|"]
     for (_, r), (_, ci) in zip(table.iterrows(), intervals.iterrows()):
         mark = " ".join(m for m, flag in (("**selected**", r["selected"]),
                                           ("best in hindsight", r["hindsight"])) if flag)
@@ -141,7 +142,10 @@ def variants_markdown(results: Path) -> str:
         cv = (f" {percent(r['cv_criterion_hit@1'])} ± {100 * r['cv_criterion_sd']:.1f} |"
               if pd.notna(r['cv_criterion_hit@1']) else " - |") if has_cv else ""
         lines.append(f"| {r['source']}{candidate} | {r['fusion']} | "
-                     f"{percent(r['criterion_hit@1'])} |{cv} {percent(r['hit@1'])}{spread} | "
+                     f"{percent(r['criterion_hit@1'])} | "
+                     f"{_percent_or_dash(r.get('generated_criterion_hit@1'))} | "
+                     f"{_percent_or_dash(r.get('selection_hit@1'))} |{cv} "
+                     f"{percent(r['hit@1'])}{spread} | "
                      f"{percent(ci['hit@1_low'])} - {percent(ci['hit@1_high'])} | "
                      f"{percent(r['hit@5'])} | "
                      f"{r['rank']:.2f} | {int(r['seeds'])} | {mark} |")
@@ -151,9 +155,15 @@ def variants_markdown(results: Path) -> str:
         lines += ["", foretelling(shape_only, folds)]
     lines += ["", INTERVALS]
     lines += ["", f"The selected variant: the candidate whose shape method has the highest "
-              f"criterion, with the `{SELECTED_FUSION}` fusion (declared in advance; "
+              f"selection criterion (the mean of the simulated-set shape Hit@1 over the test "
+              f"tools' views from above and over the held-out generated objects' views), with "
+              f"the `{SELECTED_FUSION}` fusion (declared in advance; "
               f"`toolsub/studies/real_objects/criterion.py` says why). `results/real_objects/variants.csv`."]
     return "\n".join(lines)
+
+
+def _percent_or_dash(value) -> str:
+    return "-" if value is None or pd.isna(value) else percent(value)
 
 
 def foretelling(shape_only: pd.DataFrame, folds: int) -> str:
@@ -161,9 +171,14 @@ def foretelling(shape_only: pd.DataFrame, folds: int) -> str:
     candidates' shape-only rows), and what the second criterion (of ``folds`` folds; 0: not
     run) would have chosen."""
     first = shape_only["criterion_hit@1"].corr(shape_only["hit@1"], method="spearman")
-    text = (f"How well the criterion foretells the real objects: Spearman's rank correlation "
-            f"between the criterion and the real objects' shape-only Hit@1 over the "
-            f"{len(shape_only)} candidates: {first:.2f}")
+    text = (f"How well the criteria foretell the real objects: Spearman's rank correlation "
+            f"between a criterion and the real objects' shape-only Hit@1 over the "
+            f"{len(shape_only)} candidates: the test tools' views {first:.2f}")
+    for column, words in (("generated_criterion_hit@1", "the generated objects' views"),
+                          ("selection_hit@1", "the selection criterion (their mean)")):
+        if column in shape_only and shape_only[column].notna().sum() > 2:
+            rho = shape_only[column].corr(shape_only["hit@1"], method="spearman")
+            text += f", {words} {rho:.2f}"
     if not folds:
         return text + "."
     scored = shape_only.dropna(subset=["cv_criterion_hit@1"])

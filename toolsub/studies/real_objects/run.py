@@ -14,9 +14,12 @@ needs them (the released and retrained networks beside its own scorers). In orde
 2. **Material**: the study's material methods as experiment 2 does, into
    ``results/real_objects/material/``.
 3. **The training-side criterion** (:mod:`~toolsub.studies.real_objects.criterion`): every
-   shape method's Hit@1 over sets of simulated views from above, the Platt maps, and the
-   selected variant, written before any real object is read; then the second criterion,
-   grouped cross-validation over every labelled training tool (reported, not used to choose).
+   shape method's Hit@1 over sets of simulated views from above of experiment 1's test
+   objects and over sets of views of the held-out household objects made in code
+   (:mod:`~toolsub.studies.real_objects.generated_criterion`), their mean the criterion that
+   chooses, the Platt maps, and the selected variant, written before any real object is
+   read; then the second criterion, grouped cross-validation over every labelled training
+   tool (reported, not used to choose).
 4. **The real objects**: every source (the paper's and the study's) scored through
    ``ToolModel.score`` as experiment 3 does, under every fusion, with the oracle material;
    Table I per source, the variants table (selected, best in hindsight), the decomposition,

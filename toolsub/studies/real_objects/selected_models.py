@@ -78,8 +78,10 @@ def selected_model_set(settings: Settings, seed: int) -> ModelSet:
     provenance = {"variant": source.name, "label": source.label, "seed": int(seed),
                   "shape_method": source.shape,
                   "fusion": row["fusion"], "features": row["features"],
-                  "selected_by": "training-side criterion (simulated-set shape Hit@1 on views "
-                                 "from above of the experiment-1 test objects)",
+                  "selected_by": "training-side selection criterion (the mean of the "
+                                 "simulated-set shape Hit@1 on views from above of the "
+                                 "experiment-1 test objects and on views of the held-out "
+                                 "household objects made in code)",
                   "experiment3": seed_numbers(settings.results, row, seed)}
     out = ModelSet(name=f"toolsub: {source.name} seed {seed}")
     for action in models.actions:
