@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from factories import write_ply
@@ -286,12 +287,15 @@ def test_train_data_with_the_shipped_method_reads_the_repositorys_shipped_set(tm
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_the_default_method_is_that_of_the_variant_make_models_ships():
-    """``toolsub.train.DEFAULT_METHOD`` follows the real-object study's selection: as the
-    README's results (``make report``, committed) name it, and as results/ holds it where a
-    study has run here (a study that selects another variant fails here until the default
-    follows it)."""
+def test_the_default_method_is_the_trainable_method_the_study_ranks_first():
+    """``toolsub.train.DEFAULT_METHOD`` follows the real-object study's selection criterion:
+    of the methods ``toolsub train`` can train, the one it ranks first, which is the selected
+    variant's wherever ``toolsub train`` can train that (as the README's results, ``make
+    report``, committed, name the selected variant, and as results/ holds the criterion
+    where a study has run here; a study that orders them otherwise fails here until the
+    default follows it)."""
     from toolsub.experiments import methods
+    from toolsub.shape_methods import SHAPE_METHODS
     from toolsub.studies.real_objects.selected_models import selected_variant
     from toolsub.train import DEFAULT_METHOD
 
@@ -299,10 +303,17 @@ def test_the_default_method_is_that_of_the_variant_make_models_ships():
     rows = [line for line in (ROOT / "README.md").read_text().splitlines()
             if line.startswith(lead)]
     assert len(rows) == 1
-    assert rows[0].startswith(f"{lead}{methods.get(DEFAULT_METHOD).label}, beside ")
-    if (ROOT / "results" / "real_objects" / "variants.csv").is_file():
-        chosen = selected_variant(ROOT / "results")["source"]
-        assert methods.source(chosen).shape == DEFAULT_METHOD
+    named = [m for m in methods.all_methods() if rows[0].startswith(f"{lead}{m.label}, beside ")]
+    assert len(named) == 1
+    assert named[0].name == DEFAULT_METHOD or named[0].name not in SHAPE_METHODS
+    results = ROOT / "results" / "real_objects"
+    if (results / "variants.csv").is_file():
+        chosen = methods.source(selected_variant(ROOT / "results")["source"]).shape
+        variants = pd.read_csv(results / "variants.csv")
+        trainable = variants[variants["candidate"] & variants["shape"].isin(SHAPE_METHODS)]
+        column = "selection_hit@1" if "selection_hit@1" in variants else "criterion_hit@1"
+        assert trainable.loc[trainable[column].idxmax(), "shape"] == DEFAULT_METHOD
+        assert chosen == DEFAULT_METHOD or chosen not in SHAPE_METHODS
 
 
 @pytest.mark.slow

@@ -221,7 +221,8 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--method", metavar="NAME",
                        help="the registered shape method to train: its scorer, features and "
                        f"views (default: {DEFAULT_METHOD}, toolsub.train.DEFAULT_METHOD, "
-                       "the method of the variant make models ships; paper: the paper's dual "
+                       "of the methods it trains the one the real-object study ranks first; "
+                       "paper: the paper's dual "
                        "network on ESF; "
                        "shipped: the method of the model set make models wrote; for example "
                        "linear+cues); an unknown name lists the methods that can be trained")

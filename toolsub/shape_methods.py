@@ -236,6 +236,6 @@ SHAPE_METHODS: dict[str, ShapeMethod] = {m.name: m for m in (
     ShapeMethod("boosted+geometry+cues+parts", "boosted", GEOMETRY_CUES_PARTS, BOOSTED),
     ShapeMethod("rule+cues", "cue-rule", CUES),
 )}
-#: The method ``toolsub train`` trains when none is named: the one the real-object study
-#: selected on training-side data (``make models`` ships it).
+#: The method ``toolsub train`` trains when none is named: of these, the one with the highest
+#: selection criterion of the real-object study (``toolsub.train.DEFAULT_METHOD`` says why).
 DEFAULT_SHAPE_METHOD = "boosted+geometry+cues+parts"

@@ -80,10 +80,12 @@ def suitable_materials_for(action: str, materials: Sequence[str] | None) -> froz
 #: ``method=PAPER_METHOD`` (``--method paper``): the paper's dual network on ESF averaged over
 #: ``esf_draws`` draws (what ``toolsub train`` trained before it trained the shipped method).
 PAPER_METHOD = "paper"
-#: The shape method ``toolsub train`` trains unless told otherwise: that of the variant the
-#: real-object study selected on training-side data and ``make models`` ships
-#: (``results/real_objects/variants.csv``; tests/test_train_estimate.py checks that the two
-#: agree, so a study that selects another variant fails the test until this follows it).
+#: The shape method ``toolsub train`` trains unless told otherwise: of the methods it can train
+#: (:data:`~toolsub.shape_methods.SHAPE_METHODS`), the one with the highest selection criterion
+#: of the real-object study (``results/real_objects/variants.csv``): the selected variant's
+#: where ``toolsub train`` can train that (the study may select a method trained on objects
+#: made in code, which it does not make). tests/test_train_estimate.py checks the rule, so a
+#: study that orders the methods otherwise fails the test until this follows it.
 DEFAULT_METHOD = DEFAULT_SHAPE_METHOD
 
 
