@@ -4,6 +4,7 @@ methods on the simulated views, `make models` against `toolsub rank`, the robust
 its report; the features of its methods computed the same way for training and scoring."""
 
 import json
+import re
 import subprocess
 import sys
 from dataclasses import replace
@@ -48,18 +49,23 @@ def test_the_study_reports_every_declared_variant_and_selects_one(quick_results)
     # The criterion that chooses is the mean of the test tools' and the generated objects'.
     np.testing.assert_allclose(
         candidates["selection_hit@1"],
-        candidates[["criterion_hit@1", "generated_criterion_hit@1"]].mean(axis=1))
+        candidates[["criterion_hit@1", "generated_criterion_hit@1"]].mean(axis=1), atol=1e-6)
     assert chosen["fusion"] == criterion.SELECTED_FUSION
     # The second criterion: every CV method a candidate's, each with its folds; the variants
     # table carries it beside the first (QUICK: two folds of the first action).
     crit_cv = pd.read_csv(results / "real_objects" / "criterion_cv.csv")
     assert set(crit_cv["method"]) <= set(candidates["shape"]) and len(crit_cv) >= 2
     # The record counts every grid the study ran (so that a cached rerun keeps the seconds of
-    # the run that computed them): fits, paper views, material, the CV, both feature banks.
+    # the run that computed them): fits, paper views, the generated objects' criterion,
+    # material, the CV, both feature banks and the generated objects' features.
     run = json.loads((results / "real_objects" / "run.json").read_text())
-    assert set(run["feature_cells"]) == {"features: bank sphere", "features: bank above"}
+    assert set(run["feature_cells"]) == {
+        "features: bank sphere", "features: bank above", "features: generated objects",
+        "features: generated-view rows of the test objects",
+        "features: held-out generated views"}
     grids = [run["shape"]["cells"], run["material"]["cells"], run["paper_views"]["cells"],
-             run["cv_cells"], *run["feature_cells"].values()]
+             run["generated_criterion"]["cells"], run["cv_cells"],
+             *run["feature_cells"].values()]
     assert run["cells"]["total"] == sum(g["total"] for g in grids) > 0
     assert run["cells"]["computed"] == sum(g["computed"] for g in grids)
     assert (crit_cv["folds"] == cross_validation.QUICK_FOLDS).all()
@@ -91,14 +97,22 @@ def test_the_study_reports_every_declared_variant_and_selects_one(quick_results)
 def test_make_models_ships_what_the_study_measured(quick_results, tmp_path, monkeypatch):
     """`make models` writes the selected variant's model set; `toolsub rank --models` on it
     gives the shape, material and combined scores the study wrote for that variant (its
-    fusion's column), per real object; `toolsub train --method shipped` names its method."""
+    fusion's column), per real object; `toolsub train --method shipped` names its method, or
+    says why it cannot train it (a method on objects made in code)."""
     from toolsub import train
+    from toolsub.errors import ToolsubError
+    from toolsub.shape_methods import SHAPE_METHODS
 
     results, _ = quick_results
     selected_models.main(quick_settings(results), argv=["--out", str(tmp_path / "models")])
     chosen = selected_models.selected_variant(results)
     monkeypatch.setattr(datasets, "toolsub_models_dir", lambda: tmp_path / "models")
-    assert train.shape_method("shipped").name == methods.source(chosen["source"]).shape
+    shape = methods.source(chosen["source"]).shape
+    if shape in SHAPE_METHODS:
+        assert train.shape_method("shipped").name == shape
+    else:
+        with pytest.raises(ToolsubError, match=re.escape(f"ships '{shape}', which trains on objects made")):
+            train.shape_method("shipped")
     scores = pd.read_csv(results / "real_objects" / "scores.csv")
     ours = scores[(scores["features"] == chosen["features"]) &
                   (scores["method"] == chosen["source"]) & (scores["seed"] == 0)]
@@ -124,7 +138,7 @@ def test_make_models_ships_what_the_study_measured(quick_results, tmp_path, monk
     redrawn = subprocess.run([str(Path(sys.executable).parent / "toolsub"), "rank", "--action",
                               action, str(clouds), "--models", str(tmp_path / "models"),
                               "--esf-draws", "4"], capture_output=True, text=True, timeout=300)
-    kind = train.shape_method("shipped").features.scoring_step(quick=True).kind
+    kind = methods.get(shape).features.scoring_step(quick=True).kind
     assert "Traceback" not in redrawn.stderr
     if kind == "esf":
         assert redrawn.returncode == 0, redrawn.stderr

@@ -416,10 +416,17 @@ def shape_method(name: str):
     """The shape method ``name`` of :data:`~toolsub.shape_methods.SHAPE_METHODS` that
     ``toolsub train --method`` trains on clouds (``shipped``: the method of the model set
     ``make models`` wrote). Anything else is refused with the names that can be given."""
-    if name == SHIPPED:
+    shipped = name == SHIPPED
+    if shipped:
         name = shipped_method()
     choices = list(SHAPE_METHODS)
     entry = SHAPE_METHODS.get(name)
+    if entry is None and shipped:
+        raise ToolsubError(f"--method {SHIPPED}: the model set `make models` wrote ships "
+                           f"{printable(name)!r}, which trains on objects made in code by the "
+                           f"real-object study (`make real-objects`), not on clouds one gives; "
+                           f"toolsub train trains one of {', '.join(choices)} (the default is "
+                           f"{DEFAULT_METHOD}) or {PAPER_METHOD}")
     if entry is None:
         raise ToolsubError(f"--method {printable(name)!r}: not a shape method that trains on "
                            f"clouds; give one of {', '.join(choices)}, {PAPER_METHOD} (the "
