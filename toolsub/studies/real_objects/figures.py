@@ -50,21 +50,32 @@ def scan_statistics(frame: pd.DataFrame):
     return figure
 
 
+#: The criteria the figure sets against the real objects, with their axis labels.
+CRITERIA = {"criterion_hit@1": "test tools' views from above (exp. 1 test objects)",
+            "generated_criterion_hit@1": "views of held-out household objects made in code",
+            "selection_hit@1": "selection criterion (the mean of the two)"}
+
+
 def criterion_against_test(variants: pd.DataFrame, fusion: str = "shape"):
-    """Each source's training-side criterion (simulated-set shape Hit@1) against its
-    experiment-3 Hit@1 under ``fusion``: whether choosing on training-side data picks what the
-    real objects reward. ``variants`` is ``results/real_objects/variants.csv``."""
-    part = variants[variants["fusion"] == fusion].dropna(subset=["criterion_hit@1"])
-    figure = new_figure((6.4, 4.8))
-    ax = figure.add_subplot(1, 1, 1)
-    for _, r in part.iterrows():
-        ax.scatter(r["criterion_hit@1"], r["hit@1"], color=colour(r["shape"]), s=40,
-                   edgecolor="black" if r["candidate"] else "none")
-        ax.annotate(r["source"], (r["criterion_hit@1"], r["hit@1"]), fontsize=7,
-                    xytext=(3, 3), textcoords="offset points")
-    ax.set_xlabel("criterion: shape Hit@1 on simulated views from above (exp. 1 test objects)")
-    ax.set_ylabel(f"experiment 3 Hit@1, fusion {fusion} (real objects)")
-    ax.set_title("Training-side criterion against the real objects", fontsize=10)
+    """Each source's training-side criteria (simulated-set shape Hit@1: on the test tools'
+    views, on the held-out generated objects' views, and their mean, which chooses; a panel
+    each, where the run has them) against its experiment-3 Hit@1 under ``fusion``: whether
+    choosing on training-side data picks what the real objects reward. ``variants`` is
+    ``results/real_objects/variants.csv``."""
+    part = variants[variants["fusion"] == fusion]
+    shown = [c for c in CRITERIA if c in part and part[c].notna().any()]
+    figure = new_figure((5.2 * len(shown), 4.8))
+    for k, column in enumerate(shown):
+        ax = figure.add_subplot(1, len(shown), k + 1)
+        for _, r in part.dropna(subset=[column]).iterrows():
+            ax.scatter(r[column], r["hit@1"], color=colour(r["shape"]), s=40,
+                       edgecolor="black" if r["candidate"] else "none")
+            ax.annotate(r["source"], (r[column], r["hit@1"]), fontsize=6,
+                        xytext=(3, 3), textcoords="offset points")
+        ax.set_xlabel(f"criterion: shape Hit@1, {CRITERIA[column]}", fontsize=8)
+        if k == 0:
+            ax.set_ylabel(f"experiment 3 Hit@1, fusion {fusion} (real objects)")
+    figure.suptitle("Training-side criteria against the real objects", fontsize=10)
     figure.tight_layout()
     return figure
 
