@@ -458,3 +458,19 @@ def test_differences_from_the_paper_carry_their_interval_over_objects():
     assert "| +100.0 pts (p 0.5), +0.0 to +0.0 |" in row           # Hit@5: no difference
     assert "over objects" in lines[0] and "16 sets" in lines[0]
     assert "no intervals" in report.against_paper(posthoc)[0]
+
+
+def test_a_data_set_of_other_actions_leaves_the_generated_methods_out():
+    """The household tests label objects for the six actions alone: on a data set whose
+    actions they do not all cover, the methods on the generated objects are left out (and
+    named), every other method kept; on the six, or some of them, none is left out."""
+    from toolsub.experiments import methods
+    from toolsub.studies.real_objects.generated import GeneratedViews, runnable
+    from toolsub.studies.real_objects.methods import STUDY
+
+    chosen = methods.for_experiment("exp1", study=STUDY)
+    made = {m.name for m in chosen if isinstance(m.features, GeneratedViews)}
+    assert len(made) == 5
+    kept, left = runnable(chosen, ["turn", "wipe"])
+    assert set(left) == made and {m.name for m in kept} == {m.name for m in chosen} - made
+    assert runnable(chosen, ["scoop", "cut"]) == (tuple(chosen), [])

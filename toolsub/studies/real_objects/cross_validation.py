@@ -124,8 +124,11 @@ def work(cell: Cell) -> pd.DataFrame:
 def run(settings, sources, out, params_of: dict, code: str) -> pd.DataFrame:
     """The held-out view scores of every fold. ``params_of``: the study's prepared features of
     each of its shape methods (:func:`toolsub.experiments.exp1.prepare_features`: its banks)."""
-    chosen = candidate_methods(sources, methods.for_experiment("exp1", settings.methods,
-                                                               study=STUDY))
+    from toolsub.studies.real_objects.generated import runnable
+
+    study_methods, _ = runnable(methods.for_experiment("exp1", settings.methods, study=STUDY),
+                                datasets.action_table().actions)
+    chosen = candidate_methods(sources, study_methods)
     if settings.quick:
         networks = [m for m in chosen if m.configs]
         chosen = [m for m in chosen if not m.configs or m is networks[0]]

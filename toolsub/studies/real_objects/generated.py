@@ -66,6 +66,21 @@ ROW_PARTS = view_step(None).parts
 SCALE_FREE = tuple(p for p in ROW_PARTS if p != "gravity")
 
 
+def labelled_for(actions) -> bool:
+    """Whether the household tests of function label objects for every one of ``actions``
+    (a data set's): else the methods on the generated objects have nothing to learn."""
+    return set(actions) <= set(ACTIONS)
+
+
+def runnable(chosen, actions) -> tuple[tuple, list[str]]:
+    """``(methods, left out)``: ``chosen`` without the methods on the generated objects where
+    the data set's ``actions`` are not all labelled by the household tests, and their names."""
+    if labelled_for(actions):
+        return tuple(chosen), []
+    left = [m.name for m in chosen if isinstance(m.features, GeneratedViews)]
+    return tuple(m for m in chosen if m.name not in left), left
+
+
 def data_set_rig(seed: int) -> Rig:
     """The rig of the data set's real scans: their up direction, distance, spacing and noise,
     estimated from the clouds alone (their labels unread); once per data set and seed."""

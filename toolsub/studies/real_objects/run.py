@@ -51,7 +51,7 @@ from toolsub.progress import Stopwatch
 from toolsub.experiments.settings import Settings
 from toolsub.experiments.summary import write_statistics
 from toolsub.studies.real_objects import (banks, criterion, cross_validation, decomposition,
-                                          generated_criterion, paper_views, scans)
+                                          generated, generated_criterion, paper_views, scans)
 from toolsub.studies.real_objects import material_cells as study_material_cells
 from toolsub.studies.real_objects import shape_cells as study_shape_cells
 from toolsub.studies.real_objects.cue_weights import cue_weights
@@ -161,6 +161,13 @@ def run_scorers(settings: Settings, out) -> dict:
     """Steps 1 and 2: the study's shape and material methods, and the paper's shape methods
     on the simulated views. Returns the run.json fields of each."""
     shape_methods = methods.for_experiment("exp1", settings.methods, study=STUDY)
+    actions = datasets.action_table().actions
+    made = generated.labelled_for(actions)
+    shape_methods, left = generated.runnable(shape_methods, actions)
+    if left:
+        print(f"left out: {', '.join(left)} (the household objects are labelled for "
+              f"{', '.join(generated.ACTIONS)} only; this data set's actions are "
+              f"{', '.join(actions)})")
     features_watch = Stopwatch()
     feature_cells: dict = {}
     prepared = exp1.prepare_features(settings, shape_methods,
@@ -175,16 +182,19 @@ def run_scorers(settings: Settings, out) -> dict:
             tables=shape_tables)
         views = paper_views.run(settings, out / "shape", SHAPE_CODE.cells(),
                                 tally=feature_cells, tables=shape_tables)
-        generated_rows, generated = generated_criterion.run(
-            settings, out / "shape", SHAPE_CODE.cells(), GENERATED_CODE.cells(),
-            tally=feature_cells)
-        paper_views.add_view_rows(generated_rows, shape_tables)
+        if made:
+            generated_rows, held_out = generated_criterion.run(
+                settings, out / "shape", SHAPE_CODE.cells(), GENERATED_CODE.cells(),
+                tally=feature_cells)
+            paper_views.add_view_rows(generated_rows, shape_tables)
+        else:
+            held_out = {"cells": None, "held_out_views": 0}
     with staged_files(out / "material") as material_tables:
         _, material_fields, material_watch = exp2.run_material_methods(
             settings, methods.for_experiment("exp2", study=STUDY), out / "material",
             MATERIAL_CODE.cells(), "real objects: material", experiment="real-objects",
             work=study_material_cells.work, tables=material_tables)
-    return {"shape": shape_fields, "paper_views": views, "generated_criterion": generated,
+    return {"shape": shape_fields, "paper_views": views, "generated_criterion": held_out,
             "material": material_fields,
             "features": prepared[0], "feature_cells": feature_cells,
             "seconds": {**{f"shape: {k}": v for k, v in features_watch.seconds.items()},
