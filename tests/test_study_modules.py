@@ -398,6 +398,20 @@ def test_the_variants_table_shows_the_cv_criterion_and_how_each_foretells(tmp_pa
     assert "the generated objects' views 1.00" in text
     assert "the selection criterion (their mean) 0.87" in text
     assert "| criterion: generated objects' views |" in text
+    assert "trained on no object made in code" not in text     # none of them is
+    # A candidate trained on the generated objects: the correlations are given without it too.
+    made = table[table["source"] == "linear+cues"].assign(
+        source="generated+linear+gravity", shape="generated+linear+gravity",
+        **{"criterion_hit@1": 0.1, "generated_criterion_hit@1": 0.9, "selection_hit@1": 0.5})
+    pd.concat([table, made]).to_csv(results / FOLDER / "variants.csv", index=False)
+    metrics = pd.read_csv(results / FOLDER / "set_metrics.csv")
+    pd.concat([metrics, metrics[metrics["method"] == "linear+cues"].assign(
+        method="generated+linear+gravity")]).to_csv(results / FOLDER / "set_metrics.csv",
+                                                    index=False)
+    text = report.variants_markdown(results)
+    assert "over the 4 candidates:" in text
+    assert ("over the 3 candidates trained on no object made in code: the test tools' views "
+            "-1.00, the generated objects' views 1.00") in text
 
 
 def test_the_selection_criterion_is_the_mean_of_the_two_and_chooses():

@@ -166,19 +166,42 @@ def _percent_or_dash(value) -> str:
     return "-" if value is None or pd.isna(value) else percent(value)
 
 
+def _correlations(rows: pd.DataFrame) -> str:
+    """Spearman's correlation of each criterion with the real objects' Hit@1 over ``rows``."""
+    parts = []
+    for column, words in (("criterion_hit@1", "the test tools' views"),
+                          ("generated_criterion_hit@1", "the generated objects' views"),
+                          ("selection_hit@1", "the selection criterion (their mean)")):
+        if column in rows and rows[column].notna().sum() > 2:
+            rho = rows[column].corr(rows["hit@1"], method="spearman")
+            parts.append(f"{words} {rho:.2f}")
+    return ", ".join(parts)
+
+
+def _made_in_code(shape: str) -> bool:
+    """Whether the shape method ``shape`` trains on the household objects made in code."""
+    from toolsub.errors import ToolsubError
+    from toolsub.studies.real_objects.generated import GeneratedViews
+
+    try:
+        return isinstance(methods.get(shape).features, GeneratedViews)
+    except ToolsubError:
+        return False
+
+
 def foretelling(shape_only: pd.DataFrame, folds: int) -> str:
     """How well each training-side criterion foretells the real objects (Spearman over the
     candidates' shape-only rows), and what the second criterion (of ``folds`` folds; 0: not
     run) would have chosen."""
-    first = shape_only["criterion_hit@1"].corr(shape_only["hit@1"], method="spearman")
     text = (f"How well the criteria foretell the real objects: Spearman's rank correlation "
             f"between a criterion and the real objects' shape-only Hit@1 over the "
-            f"{len(shape_only)} candidates: the test tools' views {first:.2f}")
-    for column, words in (("generated_criterion_hit@1", "the generated objects' views"),
-                          ("selection_hit@1", "the selection criterion (their mean)")):
-        if column in shape_only and shape_only[column].notna().sum() > 2:
-            rho = shape_only[column].corr(shape_only["hit@1"], method="spearman")
-            text += f", {words} {rho:.2f}"
+            f"{len(shape_only)} candidates: {_correlations(shape_only)}")
+    # The generated objects' criterion favours the methods trained on their siblings: the
+    # same correlations without those methods.
+    others = shape_only[~shape_only["shape"].map(_made_in_code)]
+    if len(others) > 2 and len(others) < len(shape_only):
+        text += (f"; over the {len(others)} candidates trained on no object made in code: "
+                 f"{_correlations(others)}")
     if not folds:
         return text + "."
     scored = shape_only.dropna(subset=["cv_criterion_hit@1"])
