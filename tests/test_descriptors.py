@@ -136,6 +136,16 @@ def test_the_gravity_block_is_measured_along_the_steps_up(cloud):
     assert "up" not in FAST.to_meta()
 
 
+def test_block_columns_cut_a_row_down_to_the_step_of_those_blocks(cloud):
+    step = DescriptorStep(parts=("d2", "extent", "cues", "gravity"), up=(0.0, 0.0, 1.0))
+    row = step.row(cloud)
+    for parts in (("cues",), ("d2", "gravity"), ("extent", "cues")):
+        alone = DescriptorStep(parts=parts, up=(0.0, 0.0, 1.0))
+        np.testing.assert_array_equal(row[step.block_columns(parts)], alone.row(cloud))
+    with pytest.raises(ValueError, match=r"blocks \['esf'\] are not in the step"):
+        step.block_columns(("esf",))
+
+
 # --- seeds and invariance -----------------------------------------------------------------------
 
 def test_same_clouds_same_rows_whatever_the_jobs(cloud):

@@ -89,7 +89,7 @@ def test_a_bank_is_read_once_while_its_files_stay_as_they_are(tmp_path):
         np.savez(files[-1], names=bank.names[rows], views=bank.views[rows],
                  features=bank.features[rows])
     first = FeatureBank.read(files)
-    assert FeatureBank.read(files) is first
+    assert FeatureBank.read(files).features is first.features      # read once, shared
     assert np.array_equal(first.features, bank.features) and list(first.names) == list("aaabbb")
     with pytest.raises(ValueError, match="read-only"):
         first.features[0, 0] = 1.0         # shared by every cell of the process
@@ -97,7 +97,7 @@ def test_a_bank_is_read_once_while_its_files_stay_as_they_are(tmp_path):
     np.savez(files[1], names=bank.names[3:5], views=bank.views[3:5], features=bank.features[3:5])
     os.utime(files[1], ns=(1, 1))
     again = FeatureBank.read(files)
-    assert again is not first and len(again.names) == 5
+    assert again.features is not first.features and len(again.names) == 5
 
 
 def test_bank_features_are_checked_named_and_saved_whole():

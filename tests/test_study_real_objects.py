@@ -233,7 +233,7 @@ def test_the_generated_methods_train_on_objects_made_in_code(quick_results):
     # One view each, of the objects not held out for the criterion on generated objects.
     trained = sum(not held_out(k) for k in range(QUICK_OBJECTS)) * len(FAMILIES)
     assert len(set(groups)) == len(X.values) == trained
-    assert set(y) <= {0, 1}
+    assert set(y) == {0, 1}
     # The study's saved model of the method records the rig's up with its features.
     from toolsub.experiments.runner import read_model_index
     from toolsub.io.npz_store import load_npz

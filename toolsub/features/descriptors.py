@@ -357,6 +357,16 @@ class DescriptorStep:
             names += [f"{part}_{label}" for label in labels]
         return names
 
+    def block_columns(self, parts) -> np.ndarray:
+        """The indices, in this step's row, of the columns of its blocks ``parts`` (in column
+        order): a row of this step cut down to a step of ``parts`` alone."""
+        unknown = [p for p in parts if p not in self.parts]
+        if unknown:
+            raise ValueError(f"blocks {unknown} are not in the step's {list(self.parts)}")
+        starts = np.cumsum([0] + [BLOCKS[p].width for p in self.parts])
+        return np.concatenate([np.arange(starts[i], starts[i + 1], dtype=np.int64)
+                               for i, p in enumerate(self.parts) if p in parts])
+
     def row(self, points, name: str | None = None) -> np.ndarray:
         """One cloud's features, ``(width(),)``."""
         cloud = check_cloud(points, name)

@@ -20,7 +20,6 @@ the banks it can read (the criterion of :mod:`toolsub.studies.real_objects.crite
 from __future__ import annotations
 
 import functools
-import io
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
@@ -37,6 +36,7 @@ from toolsub.features.views import ViewSettings
 from toolsub.shape_methods import (DESCRIPTOR_PARTS, VIEW_SEED, CloudFeatures, bank_settings,
                                    cloud_and_views, descriptor_step)
 from toolsub.io.files import file_digest, file_version, write_atomically
+from toolsub.io.npz_store import npz_bytes
 
 #: QUICK=1: training objects per label and action the banks hold and the methods train on.
 QUICK_OBJECTS_PER_LABEL = 6
@@ -98,16 +98,28 @@ def work_features(cell: Cell) -> pd.DataFrame:
             names += [name] * len(clouds)
             views += list(range(-1, len(clouds) - 1))
             counts += [len(c) for c in clouds]
-    buffer = io.BytesIO()
-    np.savez(buffer, names=np.array(names), views=np.array(views),
-             features=np.vstack(rows).astype(np.float64))
-    write_atomically(Path(p["file"]), buffer.getvalue())
+    save_arrays(p["file"], names=np.array(names), views=np.array(views),
+                features=np.vstack(rows).astype(np.float64))
     return pd.DataFrame({"name": names, "view": views, "points": counts})
 
 
-#: Banks kept read in this process (FeatureBank.read): a cell reads one or both banks (a
-#: study's two, and a QUICK run's two beside them).
-BANKS_KEPT = 4
+def save_arrays(path, **arrays) -> None:
+    """A feature cell's ``arrays`` as one .npz at ``path``, written whole or not at all."""
+    write_atomically(Path(path), npz_bytes(arrays, compress=False))
+
+
+def read_arrays(files) -> dict[str, np.ndarray]:
+    """The arrays of feature cells' ``files``, each key's concatenated in the files' order,
+    read once per process while the files stay as they are (every cell of a study's grid
+    reads its banks: 32 files each, a tenth of a second a cell for the cheaper methods'
+    fits). The arrays are read-only: every reader shares them."""
+    return _read_arrays(tuple(file_version(f) for f in files))
+
+
+#: Sets of feature files kept read in this process (read_arrays): a cell reads one or both
+#: banks (a study's two, and a QUICK run's two beside them), and the generated objects'
+#: views and test rows.
+FILES_KEPT = 8
 
 
 @dataclass(frozen=True)
@@ -120,21 +132,17 @@ class FeatureBank:
 
     def columns(self, parts) -> FeatureBank:
         """The bank with only the columns of descriptor blocks ``parts`` (an above bank)."""
-        widths = [descriptor_step((p,)).width() for p in DESCRIPTOR_PARTS]
-        starts = np.concatenate([[0], np.cumsum(widths)])
-        if starts[-1] != self.features.shape[1]:
+        step = descriptor_step(DESCRIPTOR_PARTS)
+        if step.width() != self.features.shape[1]:
             raise ValueError(f"the bank has {self.features.shape[1]} columns, the blocks "
-                             f"{starts[-1]}")
-        keep = np.concatenate([np.arange(starts[i], starts[i + 1])
-                               for i, p in enumerate(DESCRIPTOR_PARTS) if p in parts])
-        return FeatureBank(self.names, self.views, self.features[:, keep])
+                             f"{step.width()}")
+        return FeatureBank(self.names, self.views, self.features[:, step.block_columns(parts)])
 
     @classmethod
     def read(cls, files) -> FeatureBank:
-        """The bank of the feature cells' ``files``, read once per process while the files
-        stay as they are (every cell of a study's grid reads its banks: 32 files each, a
-        tenth of a second a cell for the cheaper methods' fits). Its arrays are read-only."""
-        return _read_bank(tuple(file_version(f) for f in files))
+        """The bank of the feature cells' ``files`` (:func:`read_arrays`)."""
+        arrays = read_arrays(files)
+        return cls(arrays["names"], arrays["views"], arrays["features"])
 
     def rows(self, objects, with_views: bool) -> tuple[np.ndarray, np.ndarray]:
         """``(features, index into objects)``: each object's complete row, and with
@@ -161,19 +169,19 @@ class FeatureBank:
                 self.views[keep])
 
 
-@functools.lru_cache(maxsize=BANKS_KEPT)
-def _read_bank(versions: tuple) -> FeatureBank:
-    """The bank of the files of ``versions`` (:func:`toolsub.io.files.file_version` of each, so
-    that a rewritten file is read again), its arrays read-only (every reader shares them)."""
-    parts = []
+@functools.lru_cache(maxsize=FILES_KEPT)
+def _read_arrays(versions: tuple) -> dict[str, np.ndarray]:
+    """The arrays of the files of ``versions`` (:func:`toolsub.io.files.file_version` of each,
+    so that a rewritten file is read again)."""
+    parts: dict[str, list] = {}
     for version in versions:
         with np.load(version[0], allow_pickle=False) as z:
-            parts.append((z["names"], z["views"], z["features"]))
-    arrays = (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
-              np.vstack([p[2] for p in parts]))
-    for array in arrays:
+            for key in z.files:
+                parts.setdefault(key, []).append(z[key])
+    arrays = {key: np.concatenate(values) for key, values in parts.items()}
+    for array in arrays.values():
         array.setflags(write=False)
-    return FeatureBank(*arrays)
+    return arrays
 
 
 def training_data(bank: FeatureBank, table, with_views: bool, kind: str = "esf"

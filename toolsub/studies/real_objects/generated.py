@@ -27,9 +27,7 @@ computed in cells of their own, cached: ``<study results>/shape/features/generat
 from __future__ import annotations
 
 import functools
-import io
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
@@ -42,14 +40,13 @@ from toolsub.experiments.shape_features import (FeaturePlan, ShapeFeatures, feat
                                                 step_seconds)
 from toolsub.features.descriptors import DescriptorStep
 from toolsub.features.steps import Features
-from toolsub.io.files import file_version, write_atomically
 from toolsub.shape_methods import cloud_and_views, view_settings
 from toolsub.studies.household.families import FAMILIES
 from toolsub.studies.household.labels import ACTIONS
 from toolsub.studies.household.rig import Rig, rig_from_scans
 from toolsub.studies.household.records import object_record, real_clouds, view_step
 from toolsub.studies.real_objects.banks import (BANK_PARAMS, FeatureBank, quick_training_rows,
-                                                training_data)
+                                                read_arrays, save_arrays, training_data)
 
 #: Objects a family and views an object (the household study's defaults); QUICK=1: few.
 OBJECTS, VIEWS = 100, 2
@@ -132,6 +129,7 @@ def work_generated(cell: Cell) -> pd.DataFrame:
     save_arrays(p["file"], names=np.repeat([r["name"] for r in records], views),
                 labels=np.repeat([[r[a] for a in ACTIONS] for r in records], views, axis=0),
                 rows=np.concatenate([r["rows"] for r in records]),
+                views=np.concatenate([np.arange(n) for n in views]),
                 held=np.repeat([held_out(k) for _, k in p["tasks"]], views),
                 points=np.concatenate(kept) if kept else np.empty((0, 3)),
                 counts=np.array([len(c) for c in kept], dtype=np.int64))
@@ -167,41 +165,13 @@ def work_test(cell: Cell) -> pd.DataFrame:
     return pd.DataFrame({"name": names, "view": views})
 
 
-def save_arrays(path, **arrays) -> None:
-    """``arrays`` as one .npz at ``path``, written whole or not at all."""
-    buffer = io.BytesIO()
-    np.savez(buffer, **arrays)
-    write_atomically(Path(path), buffer.getvalue())
-
-
-@functools.lru_cache(maxsize=4)
-def _read(versions: tuple) -> dict[str, np.ndarray]:
-    """The arrays of the files of ``versions`` (:func:`toolsub.io.files.file_version` of each),
-    concatenated, read once per process while the files stay as they are."""
-    parts: dict[str, list] = {}
-    for version in versions:
-        with np.load(version[0], allow_pickle=False) as z:
-            for key in z.files:
-                parts.setdefault(key, []).append(z[key])
-    return {k: np.concatenate(v) for k, v in parts.items()}
-
-
-def read_rows(files) -> dict[str, np.ndarray]:
-    """The arrays of the generated cells' ``files``, concatenated in their order."""
-    return _read(tuple(file_version(f) for f in files))
-
-
 def held_out_views(files) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
     """``(object names, view numbers, labels (views, actions), points)`` of the held-out
     objects' views, in the cells' order."""
-    made = read_rows(files)
-    held = made["held"].astype(bool)
-    names = made["names"][held]
-    view = np.concatenate([np.arange(n) for n in
-                           pd.Series(names).groupby(names, sort=False).size()]) \
-        if len(names) else np.array([], dtype=int)
-    clouds = np.split(made["points"], np.cumsum(made["counts"])[:-1]) if len(names) else []
-    return names, view, made["labels"][held], clouds
+    made = read_arrays(files)
+    held = made["held"]
+    clouds = np.split(made["points"], np.cumsum(made["counts"])[:-1]) if held.any() else []
+    return made["names"][held], made["views"][held], made["labels"][held], clouds
 
 
 @feature_kind
@@ -240,10 +210,7 @@ class GeneratedViews(ShapeFeatures):
         return replace(self, up=tuple(params["up"]))
 
     def _columns(self) -> np.ndarray:
-        widths = [DescriptorStep((p,)).width() for p in ROW_PARTS]
-        starts = np.concatenate([[0], np.cumsum(widths)])
-        return np.concatenate([np.arange(starts[i], starts[i + 1])
-                               for i, p in enumerate(ROW_PARTS) if p in self.parts])
+        return view_step(None).block_columns(self.parts)
 
     def prepare(self, plan: FeaturePlan) -> dict:
         from toolsub.experiments.runner import run_grid
@@ -281,8 +248,8 @@ class GeneratedViews(ShapeFeatures):
             raise ToolsubError(f"the generated objects are labelled for {', '.join(ACTIONS)}, "
                                f"not {action!r}: leave the generated methods out (METHODS)")
         kind, cols = self.scoring_step().kind, self._columns()
-        made = read_rows(params["generated"])
-        train_rows = ~made["held"].astype(bool)     # the held-out objects judge, never train
+        made = read_arrays(params["generated"])
+        train_rows = ~made["held"]     # the held-out objects judge, never train
         X = made["rows"][train_rows][:, cols]
         y = made["labels"][train_rows, ACTIONS.index(action)]
         groups = made["names"][train_rows]
@@ -301,7 +268,7 @@ class GeneratedViews(ShapeFeatures):
         views), these features' columns: experiment 1's test objects from their own cell,
         any other of the authors' tools (held out by the cross-validated criterion) from the
         above bank, where these features are scale-free."""
-        made = read_rows([params["generated_test"]])
+        made = read_arrays([params["generated_test"]])
         objects = list(objects)
         if not set(objects) <= set(map(str, made["names"])):
             if not self.scale_free:
@@ -322,8 +289,8 @@ class GeneratedViews(ShapeFeatures):
 
     def held_out_features(self, params: dict) -> Features:
         """These features of the held-out objects' views (:func:`held_out_views`' order)."""
-        made = read_rows(params["generated"])
-        rows = made["rows"][made["held"].astype(bool)]
+        made = read_arrays(params["generated"])
+        rows = made["rows"][made["held"]]
         return Features(self.scoring_step().kind, rows[:, self._columns()])
 
     def view_features(self, bank: str, params: dict, objects):

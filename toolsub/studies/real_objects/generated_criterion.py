@@ -28,8 +28,8 @@ from toolsub.io.files import sha256_file
 from toolsub.results import MODELS
 from toolsub.shape_methods import DESCRIPTOR_PARTS, descriptor_step
 from toolsub.studies.household.labels import ACTIONS
-from toolsub.studies.real_objects.banks import BankFeatures, FeatureBank
-from toolsub.studies.real_objects.generated import (GeneratedViews, held_out_views, save_arrays)
+from toolsub.studies.real_objects.banks import BankFeatures, FeatureBank, save_arrays
+from toolsub.studies.real_objects.generated import GeneratedViews, held_out_views
 
 #: The ``input`` of the held-out generated views' rows in ``views_scores.csv``.
 INPUT = "view-generated"
